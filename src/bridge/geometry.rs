@@ -1,0 +1,164 @@
+//! Shared fiber geometry: the one description of fibers that both representations are built from.
+//!
+//! A [`FiberSet`] holds fibers as centerline polylines (SI units, metres) with a radius, a material
+//! name and an optional initial twist of the material frame. Generators (straight fibers, yarns,
+//! weaves) write `FiberSet`s; `bridge` converts them into a line (beam) model or a particle model.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// One fiber: a centerline polyline with a circular cross-section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fiber {
+    /// Centerline points x₀ … x_n (m), at least two, no two consecutive points equal.
+    pub points: Vec<[f64; 3]>,
+    /// Radius r (m), > 0.
+    pub radius: f64,
+    /// Material name, one of the case file's `[[material]]` entries.
+    pub material: String,
+    /// Initial twist of the material frame (rad, total from the first to the last segment),
+    /// distributed uniformly along the arc length. A stress-free reference: the beam model
+    /// takes the initial frames as its rest state.
+    #[serde(default)]
+    pub twist: f64,
+}
+
+/// A set of fibers: the shared geometry of one study.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiberSet {
+    pub fibers: Vec<Fiber>,
+}
+
+/// A geometry that fails validation: which fiber, which field, what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometryError {
+    pub fiber: usize,
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "fiber {}: `{}`: {}", self.fiber, self.field, self.message)
+    }
+}
+
+impl std::error::Error for GeometryError {}
+
+impl Fiber {
+    /// Number of segments (points − 1).
+    pub fn segments(&self) -> usize {
+        self.points.len().saturating_sub(1)
+    }
+
+    /// Arc length of the centerline (m).
+    pub fn length(&self) -> f64 {
+        self.points.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+    }
+}
+
+impl FiberSet {
+    /// Total number of centerline points over all fibers.
+    pub fn point_count(&self) -> usize {
+        self.fibers.iter().map(|f| f.points.len()).sum()
+    }
+
+    /// Checks finite numbers, radius > 0, ≥ 2 points, no zero-length or duplicate consecutive
+    /// points, and that each material is in `known_materials`.
+    pub fn validate(&self, known_materials: &[&str]) -> Result<(), GeometryError> {
+        if self.fibers.is_empty() {
+            return Err(GeometryError { fiber: 0, field: "fibers", message: "the geometry has no fibers".into() });
+        }
+        for (i, fiber) in self.fibers.iter().enumerate() {
+            let err = |field: &'static str, message: String| GeometryError { fiber: i, field, message };
+            if !(fiber.radius.is_finite() && fiber.radius > 0.0) {
+                return Err(err("radius", format!("must be a finite number > 0 (m), got {}", fiber.radius)));
+            }
+            if !fiber.twist.is_finite() {
+                return Err(err("twist", format!("must be finite (rad), got {}", fiber.twist)));
+            }
+            if fiber.points.len() < 2 {
+                return Err(err("points", format!("a fiber needs at least 2 points, got {}", fiber.points.len())));
+            }
+            if let Some((k, _)) = fiber.points.iter().enumerate().find(|(_, p)| p.iter().any(|c| !c.is_finite())) {
+                return Err(err("points", format!("point {k} has a non-finite coordinate")));
+            }
+            let min_length = 1e-9 * fiber.radius;
+            for (k, w) in fiber.points.windows(2).enumerate() {
+                if dist(&w[0], &w[1]) <= min_length {
+                    return Err(err(
+                        "points",
+                        format!("segment {k} (points {k} and {}) has zero length: remove the duplicate point", k + 1),
+                    ));
+                }
+            }
+            if !known_materials.contains(&fiber.material.as_str()) {
+                return Err(err(
+                    "material",
+                    format!(
+                        "unknown material `{}`; define it in a [[material]] table (known: {})",
+                        fiber.material,
+                        known_materials.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// A straight fiber of `length` from `origin` along `direction` (normalised), cut into `segments`
+/// equal segments.
+pub fn straight_fiber(
+    length: f64,
+    radius: f64,
+    direction: [f64; 3],
+    origin: [f64; 3],
+    segments: usize,
+    material: &str,
+) -> Fiber {
+    let norm = (direction[0].powi(2) + direction[1].powi(2) + direction[2].powi(2)).sqrt();
+    let d = direction.map(|c| c / norm);
+    let points = (0..=segments)
+        .map(|k| {
+            let s = length * k as f64 / segments as f64;
+            [origin[0] + s * d[0], origin[1] + s * d[1], origin[2] + s * d[2]]
+        })
+        .collect();
+    Fiber { points, radius, material: material.to_string(), twist: 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_fiber_has_requested_length_and_segments() {
+        let f = straight_fiber(1e-3, 2.6e-6, [0.0, 0.0, 2.0], [0.0; 3], 40, "IM7");
+        assert_eq!(f.segments(), 40);
+        assert!((f.length() - 1e-3).abs() < 1e-15);
+        assert!((f.points[40][2] - 1e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn validation_names_the_bad_field() {
+        let mut set = FiberSet { fibers: vec![straight_fiber(1.0, 0.1, [1.0, 0.0, 0.0], [0.0; 3], 3, "A")] };
+        assert!(set.validate(&["A"]).is_ok());
+        assert_eq!(set.validate(&["B"]).unwrap_err().field, "material");
+        set.fibers[0].radius = -1.0;
+        assert_eq!(set.validate(&["A"]).unwrap_err().field, "radius");
+        set.fibers[0].radius = 0.1;
+        set.fibers[0].points[2] = set.fibers[0].points[1];
+        let e = set.validate(&["A"]).unwrap_err();
+        assert_eq!(e.field, "points");
+        assert!(e.message.contains("zero length"));
+        set.fibers[0].points[2] = [f64::NAN, 0.0, 0.0];
+        assert!(set.validate(&["A"]).unwrap_err().message.contains("non-finite"));
+    }
+}

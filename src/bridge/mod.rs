@@ -1,0 +1,4 @@
+//! The bridge: the shared fiber geometry, its generators, its conversion into the line or the
+//! particle representation, and the studies that work on both.
+
+pub mod geometry;

@@ -1,0 +1,3 @@
+pub mod bridge;
+pub mod line;
+pub mod particle;
