@@ -1,3 +1,12 @@
+//! fibermech: thermomechanics of fibers, yarns and woven materials.
+//!
+//! - [`line`]: fibers as geometrically exact beams, solved implicitly (Newton on a sparse tangent).
+//! - [`particle`]: fibers as chains of bonded spheres (bonded particle model), explicit dynamics.
+//! - [`bridge`]: the shared fiber geometry, its conversion into either representation, and the
+//!   studies that work on both.
+//! - [`case`]: the case file, one TOML format for both representations.
+
 pub mod bridge;
+pub mod case;
 pub mod line;
 pub mod particle;

@@ -41,7 +41,11 @@ pub struct GeometryError {
 
 impl fmt::Display for GeometryError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "fiber {}: `{}`: {}", self.fiber, self.field, self.message)
+        write!(
+            f,
+            "fiber {}: `{}`: {}",
+            self.fiber, self.field, self.message
+        )
     }
 }
 
@@ -69,21 +73,49 @@ impl FiberSet {
     /// points, and that each material is in `known_materials`.
     pub fn validate(&self, known_materials: &[&str]) -> Result<(), GeometryError> {
         if self.fibers.is_empty() {
-            return Err(GeometryError { fiber: 0, field: "fibers", message: "the geometry has no fibers".into() });
+            return Err(GeometryError {
+                fiber: 0,
+                field: "fibers",
+                message: "the geometry has no fibers".into(),
+            });
         }
         for (i, fiber) in self.fibers.iter().enumerate() {
-            let err = |field: &'static str, message: String| GeometryError { fiber: i, field, message };
+            let err = |field: &'static str, message: String| GeometryError {
+                fiber: i,
+                field,
+                message,
+            };
             if !(fiber.radius.is_finite() && fiber.radius > 0.0) {
-                return Err(err("radius", format!("must be a finite number > 0 (m), got {}", fiber.radius)));
+                return Err(err(
+                    "radius",
+                    format!("must be a finite number > 0 (m), got {}", fiber.radius),
+                ));
             }
             if !fiber.twist.is_finite() {
-                return Err(err("twist", format!("must be finite (rad), got {}", fiber.twist)));
+                return Err(err(
+                    "twist",
+                    format!("must be finite (rad), got {}", fiber.twist),
+                ));
             }
             if fiber.points.len() < 2 {
-                return Err(err("points", format!("a fiber needs at least 2 points, got {}", fiber.points.len())));
+                return Err(err(
+                    "points",
+                    format!(
+                        "a fiber needs at least 2 points, got {}",
+                        fiber.points.len()
+                    ),
+                ));
             }
-            if let Some((k, _)) = fiber.points.iter().enumerate().find(|(_, p)| p.iter().any(|c| !c.is_finite())) {
-                return Err(err("points", format!("point {k} has a non-finite coordinate")));
+            if let Some((k, _)) = fiber
+                .points
+                .iter()
+                .enumerate()
+                .find(|(_, p)| p.iter().any(|c| !c.is_finite()))
+            {
+                return Err(err(
+                    "points",
+                    format!("point {k} has a non-finite coordinate"),
+                ));
             }
             let min_length = 1e-9 * fiber.radius;
             for (k, w) in fiber.points.windows(2).enumerate() {
@@ -128,10 +160,19 @@ pub fn straight_fiber(
     let points = (0..=segments)
         .map(|k| {
             let s = length * k as f64 / segments as f64;
-            [origin[0] + s * d[0], origin[1] + s * d[1], origin[2] + s * d[2]]
+            [
+                origin[0] + s * d[0],
+                origin[1] + s * d[1],
+                origin[2] + s * d[2],
+            ]
         })
         .collect();
-    Fiber { points, radius, material: material.to_string(), twist: 0.0 }
+    Fiber {
+        points,
+        radius,
+        material: material.to_string(),
+        twist: 0.0,
+    }
 }
 
 #[cfg(test)]
@@ -148,7 +189,9 @@ mod tests {
 
     #[test]
     fn validation_names_the_bad_field() {
-        let mut set = FiberSet { fibers: vec![straight_fiber(1.0, 0.1, [1.0, 0.0, 0.0], [0.0; 3], 3, "A")] };
+        let mut set = FiberSet {
+            fibers: vec![straight_fiber(1.0, 0.1, [1.0, 0.0, 0.0], [0.0; 3], 3, "A")],
+        };
         assert!(set.validate(&["A"]).is_ok());
         assert_eq!(set.validate(&["B"]).unwrap_err().field, "material");
         set.fibers[0].radius = -1.0;
@@ -159,6 +202,10 @@ mod tests {
         assert_eq!(e.field, "points");
         assert!(e.message.contains("zero length"));
         set.fibers[0].points[2] = [f64::NAN, 0.0, 0.0];
-        assert!(set.validate(&["A"]).unwrap_err().message.contains("non-finite"));
+        assert!(set
+            .validate(&["A"])
+            .unwrap_err()
+            .message
+            .contains("non-finite"));
     }
 }

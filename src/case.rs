@@ -1,0 +1,455 @@
+//! The case file: one TOML format for both representations, parsed once into typed structs.
+//!
+//! Every table rejects unknown keys (`deny_unknown_fields`), so a misspelt key is an error that
+//! names the key, not a silently ignored setting. All quantities are SI.
+//!
+//! ```toml
+//! name = "tension_im7"
+//! representation = "line"            # or "particle"
+//! [[material]]
+//! name = "IM7"
+//! youngs_modulus = 276e9             # Pa
+//! shear_modulus = 16e9               # Pa
+//! density = 1780.0                   # kg/m^3
+//! [geometry]
+//! kind = "straight_fiber"
+//! length = 1.0e-3                    # m
+//! radius = 2.6e-6                    # m
+//! segments = 40
+//! material = "IM7"
+//! [test]
+//! kind = "tension"                   # tension | three_point_bending | torsion | cantilever
+//! strain = 0.01
+//! steps = 10
+//! ```
+
+use crate::bridge::geometry::{straight_fiber, FiberSet};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A case-file error: the file, the field (a dotted key path) and what to do about it.
+#[derive(Debug, Clone)]
+pub struct CaseError {
+    pub file: PathBuf,
+    pub field: String,
+    pub message: String,
+}
+
+impl fmt::Display for CaseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.field.is_empty() {
+            write!(f, "{}: {}", self.file.display(), self.message)
+        } else {
+            write!(
+                f,
+                "{}: `{}`: {}",
+                self.file.display(),
+                self.field,
+                self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+/// Which solver runs the case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Representation {
+    Line,
+    Particle,
+}
+
+/// A material; the three moduli and density are required, the rest are needed only by the studies
+/// that use them (heat, damage), which say so when they are missing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub name: String,
+    /// E (Pa), axial Young's modulus.
+    pub youngs_modulus: f64,
+    /// G (Pa), shear modulus (torsion).
+    pub shear_modulus: f64,
+    /// ρ (kg/m³).
+    pub density: f64,
+    /// k (W/(m·K)), axial thermal conductivity.
+    #[serde(default)]
+    pub conductivity: Option<f64>,
+    /// c_p (J/(kg·K)).
+    #[serde(default)]
+    pub heat_capacity: Option<f64>,
+    /// Tensile strength σ_c (Pa).
+    #[serde(default)]
+    pub tensile_strength: Option<f64>,
+    /// Strain to failure (−).
+    #[serde(default)]
+    pub strain_to_failure: Option<f64>,
+}
+
+/// How the fibers are made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum GeometrySpec {
+    /// One straight fiber from `origin` along `direction`.
+    StraightFiber {
+        /// m
+        length: f64,
+        /// m
+        radius: f64,
+        segments: usize,
+        material: String,
+        /// Unit vector (normalised on load); default +x.
+        #[serde(default = "default_direction")]
+        direction: [f64; 3],
+        /// m; default the origin.
+        #[serde(default)]
+        origin: [f64; 3],
+    },
+    /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
+    /// material, twist}]`), the path relative to the case file.
+    File { path: PathBuf },
+}
+
+fn default_direction() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+
+/// The mechanical test applied to the fibers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TestSpec {
+    /// Pull the last node along the fiber axis to an engineering `strain`; first end clamped axially.
+    Tension { strain: f64, steps: usize },
+    /// Simply supported fiber (pinned / roller at the ends, rotation free), centre pushed by
+    /// `deflection` (m) transverse.
+    ThreePointBending { deflection: f64, steps: usize },
+    /// One end clamped, the other turned about the axis by `twist` (rad).
+    Torsion { twist: f64, steps: usize },
+    /// One end clamped, a transverse `tip_force` (N, fixed direction) on the other.
+    Cantilever { tip_force: f64, steps: usize },
+}
+
+impl TestSpec {
+    pub fn steps(&self) -> usize {
+        match self {
+            TestSpec::Tension { steps, .. }
+            | TestSpec::ThreePointBending { steps, .. }
+            | TestSpec::Torsion { steps, .. }
+            | TestSpec::Cantilever { steps, .. } => *steps,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            TestSpec::Tension { .. } => "tension",
+            TestSpec::ThreePointBending { .. } => "three_point_bending",
+            TestSpec::Torsion { .. } => "torsion",
+            TestSpec::Cantilever { .. } => "cantilever",
+        }
+    }
+}
+
+/// Line-solver settings (`[line]`), all optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LineSettings {
+    /// Newton converges when ‖residual‖ ≤ force_tolerance · (‖external load‖ + ‖reaction‖) …
+    pub force_tolerance: f64,
+    /// … and |Δx · residual| ≤ energy_tolerance · (first iteration's energy norm).
+    pub energy_tolerance: f64,
+    /// Newton iterations per step before the step is cut.
+    pub max_iterations: usize,
+    /// How many times a step may be halved before the solve gives up.
+    pub max_step_cuts: usize,
+}
+
+impl Default for LineSettings {
+    fn default() -> Self {
+        LineSettings {
+            force_tolerance: 1e-9,
+            energy_tolerance: 1e-16,
+            max_iterations: 30,
+            max_step_cuts: 12,
+        }
+    }
+}
+
+/// Expected value of a validation case (`[[expected]]`): a summary key, its expected value and
+/// the relative tolerance, with where the value comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expected {
+    /// Summary key, e.g. `youngs_modulus_pa`.
+    pub quantity: String,
+    pub value: f64,
+    /// Relative tolerance, e.g. 0.005 for 0.5 %.
+    pub tolerance: f64,
+    /// Where the expected value comes from (formula or reference).
+    #[serde(default)]
+    pub source: String,
+}
+
+/// The whole case file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub name: String,
+    pub representation: Representation,
+    pub material: Vec<Material>,
+    pub geometry: GeometrySpec,
+    pub test: TestSpec,
+    #[serde(default)]
+    pub line: LineSettings,
+    #[serde(default)]
+    pub expected: Vec<Expected>,
+}
+
+impl Case {
+    /// Reads and checks a case file; every error names the file and the field.
+    pub fn load(path: &Path) -> Result<Case, CaseError> {
+        let text = std::fs::read_to_string(path).map_err(|e| CaseError {
+            file: path.to_path_buf(),
+            field: String::new(),
+            message: format!("cannot read the case file: {e}"),
+        })?;
+        Case::parse(&text, path)
+    }
+
+    /// Parses case-file text; `path` is used for error messages and relative geometry paths.
+    pub fn parse(text: &str, path: &Path) -> Result<Case, CaseError> {
+        let case: Case = toml::from_str(text).map_err(|e| CaseError {
+            file: path.to_path_buf(),
+            field: String::new(),
+            message: format!("malformed case file: {}", e.to_string().trim_end()),
+        })?;
+        case.check(path)?;
+        Ok(case)
+    }
+
+    fn error(path: &Path, field: &str, message: String) -> CaseError {
+        CaseError {
+            file: path.to_path_buf(),
+            field: field.to_string(),
+            message,
+        }
+    }
+
+    fn check(&self, path: &Path) -> Result<(), CaseError> {
+        if self.material.is_empty() {
+            return Err(Case::error(
+                path,
+                "material",
+                "no [[material]] table: define at least one material".into(),
+            ));
+        }
+        for (i, m) in self.material.iter().enumerate() {
+            let field = |k: &str| format!("material[{i}].{k}");
+            for (key, value) in [
+                ("youngs_modulus", Some(m.youngs_modulus)),
+                ("shear_modulus", Some(m.shear_modulus)),
+                ("density", Some(m.density)),
+                ("conductivity", m.conductivity),
+                ("heat_capacity", m.heat_capacity),
+                ("tensile_strength", m.tensile_strength),
+                ("strain_to_failure", m.strain_to_failure),
+            ] {
+                if let Some(v) = value {
+                    positive(path, &field(key), v)?;
+                }
+            }
+            if self.material[..i].iter().any(|o| o.name == m.name) {
+                return Err(Case::error(
+                    path,
+                    &field("name"),
+                    format!("material `{}` is defined twice", m.name),
+                ));
+            }
+        }
+        let steps = self.test.steps();
+        if steps == 0 {
+            return Err(Case::error(path, "test.steps", "must be at least 1".into()));
+        }
+        let (key, value) = match &self.test {
+            TestSpec::Tension { strain, .. } => ("test.strain", *strain),
+            TestSpec::ThreePointBending { deflection, .. } => ("test.deflection", *deflection),
+            TestSpec::Torsion { twist, .. } => ("test.twist", *twist),
+            TestSpec::Cantilever { tip_force, .. } => ("test.tip_force", *tip_force),
+        };
+        if !value.is_finite() {
+            return Err(Case::error(
+                path,
+                key,
+                format!("must be a finite number, got {value}"),
+            ));
+        }
+        if let GeometrySpec::StraightFiber {
+            length,
+            radius,
+            segments,
+            direction,
+            ..
+        } = &self.geometry
+        {
+            positive(path, "geometry.length", *length)?;
+            positive(path, "geometry.radius", *radius)?;
+            if *segments == 0 {
+                return Err(Case::error(
+                    path,
+                    "geometry.segments",
+                    "must be at least 1".into(),
+                ));
+            }
+            let norm = direction.iter().map(|c| c * c).sum::<f64>().sqrt();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Err(Case::error(
+                    path,
+                    "geometry.direction",
+                    "must be a non-zero finite vector".into(),
+                ));
+            }
+        }
+        let s = &self.line;
+        positive(path, "line.force_tolerance", s.force_tolerance)?;
+        positive(path, "line.energy_tolerance", s.energy_tolerance)?;
+        if s.max_iterations == 0 {
+            return Err(Case::error(
+                path,
+                "line.max_iterations",
+                "must be at least 1".into(),
+            ));
+        }
+        // The geometry itself (radius, zero-length segments, materials).
+        self.fibers(path)?;
+        Ok(())
+    }
+
+    /// Material by name.
+    pub fn material(&self, name: &str) -> Option<&Material> {
+        self.material.iter().find(|m| m.name == name)
+    }
+
+    /// Builds and validates the shared fiber geometry of the case.
+    pub fn fibers(&self, case_path: &Path) -> Result<FiberSet, CaseError> {
+        let set = match &self.geometry {
+            GeometrySpec::StraightFiber {
+                length,
+                radius,
+                segments,
+                material,
+                direction,
+                origin,
+            } => FiberSet {
+                fibers: vec![straight_fiber(
+                    *length, *radius, *direction, *origin, *segments, material,
+                )],
+            },
+            GeometrySpec::File { path } => {
+                let full = case_path.parent().unwrap_or(Path::new(".")).join(path);
+                load_fiber_set(&full)
+                    .map_err(|message| Case::error(case_path, "geometry.path", message))?
+            }
+        };
+        let names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
+        set.validate(&names).map_err(|e| {
+            let field = match self.geometry {
+                GeometrySpec::File { .. } => format!("geometry.fibers[{}].{}", e.fiber, e.field),
+                _ => format!("geometry.{}", e.field),
+            };
+            Case::error(case_path, &field, e.message)
+        })?;
+        Ok(set)
+    }
+}
+
+/// Reads a `FiberSet` from JSON (`.json`) or TOML (anything else).
+pub fn load_fiber_set(path: &Path) -> Result<FiberSet, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if path.extension().is_some_and(|e| e == "json") {
+        serde_json::from_str(&text)
+            .map_err(|e| format!("malformed fiber file {}: {e}", path.display()))
+    } else {
+        toml::from_str(&text).map_err(|e| format!("malformed fiber file {}: {e}", path.display()))
+    }
+}
+
+fn positive(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Case::error(
+            path,
+            field,
+            format!("must be a finite number > 0 (SI units), got {value}"),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TENSION: &str = r#"
+name = "tension_im7"
+representation = "line"
+[[material]]
+name = "IM7"
+youngs_modulus = 276e9
+shear_modulus = 16e9
+density = 1780.0
+[geometry]
+kind = "straight_fiber"
+length = 1.0e-3
+radius = 2.6e-6
+segments = 40
+material = "IM7"
+[test]
+kind = "tension"
+strain = 0.01
+steps = 10
+"#;
+
+    fn parse(text: &str) -> Result<Case, CaseError> {
+        Case::parse(text, Path::new("case.toml"))
+    }
+
+    #[test]
+    fn the_contract_case_parses() {
+        let case = parse(TENSION).unwrap();
+        assert_eq!(case.representation, Representation::Line);
+        assert_eq!(
+            case.test,
+            TestSpec::Tension {
+                strain: 0.01,
+                steps: 10
+            }
+        );
+        assert_eq!(
+            case.fibers(Path::new("case.toml")).unwrap().fibers[0].segments(),
+            40
+        );
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = parse(&TENSION.replace("steps = 10", "steps = 10\nstrian = 2")).unwrap_err();
+        assert!(e.to_string().contains("strian"), "{e}");
+        let e =
+            parse(&TENSION.replace("density = 1780.0", "density = 1780.0\ncolor = 1")).unwrap_err();
+        assert!(e.to_string().contains("color"), "{e}");
+    }
+
+    #[test]
+    fn negative_radius_and_missing_material_are_named() {
+        let e = parse(&TENSION.replace("radius = 2.6e-6", "radius = -2.6e-6")).unwrap_err();
+        assert_eq!(e.field, "geometry.radius");
+        let e = parse(&TENSION.replace("material = \"IM7\"", "material = \"T300\"")).unwrap_err();
+        assert_eq!(e.field, "geometry.material");
+        assert!(e.message.contains("T300"));
+        let e =
+            parse(&TENSION.replace("youngs_modulus = 276e9", "youngs_modulus = nan")).unwrap_err();
+        assert_eq!(e.field, "material[0].youngs_modulus");
+    }
+}
