@@ -2,3 +2,4 @@
 //! particle representation, and the studies that work on both.
 
 pub mod geometry;
+pub mod report;
