@@ -3,3 +3,4 @@
 
 pub mod geometry;
 pub mod report;
+pub mod to_particle;
