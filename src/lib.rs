@@ -8,5 +8,6 @@
 
 pub mod bridge;
 pub mod case;
+pub mod cli;
 pub mod line;
 pub mod particle;

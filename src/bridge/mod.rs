@@ -2,5 +2,8 @@
 //! particle representation, and the studies that work on both.
 
 pub mod geometry;
+pub mod line_tests;
 pub mod report;
+pub mod study;
+pub mod to_line;
 pub mod to_particle;

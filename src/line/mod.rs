@@ -1,4 +1,9 @@
 //! The line (beam) representation: fibers as geometrically exact rods, solved implicitly.
 
+pub mod assembly;
 pub mod beam;
+pub mod bench;
 pub mod jet;
+pub mod model;
+pub mod solver;
+pub mod sparse;

@@ -1,0 +1,352 @@
+//! The mechanical tests of a single fiber in the line representation: tension, three-point
+//! bending, torsion and the cantilever, each a small function that sets supports and loads on the
+//! beam model, steps the implicit solver, and records the history and the summary keys.
+//!
+//! The fiber is first expressed in its own axes (x along the chord from its first to its last
+//! point, y the transverse direction of bending and of the cantilever load, z = x × y), so the
+//! supports are constraints on coordinate DOFs; results are invariant to this rotation.
+
+use super::geometry::{Fiber, FiberSet};
+use super::report::{History, StudyError, StudyOutput};
+use super::to_line::beam_model;
+use crate::case::{Case, TestSpec};
+use crate::line::beam::perpendicular;
+use crate::line::model::{BeamModel, BeamState};
+use crate::line::solver::{Loading, NewtonSettings, Solver};
+
+/// History columns shared by the mechanical tests of both representations.
+pub const HISTORY_COLUMNS: [&str; 8] = [
+    "step",
+    "load_parameter",
+    "displacement_m",
+    "rotation_rad",
+    "reaction_force_n",
+    "reaction_moment_nm",
+    "energy_j",
+    "iterations",
+];
+
+/// Runs the case's mechanical test on its (single) fiber with the line solver.
+pub fn run_line_test(
+    case: &Case,
+    fibers: &FiberSet,
+    progress: &dyn Fn(usize, usize),
+) -> Result<StudyOutput, StudyError> {
+    if fibers.fibers.len() != 1 {
+        return Err(StudyError::Input(format!(
+            "the {} test acts on a single fiber, the geometry has {}",
+            case.test.name(),
+            fibers.fibers.len()
+        )));
+    }
+    let fiber = to_fiber_axes(&fibers.fibers[0]);
+    let settings = NewtonSettings {
+        force_tolerance: case.line.force_tolerance,
+        energy_tolerance: case.line.energy_tolerance,
+        max_iterations: case.line.max_iterations,
+        max_step_cuts: case.line.max_step_cuts,
+    };
+    let set = FiberSet {
+        fibers: vec![fiber],
+    };
+    let (model, state) = beam_model(case, &set)?;
+    let length = set.fibers[0].length();
+    let chord =
+        model.position(&state, model.fibers[0].nodes.end - 1)[0] - model.position(&state, 0)[0];
+    let section = model.fibers[0].section;
+    let mut out = StudyOutput::default();
+    out.summary.insert("case".into(), case.name.clone().into());
+    out.summary.insert("representation".into(), "line".into());
+    out.summary.insert("test".into(), case.test.name().into());
+    out.set("segments", model.segments.len() as f64);
+    out.set("length_m", length);
+    out.set("radius_m", section.radius);
+    match case.test {
+        TestSpec::Tension { strain, steps } => tension(
+            model, state, settings, strain, chord, steps, &mut out, progress,
+        )?,
+        TestSpec::ThreePointBending { deflection, steps } => three_point_bending(
+            model, state, settings, deflection, chord, steps, &mut out, progress,
+        )?,
+        TestSpec::Torsion { twist, steps } => torsion(
+            model, state, settings, twist, chord, steps, &mut out, progress,
+        )?,
+        TestSpec::Cantilever { tip_force, steps } => {
+            cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
+        }
+    }
+    Ok(out)
+}
+
+/// Rotates a fiber so its chord lies along +x from the origin.
+fn to_fiber_axes(fiber: &Fiber) -> Fiber {
+    let p0 = fiber.points[0];
+    let pn = *fiber.points.last().unwrap();
+    let d = [pn[0] - p0[0], pn[1] - p0[1], pn[2] - p0[2]];
+    let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let ex = d.map(|c| c / l);
+    let ey = perpendicular(ex);
+    let ez = [
+        ex[1] * ey[2] - ex[2] * ey[1],
+        ex[2] * ey[0] - ex[0] * ey[2],
+        ex[0] * ey[1] - ex[1] * ey[0],
+    ];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let points = fiber
+        .points
+        .iter()
+        .map(|p| {
+            let r = [p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]];
+            [dot(r, ex), dot(r, ey), dot(r, ez)]
+        })
+        .collect();
+    Fiber {
+        points,
+        ..fiber.clone()
+    }
+}
+
+fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
+    StudyError::Solver(e.to_string())
+}
+
+/// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
+/// returning (displacement, rotation, reaction force, reaction moment).
+fn run_steps(
+    solver: &mut Solver,
+    steps: usize,
+    progress: &dyn Fn(usize, usize),
+    measure: &dyn Fn(&Solver) -> [f64; 4],
+) -> Result<History, StudyError> {
+    let mut history = History::new(&HISTORY_COLUMNS);
+    let m = measure(solver);
+    history.push(vec![0.0, 0.0, m[0], m[1], m[2], m[3], 0.0, 0.0]);
+    for k in 1..=steps {
+        let report = solver
+            .solve_to(k as f64 / steps as f64)
+            .map_err(solver_error)?;
+        let m = measure(solver);
+        if m.iter().any(|v| !v.is_finite()) {
+            return Err(StudyError::Solver(format!("non-finite result at step {k}")));
+        }
+        history.push(vec![
+            k as f64,
+            report.lambda,
+            m[0],
+            m[1],
+            m[2],
+            m[3],
+            report.energy,
+            report.iterations as f64,
+        ]);
+        progress(k, steps);
+    }
+    Ok(history)
+}
+
+/// Least-squares slope through the origin of y against x.
+fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| a * b).sum();
+    let sxx: f64 = x.iter().map(|a| a * a).sum();
+    sxy / sxx
+}
+
+fn node_dofs(model: &BeamModel, n: usize) -> [usize; 3] {
+    let d = model.node_dof[n];
+    [d, d + 1, d + 2]
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tension(
+    model: BeamModel,
+    state: BeamState,
+    settings: NewtonSettings,
+    strain: f64,
+    chord: f64,
+    steps: usize,
+    out: &mut StudyOutput,
+    progress: &dyn Fn(usize, usize),
+) -> Result<(), StudyError> {
+    let last = model.fibers[0].nodes.end - 1;
+    let [ax, ay, az] = node_dofs(&model, last);
+    let area = model.fibers[0].section.area();
+    let mut fixed = node_dofs(&model, 0).to_vec();
+    fixed.extend([ay, az, model.twist_dof[0]]);
+    let loading = Loading {
+        fixed,
+        prescribed: vec![(ax, strain * chord)],
+        forces: vec![],
+    };
+    let mut solver = Solver::new(model, state, loading, settings);
+    let history = run_steps(&mut solver, steps, progress, &|s| {
+        let f = s.internal_forces().gradient[ax];
+        [s.state.q[ax] - chord, 0.0, f, 0.0]
+    })?;
+    let strains: Vec<f64> = history
+        .column("displacement_m")
+        .unwrap()
+        .iter()
+        .map(|u| u / chord)
+        .collect();
+    let forces = history.column("reaction_force_n").unwrap();
+    out.set("youngs_modulus_pa", slope(&strains, &forces) / area);
+    out.set("reaction_force_n", *forces.last().unwrap());
+    out.set("final_strain", *strains.last().unwrap());
+    out.set("newton_iterations", solver.iterations as f64);
+    out.history = history;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn three_point_bending(
+    model: BeamModel,
+    state: BeamState,
+    settings: NewtonSettings,
+    deflection: f64,
+    span: f64,
+    steps: usize,
+    out: &mut StudyOutput,
+    progress: &dyn Fn(usize, usize),
+) -> Result<(), StudyError> {
+    let n_seg = model.segments.len();
+    if n_seg % 2 != 0 {
+        return Err(StudyError::Input(format!(
+            "three_point_bending needs a node at the centre: `geometry.segments` must be even, got {n_seg}"
+        )));
+    }
+    let last = model.fibers[0].nodes.end - 1;
+    let centre = n_seg / 2;
+    let [_, cy, _] = node_dofs(&model, centre);
+    let [_, ly, lz] = node_dofs(&model, last);
+    let mut fixed = node_dofs(&model, 0).to_vec(); // pinned
+    fixed.extend([ly, lz, model.twist_dof[0]]); // roller: slides along x; rotation free at both ends
+    let make = |delta: f64| {
+        let loading = Loading {
+            fixed: fixed.clone(),
+            prescribed: vec![(cy, delta)],
+            forces: vec![],
+        };
+        Solver::new(model.clone(), state.clone(), loading, settings)
+    };
+    // Small-deflection stiffness from a probe in the linear range (δ = 1e-5 L).
+    let probe = 1e-5 * span;
+    let mut probe_solver = make(probe);
+    probe_solver.solve_to(1.0).map_err(solver_error)?;
+    let stiffness = probe_solver.internal_forces().gradient[cy] / probe;
+    let y0 = state.q[cy];
+    let mut solver = make(deflection);
+    let history = run_steps(&mut solver, steps, progress, &|s| {
+        [
+            s.state.q[cy] - y0,
+            0.0,
+            s.internal_forces().gradient[cy],
+            0.0,
+        ]
+    })?;
+    out.set("bending_stiffness_n_per_m", stiffness);
+    out.set(
+        "reaction_force_n",
+        *history.column("reaction_force_n").unwrap().last().unwrap(),
+    );
+    out.set("deflection_m", deflection);
+    out.set("newton_iterations", solver.iterations as f64);
+    out.history = history;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn torsion(
+    mut model: BeamModel,
+    state: BeamState,
+    settings: NewtonSettings,
+    twist: f64,
+    length: f64,
+    steps: usize,
+    out: &mut StudyOutput,
+    progress: &dyn Fn(usize, usize),
+) -> Result<(), StudyError> {
+    let last = model.fibers[0].nodes.end - 1;
+    model.clamp(&state, 0, true);
+    model.clamp(&state, 0, false);
+    let end_clamp = model.clamp_dof(0, 1);
+    let mut fixed = node_dofs(&model, 0).to_vec();
+    fixed.extend(node_dofs(&model, last));
+    let polar = model.fibers[0].section.polar_moment();
+    let loading = Loading {
+        fixed,
+        prescribed: vec![(end_clamp, twist)],
+        forces: vec![],
+    };
+    let theta0 = state.q[end_clamp];
+    let mut solver = Solver::new(model, state, loading, settings);
+    let history = run_steps(&mut solver, steps, progress, &|s| {
+        [
+            0.0,
+            s.state.q[end_clamp] - theta0,
+            0.0,
+            s.internal_forces().gradient[end_clamp],
+        ]
+    })?;
+    let k = slope(
+        &history.column("rotation_rad").unwrap(),
+        &history.column("reaction_moment_nm").unwrap(),
+    );
+    out.set("torsional_stiffness_nm_per_rad", k);
+    out.set("shear_modulus_pa", k * length / polar);
+    out.set(
+        "reaction_moment_nm",
+        *history
+            .column("reaction_moment_nm")
+            .unwrap()
+            .last()
+            .unwrap(),
+    );
+    out.set("newton_iterations", solver.iterations as f64);
+    out.history = history;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cantilever(
+    mut model: BeamModel,
+    state: BeamState,
+    settings: NewtonSettings,
+    tip_force: f64,
+    steps: usize,
+    out: &mut StudyOutput,
+    progress: &dyn Fn(usize, usize),
+) -> Result<(), StudyError> {
+    let last = model.fibers[0].nodes.end - 1;
+    let last_seg = model.fibers[0].segments.end - 1;
+    model.clamp(&state, 0, true);
+    let [tx, ty, _] = node_dofs(&model, last);
+    let [_, ry, _] = node_dofs(&model, 0);
+    let (x0, y0) = (state.q[tx], state.q[ty]);
+    let loading = Loading {
+        fixed: node_dofs(&model, 0).to_vec(),
+        prescribed: vec![],
+        forces: vec![(ty, tip_force)],
+    };
+    let mut solver = Solver::new(model, state, loading, settings);
+    let history = run_steps(&mut solver, steps, progress, &|s| {
+        let t = s.model.frame(&s.state, last_seg)[0];
+        let joint = s.model.fibers[0].joints.last().unwrap();
+        let moment = joint.law.moment(s.model.joint_angle(&s.state, 0, joint));
+        let bending = (moment[1] * moment[1] + moment[2] * moment[2]).sqrt();
+        [
+            s.state.q[ty] - y0,
+            t[1].atan2(t[0]),
+            s.internal_forces().gradient[ry],
+            bending,
+        ]
+    })?;
+    out.set("tip_deflection_m", solver.state.q[ty] - y0);
+    out.set("tip_axial_displacement_m", solver.state.q[tx] - x0);
+    out.set(
+        "tip_rotation_rad",
+        *history.column("rotation_rad").unwrap().last().unwrap(),
+    );
+    out.set("newton_iterations", solver.iterations as f64);
+    out.history = history;
+    Ok(())
+}

@@ -1,0 +1,23 @@
+//! Dispatch: a case file's representation and test kind choose the study that runs it.
+
+use super::line_tests::run_line_test;
+use super::report::{StudyError, StudyOutput};
+use crate::case::{Case, Representation};
+use std::path::Path;
+
+/// Runs a case end to end; `progress(step, steps)` is called after each load step.
+pub fn run_case(
+    case: &Case,
+    case_path: &Path,
+    progress: &dyn Fn(usize, usize),
+) -> Result<StudyOutput, StudyError> {
+    let fibers = case
+        .fibers(case_path)
+        .map_err(|e| StudyError::Input(e.to_string()))?;
+    match case.representation {
+        Representation::Line => run_line_test(case, &fibers, progress),
+        Representation::Particle => Err(StudyError::Input(
+            "representation = \"particle\" is not available in this build".into(),
+        )),
+    }
+}

@@ -1,0 +1,372 @@
+//! The command line: parse, run, report. Studies live in `bridge`; this module only dispatches
+//! and writes files.
+
+use crate::bridge::report::StudyOutput;
+use crate::bridge::study::run_case;
+use crate::case::Case;
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    name = "fibermech",
+    version,
+    about = "Thermomechanics of fibers, yarns and woven materials"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one case file; writes DIR/summary.json and DIR/history.csv.
+    Run {
+        case: PathBuf,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Run every case under validation/ and print simulated vs expected values.
+    Validate {
+        /// Folder of validation case files.
+        #[arg(long, default_value = "validation")]
+        dir: PathBuf,
+        /// Also write each case's outputs to OUT/<case name>/.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the table as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a case several times with one key changed, e.g. `--set geometry.segments=10,20,40`,
+    /// and print the chosen summary quantities for each value.
+    Sweep {
+        case: PathBuf,
+        /// KEY=V1,V2,... (a dotted case-file key and the values to try).
+        #[arg(long)]
+        set: String,
+        /// Summary keys to print (comma separated).
+        #[arg(long)]
+        quantity: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Performance benchmarks.
+    Bench {
+        #[command(subcommand)]
+        which: Bench,
+    },
+}
+
+#[derive(Subcommand)]
+enum Bench {
+    /// Parallel fibers in one system, one tension step: time per Newton iteration.
+    Line {
+        #[arg(long, default_value_t = 100)]
+        fibers: usize,
+        #[arg(long, default_value_t = 1000)]
+        segments: usize,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { case, out } => run(&case, &out),
+        Command::Validate { dir, out, json } => validate(&dir, out.as_deref(), json),
+        Command::Sweep {
+            case,
+            set,
+            quantity,
+            json,
+        } => sweep(&case, &set, &quantity, json),
+        Command::Bench {
+            which:
+                Bench::Line {
+                    fibers,
+                    segments,
+                    json,
+                },
+        } => bench_line(fibers, segments, json),
+    };
+    match result {
+        Ok(code) => code,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A progress bar on stderr for runs longer than a second, hidden when stderr is not a terminal.
+fn progress_bar() -> (ProgressBar, Instant) {
+    let bar = if std::io::stderr().is_terminal() {
+        ProgressBar::new(0)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps ({elapsed})").unwrap(),
+    );
+    (bar, Instant::now())
+}
+
+fn run_with_progress(case: &Case, path: &Path) -> Result<StudyOutput, String> {
+    let (bar, start) = progress_bar();
+    bar.set_message(case.name.clone());
+    let tick = |step: usize, steps: usize| {
+        if start.elapsed().as_secs_f64() > 1.0 {
+            bar.set_length(steps as u64);
+            bar.set_position(step as u64);
+        }
+    };
+    let out = run_case(case, path, &tick).map_err(|e| format!("{}: {e}", path.display()));
+    bar.finish_and_clear();
+    out
+}
+
+/// Writes summary.json, history.csv and extra files into `dir`, only after the study succeeded.
+fn write_outputs(out: &StudyOutput, dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot create output folder {}: {e}", dir.display()))?;
+    let write = |name: &str, text: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    };
+    write(
+        "summary.json",
+        &serde_json::to_string_pretty(&out.summary).unwrap(),
+    )?;
+    write("history.csv", &out.history.to_csv())?;
+    for (name, text) in &out.files {
+        write(name, text)?;
+    }
+    Ok(())
+}
+
+fn run(case_path: &Path, out_dir: &Path) -> Result<ExitCode, String> {
+    let case = Case::load(case_path).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let out = run_with_progress(&case, case_path)?;
+    write_outputs(&out, out_dir)?;
+    eprintln!(
+        "{}: done in {:.2} s, results in {}",
+        case.name,
+        start.elapsed().as_secs_f64(),
+        out_dir.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One row of the validation table.
+struct Row {
+    case: String,
+    quantity: String,
+    simulated: f64,
+    expected: f64,
+    tolerance: f64,
+    error: String,
+}
+
+impl Row {
+    fn relative_error(&self) -> f64 {
+        (self.simulated - self.expected).abs() / self.expected.abs()
+    }
+    fn pass(&self) -> bool {
+        self.error.is_empty() && self.relative_error() <= self.tolerance
+    }
+}
+
+fn validate(dir: &Path, out: Option<&Path>, json: bool) -> Result<ExitCode, String> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot read validation folder {}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(format!("no case files (*.toml) in {}", dir.display()));
+    }
+    let mut rows = Vec::new();
+    for path in &files {
+        let start = Instant::now();
+        let result = Case::load(path)
+            .map_err(|e| e.to_string())
+            .and_then(|case| {
+                if case.expected.is_empty() {
+                    return Err(format!(
+                        "{}: a validation case needs at least one [[expected]] table",
+                        path.display()
+                    ));
+                }
+                let output = run_with_progress(&case, path)?;
+                if let Some(base) = out {
+                    write_outputs(&output, &base.join(&case.name))?;
+                }
+                Ok((case, output))
+            });
+        match result {
+            Ok((case, output)) => {
+                for e in &case.expected {
+                    let (simulated, error) = match output.get(&e.quantity) {
+                        Some(v) => (v, String::new()),
+                        None => (f64::NAN, format!("summary has no `{}`", e.quantity)),
+                    };
+                    rows.push(Row {
+                        case: case.name.clone(),
+                        quantity: e.quantity.clone(),
+                        simulated,
+                        expected: e.value,
+                        tolerance: e.tolerance,
+                        error,
+                    });
+                }
+            }
+            Err(message) => rows.push(Row {
+                case: path
+                    .file_stem()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into(),
+                quantity: "-".into(),
+                simulated: f64::NAN,
+                expected: f64::NAN,
+                tolerance: 0.0,
+                error: message,
+            }),
+        }
+        eprintln!(
+            "  {} ({:.2} s)",
+            path.display(),
+            start.elapsed().as_secs_f64()
+        );
+    }
+    let failed = rows.iter().filter(|r| !r.pass()).count();
+    if json {
+        let table: Vec<_> = rows
+            .iter()
+            .map(|r| {
+                json!({"case": r.case, "quantity": r.quantity, "simulated": r.simulated, "expected": r.expected,
+                       "relative_error": r.relative_error(), "tolerance": r.tolerance, "pass": r.pass(), "error": r.error})
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&table).unwrap());
+    } else {
+        println!(
+            "{:<34} {:<34} {:>14} {:>14} {:>10} {:>9}  pass",
+            "case", "quantity", "simulated", "expected", "rel.error", "tol"
+        );
+        for r in &rows {
+            println!(
+                "{:<34} {:<34} {:>14.6e} {:>14.6e} {:>10.2e} {:>9.1e}  {}{}",
+                r.case,
+                r.quantity,
+                r.simulated,
+                r.expected,
+                r.relative_error(),
+                r.tolerance,
+                if r.pass() { "yes" } else { "NO" },
+                if r.error.is_empty() {
+                    String::new()
+                } else {
+                    format!("  ({})", r.error)
+                }
+            );
+        }
+        println!("{} of {} checks passed", rows.len() - failed, rows.len());
+    }
+    Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<ExitCode, String> {
+    let (key, values) = set.split_once('=').ok_or("--set takes KEY=V1,V2,...")?;
+    let text = std::fs::read_to_string(case_path)
+        .map_err(|e| format!("cannot read {}: {e}", case_path.display()))?;
+    let base: toml::Table = text
+        .parse()
+        .map_err(|e| format!("{}: malformed case file: {e}", case_path.display()))?;
+    let quantities: Vec<&str> = quantity.split(',').collect();
+    let mut results = Vec::new();
+    for value in values.split(',') {
+        let mut table = base.clone();
+        let parsed: toml::Value = format!("v = {value}")
+            .parse::<toml::Table>()
+            .map(|t| t["v"].clone())
+            .unwrap_or_else(|_| toml::Value::String(value.into()));
+        set_key(&mut table, key, parsed).map_err(|e| format!("--set {key}: {e}"))?;
+        let case =
+            Case::parse(&toml::to_string(&table).unwrap(), case_path).map_err(|e| e.to_string())?;
+        let out = run_with_progress(&case, case_path)?;
+        let row: Vec<f64> = quantities
+            .iter()
+            .map(|q| out.get(q).unwrap_or(f64::NAN))
+            .collect();
+        results.push((value.to_string(), row));
+    }
+    if json {
+        let table: Vec<_> = results
+            .iter()
+            .map(|(v, row)| {
+                let mut m = serde_json::Map::new();
+                m.insert(key.into(), v.clone().into());
+                for (q, x) in quantities.iter().zip(row) {
+                    m.insert(q.to_string(), json!(x));
+                }
+                m
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&table).unwrap());
+    } else {
+        println!(
+            "{key:>20} {}",
+            quantities
+                .iter()
+                .map(|q| format!("{q:>32}"))
+                .collect::<String>()
+        );
+        for (v, row) in &results {
+            println!(
+                "{v:>20} {}",
+                row.iter()
+                    .map(|x| format!("{x:>32.9e}"))
+                    .collect::<String>()
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts.pop().ok_or("empty key")?;
+    let mut t = table;
+    for p in parts {
+        t = t
+            .get_mut(p)
+            .and_then(|v| v.as_table_mut())
+            .ok_or_else(|| format!("no table `{p}` in the case file"))?;
+    }
+    t.insert(last.to_string(), value);
+    Ok(())
+}
+
+fn bench_line(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, String> {
+    let report = crate::line::bench::tension_bench(fibers, segments).map_err(|e| e.to_string())?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).unwrap());
+    } else {
+        println!("{report}");
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,215 @@
+//! Global assembly of the beam energy, its gradient (internal forces) and its tangent over the
+//! free DOFs. Fibers are assembled in parallel (rayon): each fiber's elements touch only that
+//! fiber's DOF block, so each fiber writes a disjoint slice of the gradient and of the CSC values,
+//! in a fixed element order, and the result does not depend on the number of threads.
+
+use super::model::{BeamModel, BeamState, ElementEval};
+use super::sparse::SparseTangent;
+use rayon::prelude::*;
+
+/// Which DOFs are free, and their index in the reduced system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Constraints {
+    /// Free index of each DOF, `u32::MAX` where the DOF is constrained.
+    pub free_index: Vec<u32>,
+    pub free_count: usize,
+}
+
+impl Constraints {
+    pub fn new(dofs: usize, constrained: &[usize]) -> Constraints {
+        let mut is_constrained = vec![false; dofs];
+        for &d in constrained {
+            is_constrained[d] = true;
+        }
+        let mut free_index = vec![u32::MAX; dofs];
+        let mut k = 0u32;
+        for d in 0..dofs {
+            if !is_constrained[d] {
+                free_index[d] = k;
+                k += 1;
+            }
+        }
+        Constraints {
+            free_index,
+            free_count: k as usize,
+        }
+    }
+
+    pub fn free(&self, dof: usize) -> Option<usize> {
+        let k = self.free_index[dof];
+        (k != u32::MAX).then_some(k as usize)
+    }
+}
+
+/// Energy and internal-force vector (gradient over all DOFs, constrained ones included: there it
+/// is the reaction).
+pub struct Evaluation {
+    pub energy: f64,
+    pub gradient: Vec<f64>,
+}
+
+/// The tangent pattern of a model with its constraints, and the per-fiber scatter maps.
+pub struct BeamAssembler {
+    pub constraints: Constraints,
+    /// For each fiber, the CSC value index of every free-free element entry, in element order.
+    scatter: Vec<Vec<u32>>,
+    /// For each fiber, its range in the CSC values.
+    value_ranges: Vec<std::ops::Range<usize>>,
+}
+
+/// Elements of one fiber, in the fixed order: segment stretches, then joints.
+fn fiber_elements<'a>(
+    model: &'a BeamModel,
+    state: &'a BeamState,
+    f: usize,
+) -> impl Iterator<Item = ElementEval> + 'a {
+    let block = &model.fibers[f];
+    let stretches = block
+        .segments
+        .clone()
+        .map(move |s| model.stretch_element(state, s, &block.section));
+    let joints = block
+        .joints
+        .iter()
+        .map(move |j| model.joint_element(state, f, j));
+    stretches.chain(joints)
+}
+
+impl BeamAssembler {
+    /// Builds the tangent pattern (free DOFs only) and the scatter maps.
+    pub fn new(
+        model: &BeamModel,
+        state: &BeamState,
+        constraints: Constraints,
+    ) -> (BeamAssembler, SparseTangent) {
+        let mut entries = Vec::new();
+        for f in 0..model.fibers.len() {
+            for el in fiber_elements(model, state, f) {
+                for &di in &el.dofs[..el.len] {
+                    for &dj in &el.dofs[..el.len] {
+                        if let (Some(i), Some(j)) = (constraints.free(di), constraints.free(dj)) {
+                            entries.push((i, j));
+                        }
+                    }
+                }
+            }
+        }
+        let tangent = SparseTangent::new(constraints.free_count, entries);
+        let mut scatter = Vec::new();
+        let mut value_ranges = Vec::new();
+        for (f, block) in model.fibers.iter().enumerate() {
+            let free_cols: Vec<usize> = block
+                .dofs
+                .clone()
+                .filter_map(|d| constraints.free(d))
+                .collect();
+            let range = match (free_cols.first(), free_cols.last()) {
+                (Some(&a), Some(&b)) => tangent.column_start(a)..tangent.column_start(b + 1),
+                _ => 0..0,
+            };
+            let mut map = Vec::new();
+            for el in fiber_elements(model, state, f) {
+                for &di in &el.dofs[..el.len] {
+                    for &dj in &el.dofs[..el.len] {
+                        if let (Some(i), Some(j)) = (constraints.free(di), constraints.free(dj)) {
+                            map.push(tangent.position(i, j).expect("entry in pattern") as u32);
+                        }
+                    }
+                }
+            }
+            scatter.push(map);
+            value_ranges.push(range);
+        }
+        (
+            BeamAssembler {
+                constraints,
+                scatter,
+                value_ranges,
+            },
+            tangent,
+        )
+    }
+
+    /// Energy and gradient; with `tangent`, also refills the tangent values.
+    pub fn evaluate(
+        &self,
+        model: &BeamModel,
+        state: &BeamState,
+        tangent: Option<&mut SparseTangent>,
+    ) -> Evaluation {
+        let mut gradient = vec![0.0; model.dofs];
+        let grad_slices = split_by(&mut gradient, model.fibers.iter().map(|b| b.dofs.clone()));
+        let cons = &self.constraints;
+        let energy: f64 = match tangent {
+            Some(tangent) => {
+                tangent.values.iter_mut().for_each(|v| *v = 0.0);
+                let value_slices = split_by(&mut tangent.values, self.value_ranges.iter().cloned());
+                let energies: Vec<f64> = grad_slices
+                    .into_par_iter()
+                    .zip(value_slices)
+                    .enumerate()
+                    .map(|(f, (grad, values))| {
+                        let (dof0, val0) = (model.fibers[f].dofs.start, self.value_ranges[f].start);
+                        let map = &self.scatter[f];
+                        let mut k = 0;
+                        let mut energy = 0.0;
+                        for el in fiber_elements(model, state, f) {
+                            energy += el.energy;
+                            for a in 0..el.len {
+                                grad[el.dofs[a] - dof0] += el.grad[a];
+                                if cons.free(el.dofs[a]).is_none() {
+                                    continue;
+                                }
+                                for b in 0..el.len {
+                                    if cons.free(el.dofs[b]).is_some() {
+                                        values[map[k] as usize - val0] += el.hess[a][b];
+                                        k += 1;
+                                    }
+                                }
+                            }
+                        }
+                        energy
+                    })
+                    .collect();
+                energies.iter().sum()
+            }
+            None => {
+                let energies: Vec<f64> = grad_slices
+                    .into_par_iter()
+                    .enumerate()
+                    .map(|(f, grad)| {
+                        let dof0 = model.fibers[f].dofs.start;
+                        let mut energy = 0.0;
+                        for el in fiber_elements(model, state, f) {
+                            energy += el.energy;
+                            for a in 0..el.len {
+                                grad[el.dofs[a] - dof0] += el.grad[a];
+                            }
+                        }
+                        energy
+                    })
+                    .collect();
+                energies.iter().sum()
+            }
+        };
+        Evaluation { energy, gradient }
+    }
+}
+
+/// Splits `data` into disjoint mutable slices at the given increasing, non-overlapping ranges.
+fn split_by<T>(
+    data: &mut [T],
+    ranges: impl Iterator<Item = std::ops::Range<usize>>,
+) -> Vec<&mut [T]> {
+    let mut out = Vec::new();
+    let mut rest = data;
+    let mut offset = 0;
+    for r in ranges {
+        let (_, tail) = std::mem::take(&mut rest).split_at_mut(r.start - offset);
+        let (mid, tail) = tail.split_at_mut(r.end - r.start);
+        out.push(mid);
+        rest = tail;
+        offset = r.end;
+    }
+    out
+}

@@ -1,0 +1,571 @@
+//! The implicit solver: quasi-static Newton–Raphson with load/displacement stepping, a line
+//! search, convergence on both the residual-force and the energy norm, and automatic step cutting;
+//! and an implicit dynamic step (Newmark, lumped mass, Rayleigh damping) on the same machinery.
+//!
+//! Static equilibrium at load factor λ: r(q) = ∇E(q) − λ F = 0 on the free DOFs, with constrained
+//! DOFs held at q₀ + λ Δ. Newton: K δ = −r, K = ∇²E (sparse, factorized by faer), q ← q + α δ
+//! with α from a backtracking line search on ‖r‖ and the potential Π = E − λ F·q.
+//! Converged when ‖r‖ ≤ max(tol_f (‖λF‖ + ‖reactions‖), 1e-14 max EA) and
+//! |δ·r| ≤ tol_e |δ₁·r₁| (first iteration of the step; or δ at the round-off of the positions);
+//! angular residuals are scaled by 1/l̄ (moment → force) in the norms.
+
+use super::assembly::{BeamAssembler, Constraints, Evaluation};
+use super::beam::{self, Reference};
+use super::model::{norm, BeamModel, BeamState};
+use super::sparse::{Factorization, PhaseTimes, SparseTangent};
+use std::fmt;
+
+/// Newton settings (the case file's `[line]` table).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonSettings {
+    pub force_tolerance: f64,
+    pub energy_tolerance: f64,
+    pub max_iterations: usize,
+    pub max_step_cuts: usize,
+}
+
+/// Loads and constraints, each ramped with the load factor λ ∈ [0, 1].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Loading {
+    /// DOFs held at their initial value.
+    pub fixed: Vec<usize>,
+    /// DOFs moved by λ·Δ from their initial value (m or rad).
+    pub prescribed: Vec<(usize, f64)>,
+    /// Generalised forces λ·F on free DOFs (N or N·m), fixed in direction.
+    pub forces: Vec<(usize, f64)>,
+}
+
+/// Why a solve failed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolveError {
+    pub lambda: f64,
+    pub message: String,
+}
+
+impl fmt::Display for SolveError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at load factor {:.6}: {}", self.lambda, self.message)
+    }
+}
+
+impl std::error::Error for SolveError {}
+
+/// What one converged load step reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepReport {
+    pub lambda: f64,
+    pub iterations: usize,
+    pub cuts: usize,
+    pub energy: f64,
+    pub factorization: Factorization,
+}
+
+/// Newmark parameters of the implicit dynamic step (β = 1/4, γ = 1/2: average acceleration,
+/// no numerical dissipation; γ > 1/2 damps high frequencies) with mass-proportional damping
+/// C = α_M M on the lumped mass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dynamics {
+    pub dt: f64,
+    pub beta: f64,
+    pub gamma: f64,
+    pub mass_damping: f64,
+}
+
+/// The model, its state and loads, and the cached sparse tangent.
+pub struct Solver {
+    pub model: BeamModel,
+    pub state: BeamState,
+    pub loading: Loading,
+    pub settings: NewtonSettings,
+    assembler: BeamAssembler,
+    tangent: SparseTangent,
+    initial: Vec<f64>,
+    /// Current load factor.
+    pub lambda: f64,
+    /// Scale of each DOF's residual in the norms: 1 for positions, 1/l̄ for angles.
+    scale: Vec<f64>,
+    /// Absolute residual below which forces are round-off: 1e-14 max(E A) (N).
+    force_floor: f64,
+    /// Corrections below this are round-off of the positions: 1e-13 × the mean segment length (m).
+    position_roundoff: f64,
+    /// Total Newton iterations so far.
+    pub iterations: usize,
+    /// Last converged increment (Δq, Δλ), for the secant predictor.
+    last_increment: Option<(Vec<f64>, f64)>,
+    /// Velocity and acceleration for dynamic steps.
+    velocity: Vec<f64>,
+    acceleration: Vec<f64>,
+    lumped_mass: Vec<f64>,
+}
+
+/// Converged-iteration outcome.
+enum Newton {
+    Converged(usize, Factorization),
+    Failed(String),
+}
+
+impl Solver {
+    pub fn new(
+        model: BeamModel,
+        state: BeamState,
+        loading: Loading,
+        settings: NewtonSettings,
+    ) -> Solver {
+        let mut constrained: Vec<usize> = loading.fixed.clone();
+        constrained.extend(loading.prescribed.iter().map(|p| p.0));
+        // Clamp twist DOFs without a clamp joint carry nothing: hold them.
+        for f in 0..model.fibers.len() {
+            for end in 0..2 {
+                constrained.push(model.clamp_dof(f, end));
+            }
+        }
+        let constraints = Constraints::new(model.dofs, &constrained);
+        let (assembler, tangent) = BeamAssembler::new(&model, &state, constraints);
+        let mean_length =
+            model.segments.iter().map(|s| s.rest_length).sum::<f64>() / model.segments.len() as f64;
+        let mut scale = vec![1.0; model.dofs];
+        for &d in &model.twist_dof {
+            scale[d] = 1.0 / mean_length;
+        }
+        for f in 0..model.fibers.len() {
+            for end in 0..2 {
+                scale[model.clamp_dof(f, end)] = 1.0 / mean_length;
+            }
+        }
+        let position_roundoff = 1e-13 * mean_length;
+        let force_floor = 1e-14
+            * model
+                .fibers
+                .iter()
+                .map(|b| b.section.youngs_modulus * b.section.area())
+                .fold(0.0, f64::max);
+        let lumped_mass = lumped_mass(&model);
+        let initial = state.q.clone();
+        let n = model.dofs;
+        Solver {
+            model,
+            state,
+            loading,
+            settings,
+            assembler,
+            tangent,
+            initial,
+            lambda: 0.0,
+            scale,
+            force_floor,
+            position_roundoff,
+            iterations: 0,
+            last_increment: None,
+            velocity: vec![0.0; n],
+            acceleration: vec![0.0; n],
+            lumped_mass,
+        }
+    }
+
+    /// Phase timings of assembly, factorization and solve so far.
+    pub fn times(&self) -> PhaseTimes {
+        self.tangent.times
+    }
+
+    /// Nonzeros of the tangent.
+    pub fn tangent_nonzeros(&self) -> usize {
+        self.tangent.nnz()
+    }
+
+    /// Number of free DOFs.
+    pub fn free_dofs(&self) -> usize {
+        self.assembler.constraints.free_count
+    }
+
+    /// Internal generalised forces ∇E at the current state (all DOFs; at constrained DOFs these
+    /// are the reactions).
+    pub fn internal_forces(&self) -> Evaluation {
+        self.assembler.evaluate(&self.model, &self.state, None)
+    }
+
+    fn apply_constraints(&mut self, lambda: f64) {
+        for &d in &self.loading.fixed {
+            self.state.q[d] = self.initial[d];
+        }
+        for &(d, delta) in &self.loading.prescribed {
+            self.state.q[d] = self.initial[d] + lambda * delta;
+        }
+    }
+
+    fn external(&self, lambda: f64) -> Vec<f64> {
+        let mut f = vec![0.0; self.model.dofs];
+        for &(d, v) in &self.loading.forces {
+            f[d] += lambda * v;
+        }
+        f
+    }
+
+    /// Carries the reference directors forward to the current tangents (the frames do not change).
+    fn update_references(&mut self) {
+        for s in 0..self.model.segments.len() {
+            let [a, b] = self.model.segments[s].nodes;
+            let e = super::model::sub(
+                self.model.position(&self.state, b),
+                self.model.position(&self.state, a),
+            );
+            let l = norm(e);
+            let t = e.map(|c| c / l);
+            let u = beam::transport_value(t, &self.state.refs[s]);
+            self.state.refs[s] = Reference { t, u };
+        }
+    }
+
+    /// Advances the load factor to `target` with step cutting; returns the step report.
+    /// Each increment starts from a secant predictor: the last converged increment scaled to
+    /// the new load increment (q ← q + (Δλ/Δλ_prev) Δq_prev), which keeps Newton in its
+    /// quadratic range through large rotations of slender fibers.
+    pub fn solve_to(&mut self, target: f64) -> Result<StepReport, SolveError> {
+        let mut increment = target - self.lambda;
+        let mut cuts = 0;
+        let mut iterations = 0;
+        let mut factorization = Factorization::Cholesky;
+        while (target - self.lambda).abs() > 1e-14 * target.abs().max(1.0) {
+            let step = if increment.abs() > (target - self.lambda).abs() {
+                target - self.lambda
+            } else {
+                increment
+            };
+            let saved = self.state.clone();
+            let lambda = self.lambda + step;
+            if let Some((dq, dl)) = &self.last_increment {
+                let ratio = step / dl;
+                for (q, d) in self.state.q.iter_mut().zip(dq) {
+                    *q += ratio * d;
+                }
+            }
+            match self.newton(lambda, None) {
+                Newton::Converged(it, kind) => {
+                    iterations += it;
+                    factorization = kind;
+                    let dq: Vec<f64> = self
+                        .state
+                        .q
+                        .iter()
+                        .zip(&saved.q)
+                        .map(|(a, b)| a - b)
+                        .collect();
+                    self.last_increment = Some((dq, step));
+                    self.lambda = lambda;
+                    self.update_references();
+                    increment = (2.0 * step)
+                        .abs()
+                        .min((target - self.lambda).abs().max(step.abs()))
+                        * step.signum();
+                }
+                Newton::Failed(why) => {
+                    self.state = saved;
+                    cuts += 1;
+                    if cuts > self.settings.max_step_cuts {
+                        return Err(SolveError {
+                            lambda,
+                            message: format!(
+                                "Newton did not converge after {} step cuts ({why}); the load may exceed what the structure carries (e.g. beyond a limit point) or the steps are too large: raise `test.steps` or `line.max_step_cuts`",
+                                self.settings.max_step_cuts
+                            ),
+                        });
+                    }
+                    increment = 0.5 * step;
+                }
+            }
+        }
+        let energy = self.internal_forces().energy;
+        Ok(StepReport {
+            lambda: self.lambda,
+            iterations,
+            cuts,
+            energy,
+            factorization,
+        })
+    }
+
+    /// Residual on free DOFs (static: ∇E − λF; dynamic adds inertia and damping).
+    fn residual(&self, eval: &Evaluation, external: &[f64], inertia: Option<&[f64]>) -> Vec<f64> {
+        let cons = &self.assembler.constraints;
+        let mut r = vec![0.0; cons.free_count];
+        for d in 0..self.model.dofs {
+            if let Some(i) = cons.free(d) {
+                r[i] = eval.gradient[d] - external[d] + inertia.map_or(0.0, |m| m[d]);
+            }
+        }
+        r
+    }
+
+    fn scaled_norm(&self, r: &[f64]) -> f64 {
+        let cons = &self.assembler.constraints;
+        let mut s = 0.0;
+        for d in 0..self.model.dofs {
+            if let Some(i) = cons.free(d) {
+                s += (r[i] * self.scale[d]).powi(2);
+            }
+        }
+        s.sqrt()
+    }
+
+    /// Reference force: ‖λF‖ + ‖reactions‖ (scaled).
+    fn reference_force(&self, eval: &Evaluation, external: &[f64]) -> f64 {
+        let cons = &self.assembler.constraints;
+        let (mut fe, mut fr) = (0.0, 0.0);
+        for d in 0..self.model.dofs {
+            let s = self.scale[d];
+            if cons.free(d).is_some() {
+                fe += (external[d] * s).powi(2);
+            } else {
+                fr += (eval.gradient[d] * s).powi(2);
+            }
+        }
+        fe.sqrt() + fr.sqrt()
+    }
+
+    /// Newton iterations at load factor λ. `dynamic`: (Newmark coefficients, predictor) for a
+    /// dynamic step, whose residual adds M a + C v.
+    fn newton(&mut self, lambda: f64, dynamic: Option<&DynamicStep>) -> Newton {
+        self.apply_constraints(lambda);
+        let external = self.external(lambda);
+        let cons = self.assembler.constraints.clone();
+        let free_dofs: Vec<usize> = (0..self.model.dofs)
+            .filter(|&d| cons.free(d).is_some())
+            .collect();
+        let mut first_energy_norm: Option<f64> = None;
+        let t = std::time::Instant::now();
+        let mut eval = self
+            .assembler
+            .evaluate(&self.model, &self.state, Some(&mut self.tangent));
+        self.tangent.times.assembly += t.elapsed().as_secs_f64();
+        for it in 1..=self.settings.max_iterations {
+            let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
+            if let Some(d) = dynamic {
+                d.add_to_tangent(&mut self.tangent, &self.lumped_mass, &cons);
+            }
+            let r = self.residual(&eval, &external, inertia.as_deref());
+            if r.iter().any(|v| !v.is_finite()) {
+                return Newton::Failed("non-finite residual".into());
+            }
+            let neg: Vec<f64> = r.iter().map(|v| -v).collect();
+            let (delta, k) = match self.tangent.solve(&neg) {
+                Ok(x) => x,
+                Err(e) => return Newton::Failed(e),
+            };
+            self.iterations += 1;
+            let energy_norm = delta.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>().abs();
+            let first = *first_energy_norm.get_or_insert(energy_norm.max(f64::MIN_POSITIVE));
+            // Line search: halve α until the residual or the potential decreases.
+            let r0 = self.scaled_norm(&r);
+            let pot0 = eval.energy - dot_full(&external, &self.state.q)
+                + dynamic.map_or(0.0, |d| {
+                    d.kinetic_potential(&self.state.q, &self.lumped_mass)
+                });
+            let base = self.state.q.clone();
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..8 {
+                for (k, &d) in free_dofs.iter().enumerate() {
+                    self.state.q[d] = base[d] + alpha * delta[k];
+                }
+                let t = std::time::Instant::now();
+                let trial =
+                    self.assembler
+                        .evaluate(&self.model, &self.state, Some(&mut self.tangent));
+                self.tangent.times.assembly += t.elapsed().as_secs_f64();
+                let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
+                let rt = self.residual(&trial, &external, inertia.as_deref());
+                let pot = trial.energy - dot_full(&external, &self.state.q)
+                    + dynamic.map_or(0.0, |d| {
+                        d.kinetic_potential(&self.state.q, &self.lumped_mass)
+                    });
+                let rn = self.scaled_norm(&rt);
+                if rn.is_finite() && pot.is_finite() && (rn <= r0 || pot <= pot0) {
+                    accepted = Some((trial, rn));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some((trial, rn)) = accepted else {
+                return Newton::Failed(
+                    "the line search found no decrease of residual or energy".into(),
+                );
+            };
+            eval = trial;
+            let force_limit = (self.settings.force_tolerance
+                * self.reference_force(&eval, &external))
+            .max(self.force_floor);
+            let converged_force = rn <= force_limit;
+            let roundoff =
+                delta.iter().fold(0.0f64, |m, v| m.max(v.abs())) * alpha <= self.position_roundoff;
+            let converged_energy =
+                energy_norm * alpha <= self.settings.energy_tolerance * first || roundoff;
+            if std::env::var_os("FIBERMECH_DEBUG").is_some() {
+                eprintln!("it {it}: |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
+            }
+            if converged_force && converged_energy {
+                return Newton::Converged(it, k);
+            }
+        }
+        Newton::Failed(format!(
+            "no convergence in {} Newton iterations",
+            self.settings.max_iterations
+        ))
+    }
+
+    /// One implicit dynamic step of size `dyn.dt` to load factor λ (Newmark).
+    pub fn dynamic_step(
+        &mut self,
+        lambda: f64,
+        dynamics: &Dynamics,
+    ) -> Result<StepReport, SolveError> {
+        let step = DynamicStep::new(dynamics, &self.state.q, &self.velocity, &self.acceleration);
+        let saved = self.state.clone();
+        match self.newton(lambda, Some(&step)) {
+            Newton::Converged(it, kind) => {
+                let (v, a) = step.update(&self.state.q);
+                self.velocity = v;
+                self.acceleration = a;
+                for &d in self
+                    .loading
+                    .fixed
+                    .iter()
+                    .chain(self.loading.prescribed.iter().map(|p| &p.0))
+                {
+                    self.acceleration[d] = 0.0;
+                }
+                self.lambda = lambda;
+                self.update_references();
+                let energy = self.internal_forces().energy;
+                Ok(StepReport {
+                    lambda,
+                    iterations: it,
+                    cuts: 0,
+                    energy,
+                    factorization: kind,
+                })
+            }
+            Newton::Failed(why) => {
+                self.state = saved;
+                Err(SolveError {
+                    lambda,
+                    message: format!("dynamic step did not converge ({why}); reduce the time step"),
+                })
+            }
+        }
+    }
+
+    /// Kinetic energy ½ vᵀ M v (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        0.5 * self
+            .velocity
+            .iter()
+            .zip(&self.lumped_mass)
+            .map(|(v, m)| m * v * v)
+            .sum::<f64>()
+    }
+
+    /// Sets initial velocities (m/s, rad/s) for a dynamic run.
+    pub fn set_velocity(&mut self, v: Vec<f64>) {
+        self.velocity = v;
+    }
+}
+
+/// Newmark step data: with the predictor q̃ = qₙ + Δt vₙ + Δt² (½ − β) aₙ,
+/// a = (q − q̃)/(β Δt²), v = vₙ + Δt ((1 − γ) aₙ + γ a).
+struct DynamicStep {
+    dt: f64,
+    beta: f64,
+    gamma: f64,
+    mass_damping: f64,
+    predictor: Vec<f64>,
+    v_old: Vec<f64>,
+    a_old: Vec<f64>,
+}
+
+impl DynamicStep {
+    fn new(d: &Dynamics, q: &[f64], v: &[f64], a: &[f64]) -> DynamicStep {
+        let dt = d.dt;
+        let predictor = (0..q.len())
+            .map(|i| q[i] + dt * v[i] + dt * dt * (0.5 - d.beta) * a[i])
+            .collect();
+        DynamicStep {
+            dt,
+            beta: d.beta,
+            gamma: d.gamma,
+            mass_damping: d.mass_damping,
+            predictor,
+            v_old: v.to_vec(),
+            a_old: a.to_vec(),
+        }
+    }
+
+    fn update(&self, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let a: Vec<f64> = (0..q.len())
+            .map(|i| (q[i] - self.predictor[i]) / (self.beta * self.dt * self.dt))
+            .collect();
+        let v = (0..q.len())
+            .map(|i| {
+                self.v_old[i] + self.dt * ((1.0 - self.gamma) * self.a_old[i] + self.gamma * a[i])
+            })
+            .collect();
+        (v, a)
+    }
+
+    /// Inertia and damping force M (a + α_M v) with a, v from the Newmark update.
+    fn inertial_force(&self, q: &[f64], mass: &[f64]) -> Vec<f64> {
+        let (v, a) = self.update(q);
+        (0..q.len())
+            .map(|i| mass[i] * (a[i] + self.mass_damping * v[i]))
+            .collect()
+    }
+
+    /// Potential whose gradient is the inertial force (for the line search):
+    /// ½ m (q − q̃)²/(β Δt²) + α_M m (γ/(2βΔt)) (q − q̃)² + α_M m v* q (v* the explicit part).
+    fn kinetic_potential(&self, q: &[f64], mass: &[f64]) -> f64 {
+        let c = 1.0 / (self.beta * self.dt * self.dt);
+        let cv = self.gamma / (self.beta * self.dt);
+        (0..q.len())
+            .map(|i| {
+                let d = q[i] - self.predictor[i];
+                let v_explicit = self.v_old[i] + self.dt * (1.0 - self.gamma) * self.a_old[i];
+                mass[i]
+                    * (0.5 * c * d * d + self.mass_damping * (0.5 * cv * d * d + v_explicit * q[i]))
+            })
+            .sum()
+    }
+
+    /// K ← K + (1/(βΔt²) + α_M γ/(βΔt)) M: the derivative of the inertial force.
+    fn add_to_tangent(&self, tangent: &mut SparseTangent, mass: &[f64], cons: &Constraints) {
+        let c = 1.0 / (self.beta * self.dt * self.dt)
+            + self.mass_damping * self.gamma / (self.beta * self.dt);
+        for (d, &m) in mass.iter().enumerate() {
+            if let Some(i) = cons.free(d) {
+                let k = tangent.position(i, i).expect("diagonal in pattern");
+                tangent.values[k] += c * m;
+            }
+        }
+    }
+}
+
+fn dot_full(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Lumped mass per DOF: ρ A l̄ at each node (half of each adjacent segment), ρ J l₀ for each
+/// segment's twist; clamp DOFs carry a tiny mass so the dynamic tangent stays regular.
+fn lumped_mass(model: &BeamModel) -> Vec<f64> {
+    let mut m = vec![0.0; model.dofs];
+    for block in &model.fibers {
+        let sec = block.section;
+        for s in block.segments.clone() {
+            let seg = &model.segments[s];
+            let half = 0.5 * sec.density * sec.area() * seg.rest_length;
+            for n in seg.nodes {
+                for c in 0..3 {
+                    m[model.node_dof[n] + c] += half;
+                }
+            }
+            m[model.twist_dof[s]] += sec.density * sec.polar_moment() * seg.rest_length;
+        }
+    }
+    m
+}
