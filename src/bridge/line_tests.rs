@@ -228,8 +228,9 @@ fn three_point_bending(
         };
         Solver::new(model.clone(), state.clone(), loading, settings)
     };
-    // Small-deflection stiffness from a probe in the linear range (δ = 1e-5 L).
-    let probe = 1e-5 * span;
+    // Small-deflection stiffness from a probe in the linear range (δ = 1e-3 L: the geometric
+    // nonlinearity is O(δ²/L²) = 1e-6 there).
+    let probe = 1e-3 * span;
     let mut probe_solver = make(probe);
     probe_solver.solve_to(1.0).map_err(solver_error)?;
     let stiffness = probe_solver.internal_forces().gradient[cy] / probe;

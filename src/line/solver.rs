@@ -5,8 +5,9 @@
 //! Static equilibrium at load factor λ: r(q) = ∇E(q) − λ F = 0 on the free DOFs, with constrained
 //! DOFs held at q₀ + λ Δ. Newton: K δ = −r, K = ∇²E (sparse, factorized by faer), q ← q + α δ
 //! with α from a backtracking line search on ‖r‖ and the potential Π = E − λ F·q.
-//! Converged when ‖r‖ ≤ max(tol_f (‖λF‖ + ‖reactions‖), 1e-14 max EA) and
-//! |δ·r| ≤ tol_e |δ₁·r₁| (first iteration of the step; or δ at the round-off of the positions);
+//! Converged when ‖r‖ ≤ max(tol_f (‖λF‖ + ‖reactions‖), 1e-12 max EA) and
+//! |δ·r| ≤ tol_e max(|δ₁·r₁|, E) (δ₁ the first correction of the step, E the elastic energy; or δ
+//! at the round-off of the positions);
 //! angular residuals are scaled by 1/l̄ (moment → force) in the norms.
 
 use super::assembly::{BeamAssembler, Constraints, Evaluation};
@@ -84,7 +85,7 @@ pub struct Solver {
     pub lambda: f64,
     /// Scale of each DOF's residual in the norms: 1 for positions, 1/l̄ for angles.
     scale: Vec<f64>,
-    /// Absolute residual below which forces are round-off: 1e-14 max(E A) (N).
+    /// Absolute residual below which forces are round-off: 1e-12 max(E A) (N).
     force_floor: f64,
     /// Corrections below this are round-off of the positions: 1e-13 × the mean segment length (m).
     position_roundoff: f64,
@@ -133,7 +134,7 @@ impl Solver {
             }
         }
         let position_roundoff = 1e-13 * mean_length;
-        let force_floor = 1e-14
+        let force_floor = 1e-12
             * model
                 .fibers
                 .iter()
@@ -394,10 +395,14 @@ impl Solver {
                 * self.reference_force(&eval, &external))
             .max(self.force_floor);
             let converged_force = rn <= force_limit;
-            let roundoff =
-                delta.iter().fold(0.0f64, |m, v| m.max(v.abs())) * alpha <= self.position_roundoff;
+            let largest = free_dofs
+                .iter()
+                .zip(&delta)
+                .fold(0.0f64, |m, (&d, v)| m.max((v / self.scale[d]).abs()));
+            let roundoff = largest * alpha <= self.position_roundoff;
+            let energy_scale = first.max(eval.energy.abs());
             let converged_energy =
-                energy_norm * alpha <= self.settings.energy_tolerance * first || roundoff;
+                energy_norm * alpha <= self.settings.energy_tolerance * energy_scale || roundoff;
             if std::env::var_os("FIBERMECH_DEBUG").is_some() {
                 eprintln!("it {it}: |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
             }
