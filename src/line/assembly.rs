@@ -3,7 +3,7 @@
 //! fiber's DOF block, so each fiber writes a disjoint slice of the gradient and of the CSC values,
 //! in a fixed element order, and the result does not depend on the number of threads.
 
-use super::model::{BeamModel, BeamState, ElementEval};
+use super::model::{BeamModel, BeamState};
 use super::sparse::SparseTangent;
 use rayon::prelude::*;
 
@@ -57,42 +57,20 @@ pub struct BeamAssembler {
     value_ranges: Vec<std::ops::Range<usize>>,
 }
 
-/// Elements of one fiber, in the fixed order: segment stretches, then joints.
-fn fiber_elements<'a>(
-    model: &'a BeamModel,
-    state: &'a BeamState,
-    f: usize,
-) -> impl Iterator<Item = ElementEval> + 'a {
-    let block = &model.fibers[f];
-    let stretches = block
-        .segments
-        .clone()
-        .map(move |s| model.stretch_element(state, s, &block.section));
-    let joints = block
-        .joints
-        .iter()
-        .map(move |j| model.joint_element(state, f, j));
-    stretches.chain(joints)
-}
-
 impl BeamAssembler {
     /// Builds the tangent pattern (free DOFs only) and the scatter maps.
-    pub fn new(
-        model: &BeamModel,
-        state: &BeamState,
-        constraints: Constraints,
-    ) -> (BeamAssembler, SparseTangent) {
+    pub fn new(model: &BeamModel, constraints: Constraints) -> (BeamAssembler, SparseTangent) {
         let mut entries = Vec::new();
         for f in 0..model.fibers.len() {
-            for el in fiber_elements(model, state, f) {
-                for &di in &el.dofs[..el.len] {
-                    for &dj in &el.dofs[..el.len] {
+            model.for_each_element_dofs(f, |dofs| {
+                for &di in dofs {
+                    for &dj in dofs {
                         if let (Some(i), Some(j)) = (constraints.free(di), constraints.free(dj)) {
                             entries.push((i, j));
                         }
                     }
                 }
-            }
+            });
         }
         let tangent = SparseTangent::new(constraints.free_count, entries);
         let mut scatter = Vec::new();
@@ -108,15 +86,15 @@ impl BeamAssembler {
                 _ => 0..0,
             };
             let mut map = Vec::new();
-            for el in fiber_elements(model, state, f) {
-                for &di in &el.dofs[..el.len] {
-                    for &dj in &el.dofs[..el.len] {
+            model.for_each_element_dofs(f, |dofs| {
+                for &di in dofs {
+                    for &dj in dofs {
                         if let (Some(i), Some(j)) = (constraints.free(di), constraints.free(dj)) {
                             map.push(tangent.position(i, j).expect("entry in pattern") as u32);
                         }
                     }
                 }
-            }
+            });
             scatter.push(map);
             value_ranges.push(range);
         }
@@ -153,7 +131,7 @@ impl BeamAssembler {
                         let map = &self.scatter[f];
                         let mut k = 0;
                         let mut energy = 0.0;
-                        for el in fiber_elements(model, state, f) {
+                        model.for_each_element(state, f, |el| {
                             energy += el.energy;
                             for a in 0..el.len {
                                 grad[el.dofs[a] - dof0] += el.grad[a];
@@ -167,7 +145,7 @@ impl BeamAssembler {
                                     }
                                 }
                             }
-                        }
+                        });
                         energy
                     })
                     .collect();
@@ -180,12 +158,12 @@ impl BeamAssembler {
                     .map(|(f, grad)| {
                         let dof0 = model.fibers[f].dofs.start;
                         let mut energy = 0.0;
-                        for el in fiber_elements(model, state, f) {
+                        model.for_each_element(state, f, |el| {
                             energy += el.energy;
                             for a in 0..el.len {
                                 grad[el.dofs[a] - dof0] += el.grad[a];
                             }
-                        }
+                        });
                         energy
                     })
                     .collect();

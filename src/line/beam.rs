@@ -38,13 +38,14 @@ pub type Frame<const N: usize> = [Vec3<N>; 3];
 /// Parallel transport of `u_ref` (⊥ `t_ref`) onto the tangent `t`: the rotation about t_ref × t
 /// that takes t_ref to t.
 pub fn transport<const N: usize>(t: &Vec3<N>, reference: &Reference) -> Vec3<N> {
-    let t_ref = Vec3::constant(reference.t);
-    let u_ref = Vec3::constant(reference.u);
-    let k = t_ref.cross(t);
-    let c = t_ref.dot(t);
-    let k_u = k.cross(&u_ref);
+    // k = t_ref × t = −(t × t_ref)
+    let k = t.cross_const(reference.t).scale(&Jet::constant(-1.0));
+    let c = t.dot_const(reference.t);
+    let k_u = k.cross_const(reference.u);
     let k_k_u = k.cross(&k_u);
-    u_ref.add(&k_u).add(&k_k_u.scale(&c.add_const(1.0).recip()))
+    Vec3::constant(reference.u)
+        .add(&k_u)
+        .add(&k_k_u.scale(&c.add_const(1.0).recip()))
 }
 
 /// Material frame of a segment with edge vector `e` and twist `theta` about its tangent.
@@ -94,7 +95,24 @@ fn angle_over_sine(c: f64) -> (f64, f64, f64) {
 
 /// The unified deformation angle φ = log(R_aᵀ R_b) in R_a's material components (twist, bend₁, bend₂).
 pub fn unified_angle<const N: usize>(a: &Frame<N>, b: &Frame<N>) -> Vec3<N> {
-    let q = |i: usize, j: usize| a[i].dot(&b[j]);
+    log_of_relative_rotation(|i, j| a[i].dot(&b[j]))
+}
+
+/// The unified angle of two frames that depend on disjoint inputs (a on inputs 0–3, b on 4–7),
+/// with the products Q_ij = a_i · b_j formed block-wise.
+pub fn unified_angle_disjoint(a: &Frame<4>, b: &Frame<4>) -> Vec3<8> {
+    log_of_relative_rotation(|i, j| {
+        let (ai, bj) = (&a[i].0, &b[j].0);
+        let mut q = Jet::<8>::constant(0.0);
+        for k in 0..3 {
+            q.add_disjoint_product(&ai[k], &bj[k]);
+        }
+        q
+    })
+}
+
+/// φ = f(c) · axial(Q − Qᵀ)/2 from the entries Q_ij = q(i, j) of the relative rotation.
+fn log_of_relative_rotation<const N: usize>(q: impl Fn(usize, usize) -> Jet<N>) -> Vec3<N> {
     let trace = q(0, 0) + q(1, 1) + q(2, 2);
     let c = (trace.add_const(-1.0)).scale(0.5);
     let (f0, f1, f2) = angle_over_sine(c.v);

@@ -88,6 +88,31 @@ impl<const N: usize> Jet<N> {
         out
     }
 
+    /// The product of a jet in the first four of eight inputs and one in the last four: the
+    /// Hessian has the blocks a·H_b, b·H_a and the cross terms ∇a ∇bᵀ only.
+    pub fn disjoint_product(a: &Jet<4>, b: &Jet<4>) -> Jet<8> {
+        let mut out = Jet::<8>::constant(0.0);
+        out.add_disjoint_product(a, b);
+        out
+    }
+
+    /// self += a b for a on inputs 0–3 and b on inputs 4–7 (see `disjoint_product`).
+    pub fn add_disjoint_product(&mut self, a: &Jet<4>, b: &Jet<4>) {
+        let (g, h) = (&mut self.g, &mut self.h);
+        self.v += a.v * b.v;
+        for i in 0..4 {
+            g[i] += b.v * a.g[i];
+            g[4 + i] += a.v * b.g[i];
+            for j in 0..4 {
+                h[i][j] += b.v * a.h[i][j];
+                h[4 + i][4 + j] += a.v * b.h[i][j];
+                let cross = a.g[i] * b.g[j];
+                h[i][4 + j] += cross;
+                h[4 + j][i] += cross;
+            }
+        }
+    }
+
     pub fn add_const(&self, k: f64) -> Self {
         let mut out = *self;
         out.v += k;
@@ -95,9 +120,8 @@ impl<const N: usize> Jet<N> {
     }
 }
 
-impl<const N: usize> Add for Jet<N> {
-    type Output = Self;
-    fn add(mut self, o: Self) -> Self {
+impl<const N: usize> std::ops::AddAssign<&Jet<N>> for Jet<N> {
+    fn add_assign(&mut self, o: &Jet<N>) {
         self.v += o.v;
         for a in 0..N {
             self.g[a] += o.g[a];
@@ -105,6 +129,13 @@ impl<const N: usize> Add for Jet<N> {
                 self.h[a][b] += o.h[a][b];
             }
         }
+    }
+}
+
+impl<const N: usize> Add for Jet<N> {
+    type Output = Self;
+    fn add(mut self, o: Self) -> Self {
+        self += &o;
         self
     }
 }
@@ -163,6 +194,19 @@ impl<const N: usize> Vec3<N> {
     pub fn scale(&self, k: &Jet<N>) -> Self {
         Vec3(self.0.map(|c| c * *k))
     }
+    /// self × v for a constant vector v.
+    pub fn cross_const(&self, v: [f64; 3]) -> Self {
+        let a = &self.0;
+        Vec3([
+            a[1].scale(v[2]) - a[2].scale(v[1]),
+            a[2].scale(v[0]) - a[0].scale(v[2]),
+            a[0].scale(v[1]) - a[1].scale(v[0]),
+        ])
+    }
+    /// self · v for a constant vector v.
+    pub fn dot_const(&self, v: [f64; 3]) -> Jet<N> {
+        self.0[0].scale(v[0]) + self.0[1].scale(v[1]) + self.0[2].scale(v[2])
+    }
     pub fn add(&self, o: &Self) -> Self {
         Vec3([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
     }
@@ -182,6 +226,14 @@ mod tests {
     use super::*;
 
     /// f(x, y) = sin(x y) / sqrt(x² + y²) + cos(x)·x, derivatives against central differences.
+    #[test]
+    fn disjoint_product_equals_the_general_product() {
+        let a = Jet::<4>::variable(0.3, 1).sin() * Jet::variable(1.2, 3);
+        let b = Jet::<4>::variable(-0.7, 0).cos() * Jet::variable(0.4, 2).sqrt();
+        let general = Jet::<8>::embed(&a, 0) * Jet::<8>::embed(&b, 4);
+        assert_eq!(Jet::<8>::disjoint_product(&a, &b), general);
+    }
+
     #[test]
     fn jet_derivatives_match_finite_differences() {
         let f = |x: Jet<2>, y: Jet<2>| (x * y).sin() * (x * x + y * y).sqrt().recip() + x.cos() * x;

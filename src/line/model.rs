@@ -304,8 +304,8 @@ impl BeamModel {
         out
     }
 
-    /// Frame of segment s as jets in 4 inputs (e, θ), and its input map.
-    fn segment_frame_jet(&self, state: &BeamState, s: usize) -> (Frame<4>, [[(usize, f64); 2]; 4]) {
+    /// Frame of segment s as jets in its 4 inputs (e, θ).
+    pub fn segment_frame_jet(&self, state: &BeamState, s: usize) -> Frame<4> {
         let e = self.edge(state, s);
         let ev = Vec3([
             Jet::variable(e[0], 0),
@@ -313,68 +313,119 @@ impl BeamModel {
             Jet::variable(e[2], 2),
         ]);
         let theta = Jet::variable(state.q[self.twist_dof[s]], 3);
-        let frame = beam::material_frame(&ev, &theta, &state.refs[s]);
+        beam::material_frame(&ev, &theta, &state.refs[s])
+    }
+
+    /// Input map of a segment frame: e = x_b − x_a, θ.
+    fn segment_inputs(&self, s: usize) -> [[(usize, f64); 2]; 4] {
         let [a, b] = self.segments[s].nodes;
         let (da, db) = (self.node_dof[a], self.node_dof[b]);
-        let map = [
+        [
             [(db, 1.0), (da, -1.0)],
             [(db + 1, 1.0), (da + 1, -1.0)],
             [(db + 2, 1.0), (da + 2, -1.0)],
             [(self.twist_dof[s], 1.0), NONE],
-        ];
-        (frame, map)
+        ]
     }
 
-    /// Frame of a clamp as jets in 4 inputs (only the twist input 3 varies), and its input map.
-    fn clamp_frame_jet(
-        &self,
-        state: &BeamState,
-        f: usize,
-        end: usize,
-    ) -> (Frame<4>, [[(usize, f64); 2]; 4]) {
+    /// Frame of a clamp as jets in 4 inputs (only the twist input 3 varies).
+    fn clamp_frame_jet(&self, state: &BeamState, f: usize, end: usize) -> Frame<4> {
         let r = self.fibers[f].clamp_refs[end];
-        let dof = self.clamp_dof(f, end);
-        let frame = beam::material_frame(&Vec3::constant(r.t), &Jet::variable(state.q[dof], 3), &r);
-        (frame, [[NONE; 2], [NONE; 2], [NONE; 2], [(dof, 1.0), NONE]])
+        beam::material_frame(
+            &Vec3::constant(r.t),
+            &Jet::variable(state.q[self.clamp_dof(f, end)], 3),
+            &r,
+        )
     }
 
-    /// Joint element: W_j(φ) with exact gradient and Hessian on its ≤ 11 DOFs.
-    pub fn joint_element(&self, state: &BeamState, f: usize, joint: &Joint) -> ElementEval {
-        let ((fa, ma), (fb, mb)) = match joint.ends {
-            JointEnds::Segments(sa, sb) => (
-                self.segment_frame_jet(state, sa),
-                self.segment_frame_jet(state, sb),
-            ),
+    fn clamp_inputs(&self, f: usize, end: usize) -> [[(usize, f64); 2]; 4] {
+        [
+            [NONE; 2],
+            [NONE; 2],
+            [NONE; 2],
+            [(self.clamp_dof(f, end), 1.0), NONE],
+        ]
+    }
+
+    /// The 8 inputs of a joint (frame a: 0–3, frame b: 4–7) as DOF combinations.
+    fn joint_inputs(&self, f: usize, joint: &Joint) -> InputMap {
+        let (ma, mb) = match joint.ends {
+            JointEnds::Segments(sa, sb) => (self.segment_inputs(sa), self.segment_inputs(sb)),
             JointEnds::ClampStart(_) => (
-                self.clamp_frame_jet(state, f, 0),
-                self.segment_frame_jet(state, self.fibers[f].segments.start),
+                self.clamp_inputs(f, 0),
+                self.segment_inputs(self.fibers[f].segments.start),
             ),
             JointEnds::ClampEnd(_) => (
-                self.segment_frame_jet(state, self.fibers[f].segments.end - 1),
-                self.clamp_frame_jet(state, f, 1),
+                self.segment_inputs(self.fibers[f].segments.end - 1),
+                self.clamp_inputs(f, 1),
             ),
         };
-        let a: Frame<8> = fa.map(|v| Vec3::embed(&v, 0));
-        let b: Frame<8> = fb.map(|v| Vec3::embed(&v, 4));
-        let phi = beam::unified_angle(&a, &b);
-        let w = joint.law.energy(&phi);
         let mut map: InputMap = [[NONE; 2]; 8];
         map[..4].copy_from_slice(&ma);
         map[4..].copy_from_slice(&mb);
-        scatter_inputs(&w, &map)
+        map
+    }
+
+    /// Joint element W_j(φ) with exact gradient and Hessian on its ≤ 11 DOFs; `frames` holds the
+    /// jets of the fiber's segment frames (index s − first segment).
+    fn joint_element(
+        &self,
+        state: &BeamState,
+        f: usize,
+        joint: &Joint,
+        frames: &[Frame<4>],
+    ) -> ElementEval {
+        let s0 = self.fibers[f].segments.start;
+        let (fa, fb) = match joint.ends {
+            JointEnds::Segments(sa, sb) => (frames[sa - s0], frames[sb - s0]),
+            JointEnds::ClampStart(_) => (self.clamp_frame_jet(state, f, 0), frames[0]),
+            JointEnds::ClampEnd(_) => (frames[frames.len() - 1], self.clamp_frame_jet(state, f, 1)),
+        };
+        let phi = beam::unified_angle_disjoint(&fa, &fb);
+        let w = joint.law.energy(&phi);
+        scatter_inputs(&w, &self.joint_inputs(f, joint))
+    }
+
+    /// Calls `visit` with every element of fiber f in a fixed order: segment stretches, then joints.
+    pub fn for_each_element(
+        &self,
+        state: &BeamState,
+        f: usize,
+        mut visit: impl FnMut(&ElementEval),
+    ) {
+        let block = &self.fibers[f];
+        for s in block.segments.clone() {
+            visit(&self.stretch_element(state, s, &block.section));
+        }
+        let frames: Vec<Frame<4>> = block
+            .segments
+            .clone()
+            .map(|s| self.segment_frame_jet(state, s))
+            .collect();
+        for joint in &block.joints {
+            visit(&self.joint_element(state, f, joint, &frames));
+        }
+    }
+
+    /// Calls `visit` with the DOF list of every element of fiber f, in `for_each_element` order.
+    pub fn for_each_element_dofs(&self, f: usize, mut visit: impl FnMut(&[usize])) {
+        let block = &self.fibers[f];
+        for s in block.segments.clone() {
+            let [a, b] = self.segments[s].nodes;
+            let (da, db) = (self.node_dof[a], self.node_dof[b]);
+            visit(&[da, da + 1, da + 2, db, db + 1, db + 2]);
+        }
+        for joint in &block.joints {
+            let (dofs, len) = local_dofs(&self.joint_inputs(f, joint));
+            visit(&dofs[..len]);
+        }
     }
 }
 
-/// Maps a jet over the 8 joint inputs onto the element DOFs: g_d = Σ cᵢ gᵢ, H = Bᵀ H B.
-fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
-    let mut out = ElementEval {
-        energy: w.v,
-        dofs: [usize::MAX; 11],
-        len: 0,
-        grad: [0.0; 11],
-        hess: [[0.0; 11]; 11],
-    };
-    // local index of each (input, term)
+/// Distinct DOFs of a joint in first-occurrence order, and the local index of each (input, term).
+fn local_dofs_and_index(map: &InputMap) -> ([usize; 11], usize, [[usize; 2]; 8]) {
+    let mut dofs = [usize::MAX; 11];
+    let mut len = 0;
     let mut local = [[usize::MAX; 2]; 8];
     for i in 0..8 {
         for t in 0..2 {
@@ -382,17 +433,34 @@ fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
             if dof == usize::MAX {
                 continue;
             }
-            let k = match out.dofs[..out.len].iter().position(|&d| d == dof) {
+            local[i][t] = match dofs[..len].iter().position(|&d| d == dof) {
                 Some(k) => k,
                 None => {
-                    out.dofs[out.len] = dof;
-                    out.len += 1;
-                    out.len - 1
+                    dofs[len] = dof;
+                    len += 1;
+                    len - 1
                 }
             };
-            local[i][t] = k;
         }
     }
+    (dofs, len, local)
+}
+
+fn local_dofs(map: &InputMap) -> ([usize; 11], usize) {
+    let (dofs, len, _) = local_dofs_and_index(map);
+    (dofs, len)
+}
+
+/// Maps a jet over the 8 joint inputs onto the element DOFs: g_d = Σ cᵢ gᵢ, H = Bᵀ H B.
+fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
+    let (dofs, len, local) = local_dofs_and_index(map);
+    let mut out = ElementEval {
+        energy: w.v,
+        dofs,
+        len,
+        grad: [0.0; 11],
+        hess: [[0.0; 11]; 11],
+    };
     for i in 0..8 {
         for t in 0..2 {
             let (ki, ci) = (local[i][t], map[i][t].1);

@@ -121,7 +121,7 @@ impl Solver {
             }
         }
         let constraints = Constraints::new(model.dofs, &constrained);
-        let (assembler, tangent) = BeamAssembler::new(&model, &state, constraints);
+        let (assembler, tangent) = BeamAssembler::new(&model, constraints);
         let mean_length =
             model.segments.iter().map(|s| s.rest_length).sum::<f64>() / model.segments.len() as f64;
         let mut scale = vec![1.0; model.dofs];

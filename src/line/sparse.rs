@@ -38,19 +38,19 @@ pub struct SparseTangent {
 
 impl SparseTangent {
     /// Pattern of an n×n matrix holding every (row, col) given (duplicates merged).
-    pub fn new(n: usize, mut entries: Vec<(usize, usize)>) -> SparseTangent {
-        // every diagonal entry, so a factorization never meets a structurally missing pivot
-        entries.extend((0..n).map(|i| (i, i)));
-        entries.sort_unstable_by_key(|&(r, c)| (c, r));
-        entries.dedup();
-        let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::with_capacity(entries.len());
-        for &(r, c) in &entries {
-            col_ptr[c + 1] += 1;
-            row_idx.push(r);
+    pub fn new(n: usize, entries: Vec<(usize, usize)>) -> SparseTangent {
+        // rows of each column (every diagonal entry too, so no pivot is structurally missing)
+        let mut columns: Vec<Vec<u32>> = (0..n).map(|c| vec![c as u32]).collect();
+        for (r, c) in entries {
+            columns[c].push(r as u32);
         }
-        for c in 0..n {
-            col_ptr[c + 1] += col_ptr[c];
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::new();
+        for (c, rows) in columns.iter_mut().enumerate() {
+            rows.sort_unstable();
+            rows.dedup();
+            row_idx.extend(rows.iter().map(|&r| r as usize));
+            col_ptr[c + 1] = row_idx.len();
         }
         let pattern =
             SymbolicSparseColMat::new_checked(n, n, col_ptr.clone(), None, row_idx.clone());
