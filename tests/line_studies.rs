@@ -1,0 +1,92 @@
+//! Line-solver studies against analytic values, run through the library on cases that differ
+//! from the validation files (other materials, sizes, loads).
+
+use fibermech::bridge::study::run_case;
+use fibermech::case::Case;
+use std::path::Path;
+
+fn case(material: &str, geometry: &str, test: &str) -> Case {
+    let text = format!("name = \"t\"\nrepresentation = \"line\"\n{material}\n[geometry]\nkind = \"straight_fiber\"\n{geometry}\n[test]\n{test}\n");
+    Case::parse(&text, Path::new("test.toml")).unwrap()
+}
+
+const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0";
+
+fn run(c: &Case) -> fibermech::bridge::report::StudyOutput {
+    run_case(c, Path::new("test.toml"), &|_, _| {}).unwrap()
+}
+
+#[test]
+fn kynol_tension_torsion_and_bending_match_beam_theory() {
+    let (r, l): (f64, f64) = (7e-6, 2e-3);
+    let pi = std::f64::consts::PI;
+    let (e, g) = (3.8e9, 1.4e9);
+    let geo = format!("length = {l}\nradius = {r}\nsegments = 32\nmaterial = \"kynol\"\ndirection = [0.3, -1.0, 0.5]");
+    let t = run(&case(
+        KYNOL,
+        &geo,
+        "kind = \"tension\"\nstrain = 0.05\nsteps = 5",
+    ));
+    let modulus = t.get("youngs_modulus_pa").unwrap();
+    assert!((modulus / e - 1.0).abs() < 1e-9, "{modulus}");
+    let tors = run(&case(
+        KYNOL,
+        &geo,
+        "kind = \"torsion\"\ntwist = 3.0\nsteps = 6",
+    ));
+    let kt = tors.get("torsional_stiffness_nm_per_rad").unwrap();
+    let expected = g * pi * r.powi(4) / 2.0 / l;
+    assert!((kt / expected - 1.0).abs() < 1e-6, "{kt} vs {expected}");
+    let bend = run(&case(
+        KYNOL,
+        &geo,
+        "kind = \"three_point_bending\"\ndeflection = 1e-4\nsteps = 5",
+    ));
+    let kb = bend.get("bending_stiffness_n_per_m").unwrap();
+    let expected = 48.0 * e * pi * r.powi(4) / 4.0 / l.powi(3);
+    assert!((kb / expected - 1.0).abs() < 0.01, "{kb} vs {expected}");
+}
+
+/// Bending stiffness converges to 48 E I / L³ at second order in the segment length.
+#[test]
+fn bending_converges_at_second_order() {
+    let mut errors = Vec::new();
+    for n in [10, 20, 40] {
+        let geo = format!("length = 1e-3\nradius = 2.6e-6\nsegments = {n}\nmaterial = \"kynol\"");
+        let out = run(&case(
+            KYNOL,
+            &geo,
+            "kind = \"three_point_bending\"\ndeflection = 1e-6\nsteps = 1",
+        ));
+        let expected = 48.0 * 3.8e9 * std::f64::consts::PI * 2.6e-6f64.powi(4) / 4.0 / 1e-9;
+        errors.push((out.get("bending_stiffness_n_per_m").unwrap() / expected - 1.0).abs());
+    }
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(
+            (order - 2.0).abs() < 0.2,
+            "observed order {order} from {errors:?}"
+        );
+    }
+}
+
+/// Large-load cantilever against the elastica for a second load (α = F L²/EI = 2).
+#[test]
+fn cantilever_matches_the_elastica_at_alpha_2() {
+    let (r, l, e): (f64, f64, f64) = (5e-6, 5e-4, 3.8e9);
+    let ei = e * std::f64::consts::PI * r.powi(4) / 4.0;
+    let geo = format!("length = {l}\nradius = {r}\nsegments = 40\nmaterial = \"kynol\"\ndirection = [0.0, 0.0, 1.0]");
+    let out = run(&case(
+        KYNOL,
+        &geo,
+        &format!(
+            "kind = \"cantilever\"\ntip_force = {}\nsteps = 8",
+            2.0 * ei / (l * l)
+        ),
+    ));
+    // elastica α = 2: δ_y/L = 0.4934575, δ_x/L = 0.1606417 (RK4 shooting, Bisshopp & Drucker 1945)
+    let dy = out.get("tip_deflection_m").unwrap() / l;
+    let dx = out.get("tip_axial_displacement_m").unwrap() / l;
+    assert!((dy / 0.4934575 - 1.0).abs() < 0.01, "{dy}");
+    assert!((dx / -0.1606417 - 1.0).abs() < 0.01, "{dx}");
+}
