@@ -24,6 +24,8 @@
 //! ```
 
 use crate::bridge::geometry::{straight_fiber, FiberSet};
+use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use crate::bridge::yarn::{generate_yarn, YarnSpec};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -110,6 +112,8 @@ pub enum GeometrySpec {
     /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
     /// material, twist}]`), the path relative to the case file.
     File { path: PathBuf },
+    /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
+    Yarn(YarnSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -330,7 +334,8 @@ impl Case {
         self.material.iter().find(|m| m.name == name)
     }
 
-    /// Builds and validates the shared fiber geometry of the case.
+    /// Builds and validates the shared fiber geometry of the case: finite points, radii and
+    /// materials, and no two fibers overlapping (see [`worst_overlap`]).
     pub fn fibers(&self, case_path: &Path) -> Result<FiberSet, CaseError> {
         let set = match &self.geometry {
             GeometrySpec::StraightFiber {
@@ -350,6 +355,8 @@ impl Case {
                 load_fiber_set(&full)
                     .map_err(|message| Case::error(case_path, "geometry.path", message))?
             }
+            GeometrySpec::Yarn(spec) => generate_yarn(spec)
+                .map_err(|e| Case::error(case_path, &format!("geometry.{}", e.field), e.message))?,
         };
         let names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
         set.validate(&names).map_err(|e| {
@@ -359,6 +366,26 @@ impl Case {
             };
             Case::error(case_path, &field, e.message)
         })?;
+        if let Some(o) = worst_overlap(&set) {
+            return Err(Case::error(
+                case_path,
+                "geometry",
+                format!(
+                    "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
+                     ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
+                     smaller radius count as contact)",
+                    o.fiber_a,
+                    o.segment_a,
+                    o.fiber_b,
+                    o.segment_b,
+                    o.depth,
+                    o.point[0],
+                    o.point[1],
+                    o.point[2],
+                    OVERLAP_TOLERANCE
+                ),
+            ));
+        }
         Ok(set)
     }
 }

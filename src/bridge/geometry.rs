@@ -141,6 +141,13 @@ impl FiberSet {
     }
 }
 
+/// Writes a `FiberSet` as JSON (`{"fibers": [{points, radius, material, twist}]}`), the format
+/// that `[geometry] kind = "file"` reads back.
+pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), String> {
+    let text = serde_json::to_string(set).map_err(|e| format!("cannot encode the fibers: {e}"))?;
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
 fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }

@@ -2,5 +2,8 @@
 //! particle representation, and the studies that work on both.
 
 pub mod geometry;
+pub mod overlap;
+pub mod packing;
 pub mod report;
 pub mod to_particle;
+pub mod yarn;

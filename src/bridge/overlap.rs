@@ -1,0 +1,123 @@
+//! Interpenetration check of a fiber set: which fibers overlap at the start, how deep, and where.
+//!
+//! Each centerline segment is a capsule (the segment swept by a sphere of the fiber radius). Two
+//! segments overlap when their distance d is below the sum of the radii; the depth is
+//! `r_a + r_b − d`. A depth of at most [`OVERLAP_TOLERANCE`] × min(r_a, r_b) counts as touching,
+//! not overlapping (fibers packed at contact, chords of finely sampled helices).
+//!
+//! Segments of one fiber closer than 2 (r_a + r_b) along its arc are neighbours, not contacts:
+//! consecutive segments share a node, and a fiber cannot fold back on itself within a few radii.
+//!
+//! Broad phase: a bounding-volume hierarchy over the capsules' boxes (parry `Bvh`), whose
+//! traversal cost grows with the number of segments and of box-overlapping pairs, never with all
+//! pairs. Narrow phase: exact segment–segment closest points (Ericson), in parallel.
+
+use super::geometry::FiberSet;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+use parry3d_f64::math::Vector;
+use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
+use parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD;
+use parry3d_f64::shape::Segment;
+use rayon::prelude::*;
+
+/// Overlap depths up to this fraction of the smaller radius are accepted as contact.
+pub const OVERLAP_TOLERANCE: f64 = 1e-3;
+
+/// Two fibers that interpenetrate: the deepest pair of segments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Overlap {
+    pub fiber_a: usize,
+    pub segment_a: usize,
+    pub fiber_b: usize,
+    pub segment_b: usize,
+    /// Midpoint between the two closest centerline points (m).
+    pub point: [f64; 3],
+    /// r_a + r_b − distance (m), > 0.
+    pub depth: f64,
+}
+
+/// One centerline segment in scaled coordinates (lengths divided by the smallest radius, so
+/// the geometric tolerances of the queries apply to numbers of order one).
+struct Capsule {
+    fiber: usize,
+    segment: usize,
+    a: Vector,
+    b: Vector,
+    radius: f64,
+    /// Arc length at the segment's start and end.
+    arc: [f64; 2],
+}
+
+/// The deepest overlap of the set, or `None` when no two fibers overlap by more than
+/// [`OVERLAP_TOLERANCE`] of the smaller radius. The result does not depend on the thread count.
+pub fn worst_overlap(set: &FiberSet) -> Option<Overlap> {
+    let scale = set
+        .fibers
+        .iter()
+        .map(|f| f.radius)
+        .fold(f64::INFINITY, f64::min);
+    let origin = Vector::from(set.fibers.first()?.points.first().copied()?);
+    let to_local = |p: &[f64; 3]| (Vector::from(*p) - origin) / scale;
+    let mut capsules = Vec::with_capacity(set.point_count());
+    for (fiber, f) in set.fibers.iter().enumerate() {
+        let mut arc = 0.0;
+        for (segment, w) in f.points.windows(2).enumerate() {
+            let (a, b) = (to_local(&w[0]), to_local(&w[1]));
+            let next = arc + (b - a).length();
+            capsules.push(Capsule {
+                fiber,
+                segment,
+                a,
+                b,
+                radius: f.radius / scale,
+                arc: [arc, next],
+            });
+            arc = next;
+        }
+    }
+    if capsules.len() < 2 {
+        return None;
+    }
+    let boxes: Vec<Aabb> = capsules
+        .iter()
+        .map(|c| Aabb::new(c.a.min(c.b), c.a.max(c.b)).loosened(c.radius))
+        .collect();
+    let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &boxes);
+    let mut pairs = Vec::new();
+    bvh.traverse_bvtt_single_tree::<false>(&mut BvhWorkspace::default(), &mut |i, j| {
+        pairs.push((i.min(j) as usize, i.max(j) as usize))
+    });
+    let (depth, i, j, midpoint) = pairs
+        .par_iter()
+        .filter_map(|&(i, j)| {
+            capsule_overlap(&capsules[i], &capsules[j]).map(|(depth, mid)| (depth, i, j, mid))
+        })
+        // Deepest first; equal depths resolve to the lowest pair, on any thread count.
+        .max_by(|x, y| x.0.total_cmp(&y.0).then((y.1, y.2).cmp(&(x.1, x.2))))?;
+    let (ca, cb) = (&capsules[i], &capsules[j]);
+    let p = origin + midpoint * scale;
+    Some(Overlap {
+        fiber_a: ca.fiber,
+        segment_a: ca.segment,
+        fiber_b: cb.fiber,
+        segment_b: cb.segment,
+        point: [p.x, p.y, p.z],
+        depth: depth * scale,
+    })
+}
+
+/// Depth and midpoint of the closest points of two capsules that overlap deeper than the tolerance.
+fn capsule_overlap(a: &Capsule, b: &Capsule) -> Option<(f64, Vector)> {
+    let reach = a.radius + b.radius;
+    if a.fiber == b.fiber {
+        let gap = (b.arc[0] - a.arc[1]).max(a.arc[0] - b.arc[1]);
+        if gap < 2.0 * reach {
+            return None;
+        }
+    }
+    let (la, lb) = closest_points_segment_segment_with_locations_nD((&a.a, &a.b), (&b.a, &b.b));
+    let pa = Segment::new(a.a, a.b).point_at(&la);
+    let pb = Segment::new(b.a, b.b).point_at(&lb);
+    let depth = reach - (pa - pb).length();
+    (depth > OVERLAP_TOLERANCE * a.radius.min(b.radius)).then_some((depth, (pa + pb) * 0.5))
+}
