@@ -479,4 +479,95 @@ steps = 10
             parse(&TENSION.replace("youngs_modulus = 276e9", "youngs_modulus = nan")).unwrap_err();
         assert_eq!(e.field, "material[0].youngs_modulus");
     }
+
+    const YARN: &str = r#"
+name = "yarn"
+representation = "line"
+[[material]]
+name = "IM7"
+youngs_modulus = 276e9
+shear_modulus = 16e9
+density = 1780.0
+[[material]]
+name = "Kynol"
+youngs_modulus = 3.5e9
+shear_modulus = 1.3e9
+density = 1270.0
+[geometry]
+kind = "yarn"
+length = 1.0e-3
+fibers = 19
+radius = 2.6e-6
+material = "IM7"
+packing_fraction = 0.5
+packing = "random"
+twist = 100.0
+plies = 2
+ply_twist = -100.0
+breaks_per_fiber = 2.0
+seed = 4
+[geometry.blend]
+radius = 3e-6
+material = "Kynol"
+number_fraction = 0.3
+[test]
+kind = "tension"
+strain = 0.01
+steps = 10
+"#;
+
+    #[test]
+    fn yarn_geometry_is_built_from_the_case() {
+        let case = parse(YARN).unwrap();
+        let set = case.fibers(Path::new("case.toml")).unwrap();
+        assert!(
+            set.fibers.len() > 38,
+            "stretch-broken: more pieces than fibers"
+        );
+        assert!(set.fibers.iter().any(|f| f.material == "Kynol"));
+        let e = parse(&YARN.replace("seed = 4", "seed = 4\nply_twsit = 1.0")).unwrap_err();
+        assert!(e.to_string().contains("ply_twsit"), "{e}");
+        let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
+            .unwrap_err();
+        assert!(e.to_string().contains("foo"), "{e}");
+        let e =
+            parse(&YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
+        assert_eq!(e.field, "geometry.packing_fraction");
+        let e = parse(&YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
+        assert_eq!(e.field, "geometry.material");
+    }
+
+    #[test]
+    fn overlapping_fibers_in_a_file_are_reported_with_the_place() {
+        use crate::bridge::geometry::write_fibers_json;
+        let dir = std::env::temp_dir().join(format!("fibermech_case_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let r = 2.6e-6;
+        let fiber = |y: f64| straight_fiber(1e-4, r, [1.0, 0.0, 0.0], [0.0, y, 0.0], 10, "IM7");
+        let apart = FiberSet {
+            fibers: vec![fiber(0.0), fiber(2.5 * r)],
+        };
+        write_fibers_json(&apart, &dir.join("apart.json")).unwrap();
+        assert_eq!(load_fiber_set(&dir.join("apart.json")).unwrap(), apart);
+        let crossing = FiberSet {
+            fibers: vec![fiber(0.0), fiber(1.5 * r)],
+        };
+        write_fibers_json(&crossing, &dir.join("crossing.json")).unwrap();
+        let case_file = |name: &str| {
+            TENSION.replace(
+                "kind = \"straight_fiber\"\nlength = 1.0e-3\nradius = 2.6e-6\nsegments = 40\nmaterial = \"IM7\"",
+                &format!("kind = \"file\"\npath = \"{name}\""),
+            )
+        };
+        let case_path = dir.join("case.toml");
+        assert!(Case::parse(&case_file("apart.json"), &case_path).is_ok());
+        let e = Case::parse(&case_file("crossing.json"), &case_path).unwrap_err();
+        assert_eq!(e.field, "geometry");
+        assert!(
+            e.message
+                .contains("fibers 0 (segment 0) and 1 (segment 0) overlap by 1.300e-6 m"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -121,3 +121,117 @@ fn capsule_overlap(a: &Capsule, b: &Capsule) -> Option<(f64, Vector)> {
     let depth = reach - (pa - pb).length();
     (depth > OVERLAP_TOLERANCE * a.radius.min(b.radius)).then_some((depth, (pa + pb) * 0.5))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bridge::geometry::{straight_fiber, Fiber};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn set(fibers: Vec<Fiber>) -> FiberSet {
+        FiberSet { fibers }
+    }
+
+    #[test]
+    fn parallel_and_crossing_fibers() {
+        let r = 2.6e-6;
+        let along_x =
+            |y: f64, z: f64| straight_fiber(1e-4, r, [1.0, 0.0, 0.0], [0.0, y, z], 20, "A");
+        // At contact: no overlap.
+        assert!(worst_overlap(&set(vec![along_x(0.0, 0.0), along_x(2.0 * r, 0.0)])).is_none());
+        // 0.1 r too close.
+        let o = worst_overlap(&set(vec![along_x(0.0, 0.0), along_x(1.9 * r, 0.0)])).unwrap();
+        assert!((o.depth - 0.1 * r).abs() < 1e-12 * r);
+        assert_eq!((o.fiber_a, o.fiber_b), (0, 1));
+        assert!((o.point[1] - 0.95 * r).abs() < 1e-12 * r);
+        // Crossing at right angles 1.5 r apart, above x = 3e-5: depth 0.5 r at the crossing.
+        let across = straight_fiber(1e-4, r, [0.0, 1.0, 0.0], [3e-5, -5e-5, 1.5 * r], 7, "A");
+        let o = worst_overlap(&set(vec![along_x(0.0, 0.0), across])).unwrap();
+        assert!((o.depth - 0.5 * r).abs() < 1e-12 * r);
+        for (p, e) in o.point.iter().zip([3e-5, 0.0, 0.75 * r]) {
+            assert!((p - e).abs() < 1e-12, "{:?}", o.point);
+        }
+    }
+
+    #[test]
+    fn a_fiber_overlaps_itself_only_where_it_folds_back() {
+        // Finely cut straight fiber (segments of r/10): neighbours never count.
+        let r = 1e-3;
+        assert!(worst_overlap(&set(vec![straight_fiber(
+            0.1,
+            r,
+            [0.0, 0.0, 1.0],
+            [0.0; 3],
+            1000,
+            "A"
+        )]))
+        .is_none());
+        // A coil of radius 10 r whose turns are 1.5 r apart (pitch < 2 r) touches itself.
+        let coil = |pitch: f64| Fiber {
+            points: (0..=400)
+                .map(|k| {
+                    let t = k as f64 / 100.0 * std::f64::consts::TAU;
+                    [
+                        10.0 * r * t.cos(),
+                        10.0 * r * t.sin(),
+                        pitch * t / std::f64::consts::TAU,
+                    ]
+                })
+                .collect(),
+            radius: r,
+            material: "A".into(),
+            twist: 0.0,
+        };
+        let o = worst_overlap(&set(vec![coil(1.5 * r)])).unwrap();
+        assert_eq!((o.fiber_a, o.fiber_b), (0, 0));
+        assert!((o.depth - 0.5 * r).abs() < 0.01 * r, "{}", o.depth);
+        assert!(worst_overlap(&set(vec![coil(2.1 * r)])).is_none());
+    }
+
+    #[test]
+    fn matches_all_pairs_on_random_segments() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let fibers: Vec<Fiber> = (0..150)
+            .map(|_| {
+                let o = [
+                    rng.gen_range(0.0..1.0),
+                    rng.gen_range(0.0..1.0),
+                    rng.gen_range(0.0..1.0),
+                ];
+                let d = [
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ];
+                straight_fiber(0.2, rng.gen_range(0.005..0.02), d, o, 3, "A")
+            })
+            .collect();
+        let s = set(fibers);
+        // Brute force over every pair of segments of different fibers.
+        let mut deepest = 0.0;
+        let mut pair = (0, 0);
+        for (i, a) in s.fibers.iter().enumerate() {
+            for (j, b) in s.fibers.iter().enumerate().skip(i + 1) {
+                for sa in a.points.windows(2) {
+                    for sb in b.points.windows(2) {
+                        let (la, lb) = closest_points_segment_segment_with_locations_nD(
+                            (&Vector::from(sa[0]), &Vector::from(sa[1])),
+                            (&Vector::from(sb[0]), &Vector::from(sb[1])),
+                        );
+                        let pa = Segment::new(sa[0].into(), sa[1].into()).point_at(&la);
+                        let pb = Segment::new(sb[0].into(), sb[1].into()).point_at(&lb);
+                        let depth = a.radius + b.radius - (pa - pb).length();
+                        if depth > deepest {
+                            deepest = depth;
+                            pair = (i, j);
+                        }
+                    }
+                }
+            }
+        }
+        let o = worst_overlap(&s).unwrap();
+        assert_eq!((o.fiber_a, o.fiber_b), pair);
+        assert!((o.depth - deepest).abs() < 1e-12);
+    }
+}
