@@ -423,10 +423,11 @@ fn check_twist(spec: &YarnSpec, ply: &Ply) -> Result<(), YarnError> {
     ))
 }
 
-/// The largest x in [0, upper] with `passes(x)`, by bisection (assumes `passes(0)`).
+/// The largest x in [0, upper] with `passes(x)`, by bisection to 1e-6 of `upper` (assumes
+/// `passes(0)`); for error messages.
 fn largest_passing(upper: f64, passes: impl Fn(f64) -> bool) -> f64 {
     let (mut lo, mut hi) = (0.0, upper);
-    for _ in 0..50 {
+    for _ in 0..20 {
         let mid = 0.5 * (lo + hi);
         if passes(mid) {
             lo = mid;
@@ -466,7 +467,7 @@ fn ply_circle_radius(spec: &YarnSpec, plies: &[Ply]) -> Result<f64, YarnError> {
 }
 
 /// The smallest ply-circle radius R ≥ R_e / sin(π/n) with ply axes ≥ 2 R_e apart, searched up
-/// to 20 × that start; `None` if the ply twist allows none.
+/// to 20 × that start (×1.05 steps, then bisection); `None` if the ply twist allows none.
 fn ply_spacing(n: usize, envelope: f64, ply_twist: f64) -> Option<f64> {
     let start = envelope / (PI / n as f64).sin();
     let apart = |r: f64| {
@@ -479,13 +480,13 @@ fn ply_spacing(n: usize, envelope: f64, ply_twist: f64) -> Option<f64> {
     if apart(start) {
         return Some(start);
     }
-    let growth: f64 = 1.01;
+    let growth: f64 = 1.05;
     let mut previous = start;
-    for m in 1..=302 {
+    for m in 1..=62 {
         let r = start * growth.powi(m);
         if apart(r) {
             let (mut lo, mut hi) = (previous, r);
-            for _ in 0..60 {
+            for _ in 0..40 {
                 let mid = 0.5 * (lo + hi);
                 if apart(mid) {
                     hi = mid;
