@@ -109,9 +109,8 @@ pub fn elastica_three_point(deflection_ratio: f64) -> Result<ThreePointBending, 
         });
     }
     // Half-beam: a cantilever of length L/2, so δ/L = δ_y(α_half) / 2.
-    let half_deflection = |a: f64| {
-        elastica_cantilever(a).map_or(f64::NAN, |t| 0.5 * t.deflection_ratio) - d
-    };
+    let half_deflection =
+        |a: f64| elastica_cantilever(a).map_or(f64::NAN, |t| 0.5 * t.deflection_ratio) - d;
     let mut upper = 48.0 * d / 8.0 * 2.0 + 1.0; // above the linear estimate α = 6 δ/L
     while half_deflection(upper) < 0.0 {
         upper *= 2.0;
@@ -209,8 +208,14 @@ mod tests {
     fn cantilever_matches_the_scipy_reference() {
         for [alpha, dy, dx, angle] in CANTILEVER {
             let tip = elastica_cantilever(alpha).unwrap();
-            assert!((tip.deflection_ratio - dy).abs() < 1e-8, "α = {alpha}: {tip:?}");
-            assert!((tip.shortening_ratio - dx).abs() < 1e-8, "α = {alpha}: {tip:?}");
+            assert!(
+                (tip.deflection_ratio - dy).abs() < 1e-8,
+                "α = {alpha}: {tip:?}"
+            );
+            assert!(
+                (tip.shortening_ratio - dx).abs() < 1e-8,
+                "α = {alpha}: {tip:?}"
+            );
             assert!((tip.tip_angle - angle).abs() < 1e-8, "α = {alpha}: {tip:?}");
             // First integral θ'² = 2α (sin θ_tip − sin θ) gives x_tip = √(2 sin θ_tip / α).
             let x_tip = (2.0 * tip.tip_angle.sin() / alpha).sqrt();
@@ -241,8 +246,14 @@ mod tests {
     fn three_point_bending_matches_the_scipy_reference() {
         for [d, force, travel, angle] in THREE_POINT {
             let b = elastica_three_point(d).unwrap();
-            assert!((b.force_ratio / force - 1.0).abs() < 1e-8, "δ/L = {d}: {b:?}");
-            assert!((b.roller_travel_ratio - travel).abs() < 1e-8, "δ/L = {d}: {b:?}");
+            assert!(
+                (b.force_ratio / force - 1.0).abs() < 1e-8,
+                "δ/L = {d}: {b:?}"
+            );
+            assert!(
+                (b.roller_travel_ratio - travel).abs() < 1e-8,
+                "δ/L = {d}: {b:?}"
+            );
             assert!((b.support_angle - angle).abs() < 1e-8, "δ/L = {d}: {b:?}");
         }
     }
@@ -250,7 +261,13 @@ mod tests {
     #[test]
     fn out_of_range_inputs_are_errors() {
         assert_eq!(elastica_cantilever(f64::NAN).unwrap_err().field, "alpha");
-        assert_eq!(elastica_three_point(0.5).unwrap_err().field, "deflection_ratio");
-        assert_eq!(elastica_three_point(f64::INFINITY).unwrap_err().field, "deflection_ratio");
+        assert_eq!(
+            elastica_three_point(0.5).unwrap_err().field,
+            "deflection_ratio"
+        );
+        assert_eq!(
+            elastica_three_point(f64::INFINITY).unwrap_err().field,
+            "deflection_ratio"
+        );
     }
 }
