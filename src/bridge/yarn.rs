@@ -170,7 +170,8 @@ struct Ply {
     kinds: Vec<FiberKind>,
 }
 
-/// Builds the yarn. Deterministic for a given spec (seed included).
+/// Builds the yarn. Deterministic for a given spec (seed included). The checks here are the
+/// yarn's own limits; `Case::fibers` also runs [`super::overlap::worst_overlap`] on the result.
 pub fn generate_yarn(spec: &YarnSpec) -> Result<FiberSet, YarnError> {
     check_inputs(spec)?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
@@ -344,9 +345,10 @@ fn pack_ply(spec: &YarnSpec, rng: &mut ChaCha8Rng) -> Result<Ply, YarnError> {
             "packing_fraction",
             format!(
                 "random packing of {} fibers at {} did not converge in {tries} tries (random \
-                 packings jam near 0.8, less with twist or a small section): lower \
-                 packing_fraction or use packing = \"hexagonal\"",
-                spec.fibers, spec.packing_fraction
+                 packings jam near 0.8, less in a small section or with twist, since twisted \
+                 fibers need (rᵢ + rⱼ)√(1 + τ²ρ²) between centres; twist = {} rad/m): lower \
+                 packing_fraction or twist, or use packing = \"hexagonal\"",
+                spec.fibers, spec.packing_fraction, spec.twist
             ),
         ),
     })?;
@@ -914,5 +916,40 @@ mod tests {
             number_fraction: 1.5,
         });
         assert_eq!(field(&s), "blend.number_fraction");
+    }
+
+    /// Timing of generation and the overlap check on large yarns (`cargo test --release --lib
+    /// bench_large_yarns -- --ignored --nocapture`); figures in notes/yarn.md.
+    #[test]
+    #[ignore]
+    fn bench_large_yarns() {
+        for (fibers, plies, packing) in [
+            (1000, 1, Packing::Random),
+            (4000, 1, Packing::Hexagonal),
+            (250, 4, Packing::Random),
+        ] {
+            let mut s = spec(fibers, 0.6);
+            s.packing = packing;
+            s.plies = plies;
+            s.ply_twist = if plies > 1 { 50.0 } else { 0.0 };
+            s.twist = -100.0;
+            s.length = 1e-2;
+            s.segment_length = Some(1e-4);
+            s.breaks_per_fiber = 2.0;
+            let t = std::time::Instant::now();
+            let set = generate_yarn(&s).unwrap();
+            let generate = t.elapsed();
+            let t = std::time::Instant::now();
+            let overlap = worst_overlap(&set);
+            let check = t.elapsed();
+            let segments = set.point_count() - set.fibers.len();
+            eprintln!(
+                "{fibers} fibers x {plies} plies ({packing:?}): {} pieces, {segments} segments; \
+                 generate {generate:?}, worst_overlap {check:?} ({:?})",
+                set.fibers.len(),
+                overlap.as_ref().map(|o| o.depth)
+            );
+            assert!(overlap.is_none());
+        }
     }
 }
