@@ -324,8 +324,11 @@ impl Case {
                 "must be at least 1".into(),
             ));
         }
-        // The geometry itself (radius, zero-length segments, materials).
-        self.fibers(path)?;
+        // A straight fiber is checked here in full (radius, materials); generated and file
+        // geometries are built and checked once, when a study asks for them (`fibers`).
+        if matches!(self.geometry, GeometrySpec::StraightFiber { .. }) {
+            self.fibers(path)?;
+        }
         Ok(())
     }
 
