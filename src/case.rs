@@ -208,6 +208,9 @@ pub struct Case {
     pub line: LineSettings,
     #[serde(default)]
     pub expected: Vec<Expected>,
+    /// The fiber set built and checked when the case was parsed.
+    #[serde(skip)]
+    geometry_cache: std::sync::OnceLock<FiberSet>,
 }
 
 impl Case {
@@ -324,11 +327,10 @@ impl Case {
                 "must be at least 1".into(),
             ));
         }
-        // A straight fiber is checked here in full (radius, materials); generated and file
-        // geometries are built and checked once, when a study asks for them (`fibers`).
-        if matches!(self.geometry, GeometrySpec::StraightFiber { .. }) {
-            self.fibers(path)?;
-        }
+        // The geometry itself (radius, zero-length segments, materials, overlaps), built once
+        // here and kept for the study.
+        let set = self.fibers(path)?;
+        let _ = self.geometry_cache.set(set);
         Ok(())
     }
 
@@ -340,6 +342,9 @@ impl Case {
     /// Builds and validates the shared fiber geometry of the case: finite points, radii and
     /// materials, and no two fibers overlapping (see [`worst_overlap`]).
     pub fn fibers(&self, case_path: &Path) -> Result<FiberSet, CaseError> {
+        if let Some(set) = self.geometry_cache.get() {
+            return Ok(set.clone());
+        }
         let set = match &self.geometry {
             GeometrySpec::StraightFiber {
                 length,

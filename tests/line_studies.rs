@@ -78,12 +78,27 @@ fn cantilever_matches_the_elastica() {
     let ei = e * std::f64::consts::PI * r.powi(4) / 4.0;
     let geo = format!("length = {l}\nradius = {r}\nsegments = 40\nmaterial = \"kynol\"\ndirection = [0.0, 0.0, 1.0]");
     for alpha in [2.0, 10.0] {
-        let out = run(&case(KYNOL, &geo, &format!("kind = \"cantilever\"\ntip_force = {}\nsteps = 10", alpha * ei / (l * l))));
+        let out = run(&case(
+            KYNOL,
+            &geo,
+            &format!(
+                "kind = \"cantilever\"\ntip_force = {}\nsteps = 10",
+                alpha * ei / (l * l)
+            ),
+        ));
         let exact = elastica_cantilever(alpha).unwrap();
         let dy = out.get("tip_deflection_m").unwrap() / l;
         let dx = -out.get("tip_axial_displacement_m").unwrap() / l;
-        assert!((dy / exact.deflection_ratio - 1.0).abs() < 0.01, "α {alpha}: {dy} vs {}", exact.deflection_ratio);
-        assert!((dx / exact.shortening_ratio - 1.0).abs() < 0.01, "α {alpha}: {dx} vs {}", exact.shortening_ratio);
+        assert!(
+            (dy / exact.deflection_ratio - 1.0).abs() < 0.01,
+            "α {alpha}: {dy} vs {}",
+            exact.deflection_ratio
+        );
+        assert!(
+            (dx / exact.shortening_ratio - 1.0).abs() < 0.01,
+            "α {alpha}: {dx} vs {}",
+            exact.shortening_ratio
+        );
     }
 }
 
@@ -93,11 +108,26 @@ fn three_point_bending_follows_the_elastica() {
     let (r, l, e): (f64, f64, f64) = (7e-6, 2e-3, 3.8e9);
     let ei = e * std::f64::consts::PI * r.powi(4) / 4.0;
     let geo = format!("length = {l}\nradius = {r}\nsegments = 40\nmaterial = \"kynol\"");
-    let out = run(&case(KYNOL, &geo, &format!("kind = \"three_point_bending\"\ndeflection = {}\nsteps = 15", 0.3 * l)));
+    let out = run(&case(
+        KYNOL,
+        &geo,
+        &format!(
+            "kind = \"three_point_bending\"\ndeflection = {}\nsteps = 15",
+            0.3 * l
+        ),
+    ));
     let history = &out.history;
-    let (d, f) = (history.column("displacement_m").unwrap(), history.column("reaction_force_n").unwrap());
+    let (d, f) = (
+        history.column("displacement_m").unwrap(),
+        history.column("reaction_force_n").unwrap(),
+    );
     for k in [5, 10, 15] {
         let exact = elastica_three_point(d[k] / l).unwrap().force_ratio * ei / (l * l);
-        assert!((f[k] / exact - 1.0).abs() < 0.01, "δ/L {}: {} vs {exact}", d[k] / l, f[k]);
+        assert!(
+            (f[k] / exact - 1.0).abs() < 0.01,
+            "δ/L {}: {} vs {exact}",
+            d[k] / l,
+            f[k]
+        );
     }
 }
