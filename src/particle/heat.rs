@@ -1,0 +1,539 @@
+//! Heat conduction between particles: rod conduction through bonds, conduction through contacts,
+//! the explicit update and the direct steady-state solve.
+//!
+//! Every link between two particles is a thermal conductance G (W/K): the heat flowing into
+//! particle i from particle j is Q_ij = G_ij (T_j − T_i).
+//! - Rod conduction through a bond (constant-volume rod, the seeds' model):
+//!   G = k̂ l₀ / l², k̂ = k π r₀² — stretching a bond lowers its conductance as 1/l².
+//! - Contact conduction: G = h π a² (`heat area` in LAMMPS) or G = 2 k a (`heat radius`), with the
+//!   contact radius a = √(R* δ), R* = R_i R_j / (R_i + R_j), δ the overlap.
+//!
+//! Transient: C_i dT_i/dt = Σ_j G_ij (T_j − T_i), C_i = c_p m_i, integrated explicitly
+//! (ΔT_i = Δt Q_i / C_i); fixed-temperature particles are reservoirs that are not updated.
+//! Steady state: the conductances form a weighted graph Laplacian L; with the fixed particles
+//! eliminated the free block is symmetric positive definite on every piece connected to a fixed
+//! particle, and `L_ff T_f = −L_fd T_d` is solved by sparse Cholesky (faer).
+
+use faer::prelude::*;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Side;
+use rayon::prelude::*;
+use std::fmt;
+
+/// Below this many particles the heat-flow loop runs sequentially (rayon's overhead would dominate).
+const PARALLEL_MIN_PARTICLES: usize = 4096;
+
+/// Rod conductance of a bond (W/K): G = k̂ l₀ / l², with k̂ = k π r₀² (W·m/K) the conductivity
+/// times the rest cross-section, l₀ the rest length and l the current length (m).
+pub fn rod_conductance(khat: f64, rest_length: f64, length: f64) -> f64 {
+    khat * rest_length / (length * length)
+}
+
+/// Contact radius a = √(R* δ) (m) of two spheres of radii `r_i`, `r_j` overlapping by `overlap`
+/// δ = r_i + r_j − d (m); zero when they do not overlap.
+pub fn contact_radius(r_i: f64, r_j: f64, overlap: f64) -> f64 {
+    let effective_radius = r_i * r_j / (r_i + r_j);
+    (effective_radius * overlap.max(0.0)).sqrt()
+}
+
+/// How a contact conducts heat, from its contact radius a.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactLaw {
+    /// No heat through contacts.
+    Insulating,
+    /// G = h π a², h the contact conductance (W/(m²·K)); LAMMPS `heat area h`.
+    Area { h: f64 },
+    /// G = 2 k a, k a conductivity (W/(m·K)); LAMMPS `heat radius k`.
+    Radius { k: f64 },
+}
+
+impl ContactLaw {
+    /// Conductance (W/K) of a contact of radius `a` (m).
+    pub fn conductance(&self, a: f64) -> f64 {
+        match *self {
+            ContactLaw::Insulating => 0.0,
+            ContactLaw::Area { h } => h * std::f64::consts::PI * a * a,
+            ContactLaw::Radius { k } => 2.0 * k * a,
+        }
+    }
+}
+
+/// One conducting link: particles `i`, `j` and their conductance `g` (W/K).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Link {
+    pub i: usize,
+    pub j: usize,
+    pub g: f64,
+}
+
+/// Why a heat computation failed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum HeatError {
+    /// Bad input: a non-finite or negative conductance or capacity, an index out of range.
+    Input(String),
+    /// The linear solve failed or the explicit run did not reach steady state.
+    Solver(String),
+}
+
+impl fmt::Display for HeatError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            HeatError::Input(m) | HeatError::Solver(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for HeatError {}
+
+/// The conductance network in compressed adjacency form: for particle i, its neighbours
+/// `neighbour[start[i]..start[i+1]]` with conductances `conductance[..]` (each link stored twice).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConductanceNetwork {
+    start: Vec<usize>,
+    neighbour: Vec<usize>,
+    conductance: Vec<f64>,
+}
+
+impl ConductanceNetwork {
+    /// Builds the network of `n` particles from its links; links between the same pair add up.
+    pub fn new(n: usize, links: &[Link]) -> Result<ConductanceNetwork, HeatError> {
+        let mut degree = vec![0usize; n + 1];
+        for (k, l) in links.iter().enumerate() {
+            if l.i >= n || l.j >= n || l.i == l.j {
+                return Err(HeatError::Input(format!(
+                    "link {k} joins particles {} and {} of a {n}-particle network",
+                    l.i, l.j
+                )));
+            }
+            if !(l.g.is_finite() && l.g >= 0.0) {
+                return Err(HeatError::Input(format!(
+                    "link {k} ({}–{}) has conductance {} W/K; it must be finite and ≥ 0",
+                    l.i, l.j, l.g
+                )));
+            }
+            degree[l.i + 1] += 1;
+            degree[l.j + 1] += 1;
+        }
+        for i in 0..n {
+            degree[i + 1] += degree[i];
+        }
+        let start = degree;
+        let mut fill = start.clone();
+        let mut neighbour = vec![0; start[n]];
+        let mut conductance = vec![0.0; start[n]];
+        for l in links {
+            for (a, b) in [(l.i, l.j), (l.j, l.i)] {
+                neighbour[fill[a]] = b;
+                conductance[fill[a]] = l.g;
+                fill[a] += 1;
+            }
+        }
+        Ok(ConductanceNetwork {
+            start,
+            neighbour,
+            conductance,
+        })
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn links_of(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.start[i]..self.start[i + 1];
+        self.neighbour[r.clone()]
+            .iter()
+            .copied()
+            .zip(self.conductance[r].iter().copied())
+    }
+
+    /// Net heat flow into particle i (W): Q_i = Σ_j G_ij (T_j − T_i).
+    pub fn heat_flow_into(&self, i: usize, temperature: &[f64]) -> f64 {
+        let ti = temperature[i];
+        self.links_of(i)
+            .map(|(j, g)| g * (temperature[j] - ti))
+            .sum()
+    }
+
+    /// Net heat flow into every particle (W), written to `q`.
+    pub fn heat_flow(&self, temperature: &[f64], q: &mut [f64]) {
+        let flow = |(i, qi): (usize, &mut f64)| *qi = self.heat_flow_into(i, temperature);
+        if self.len() < PARALLEL_MIN_PARTICLES {
+            q.iter_mut().enumerate().for_each(flow);
+        } else {
+            q.par_iter_mut().enumerate().for_each(flow);
+        }
+    }
+
+    /// Largest stable explicit time step (s): Δt_max = min over free particles of C_i / Σ_j G_ij.
+    /// Forward Euler is stable for Δt ≤ 2/λ_max(C⁻¹L), and Gershgorin bounds
+    /// λ_max ≤ max_i 2 Σ_j G_ij / C_i, so Δt_max is stable (and within 2× of the exact limit).
+    /// Infinite when no free particle has a link.
+    pub fn stable_timestep(&self, capacity: &[f64], fixed: &[bool]) -> f64 {
+        (0..self.len())
+            .filter(|&i| !fixed[i])
+            .map(|i| {
+                let d: f64 = self.links_of(i).map(|(_, g)| g).sum();
+                if d > 0.0 {
+                    capacity[i] / d
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// One explicit step of length `dt`: computes the heat flow into every particle from
+    /// `temperature` (written to `q`), then T_i ← T_i + Δt Q_i / C_i for every free particle.
+    pub fn explicit_step(
+        &self,
+        temperature: &mut [f64],
+        capacity: &[f64],
+        fixed: &[bool],
+        dt: f64,
+        q: &mut [f64],
+    ) {
+        self.heat_flow(temperature, q);
+        let update = |((t, qi), (c, f)): ((&mut f64, &f64), (&f64, &bool))| {
+            if !f {
+                *t += dt * qi / c;
+            }
+        };
+        let pairs = temperature
+            .iter_mut()
+            .zip(q.iter())
+            .zip(capacity.iter().zip(fixed.iter()));
+        if self.len() < PARALLEL_MIN_PARTICLES {
+            pairs.for_each(update);
+        } else {
+            temperature
+                .par_iter_mut()
+                .zip(q.par_iter())
+                .zip(capacity.par_iter().zip(fixed.par_iter()))
+                .for_each(update);
+        }
+    }
+
+    /// Steady state: solves L_ff T_f = −L_fd T_d for the free temperatures, the fixed ones (`fixed`)
+    /// taken from `temperature`, by sparse Cholesky. A piece of the network with no link path to a
+    /// fixed particle has no unique steady state of its own; it is set to the capacity-weighted
+    /// mean of its current temperatures, which is where the transient takes it (energy is conserved
+    /// inside the piece). Returns the number of such floating particles.
+    pub fn steady_state(
+        &self,
+        temperature: &mut [f64],
+        capacity: &[f64],
+        fixed: &[bool],
+    ) -> Result<usize, HeatError> {
+        let n = self.len();
+        let component = self.components(fixed);
+        // Pieces touching a fixed particle are solved; the others float.
+        let mut anchored = vec![false; n];
+        for i in (0..n).filter(|&i| fixed[i]) {
+            for (j, _) in self.links_of(i) {
+                if !fixed[j] {
+                    anchored[component[j]] = true;
+                }
+            }
+        }
+        let mut floating_energy = vec![(0.0, 0.0); n];
+        let mut unknown = vec![usize::MAX; n];
+        let mut free = Vec::new();
+        for i in (0..n).filter(|&i| !fixed[i]) {
+            if anchored[component[i]] {
+                unknown[i] = free.len();
+                free.push(i);
+            } else {
+                let e = &mut floating_energy[component[i]];
+                e.0 += capacity[i] * temperature[i];
+                e.1 += capacity[i];
+            }
+        }
+        let floating = n - free.len() - fixed.iter().filter(|&&f| f).count();
+        for i in (0..n).filter(|&i| !fixed[i] && unknown[i] == usize::MAX) {
+            let (ct, c) = floating_energy[component[i]];
+            if c > 0.0 {
+                temperature[i] = ct / c;
+            }
+        }
+        if free.is_empty() {
+            return Ok(floating);
+        }
+        let mut triplets = Vec::with_capacity(self.neighbour.len() + free.len());
+        let mut rhs = Col::<f64>::zeros(free.len());
+        for (row, &i) in free.iter().enumerate() {
+            let mut diagonal = 0.0;
+            for (j, g) in self.links_of(i) {
+                diagonal += g;
+                if fixed[j] {
+                    rhs[row] += g * temperature[j];
+                } else if unknown[j] < row {
+                    triplets.push(Triplet::new(row, unknown[j], -g));
+                }
+            }
+            triplets.push(Triplet::new(row, row, diagonal));
+        }
+        let matrix =
+            SparseColMat::<usize, f64>::try_new_from_triplets(free.len(), free.len(), &triplets)
+                .map_err(|e| {
+                    HeatError::Solver(format!("assembling the conductance matrix: {e:?}"))
+                })?;
+        let llt = matrix.sp_cholesky(Side::Lower).map_err(|e| {
+            HeatError::Solver(format!(
+                "Cholesky of the conductance matrix failed ({e:?}): a connected piece has \
+                 zero total conductance to the fixed particles"
+            ))
+        })?;
+        let solution = llt.solve(&rhs);
+        for (row, &i) in free.iter().enumerate() {
+            let t = solution[row];
+            if !t.is_finite() {
+                return Err(HeatError::Solver(format!(
+                    "the steady-state solve gave a non-finite temperature at particle {i}"
+                )));
+            }
+            temperature[i] = t;
+        }
+        Ok(floating)
+    }
+
+    /// Connected pieces of the free particles (links between free particles only): a label per
+    /// particle, fixed particles labelled by themselves.
+    fn components(&self, fixed: &[bool]) -> Vec<usize> {
+        let n = self.len();
+        let mut label = vec![usize::MAX; n];
+        let mut stack = Vec::new();
+        for seed in 0..n {
+            if label[seed] != usize::MAX {
+                continue;
+            }
+            label[seed] = seed;
+            if fixed[seed] {
+                continue;
+            }
+            stack.push(seed);
+            while let Some(i) = stack.pop() {
+                for (j, _) in self.links_of(i) {
+                    if !fixed[j] && label[j] == usize::MAX {
+                        label[j] = seed;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        label
+    }
+}
+
+/// Settings of an explicit run to steady state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExplicitRun {
+    /// Time step (s); must not exceed [`ConductanceNetwork::stable_timestep`].
+    pub dt: f64,
+    /// Steady when |Q_hot − Q_cold| ≤ tolerance · |Q_hot| (LAMMPS's `fix halt` test in
+    /// `in.heat_chain.lmp`).
+    pub tolerance: f64,
+    /// Test the flux balance every this many steps (1 = every step).
+    pub check_every: usize,
+    /// Give up after this many steps.
+    pub max_steps: usize,
+}
+
+/// The end of an explicit run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExplicitResult {
+    /// Steps taken until the flux balance held.
+    pub steps: usize,
+    /// Heat flow out of the hot group (W) at the last step.
+    pub heat_out_of_hot: f64,
+    /// Heat flow into the cold group (W) at the last step.
+    pub heat_into_cold: f64,
+}
+
+impl ExplicitResult {
+    /// Steady heat flow estimate (W): the mean of the two end fluxes.
+    pub fn heat_flow(&self) -> f64 {
+        0.5 * (self.heat_out_of_hot + self.heat_into_cold)
+    }
+}
+
+/// Steps `temperature` explicitly until the heat leaving the `hot` particles and the heat entering
+/// the `cold` particles balance (both groups are normally fixed).
+pub fn run_to_steady_state(
+    network: &ConductanceNetwork,
+    temperature: &mut [f64],
+    capacity: &[f64],
+    fixed: &[bool],
+    hot: &[usize],
+    cold: &[usize],
+    run: &ExplicitRun,
+) -> Result<ExplicitResult, HeatError> {
+    let limit = network.stable_timestep(capacity, fixed);
+    if !(run.dt > 0.0 && run.dt <= limit) {
+        return Err(HeatError::Input(format!(
+            "explicit time step {:e} s is outside (0, {limit:e}] s, the stability limit \
+             min C_i / Σ_j G_ij",
+            run.dt
+        )));
+    }
+    let mut q = vec![0.0; network.len()];
+    let check_every = run.check_every.max(1);
+    for step in 1..=run.max_steps {
+        network.explicit_step(temperature, capacity, fixed, run.dt, &mut q);
+        if step % check_every != 0 {
+            continue;
+        }
+        let out_of_hot = -hot.iter().map(|&i| q[i]).sum::<f64>();
+        let into_cold = cold.iter().map(|&i| q[i]).sum::<f64>();
+        if !(out_of_hot.is_finite() && into_cold.is_finite()) {
+            return Err(HeatError::Solver(format!(
+                "explicit heat run diverged at step {step}"
+            )));
+        }
+        if (out_of_hot - into_cold).abs() <= run.tolerance * out_of_hot.abs() {
+            return Ok(ExplicitResult {
+                steps: step,
+                heat_out_of_hot: out_of_hot,
+                heat_into_cold: into_cold,
+            });
+        }
+    }
+    Err(HeatError::Solver(format!(
+        "explicit heat run did not reach steady state (flux balance {:e}) in {} steps: \
+         raise max_steps, loosen the tolerance, or use the direct solve",
+        run.tolerance, run.max_steps
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of `n` particles with equal links `g`, ends held at 1 and 0.
+    fn chain(n: usize, g: f64) -> (ConductanceNetwork, Vec<f64>, Vec<bool>) {
+        let links: Vec<Link> = (0..n - 1).map(|i| Link { i, j: i + 1, g }).collect();
+        let mut t = vec![0.0; n];
+        t[0] = 1.0;
+        let mut fixed = vec![false; n];
+        fixed[0] = true;
+        fixed[n - 1] = true;
+        (ConductanceNetwork::new(n, &links).unwrap(), t, fixed)
+    }
+
+    #[test]
+    fn rod_conductance_follows_constant_volume_law() {
+        // k π r0² / l0 at rest; stretched by 1 % the conductance falls by 1/1.01².
+        let khat = 5.4 * std::f64::consts::PI * 2.6e-6f64.powi(2);
+        let g0 = rod_conductance(khat, 5.2e-6, 5.2e-6);
+        assert!((g0 - khat / 5.2e-6).abs() < 1e-15 * g0);
+        let g = rod_conductance(khat, 5.2e-6, 5.2e-6 * 1.01);
+        assert!((g / g0 - 1.0 / 1.01f64.powi(2)).abs() < 1e-14);
+    }
+
+    #[test]
+    fn contact_laws_match_lammps_definitions() {
+        // Equal spheres d = 1 overlapping by 0.05: R* = 0.25, a = √0.0125.
+        let a = contact_radius(0.5, 0.5, 0.05);
+        assert!((a - 0.0125f64.sqrt()).abs() < 1e-15);
+        assert_eq!(contact_radius(0.5, 0.5, -0.1), 0.0);
+        let radius = ContactLaw::Radius { k: 1.0 }.conductance(a);
+        assert!((radius - 2.0 * a).abs() < 1e-15);
+        let area = ContactLaw::Area { h: 3.0 }.conductance(a);
+        assert!((area - 3.0 * std::f64::consts::PI * 0.0125).abs() < 1e-15);
+    }
+
+    #[test]
+    fn steady_chain_is_linear_and_conserves_flux() {
+        let (net, mut t, fixed) = chain(11, 2.0);
+        let floating = net.steady_state(&mut t, &[1.0; 11], &fixed).unwrap();
+        assert_eq!(floating, 0);
+        for (i, ti) in t.iter().enumerate() {
+            assert!((ti - (1.0 - i as f64 / 10.0)).abs() < 1e-13, "{i}: {ti}");
+        }
+        let mut q = vec![0.0; 11];
+        net.heat_flow(&t, &mut q);
+        assert!((-q[0] - 0.2).abs() < 1e-13 && (q[10] - 0.2).abs() < 1e-13);
+        assert!(q[1..10].iter().all(|qi| qi.abs() < 1e-13));
+    }
+
+    #[test]
+    fn floating_piece_takes_its_mean_temperature() {
+        // 0–1–2 anchored chain, 3–4 isolated pair with capacities 1 and 3.
+        let links = [
+            Link { i: 0, j: 1, g: 1.0 },
+            Link { i: 1, j: 2, g: 1.0 },
+            Link { i: 3, j: 4, g: 1.0 },
+        ];
+        let net = ConductanceNetwork::new(5, &links).unwrap();
+        let mut t = vec![1.0, 0.0, 0.0, 2.0, 6.0];
+        let fixed = [true, false, true, false, false];
+        let floating = net
+            .steady_state(&mut t, &[1.0, 1.0, 1.0, 1.0, 3.0], &fixed)
+            .unwrap();
+        assert_eq!(floating, 2);
+        assert!((t[1] - 0.5).abs() < 1e-14);
+        assert!((t[3] - 5.0).abs() < 1e-14 && (t[4] - 5.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn stable_timestep_is_stable_and_larger_steps_are_refused() {
+        let (net, mut t, fixed) = chain(21, 1.0);
+        let capacity = vec![2.0; 21];
+        let dt = net.stable_timestep(&capacity, &fixed);
+        assert!((dt - 1.0).abs() < 1e-15); // C / (2 G)
+        let run = ExplicitRun {
+            dt,
+            tolerance: 1e-8,
+            check_every: 1,
+            max_steps: 1_000_000,
+        };
+        let r = run_to_steady_state(&net, &mut t, &capacity, &fixed, &[0], &[20], &run).unwrap();
+        assert!((r.heat_flow() - 0.05).abs() < 1e-8 * 0.05, "{r:?}");
+        let too_big = ExplicitRun {
+            dt: 1.01 * dt,
+            ..run
+        };
+        let e = run_to_steady_state(&net, &mut t, &capacity, &fixed, &[0], &[20], &too_big);
+        assert!(matches!(e, Err(HeatError::Input(_))));
+    }
+
+    #[test]
+    fn bad_links_are_refused() {
+        assert!(ConductanceNetwork::new(2, &[Link { i: 0, j: 2, g: 1.0 }]).is_err());
+        assert!(ConductanceNetwork::new(
+            2,
+            &[Link {
+                i: 0,
+                j: 1,
+                g: f64::NAN
+            }]
+        )
+        .is_err());
+    }
+
+    /// LAMMPS peer (`reference/lammps/in.heat_chain.lmp`): 21 spheres d = 1 at spacing 0.95,
+    /// contacts `heat radius 1` (G = 2 k a, a = √(δ R*)), m = π/6, c_p = 1, Δt = 0.01, T = 1 and 0
+    /// held at the ends, the rest starting at 0, flux balance checked every 1000 steps with
+    /// tolerance 1e-6. LAMMPS stopped after 145,000 steps at Q = 2 a / 20.
+    #[test]
+    fn explicit_chain_matches_lammps_step_count() {
+        let a = contact_radius(0.5, 0.5, 0.05);
+        let g = ContactLaw::Radius { k: 1.0 }.conductance(a);
+        let (net, mut t, fixed) = chain(21, g);
+        let capacity = vec![std::f64::consts::PI / 6.0; 21];
+        let run = ExplicitRun {
+            dt: 0.01,
+            tolerance: 1e-6,
+            check_every: 1000,
+            max_steps: 2_000_000,
+        };
+        let r = run_to_steady_state(&net, &mut t, &capacity, &fixed, &[0], &[20], &run).unwrap();
+        assert_eq!(r.steps, 145_000);
+        assert!((r.heat_flow() / (g / 20.0) - 1.0).abs() < 1e-6, "{r:?}");
+    }
+}
