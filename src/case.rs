@@ -129,6 +129,106 @@ pub enum TestSpec {
     Torsion { twist: f64, steps: usize },
     /// One end clamped, a transverse `tip_force` (N, fixed direction) on the other.
     Cantilever { tip_force: f64, steps: usize },
+    /// Steady axial heat conduction (particle representation): the two end regions held at
+    /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
+    Conductivity(ConductivityTest),
+}
+
+/// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
+/// contacts, how the steady state is found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConductivityTest {
+    /// Temperature of the hot end region (K), > t_cold.
+    pub t_hot: f64,
+    /// Temperature of the cold end region (K) and initial temperature of the rest, > 0.
+    pub t_cold: f64,
+    /// Uniform axial engineering strain ε applied to the network before solving (−, > −1);
+    /// default 0. Bonds keep their rest length l₀, so rod conductances fall as l₀/l².
+    #[serde(default)]
+    pub applied_strain: f64,
+    /// Twist τ (rad/m of reference length) applied about the conductivity axis (through the
+    /// centroid) before solving; default 0. Turns straight fibers into helices whose bonds stretch.
+    #[serde(default)]
+    pub applied_twist: f64,
+    /// `"direct"` (sparse Cholesky of the conductance Laplacian, default) or `"explicit"`
+    /// (time stepping until the end fluxes balance).
+    #[serde(default)]
+    pub method: HeatMethod,
+    /// Explicit runs stop when |Q_hot − Q_cold| ≤ flux_tolerance · |Q_hot|; default 1e-6.
+    #[serde(default = "default_flux_tolerance")]
+    pub flux_tolerance: f64,
+    /// Fiber–fiber contact conductance h (W/(m²·K)), Q = h π a² ΔT; default 0 (no contact heat).
+    #[serde(default)]
+    pub contact_conductance: f64,
+    /// Alternative contact law, LAMMPS `heat radius`: Q = 2 k_c a ΔT with k_c (W/(m·K));
+    /// default 0. Give at most one of `contact_conductance` and `contact_conductivity`.
+    #[serde(default)]
+    pub contact_conductivity: f64,
+    /// Conductivity axis `"x"`, `"y"` or `"z"`; default the longest side of the bounding box.
+    #[serde(default)]
+    pub axis: Option<Axis>,
+    /// Particles within `end_length` (m) of either end plane are held; default half the
+    /// smallest bond rest length (the end spheres of fibers that reach the end planes).
+    #[serde(default)]
+    pub end_length: Option<f64>,
+    /// Reference area A_ref (m²); default the sum of the fiber cross-sections Σ π r² ("area
+    /// averaging").
+    #[serde(default)]
+    pub reference_area: Option<f64>,
+}
+
+/// How the conductivity study reaches steady state.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HeatMethod {
+    #[default]
+    Direct,
+    Explicit,
+}
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+fn default_flux_tolerance() -> f64 {
+    1e-6
+}
+
+/// Heat-model settings (`[heat]`), all optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HeatSettings {
+    /// Sphere spacing l₀ along each fiber (m); default the fiber diameter 2r.
+    pub spacing: Option<f64>,
+    /// Sphere diameter (m), sets contact overlaps; default the spacing (touching spheres).
+    pub sphere_diameter: Option<f64>,
+    /// Explicit time step (s); default half the stability limit min C_i / Σ_j G_ij.
+    pub timestep: Option<f64>,
+    /// Explicit runs fail after this many steps.
+    pub max_steps: usize,
+}
+
+impl Default for HeatSettings {
+    fn default() -> Self {
+        HeatSettings {
+            spacing: None,
+            sphere_diameter: None,
+            timestep: None,
+            max_steps: 10_000_000,
+        }
+    }
 }
 
 impl TestSpec {
@@ -138,6 +238,8 @@ impl TestSpec {
             | TestSpec::ThreePointBending { steps, .. }
             | TestSpec::Torsion { steps, .. }
             | TestSpec::Cantilever { steps, .. } => *steps,
+            // One steady state.
+            TestSpec::Conductivity(_) => 1,
         }
     }
 
@@ -147,6 +249,7 @@ impl TestSpec {
             TestSpec::ThreePointBending { .. } => "three_point_bending",
             TestSpec::Torsion { .. } => "torsion",
             TestSpec::Cantilever { .. } => "cantilever",
+            TestSpec::Conductivity(_) => "conductivity",
         }
     }
 }
@@ -202,6 +305,8 @@ pub struct Case {
     pub test: TestSpec,
     #[serde(default)]
     pub line: LineSettings,
+    #[serde(default)]
+    pub heat: HeatSettings,
     #[serde(default)]
     pub expected: Vec<Expected>,
 }
@@ -276,6 +381,10 @@ impl Case {
             TestSpec::ThreePointBending { deflection, .. } => ("test.deflection", *deflection),
             TestSpec::Torsion { twist, .. } => ("test.twist", *twist),
             TestSpec::Cantilever { tip_force, .. } => ("test.tip_force", *tip_force),
+            TestSpec::Conductivity(c) => {
+                check_conductivity(path, c, &self.heat)?;
+                ("test.t_hot", c.t_hot)
+            }
         };
         if !value.is_finite() {
             return Err(Case::error(
@@ -373,6 +482,83 @@ pub fn load_fiber_set(path: &Path) -> Result<FiberSet, String> {
     } else {
         toml::from_str(&text).map_err(|e| format!("malformed fiber file {}: {e}", path.display()))
     }
+}
+
+/// The conductivity test and `[heat]` settings: every value finite and in range.
+fn check_conductivity(
+    path: &Path,
+    c: &ConductivityTest,
+    h: &HeatSettings,
+) -> Result<(), CaseError> {
+    positive(path, "test.t_cold", c.t_cold)?;
+    positive(path, "test.t_hot", c.t_hot)?;
+    if c.t_hot <= c.t_cold {
+        return Err(Case::error(
+            path,
+            "test.t_hot",
+            format!("must exceed t_cold ({} K), got {} K", c.t_cold, c.t_hot),
+        ));
+    }
+    if !(c.applied_strain.is_finite() && c.applied_strain > -1.0) {
+        return Err(Case::error(
+            path,
+            "test.applied_strain",
+            format!("must be a finite strain > -1, got {}", c.applied_strain),
+        ));
+    }
+    if !c.applied_twist.is_finite() {
+        return Err(Case::error(
+            path,
+            "test.applied_twist",
+            format!("must be finite (rad/m), got {}", c.applied_twist),
+        ));
+    }
+    if !(c.flux_tolerance > 0.0 && c.flux_tolerance < 1.0) {
+        return Err(Case::error(
+            path,
+            "test.flux_tolerance",
+            format!("must lie in (0, 1), got {}", c.flux_tolerance),
+        ));
+    }
+    for (key, v) in [
+        ("test.contact_conductance", c.contact_conductance),
+        ("test.contact_conductivity", c.contact_conductivity),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Case::error(
+                path,
+                key,
+                format!("must be finite and >= 0, got {v}"),
+            ));
+        }
+    }
+    if c.contact_conductance > 0.0 && c.contact_conductivity > 0.0 {
+        return Err(Case::error(
+            path,
+            "test.contact_conductivity",
+            "give either contact_conductance (Q = h pi a^2 dT) or contact_conductivity              (Q = 2 k a dT), not both"
+                .into(),
+        ));
+    }
+    for (key, v) in [
+        ("test.end_length", c.end_length),
+        ("test.reference_area", c.reference_area),
+        ("heat.spacing", h.spacing),
+        ("heat.sphere_diameter", h.sphere_diameter),
+        ("heat.timestep", h.timestep),
+    ] {
+        if let Some(v) = v {
+            positive(path, key, v)?;
+        }
+    }
+    if h.max_steps == 0 {
+        return Err(Case::error(
+            path,
+            "heat.max_steps",
+            "must be at least 1".into(),
+        ));
+    }
+    Ok(())
 }
 
 fn positive(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {

@@ -1,0 +1,665 @@
+//! Conductivity study: the fibers as particle chains, the two end regions held at T_hot and
+//! T_cold, the steady heat flow Q through the network, and the effective axial conductivity
+//!
+//!   k_eff = Q L₀ / (A_ref ΔT),
+//!
+//! with L₀ the reference (undeformed) distance between the held regions along the axis and A_ref
+//! the reference area (the sum of the fiber cross-sections Σ π r² by default: "area averaging").
+//! Both are taken before the applied stretch, so k_eff is a nominal conductivity: for a uniform
+//! stretch ε of a chain, k_eff / k = G / G₀ = (1 + ε)⁻² by the constant-volume rod law.
+//!
+//! Bonds conduct as constant-volume rods (G = k̂ l₀ / l², k̂ = k π r²); spheres of different
+//! fibers that overlap conduct through their contact (G = h π a² or 2 k_c a). The steady state is
+//! found by a direct sparse Cholesky solve or by explicit time stepping from T = T_cold
+//! (see [`crate::particle::heat`]).
+
+use crate::bridge::geometry::{straight_fiber, FiberSet};
+use crate::bridge::report::{History, StudyError, StudyOutput};
+use crate::bridge::to_particle::fibers_to_chains;
+use crate::case::{
+    Case, ConductivityTest, HeatMethod, HeatSettings, Material, Representation, TestSpec,
+};
+use crate::particle::heat::{
+    contact_radius, rod_conductance, run_to_steady_state, ConductanceNetwork, ContactLaw,
+    ExplicitRun, HeatError, Link,
+};
+use rayon::prelude::*;
+use serde_json::Value;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Runs a `kind = "conductivity"` case on its fibers.
+pub fn run_conductivity(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, StudyError> {
+    let TestSpec::Conductivity(test) = &case.test else {
+        return Err(StudyError::Input(format!(
+            "test.kind: the conductivity study needs kind = \"conductivity\", got \"{}\"",
+            case.test.name()
+        )));
+    };
+    if case.representation != Representation::Particle {
+        return Err(StudyError::Input(
+            "representation: the conductivity study runs on particle chains; set \
+             representation = \"particle\""
+                .into(),
+        ));
+    }
+    let model = ThermalModel::build(test, &case.heat, &case.material, fibers)?;
+    let solution = model.solve(test, &case.heat)?;
+    Ok(report(test, &model, &solution))
+}
+
+/// The particle chains of a study as a thermal network, with its held end regions.
+struct ThermalModel {
+    network: ConductanceNetwork,
+    /// Heat capacity C_i = c_p m_i per particle (J/K).
+    capacity: Vec<f64>,
+    /// Initial temperatures: T_hot in the hot region, T_cold elsewhere (K).
+    temperature: Vec<f64>,
+    fixed: Vec<bool>,
+    hot: Vec<usize>,
+    cold: Vec<usize>,
+    /// Reference distance L₀ between the held regions along the axis (m).
+    length: f64,
+    reference_area: f64,
+    bonds: usize,
+    contacts: usize,
+    axis: usize,
+}
+
+/// How the steady state was reached.
+struct Solution {
+    temperature: Vec<f64>,
+    heat_out_of_hot: f64,
+    heat_into_cold: f64,
+    /// Explicit steps taken (0 for the direct solve).
+    steps: usize,
+    /// Explicit time step (s), 0 for the direct solve.
+    timestep: f64,
+    floating: usize,
+    seconds: f64,
+}
+
+impl Solution {
+    fn heat_flow(&self) -> f64 {
+        0.5 * (self.heat_out_of_hot + self.heat_into_cold)
+    }
+}
+
+impl ThermalModel {
+    fn build(
+        test: &ConductivityTest,
+        settings: &HeatSettings,
+        materials: &[Material],
+        fibers: &FiberSet,
+    ) -> Result<ThermalModel, StudyError> {
+        let chains = fibers_to_chains(fibers, settings.spacing, settings.sphere_diameter);
+        let n = chains.positions.len();
+        // Per-fiber k and (ρ, c_p).
+        let mut khat = Vec::with_capacity(fibers.fibers.len());
+        let mut heat_per_length = Vec::with_capacity(fibers.fibers.len());
+        for (f, fiber) in fibers.fibers.iter().enumerate() {
+            let m = materials
+                .iter()
+                .find(|m| m.name == fiber.material)
+                .ok_or_else(|| {
+                    StudyError::Input(format!(
+                        "geometry.fibers[{f}].material: unknown material `{}`",
+                        fiber.material
+                    ))
+                })?;
+            let k = m.conductivity.ok_or_else(|| {
+                StudyError::Input(format!(
+                    "material `{}`: the conductivity study needs `conductivity` (W/(m·K)) in \
+                     its [[material]] table",
+                    m.name
+                ))
+            })?;
+            let cp = match (m.heat_capacity, test.method) {
+                (Some(cp), _) => cp,
+                (None, HeatMethod::Explicit) => {
+                    return Err(StudyError::Input(format!(
+                        "material `{}`: method = \"explicit\" needs `heat_capacity` (J/(kg·K)) \
+                         in its [[material]] table",
+                        m.name
+                    )))
+                }
+                // The direct solve uses capacities only to weight floating pieces, whose
+                // initial temperatures are all T_cold: any positive weight gives T_cold.
+                (None, HeatMethod::Direct) => 1.0,
+            };
+            let area = PI * fiber.radius * fiber.radius;
+            khat.push(k * area);
+            heat_per_length.push(cp * m.density * area);
+        }
+
+        let reference = &chains.positions;
+        let axis = test
+            .axis
+            .map_or_else(|| longest_side(reference), |a| a.index());
+        let s: Vec<f64> = reference.iter().map(|p| p[axis]).collect();
+        let (s_min, s_max) = s
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        let rest_length: Vec<f64> = chains
+            .bonds
+            .iter()
+            .map(|&[i, j]| distance(&reference[i], &reference[j]))
+            .collect();
+        let min_rest = rest_length.iter().copied().fold(f64::INFINITY, f64::min);
+        let end_length = test.end_length.unwrap_or(0.5 * min_rest);
+        let hot: Vec<usize> = (0..n).filter(|&i| s[i] <= s_min + end_length).collect();
+        let cold: Vec<usize> = (0..n).filter(|&i| s[i] >= s_max - end_length).collect();
+        let hot_face = hot.iter().map(|&i| s[i]).fold(f64::NEG_INFINITY, f64::max);
+        let cold_face = cold.iter().map(|&i| s[i]).fold(f64::INFINITY, f64::min);
+        let length = cold_face - hot_face;
+        if !(length > 0.0) {
+            return Err(StudyError::Input(format!(
+                "test.end_length: end regions of {end_length:e} m leave no free span along the \
+                 axis (network length {:e} m); use a smaller end_length",
+                s_max - s_min
+            )));
+        }
+
+        // Deformed configuration: twist about the axis, then uniform axial stretch.
+        let centre = transverse_centroid(reference, axis);
+        let positions: Vec<[f64; 3]> = reference
+            .iter()
+            .map(|p| {
+                deform(
+                    *p,
+                    axis,
+                    s_min,
+                    centre,
+                    test.applied_strain,
+                    test.applied_twist,
+                )
+            })
+            .collect();
+
+        let mut links: Vec<Link> = chains
+            .bonds
+            .iter()
+            .zip(&rest_length)
+            .map(|(&[i, j], &l0)| Link {
+                i,
+                j,
+                g: rod_conductance(
+                    khat[chains.fiber[i]],
+                    l0,
+                    distance(&positions[i], &positions[j]),
+                ),
+            })
+            .collect();
+        let law = if test.contact_conductance > 0.0 {
+            ContactLaw::Area {
+                h: test.contact_conductance,
+            }
+        } else if test.contact_conductivity > 0.0 {
+            ContactLaw::Radius {
+                k: test.contact_conductivity,
+            }
+        } else {
+            ContactLaw::Insulating
+        };
+        let mut contacts = 0;
+        if law != ContactLaw::Insulating {
+            for (i, j, overlap) in overlapping_pairs(&positions, &chains.radii, &chains.fiber) {
+                let g = law.conductance(contact_radius(chains.radii[i], chains.radii[j], overlap));
+                if g > 0.0 {
+                    links.push(Link { i, j, g });
+                    contacts += 1;
+                }
+            }
+        }
+        let network = ConductanceNetwork::new(n, &links).map_err(heat_error)?;
+
+        // Lumped fiber heat capacity: each bond gives half its rest length to each end.
+        let mut capacity = vec![0.0; n];
+        for (&[i, j], &l0) in chains.bonds.iter().zip(&rest_length) {
+            let c = 0.5 * heat_per_length[chains.fiber[i]] * l0;
+            capacity[i] += c;
+            capacity[j] += c;
+        }
+        let mut temperature = vec![test.t_cold; n];
+        let mut fixed = vec![false; n];
+        for &i in &hot {
+            temperature[i] = test.t_hot;
+            fixed[i] = true;
+        }
+        for &i in &cold {
+            fixed[i] = true;
+        }
+        let reference_area = test
+            .reference_area
+            .unwrap_or_else(|| fibers.fibers.iter().map(|f| PI * f.radius * f.radius).sum());
+        Ok(ThermalModel {
+            network,
+            capacity,
+            temperature,
+            fixed,
+            hot,
+            cold,
+            length,
+            reference_area,
+            bonds: chains.bonds.len(),
+            contacts,
+            axis,
+        })
+    }
+
+    fn solve(
+        &self,
+        test: &ConductivityTest,
+        settings: &HeatSettings,
+    ) -> Result<Solution, StudyError> {
+        let mut temperature = self.temperature.clone();
+        let start = Instant::now();
+        let mut solution = match test.method {
+            HeatMethod::Direct => {
+                let floating = self
+                    .network
+                    .steady_state(&mut temperature, &self.capacity, &self.fixed)
+                    .map_err(heat_error)?;
+                let (heat_out_of_hot, heat_into_cold) = self.end_fluxes(&temperature);
+                Solution {
+                    temperature,
+                    heat_out_of_hot,
+                    heat_into_cold,
+                    steps: 0,
+                    timestep: 0.0,
+                    floating,
+                    seconds: 0.0,
+                }
+            }
+            HeatMethod::Explicit => {
+                let limit = self.network.stable_timestep(&self.capacity, &self.fixed);
+                let dt = settings.timestep.unwrap_or(0.5 * limit);
+                if dt > limit {
+                    return Err(StudyError::Input(format!(
+                        "heat.timestep: {dt:e} s exceeds the stability limit {limit:e} s \
+                         (min C_i / sum_j G_ij); use a smaller step or leave it out"
+                    )));
+                }
+                if !dt.is_finite() {
+                    return Err(StudyError::Input(
+                        "the network has no conducting link to step explicitly".into(),
+                    ));
+                }
+                let run = ExplicitRun {
+                    dt,
+                    tolerance: test.flux_tolerance,
+                    check_every: 1,
+                    max_steps: settings.max_steps,
+                };
+                let r = run_to_steady_state(
+                    &self.network,
+                    &mut temperature,
+                    &self.capacity,
+                    &self.fixed,
+                    &self.hot,
+                    &self.cold,
+                    &run,
+                )
+                .map_err(heat_error)?;
+                Solution {
+                    temperature,
+                    heat_out_of_hot: r.heat_out_of_hot,
+                    heat_into_cold: r.heat_into_cold,
+                    steps: r.steps,
+                    timestep: dt,
+                    floating: 0,
+                    seconds: 0.0,
+                }
+            }
+        };
+        solution.seconds = start.elapsed().as_secs_f64();
+        Ok(solution)
+    }
+
+    /// Heat leaving the hot region and entering the cold region (W) at `temperature`.
+    fn end_fluxes(&self, temperature: &[f64]) -> (f64, f64) {
+        let into = |group: &[usize]| -> f64 {
+            group
+                .iter()
+                .map(|&i| self.network.heat_flow_into(i, temperature))
+                .sum()
+        };
+        (-into(&self.hot), into(&self.cold))
+    }
+}
+
+fn report(test: &ConductivityTest, model: &ThermalModel, solution: &Solution) -> StudyOutput {
+    let dt = test.t_hot - test.t_cold;
+    let q = solution.heat_flow();
+    let mut out = StudyOutput::default();
+    out.set(
+        "conductivity_w_per_mk",
+        q * model.length / (model.reference_area * dt),
+    );
+    out.set("heat_flow_w", q);
+    out.set("conductance_w_per_k", q / dt);
+    out.set("reference_area_m2", model.reference_area);
+    out.set("length_m", model.length);
+    out.set("steps_to_steady_state", solution.steps as f64);
+    out.set("timestep_s", solution.timestep);
+    out.set(
+        "heat_balance",
+        (solution.heat_out_of_hot - solution.heat_into_cold).abs()
+            / solution.heat_out_of_hot.abs().max(f64::MIN_POSITIVE),
+    );
+    out.set("solve_seconds", solution.seconds);
+    out.set("particles", model.network.len() as f64);
+    out.set("bonds", model.bonds as f64);
+    out.set("contacts", model.contacts as f64);
+    out.set("floating_particles", solution.floating as f64);
+    out.summary.insert(
+        "method".into(),
+        Value::from(match test.method {
+            HeatMethod::Direct => "direct",
+            HeatMethod::Explicit => "explicit",
+        }),
+    );
+    out.summary.insert(
+        "axis".into(),
+        Value::from(["x", "y", "z"][model.axis].to_string()),
+    );
+    out.history = History::new(&[
+        "steps",
+        "heat_out_of_hot_w",
+        "heat_into_cold_w",
+        "conductivity_w_per_mk",
+    ]);
+    out.history.push(vec![
+        solution.steps as f64,
+        solution.heat_out_of_hot,
+        solution.heat_into_cold,
+        q * model.length / (model.reference_area * dt),
+    ]);
+    let mut csv = String::from("particle,temperature_k\n");
+    for (i, t) in solution.temperature.iter().enumerate() {
+        csv.push_str(&format!("{i},{t:e}\n"));
+    }
+    out.files.push(("temperatures.csv".into(), csv));
+    out
+}
+
+fn heat_error(e: HeatError) -> StudyError {
+    match e {
+        HeatError::Input(m) => StudyError::Input(m),
+        HeatError::Solver(m) => StudyError::Solver(m),
+    }
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Index of the longest side of the bounding box.
+fn longest_side(points: &[[f64; 3]]) -> usize {
+    let extent = |k: usize| {
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[k]), hi.max(p[k]))
+            });
+        hi - lo
+    };
+    (0..3)
+        .max_by(|&a, &b| extent(a).total_cmp(&extent(b)))
+        .unwrap_or(0)
+}
+
+/// Mean of the two coordinates transverse to `axis` (the twist axis passes through it).
+fn transverse_centroid(points: &[[f64; 3]], axis: usize) -> [f64; 2] {
+    let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
+    let n = points.len().max(1) as f64;
+    [
+        points.iter().map(|p| p[b]).sum::<f64>() / n,
+        points.iter().map(|p| p[c]).sum::<f64>() / n,
+    ]
+}
+
+/// Twist by τ s about the axis line through `centre`, then stretch along the axis by (1 + ε):
+/// s = x_axis − s_min, x_⊥ ↦ centre + R(τ s)(x_⊥ − centre), s ↦ (1 + ε) s.
+fn deform(
+    p: [f64; 3],
+    axis: usize,
+    s_min: f64,
+    centre: [f64; 2],
+    strain: f64,
+    twist: f64,
+) -> [f64; 3] {
+    let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
+    let s = p[axis] - s_min;
+    let (sin, cos) = (twist * s).sin_cos();
+    let (u, v) = (p[b] - centre[0], p[c] - centre[1]);
+    let mut q = [0.0; 3];
+    q[axis] = s_min + (1.0 + strain) * s;
+    q[b] = centre[0] + cos * u - sin * v;
+    q[c] = centre[1] + sin * u + cos * v;
+    q
+}
+
+/// Overlaps below this fraction of R_i + R_j are round-off (touching spheres), not contacts.
+const ROUND_OFF: f64 = 1e-12;
+
+/// Pairs (i, j, overlap), i < j, of spheres from different fibers whose centres are closer than
+/// R_i + R_j, by a sorted cell list (cells of the largest diameter, 27-cell stencil).
+fn overlapping_pairs(
+    positions: &[[f64; 3]],
+    radii: &[f64],
+    fiber: &[usize],
+) -> Vec<(usize, usize, f64)> {
+    let cell = 2.0 * radii.iter().copied().fold(0.0, f64::max);
+    if !(cell > 0.0) {
+        return Vec::new();
+    }
+    let key = |p: &[f64; 3]| p.map(|x| (x / cell).floor() as i64);
+    let mut sorted: Vec<([i64; 3], usize)> = positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (key(p), i))
+        .collect();
+    sorted.sort_unstable();
+    positions
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(i, p)| {
+            let k = key(p);
+            let mut found = Vec::new();
+            for d in 0..27i64 {
+                let target = [k[0] + d % 3 - 1, k[1] + (d / 3) % 3 - 1, k[2] + d / 9 - 1];
+                let lo = sorted.partition_point(|(c, _)| *c < target);
+                for &(c, j) in &sorted[lo..] {
+                    if c != target {
+                        break;
+                    }
+                    if j > i && fiber[j] != fiber[i] {
+                        let reach = radii[i] + radii[j];
+                        let overlap = reach - distance(p, &positions[j]);
+                        if overlap > ROUND_OFF * reach {
+                            found.push((i, j, overlap));
+                        }
+                    }
+                }
+            }
+            found.sort_unstable_by_key(|&(_, j, _)| j);
+            found
+        })
+        .collect()
+}
+
+/// One row of [`bench_heat`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeatBenchRow {
+    pub spheres: usize,
+    /// Direct solve: assembly, Cholesky and solve (s).
+    pub direct_seconds: f64,
+    /// Explicit steps to a flux balance of 1e-6 (measured, or extrapolated when `extrapolated`).
+    pub explicit_steps: f64,
+    /// Explicit wall time (s), measured or extrapolated from the measured time per step.
+    pub explicit_seconds: f64,
+    /// Whether the explicit figures are extrapolated: the run hit `max_explicit_steps`, so the
+    /// step count is scaled from the last completed size by the slowest chain mode,
+    /// steps ∝ 1 / (1 − cos(π / (N − 1))), and timed per step.
+    pub extrapolated: bool,
+    /// |k_direct / k_explicit − 1| when the explicit run completed.
+    pub relative_difference: f64,
+}
+
+/// Benchmark: direct solve against explicit stepping (flux balance 1e-6, half the stable step) for
+/// straight IM7 chains of `sizes` spheres at spacing 2r, held at 400 K and 300 K. Explicit runs
+/// stop after `max_explicit_steps`; their cost is then extrapolated (see [`HeatBenchRow`]).
+pub fn bench_heat(
+    sizes: &[usize],
+    max_explicit_steps: usize,
+) -> Result<Vec<HeatBenchRow>, StudyError> {
+    let radius = 2.6e-6;
+    let im7 = Material {
+        name: "IM7".into(),
+        youngs_modulus: 276e9,
+        shear_modulus: 16e9,
+        density: 1780.0,
+        conductivity: Some(5.4),
+        heat_capacity: Some(710.0),
+        tensile_strength: None,
+        strain_to_failure: None,
+    };
+    let mut test = ConductivityTest {
+        t_hot: 400.0,
+        t_cold: 300.0,
+        applied_strain: 0.0,
+        applied_twist: 0.0,
+        method: HeatMethod::Direct,
+        flux_tolerance: 1e-6,
+        contact_conductance: 0.0,
+        contact_conductivity: 0.0,
+        axis: None,
+        end_length: None,
+        reference_area: None,
+    };
+    let settings = HeatSettings {
+        max_steps: max_explicit_steps,
+        ..HeatSettings::default()
+    };
+    let slowest_mode = |n: usize| 1.0 - (PI / (n as f64 - 1.0)).cos();
+    let mut last_completed: Option<(usize, f64)> = None;
+    let mut rows = Vec::new();
+    for &n in sizes {
+        if n < 3 {
+            return Err(StudyError::Input(format!(
+                "bench heat: a chain needs at least 3 spheres, got {n}"
+            )));
+        }
+        let length = 2.0 * radius * (n - 1) as f64;
+        let fibers = FiberSet {
+            fibers: vec![straight_fiber(
+                length,
+                radius,
+                [1.0, 0.0, 0.0],
+                [0.0; 3],
+                1,
+                "IM7",
+            )],
+        };
+        let model = ThermalModel::build(&test, &settings, std::slice::from_ref(&im7), &fibers)?;
+        test.method = HeatMethod::Direct;
+        let direct = model.solve(&test, &settings)?;
+        test.method = HeatMethod::Explicit;
+        let row = match model.solve(&test, &settings) {
+            Ok(explicit) => {
+                last_completed = Some((n, explicit.steps as f64));
+                HeatBenchRow {
+                    spheres: n,
+                    direct_seconds: direct.seconds,
+                    explicit_steps: explicit.steps as f64,
+                    explicit_seconds: explicit.seconds,
+                    extrapolated: false,
+                    relative_difference: (direct.heat_flow() / explicit.heat_flow() - 1.0).abs(),
+                }
+            }
+            Err(StudyError::Solver(_)) => {
+                let (n_ref, steps_ref) = last_completed.ok_or_else(|| {
+                    StudyError::Input(format!(
+                        "bench heat: the explicit run of {n} spheres did not finish in \
+                         {max_explicit_steps} steps and no smaller size finished to extrapolate from"
+                    ))
+                })?;
+                let steps = steps_ref * slowest_mode(n_ref) / slowest_mode(n);
+                let per_step = time_explicit_steps(&model, max_explicit_steps.min(1000));
+                HeatBenchRow {
+                    spheres: n,
+                    direct_seconds: direct.seconds,
+                    explicit_steps: steps,
+                    explicit_seconds: steps * per_step,
+                    extrapolated: true,
+                    relative_difference: f64::NAN,
+                }
+            }
+            Err(e) => return Err(e),
+        };
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// Wall time per explicit step (s), from `steps` steps at half the stable time step.
+fn time_explicit_steps(model: &ThermalModel, steps: usize) -> f64 {
+    let mut t = model.temperature.clone();
+    let mut q = vec![0.0; t.len()];
+    let dt = 0.5 * model.network.stable_timestep(&model.capacity, &model.fixed);
+    let start = Instant::now();
+    for _ in 0..steps {
+        model
+            .network
+            .explicit_step(&mut t, &model.capacity, &model.fixed, dt, &mut q);
+    }
+    start.elapsed().as_secs_f64() / steps.max(1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_list_finds_exactly_the_overlapping_pairs() {
+        // Random spheres; compare with the all-pairs search.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 400;
+        let positions: Vec<[f64; 3]> = (0..n)
+            .map(|_| {
+                [
+                    rng.gen::<f64>() * 5.0,
+                    rng.gen::<f64>() * 5.0,
+                    rng.gen::<f64>() - 3.0,
+                ]
+            })
+            .collect();
+        let radii: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.gen::<f64>()).collect();
+        let fiber: Vec<usize> = (0..n).map(|i| i % 7).collect();
+        let found = overlapping_pairs(&positions, &radii, &fiber);
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let reach = radii[i] + radii[j];
+                let overlap = reach - distance(&positions[i], &positions[j]);
+                if fiber[i] != fiber[j] && overlap > ROUND_OFF * reach {
+                    brute.push((i, j, overlap));
+                }
+            }
+        }
+        assert!(!brute.is_empty());
+        assert_eq!(found, brute);
+    }
+
+    #[test]
+    fn deformation_stretches_and_twists_about_the_axis() {
+        let p = deform([2.0, 1.0, 0.0], 0, 1.0, [0.0, 0.0], 0.1, PI / 2.0);
+        // s = 1: axial 1 + 1.1, transverse (1, 0) turned by 90°.
+        assert!((p[0] - 2.1).abs() < 1e-15);
+        assert!(p[1].abs() < 1e-15 && (p[2] - 1.0).abs() < 1e-15);
+    }
+}
