@@ -154,7 +154,7 @@ impl ThermalModel {
         let hot_face = hot.iter().map(|&i| s[i]).fold(f64::NEG_INFINITY, f64::max);
         let cold_face = cold.iter().map(|&i| s[i]).fold(f64::INFINITY, f64::min);
         let length = cold_face - hot_face;
-        if !(length > 0.0) {
+        if length <= 0.0 {
             return Err(StudyError::Input(format!(
                 "test.end_length: end regions of {end_length:e} m leave no free span along the \
                  axis (network length {:e} m); use a smaller end_length",
@@ -453,7 +453,7 @@ fn overlapping_pairs(
     fiber: &[usize],
 ) -> Vec<(usize, usize, f64)> {
     let cell = 2.0 * radii.iter().copied().fold(0.0, f64::max);
-    if !(cell > 0.0) {
+    if cell <= 0.0 {
         return Vec::new();
     }
     let key = |p: &[f64; 3]| p.map(|x| (x / cell).floor() as i64);

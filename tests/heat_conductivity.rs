@@ -1,0 +1,537 @@
+//! Conductivity study: single chains, stretched chains, 7-fiber yarns (straight, twisted, helical),
+//! contact conduction, direct against explicit, and the validation cases.
+
+use fibermech::bridge::conductivity::run_conductivity;
+use fibermech::bridge::geometry::{straight_fiber, Fiber, FiberSet};
+use fibermech::bridge::report::{StudyError, StudyOutput};
+use fibermech::case::Case;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+const KYNOL: &str = r#"
+[[material]]
+name = "kynol"
+youngs_modulus = 3.8e9
+shear_modulus = 1.4e9
+density = 1270.0
+conductivity = 0.2
+heat_capacity = 1300.0
+"#;
+
+const IM7: &str = r#"
+[[material]]
+name = "IM7"
+youngs_modulus = 276e9
+shear_modulus = 16e9
+density = 1780.0
+conductivity = 5.4
+heat_capacity = 710.0
+"#;
+
+/// A case on one straight fiber of `material` along `direction`; `test` is the body of the
+/// `[test]` table after `kind = "conductivity"`, `extra` any further tables.
+fn case(
+    materials: &str,
+    material: &str,
+    radius: f64,
+    direction: &str,
+    test: &str,
+    extra: &str,
+) -> Case {
+    let text = format!(
+        r#"
+name = "conductivity"
+representation = "particle"
+{materials}
+[geometry]
+kind = "straight_fiber"
+length = 1.0e-3
+radius = {radius:e}
+segments = 1
+material = "{material}"
+direction = {direction}
+[test]
+kind = "conductivity"
+t_hot = 400.0
+t_cold = 300.0
+{test}
+{extra}
+"#
+    );
+    Case::parse(&text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(case: &Case, fibers: &FiberSet) -> StudyOutput {
+    run_conductivity(case, fibers).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run_own(case: &Case) -> StudyOutput {
+    run(case, &case.fibers(Path::new("test.toml")).unwrap())
+}
+
+fn k(out: &StudyOutput) -> f64 {
+    out.get("conductivity_w_per_mk").unwrap()
+}
+
+/// A 1 + 6 yarn along x of `length`: a straight centre fiber and six fibers at radius ρ = 2r
+/// (touching the centre), phases kπ/3, wound as stress-free helices with `twist` τ (rad/m):
+/// (y, z) = ρ (cos(kπ/3 + τx), sin(kπ/3 + τx)). Each fiber is a polyline of `segments` segments.
+/// Helix length factor 1/cos α with tan α = ρτ.
+pub fn seven_fiber_yarn(
+    radius: f64,
+    length: f64,
+    twist: f64,
+    segments: usize,
+    material: &str,
+) -> FiberSet {
+    let rho = 2.0 * radius;
+    let mut fibers = vec![straight_fiber(
+        length,
+        radius,
+        [1.0, 0.0, 0.0],
+        [0.0; 3],
+        segments,
+        material,
+    )];
+    for k in 0..6 {
+        let phase = k as f64 * PI / 3.0;
+        let points = (0..=segments)
+            .map(|m| {
+                let x = length * m as f64 / segments as f64;
+                let (s, c) = (phase + twist * x).sin_cos();
+                [x, rho * c, rho * s]
+            })
+            .collect();
+        fibers.push(Fiber {
+            points,
+            radius,
+            material: material.to_string(),
+            twist: 0.0,
+        });
+    }
+    FiberSet { fibers }
+}
+
+fn validation_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("validation")
+}
+
+/// The 7-fiber geometries the validation cases read: (file name, yarn). Kynol, r = 7 µm,
+/// 1 mm long; straight and with the seeds' twist 0.1 rad/mm.
+fn validation_fiber_files() -> Vec<(&'static str, FiberSet)> {
+    vec![
+        (
+            "fibers/yarn7_straight_kynol.json",
+            seven_fiber_yarn(7e-6, 1e-3, 0.0, 1, "kynol"),
+        ),
+        (
+            "fibers/yarn7_helix_kynol.json",
+            seven_fiber_yarn(7e-6, 1e-3, 100.0, 100, "kynol"),
+        ),
+    ]
+}
+
+/// The committed fiber files are what `seven_fiber_yarn` makes; run with
+/// `FIBERMECH_WRITE_FIBERS=1` to (re)write them.
+#[test]
+fn validation_fiber_files_match_generator() {
+    for (name, set) in validation_fiber_files() {
+        let path = validation_dir().join(name);
+        if std::env::var_os("FIBERMECH_WRITE_FIBERS").is_some() {
+            std::fs::write(&path, serde_json::to_string(&set).unwrap()).unwrap();
+        }
+        let stored = fibermech::case::load_fiber_set(&path).unwrap();
+        // serde_json's float parsing may differ from the written value in the last bit.
+        let same = stored.fibers.len() == set.fibers.len()
+            && stored.fibers.iter().zip(&set.fibers).all(|(a, b)| {
+                a.radius == b.radius
+                    && a.material == b.material
+                    && a.points.len() == b.points.len()
+                    && a.points
+                        .iter()
+                        .flatten()
+                        .zip(b.points.iter().flatten())
+                        .all(|(x, y)| (x - y).abs() <= 1e-15 * x.abs().max(y.abs()))
+            });
+        assert!(same, "{name} differs from seven_fiber_yarn: rewrite it");
+    }
+}
+
+/// Every `validation/conductivity_*.toml` case meets its `[[expected]]` values.
+#[test]
+fn validation_cases_pass() {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(validation_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_string_lossy();
+            name.starts_with("conductivity_") && name.ends_with(".toml")
+        })
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 5, "{paths:?}");
+    for path in paths {
+        let case = Case::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let out = run(&case, &case.fibers(&path).unwrap());
+        assert!(!case.expected.is_empty(), "{}", path.display());
+        for e in &case.expected {
+            let got = out
+                .get(&e.quantity)
+                .unwrap_or_else(|| panic!("{}: no {}", path.display(), e.quantity));
+            let rel = (got - e.value).abs() / e.value.abs();
+            println!(
+                "{}: {} = {got:.12e}, expected {:.12e}, rel {rel:.2e} (tol {:e})",
+                case.name, e.quantity, e.value, e.tolerance
+            );
+            assert!(
+                rel <= e.tolerance,
+                "{}: {} = {got}, expected {} ± {}",
+                path.display(),
+                e.quantity,
+                e.value,
+                e.tolerance
+            );
+        }
+    }
+}
+
+#[test]
+fn single_chain_conductivity_is_the_input_conductivity() {
+    for (materials, name, radius, k_in, direction, heat) in [
+        (IM7, "IM7", 2.6e-6, 5.4, "[1.0, 0.0, 0.0]", ""),
+        (
+            KYNOL,
+            "kynol",
+            7e-6,
+            0.2,
+            "[0.0, 0.0, 1.0]",
+            "[heat]\nspacing = 3.3e-6",
+        ),
+        (
+            KYNOL,
+            "kynol",
+            7e-6,
+            0.2,
+            "[0.0, -1.0, 0.0]",
+            "[heat]\nspacing = 2.0e-5",
+        ),
+    ] {
+        let out = run_own(&case(materials, name, radius, direction, "", heat));
+        assert!(
+            (k(&out) / k_in - 1.0).abs() < 1e-10,
+            "{name} {direction}: {}",
+            k(&out)
+        );
+        assert!(
+            (out.get("reference_area_m2").unwrap() / (PI * radius * radius) - 1.0).abs() < 1e-14
+        );
+        assert!((out.get("length_m").unwrap() / 1e-3 - 1.0).abs() < 1e-12);
+        assert_eq!(out.get("steps_to_steady_state"), Some(0.0));
+        assert!(out.get("heat_balance").unwrap() < 1e-10);
+    }
+}
+
+#[test]
+fn stretched_chain_loses_conductance_as_the_constant_volume_law_says() {
+    let k0 = k(&run_own(&case(
+        IM7,
+        "IM7",
+        2.6e-6,
+        "[1.0, 0.0, 0.0]",
+        "",
+        "",
+    )));
+    for eps in [0.01f64, 0.05, -0.02, 0.3] {
+        let out = run_own(&case(
+            IM7,
+            "IM7",
+            2.6e-6,
+            "[1.0, 0.0, 0.0]",
+            &format!("applied_strain = {eps}"),
+            "",
+        ));
+        let ratio = k(&out) / k0;
+        let expected = (1.0 + eps).powi(-2);
+        assert!(
+            (ratio / expected - 1.0).abs() < 1e-10,
+            "eps {eps}: {ratio} vs {expected}"
+        );
+    }
+}
+
+/// Twisting a straight 1 + 6 bundle by τ stretches each outer bond from l₀ to
+/// l = √(l₀² + (2ρ sin(τl₀/2))²), so its conductance falls by l₀²/l² (→ cos²α, tan α = ρτ, as
+/// l₀ → 0); the centre fiber is unchanged, all spheres at one axial station stay at one
+/// temperature, and contacts carry nothing.
+#[test]
+fn twisting_a_straight_bundle_lowers_conductivity_by_cos_squared() {
+    let (radius, tau) = (7e-6, 1.0e4); // 10 rad/mm: ρτ = 0.14
+    let straight = seven_fiber_yarn(radius, 1e-3, 0.0, 1, "kynol");
+    let base = case(
+        KYNOL,
+        "kynol",
+        radius,
+        "[1.0, 0.0, 0.0]",
+        "contact_conductance = 1.0e5",
+        "",
+    );
+    let k_straight = k(&run(&base, &straight));
+    assert!((k_straight / 0.2 - 1.0).abs() < 1e-10, "{k_straight}");
+    let twisted_case = case(
+        KYNOL,
+        "kynol",
+        radius,
+        "[1.0, 0.0, 0.0]",
+        &format!("contact_conductance = 1.0e5\napplied_twist = {tau}"),
+        "",
+    );
+    let out = run(&twisted_case, &straight);
+    let ratio = k(&out) / k_straight;
+    let rho = 2.0 * radius;
+    let l0 = 1e-3 / (1e-3f64 / (2.0 * radius)).round();
+    let tan_discrete = 2.0 * rho * (0.5 * tau * l0).sin() / l0;
+    let exact = (1.0 + 6.0 / (1.0 + tan_discrete.powi(2))) / 7.0;
+    let cos2 = 1.0 / (1.0 + (rho * tau).powi(2));
+    let continuum = (1.0 + 6.0 * cos2) / 7.0;
+    println!("applied twist: ratio {ratio:.9}, discrete law {exact:.9}, (1 + 6 cos²α)/7 = {continuum:.9}");
+    assert!(ratio < 1.0);
+    assert!((ratio / exact - 1.0).abs() < 1e-11);
+    assert!(((1.0 - ratio) / (1.0 - continuum) - 1.0).abs() < 0.005);
+}
+
+/// Stress-free helices (the yarn generator's geometry): bonds at rest, each outer fiber a rod of
+/// length L / cos α, so its conductance falls by cos α only. The chain follows the helix by
+/// chords: n bonds of axial pitch Δx = L/n, each c = √(Δx² + (2ρ sin(τΔx/2))²) long, so the
+/// outer fiber conducts k̂ / (n c) and the ratio is (1 + 6 L/(n c))/7 → (1 + 6 cos α)/7.
+#[test]
+fn helical_yarn_conducts_less_than_straight_bundle_by_path_length() {
+    let (radius, tau, length) = (7e-6, 1.0e4, 1e-3);
+    let c = case(KYNOL, "kynol", radius, "[1.0, 0.0, 0.0]", "", "");
+    let k_straight = k(&run(&c, &seven_fiber_yarn(radius, length, 0.0, 1, "kynol")));
+    let k_helix = k(&run(
+        &c,
+        &seven_fiber_yarn(radius, length, tau, 4000, "kynol"),
+    ));
+    let rho = 2.0 * radius;
+    let cos = 1.0 / (1.0 + (rho * tau).powi(2)).sqrt();
+    let n = (length / cos / (2.0 * radius)).round();
+    let dx = length / n;
+    let chord = (dx * dx + (2.0 * rho * (0.5 * tau * dx).sin()).powi(2)).sqrt();
+    let chord_law = (1.0 + 6.0 * length / (n * chord)) / 7.0;
+    let path_law = (1.0 + 6.0 * cos) / 7.0;
+    let ratio = k_helix / k_straight;
+    println!(
+        "helix: ratio {ratio:.9}, chords {chord_law:.9}, (1 + 6 cos α)/7 = {path_law:.9}, (1 + 6 cos²α)/7 = {:.9}",
+        (1.0 + 6.0 * cos * cos) / 7.0
+    );
+    assert!(k_helix < k_straight);
+    assert!(
+        ((1.0 - ratio) / (1.0 - chord_law) - 1.0).abs() < 1e-4,
+        "{ratio} vs {chord_law}"
+    );
+    assert!(
+        ((1.0 - ratio) / (1.0 - path_law) - 1.0).abs() < 0.005,
+        "{ratio} vs {path_law}"
+    );
+}
+
+/// Two fibers in series through one contact: A from x = 0 to 0.5 mm (hot end), B from 0.5 mm to
+/// 1 mm (cold end) displaced by d < 2R in y, so only their facing end spheres overlap.
+/// 1/G = L_A/k̂ + 1/G_c + L_B/k̂, G_c = h π a² or 2 k_c a, a = √(R* δ), R* = R/2, δ = 2R − d.
+#[test]
+fn contact_conduction_in_series_matches_analytic() {
+    let (radius, d) = (2.6e-6, 4.8e-6);
+    let a_fiber = straight_fiber(0.5e-3, radius, [1.0, 0.0, 0.0], [0.0; 3], 1, "IM7");
+    let b_fiber = straight_fiber(0.5e-3, radius, [1.0, 0.0, 0.0], [0.5e-3, d, 0.0], 1, "IM7");
+    let fibers = FiberSet {
+        fibers: vec![a_fiber, b_fiber],
+    };
+    let khat = 5.4 * PI * radius * radius;
+    // Sphere radius: half the actual spacing, 0.5 mm over round(0.5 mm / 2r) bonds.
+    let r = 0.5 * 0.5e-3 / (0.5e-3 / (2.0 * radius)).round();
+    let a = (0.5 * r * (2.0 * r - d)).sqrt();
+    for (key, value, g_c) in [
+        ("contact_conductance", 2.0e6, 2.0e6 * PI * a * a),
+        ("contact_conductivity", 5.0, 2.0 * 5.0 * a),
+    ] {
+        let c = case(
+            IM7,
+            "IM7",
+            radius,
+            "[1.0, 0.0, 0.0]",
+            &format!("{key} = {value:e}"),
+            "",
+        );
+        let out = run(&c, &fibers);
+        assert_eq!(out.get("contacts"), Some(1.0));
+        let g = 1.0 / (0.5e-3 / khat + 1.0 / g_c + 0.5e-3 / khat);
+        let conductance = out.get("conductance_w_per_k").unwrap();
+        assert!(
+            (conductance / g - 1.0).abs() < 1e-10,
+            "{key}: {conductance} vs {g}"
+        );
+    }
+    // Without a contact law the hot fiber is cut off from the cold one.
+    let out = run(
+        &case(IM7, "IM7", radius, "[1.0, 0.0, 0.0]", "", ""),
+        &fibers,
+    );
+    assert_eq!(out.get("contacts"), Some(0.0));
+    // Only round-off flows: far below the 1.1e-7 W/K of the connected pair.
+    assert!(out.get("conductance_w_per_k").unwrap().abs() < 1e-9 * khat / 1e-3);
+}
+
+/// Direct and explicit agree on an asymmetric network: a short IM7 fiber (0.2 mm) passing its
+/// heat through one contact into a long one (0.6 mm).
+#[test]
+fn explicit_time_stepping_agrees_with_direct_solve_through_a_contact() {
+    let (radius, d) = (2.6e-6, 4.8e-6);
+    let fibers = FiberSet {
+        fibers: vec![
+            straight_fiber(0.2e-3, radius, [1.0, 0.0, 0.0], [0.0; 3], 1, "IM7"),
+            straight_fiber(0.6e-3, radius, [1.0, 0.0, 0.0], [0.2e-3, d, 0.0], 1, "IM7"),
+        ],
+    };
+    let test = "contact_conductance = 2.0e6";
+    let direct = run(
+        &case(IM7, "IM7", radius, "[1.0, 0.0, 0.0]", test, ""),
+        &fibers,
+    );
+    let explicit_case = case(
+        IM7,
+        "IM7",
+        radius,
+        "[1.0, 0.0, 0.0]",
+        &format!("{test}\nmethod = \"explicit\""),
+        "",
+    );
+    let explicit = run(&explicit_case, &fibers);
+    let rel = (k(&explicit) / k(&direct) - 1.0).abs();
+    println!(
+        "series: direct {:.12e}, explicit {:.12e} after {} steps: rel {rel:.2e}",
+        k(&direct),
+        k(&explicit),
+        explicit.get("steps_to_steady_state").unwrap()
+    );
+    assert!(rel < 1e-6, "{rel}");
+}
+
+/// Direct and explicit agree on a helical yarn whose overlapping spheres exchange heat.
+#[test]
+fn explicit_time_stepping_agrees_with_direct_solve() {
+    let radius = 7e-6;
+    let yarn = seven_fiber_yarn(radius, 0.5e-3, 1.0e4, 200, "kynol");
+    let heat = "[heat]\nsphere_diameter = 1.47e-5";
+    let test = "contact_conductance = 1.0e5";
+    let direct = run(
+        &case(KYNOL, "kynol", radius, "[1.0, 0.0, 0.0]", test, heat),
+        &yarn,
+    );
+    let explicit = run(
+        &case(
+            KYNOL,
+            "kynol",
+            radius,
+            "[1.0, 0.0, 0.0]",
+            &format!("{test}\nmethod = \"explicit\"\nflux_tolerance = 1e-6"),
+            heat,
+        ),
+        &yarn,
+    );
+    assert!(
+        direct.get("contacts").unwrap() > 100.0,
+        "{:?}",
+        direct.summary
+    );
+    let steps = explicit.get("steps_to_steady_state").unwrap();
+    let rel = (k(&explicit) / k(&direct) - 1.0).abs();
+    println!(
+        "direct {:.12e}, explicit {:.12e} after {steps} steps: rel {rel:.2e}",
+        k(&direct),
+        k(&explicit)
+    );
+    assert!(steps > 100.0);
+    assert!(rel < 1e-6, "{rel}");
+}
+
+#[test]
+fn bad_conductivity_input_is_named() {
+    let parse = |test: &str, extra: &str| {
+        let text = format!(
+            "name = \"c\"\nrepresentation = \"particle\"\n{IM7}\n[geometry]\nkind = \"straight_fiber\"\nlength = 1e-3\nradius = 2.6e-6\nsegments = 1\nmaterial = \"IM7\"\n[test]\nkind = \"conductivity\"\n{test}\n{extra}"
+        );
+        Case::parse(&text, Path::new("bad.toml"))
+    };
+    for (test, extra, field) in [
+        ("t_hot = 300.0\nt_cold = 400.0", "", "test.t_hot"),
+        ("t_hot = 400.0\nt_cold = -1.0", "", "test.t_cold"),
+        (
+            "t_hot = 400.0\nt_cold = 300.0\napplied_strain = -1.5",
+            "",
+            "test.applied_strain",
+        ),
+        (
+            "t_hot = 400.0\nt_cold = 300.0\nflux_tolerance = 0.0",
+            "",
+            "test.flux_tolerance",
+        ),
+        (
+            "t_hot = 400.0\nt_cold = 300.0\ncontact_conductance = 1.0\ncontact_conductivity = 1.0",
+            "",
+            "test.contact_conductivity",
+        ),
+        (
+            "t_hot = 400.0\nt_cold = 300.0",
+            "[heat]\nspacing = -1e-6",
+            "heat.spacing",
+        ),
+        (
+            "t_hot = 400.0\nt_cold = 300.0\nreference_area = nan",
+            "",
+            "test.reference_area",
+        ),
+    ] {
+        let e = parse(test, extra).unwrap_err();
+        assert_eq!(e.field, field, "{e}");
+    }
+    for (test, extra, key) in [
+        (
+            "t_hot = 400.0\nt_cold = 300.0\nmethod = \"implicit\"",
+            "",
+            "implicit",
+        ),
+        ("t_hot = 400.0\nt_cold = 300.0\nthot = 1.0", "", "thot"),
+        (
+            "t_hot = 400.0\nt_cold = 300.0",
+            "[heat]\nspacnig = 1e-6",
+            "spacnig",
+        ),
+    ] {
+        let e = parse(test, extra).unwrap_err();
+        assert!(e.to_string().contains(key), "{e}");
+    }
+    // Study-level errors: missing conductivity, wrong representation, unstable time step.
+    let no_k = IM7.replace("conductivity = 5.4\n", "");
+    let c = case(&no_k, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", "", "");
+    match run_conductivity(&c, &c.fibers(Path::new("t.toml")).unwrap()) {
+        Err(StudyError::Input(m)) => assert!(m.contains("conductivity"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    let mut c = case(
+        IM7,
+        "IM7",
+        2.6e-6,
+        "[1.0, 0.0, 0.0]",
+        "method = \"explicit\"",
+        "[heat]\ntimestep = 1.0",
+    );
+    let fibers = c.fibers(Path::new("t.toml")).unwrap();
+    match run_conductivity(&c, &fibers) {
+        Err(StudyError::Input(m)) => assert!(m.contains("heat.timestep"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    c.representation = fibermech::case::Representation::Line;
+    assert!(
+        matches!(run_conductivity(&c, &fibers), Err(StudyError::Input(m)) if m.contains("representation"))
+    );
+}
