@@ -535,3 +535,31 @@ fn bad_conductivity_input_is_named() {
         matches!(run_conductivity(&c, &fibers), Err(StudyError::Input(m)) if m.contains("representation"))
     );
 }
+
+/// `cargo test --release --test heat_conductivity bench -- --ignored --nocapture`:
+/// direct against explicit for chains of 21, 1,000 and 100,000 spheres (the figures in notes/heat.md).
+#[test]
+#[ignore]
+fn bench_direct_against_explicit() {
+    let rows =
+        fibermech::bridge::conductivity::bench_heat(&[21, 1000, 100_000], 20_000_000).unwrap();
+    println!(
+        "{}",
+        fibermech::bridge::conductivity::heat_bench_markdown(&rows)
+    );
+}
+
+#[test]
+fn bench_runs_on_small_chains() {
+    let rows = fibermech::bridge::conductivity::bench_heat(&[21, 41, 2001], 100_000).unwrap();
+    assert_eq!(rows.len(), 3);
+    assert!(!rows[0].extrapolated && !rows[1].extrapolated && rows[2].extrapolated);
+    // The explicit step count grows as N² (slowest mode 1 − cos(π/(N−1)) ≈ π²/(2(N−1)²)).
+    let growth = rows[1].explicit_steps / rows[0].explicit_steps;
+    assert!(growth > 3.0 && growth < 5.0, "{growth}");
+    assert!(rows[0].relative_difference.unwrap() < 1e-6);
+    println!(
+        "{}",
+        fibermech::bridge::conductivity::heat_bench_markdown(&rows)
+    );
+}

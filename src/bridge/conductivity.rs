@@ -501,17 +501,22 @@ pub struct HeatBenchRow {
     pub explicit_steps: f64,
     /// Explicit wall time (s), measured or extrapolated from the measured time per step.
     pub explicit_seconds: f64,
-    /// Whether the explicit figures are extrapolated: the run hit `max_explicit_steps`, so the
-    /// step count is scaled from the last completed size by the slowest chain mode,
-    /// steps ∝ 1 / (1 − cos(π / (N − 1))), and timed per step.
+    /// Whether the explicit figures are extrapolated: the predicted run exceeds
+    /// `max_explicit_steps`, so the step count is scaled from the last completed size by the
+    /// slowest chain mode, steps ∝ 1 / (1 − cos(π / (N − 1))), and the time per step is measured
+    /// over a short run.
     pub extrapolated: bool,
-    /// |k_direct / k_explicit − 1| when the explicit run completed.
-    pub relative_difference: f64,
+    /// |k_direct / k_explicit − 1| when the explicit run was made.
+    pub relative_difference: Option<f64>,
 }
 
+/// Steps timed to extrapolate an explicit run that is too long to make.
+const EXTRAPOLATION_STEPS: usize = 1000;
+
 /// Benchmark: direct solve against explicit stepping (flux balance 1e-6, half the stable step) for
-/// straight IM7 chains of `sizes` spheres at spacing 2r, held at 400 K and 300 K. Explicit runs
-/// stop after `max_explicit_steps`; their cost is then extrapolated (see [`HeatBenchRow`]).
+/// straight IM7 chains of `sizes` spheres (ascending) at spacing 2r, held at 400 K and 300 K.
+/// Explicit runs predicted to need more than `max_explicit_steps` are extrapolated (see
+/// [`HeatBenchRow`]); the first size is always run.
 pub fn bench_heat(
     sizes: &[usize],
     max_explicit_steps: usize,
@@ -566,10 +571,32 @@ pub fn bench_heat(
         };
         let model = ThermalModel::build(&test, &settings, std::slice::from_ref(&im7), &fibers)?;
         test.method = HeatMethod::Direct;
-        let direct = model.solve(&test, &settings)?;
+        // Best of three: the first call also pays for faer's and rayon's start-up.
+        let mut direct = model.solve(&test, &settings)?;
+        for _ in 0..2 {
+            let again = model.solve(&test, &settings)?;
+            if again.seconds < direct.seconds {
+                direct = again;
+            }
+        }
         test.method = HeatMethod::Explicit;
-        let row = match model.solve(&test, &settings) {
-            Ok(explicit) => {
+        // Predicted explicit steps, from the last completed size scaled by the slowest mode.
+        let predicted = last_completed
+            .map(|(n_ref, steps_ref)| (n_ref, steps_ref * slowest_mode(n_ref) / slowest_mode(n)));
+        let row = match predicted {
+            Some((_, steps)) if steps > max_explicit_steps as f64 => {
+                let per_step = time_explicit_steps(&model, EXTRAPOLATION_STEPS);
+                HeatBenchRow {
+                    spheres: n,
+                    direct_seconds: direct.seconds,
+                    explicit_steps: steps,
+                    explicit_seconds: steps * per_step,
+                    extrapolated: true,
+                    relative_difference: None,
+                }
+            }
+            _ => {
+                let explicit = model.solve(&test, &settings)?;
                 last_completed = Some((n, explicit.steps as f64));
                 HeatBenchRow {
                     spheres: n,
@@ -577,32 +604,42 @@ pub fn bench_heat(
                     explicit_steps: explicit.steps as f64,
                     explicit_seconds: explicit.seconds,
                     extrapolated: false,
-                    relative_difference: (direct.heat_flow() / explicit.heat_flow() - 1.0).abs(),
+                    relative_difference: Some(
+                        (direct.heat_flow() / explicit.heat_flow() - 1.0).abs(),
+                    ),
                 }
             }
-            Err(StudyError::Solver(_)) => {
-                let (n_ref, steps_ref) = last_completed.ok_or_else(|| {
-                    StudyError::Input(format!(
-                        "bench heat: the explicit run of {n} spheres did not finish in \
-                         {max_explicit_steps} steps and no smaller size finished to extrapolate from"
-                    ))
-                })?;
-                let steps = steps_ref * slowest_mode(n_ref) / slowest_mode(n);
-                let per_step = time_explicit_steps(&model, max_explicit_steps.min(1000));
-                HeatBenchRow {
-                    spheres: n,
-                    direct_seconds: direct.seconds,
-                    explicit_steps: steps,
-                    explicit_seconds: steps * per_step,
-                    extrapolated: true,
-                    relative_difference: f64::NAN,
-                }
-            }
-            Err(e) => return Err(e),
         };
         rows.push(row);
     }
     Ok(rows)
+}
+
+/// The bench rows as a Markdown table.
+pub fn heat_bench_markdown(rows: &[HeatBenchRow]) -> String {
+    let mut out = String::from(
+        "| spheres | direct solve (s) | explicit steps | explicit (s) | explicit / direct | rel. difference |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let mark = if r.extrapolated {
+            " (extrapolated)"
+        } else {
+            ""
+        };
+        let diff = r
+            .relative_difference
+            .map_or_else(|| "–".to_string(), |d| format!("{d:.1e}"));
+        out.push_str(&format!(
+            "| {} | {:.3e} | {:.3e}{mark} | {:.3e}{mark} | {:.1e} | {diff} |\n",
+            r.spheres,
+            r.direct_seconds,
+            r.explicit_steps,
+            r.explicit_seconds,
+            r.explicit_seconds / r.direct_seconds,
+        ));
+    }
+    out
 }
 
 /// Wall time per explicit step (s), from `steps` steps at half the stable time step.
