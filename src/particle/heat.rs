@@ -502,6 +502,19 @@ mod tests {
         assert!(matches!(e, Err(HeatError::Input(_))));
     }
 
+    /// The Gershgorin step is within 2× of the true limit: at 2.1 Δt_max a long chain blows up.
+    #[test]
+    fn twice_the_stable_step_diverges() {
+        let (net, mut t, fixed) = chain(101, 1.0);
+        let capacity = vec![1.0; 101];
+        let dt = 2.1 * net.stable_timestep(&capacity, &fixed);
+        let mut q = vec![0.0; 101];
+        for _ in 0..2000 {
+            net.explicit_step(&mut t, &capacity, &fixed, dt, &mut q);
+        }
+        assert!(t.iter().any(|ti| !(ti.abs() < 1e6)), "{:?}", &t[..5]);
+    }
+
     #[test]
     fn bad_links_are_refused() {
         assert!(ConductanceNetwork::new(2, &[Link { i: 0, j: 2, g: 1.0 }]).is_err());
