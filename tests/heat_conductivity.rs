@@ -563,3 +563,57 @@ fn bench_runs_on_small_chains() {
         fibermech::bridge::conductivity::heat_bench_markdown(&rows)
     );
 }
+
+/// The explicit transient follows diffusion with α = k / (ρ c_p): from T = T_cold with the hot end
+/// switched on, |Q_hot − Q_cold| / Q_hot ≈ 4 e^(−λ₁ t) (the odd sine modes of the step), with
+/// λ₁ = π² α / L² for the continuum and (2α/l₀²)(1 − cos(π/n)) for n bonds, so the run stops at
+/// t = ln(4/tol) / λ₁ — a check of the lumped heat capacity ρ c_p π r² l₀ per sphere. Stretching by
+/// ε lowers every conductance by (1 + ε)⁻² at unchanged capacity: the approach to steady state
+/// slows by (1 + ε)² (seed 001: "strain slows approach to steady-state").
+#[test]
+fn explicit_transient_follows_diffusion_and_strain_slows_it() {
+    let tol = 1e-6f64;
+    let test = format!("method = \"explicit\"\nflux_tolerance = {tol}");
+    let base = case(IM7, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", &test, "");
+    let out = run_own(&base);
+    let (steps, dt, t_ss) = (
+        out.get("steps_to_steady_state").unwrap(),
+        out.get("timestep_s").unwrap(),
+        out.get("time_to_steady_state_s").unwrap(),
+    );
+    let alpha = 5.4 / (1780.0 * 710.0);
+    let length = 1e-3;
+    let n = (length / 5.2e-6f64).round();
+    let l0 = length / n;
+    let lambda_discrete = 2.0 * alpha / (l0 * l0) * (1.0 - (PI / n).cos());
+    let steps_expected = (4.0 / tol).ln() / -(1.0 - dt * lambda_discrete).ln();
+    let t_continuum = (4.0 / tol).ln() * length * length / (PI * PI * alpha);
+    println!("explicit: {steps} steps, expected {steps_expected:.0}; t = {t_ss:.6e} s, continuum {t_continuum:.6e} s");
+    assert!(
+        (steps / steps_expected - 1.0).abs() < 0.01,
+        "{steps} vs {steps_expected}"
+    );
+    assert!(
+        (t_ss / t_continuum - 1.0).abs() < 0.01,
+        "{t_ss} vs {t_continuum}"
+    );
+    let eps = 0.1f64;
+    let stretched = case(
+        IM7,
+        "IM7",
+        2.6e-6,
+        "[1.0, 0.0, 0.0]",
+        &format!("{test}\napplied_strain = {eps}"),
+        "",
+    );
+    let t_stretched = run_own(&stretched).get("time_to_steady_state_s").unwrap();
+    let slowdown = t_stretched / t_ss;
+    println!(
+        "strain {eps}: time to steady state x {slowdown:.6}, (1 + eps)^2 = {:.6}",
+        (1.0 + eps).powi(2)
+    );
+    assert!(
+        (slowdown / (1.0 + eps).powi(2) - 1.0).abs() < 1e-3,
+        "{slowdown}"
+    );
+}

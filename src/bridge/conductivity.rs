@@ -345,6 +345,10 @@ fn report(test: &ConductivityTest, model: &ThermalModel, solution: &Solution) ->
     out.set("steps_to_steady_state", solution.steps as f64);
     out.set("timestep_s", solution.timestep);
     out.set(
+        "time_to_steady_state_s",
+        solution.steps as f64 * solution.timestep,
+    );
+    out.set(
         "heat_balance",
         (solution.heat_out_of_hot - solution.heat_into_cold).abs()
             / solution.heat_out_of_hot.abs().max(f64::MIN_POSITIVE),
