@@ -515,6 +515,29 @@ mod tests {
         assert!(t.iter().any(|ti| !(ti.abs() < 1e6)), "{:?}", &t[..5]);
     }
 
+    /// Above the parallel threshold, one thread and two threads give bit-identical temperatures.
+    #[test]
+    fn explicit_steps_do_not_depend_on_thread_count() {
+        let n = 3 * PARALLEL_MIN_PARTICLES;
+        let (net, t0, fixed) = chain(n, 1.0);
+        let capacity: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64).collect();
+        let dt = 0.5 * net.stable_timestep(&capacity, &fixed);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let (mut t, mut q) = (t0.clone(), vec![0.0; n]);
+                for _ in 0..50 {
+                    net.explicit_step(&mut t, &capacity, &fixed, dt, &mut q);
+                }
+                t
+            })
+        };
+        assert_eq!(run(1), run(2));
+    }
+
     #[test]
     fn bad_links_are_refused() {
         assert!(ConductanceNetwork::new(2, &[Link { i: 0, j: 2, g: 1.0 }]).is_err());
