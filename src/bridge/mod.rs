@@ -3,5 +3,8 @@
 
 pub mod conductivity;
 pub mod geometry;
+pub mod line_tests;
 pub mod report;
+pub mod study;
+pub mod to_line;
 pub mod to_particle;
