@@ -74,6 +74,12 @@ pub fn run_line_test(
         TestSpec::Cantilever { tip_force, steps } => {
             cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
         }
+        TestSpec::Conductivity(_) => {
+            return Err(StudyError::Input(
+                "the conductivity test runs on particle chains: set representation = \"particle\""
+                    .into(),
+            ))
+        }
     }
     Ok(out)
 }

@@ -1,8 +1,9 @@
 //! Dispatch: a case file's representation and test kind choose the study that runs it.
 
+use super::conductivity::run_conductivity;
 use super::line_tests::run_line_test;
 use super::report::{StudyError, StudyOutput};
-use crate::case::{Case, Representation};
+use crate::case::{Case, Representation, TestSpec};
 use std::path::Path;
 
 /// Runs a case end to end; `progress(step, steps)` is called after each load step.
@@ -14,6 +15,9 @@ pub fn run_case(
     let fibers = case
         .fibers(case_path)
         .map_err(|e| StudyError::Input(e.to_string()))?;
+    if let TestSpec::Conductivity(_) = case.test {
+        return run_conductivity(case, &fibers);
+    }
     match case.representation {
         Representation::Line => run_line_test(case, &fibers, progress),
         Representation::Particle => Err(StudyError::Input(
