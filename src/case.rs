@@ -218,6 +218,8 @@ pub struct HeatSettings {
     pub timestep: Option<f64>,
     /// Explicit runs fail after this many steps.
     pub max_steps: usize,
+    /// Explicit runs write a history row every this many steps (and at the last).
+    pub history_every: usize,
 }
 
 impl Default for HeatSettings {
@@ -227,6 +229,7 @@ impl Default for HeatSettings {
             sphere_diameter: None,
             timestep: None,
             max_steps: 10_000_000,
+            history_every: 1000,
         }
     }
 }
@@ -551,12 +554,13 @@ fn check_conductivity(
             positive(path, key, v)?;
         }
     }
-    if h.max_steps == 0 {
-        return Err(Case::error(
-            path,
-            "heat.max_steps",
-            "must be at least 1".into(),
-        ));
+    for (key, v) in [
+        ("heat.max_steps", h.max_steps),
+        ("heat.history_every", h.history_every),
+    ] {
+        if v == 0 {
+            return Err(Case::error(path, key, "must be at least 1".into()));
+        }
     }
     Ok(())
 }

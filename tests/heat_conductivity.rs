@@ -597,6 +597,13 @@ fn explicit_transient_follows_diffusion_and_strain_slows_it() {
         (t_ss / t_continuum - 1.0).abs() < 0.01,
         "{t_ss} vs {t_continuum}"
     );
+    // History: k(t) from the heat reaching the cold end rises monotonically to k_eff, a row
+    // every 1000 steps and one at the end.
+    let k_t = out.history.column("conductivity_w_per_mk").unwrap();
+    assert_eq!(k_t.len(), steps as usize / 1000 + 1);
+    assert!(k_t.windows(2).all(|w| w[1] >= w[0]));
+    assert!((k_t.last().unwrap() / k(&out) - 1.0).abs() < tol);
+    assert_eq!(out.history.column("time_s").unwrap().last(), Some(&t_ss));
     let eps = 0.1f64;
     let stretched = case(
         IM7,

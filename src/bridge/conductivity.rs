@@ -77,6 +77,9 @@ struct Solution {
     timestep: f64,
     floating: usize,
     seconds: f64,
+    /// (step, heat out of hot, heat into cold) on the way to steady state; the direct solve has
+    /// its one final state.
+    history: Vec<(usize, f64, f64)>,
 }
 
 impl Solution {
@@ -271,6 +274,7 @@ impl ThermalModel {
                     timestep: 0.0,
                     floating,
                     seconds: 0.0,
+                    history: vec![(0, heat_out_of_hot, heat_into_cold)],
                 }
             }
             HeatMethod::Explicit => {
@@ -293,6 +297,7 @@ impl ThermalModel {
                     check_every: 1,
                     max_steps: settings.max_steps,
                 };
+                let mut history = Vec::new();
                 let r = run_to_steady_state(
                     &self.network,
                     &mut temperature,
@@ -301,8 +306,16 @@ impl ThermalModel {
                     &self.hot,
                     &self.cold,
                     &run,
+                    &mut |step, out_of_hot, into_cold| {
+                        if step % settings.history_every == 0 {
+                            history.push((step, out_of_hot, into_cold));
+                        }
+                    },
                 )
                 .map_err(heat_error)?;
+                if history.last().is_none_or(|h| h.0 != r.steps) {
+                    history.push((r.steps, r.heat_out_of_hot, r.heat_into_cold));
+                }
                 Solution {
                     temperature,
                     heat_out_of_hot: r.heat_out_of_hot,
@@ -311,6 +324,7 @@ impl ThermalModel {
                     timestep: dt,
                     floating: 0,
                     seconds: 0.0,
+                    history,
                 }
             }
         };
@@ -369,18 +383,24 @@ fn report(test: &ConductivityTest, model: &ThermalModel, solution: &Solution) ->
         "axis".into(),
         Value::from(["x", "y", "z"][model.axis].to_string()),
     );
+    // k(t) from the heat reaching the cold end: it rises to k_eff (the seeds' conductivity vs time).
     out.history = History::new(&[
-        "steps",
+        "step",
+        "time_s",
         "heat_out_of_hot_w",
         "heat_into_cold_w",
         "conductivity_w_per_mk",
     ]);
-    out.history.push(vec![
-        solution.steps as f64,
-        solution.heat_out_of_hot,
-        solution.heat_into_cold,
-        q * model.length / (model.reference_area * dt),
-    ]);
+    let to_conductivity = model.length / (model.reference_area * dt);
+    for &(step, out_of_hot, into_cold) in &solution.history {
+        out.history.push(vec![
+            step as f64,
+            step as f64 * solution.timestep,
+            out_of_hot,
+            into_cold,
+            into_cold * to_conductivity,
+        ]);
+    }
     let mut csv = String::from("particle,temperature_k\n");
     for (i, t) in solution.temperature.iter().enumerate() {
         csv.push_str(&format!("{i},{t:e}\n"));

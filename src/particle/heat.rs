@@ -363,7 +363,9 @@ impl ExplicitResult {
 }
 
 /// Steps `temperature` explicitly until the heat leaving the `hot` particles and the heat entering
-/// the `cold` particles balance (both groups are normally fixed).
+/// the `cold` particles balance (both groups are normally fixed). `observe(step, out_of_hot,
+/// into_cold)` is called at every flux check, e.g. to record the approach to steady state.
+#[allow(clippy::too_many_arguments)]
 pub fn run_to_steady_state(
     network: &ConductanceNetwork,
     temperature: &mut [f64],
@@ -372,6 +374,7 @@ pub fn run_to_steady_state(
     hot: &[usize],
     cold: &[usize],
     run: &ExplicitRun,
+    observe: &mut dyn FnMut(usize, f64, f64),
 ) -> Result<ExplicitResult, HeatError> {
     let limit = network.stable_timestep(capacity, fixed);
     if !(run.dt > 0.0 && run.dt <= limit) {
@@ -395,6 +398,7 @@ pub fn run_to_steady_state(
                 "explicit heat run diverged at step {step}"
             )));
         }
+        observe(step, out_of_hot, into_cold);
         if (out_of_hot - into_cold).abs() <= run.tolerance * out_of_hot.abs() {
             return Ok(ExplicitResult {
                 steps: step,
@@ -492,13 +496,32 @@ mod tests {
             check_every: 1,
             max_steps: 1_000_000,
         };
-        let r = run_to_steady_state(&net, &mut t, &capacity, &fixed, &[0], &[20], &run).unwrap();
+        let r = run_to_steady_state(
+            &net,
+            &mut t,
+            &capacity,
+            &fixed,
+            &[0],
+            &[20],
+            &run,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
         assert!((r.heat_flow() - 0.05).abs() < 1e-8 * 0.05, "{r:?}");
         let too_big = ExplicitRun {
             dt: 1.01 * dt,
             ..run
         };
-        let e = run_to_steady_state(&net, &mut t, &capacity, &fixed, &[0], &[20], &too_big);
+        let e = run_to_steady_state(
+            &net,
+            &mut t,
+            &capacity,
+            &fixed,
+            &[0],
+            &[20],
+            &too_big,
+            &mut |_, _, _| {},
+        );
         assert!(matches!(e, Err(HeatError::Input(_))));
     }
 
@@ -568,7 +591,17 @@ mod tests {
             check_every: 1000,
             max_steps: 2_000_000,
         };
-        let r = run_to_steady_state(&net, &mut t, &capacity, &fixed, &[0], &[20], &run).unwrap();
+        let r = run_to_steady_state(
+            &net,
+            &mut t,
+            &capacity,
+            &fixed,
+            &[0],
+            &[20],
+            &run,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
         assert_eq!(r.steps, 145_000);
         assert!((r.heat_flow() / (g / 20.0) - 1.0).abs() < 1e-6, "{r:?}");
     }
