@@ -535,7 +535,7 @@ mod tests {
         for _ in 0..2000 {
             net.explicit_step(&mut t, &capacity, &fixed, dt, &mut q);
         }
-        assert!(t.iter().any(|ti| !(ti.abs() < 1e6)), "{:?}", &t[..5]);
+        assert!(t.iter().any(|ti| ti.is_nan() || ti.abs() >= 1e6), "{:?}", &t[..5]);
     }
 
     /// Above the parallel threshold, one thread and two threads give bit-identical temperatures.
