@@ -429,6 +429,27 @@ mod tests {
         (ConductanceNetwork::new(n, &links).unwrap(), t, fixed)
     }
 
+    /// An explicit run of a chain from its first to its last particle.
+    fn run_chain(
+        net: &ConductanceNetwork,
+        t: &mut [f64],
+        capacity: &[f64],
+        fixed: &[bool],
+        run: &ExplicitRun,
+    ) -> Result<ExplicitResult, HeatError> {
+        let last = t.len() - 1;
+        run_to_steady_state(
+            net,
+            t,
+            capacity,
+            fixed,
+            &[0],
+            &[last],
+            run,
+            &mut |_, _, _| {},
+        )
+    }
+
     #[test]
     fn rod_conductance_follows_constant_volume_law() {
         // k π r0² / l0 at rest; stretched by 1 % the conductance falls by 1/1.01².
@@ -496,32 +517,13 @@ mod tests {
             check_every: 1,
             max_steps: 1_000_000,
         };
-        let r = run_to_steady_state(
-            &net,
-            &mut t,
-            &capacity,
-            &fixed,
-            &[0],
-            &[20],
-            &run,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
+        let r = run_chain(&net, &mut t, &capacity, &fixed, &run).unwrap();
         assert!((r.heat_flow() - 0.05).abs() < 1e-8 * 0.05, "{r:?}");
         let too_big = ExplicitRun {
             dt: 1.01 * dt,
             ..run
         };
-        let e = run_to_steady_state(
-            &net,
-            &mut t,
-            &capacity,
-            &fixed,
-            &[0],
-            &[20],
-            &too_big,
-            &mut |_, _, _| {},
-        );
+        let e = run_chain(&net, &mut t, &capacity, &fixed, &too_big);
         assert!(matches!(e, Err(HeatError::Input(_))));
     }
 
@@ -535,7 +537,11 @@ mod tests {
         for _ in 0..2000 {
             net.explicit_step(&mut t, &capacity, &fixed, dt, &mut q);
         }
-        assert!(t.iter().any(|ti| ti.is_nan() || ti.abs() >= 1e6), "{:?}", &t[..5]);
+        assert!(
+            t.iter().any(|ti| ti.is_nan() || ti.abs() >= 1e6),
+            "{:?}",
+            &t[..5]
+        );
     }
 
     /// Above the parallel threshold, one thread and two threads give bit-identical temperatures.
@@ -591,17 +597,7 @@ mod tests {
             check_every: 1000,
             max_steps: 2_000_000,
         };
-        let r = run_to_steady_state(
-            &net,
-            &mut t,
-            &capacity,
-            &fixed,
-            &[0],
-            &[20],
-            &run,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
+        let r = run_chain(&net, &mut t, &capacity, &fixed, &run).unwrap();
         assert_eq!(r.steps, 145_000);
         assert!((r.heat_flow() / (g / 20.0) - 1.0).abs() < 1e-6, "{r:?}");
     }
