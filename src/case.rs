@@ -24,6 +24,8 @@
 //! ```
 
 use crate::bridge::geometry::{straight_fiber, FiberSet};
+use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use crate::bridge::yarn::{generate_yarn, YarnSpec};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -110,6 +112,8 @@ pub enum GeometrySpec {
     /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
     /// material, twist}]`), the path relative to the case file.
     File { path: PathBuf },
+    /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
+    Yarn(YarnSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -442,7 +446,8 @@ impl Case {
         self.material.iter().find(|m| m.name == name)
     }
 
-    /// Builds and validates the shared fiber geometry of the case.
+    /// Builds and validates the shared fiber geometry of the case: finite points, radii and
+    /// materials, and no two fibers overlapping (see [`worst_overlap`]).
     pub fn fibers(&self, case_path: &Path) -> Result<FiberSet, CaseError> {
         let set = match &self.geometry {
             GeometrySpec::StraightFiber {
@@ -462,6 +467,8 @@ impl Case {
                 load_fiber_set(&full)
                     .map_err(|message| Case::error(case_path, "geometry.path", message))?
             }
+            GeometrySpec::Yarn(spec) => generate_yarn(spec)
+                .map_err(|e| Case::error(case_path, &format!("geometry.{}", e.field), e.message))?,
         };
         let names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
         set.validate(&names).map_err(|e| {
@@ -471,6 +478,26 @@ impl Case {
             };
             Case::error(case_path, &field, e.message)
         })?;
+        if let Some(o) = worst_overlap(&set) {
+            return Err(Case::error(
+                case_path,
+                "geometry",
+                format!(
+                    "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
+                     ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
+                     smaller radius count as contact)",
+                    o.fiber_a,
+                    o.segment_a,
+                    o.fiber_b,
+                    o.segment_b,
+                    o.depth,
+                    o.point[0],
+                    o.point[1],
+                    o.point[2],
+                    OVERLAP_TOLERANCE
+                ),
+            ));
+        }
         Ok(set)
     }
 }
@@ -641,5 +668,96 @@ steps = 10
         let e =
             parse(&TENSION.replace("youngs_modulus = 276e9", "youngs_modulus = nan")).unwrap_err();
         assert_eq!(e.field, "material[0].youngs_modulus");
+    }
+
+    const YARN: &str = r#"
+name = "yarn"
+representation = "line"
+[[material]]
+name = "IM7"
+youngs_modulus = 276e9
+shear_modulus = 16e9
+density = 1780.0
+[[material]]
+name = "Kynol"
+youngs_modulus = 3.5e9
+shear_modulus = 1.3e9
+density = 1270.0
+[geometry]
+kind = "yarn"
+length = 1.0e-3
+fibers = 19
+radius = 2.6e-6
+material = "IM7"
+packing_fraction = 0.5
+packing = "random"
+twist = 100.0
+plies = 2
+ply_twist = -100.0
+breaks_per_fiber = 2.0
+seed = 4
+[geometry.blend]
+radius = 3e-6
+material = "Kynol"
+number_fraction = 0.3
+[test]
+kind = "tension"
+strain = 0.01
+steps = 10
+"#;
+
+    #[test]
+    fn yarn_geometry_is_built_from_the_case() {
+        let case = parse(YARN).unwrap();
+        let set = case.fibers(Path::new("case.toml")).unwrap();
+        assert!(
+            set.fibers.len() > 38,
+            "stretch-broken: more pieces than fibers"
+        );
+        assert!(set.fibers.iter().any(|f| f.material == "Kynol"));
+        let e = parse(&YARN.replace("seed = 4", "seed = 4\nply_twsit = 1.0")).unwrap_err();
+        assert!(e.to_string().contains("ply_twsit"), "{e}");
+        let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
+            .unwrap_err();
+        assert!(e.to_string().contains("foo"), "{e}");
+        let e =
+            parse(&YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
+        assert_eq!(e.field, "geometry.packing_fraction");
+        let e = parse(&YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
+        assert_eq!(e.field, "geometry.material");
+    }
+
+    #[test]
+    fn overlapping_fibers_in_a_file_are_reported_with_the_place() {
+        use crate::bridge::geometry::write_fibers_json;
+        let dir = std::env::temp_dir().join(format!("fibermech_case_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let r = 2.6e-6;
+        let fiber = |y: f64| straight_fiber(1e-4, r, [1.0, 0.0, 0.0], [0.0, y, 0.0], 10, "IM7");
+        let apart = FiberSet {
+            fibers: vec![fiber(0.0), fiber(2.5 * r)],
+        };
+        write_fibers_json(&apart, &dir.join("apart.json")).unwrap();
+        assert_eq!(load_fiber_set(&dir.join("apart.json")).unwrap(), apart);
+        let crossing = FiberSet {
+            fibers: vec![fiber(0.0), fiber(1.5 * r)],
+        };
+        write_fibers_json(&crossing, &dir.join("crossing.json")).unwrap();
+        let case_file = |name: &str| {
+            TENSION.replace(
+                "kind = \"straight_fiber\"\nlength = 1.0e-3\nradius = 2.6e-6\nsegments = 40\nmaterial = \"IM7\"",
+                &format!("kind = \"file\"\npath = \"{name}\""),
+            )
+        };
+        let case_path = dir.join("case.toml");
+        assert!(Case::parse(&case_file("apart.json"), &case_path).is_ok());
+        let e = Case::parse(&case_file("crossing.json"), &case_path).unwrap_err();
+        assert_eq!(e.field, "geometry");
+        assert!(
+            e.message
+                .contains("fibers 0 (segment 0) and 1 (segment 0) overlap by 1.300e-6 m"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
