@@ -624,3 +624,53 @@ fn explicit_transient_follows_diffusion_and_strain_slows_it() {
         "{slowdown}"
     );
 }
+
+/// The yarn generator's twisted yarns (stress-free helices about z): each fiber at distance ρ_i
+/// from the axis conducts cos α_i = (1 + ρ_i²τ²)^(−1/2) of a straight one, so
+/// k_eff / k = Σ_i cos α_i / N for continuous fibers, whatever the packing puts where.
+#[test]
+fn generated_yarn_conductivity_follows_the_helix_path_length() {
+    for (fibers, packing_fraction, twist) in [(7, 0.7, 1.0e4), (19, 0.6, 5.0e3), (7, 0.5, 100.0)] {
+        let text = format!(
+            r#"
+name = "yarn"
+representation = "particle"
+{KYNOL}
+[geometry]
+kind = "yarn"
+length = 1.0e-3
+fibers = {fibers}
+radius = 7.0e-6
+material = "kynol"
+packing_fraction = {packing_fraction}
+twist = {twist:e}
+[test]
+kind = "conductivity"
+t_hot = 400.0
+t_cold = 300.0
+"#
+        );
+        let case = Case::parse(&text, Path::new("yarn.toml")).unwrap_or_else(|e| panic!("{e}"));
+        let yarn = case.fibers(Path::new("yarn.toml")).unwrap();
+        let out = run(&case, &yarn);
+        assert_eq!(out.summary["axis"], "z");
+        let mean_cos = yarn
+            .fibers
+            .iter()
+            .map(|f| {
+                let [x, y, _] = f.points[0];
+                1.0 / (1.0 + (x * x + y * y) * twist * twist).sqrt()
+            })
+            .sum::<f64>()
+            / fibers as f64;
+        let ratio = k(&out) / 0.2;
+        println!(
+            "yarn {fibers} fibers, τ = {twist:e}: k/k0 = {ratio:.9}, mean cos α = {mean_cos:.9}"
+        );
+        assert!(ratio < 1.0);
+        assert!(
+            ((1.0 - ratio) / (1.0 - mean_cos) - 1.0).abs() < 0.01,
+            "{ratio} vs {mean_cos}"
+        );
+    }
+}
