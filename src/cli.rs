@@ -74,6 +74,17 @@ enum Bench {
         #[arg(long)]
         json: bool,
     },
+    /// Steady-state heat: direct sparse solve vs explicit stepping for chains of N spheres.
+    Heat {
+        /// Chain sizes (comma separated).
+        #[arg(long, default_value = "21,1000,100000", value_delimiter = ',')]
+        spheres: Vec<usize>,
+        /// Explicit runs longer than this are extrapolated from the measured time per step.
+        #[arg(long, default_value_t = 20_000_000)]
+        max_explicit_steps: usize,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 pub fn main() -> ExitCode {
@@ -95,6 +106,14 @@ pub fn main() -> ExitCode {
                     json,
                 },
         } => bench_line(fibers, segments, json),
+        Command::Bench {
+            which:
+                Bench::Heat {
+                    spheres,
+                    max_explicit_steps,
+                    json,
+                },
+        } => bench_heat(&spheres, max_explicit_steps, json),
     };
     match result {
         Ok(code) => code,
@@ -367,6 +386,24 @@ fn bench_line(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, St
         println!("{}", serde_json::to_string_pretty(&report).unwrap());
     } else {
         println!("{report}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench_heat(
+    spheres: &[usize],
+    max_explicit_steps: usize,
+    json: bool,
+) -> Result<ExitCode, String> {
+    use crate::bridge::conductivity::{bench_heat, heat_bench_markdown};
+    let rows = bench_heat(spheres, max_explicit_steps).map_err(|e| e.to_string())?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!("{}", heat_bench_markdown(&rows));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -516,7 +516,7 @@ fn overlapping_pairs(
 }
 
 /// One row of [`bench_heat`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct HeatBenchRow {
     pub spheres: usize,
     /// Direct solve: assembly, Cholesky and solve (s).
