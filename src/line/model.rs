@@ -376,12 +376,19 @@ impl BeamModel {
         frames: &[Frame<4>],
     ) -> ElementEval {
         let s0 = self.fibers[f].segments.start;
+        let clamp;
         let (fa, fb) = match joint.ends {
-            JointEnds::Segments(sa, sb) => (frames[sa - s0], frames[sb - s0]),
-            JointEnds::ClampStart(_) => (self.clamp_frame_jet(state, f, 0), frames[0]),
-            JointEnds::ClampEnd(_) => (frames[frames.len() - 1], self.clamp_frame_jet(state, f, 1)),
+            JointEnds::Segments(sa, sb) => (&frames[sa - s0], &frames[sb - s0]),
+            JointEnds::ClampStart(_) => {
+                clamp = self.clamp_frame_jet(state, f, 0);
+                (&clamp, &frames[0])
+            }
+            JointEnds::ClampEnd(_) => {
+                clamp = self.clamp_frame_jet(state, f, 1);
+                (&frames[frames.len() - 1], &clamp)
+            }
         };
-        let phi = beam::unified_angle_disjoint(&fa, &fb);
+        let phi = beam::unified_angle_disjoint(fa, fb);
         let w = joint.law.energy(&phi);
         scatter_inputs(&w, &self.joint_inputs(f, joint))
     }
