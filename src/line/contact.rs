@@ -1,0 +1,763 @@
+//! All-angle line-integral contact between two beam segments (penalty method).
+//!
+//! Segment a runs from `xa0` to `xa1` (radius `ra`), segment b from `xb0` to `xb1` (radius `rb`).
+//! Along a, at parameter s ∈ [0, 1], the closest point on the *line* of b has parameter
+//! t(s) = (x_a(s) − xb0)·e_b / |e_b|², and the gap is g(s) = |x_a(s) − x_b(t(s))| − (ra + rb).
+//!
+//! **Penalty law** (traction per unit length, N/m), quadratically regularised over a gap ḡ so that
+//! p and dp/dg are continuous (Meier, Popp & Wall 2016):
+//! ```text
+//! p(g) = k_n (ḡ/2 − g)            g < 0
+//! p(g) = k_n (ḡ − g)² / (2 ḡ)      0 ≤ g < ḡ
+//! p(g) = 0                         g ≥ ḡ
+//! ```
+//! with energy density ψ(g) = ∫_g^∞ p dγ (J/m). ḡ = 0 gives the plain law p = k_n ⟨−g⟩.
+//!
+//! **Energy of a pair**, symmetric in a and b (integrate along each segment, project onto the
+//! other, average):
+//! ```text
+//! Π = ½ ∫_a ψ(g_ab(s)) w_b(t(s)) dℓ_a + ½ ∫_b ψ(g_ba(t)) w_a(s(t)) dℓ_b
+//! ```
+//! dℓ is current arc length. `w_b` is a partition-of-unity weight over the segments of fiber b:
+//! w_b(t) = S(t L_b) − S((t − 1) L_b), S a C²-smooth step from 0 to 1 over [−δ, δ] (δ = half the
+//! radius sum). For collinear neighbouring segments the weights sum to exactly 1, so a contact at
+//! a shared node is counted once, and moving the contact across the node is smooth; the
+//! projection onto the *line* of b (not the clamped segment) keeps the gap smooth.
+//!
+//! **All-angle quadrature.** The integrand vanishes outside the interval where g < ḡ (a
+//! quadratic inequality in s, solved analytically) and w_b > 0 (linear in s). Gauss–Legendre
+//! points are placed on that active interval only, split further where the law changes branch
+//! (g = 0) and where the blending ramps begin and end. A crossing contact (short active zone)
+//! thus gets the same resolution as a parallel line contact (active zone = whole segment), and
+//! the total force changes smoothly from the point-like crossing limit (∝ 1/sin θ) to the line
+//! load p(g) L.
+//!
+//! The force is −∂Π/∂X and the tangent ∂²Π/∂X² with respect to the 12 node coordinates
+//! X = (xa0, xa1, xb0, xb1), computed exactly (including the motion of the quadrature
+//! interval) by forward automatic differentiation ([`crate::line::dual`]); the tangent is the
+//! derivative of the force actually returned.
+
+use crate::line::dual::{
+    constant_nodes, dot, gauss_legendre, lerp, scale, seed_nodes, sub, values, Dual2, Real, Vec3,
+};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// The `[contact]` table of a case file. All quantities SI.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSettings {
+    /// k_n: penalty stiffness per unit length of contact, N/m² (traction N/m per m of overlap).
+    pub penalty_stiffness: f64,
+    /// ḡ: regularisation gap, m. The law is quadratic for 0 ≤ g < ḡ; 0 = plain linear penalty.
+    pub regularisation_gap: f64,
+    /// μ_s: static Coulomb coefficient (onset of slip from stick), dimensionless.
+    pub mu_static: f64,
+    /// μ_k: kinetic Coulomb coefficient (during slip), dimensionless, ≤ μ_s.
+    pub mu_kinetic: f64,
+    /// k_t: tangential stick stiffness per unit length, N/m² (traction N/m per m of elastic slip).
+    pub stick_stiffness: f64,
+    /// Gauss points per piece of the active contact interval (1..=32).
+    pub gauss_points: usize,
+    /// Segments of the same fiber this many positions apart or closer are never in contact
+    /// (1 = only the neighbours that share a node).
+    pub excluded_neighbours: usize,
+    /// Broad-phase margin, m: pairs whose capsules are closer than this are candidates.
+    pub search_margin: f64,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        ContactSettings {
+            penalty_stiffness: 1.0e9,
+            regularisation_gap: 1.0e-7,
+            mu_static: 0.2,
+            mu_kinetic: 0.2,
+            stick_stiffness: 1.0e9,
+            gauss_points: 6,
+            excluded_neighbours: 1,
+            search_margin: 1.0e-6,
+        }
+    }
+}
+
+/// A contact setting that is out of range: the key and how to fix it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactSettingsError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl fmt::Display for ContactSettingsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "contact.{}: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for ContactSettingsError {}
+
+impl ContactSettings {
+    /// Checks every key; the error names the key and the accepted range.
+    pub fn validate(&self) -> Result<(), ContactSettingsError> {
+        let err = |field, message: &str| {
+            Err(ContactSettingsError {
+                field,
+                message: message.to_string(),
+            })
+        };
+        let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !(self.penalty_stiffness.is_finite() && self.penalty_stiffness > 0.0) {
+            return err("penalty_stiffness", "must be a positive number (N/m^2)");
+        }
+        if !finite_nonneg(self.regularisation_gap) {
+            return err("regularisation_gap", "must be >= 0 (m)");
+        }
+        if !finite_nonneg(self.mu_static) {
+            return err("mu_static", "must be >= 0");
+        }
+        if !finite_nonneg(self.mu_kinetic) || self.mu_kinetic > self.mu_static {
+            return err("mu_kinetic", "must be >= 0 and <= mu_static");
+        }
+        if !finite_nonneg(self.stick_stiffness) {
+            return err("stick_stiffness", "must be >= 0 (N/m^2)");
+        }
+        if self.mu_static > 0.0 && self.stick_stiffness == 0.0 {
+            return err(
+                "stick_stiffness",
+                "must be > 0 when friction (mu_static) is on",
+            );
+        }
+        if !(1..=32).contains(&self.gauss_points) {
+            return err("gauss_points", "must be between 1 and 32");
+        }
+        if !finite_nonneg(self.search_margin) {
+            return err("search_margin", "must be >= 0 (m)");
+        }
+        Ok(())
+    }
+
+    /// The normal penalty law of these settings.
+    pub fn law(&self) -> PenaltyLaw {
+        PenaltyLaw {
+            stiffness: self.penalty_stiffness,
+            regularisation_gap: self.regularisation_gap,
+        }
+    }
+}
+
+/// The regularised penalty law p(g) (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PenaltyLaw {
+    /// k_n, N/m².
+    pub stiffness: f64,
+    /// ḡ, m.
+    pub regularisation_gap: f64,
+}
+
+impl PenaltyLaw {
+    /// Traction per unit length p(g) (N/m) and its slope dp/dg and second derivative.
+    pub fn traction(&self, g: f64) -> (f64, f64, f64) {
+        let (k, gb) = (self.stiffness, self.regularisation_gap);
+        if g >= gb {
+            (0.0, 0.0, 0.0)
+        } else if g >= 0.0 {
+            (
+                k * (gb - g).powi(2) / (2.0 * gb),
+                -k * (gb - g) / gb,
+                k / gb,
+            )
+        } else {
+            (k * (0.5 * gb - g), -k, 0.0)
+        }
+    }
+
+    /// Energy per unit length ψ(g) = ∫_g^∞ p dγ (J/m).
+    pub fn energy(&self, g: f64) -> f64 {
+        let (k, gb) = (self.stiffness, self.regularisation_gap);
+        if g >= gb {
+            0.0
+        } else if g >= 0.0 {
+            k * (gb - g).powi(3) / (6.0 * gb)
+        } else {
+            k * gb * gb / 6.0 - 0.5 * k * gb * g + 0.5 * k * g * g
+        }
+    }
+
+    /// ψ(g) for any [`Real`] gap (ψ' = −p, ψ'' = −p').
+    pub fn energy_of<T: Real>(&self, g: T) -> T {
+        let (p, dp, _) = self.traction(g.val());
+        g.apply(self.energy(g.val()), -p, -dp)
+    }
+
+    /// p(g) for any [`Real`] gap.
+    pub fn traction_of<T: Real>(&self, g: T) -> T {
+        let (p, dp, d2p) = self.traction(g.val());
+        g.apply(p, dp, d2p)
+    }
+}
+
+/// Which segment a quadrature point integrates along.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Side {
+    /// Along a, projected onto b.
+    AOnB,
+    /// Along b, projected onto a.
+    BOnA,
+}
+
+/// One quadrature point of a pair contact, in any [`Real`] scalar.
+#[derive(Debug, Clone, Copy)]
+pub struct QuadraturePoint<T> {
+    pub side: Side,
+    /// Parameter along segment a, in [0, 1] for `AOnB`; slightly beyond for `BOnA` (blend zone).
+    pub s_a: T,
+    /// Parameter along segment b.
+    pub s_b: T,
+    /// g, m.
+    pub gap: T,
+    /// Unit normal pointing from b towards a.
+    pub normal: Vec3<T>,
+    /// Quadrature weight, m (arc length × blend × ½ for the two-sided average).
+    pub weight: T,
+    /// p(g), N/m.
+    pub traction: T,
+    /// ψ(g), J/m.
+    pub energy_density: T,
+}
+
+/// A quadrature point as plain numbers, for friction, output and plots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactPoint {
+    pub side: Side,
+    pub s_a: f64,
+    pub s_b: f64,
+    /// Point on the axis of a.
+    pub on_a: [f64; 3],
+    /// Point on the axis of b.
+    pub on_b: [f64; 3],
+    pub gap: f64,
+    pub normal: [f64; 3],
+    pub weight: f64,
+    pub traction: f64,
+}
+
+/// Half-width δ of the partition-of-unity ramp at segment ends, m.
+pub fn blend_half_width(radius_sum: f64) -> f64 {
+    0.5 * radius_sum
+}
+
+/// C²-smooth step from 0 (u ≤ −δ) to 1 (u ≥ δ): quintic smoothstep of x = (u + δ) / 2δ.
+fn smooth_step<T: Real>(u: T, delta: f64) -> T {
+    let x = (u.val() + delta) / (2.0 * delta);
+    if x <= 0.0 {
+        return T::cst(0.0);
+    }
+    if x >= 1.0 {
+        return T::cst(1.0);
+    }
+    let c = 1.0 / (2.0 * delta);
+    let f = x * x * x * (x * (6.0 * x - 15.0) + 10.0);
+    let df = 30.0 * x * x * (x - 1.0) * (x - 1.0) * c;
+    let d2f = 60.0 * x * (x - 1.0) * (2.0 * x - 1.0) * c * c;
+    u.apply(f, df, d2f)
+}
+
+/// Partition-of-unity weight of a segment of length `len` at the point with line parameter `t`.
+fn blend_weight<T: Real>(t: T, len: T, delta: f64) -> T {
+    let u = t * len;
+    smooth_step(u, delta) - smooth_step(u - len, delta)
+}
+
+fn min_by_value<T: Real>(a: T, b: T) -> T {
+    if b.val() < a.val() {
+        b
+    } else {
+        a
+    }
+}
+
+fn max_by_value<T: Real>(a: T, b: T) -> T {
+    if b.val() > a.val() {
+        b
+    } else {
+        a
+    }
+}
+
+/// Roots of A s² + B s + C (stable form), sorted by value; `None` if there is no real pair.
+fn quadratic_roots<T: Real>(a: T, b: T, c: T) -> Option<(T, T)> {
+    if a.val() == 0.0 {
+        if b.val() == 0.0 {
+            return None;
+        }
+        let r = -c / b;
+        return Some((r, r));
+    }
+    let disc = b * b - a * c * 4.0;
+    if disc.val() <= 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    let q = if b.val() >= 0.0 {
+        -(b + sq) * 0.5
+    } else {
+        (sq - b) * 0.5
+    };
+    let (r1, r2) = (q / a, c / q);
+    Some(if r1.val() <= r2.val() {
+        (r1, r2)
+    } else {
+        (r2, r1)
+    })
+}
+
+/// Quadrature points integrating along segment `x0 → x1`, projected onto the line `y0 → y1`.
+#[allow(clippy::too_many_arguments)]
+fn side_points<T: Real>(
+    side: Side,
+    x0: Vec3<T>,
+    x1: Vec3<T>,
+    y0: Vec3<T>,
+    y1: Vec3<T>,
+    radius_sum: f64,
+    law: &PenaltyLaw,
+    rule: &[(f64, f64)],
+    out: &mut Vec<QuadraturePoint<T>>,
+) {
+    let ex = sub(x1, x0);
+    let ey = sub(y1, y0);
+    let ly2 = dot(ey, ey);
+    if ly2.val() <= 0.0 || dot(ex, ex).val() <= 0.0 {
+        return;
+    }
+    let (lx, ly) = (dot(ex, ex).sqrt(), ly2.sqrt());
+    // t(s) = t0 + t1 s, d(s) = d0 + d1 s (distance vector from the line of y to x(s)).
+    let rel = sub(x0, y0);
+    let t0 = dot(rel, ey) / ly2;
+    let t1 = dot(ex, ey) / ly2;
+    let d0 = sub(rel, scale(ey, t0));
+    let d1 = sub(ex, scale(ey, t1));
+    let (qa, qb, qc) = (dot(d1, d1), dot(d0, d1) * 2.0, dot(d0, d0));
+    let reach = radius_sum + law.regularisation_gap;
+    let delta = blend_half_width(radius_sum);
+
+    // Active interval: |d(s)| < reach and the blend weight of y is nonzero.
+    let mut lo = T::cst(0.0);
+    let mut hi = T::cst(1.0);
+    let c_reach = qc - reach * reach;
+    if qa.val() == 0.0 && qb.val() == 0.0 {
+        if c_reach.val() >= 0.0 {
+            return;
+        }
+    } else {
+        let Some((r1, r2)) = quadratic_roots(qa, qb, c_reach) else {
+            return;
+        };
+        lo = max_by_value(lo, r1);
+        hi = min_by_value(hi, r2);
+    }
+    let dt = delta / ly.val();
+    if t1.val() == 0.0 {
+        if t0.val() <= -dt || t0.val() >= 1.0 + dt {
+            return;
+        }
+    } else {
+        let b1 = (-t0 - dt) / t1;
+        let b2 = (-t0 + (1.0 + dt)) / t1;
+        let (b1, b2) = if b1.val() <= b2.val() {
+            (b1, b2)
+        } else {
+            (b2, b1)
+        };
+        lo = max_by_value(lo, b1);
+        hi = min_by_value(hi, b2);
+    }
+    if hi.val() <= lo.val() {
+        return;
+    }
+
+    // Break points inside the interval: law branch change g = 0 and the blend ramp ends. A break
+    // point is only used where it is well conditioned (two distinct roots; a ramp crossed within
+    // fewer than 50 segment lengths) -- otherwise the integrand is smooth there anyway, and the
+    // break point's ill-conditioned derivative would only add round-off.
+    let mut breaks = vec![lo];
+    if let Some((r1, r2)) = quadratic_roots(qa, qb, qc - radius_sum * radius_sum) {
+        if r2.val() - r1.val() > 1e-6 {
+            breaks.extend([r1, r2]);
+        }
+    }
+    if t1.val().abs() > dt / 50.0 {
+        for tb in [-dt, dt, 1.0 - dt, 1.0 + dt] {
+            breaks.push((-t0 + tb) / t1);
+        }
+    }
+    breaks.push(hi);
+    breaks.retain(|b| b.val() >= lo.val() && b.val() <= hi.val());
+    breaks.sort_by(|a, b| a.val().total_cmp(&b.val()));
+    breaks.dedup_by(|a, b| a.val() == b.val());
+
+    // A tiny floor on |d| keeps the normal defined if the two axes intersect.
+    let floor2 = (1e-9 * radius_sum).powi(2);
+    for piece in breaks.windows(2) {
+        let span = piece[1] - piece[0];
+        for &(xi, omega) in rule {
+            let s = piece[0] + span * xi;
+            let t = t0 + t1 * s;
+            let d = [d0[0] + d1[0] * s, d0[1] + d1[1] * s, d0[2] + d1[2] * s];
+            let dist = (dot(d, d) + floor2).sqrt();
+            let gap = dist - radius_sum;
+            let weight = lx * span * blend_weight(t, ly, delta) * (0.5 * omega);
+            let (s_a, s_b) = match side {
+                Side::AOnB => (s, t),
+                Side::BOnA => (t, s),
+            };
+            let sign = if side == Side::AOnB { 1.0 } else { -1.0 };
+            out.push(QuadraturePoint {
+                side,
+                s_a,
+                s_b,
+                gap,
+                normal: scale(d, T::cst(sign) / dist),
+                weight,
+                traction: law.traction_of(gap),
+                energy_density: law.energy_of(gap),
+            });
+        }
+    }
+}
+
+/// All quadrature points of the pair with nodes `[xa0, xa1, xb0, xb1]` and radii `[ra, rb]`.
+pub fn quadrature_points<T: Real>(
+    nodes: &[Vec3<T>],
+    radii: [f64; 2],
+    settings: &ContactSettings,
+) -> Vec<QuadraturePoint<T>> {
+    let law = settings.law();
+    let rule = gauss_legendre(settings.gauss_points);
+    let r = radii[0] + radii[1];
+    let mut out = Vec::new();
+    let [xa0, xa1, xb0, xb1] = [nodes[0], nodes[1], nodes[2], nodes[3]];
+    side_points(Side::AOnB, xa0, xa1, xb0, xb1, r, &law, &rule, &mut out);
+    side_points(Side::BOnA, xb0, xb1, xa0, xa1, r, &law, &rule, &mut out);
+    out
+}
+
+/// The pair's quadrature points as plain numbers (positions on both axes, gap, normal, weight).
+pub fn contact_points(
+    nodes: &[[f64; 3]; 4],
+    radii: [f64; 2],
+    settings: &ContactSettings,
+) -> Vec<ContactPoint> {
+    let x = constant_nodes::<f64>(nodes);
+    quadrature_points(&x, radii, settings)
+        .into_iter()
+        .map(|q| ContactPoint {
+            side: q.side,
+            s_a: q.s_a,
+            s_b: q.s_b,
+            on_a: values(lerp(x[0], x[1], q.s_a)),
+            on_b: values(lerp(x[2], x[3], q.s_b)),
+            gap: q.gap,
+            normal: q.normal,
+            weight: q.weight,
+            traction: q.traction,
+        })
+        .collect()
+}
+
+/// Contact energy Π of a pair (J).
+pub fn pair_energy<T: Real>(nodes: &[Vec3<T>], radii: [f64; 2], settings: &ContactSettings) -> T {
+    quadrature_points(nodes, radii, settings)
+        .iter()
+        .fold(T::cst(0.0), |e, q| e + q.energy_density * q.weight)
+}
+
+/// Energy, force and tangent of one segment pair; DOF order (xa0, xa1, xb0, xb1) × (x, y, z).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairResponse {
+    /// Π, J.
+    pub energy: f64,
+    /// −∂Π/∂X, N.
+    pub force: [f64; 12],
+    /// ∂²Π/∂X², N/m (symmetric).
+    pub tangent: [[f64; 12]; 12],
+}
+
+/// Energy, force and consistent tangent of a segment pair; `None` if the pair is not in contact.
+pub fn pair_contact(
+    nodes: &[[f64; 3]; 4],
+    radii: [f64; 2],
+    settings: &ContactSettings,
+) -> Option<PairResponse> {
+    // Cheap plain-number screen before the differentiated evaluation.
+    let plain = constant_nodes::<f64>(nodes);
+    if quadrature_points(&plain, radii, settings).is_empty() {
+        return None;
+    }
+    let x = seed_nodes::<12>(nodes);
+    let e: Dual2<12> = pair_energy(&x, radii, settings);
+    Some(PairResponse {
+        energy: e.v,
+        force: e.g.map(|g| -g),
+        tangent: e.h,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    pub fn settings() -> ContactSettings {
+        ContactSettings {
+            penalty_stiffness: 2.0e3,
+            regularisation_gap: 0.02,
+            gauss_points: 6,
+            ..Default::default()
+        }
+    }
+
+    fn flat(nodes: &[[f64; 3]; 4]) -> [f64; 12] {
+        std::array::from_fn(|i| nodes[i / 3][i % 3])
+    }
+
+    fn unflat(x: &[f64; 12]) -> [[f64; 3]; 4] {
+        std::array::from_fn(|k| [x[3 * k], x[3 * k + 1], x[3 * k + 2]])
+    }
+
+    /// Central differences of the energy (force) and of the force (tangent), max-norm relative.
+    pub fn check_fd(nodes: &[[f64; 3]; 4], radii: [f64; 2], s: &ContactSettings) -> (f64, f64) {
+        let r = pair_contact(nodes, radii, s).expect("configuration must be in contact");
+        let x = flat(nodes);
+        let h = 1e-6;
+        let (mut ef, mut et) = (0.0f64, 0.0f64);
+        let fmax = r.force.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+        let kmax = r
+            .tangent
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, f| m.max(f.abs()));
+        for i in 0..12 {
+            let (mut xp, mut xm) = (x, x);
+            xp[i] += h;
+            xm[i] -= h;
+            let ep = pair_energy(&constant_nodes::<f64>(&unflat(&xp)), radii, s);
+            let em = pair_energy(&constant_nodes::<f64>(&unflat(&xm)), radii, s);
+            ef = ef.max((-(ep - em) / (2.0 * h) - r.force[i]).abs() / fmax);
+            let fp = pair_contact(&unflat(&xp), radii, s).map_or([0.0; 12], |r| r.force);
+            let fm = pair_contact(&unflat(&xm), radii, s).map_or([0.0; 12], |r| r.force);
+            for j in 0..12 {
+                let fd = -(fp[j] - fm[j]) / (2.0 * h);
+                et = et.max((fd - r.tangent[j][i]).abs() / kmax);
+            }
+        }
+        (ef, et)
+    }
+
+    /// Segment of length `len` centred at `c`, direction at angle `theta` in the xy plane.
+    fn seg(c: [f64; 3], theta: f64, len: f64) -> [[f64; 3]; 2] {
+        let d = [theta.cos() * 0.5 * len, theta.sin() * 0.5 * len, 0.0];
+        [
+            [c[0] - d[0], c[1] - d[1], c[2] - d[2]],
+            [c[0] + d[0], c[1] + d[1], c[2] + d[2]],
+        ]
+    }
+
+    #[test]
+    fn penalty_law_is_c1_and_energy_consistent() {
+        let law = settings().law();
+        let gb = law.regularisation_gap;
+        for g in [-0.01, 0.0, 1e-9, 0.5 * gb, gb * 0.999, gb, 0.05] {
+            let h = 1e-7;
+            let dpsi = (law.energy(g + h) - law.energy(g - h)) / (2.0 * h);
+            assert!((dpsi + law.traction(g).0).abs() < 1e-5, "g={g}");
+            let dp = (law.traction(g + h).0 - law.traction(g - h).0) / (2.0 * h);
+            assert!(
+                (dp - law.traction(g).1).abs() < 1e-3 * law.stiffness,
+                "g={g}"
+            );
+        }
+        assert_eq!(law.traction(gb).0, 0.0);
+        let plain = PenaltyLaw {
+            stiffness: 5.0,
+            regularisation_gap: 0.0,
+        };
+        assert_eq!(plain.traction(-0.1).0, 0.5);
+        assert_eq!(plain.traction(0.1).0, 0.0);
+    }
+
+    #[test]
+    fn tangent_matches_finite_differences_random_configurations() {
+        let s = settings();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let radii = [0.1, 0.07];
+        let mut tested = 0;
+        // Crossing (large angles), skewed, near-parallel: angle sampled from a wide range.
+        for case in 0..60 {
+            let theta: f64 = match case % 3 {
+                0 => rng.gen_range(0.8..1.57),
+                1 => rng.gen_range(0.2..0.8),
+                _ => rng.gen_range(0.002..0.05),
+            };
+            let [a0, a1] = seg([0.0, 0.0, 0.0], 0.0, 1.0);
+            let off = [rng.gen_range(-0.3..0.3), rng.gen_range(-0.2..0.2)];
+            let depth = rng.gen_range(-0.015..0.04); // overlap incl. regularisation band
+            let c = [off[0], off[1] * theta.sin(), 0.17 - depth];
+            let [b0, b1] = seg(c, theta, rng.gen_range(0.6..1.4));
+            // Small random out-of-plane tilt of b.
+            let tilt = rng.gen_range(-0.05..0.05);
+            let nodes = [
+                a0,
+                a1,
+                [b0[0], b0[1], b0[2] - tilt],
+                [b1[0], b1[1], b1[2] + tilt],
+            ];
+            if pair_contact(&nodes, radii, &s).is_none() {
+                continue;
+            }
+            let (ef, et) = check_fd(&nodes, radii, &s);
+            assert!(ef < 1e-6, "case {case} theta {theta}: force error {ef}");
+            assert!(et < 1e-5, "case {case} theta {theta}: tangent error {et}");
+            tested += 1;
+        }
+        assert!(tested > 40, "only {tested} configurations in contact");
+    }
+
+    /// Total force on segment b along the normal direction z.
+    fn normal_force_on_b(nodes: &[[f64; 3]; 4], radii: [f64; 2], s: &ContactSettings) -> f64 {
+        pair_contact(nodes, radii, s).map_or(0.0, |r| r.force[8] + r.force[11])
+    }
+
+    /// ∫ p(g(u)) n_z du with g(u) = sqrt(d0² + (u sin θ)²) − R for two infinite crossing lines.
+    fn crossing_reference(law: &PenaltyLaw, d0: f64, r: f64, theta: f64) -> f64 {
+        let reach = r + law.regularisation_gap;
+        let umax = (reach * reach - d0 * d0).sqrt() / theta.sin();
+        let n = 200_000;
+        let h = 2.0 * umax / n as f64;
+        (0..=n)
+            .map(|i| {
+                let u = -umax + i as f64 * h;
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                let dist = ((d0 * d0) + (u * theta.sin()).powi(2)).sqrt();
+                w * law.traction(dist - r).0 * d0 / dist
+            })
+            .sum::<f64>()
+            * h
+            / 3.0
+    }
+
+    #[test]
+    fn crossing_cylinders_give_the_integral_of_the_law_over_the_overlap() {
+        let s = settings();
+        let radii = [0.1, 0.1];
+        let r = 0.2;
+        for depth in [0.002, 0.01, 0.03] {
+            for theta in [std::f64::consts::FRAC_PI_2, 1.0, 0.6] {
+                let [a0, a1] = seg([0.0; 3], 0.0, 2.0);
+                let [b0, b1] = seg([0.0, 0.0, r - depth], theta, 2.0);
+                let nodes = [a0, a1, b0, b1];
+                let f = normal_force_on_b(&nodes, radii, &s);
+                let reference = crossing_reference(&s.law(), r - depth, r, theta);
+                let rel = (f - reference).abs() / reference;
+                assert!(
+                    rel < 2e-3,
+                    "depth {depth} theta {theta}: {f} vs {reference} ({rel})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_chains_carry_a_uniform_line_load() {
+        // Two straight chains of 8 segments, nodes staggered: interior nodes carry p(g) h.
+        let s = settings();
+        let (h, n) = (0.5, 8usize);
+        let radii = [0.1, 0.1];
+        let gap = -0.01;
+        let za = 0.2 + gap;
+        let node_a = |i: usize| [i as f64 * h, 0.0, za];
+        let node_b = |i: usize| [i as f64 * h + 0.37 * h, 0.0, 0.0];
+        let mut fa = vec![0.0; n + 1];
+        for i in 0..n {
+            for j in 0..n {
+                let nodes = [node_a(i), node_a(i + 1), node_b(j), node_b(j + 1)];
+                if let Some(r) = pair_contact(&nodes, radii, &s) {
+                    fa[i] += r.force[2];
+                    fa[i + 1] += r.force[5];
+                }
+            }
+        }
+        let expected = s.law().traction(gap).0 * h;
+        for (i, f) in fa.iter().enumerate().take(n - 2).skip(2) {
+            let rel = (f - expected).abs() / expected;
+            assert!(rel < 1e-6, "node {i}: {f} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn crossing_angle_sweep_is_smooth() {
+        // Same penetration at the closest point, angle 90° → 0°: the total force grows like
+        // 1/sin θ and saturates at the line load; its second difference stays bounded.
+        let s = settings();
+        let radii = [0.1, 0.1];
+        let depth = 0.01;
+        let steps = 180;
+        let forces: Vec<f64> = (0..=steps)
+            .map(|k| {
+                let theta = std::f64::consts::FRAC_PI_2 * (1.0 - k as f64 / steps as f64);
+                let [a0, a1] = seg([0.0; 3], 0.0, 1.0);
+                let [b0, b1] = seg([0.0, 0.0, 0.2 - depth], theta, 1.0);
+                normal_force_on_b(&[a0, a1, b0, b1], radii, &s)
+            })
+            .collect();
+        let fmax = forces.iter().cloned().fold(0.0, f64::max);
+        assert!(forces.iter().all(|f| *f > 0.0));
+        let line_load = s.law().traction(-depth).0;
+        assert!(forces[steps] < line_load * 1.0 && forces[steps] > 0.7 * line_load);
+        for k in 1..steps {
+            let d2 = (forces[k + 1] - 2.0 * forces[k] + forces[k - 1]).abs();
+            assert!(d2 < 0.02 * fmax, "jump at step {k}: {d2} vs {fmax}");
+        }
+    }
+
+    #[test]
+    fn contact_at_a_shared_node_is_not_double_counted() {
+        // Fiber b = two collinear segments meeting at x = 0; a crosses exactly there and slides.
+        let s = settings();
+        let radii = [0.1, 0.1];
+        let total = |x: f64| {
+            let [a0, a1] = seg([x, 0.0, 0.19], std::f64::consts::FRAC_PI_2, 1.0);
+            let b = [[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+            (0..2)
+                .map(|j| normal_force_on_b(&[a0, a1, b[j], b[j + 1]], radii, &s))
+                .sum::<f64>()
+        };
+        let far = total(-0.5);
+        for x in [-0.1, -0.05, -0.02, 0.0, 0.013, 0.05, 0.1, 0.15] {
+            let rel = (total(x) - far).abs() / far.abs();
+            assert!(rel < 1e-6, "x {x}: {} vs {far}", total(x));
+        }
+    }
+
+    #[test]
+    fn settings_reject_bad_values_naming_the_key() {
+        let mut s = ContactSettings::default();
+        s.mu_kinetic = 0.5;
+        assert_eq!(s.validate().unwrap_err().field, "mu_kinetic");
+        let mut s = ContactSettings::default();
+        s.penalty_stiffness = f64::NAN;
+        assert_eq!(s.validate().unwrap_err().field, "penalty_stiffness");
+        let e: Result<ContactSettings, _> = toml::from_str("penalty_stifness = 1.0");
+        assert!(e.is_err());
+        let ok: ContactSettings = toml::from_str("gauss_points = 8").unwrap();
+        assert_eq!(ok.gauss_points, 8);
+        assert!(ok.validate().is_ok());
+    }
+}
