@@ -1,5 +1,6 @@
 //! Fibers as geometrically exact beams, solved implicitly.
 
 // Contact and friction (helper `contact`).
+pub mod broad_phase;
 pub mod contact;
 pub mod dual;
