@@ -133,7 +133,9 @@ pub fn cell_list_pairs(boxes: &[[[f64; 3]; 2]]) -> Vec<(usize, usize)> {
     // Each box looks at the boxes of the 27 surrounding cells with a larger index.
     let mut pairs: Vec<(usize, usize)> = (0..n)
         .into_par_iter()
-        .flat_map_iter(|i| {
+        .flat_map_iter(|r| {
+            // Visit boxes in cell order: neighbouring boxes are then close in memory.
+            let i = order[r];
             let k = cell_of(&boxes[i]);
             let mut found = Vec::new();
             for dz in -1i64..=1 {
