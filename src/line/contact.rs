@@ -494,7 +494,7 @@ pub fn pair_contact(
     if quadrature_points(&plain, radii, settings).is_empty() {
         return None;
     }
-    let x = seed_nodes::<12>(nodes);
+    let x = seed_nodes::<12, 12>(nodes);
     let e: Dual2<12> = pair_energy(&x, radii, settings);
     Some(PairResponse {
         energy: e.v,

@@ -48,15 +48,21 @@ impl Real for f64 {
     }
 }
 
-/// A value with exact first and second derivatives with respect to `N` variables.
+/// A value with exact derivatives with respect to `N` variables: the gradient `g` and the
+/// Hessian `h` of the first `M` variables (`M = N`: full second order, `M = 0`: gradient only).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Dual2<const N: usize> {
+pub struct Dual<const N: usize, const M: usize> {
     pub v: f64,
     pub g: [f64; N],
-    pub h: [[f64; N]; N],
+    pub h: [[f64; M]; M],
 }
 
-impl<const N: usize> Dual2<N> {
+/// Value, gradient and Hessian (energies → force and tangent).
+pub type Dual2<const N: usize> = Dual<N, N>;
+/// Value and gradient only (forces that are not gradients → their Jacobian).
+pub type Dual1<const N: usize> = Dual<N, 0>;
+
+impl<const N: usize, const M: usize> Dual<N, M> {
     /// The independent variable number `i` with value `v`.
     pub fn var(v: f64, i: usize) -> Self {
         let mut d = Self::cst(v);
@@ -65,12 +71,12 @@ impl<const N: usize> Dual2<N> {
     }
 }
 
-impl<const N: usize> Real for Dual2<N> {
+impl<const N: usize, const M: usize> Real for Dual<N, M> {
     fn cst(v: f64) -> Self {
-        Dual2 {
+        Dual {
             v,
             g: [0.0; N],
-            h: [[0.0; N]; N],
+            h: [[0.0; M]; M],
         }
     }
     fn val(&self) -> f64 {
@@ -80,8 +86,10 @@ impl<const N: usize> Real for Dual2<N> {
         let mut r = Self::cst(f);
         for i in 0..N {
             r.g[i] = df * self.g[i];
+        }
+        for i in 0..M {
             let gi = d2f * self.g[i];
-            for j in 0..N {
+            for j in 0..M {
                 r.h[i][j] = df * self.h[i][j] + gi * self.g[j];
             }
         }
@@ -89,13 +97,15 @@ impl<const N: usize> Real for Dual2<N> {
     }
 }
 
-impl<const N: usize> Add for Dual2<N> {
+impl<const N: usize, const M: usize> Add for Dual<N, M> {
     type Output = Self;
     fn add(mut self, o: Self) -> Self {
         self.v += o.v;
         for i in 0..N {
             self.g[i] += o.g[i];
-            for j in 0..N {
+        }
+        for i in 0..M {
+            for j in 0..M {
                 self.h[i][j] += o.h[i][j];
             }
         }
@@ -103,28 +113,30 @@ impl<const N: usize> Add for Dual2<N> {
     }
 }
 
-impl<const N: usize> Sub for Dual2<N> {
+impl<const N: usize, const M: usize> Sub for Dual<N, M> {
     type Output = Self;
     fn sub(self, o: Self) -> Self {
         self + (-o)
     }
 }
 
-impl<const N: usize> Neg for Dual2<N> {
+impl<const N: usize, const M: usize> Neg for Dual<N, M> {
     type Output = Self;
     fn neg(self) -> Self {
         self * -1.0
     }
 }
 
-impl<const N: usize> Mul for Dual2<N> {
+impl<const N: usize, const M: usize> Mul for Dual<N, M> {
     type Output = Self;
     /// Product rule: `h_ab = a h_b + b h_a + g_a g_bᵀ + g_b g_aᵀ`.
     fn mul(self, o: Self) -> Self {
         let mut r = Self::cst(self.v * o.v);
         for i in 0..N {
             r.g[i] = self.v * o.g[i] + o.v * self.g[i];
-            for j in 0..N {
+        }
+        for i in 0..M {
+            for j in 0..M {
                 r.h[i][j] = self.v * o.h[i][j]
                     + o.v * self.h[i][j]
                     + self.g[i] * o.g[j]
@@ -135,7 +147,7 @@ impl<const N: usize> Mul for Dual2<N> {
     }
 }
 
-impl<const N: usize> Div for Dual2<N> {
+impl<const N: usize, const M: usize> Div for Dual<N, M> {
     type Output = Self;
     fn div(self, o: Self) -> Self {
         let inv = 1.0 / o.v;
@@ -143,7 +155,7 @@ impl<const N: usize> Div for Dual2<N> {
     }
 }
 
-impl<const N: usize> Add<f64> for Dual2<N> {
+impl<const N: usize, const M: usize> Add<f64> for Dual<N, M> {
     type Output = Self;
     fn add(mut self, c: f64) -> Self {
         self.v += c;
@@ -151,7 +163,7 @@ impl<const N: usize> Add<f64> for Dual2<N> {
     }
 }
 
-impl<const N: usize> Sub<f64> for Dual2<N> {
+impl<const N: usize, const M: usize> Sub<f64> for Dual<N, M> {
     type Output = Self;
     fn sub(mut self, c: f64) -> Self {
         self.v -= c;
@@ -159,13 +171,15 @@ impl<const N: usize> Sub<f64> for Dual2<N> {
     }
 }
 
-impl<const N: usize> Mul<f64> for Dual2<N> {
+impl<const N: usize, const M: usize> Mul<f64> for Dual<N, M> {
     type Output = Self;
     fn mul(mut self, c: f64) -> Self {
         self.v *= c;
         for i in 0..N {
             self.g[i] *= c;
-            for j in 0..N {
+        }
+        for i in 0..M {
+            for j in 0..M {
                 self.h[i][j] *= c;
             }
         }
@@ -173,7 +187,7 @@ impl<const N: usize> Mul<f64> for Dual2<N> {
     }
 }
 
-impl<const N: usize> Div<f64> for Dual2<N> {
+impl<const N: usize, const M: usize> Div<f64> for Dual<N, M> {
     type Output = Self;
     fn div(self, c: f64) -> Self {
         self * (1.0 / c)
@@ -205,11 +219,11 @@ pub fn values<T: Real>(a: Vec3<T>) -> [f64; 3] {
 }
 
 /// Node coordinates as independent variables: node `k`, component `c` is variable `3k + c`.
-pub fn seed_nodes<const N: usize>(nodes: &[[f64; 3]]) -> Vec<Vec3<Dual2<N>>> {
+pub fn seed_nodes<const N: usize, const M: usize>(nodes: &[[f64; 3]]) -> Vec<Vec3<Dual<N, M>>> {
     nodes
         .iter()
         .enumerate()
-        .map(|(k, x)| std::array::from_fn(|c| Dual2::var(x[c], 3 * k + c)))
+        .map(|(k, x)| std::array::from_fn(|c| Dual::var(x[c], 3 * k + c)))
         .collect()
 }
 

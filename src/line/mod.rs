@@ -4,3 +4,4 @@
 pub mod broad_phase;
 pub mod contact;
 pub mod dual;
+pub mod friction;

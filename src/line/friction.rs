@@ -1,0 +1,497 @@
+//! Path-integral Coulomb friction at the contact quadrature points (elastic stick + return mapping).
+//!
+//! At each quadrature point of [`crate::line::contact`] (integration segment i at parameter s,
+//! other segment o at parameter t, normal n, weight W, normal traction p) the tangential slip
+//! of i relative to o is integrated along the path of the contact point:
+//! ```text
+//! Δu    = [x_i(s) − xⁿ_i(s)] − [x_o(t) − xⁿ_o(t)]        (relative motion since the last commit)
+//! e*    = transport(eⁿ)  = (I − n nᵀ) eⁿ, rescaled to |eⁿ| (committed elastic slip, new frame)
+//! e_tr  = e* + (I − n nᵀ) Δu                              (trial elastic slip, m)
+//! t_tr  = k_t e_tr                                        (trial tangential traction, N/m)
+//! stick if |t_tr| ≤ μ p, μ = μ_s from stick, μ_k while sliding:   e = e_tr
+//! slip otherwise (return mapping onto the cone):          e = (μ_k p / k_t) e_tr / |e_tr|
+//! ```
+//! The force on the material point of i is −k_t e W (and the opposite on o), spread to the nodes
+//! with the linear shape functions. Its tangent −∂f/∂X (non-symmetric in slip, and coupled to the
+//! normal traction through p) is computed exactly by forward automatic differentiation at fixed
+//! committed state.
+//!
+//! **History.** A [`FrictionHistory`] stores, per quadrature point of the last converged step,
+//! the integration fiber, the other fiber, the position along the integration fiber
+//! (σ = segment index + s), the contact point position and the elastic slip. A new quadrature
+//! point takes the committed state of the nearest stored point of the same fiber pair within one
+//! segment along the fiber and within one radius sum in space, so the history follows the contact
+//! as it slides, including across nodes onto the neighbouring segment; a point with no match
+//! starts from zero elastic slip (a new contact). The solver keeps the committed history, passes
+//! it to every Newton iteration, and replaces it with the trial history once a step converges.
+
+use crate::line::broad_phase::ContactSegment;
+use crate::line::contact::{quadrature_points, ContactSettings, Side};
+use crate::line::dual::{
+    constant_nodes, dot, lerp, scale, seed_nodes, sub, values, Dual1, Real, Vec3,
+};
+use std::collections::BTreeMap;
+
+/// Committed (or trial) friction state at one contact quadrature point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionPoint {
+    /// σ: position along the integration fiber, segment index + s.
+    pub sigma: f64,
+    /// Contact point on the integration axis, m.
+    pub position: [f64; 3],
+    /// e: elastic slip of the integration fiber relative to the other, m.
+    pub elastic_slip: [f64; 3],
+    /// Whether the point was sliding (then the kinetic coefficient applies).
+    pub sliding: bool,
+}
+
+/// Friction states of all contact points, keyed by (integration fiber, other fiber).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrictionHistory {
+    points: BTreeMap<(usize, usize), Vec<FrictionPoint>>,
+}
+
+impl FrictionHistory {
+    /// Number of stored points.
+    pub fn len(&self) -> usize {
+        self.points.values().map(Vec::len).sum()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Adds points of the fiber pair `key`; call [`Self::finish`] after the last insertion.
+    pub fn extend(&mut self, key: (usize, usize), points: impl IntoIterator<Item = FrictionPoint>) {
+        self.points.entry(key).or_default().extend(points);
+    }
+
+    /// Sorts every fiber pair's points by σ, ready for look-up.
+    pub fn finish(&mut self) {
+        for v in self.points.values_mut() {
+            v.sort_by(|a, b| a.sigma.total_cmp(&b.sigma));
+        }
+    }
+
+    /// The committed state nearest to `position` for fiber pair `key`, within one segment
+    /// along the fiber (|Δσ| ≤ 1) and `reach` in space.
+    pub fn lookup(
+        &self,
+        key: (usize, usize),
+        sigma: f64,
+        position: [f64; 3],
+        reach: f64,
+    ) -> Option<&FrictionPoint> {
+        let pts = self.points.get(&key)?;
+        let first = pts.partition_point(|p| p.sigma < sigma - 1.0);
+        pts[first..]
+            .iter()
+            .take_while(|p| p.sigma <= sigma + 1.0)
+            .map(|p| {
+                let d: f64 = (0..3).map(|c| (p.position[c] - position[c]).powi(2)).sum();
+                (d, p)
+            })
+            .filter(|(d, _)| *d <= reach * reach)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, p)| p)
+    }
+
+    /// All stored points, in key order.
+    pub fn iter(&self) -> impl Iterator<Item = (&(usize, usize), &FrictionPoint)> {
+        self.points
+            .iter()
+            .flat_map(|(k, v)| v.iter().map(move |p| (k, p)))
+    }
+}
+
+/// Friction force, tangent and trial state of one segment pair; DOF order (xa0, xa1, xb0, xb1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairFriction {
+    /// Friction forces on the 12 node coordinates, N.
+    pub force: [f64; 12],
+    /// −∂force/∂X, N/m (non-symmetric).
+    pub tangent: [[f64; 12]; 12],
+    /// Elastic energy stored in the stick springs, ½ k_t |e|² W summed, J.
+    pub stick_energy: f64,
+    /// Trial states: (integration fiber, other fiber) and the point.
+    pub trial: Vec<((usize, usize), FrictionPoint)>,
+}
+
+/// Friction of the pair `segments = [a, b]` with current nodes `x` and committed nodes `x_n`
+/// (both `[xa0, xa1, xb0, xb1]`); `None` if not in contact or friction is off (μ_s = 0).
+pub fn pair_friction(
+    x: &[[f64; 3]; 4],
+    x_n: &[[f64; 3]; 4],
+    segments: [&ContactSegment; 2],
+    history: &FrictionHistory,
+    settings: &ContactSettings,
+) -> Option<PairFriction> {
+    let radii = [segments[0].radius, segments[1].radius];
+    if settings.mu_static == 0.0
+        || quadrature_points(&constant_nodes::<f64>(x), radii, settings).is_empty()
+    {
+        return None;
+    }
+    let xd = seed_nodes::<12, 0>(x);
+    let xn = constant_nodes(x_n);
+    let reach = radii[0] + radii[1];
+    let kt = settings.stick_stiffness;
+    let mut force = [Dual1::<12>::cst(0.0); 12];
+    let mut stick_energy = 0.0;
+    let mut trial = Vec::new();
+    for q in quadrature_points(&xd, radii, settings) {
+        // Integration segment i (nodes ni) at s, other segment o (nodes no) at t.
+        let (ni, no, s, t, seg_i, seg_o) = match q.side {
+            Side::AOnB => (0, 2, q.s_a, q.s_b, segments[0], segments[1]),
+            Side::BOnA => (2, 0, q.s_b, q.s_a, segments[1], segments[0]),
+        };
+        let on_i = lerp(xd[ni], xd[ni + 1], s);
+        let on_o = lerp(xd[no], xd[no + 1], t);
+        let du = sub(
+            sub(on_i, lerp(xn[ni], xn[ni + 1], s)),
+            sub(on_o, lerp(xn[no], xn[no + 1], t)),
+        );
+        let n = q.normal;
+        let tangential = |v: Vec3<_>| sub(v, scale(n, dot(n, v)));
+
+        let key = (seg_i.fiber, seg_o.fiber);
+        let sigma = seg_i.index as f64 + s.val();
+        let committed = history.lookup(key, sigma, values(on_i), reach);
+        let (e_old, was_sliding) =
+            committed.map_or(([0.0; 3], false), |p| (p.elastic_slip, p.sliding));
+        let e_old_len = dot(e_old, e_old).sqrt();
+        let mut e_star = tangential(e_old.map(Dual1::cst));
+        let e_star_len = dot(e_star, e_star).sqrt();
+        if e_star_len.val() > 0.0 {
+            e_star = scale(e_star, Dual1::cst(e_old_len) / e_star_len);
+        }
+        let slip_increment = tangential(du);
+        let e_trial: Vec3<Dual1<12>> = std::array::from_fn(|c| e_star[c] + slip_increment[c]);
+
+        let cap_mu = if was_sliding {
+            settings.mu_kinetic
+        } else {
+            settings.mu_static
+        };
+        let trial_len = dot(e_trial, e_trial).sqrt();
+        let sliding = kt * trial_len.val() > cap_mu * q.traction.val();
+        let e = if sliding {
+            if trial_len.val() > 0.0 {
+                scale(e_trial, q.traction * (settings.mu_kinetic / kt) / trial_len)
+            } else {
+                e_trial
+            }
+        } else {
+            e_trial
+        };
+        // Force on the material point of i: −k_t e W; opposite on o.
+        let f = scale(e, q.weight * (-kt));
+        for c in 0..3 {
+            force[3 * ni + c] = force[3 * ni + c] - f[c] * (s - 1.0);
+            force[3 * (ni + 1) + c] = force[3 * (ni + 1) + c] + f[c] * s;
+            force[3 * no + c] = force[3 * no + c] + f[c] * (t - 1.0);
+            force[3 * (no + 1) + c] = force[3 * (no + 1) + c] - f[c] * t;
+        }
+        let ev = values(e);
+        stick_energy += 0.5 * kt * dot(ev, ev) * q.weight.val();
+        trial.push((
+            key,
+            FrictionPoint {
+                sigma,
+                position: values(on_i),
+                elastic_slip: ev,
+                sliding,
+            },
+        ));
+    }
+    Some(PairFriction {
+        force: force.map(|f| f.v),
+        tangent: std::array::from_fn(|i| force[i].g.map(|g| -g)),
+        stick_energy,
+        trial,
+    })
+}
+
+/// Collects trial points into a history ready for look-up.
+pub fn history_from_trial(
+    trial: impl IntoIterator<Item = ((usize, usize), FrictionPoint)>,
+) -> FrictionHistory {
+    let mut h = FrictionHistory::default();
+    for (key, p) in trial {
+        h.extend(key, [p]);
+    }
+    h.finish();
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn settings() -> ContactSettings {
+        ContactSettings {
+            penalty_stiffness: 2.0e3,
+            regularisation_gap: 0.02,
+            mu_static: 0.3,
+            mu_kinetic: 0.3,
+            stick_stiffness: 1.0e5,
+            gauss_points: 6,
+            ..Default::default()
+        }
+    }
+
+    fn segs() -> [ContactSegment; 2] {
+        [
+            ContactSegment {
+                nodes: [0, 1],
+                radius: 0.1,
+                fiber: 0,
+                index: 0,
+            },
+            ContactSegment {
+                nodes: [2, 3],
+                radius: 0.1,
+                fiber: 1,
+                index: 0,
+            },
+        ]
+    }
+
+    /// a along x at z = 0, b at angle `theta` in a plane z = 0.19 (overlap 0.01), shifted by `sh`.
+    fn config(theta: f64, sh: [f64; 2]) -> [[f64; 3]; 4] {
+        let (c, s) = (theta.cos() * 0.5, theta.sin() * 0.5);
+        [
+            [-0.5, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [sh[0] - c, sh[1] - s, 0.19],
+            [sh[0] + c, sh[1] + s, 0.19],
+        ]
+    }
+
+    fn fd_error(
+        x: &[[f64; 3]; 4],
+        x_n: &[[f64; 3]; 4],
+        h: &FrictionHistory,
+        s: &ContactSettings,
+    ) -> f64 {
+        let [a, b] = segs();
+        let r = pair_friction(x, x_n, [&a, &b], h, s).unwrap();
+        let kmax = r
+            .tangent
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let step = 1e-7;
+        let mut err = 0.0f64;
+        for i in 0..12 {
+            let (mut xp, mut xm) = (*x, *x);
+            xp[i / 3][i % 3] += step;
+            xm[i / 3][i % 3] -= step;
+            let fp = pair_friction(&xp, x_n, [&a, &b], h, s).unwrap().force;
+            let fm = pair_friction(&xm, x_n, [&a, &b], h, s).unwrap().force;
+            for j in 0..12 {
+                let fd = -(fp[j] - fm[j]) / (2.0 * step);
+                err = err.max((fd - r.tangent[j][i]).abs() / kmax);
+            }
+        }
+        err
+    }
+
+    /// History after one committed step from `x0` to `x1`.
+    fn history_after(
+        x0: &[[f64; 3]; 4],
+        x1: &[[f64; 3]; 4],
+        s: &ContactSettings,
+    ) -> FrictionHistory {
+        let [a, b] = segs();
+        let r = pair_friction(x1, x0, [&a, &b], &FrictionHistory::default(), s).unwrap();
+        history_from_trial(r.trial)
+    }
+
+    #[test]
+    fn tangent_matches_finite_differences_in_stick_and_slip() {
+        let s = settings();
+        for theta in [1.4, 0.7, 0.05] {
+            let x0 = config(theta, [0.0, 0.0]);
+            let x1 = config(theta, [1e-6, 2e-6]);
+            let h = history_after(&x0, &x1, &s);
+            // Stick: a further tiny tangential move.
+            let x2 = config(theta, [3e-6, 1e-6]);
+            let [a, b] = segs();
+            let r = pair_friction(&x2, &x1, [&a, &b], &h, &s).unwrap();
+            // Points at the rim of the patch (p → 0) always slide; the core sticks.
+            let sliding = r.trial.iter().filter(|(_, p)| p.sliding).count();
+            assert!(
+                4 * sliding < r.trial.len(),
+                "theta {theta}: {sliding} of {} slide",
+                r.trial.len()
+            );
+            let e = fd_error(&x2, &x1, &h, &s);
+            assert!(e < 1e-5, "stick theta {theta}: {e}");
+            // Slip: a large move.
+            let x3 = config(theta, [0.02, -0.01]);
+            let r = pair_friction(&x3, &x1, [&a, &b], &h, &s).unwrap();
+            assert!(
+                r.trial.iter().all(|(_, p)| p.sliding),
+                "theta {theta}: expected slip"
+            );
+            let e = fd_error(&x3, &x1, &h, &s);
+            assert!(e < 1e-5, "slip theta {theta}: {e}");
+        }
+    }
+
+    /// Drives b along `path` (in-plane shifts), committing every step; returns the work done on
+    /// b by friction and the total normal force.
+    fn drive(path: &[[f64; 2]], theta: f64, s: &ContactSettings) -> (f64, Vec<[f64; 3]>) {
+        let [a, b] = segs();
+        let mut h = FrictionHistory::default();
+        let mut work = 0.0;
+        let mut forces = Vec::new();
+        for w in path.windows(2) {
+            let (x0, x1) = (config(theta, w[0]), config(theta, w[1]));
+            let r = pair_friction(&x1, &x0, [&a, &b], &h, s).unwrap();
+            let fb: [f64; 3] = std::array::from_fn(|c| r.force[6 + c] + r.force[9 + c]);
+            work += fb[0] * (w[1][0] - w[0][0]) + fb[1] * (w[1][1] - w[0][1]);
+            forces.push(fb);
+            h = history_from_trial(r.trial);
+        }
+        (work, forces)
+    }
+
+    fn square_loop(side: f64, steps_per_edge: usize) -> Vec<[f64; 2]> {
+        let corners = [
+            [0.0, 0.0],
+            [side, 0.0],
+            [side, side],
+            [0.0, side],
+            [0.0, 0.0],
+        ];
+        let mut p = vec![[0.0, 0.0]];
+        for c in corners.windows(2) {
+            for k in 1..=steps_per_edge {
+                let f = k as f64 / steps_per_edge as f64;
+                p.push([
+                    c[0][0] + f * (c[1][0] - c[0][0]),
+                    c[0][1] + f * (c[1][1] - c[0][1]),
+                ]);
+            }
+        }
+        p
+    }
+
+    /// Σ p W over the quadrature points: the total normal traction that the Coulomb cones see
+    /// (slightly above the net normal force, whose normals tilt across the patch).
+    fn normal_force(theta: f64, s: &ContactSettings) -> f64 {
+        crate::line::contact::contact_points(&config(theta, [0.0, 0.0]), [0.1, 0.1], s)
+            .iter()
+            .map(|q| q.traction * q.weight)
+            .sum()
+    }
+
+    #[test]
+    fn a_closed_slip_cycle_dissipates_mu_times_normal_force_times_path() {
+        let s = settings();
+        let theta = std::f64::consts::FRAC_PI_2;
+        let side = 0.02;
+        let (work, _) = drive(&square_loop(side, 200), theta, &s);
+        let dissipated = -work;
+        let expected = s.mu_kinetic * normal_force(theta, &s) * 4.0 * side;
+        assert!(dissipated > 0.0);
+        // Elastic stick phases at the corners make it slightly less than μ P × path.
+        let rel = (dissipated - expected) / expected;
+        assert!(
+            rel < 0.0 && rel > -0.1,
+            "dissipated {dissipated} vs μ P L {expected}"
+        );
+    }
+
+    #[test]
+    fn a_small_closed_cycle_in_stick_stores_and_returns_energy() {
+        let s = settings();
+        let theta = 1.0;
+        let (work, _) = drive(&square_loop(1e-5, 50), theta, &s);
+        let (work_big, _) = drive(&square_loop(0.02, 50), theta, &s);
+        // No slip: the spring returns its energy; only the O(Δx²) backward-Euler dissipation
+        // remains, far below what slip on the same path would dissipate. Never a gain.
+        let slip_work = s.mu_kinetic * normal_force(theta, &s) * 4e-5;
+        assert!(
+            work <= 0.0 && -work < 1e-2 * slip_work,
+            "{work} vs {slip_work}"
+        );
+        assert!(work_big < 0.0);
+    }
+
+    #[test]
+    fn static_coefficient_gives_a_breakaway_peak() {
+        let mut s = settings();
+        s.mu_static = 0.5;
+        s.mu_kinetic = 0.3;
+        let theta = std::f64::consts::FRAC_PI_2;
+        let path: Vec<[f64; 2]> = (0..=400).map(|k| [k as f64 * 5e-5, 0.0]).collect();
+        let (_, forces) = drive(&path, theta, &s);
+        let p = normal_force(theta, &s);
+        let peak = forces.iter().map(|f| -f[0]).fold(0.0, f64::max);
+        let last = -forces.last().unwrap()[0];
+        // Low-pressure rim points break away first, so the peak lies between μk P and μs P.
+        assert!(
+            peak > 0.35 * p && peak <= 0.5 * p,
+            "peak {peak} vs μs P {}",
+            0.5 * p
+        );
+        assert!(
+            (last - 0.3 * p).abs() < 0.01 * p,
+            "sliding {last} vs μk P {}",
+            0.3 * p
+        );
+    }
+
+    #[test]
+    fn history_moves_to_the_next_segment_across_a_node() {
+        // b = two collinear segments of fiber 1 along y; a (fiber 0, along x) slides along y
+        // across b's node at y = 0: the kinetic friction force stays μ P throughout.
+        let s = settings();
+        let a = ContactSegment {
+            nodes: [0, 1],
+            radius: 0.1,
+            fiber: 0,
+            index: 0,
+        };
+        let b: Vec<ContactSegment> = (0..2)
+            .map(|k| ContactSegment {
+                nodes: [2 + k, 3 + k],
+                radius: 0.1,
+                fiber: 1,
+                index: k,
+            })
+            .collect();
+        let xb = [[0.0, -1.0, 0.19], [0.0, 0.0, 0.19], [0.0, 1.0, 0.19]];
+        let xa = |y: f64| [[-0.5, y, 0.0], [0.5, y, 0.0]];
+        let mut h = FrictionHistory::default();
+        let mut steady = Vec::new();
+        for k in 0..300 {
+            let (y0, y1) = (-0.3 + 0.002 * k as f64, -0.3 + 0.002 * (k + 1) as f64);
+            let mut fy = 0.0;
+            let mut trial = Vec::new();
+            for j in 0..2 {
+                let x1 = [xa(y1)[0], xa(y1)[1], xb[j], xb[j + 1]];
+                let x0 = [xa(y0)[0], xa(y0)[1], xb[j], xb[j + 1]];
+                if let Some(r) = pair_friction(&x1, &x0, [&a, &b[j]], &h, &s) {
+                    fy += r.force[1] + r.force[4];
+                    trial.extend(r.trial);
+                }
+            }
+            h = history_from_trial(trial);
+            if k > 20 {
+                steady.push(-fy);
+            }
+        }
+        // Steady sliding force, constant while the patch crosses the node (y = 0) ...
+        let f0 = steady[0];
+        for (k, f) in steady.iter().enumerate() {
+            assert!((f - f0).abs() < 1e-3 * f0, "step {}: {f} vs {f0}", k + 21);
+        }
+        // ... and close to μ Σ p W (less by the tilt of the normals across the patch).
+        let mu_p = s.mu_kinetic * normal_force(std::f64::consts::FRAC_PI_2, &s);
+        assert!(f0 < mu_p && f0 > 0.97 * mu_p, "{f0} vs {mu_p}");
+    }
+}
