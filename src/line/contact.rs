@@ -311,19 +311,29 @@ fn quadratic_roots<T: Real>(a: T, b: T, c: T) -> Option<(T, T)> {
     })
 }
 
-/// Quadrature points integrating along segment `x0 → x1`, projected onto the line `y0 → y1`.
+/// The line that a quadrature side projects onto: the axis `y0 → y1` of the other segment (or of
+/// a rigid cylinder), with partition-of-unity blending at its ends if `blended`, else infinite.
+pub(crate) struct Axis<T> {
+    pub y0: Vec3<T>,
+    pub y1: Vec3<T>,
+    pub blended: bool,
+}
+
+/// Quadrature points integrating along segment `x0 → x1`, projected onto `axis`; `share` is the
+/// weight factor of this side (½ for the two-sided pair average, 1 for a rigid obstacle).
 #[allow(clippy::too_many_arguments)]
-fn side_points<T: Real>(
+pub(crate) fn side_points<T: Real>(
     side: Side,
     x0: Vec3<T>,
     x1: Vec3<T>,
-    y0: Vec3<T>,
-    y1: Vec3<T>,
+    axis: &Axis<T>,
     radius_sum: f64,
+    share: f64,
     law: &PenaltyLaw,
     rule: &[(f64, f64)],
     out: &mut Vec<QuadraturePoint<T>>,
 ) {
+    let (y0, y1) = (axis.y0, axis.y1);
     let ex = sub(x1, x0);
     let ey = sub(y1, y0);
     let ly2 = dot(ey, ey);
@@ -357,20 +367,23 @@ fn side_points<T: Real>(
         hi = min_by_value(hi, r2);
     }
     let dt = delta / ly.val();
-    if t1.val() == 0.0 {
-        if t0.val() <= -dt || t0.val() >= 1.0 + dt {
-            return;
-        }
-    } else {
-        let b1 = (-t0 - dt) / t1;
-        let b2 = (-t0 + (1.0 + dt)) / t1;
-        let (b1, b2) = if b1.val() <= b2.val() {
-            (b1, b2)
+    if axis.blended {
+        // The blend weight of the other segment is nonzero for t ∈ (−δ/L, 1 + δ/L).
+        if t1.val() == 0.0 {
+            if t0.val() <= -dt || t0.val() >= 1.0 + dt {
+                return;
+            }
         } else {
-            (b2, b1)
-        };
-        lo = max_by_value(lo, b1);
-        hi = min_by_value(hi, b2);
+            let b1 = (-t0 - dt) / t1;
+            let b2 = (-t0 + (1.0 + dt)) / t1;
+            let (b1, b2) = if b1.val() <= b2.val() {
+                (b1, b2)
+            } else {
+                (b2, b1)
+            };
+            lo = max_by_value(lo, b1);
+            hi = min_by_value(hi, b2);
+        }
     }
     if hi.val() <= lo.val() {
         return;
@@ -386,7 +399,7 @@ fn side_points<T: Real>(
             breaks.extend([r1, r2]);
         }
     }
-    if t1.val().abs() > dt / 50.0 {
+    if axis.blended && t1.val().abs() > dt / 50.0 {
         for tb in [-dt, dt, 1.0 - dt, 1.0 + dt] {
             breaks.push((-t0 + tb) / t1);
         }
@@ -406,7 +419,12 @@ fn side_points<T: Real>(
             let d = [d0[0] + d1[0] * s, d0[1] + d1[1] * s, d0[2] + d1[2] * s];
             let dist = (dot(d, d) + floor2).sqrt();
             let gap = dist - radius_sum;
-            let weight = lx * span * blend_weight(t, ly, delta) * (0.5 * omega);
+            let blend = if axis.blended {
+                blend_weight(t, ly, delta)
+            } else {
+                T::cst(1.0)
+            };
+            let weight = lx * span * blend * (share * omega);
             let (s_a, s_b) = match side {
                 Side::AOnB => (s, t),
                 Side::BOnA => (t, s),
@@ -437,8 +455,33 @@ pub fn quadrature_points<T: Real>(
     let r = radii[0] + radii[1];
     let mut out = Vec::new();
     let [xa0, xa1, xb0, xb1] = [nodes[0], nodes[1], nodes[2], nodes[3]];
-    side_points(Side::AOnB, xa0, xa1, xb0, xb1, r, &law, &rule, &mut out);
-    side_points(Side::BOnA, xb0, xb1, xa0, xa1, r, &law, &rule, &mut out);
+    let axis = |y0, y1| Axis {
+        y0,
+        y1,
+        blended: true,
+    };
+    side_points(
+        Side::AOnB,
+        xa0,
+        xa1,
+        &axis(xb0, xb1),
+        r,
+        0.5,
+        &law,
+        &rule,
+        &mut out,
+    );
+    side_points(
+        Side::BOnA,
+        xb0,
+        xb1,
+        &axis(xa0, xa1),
+        r,
+        0.5,
+        &law,
+        &rule,
+        &mut out,
+    );
     out
 }
 

@@ -45,10 +45,22 @@ pub struct FrictionPoint {
     pub sliding: bool,
 }
 
-/// Friction states of all contact points, keyed by (integration fiber, other fiber).
+/// What a fiber is in contact with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Partner {
+    /// Another fiber (or another part of the same fiber), by fiber id.
+    Fiber(usize),
+    /// A rigid obstacle, by its index in the obstacle list.
+    Obstacle(usize),
+}
+
+/// History key: (integration fiber, partner).
+pub type FrictionKey = (usize, Partner);
+
+/// Friction states of all contact points, keyed by (integration fiber, partner).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FrictionHistory {
-    points: BTreeMap<(usize, usize), Vec<FrictionPoint>>,
+    points: BTreeMap<FrictionKey, Vec<FrictionPoint>>,
 }
 
 impl FrictionHistory {
@@ -62,7 +74,7 @@ impl FrictionHistory {
     }
 
     /// Adds points of the fiber pair `key`; call [`Self::finish`] after the last insertion.
-    pub fn extend(&mut self, key: (usize, usize), points: impl IntoIterator<Item = FrictionPoint>) {
+    pub fn extend(&mut self, key: FrictionKey, points: impl IntoIterator<Item = FrictionPoint>) {
         self.points.entry(key).or_default().extend(points);
     }
 
@@ -77,7 +89,7 @@ impl FrictionHistory {
     /// along the fiber (|Δσ| ≤ 1) and `reach` in space.
     pub fn lookup(
         &self,
-        key: (usize, usize),
+        key: FrictionKey,
         sigma: f64,
         position: [f64; 3],
         reach: f64,
@@ -97,7 +109,7 @@ impl FrictionHistory {
     }
 
     /// All stored points, in key order.
-    pub fn iter(&self) -> impl Iterator<Item = (&(usize, usize), &FrictionPoint)> {
+    pub fn iter(&self) -> impl Iterator<Item = (&FrictionKey, &FrictionPoint)> {
         self.points
             .iter()
             .flat_map(|(k, v)| v.iter().map(move |p| (k, p)))
@@ -113,8 +125,47 @@ pub struct PairFriction {
     pub tangent: [[f64; 12]; 12],
     /// Elastic energy stored in the stick springs, ½ k_t |e|² W summed, J.
     pub stick_energy: f64,
-    /// Trial states: (integration fiber, other fiber) and the point.
-    pub trial: Vec<((usize, usize), FrictionPoint)>,
+    /// Trial states: key and point.
+    pub trial: Vec<(FrictionKey, FrictionPoint)>,
+}
+
+/// Coulomb return mapping at one quadrature point (module doc): from the committed state (or a
+/// fresh contact), the normal n, the relative displacement Δu since the commit and the normal
+/// traction p, the new elastic slip e (m) and whether the point slides.
+pub fn return_mapping<T: Real>(
+    committed: Option<&FrictionPoint>,
+    n: Vec3<T>,
+    du: Vec3<T>,
+    traction: T,
+    settings: &ContactSettings,
+) -> (Vec3<T>, bool) {
+    let kt = settings.stick_stiffness;
+    let tangential = |v: Vec3<T>| sub(v, scale(n, dot(n, v)));
+    let (e_old, was_sliding) = committed.map_or(([0.0; 3], false), |p| (p.elastic_slip, p.sliding));
+    // Transport the committed slip into the current tangent plane, keeping its length.
+    let e_old_len = dot(e_old, e_old).sqrt();
+    let mut e_star = tangential(e_old.map(T::cst));
+    let e_star_len = dot(e_star, e_star).sqrt();
+    if e_star_len.val() > 0.0 {
+        e_star = scale(e_star, T::cst(e_old_len) / e_star_len);
+    }
+    let slip_increment = tangential(du);
+    let e_trial: Vec3<T> = std::array::from_fn(|c| e_star[c] + slip_increment[c]);
+    let cap_mu = if was_sliding {
+        settings.mu_kinetic
+    } else {
+        settings.mu_static
+    };
+    let trial_len = dot(e_trial, e_trial).sqrt();
+    let sliding = kt * trial_len.val() > cap_mu * traction.val();
+    if sliding && trial_len.val() > 0.0 {
+        (
+            scale(e_trial, traction * (settings.mu_kinetic / kt) / trial_len),
+            true,
+        )
+    } else {
+        (e_trial, sliding)
+    }
 }
 
 /// Friction of the pair `segments = [a, b]` with current nodes `x` and committed nodes `x_n`
@@ -151,39 +202,10 @@ pub fn pair_friction(
             sub(on_i, lerp(xn[ni], xn[ni + 1], s)),
             sub(on_o, lerp(xn[no], xn[no + 1], t)),
         );
-        let n = q.normal;
-        let tangential = |v: Vec3<_>| sub(v, scale(n, dot(n, v)));
-
-        let key = (seg_i.fiber, seg_o.fiber);
+        let key = (seg_i.fiber, Partner::Fiber(seg_o.fiber));
         let sigma = seg_i.index as f64 + s.val();
         let committed = history.lookup(key, sigma, values(on_i), reach);
-        let (e_old, was_sliding) =
-            committed.map_or(([0.0; 3], false), |p| (p.elastic_slip, p.sliding));
-        let e_old_len = dot(e_old, e_old).sqrt();
-        let mut e_star = tangential(e_old.map(Dual1::cst));
-        let e_star_len = dot(e_star, e_star).sqrt();
-        if e_star_len.val() > 0.0 {
-            e_star = scale(e_star, Dual1::cst(e_old_len) / e_star_len);
-        }
-        let slip_increment = tangential(du);
-        let e_trial: Vec3<Dual1<12>> = std::array::from_fn(|c| e_star[c] + slip_increment[c]);
-
-        let cap_mu = if was_sliding {
-            settings.mu_kinetic
-        } else {
-            settings.mu_static
-        };
-        let trial_len = dot(e_trial, e_trial).sqrt();
-        let sliding = kt * trial_len.val() > cap_mu * q.traction.val();
-        let e = if sliding {
-            if trial_len.val() > 0.0 {
-                scale(e_trial, q.traction * (settings.mu_kinetic / kt) / trial_len)
-            } else {
-                e_trial
-            }
-        } else {
-            e_trial
-        };
+        let (e, sliding) = return_mapping(committed, q.normal, du, q.traction, settings);
         // Force on the material point of i: −k_t e W; opposite on o.
         let f = scale(e, q.weight * (-kt));
         for c in 0..3 {
@@ -214,7 +236,7 @@ pub fn pair_friction(
 
 /// Collects trial points into a history ready for look-up.
 pub fn history_from_trial(
-    trial: impl IntoIterator<Item = ((usize, usize), FrictionPoint)>,
+    trial: impl IntoIterator<Item = (FrictionKey, FrictionPoint)>,
 ) -> FrictionHistory {
     let mut h = FrictionHistory::default();
     for (key, p) in trial {
