@@ -5,3 +5,4 @@ pub mod broad_phase;
 pub mod contact;
 pub mod dual;
 pub mod friction;
+pub mod obstacle;
