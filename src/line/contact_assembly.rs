@@ -1,0 +1,451 @@
+//! Solver-facing assembly of contact and friction over all candidate pairs and obstacles.
+//!
+//! Given current and committed node positions, the segment list, the candidate pairs (from
+//! [`crate::line::broad_phase::candidate_pairs`], typically found once per load step with a
+//! margin so the sparsity pattern stays fixed), rigid obstacles, the committed friction history
+//! and the [`ContactSettings`], [`assemble_contact`] returns the contact energy, the global force
+//! vector, the tangent as (row, col, value) triplets of the stiffness −∂f/∂x, and the trial
+//! friction history that the solver commits when the step converges.
+//!
+//! DOF layout: a closure `dof(n)` gives the global index of node n's x-component (y and z follow
+//! at +1, +2), so any layout (e.g. 3 positions per node interleaved with twist angles) fits.
+//! Pairs run in parallel (rayon); each pair's contribution is collected and then summed in pair
+//! order, so the result does not depend on the number of threads.
+
+use crate::line::broad_phase::ContactSegment;
+use crate::line::contact::{pair_contact, ContactSettings, ContactSettingsError};
+use crate::line::friction::{
+    history_from_trial, pair_friction, FrictionHistory, FrictionKey, FrictionPoint,
+};
+use crate::line::obstacle::{segment_obstacle_contact, segment_obstacle_friction, Obstacle};
+use rayon::prelude::*;
+use std::fmt;
+
+/// Everything the contact assembly reads.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactState<'a> {
+    /// Current node positions, m.
+    pub positions: &'a [[f64; 3]],
+    /// Node positions at the last converged step, m (friction slip increments).
+    pub committed_positions: &'a [[f64; 3]],
+    pub segments: &'a [ContactSegment],
+    /// Candidate segment pairs (indices into `segments`).
+    pub pairs: &'a [(usize, usize)],
+    /// Rigid obstacles now, and at the last converged step (same length and order).
+    pub obstacles: &'a [Obstacle],
+    pub committed_obstacles: &'a [Obstacle],
+    /// Friction history committed at the last converged step.
+    pub history: &'a FrictionHistory,
+    pub settings: &'a ContactSettings,
+}
+
+/// Contact contributions to the global system.
+#[derive(Debug, Clone, Default)]
+pub struct ContactAssembly {
+    /// Normal penalty energy, J.
+    pub energy: f64,
+    /// Elastic energy in the friction stick springs, J.
+    pub stick_energy: f64,
+    /// Contact + friction force on every DOF (length `n_dofs`), N.
+    pub force: Vec<f64>,
+    /// Stiffness −∂force/∂x as (row, col, value); duplicates are to be summed.
+    pub triplets: Vec<(usize, usize, f64)>,
+    /// Trial friction history (commit it when the step converges).
+    pub trial_history: FrictionHistory,
+    /// Segment pairs and segment–obstacle pairs with at least one active quadrature point.
+    pub active_contacts: usize,
+}
+
+/// Bad contact input, naming what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ContactError {
+    Settings(ContactSettingsError),
+    /// A node position is NaN or infinite.
+    NonFinitePosition {
+        node: usize,
+    },
+    /// A segment refers to a node that does not exist, or has a non-positive radius.
+    BadSegment {
+        segment: usize,
+        message: String,
+    },
+    /// A pair refers to a segment that does not exist.
+    BadPair {
+        pair: usize,
+    },
+    Obstacle {
+        obstacle: usize,
+        message: String,
+    },
+}
+
+impl fmt::Display for ContactError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ContactError::Settings(e) => write!(f, "{e}"),
+            ContactError::NonFinitePosition { node } => {
+                write!(
+                    f,
+                    "contact: node {node} has a non-finite position (diverged step?)"
+                )
+            }
+            ContactError::BadSegment { segment, message } => {
+                write!(f, "contact: segment {segment}: {message}")
+            }
+            ContactError::BadPair { pair } => {
+                write!(
+                    f,
+                    "contact: candidate pair {pair} refers to a missing segment"
+                )
+            }
+            ContactError::Obstacle { obstacle, message } => {
+                write!(f, "contact: obstacle {obstacle}: {message}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ContactError {}
+
+impl ContactState<'_> {
+    fn validate(&self) -> Result<(), ContactError> {
+        self.settings.validate().map_err(ContactError::Settings)?;
+        for (node, x) in self
+            .positions
+            .iter()
+            .chain(self.committed_positions)
+            .enumerate()
+        {
+            if x.iter().any(|c| !c.is_finite()) {
+                return Err(ContactError::NonFinitePosition {
+                    node: node % self.positions.len().max(1),
+                });
+            }
+        }
+        let n = self.positions.len().min(self.committed_positions.len());
+        for (segment, s) in self.segments.iter().enumerate() {
+            if s.nodes.iter().any(|&k| k >= n) {
+                return Err(ContactError::BadSegment {
+                    segment,
+                    message: format!("node index beyond the {n} nodes"),
+                });
+            }
+            if !(s.radius.is_finite() && s.radius > 0.0) {
+                return Err(ContactError::BadSegment {
+                    segment,
+                    message: "radius must be > 0 (m)".into(),
+                });
+            }
+        }
+        for (pair, &(i, j)) in self.pairs.iter().enumerate() {
+            if i >= self.segments.len() || j >= self.segments.len() {
+                return Err(ContactError::BadPair { pair });
+            }
+        }
+        if self.obstacles.len() != self.committed_obstacles.len() {
+            return Err(ContactError::Obstacle {
+                obstacle: self.obstacles.len().min(self.committed_obstacles.len()),
+                message: "current and committed obstacle lists differ in length".into(),
+            });
+        }
+        for (obstacle, o) in self.obstacles.iter().enumerate() {
+            o.validate()
+                .map_err(|message| ContactError::Obstacle { obstacle, message })?;
+        }
+        Ok(())
+    }
+}
+
+/// One pair's (or one segment–obstacle pair's) local result: nodes, force, stiffness.
+struct Local {
+    nodes: Vec<usize>,
+    energy: f64,
+    stick_energy: f64,
+    force: Vec<f64>,
+    /// Row-major (3 nodes.len())² stiffness.
+    stiffness: Vec<f64>,
+    trial: Vec<(FrictionKey, FrictionPoint)>,
+}
+
+fn pair_local(state: &ContactState, i: usize, j: usize) -> Option<Local> {
+    let (a, b) = (&state.segments[i], &state.segments[j]);
+    let nodes = vec![a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
+    let x: [[f64; 3]; 4] = std::array::from_fn(|k| state.positions[nodes[k]]);
+    let normal = pair_contact(&x, [a.radius, b.radius], state.settings)?;
+    let mut force = normal.force.to_vec();
+    let mut stiffness: Vec<f64> = normal.tangent.iter().flatten().copied().collect();
+    let (mut stick_energy, mut trial) = (0.0, Vec::new());
+    let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[nodes[k]]);
+    if let Some(fr) = pair_friction(&x, &x_n, [a, b], state.history, state.settings) {
+        for r in 0..12 {
+            force[r] += fr.force[r];
+            for c in 0..12 {
+                stiffness[12 * r + c] += fr.tangent[r][c];
+            }
+        }
+        stick_energy = fr.stick_energy;
+        trial = fr.trial;
+    }
+    Some(Local {
+        nodes,
+        energy: normal.energy,
+        stick_energy,
+        force,
+        stiffness,
+        trial,
+    })
+}
+
+fn obstacle_local(state: &ContactState, seg: usize, ob: usize) -> Option<Local> {
+    let s = &state.segments[seg];
+    let nodes = vec![s.nodes[0], s.nodes[1]];
+    let x = [state.positions[nodes[0]], state.positions[nodes[1]]];
+    let obstacle = &state.obstacles[ob];
+    let normal = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)?;
+    let mut force = normal.force.to_vec();
+    let mut stiffness: Vec<f64> = normal.tangent.iter().flatten().copied().collect();
+    let (mut stick_energy, mut trial) = (0.0, Vec::new());
+    let x_n = [
+        state.committed_positions[nodes[0]],
+        state.committed_positions[nodes[1]],
+    ];
+    let obstacle_n = &state.committed_obstacles[ob];
+    if let Some(fr) = segment_obstacle_friction(
+        &x,
+        &x_n,
+        s,
+        obstacle,
+        obstacle_n,
+        ob,
+        state.history,
+        state.settings,
+    ) {
+        for r in 0..6 {
+            force[r] += fr.force[r];
+            for c in 0..6 {
+                stiffness[6 * r + c] += fr.tangent[r][c];
+            }
+        }
+        stick_energy = fr.stick_energy;
+        trial = fr.trial;
+    }
+    Some(Local {
+        nodes,
+        energy: normal.energy,
+        stick_energy,
+        force,
+        stiffness,
+        trial,
+    })
+}
+
+/// Contact energy, forces, tangent triplets and trial friction history (module doc).
+///
+/// `dof(n)` is the global DOF of node n's x-component; `n_dofs` the length of the force vector.
+pub fn assemble_contact(
+    state: &ContactState,
+    dof: &(dyn Fn(usize) -> usize + Sync),
+    n_dofs: usize,
+) -> Result<ContactAssembly, ContactError> {
+    state.validate()?;
+    let pair_results: Vec<Option<Local>> = state
+        .pairs
+        .par_iter()
+        .map(|&(i, j)| pair_local(state, i, j))
+        .collect();
+    let obstacle_jobs: Vec<(usize, usize)> = (0..state.obstacles.len())
+        .flat_map(|o| (0..state.segments.len()).map(move |s| (s, o)))
+        .collect();
+    let obstacle_results: Vec<Option<Local>> = obstacle_jobs
+        .par_iter()
+        .map(|&(s, o)| obstacle_local(state, s, o))
+        .collect();
+
+    let mut out = ContactAssembly {
+        force: vec![0.0; n_dofs],
+        ..Default::default()
+    };
+    let mut trial = Vec::new();
+    for local in pair_results.into_iter().chain(obstacle_results).flatten() {
+        let m = 3 * local.nodes.len();
+        let global = |k: usize| dof(local.nodes[k / 3]) + k % 3;
+        for r in 0..m {
+            out.force[global(r)] += local.force[r];
+            for c in 0..m {
+                out.triplets
+                    .push((global(r), global(c), local.stiffness[m * r + c]));
+            }
+        }
+        out.energy += local.energy;
+        out.stick_energy += local.stick_energy;
+        out.active_contacts += 1;
+        trial.extend(local.trial);
+    }
+    out.trial_history = history_from_trial(trial);
+    Ok(out)
+}
+
+/// (row, col) positions of every candidate pair's 12×12 block: with these as explicit zeros the
+/// sparsity pattern stays fixed while contacts open and close within a step.
+pub fn contact_pattern(
+    segments: &[ContactSegment],
+    pairs: &[(usize, usize)],
+    dof: &dyn Fn(usize) -> usize,
+) -> Vec<(usize, usize)> {
+    let mut pattern = Vec::with_capacity(144 * pairs.len());
+    for &(i, j) in pairs {
+        let (a, b) = (&segments[i], &segments[j]);
+        let nodes = [a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
+        for r in 0..12 {
+            for c in 0..12 {
+                pattern.push((dof(nodes[r / 3]) + r % 3, dof(nodes[c / 3]) + c % 3));
+            }
+        }
+    }
+    pattern
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::line::broad_phase::candidate_pairs;
+
+    /// Two crossing fibers of 6 segments each, plus a platen under them.
+    fn setup() -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
+        let mut x = Vec::new();
+        let mut segs = Vec::new();
+        for f in 0..2 {
+            for k in 0..=6 {
+                let u = -0.6 + 0.2 * k as f64;
+                x.push(if f == 0 {
+                    [u, 0.013, 0.0]
+                } else {
+                    [0.021, u * 0.95, 0.19 + 0.01 * u]
+                });
+            }
+            for k in 0..6 {
+                segs.push(ContactSegment {
+                    nodes: [7 * f + k, 7 * f + k + 1],
+                    radius: 0.1,
+                    fiber: f,
+                    index: k,
+                });
+            }
+        }
+        (x, segs)
+    }
+
+    fn settings() -> ContactSettings {
+        ContactSettings {
+            penalty_stiffness: 2.0e3,
+            regularisation_gap: 0.02,
+            mu_static: 0.3,
+            mu_kinetic: 0.3,
+            stick_stiffness: 1.0e5,
+            search_margin: 0.05,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn assembly_matches_finite_differences_and_is_thread_count_independent() {
+        let (x, segs) = setup();
+        let s = settings();
+        let pairs = candidate_pairs(&x, &segs, s.search_margin, s.excluded_neighbours);
+        assert!(!pairs.is_empty());
+        let platen = [Obstacle::Plane {
+            point: [0.0, 0.0, -0.09],
+            normal: [0.0, 0.0, 1.0],
+        }];
+        // Layout with a twist DOF after every node's 3 positions: dof(n) = 4 n.
+        let dof = |n: usize| 4 * n;
+        let n_dofs = 4 * x.len();
+        let mut x_n = x.clone();
+        x_n[3][1] -= 2e-6; // a small committed offset: friction in stick
+        let history = FrictionHistory::default();
+        let eval = |pos: &[[f64; 3]]| {
+            let state = ContactState {
+                positions: pos,
+                committed_positions: &x_n,
+                segments: &segs,
+                pairs: &pairs,
+                obstacles: &platen,
+                committed_obstacles: &platen,
+                history: &history,
+                settings: &s,
+            };
+            assemble_contact(&state, &dof, n_dofs).unwrap()
+        };
+        let a = eval(&x);
+        assert!(a.active_contacts >= 2 + 6, "{}", a.active_contacts);
+
+        // Same result on one thread.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let b = pool.install(|| eval(&x));
+        assert_eq!(a.force, b.force);
+        assert_eq!(a.triplets, b.triplets);
+
+        // Dense stiffness from triplets vs central differences of the force.
+        let mut k = vec![vec![0.0; n_dofs]; n_dofs];
+        for &(r, c, v) in &a.triplets {
+            k[r][c] += v;
+        }
+        let kmax = k.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let h = 1e-8;
+        for node in [2, 3, 4, 9, 10] {
+            for comp in 0..3 {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[node][comp] += h;
+                xm[node][comp] -= h;
+                let (fp, fm) = (eval(&xp).force, eval(&xm).force);
+                let col = dof(node) + comp;
+                for row in 0..n_dofs {
+                    let fd = -(fp[row] - fm[row]) / (2.0 * h);
+                    let err = (fd - k[row][col]).abs();
+                    assert!(
+                        err < 1e-5 * kmax,
+                        "K[{row}][{col}]: {fd} vs {}",
+                        k[row][col]
+                    );
+                }
+            }
+        }
+        // Twist DOFs are untouched.
+        assert!(a.triplets.iter().all(|&(r, c, _)| r % 4 != 3 && c % 4 != 3));
+        assert!(!a.trial_history.is_empty());
+    }
+
+    #[test]
+    fn bad_input_is_reported_not_panicked() {
+        let (mut x, segs) = setup();
+        let s = settings();
+        x[5][2] = f64::NAN;
+        let state = ContactState {
+            positions: &x,
+            committed_positions: &x,
+            segments: &segs,
+            pairs: &[(0, 7)],
+            obstacles: &[],
+            committed_obstacles: &[],
+            history: &FrictionHistory::default(),
+            settings: &s,
+        };
+        let e = assemble_contact(&state, &|n| 3 * n, 3 * x.len()).unwrap_err();
+        assert_eq!(e, ContactError::NonFinitePosition { node: 5 });
+        let x2 = setup().0;
+        let bad_pairs = [(0, 99)];
+        let state = ContactState {
+            positions: &x2,
+            committed_positions: &x2,
+            pairs: &bad_pairs,
+            ..state
+        };
+        assert_eq!(
+            assemble_contact(&state, &|n| 3 * n, 3 * x2.len()).unwrap_err(),
+            ContactError::BadPair { pair: 0 }
+        );
+    }
+}
