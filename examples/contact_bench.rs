@@ -1,8 +1,21 @@
 //! Contact benchmarks (run: `cargo run --release --example contact_bench -- broad`).
 //!
 //! `broad`: candidate pairs of 10^4 and 10^5 random capsules, dense cell list vs parry `Bvh`.
+//! `solve`: a bundle of 37 chains in frictional contact (sliding, non-symmetric tangent from the
+//! contact kernels plus a simple SPD chain stiffness): sparse LU vs BiCGSTAB preconditioned by
+//! the Cholesky factor of the frictionless tangent.
 
-use fibermech::line::broad_phase::{cell_list_pairs, ContactSegment};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::solvers::{ShapeCore, Solve, SolveCore};
+use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
+use faer::matrix_free::{IdentityPrecond, InitialGuessStatus, LinOp, Precond};
+use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Col, Conj, MatMut, MatRef, Par, Side};
+use fibermech::line::broad_phase::{candidate_pairs, cell_list_pairs, ContactSegment};
+use fibermech::line::contact::ContactSettings;
+use fibermech::line::contact_assembly::{assemble_contact, ContactState};
+use fibermech::line::friction::FrictionHistory;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::Vector;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
@@ -100,10 +113,211 @@ fn broad() {
     }
 }
 
+/// 37 fibers on a hexagonal lattice (spacing 1.98 r, i.e. 0.02 r overlap), slightly twisted so
+/// they cross at small angles, `segments` segments of length 4 r each (r = 1).
+fn bundle(segments: usize) -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
+    let mut centres = vec![[0.0, 0.0]];
+    for ring in 1..=3i32 {
+        let dirs = [(1.0, 0.0), (0.5, 0.866_025_403_784_438_6), (-0.5, 0.866_025_403_784_438_6)];
+        let corner = |k: i32| {
+            let k = k.rem_euclid(6) as usize;
+            let (dx, dy) = dirs[k % 3];
+            let sgn = if k < 3 { 1.0 } else { -1.0 };
+            [sgn * dx * ring as f64, sgn * dy * ring as f64]
+        };
+        for side in 0..6 {
+            let (a, b) = (corner(side), corner(side + 1));
+            for step in 0..ring {
+                let f = step as f64 / ring as f64;
+                centres.push([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]);
+            }
+        }
+    }
+    let spacing = 1.98;
+    let (mut x, mut segs) = (Vec::new(), Vec::new());
+    for (f, c) in centres.iter().enumerate() {
+        let base = x.len();
+        for k in 0..=segments {
+            let z = 4.0 * k as f64;
+            let twist = 0.002 * z; // small twist: neighbours cross at small angles
+            let (cx, cy) = (c[0] * spacing, c[1] * spacing);
+            x.push([cx * twist.cos() - cy * twist.sin(), cx * twist.sin() + cy * twist.cos(), z]);
+        }
+        for k in 0..segments {
+            segs.push(ContactSegment { nodes: [base + k, base + k + 1], radius: 1.0, fiber: f, index: k });
+        }
+    }
+    (x, segs)
+}
+
+/// Simple SPD chain stiffness: axial springs along each segment, isotropic springs between
+/// second neighbours (bending-like), and a diagonal mass/dt² term.
+fn chain_triplets(x: &[[f64; 3]], segs: &[ContactSegment]) -> Vec<Triplet<usize, usize, f64>> {
+    let mut t = Vec::new();
+    let mut spring = |i: usize, j: usize, k: [[f64; 3]; 3]| {
+        for r in 0..3 {
+            for c in 0..3 {
+                t.push(Triplet::new(3 * i + r, 3 * i + c, k[r][c]));
+                t.push(Triplet::new(3 * j + r, 3 * j + c, k[r][c]));
+                t.push(Triplet::new(3 * i + r, 3 * j + c, -k[r][c]));
+                t.push(Triplet::new(3 * j + r, 3 * i + c, -k[r][c]));
+            }
+        }
+    };
+    for (n, s) in segs.iter().enumerate() {
+        let (p, q) = (x[s.nodes[0]], x[s.nodes[1]]);
+        let d: [f64; 3] = std::array::from_fn(|c| q[c] - p[c]);
+        let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let axial = 1e6;
+        spring(s.nodes[0], s.nodes[1], std::array::from_fn(|r| std::array::from_fn(|c| axial * d[r] * d[c] / l2)));
+        if n + 1 < segs.len() && segs[n + 1].fiber == s.fiber {
+            let bend = 1e4;
+            spring(s.nodes[0], segs[n + 1].nodes[1], std::array::from_fn(|r| std::array::from_fn(|c| if r == c { bend } else { 0.0 })));
+        }
+    }
+    for i in 0..3 * x.len() {
+        t.push(Triplet::new(i, i, 1e4)); // exceeds the geometric softening p W / |d| of contact
+    }
+    t
+}
+
+/// Right preconditioner: the Cholesky solve of the frictionless tangent.
+#[derive(Debug)]
+struct LltPrecond<'a>(&'a Llt<usize, f64>);
+
+impl LinOp<f64> for LltPrecond<'_> {
+    fn apply_scratch(&self, _n: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.0.nrows()
+    }
+    fn ncols(&self) -> usize {
+        self.0.ncols()
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        out.copy_from(rhs);
+        self.0.solve_in_place_with_conj(Conj::No, out);
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
+        self.apply(out, rhs, par, stack)
+    }
+}
+
+impl Precond<f64> for LltPrecond<'_> {}
+
+fn solve() {
+    faer::set_global_parallelism(Par::Seq);
+    println!("| fibers x segments | DOF | contacts | nnz | LU symbolic | LU numeric | LU solve | LLT symbolic | LLT numeric | BiCGSTAB | iterations | rel. residual LU / BiCGSTAB |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let sizes: Vec<usize> = std::env::args().skip(2).filter_map(|a| a.parse().ok()).collect();
+    for segments in if sizes.is_empty() { vec![100] } else { sizes } {
+        let (x, segs) = bundle(segments);
+        let n = 3 * x.len();
+        let settings = ContactSettings {
+            penalty_stiffness: 1e5,
+            regularisation_gap: 0.01,
+            mu_static: 0.3,
+            mu_kinetic: 0.3,
+            stick_stiffness: 1e5,
+            search_margin: 0.05,
+            ..Default::default()
+        };
+        let pairs = candidate_pairs(&x, &segs, settings.search_margin, settings.excluded_neighbours);
+        // Committed state: every fiber shifted axially by a different amount -> sliding friction.
+        let x_n: Vec<[f64; 3]> = x
+            .iter()
+            .enumerate()
+            .map(|(i, p)| [p[0], p[1], p[2] - 0.01 * ((i / (segments + 1)) % 5) as f64])
+            .collect();
+        let history = FrictionHistory::default();
+        let assemble = |s: &ContactSettings| {
+            let state = ContactState {
+                positions: &x,
+                committed_positions: &x_n,
+                segments: &segs,
+                pairs: &pairs,
+                obstacles: &[],
+                committed_obstacles: &[],
+                history: &history,
+                settings: s,
+            };
+            assemble_contact(&state, &|k| 3 * k, n).unwrap()
+        };
+        let t = Instant::now();
+        let frictional = assemble(&settings);
+        let t_assembly = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let frictionless = assemble(&ContactSettings { mu_static: 0.0, mu_kinetic: 0.0, ..settings });
+        let t_normal = t.elapsed().as_secs_f64() * 1e3;
+        let chain = chain_triplets(&x, &segs);
+        let to_matrix = |contact: &[(usize, usize, f64)]| {
+            let mut t = chain.clone();
+            t.extend(contact.iter().map(|&(r, c, v)| Triplet::new(r, c, v)));
+            SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t).unwrap()
+        };
+        let k = to_matrix(&frictional.triplets);
+        let k0 = to_matrix(&frictionless.triplets);
+        let rhs = Col::<f64>::from_fn(n, |i| ((i * 7919) % 13) as f64 - 6.0);
+        let residual = |sol: &Col<f64>| {
+            let mut r = Col::<f64>::zeros(n);
+            faer::sparse::linalg::matmul::sparse_dense_matmul(r.as_mat_mut(), faer::Accum::Replace, k.as_ref(), sol.as_mat(), 1.0, Par::Seq);
+            (&r - &rhs).norm_l2() / rhs.norm_l2()
+        };
+        let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+
+        let t = Instant::now();
+        let sym_lu = SymbolicLu::try_new(k.symbolic()).unwrap();
+        let t_lu_sym = ms(t);
+        let t = Instant::now();
+        let lu = Lu::try_new_with_symbolic(sym_lu, k.as_ref()).unwrap();
+        let t_lu_num = ms(t);
+        let t = Instant::now();
+        let x_lu = lu.solve(&rhs);
+        let t_lu_solve = ms(t);
+
+        let t = Instant::now();
+        let sym_llt = SymbolicLlt::try_new(k0.symbolic(), Side::Lower).unwrap();
+        let t_llt_sym = ms(t);
+        let t = Instant::now();
+        let llt = Llt::try_new_with_symbolic(sym_llt, k0.as_ref(), Side::Lower).expect("frictionless tangent must be SPD");
+        let t_llt_num = ms(t);
+        let t = Instant::now();
+        let mut x_it = Col::<f64>::zeros(n);
+        let precond = LltPrecond(&llt);
+        let mut mem = MemBuffer::new(bicgstab_scratch(IdentityPrecond { dim: n }, &precond, &k, 1, Par::Seq));
+        let info = bicgstab(
+            x_it.as_mat_mut(),
+            IdentityPrecond { dim: n },
+            &precond,
+            &k,
+            rhs.as_mat(),
+            // NB: faer 0.24 leaves the residual uninitialised with `InitialGuessStatus::Zero`; start from
+            // an explicit zero vector instead.
+            BicgParams { initial_guess: InitialGuessStatus::MaybeNonZero, rel_tolerance: 1e-10, max_iters: 200, ..Default::default() },
+            |_| {},
+            Par::Seq,
+            MemStack::new(&mut mem),
+        )
+        .expect("BiCGSTAB must converge");
+        let t_bicg = ms(t);
+        eprintln!("assembly of {} candidate pairs: {t_assembly:.1} ms with friction, {t_normal:.1} ms without", pairs.len());
+        println!(
+            "| 37 x {segments} | {n} | {} | {} | {t_lu_sym:.1} | {t_lu_num:.1} | {t_lu_solve:.1} | {t_llt_sym:.1} | {t_llt_num:.1} | {t_bicg:.1} | {} | {:.1e} / {:.1e} |",
+            frictional.active_contacts,
+            k.compute_nnz(),
+            info.iter_count,
+            residual(&x_lu),
+            residual(&x_it)
+        );
+    }
+}
+
 fn main() {
     let what = std::env::args().nth(1).unwrap_or_else(|| "broad".into());
     match what.as_str() {
         "broad" => broad(),
-        other => eprintln!("unknown benchmark `{other}` (broad)"),
+        "solve" => solve(),
+        other => eprintln!("unknown benchmark `{other}` (broad | solve)"),
     }
 }

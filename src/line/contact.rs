@@ -537,12 +537,45 @@ pub fn pair_contact(
     if quadrature_points(&plain, radii, settings).is_empty() {
         return None;
     }
-    let x = seed_nodes::<12, 12>(nodes);
-    let e: Dual2<12> = pair_energy(&x, radii, settings);
+    // Translation invariance: Π depends on X only through u = (xa1, xb0, xb1) − xa0, so
+    // differentiate with respect to these 9 variables and map back (∂/∂xa0 = −Σ ∂/∂u).
+    let rel: [[f64; 3]; 3] = std::array::from_fn(|k| {
+        std::array::from_fn(|c| nodes[k + 1][c] - nodes[0][c])
+    });
+    let u = seed_nodes::<9, 9>(&rel);
+    let x = [[Dual2::<9>::cst(0.0); 3], u[0], u[1], u[2]];
+    let e: Dual2<9> = pair_energy(&x, radii, settings);
+    let (g, h) = (e.g, e.hessian());
+    // coef(k, m) = ∂u_m/∂x_k (node k of the pair, relative node m).
+    let coef = |k: usize, m: usize| {
+        if k == 0 {
+            -1.0
+        } else if k == m + 1 {
+            1.0
+        } else {
+            0.0
+        }
+    };
+    let force = std::array::from_fn(|i| {
+        let (k, c) = (i / 3, i % 3);
+        -(0..3).map(|m| coef(k, m) * g[3 * m + c]).sum::<f64>()
+    });
+    let tangent = std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let (k, c, l, d) = (i / 3, i % 3, j / 3, j % 3);
+            let mut v = 0.0;
+            for m in 0..3 {
+                for n in 0..3 {
+                    v += coef(k, m) * coef(l, n) * h[3 * m + c][3 * n + d];
+                }
+            }
+            v
+        })
+    });
     Some(PairResponse {
         energy: e.v,
-        force: e.g.map(|g| -g),
-        tangent: e.h,
+        force,
+        tangent,
     })
 }
 

@@ -50,6 +50,7 @@ impl Real for f64 {
 
 /// A value with exact derivatives with respect to `N` variables: the gradient `g` and the
 /// Hessian `h` of the first `M` variables (`M = N`: full second order, `M = 0`: gradient only).
+/// Only the upper triangle `h[i][j]`, j ≥ i, is computed; [`Dual::hessian`] mirrors it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual<const N: usize, const M: usize> {
     pub v: f64,
@@ -63,6 +64,11 @@ pub type Dual2<const N: usize> = Dual<N, N>;
 pub type Dual1<const N: usize> = Dual<N, 0>;
 
 impl<const N: usize, const M: usize> Dual<N, M> {
+    /// The full symmetric Hessian.
+    pub fn hessian(&self) -> [[f64; M]; M] {
+        std::array::from_fn(|i| std::array::from_fn(|j| self.h[i.min(j)][i.max(j)]))
+    }
+
     /// The independent variable number `i` with value `v`.
     pub fn var(v: f64, i: usize) -> Self {
         let mut d = Self::cst(v);
@@ -89,7 +95,7 @@ impl<const N: usize, const M: usize> Real for Dual<N, M> {
         }
         for i in 0..M {
             let gi = d2f * self.g[i];
-            for j in 0..M {
+            for j in i..M {
                 r.h[i][j] = df * self.h[i][j] + gi * self.g[j];
             }
         }
@@ -105,7 +111,7 @@ impl<const N: usize, const M: usize> Add for Dual<N, M> {
             self.g[i] += o.g[i];
         }
         for i in 0..M {
-            for j in 0..M {
+            for j in i..M {
                 self.h[i][j] += o.h[i][j];
             }
         }
@@ -136,7 +142,7 @@ impl<const N: usize, const M: usize> Mul for Dual<N, M> {
             r.g[i] = self.v * o.g[i] + o.v * self.g[i];
         }
         for i in 0..M {
-            for j in 0..M {
+            for j in i..M {
                 r.h[i][j] = self.v * o.h[i][j]
                     + o.v * self.h[i][j]
                     + self.g[i] * o.g[j]
@@ -179,7 +185,7 @@ impl<const N: usize, const M: usize> Mul<f64> for Dual<N, M> {
             self.g[i] *= c;
         }
         for i in 0..M {
-            for j in 0..M {
+            for j in i..M {
                 self.h[i][j] *= c;
             }
         }
@@ -295,6 +301,7 @@ mod tests {
             / (4.0 * e * e);
         assert!((f.v - fv(1.3, 0.7)).abs() < 1e-14);
         assert!((f.g[0] - gx).abs() < 1e-7 && (f.g[1] - gy).abs() < 1e-7);
-        assert!((f.h[0][1] - hxy).abs() < 1e-6 && (f.h[1][0] - hxy).abs() < 1e-6);
+        let h = f.hessian();
+        assert!((h[0][1] - hxy).abs() < 1e-6 && (h[1][0] - hxy).abs() < 1e-6);
     }
 }

@@ -242,7 +242,7 @@ pub fn segment_obstacle_contact(
     Some(SegmentResponse {
         energy: e.v,
         force: e.g.map(|g| -g),
-        tangent: e.h,
+        tangent: e.hessian(),
     })
 }
 
