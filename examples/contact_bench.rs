@@ -118,7 +118,11 @@ fn broad() {
 fn bundle(segments: usize) -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
     let mut centres = vec![[0.0, 0.0]];
     for ring in 1..=3i32 {
-        let dirs = [(1.0, 0.0), (0.5, 0.866_025_403_784_438_6), (-0.5, 0.866_025_403_784_438_6)];
+        let dirs = [
+            (1.0, 0.0),
+            (0.5, 0.866_025_403_784_438_6),
+            (-0.5, 0.866_025_403_784_438_6),
+        ];
         let corner = |k: i32| {
             let k = k.rem_euclid(6) as usize;
             let (dx, dy) = dirs[k % 3];
@@ -141,10 +145,19 @@ fn bundle(segments: usize) -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
             let z = 4.0 * k as f64;
             let twist = 0.002 * z; // small twist: neighbours cross at small angles
             let (cx, cy) = (c[0] * spacing, c[1] * spacing);
-            x.push([cx * twist.cos() - cy * twist.sin(), cx * twist.sin() + cy * twist.cos(), z]);
+            x.push([
+                cx * twist.cos() - cy * twist.sin(),
+                cx * twist.sin() + cy * twist.cos(),
+                z,
+            ]);
         }
         for k in 0..segments {
-            segs.push(ContactSegment { nodes: [base + k, base + k + 1], radius: 1.0, fiber: f, index: k });
+            segs.push(ContactSegment {
+                nodes: [base + k, base + k + 1],
+                radius: 1.0,
+                fiber: f,
+                index: k,
+            });
         }
     }
     (x, segs)
@@ -169,10 +182,18 @@ fn chain_triplets(x: &[[f64; 3]], segs: &[ContactSegment]) -> Vec<Triplet<usize,
         let d: [f64; 3] = std::array::from_fn(|c| q[c] - p[c]);
         let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let axial = 1e6;
-        spring(s.nodes[0], s.nodes[1], std::array::from_fn(|r| std::array::from_fn(|c| axial * d[r] * d[c] / l2)));
+        spring(
+            s.nodes[0],
+            s.nodes[1],
+            std::array::from_fn(|r| std::array::from_fn(|c| axial * d[r] * d[c] / l2)),
+        );
         if n + 1 < segs.len() && segs[n + 1].fiber == s.fiber {
             let bend = 1e4;
-            spring(s.nodes[0], segs[n + 1].nodes[1], std::array::from_fn(|r| std::array::from_fn(|c| if r == c { bend } else { 0.0 })));
+            spring(
+                s.nodes[0],
+                segs[n + 1].nodes[1],
+                std::array::from_fn(|r| std::array::from_fn(|c| if r == c { bend } else { 0.0 })),
+            );
         }
     }
     for i in 0..3 * x.len() {
@@ -195,11 +216,23 @@ impl LinOp<f64> for LltPrecond<'_> {
     fn ncols(&self) -> usize {
         self.0.ncols()
     }
-    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+    fn apply(
+        &self,
+        mut out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        _par: Par,
+        _stack: &mut MemStack,
+    ) {
         out.copy_from(rhs);
         self.0.solve_in_place_with_conj(Conj::No, out);
     }
-    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        par: Par,
+        stack: &mut MemStack,
+    ) {
         self.apply(out, rhs, par, stack)
     }
 }
@@ -210,7 +243,10 @@ fn solve() {
     faer::set_global_parallelism(Par::Seq);
     println!("| fibers x segments | DOF | contacts | nnz | LU symbolic | LU numeric | LU solve | LLT symbolic | LLT numeric | BiCGSTAB | iterations | rel. residual LU / BiCGSTAB |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let sizes: Vec<usize> = std::env::args().skip(2).filter_map(|a| a.parse().ok()).collect();
+    let sizes: Vec<usize> = std::env::args()
+        .skip(2)
+        .filter_map(|a| a.parse().ok())
+        .collect();
     for segments in if sizes.is_empty() { vec![100] } else { sizes } {
         let (x, segs) = bundle(segments);
         let n = 3 * x.len();
@@ -223,7 +259,12 @@ fn solve() {
             search_margin: 0.05,
             ..Default::default()
         };
-        let pairs = candidate_pairs(&x, &segs, settings.search_margin, settings.excluded_neighbours);
+        let pairs = candidate_pairs(
+            &x,
+            &segs,
+            settings.search_margin,
+            settings.excluded_neighbours,
+        );
         // Committed state: every fiber shifted axially by a different amount -> sliding friction.
         let x_n: Vec<[f64; 3]> = x
             .iter()
@@ -248,7 +289,11 @@ fn solve() {
         let frictional = assemble(&settings);
         let t_assembly = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        let frictionless = assemble(&ContactSettings { mu_static: 0.0, mu_kinetic: 0.0, ..settings });
+        let frictionless = assemble(&ContactSettings {
+            mu_static: 0.0,
+            mu_kinetic: 0.0,
+            ..settings
+        });
         let t_normal = t.elapsed().as_secs_f64() * 1e3;
         let chain = chain_triplets(&x, &segs);
         let to_matrix = |contact: &[(usize, usize, f64)]| {
@@ -261,7 +306,14 @@ fn solve() {
         let rhs = Col::<f64>::from_fn(n, |i| ((i * 7919) % 13) as f64 - 6.0);
         let residual = |sol: &Col<f64>| {
             let mut r = Col::<f64>::zeros(n);
-            faer::sparse::linalg::matmul::sparse_dense_matmul(r.as_mat_mut(), faer::Accum::Replace, k.as_ref(), sol.as_mat(), 1.0, Par::Seq);
+            faer::sparse::linalg::matmul::sparse_dense_matmul(
+                r.as_mat_mut(),
+                faer::Accum::Replace,
+                k.as_ref(),
+                sol.as_mat(),
+                1.0,
+                Par::Seq,
+            );
             (&r - &rhs).norm_l2() / rhs.norm_l2()
         };
         let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
@@ -280,12 +332,19 @@ fn solve() {
         let sym_llt = SymbolicLlt::try_new(k0.symbolic(), Side::Lower).unwrap();
         let t_llt_sym = ms(t);
         let t = Instant::now();
-        let llt = Llt::try_new_with_symbolic(sym_llt, k0.as_ref(), Side::Lower).expect("frictionless tangent must be SPD");
+        let llt = Llt::try_new_with_symbolic(sym_llt, k0.as_ref(), Side::Lower)
+            .expect("frictionless tangent must be SPD");
         let t_llt_num = ms(t);
         let t = Instant::now();
         let mut x_it = Col::<f64>::zeros(n);
         let precond = LltPrecond(&llt);
-        let mut mem = MemBuffer::new(bicgstab_scratch(IdentityPrecond { dim: n }, &precond, &k, 1, Par::Seq));
+        let mut mem = MemBuffer::new(bicgstab_scratch(
+            IdentityPrecond { dim: n },
+            &precond,
+            &k,
+            1,
+            Par::Seq,
+        ));
         let info = bicgstab(
             x_it.as_mat_mut(),
             IdentityPrecond { dim: n },
@@ -294,7 +353,12 @@ fn solve() {
             rhs.as_mat(),
             // NB: faer 0.24 leaves the residual uninitialised with `InitialGuessStatus::Zero`; start from
             // an explicit zero vector instead.
-            BicgParams { initial_guess: InitialGuessStatus::MaybeNonZero, rel_tolerance: 1e-10, max_iters: 200, ..Default::default() },
+            BicgParams {
+                initial_guess: InitialGuessStatus::MaybeNonZero,
+                rel_tolerance: 1e-10,
+                max_iters: 200,
+                ..Default::default()
+            },
             |_| {},
             Par::Seq,
             MemStack::new(&mut mem),

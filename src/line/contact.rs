@@ -311,6 +311,15 @@ fn quadratic_roots<T: Real>(a: T, b: T, c: T) -> Option<(T, T)> {
     })
 }
 
+/// What a quadrature evaluation must provide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Need {
+    /// Gap, weight and energy density only (normal and traction left zero): the energy path.
+    Energy,
+    /// Everything, including the normal and the traction.
+    All,
+}
+
 /// The line that a quadrature side projects onto: the axis `y0 → y1` of the other segment (or of
 /// a rigid cylinder), with partition-of-unity blending at its ends if `blended`, else infinite.
 pub(crate) struct Axis<T> {
@@ -331,6 +340,7 @@ pub(crate) fn side_points<T: Real>(
     share: f64,
     law: &PenaltyLaw,
     rule: &[(f64, f64)],
+    need: Need,
     out: &mut Vec<QuadraturePoint<T>>,
 ) {
     let (y0, y1) = (axis.y0, axis.y1);
@@ -410,34 +420,42 @@ pub(crate) fn side_points<T: Real>(
     breaks.dedup_by(|a, b| a.val() == b.val());
 
     // A tiny floor on |d| keeps the normal defined if the two axes intersect.
-    let floor2 = (1e-9 * radius_sum).powi(2);
+    let floor = (1e-9 * radius_sum).powi(2);
     for piece in breaks.windows(2) {
         let span = piece[1] - piece[0];
+        let length = lx * span;
         for &(xi, omega) in rule {
             let s = piece[0] + span * xi;
             let t = t0 + t1 * s;
-            let d = [d0[0] + d1[0] * s, d0[1] + d1[1] * s, d0[2] + d1[2] * s];
-            let dist = (dot(d, d) + floor2).sqrt();
+            // |d(s)|² = qa s² + qb s + qc (cheaper than forming d when only the energy is needed).
+            let dist = ((qa * s + qb) * s + qc + floor).sqrt();
             let gap = dist - radius_sum;
             let blend = if axis.blended {
                 blend_weight(t, ly, delta)
             } else {
                 T::cst(1.0)
             };
-            let weight = lx * span * blend * (share * omega);
+            let weight = length * blend * (share * omega);
             let (s_a, s_b) = match side {
                 Side::AOnB => (s, t),
                 Side::BOnA => (t, s),
             };
-            let sign = if side == Side::AOnB { 1.0 } else { -1.0 };
+            let (normal, traction) = match need {
+                Need::Energy => ([T::cst(0.0); 3], T::cst(0.0)),
+                Need::All => {
+                    let sign = if side == Side::AOnB { 1.0 } else { -1.0 };
+                    let d: Vec3<T> = std::array::from_fn(|c| d0[c] + d1[c] * s);
+                    (scale(d, T::cst(sign) / dist), law.traction_of(gap))
+                }
+            };
             out.push(QuadraturePoint {
                 side,
                 s_a,
                 s_b,
                 gap,
-                normal: scale(d, T::cst(sign) / dist),
+                normal,
                 weight,
-                traction: law.traction_of(gap),
+                traction,
                 energy_density: law.energy_of(gap),
             });
         }
@@ -449,6 +467,7 @@ pub fn quadrature_points<T: Real>(
     nodes: &[Vec3<T>],
     radii: [f64; 2],
     settings: &ContactSettings,
+    need: Need,
 ) -> Vec<QuadraturePoint<T>> {
     let law = settings.law();
     let rule = gauss_legendre(settings.gauss_points);
@@ -469,6 +488,7 @@ pub fn quadrature_points<T: Real>(
         0.5,
         &law,
         &rule,
+        need,
         &mut out,
     );
     side_points(
@@ -480,6 +500,7 @@ pub fn quadrature_points<T: Real>(
         0.5,
         &law,
         &rule,
+        need,
         &mut out,
     );
     out
@@ -492,7 +513,7 @@ pub fn contact_points(
     settings: &ContactSettings,
 ) -> Vec<ContactPoint> {
     let x = constant_nodes::<f64>(nodes);
-    quadrature_points(&x, radii, settings)
+    quadrature_points(&x, radii, settings, Need::All)
         .into_iter()
         .map(|q| ContactPoint {
             side: q.side,
@@ -510,7 +531,7 @@ pub fn contact_points(
 
 /// Contact energy Π of a pair (J).
 pub fn pair_energy<T: Real>(nodes: &[Vec3<T>], radii: [f64; 2], settings: &ContactSettings) -> T {
-    quadrature_points(nodes, radii, settings)
+    quadrature_points(nodes, radii, settings, Need::Energy)
         .iter()
         .fold(T::cst(0.0), |e, q| e + q.energy_density * q.weight)
 }
@@ -534,14 +555,13 @@ pub fn pair_contact(
 ) -> Option<PairResponse> {
     // Cheap plain-number screen before the differentiated evaluation.
     let plain = constant_nodes::<f64>(nodes);
-    if quadrature_points(&plain, radii, settings).is_empty() {
+    if quadrature_points(&plain, radii, settings, Need::Energy).is_empty() {
         return None;
     }
     // Translation invariance: Π depends on X only through u = (xa1, xb0, xb1) − xa0, so
     // differentiate with respect to these 9 variables and map back (∂/∂xa0 = −Σ ∂/∂u).
-    let rel: [[f64; 3]; 3] = std::array::from_fn(|k| {
-        std::array::from_fn(|c| nodes[k + 1][c] - nodes[0][c])
-    });
+    let rel: [[f64; 3]; 3] =
+        std::array::from_fn(|k| std::array::from_fn(|c| nodes[k + 1][c] - nodes[0][c]));
     let u = seed_nodes::<9, 9>(&rel);
     let x = [[Dual2::<9>::cst(0.0); 3], u[0], u[1], u[2]];
     let e: Dual2<9> = pair_energy(&x, radii, settings);

@@ -26,7 +26,7 @@
 //! it to every Newton iteration, and replaces it with the trial history once a step converges.
 
 use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{quadrature_points, ContactSettings, Side};
+use crate::line::contact::{quadrature_points, ContactSettings, Need, Side};
 use crate::line::dual::{
     constant_nodes, dot, lerp, scale, seed_nodes, sub, values, Dual1, Real, Vec3,
 };
@@ -179,7 +179,7 @@ pub fn pair_friction(
 ) -> Option<PairFriction> {
     let radii = [segments[0].radius, segments[1].radius];
     if settings.mu_static == 0.0
-        || quadrature_points(&constant_nodes::<f64>(x), radii, settings).is_empty()
+        || quadrature_points(&constant_nodes::<f64>(x), radii, settings, Need::Energy).is_empty()
     {
         return None;
     }
@@ -190,7 +190,7 @@ pub fn pair_friction(
     let mut force = [Dual1::<12>::cst(0.0); 12];
     let mut stick_energy = 0.0;
     let mut trial = Vec::new();
-    for q in quadrature_points(&xd, radii, settings) {
+    for q in quadrature_points(&xd, radii, settings, Need::All) {
         // Integration segment i (nodes ni) at s, other segment o (nodes no) at t.
         let (ni, no, s, t, seg_i, seg_o) = match q.side {
             Side::AOnB => (0, 2, q.s_a, q.s_b, segments[0], segments[1]),

@@ -14,7 +14,7 @@
 //! An obstacle moves by translation: pass its current and committed placements to friction.
 
 use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{side_points, Axis, ContactSettings, QuadraturePoint, Side};
+use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
 use crate::line::dual::{
     constant_nodes, dot, gauss_legendre, lerp, scale, seed_nodes, sub, values, Dual1, Dual2, Real,
     Vec3,
@@ -119,6 +119,7 @@ pub fn obstacle_points<T: Real>(
     radius: f64,
     obstacle: &Obstacle,
     settings: &ContactSettings,
+    need: Need,
 ) -> Vec<QuadraturePoint<T>> {
     let law = settings.law();
     let rule = gauss_legendre(settings.gauss_points);
@@ -146,6 +147,7 @@ pub fn obstacle_points<T: Real>(
                 1.0,
                 &law,
                 &rule,
+                need,
                 &mut out,
             );
         }
@@ -221,7 +223,7 @@ pub fn obstacle_energy<T: Real>(
     obstacle: &Obstacle,
     settings: &ContactSettings,
 ) -> T {
-    obstacle_points(x[0], x[1], radius, obstacle, settings)
+    obstacle_points(x[0], x[1], radius, obstacle, settings, Need::Energy)
         .iter()
         .fold(T::cst(0.0), |e, q| e + q.energy_density * q.weight)
 }
@@ -234,7 +236,7 @@ pub fn segment_obstacle_contact(
     settings: &ContactSettings,
 ) -> Option<SegmentResponse> {
     let plain = constant_nodes::<f64>(nodes);
-    if obstacle_points(plain[0], plain[1], radius, obstacle, settings).is_empty() {
+    if obstacle_points(plain[0], plain[1], radius, obstacle, settings, Need::Energy).is_empty() {
         return None;
     }
     let x = seed_nodes::<6, 6>(nodes);
@@ -273,7 +275,15 @@ pub fn segment_obstacle_friction(
 ) -> Option<SegmentFriction> {
     let plain = constant_nodes::<f64>(x);
     if settings.mu_static == 0.0
-        || obstacle_points(plain[0], plain[1], segment.radius, obstacle, settings).is_empty()
+        || obstacle_points(
+            plain[0],
+            plain[1],
+            segment.radius,
+            obstacle,
+            settings,
+            Need::Energy,
+        )
+        .is_empty()
     {
         return None;
     }
@@ -289,7 +299,7 @@ pub fn segment_obstacle_friction(
     let mut force = [Dual1::<6>::cst(0.0); 6];
     let mut stick_energy = 0.0;
     let mut trial = Vec::new();
-    for q in obstacle_points(xd[0], xd[1], segment.radius, obstacle, settings) {
+    for q in obstacle_points(xd[0], xd[1], segment.radius, obstacle, settings, Need::All) {
         let s = q.s_a;
         let on_fiber = lerp(xd[0], xd[1], s);
         let du = sub(sub(on_fiber, lerp(xn[0], xn[1], s)), moved);
@@ -522,6 +532,7 @@ mod tests {
                         0.1,
                         &ob,
                         &s,
+                        Need::All,
                     );
                     assert!(res.trial.iter().all(|(_, p)| p.sliding));
                     if let Obstacle::Plane { .. } = ob {
