@@ -1,6 +1,7 @@
 //! Contact benchmarks (run: `cargo run --release --example contact_bench -- broad`).
 //!
 //! `broad`: candidate pairs of 10^4 and 10^5 random capsules, dense cell list vs parry `Bvh`.
+//! `sweep`: total normal force of two crossing segments vs crossing angle at a fixed penetration.
 //! `solve`: a bundle of 37 chains in frictional contact (sliding, non-symmetric tangent from the
 //! contact kernels plus a simple SPD chain stiffness): sparse LU vs BiCGSTAB preconditioned by
 //! the Cholesky factor of the frictionless tangent.
@@ -13,7 +14,7 @@ use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Col, Conj, MatMut, MatRef, Par, Side};
 use fibermech::line::broad_phase::{candidate_pairs, cell_list_pairs, ContactSegment};
-use fibermech::line::contact::ContactSettings;
+use fibermech::line::contact::{pair_contact, ContactSettings};
 use fibermech::line::contact_assembly::{assemble_contact, ContactState};
 use fibermech::line::friction::FrictionHistory;
 use parry3d_f64::bounding_volume::Aabb;
@@ -377,11 +378,78 @@ fn solve() {
     }
 }
 
+/// Crossing angle sweep 90° → 0° at fixed penetration 0.01 (radii 0.1, segments of length 1,
+/// k_n = 2e3 N/m², ḡ = 0.02 m): total normal force vs the infinite-line crossing integral
+/// ∫ p(g(u)) n_z du and the line load p(g) L.
+fn sweep() {
+    let s = ContactSettings {
+        penalty_stiffness: 2e3,
+        regularisation_gap: 0.02,
+        ..Default::default()
+    };
+    let law = s.law();
+    let (r, depth) = (0.2, 0.01);
+    let force = |theta: f64| {
+        let (c, sn) = (0.5 * theta.cos(), 0.5 * theta.sin());
+        let nodes = [
+            [-0.5, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [-c, -sn, r - depth],
+            [c, sn, r - depth],
+        ];
+        pair_contact(&nodes, [0.1, 0.1], &s).map_or(0.0, |res| res.force[8] + res.force[11])
+    };
+    let crossing = |theta: f64| {
+        let d0 = r - depth;
+        let reach = r + law.regularisation_gap;
+        let umax = (reach * reach - d0 * d0).sqrt() / theta.sin();
+        let n = 20_000;
+        let h = 2.0 * umax / n as f64;
+        (0..n)
+            .map(|i| {
+                let u = -umax + (i as f64 + 0.5) * h;
+                let dist = (d0 * d0 + (u * theta.sin()).powi(2)).sqrt();
+                law.traction(dist - r).0 * d0 / dist * h
+            })
+            .sum::<f64>()
+    };
+    println!("| angle (deg) | total normal force (N) | infinite-line crossing integral (N) | line load p L (N) |");
+    println!("|---|---|---|---|");
+    for deg in [
+        90.0, 60.0, 45.0, 30.0, 20.0, 15.0, 10.0, 7.5, 5.0, 3.0, 2.0, 1.0, 0.5, 0.0f64,
+    ] {
+        let th = deg.to_radians();
+        let cross = if deg > 0.0 {
+            format!("{:.4}", crossing(th))
+        } else {
+            "-".into()
+        };
+        println!(
+            "| {deg} | {:.4} | {cross} | {:.4} |",
+            force(th),
+            law.traction(-depth).0
+        );
+    }
+    let steps = 900;
+    let f: Vec<f64> = (0..=steps)
+        .map(|k| force(std::f64::consts::FRAC_PI_2 * (1.0 - k as f64 / steps as f64)))
+        .collect();
+    let fmax = f.iter().cloned().fold(0.0, f64::max);
+    let d2 = (1..steps)
+        .map(|k| (f[k + 1] - 2.0 * f[k] + f[k - 1]).abs())
+        .fold(0.0, f64::max);
+    let d1 = (0..steps)
+        .map(|k| (f[k + 1] - f[k]).abs())
+        .fold(0.0, f64::max);
+    println!("\n{steps} steps of 0.1 deg: max |first difference| / max force = {:.2e}, max |second difference| / max force = {:.2e}", d1 / fmax, d2 / fmax);
+}
+
 fn main() {
     let what = std::env::args().nth(1).unwrap_or_else(|| "broad".into());
     match what.as_str() {
         "broad" => broad(),
         "solve" => solve(),
-        other => eprintln!("unknown benchmark `{other}` (broad | solve)"),
+        "sweep" => sweep(),
+        other => eprintln!("unknown benchmark `{other}` (broad | solve | sweep)"),
     }
 }

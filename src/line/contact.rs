@@ -816,10 +816,17 @@ pub(crate) mod tests {
         let fmax = forces.iter().cloned().fold(0.0, f64::max);
         assert!(forces.iter().all(|f| *f > 0.0));
         let line_load = s.law().traction(-depth).0;
-        assert!(forces[steps] < line_load * 1.0 && forces[steps] > 0.7 * line_load);
+        // Parallel limit: the line load, less the smooth end ramps (±δ = ±0.1) of both segments:
+        // p L (1 − 0.3125 δ / L) with ∫ of the quintic ramp.
+        let parallel = line_load * (1.0 - 0.3125 * 0.1);
+        assert!(
+            (forces[steps] - parallel).abs() < 1e-9 * parallel,
+            "{} vs {parallel}",
+            forces[steps]
+        );
         for k in 1..steps {
             let d2 = (forces[k + 1] - 2.0 * forces[k] + forces[k - 1]).abs();
-            assert!(d2 < 0.02 * fmax, "jump at step {k}: {d2} vs {fmax}");
+            assert!(d2 < 5e-3 * fmax, "jump at step {k}: {d2} vs {fmax}");
         }
     }
 
