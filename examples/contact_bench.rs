@@ -169,12 +169,12 @@ fn bundle(segments: usize) -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
 fn chain_triplets(x: &[[f64; 3]], segs: &[ContactSegment]) -> Vec<Triplet<usize, usize, f64>> {
     let mut t = Vec::new();
     let mut spring = |i: usize, j: usize, k: [[f64; 3]; 3]| {
-        for r in 0..3 {
-            for c in 0..3 {
-                t.push(Triplet::new(3 * i + r, 3 * i + c, k[r][c]));
-                t.push(Triplet::new(3 * j + r, 3 * j + c, k[r][c]));
-                t.push(Triplet::new(3 * i + r, 3 * j + c, -k[r][c]));
-                t.push(Triplet::new(3 * j + r, 3 * i + c, -k[r][c]));
+        for (r, row) in k.iter().enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                t.push(Triplet::new(3 * i + r, 3 * i + c, v));
+                t.push(Triplet::new(3 * j + r, 3 * j + c, v));
+                t.push(Triplet::new(3 * i + r, 3 * j + c, -v));
+                t.push(Triplet::new(3 * j + r, 3 * i + c, -v));
             }
         }
     };

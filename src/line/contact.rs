@@ -851,11 +851,15 @@ pub(crate) mod tests {
 
     #[test]
     fn settings_reject_bad_values_naming_the_key() {
-        let mut s = ContactSettings::default();
-        s.mu_kinetic = 0.5;
+        let s = ContactSettings {
+            mu_kinetic: 0.5,
+            ..Default::default()
+        };
         assert_eq!(s.validate().unwrap_err().field, "mu_kinetic");
-        let mut s = ContactSettings::default();
-        s.penalty_stiffness = f64::NAN;
+        let s = ContactSettings {
+            penalty_stiffness: f64::NAN,
+            ..Default::default()
+        };
         assert_eq!(s.validate().unwrap_err().field, "penalty_stiffness");
         let e: Result<ContactSettings, _> = toml::from_str("penalty_stifness = 1.0");
         assert!(e.is_err());
