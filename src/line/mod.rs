@@ -8,3 +8,11 @@ pub mod jet;
 pub mod model;
 pub mod solver;
 pub mod sparse;
+
+// Contact and friction.
+pub mod broad_phase;
+pub mod contact;
+pub mod contact_assembly;
+pub mod dual;
+pub mod friction;
+pub mod obstacle;
