@@ -41,7 +41,7 @@ fn check(seed: u64) {
         *q += rng.gen_range(-0.15..0.15);
     }
     let assembler_all = |m: &BeamModel, s: &BeamState| {
-        let (a, t) = BeamAssembler::new(m, Constraints::new(m.dofs, &[]));
+        let (a, t) = BeamAssembler::new(m, Constraints::new(m.dofs, &[]), &[]);
         (a, t)
     };
     let (assembler, mut tangent) = assembler_all(&model, &state);

@@ -59,8 +59,16 @@ pub struct BeamAssembler {
 
 impl BeamAssembler {
     /// Builds the tangent pattern (free DOFs only) and the scatter maps.
-    pub fn new(model: &BeamModel, constraints: Constraints) -> (BeamAssembler, SparseTangent) {
-        let mut entries = Vec::new();
+    /// `extra`: further (row, col) entries in full DOF indices (contact pairs) for the pattern.
+    pub fn new(
+        model: &BeamModel,
+        constraints: Constraints,
+        extra: &[(usize, usize)],
+    ) -> (BeamAssembler, SparseTangent) {
+        let mut entries: Vec<(usize, usize)> = extra
+            .iter()
+            .filter_map(|&(a, b)| Some((constraints.free(a)?, constraints.free(b)?)))
+            .collect();
         for f in 0..model.fibers.len() {
             model.for_each_element_dofs(f, |dofs| {
                 for &di in dofs {

@@ -15,4 +15,5 @@ pub mod contact;
 pub mod contact_assembly;
 pub mod dual;
 pub mod friction;
+pub mod interaction;
 pub mod obstacle;

@@ -12,6 +12,8 @@
 
 use super::assembly::{BeamAssembler, Constraints, Evaluation};
 use super::beam::{self, Reference};
+use super::friction::FrictionHistory;
+use super::interaction::Contact;
 use super::model::{norm, BeamModel, BeamState};
 use super::sparse::{Factorization, PhaseTimes, SparseTangent};
 use std::fmt;
@@ -91,6 +93,10 @@ pub struct Solver {
     position_roundoff: f64,
     /// Total Newton iterations so far.
     pub iterations: usize,
+    /// Fiber–fiber and obstacle contact, if any.
+    contact: Option<Contact>,
+    /// Friction history of the last accepted evaluation (committed when the step converges).
+    trial_history: Option<FrictionHistory>,
     /// Last converged increment (Δq, Δλ), for the secant predictor.
     last_increment: Option<(Vec<f64>, f64)>,
     /// Velocity and acceleration for dynamic steps.
@@ -121,7 +127,7 @@ impl Solver {
             }
         }
         let constraints = Constraints::new(model.dofs, &constrained);
-        let (assembler, tangent) = BeamAssembler::new(&model, constraints);
+        let (assembler, tangent) = BeamAssembler::new(&model, constraints, &[]);
         let mean_length =
             model.segments.iter().map(|s| s.rest_length).sum::<f64>() / model.segments.len() as f64;
         let mut scale = vec![1.0; model.dofs];
@@ -157,9 +163,84 @@ impl Solver {
             position_roundoff,
             iterations: 0,
             last_increment: None,
+            contact: None,
+            trial_history: None,
             velocity: vec![0.0; n],
             acceleration: vec![0.0; n],
             lumped_mass,
+        }
+    }
+
+    /// Attaches contact (fiber–fiber, obstacles); the tangent becomes non-symmetric with friction.
+    pub fn with_contact(mut self, contact: Contact) -> Solver {
+        self.contact = Some(contact);
+        self.refresh_contact_pairs(true);
+        self
+    }
+
+    /// The attached contact, if any.
+    pub fn contact(&self) -> Option<&Contact> {
+        self.contact.as_ref()
+    }
+
+    /// Finds the candidate contact pairs at the current state and rebuilds the tangent pattern
+    /// (and so the symbolic factorization) when they changed.
+    fn refresh_contact_pairs(&mut self, force: bool) {
+        let Some(contact) = self.contact.as_mut() else {
+            return;
+        };
+        if contact.update_pairs(&self.model, &self.state) || force {
+            let extra = contact.pattern(&self.model);
+            let times = self.tangent.times;
+            let (assembler, tangent) =
+                BeamAssembler::new(&self.model, self.assembler.constraints.clone(), &extra);
+            self.assembler = assembler;
+            self.tangent = tangent;
+            self.tangent.times = times;
+            self.tangent.symmetric = !contact.has_friction();
+        }
+    }
+
+    /// Energy and generalised internal force (beam + contact) at load factor λ, refilling the
+    /// tangent. Contact forces act on the nodes like loads: they enter with a minus sign, their
+    /// stiffness −∂f/∂x is added to the tangent.
+    fn evaluate_all(
+        &mut self,
+        lambda: f64,
+    ) -> Result<(Evaluation, Option<FrictionHistory>), String> {
+        let t = std::time::Instant::now();
+        let mut eval = self
+            .assembler
+            .evaluate(&self.model, &self.state, Some(&mut self.tangent));
+        let mut history = None;
+        if let Some(contact) = &self.contact {
+            let c = contact.evaluate(&self.model, &self.state, lambda)?;
+            eval.energy += c.energy + c.stick_energy;
+            eval.gradient
+                .iter_mut()
+                .zip(&c.force)
+                .for_each(|(g, f)| *g -= f);
+            let cons = &self.assembler.constraints;
+            for &(r, col, v) in &c.triplets {
+                if let (Some(i), Some(j)) = (cons.free(r), cons.free(col)) {
+                    let k = self
+                        .tangent
+                        .position(i, j)
+                        .ok_or("contact entry outside the tangent pattern")?;
+                    self.tangent.values[k] += v;
+                }
+            }
+            history = Some(c.trial_history);
+        }
+        self.tangent.times.assembly += t.elapsed().as_secs_f64();
+        Ok((eval, history))
+    }
+
+    /// Commits the contact state (friction history, positions) of a converged step.
+    fn commit_contact(&mut self, lambda: f64) {
+        if let Some(contact) = self.contact.as_mut() {
+            let history = self.trial_history.take().unwrap_or_default();
+            contact.commit(&self.model, &self.state, lambda, history);
         }
     }
 
@@ -181,7 +262,17 @@ impl Solver {
     /// Internal generalised forces ∇E at the current state (all DOFs; at constrained DOFs these
     /// are the reactions).
     pub fn internal_forces(&self) -> Evaluation {
-        self.assembler.evaluate(&self.model, &self.state, None)
+        let mut eval = self.assembler.evaluate(&self.model, &self.state, None);
+        if let Some(contact) = &self.contact {
+            if let Ok(c) = contact.evaluate(&self.model, &self.state, self.lambda) {
+                eval.energy += c.energy + c.stick_energy;
+                eval.gradient
+                    .iter_mut()
+                    .zip(&c.force)
+                    .for_each(|(g, f)| *g -= f);
+            }
+        }
+        eval
     }
 
     fn apply_constraints(&mut self, lambda: f64) {
@@ -252,6 +343,7 @@ impl Solver {
                         .collect();
                     self.last_increment = Some((dq, step));
                     self.lambda = lambda;
+                    self.commit_contact(lambda);
                     self.update_references();
                     increment = (2.0 * step)
                         .abs()
@@ -332,11 +424,12 @@ impl Solver {
             .filter(|&d| cons.free(d).is_some())
             .collect();
         let mut first_energy_norm: Option<f64> = None;
-        let t = std::time::Instant::now();
-        let mut eval = self
-            .assembler
-            .evaluate(&self.model, &self.state, Some(&mut self.tangent));
-        self.tangent.times.assembly += t.elapsed().as_secs_f64();
+        self.refresh_contact_pairs(false);
+        let mut history: Option<FrictionHistory>;
+        let (mut eval, _) = match self.evaluate_all(lambda) {
+            Ok(x) => x,
+            Err(e) => return Newton::Failed(e),
+        };
         for it in 1..=self.settings.max_iterations {
             let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
             if let Some(d) = dynamic {
@@ -367,11 +460,10 @@ impl Solver {
                 for (k, &d) in free_dofs.iter().enumerate() {
                     self.state.q[d] = base[d] + alpha * delta[k];
                 }
-                let t = std::time::Instant::now();
-                let trial =
-                    self.assembler
-                        .evaluate(&self.model, &self.state, Some(&mut self.tangent));
-                self.tangent.times.assembly += t.elapsed().as_secs_f64();
+                let (trial, trial_history) = match self.evaluate_all(lambda) {
+                    Ok(x) => x,
+                    Err(e) => return Newton::Failed(e),
+                };
                 let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
                 let rt = self.residual(&trial, &external, inertia.as_deref());
                 let pot = trial.energy - dot_full(&external, &self.state.q)
@@ -380,17 +472,18 @@ impl Solver {
                     });
                 let rn = self.scaled_norm(&rt);
                 if rn.is_finite() && pot.is_finite() && (rn <= r0 || pot <= pot0) {
-                    accepted = Some((trial, rn));
+                    accepted = Some((trial, rn, trial_history));
                     break;
                 }
                 alpha *= 0.5;
             }
-            let Some((trial, rn)) = accepted else {
+            let Some((trial, rn, trial_history)) = accepted else {
                 return Newton::Failed(
                     "the line search found no decrease of residual or energy".into(),
                 );
             };
             eval = trial;
+            history = trial_history;
             let force_limit = (self.settings.force_tolerance
                 * self.reference_force(&eval, &external))
             .max(self.force_floor);
@@ -407,6 +500,7 @@ impl Solver {
                 eprintln!("it {it}: |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
             }
             if converged_force && converged_energy {
+                self.trial_history = history;
                 return Newton::Converged(it, k);
             }
         }
@@ -438,6 +532,7 @@ impl Solver {
                     self.acceleration[d] = 0.0;
                 }
                 self.lambda = lambda;
+                self.commit_contact(lambda);
                 self.update_references();
                 let energy = self.internal_forces().energy;
                 Ok(StepReport {

@@ -31,6 +31,8 @@ pub struct SparseTangent {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     pub values: Vec<f64>,
+    /// Whether the matrix is symmetric (Cholesky is tried first); false goes straight to LU.
+    pub symmetric: bool,
     llt: Option<SymbolicLlt<usize>>,
     lu: Option<SymbolicLu<usize>>,
     pub times: PhaseTimes,
@@ -60,6 +62,7 @@ impl SparseTangent {
             col_ptr,
             row_idx,
             values: vec![0.0; nnz],
+            symmetric: true,
             llt: None,
             lu: None,
             times: PhaseTimes::default(),
@@ -103,29 +106,37 @@ impl SparseTangent {
         y
     }
 
-    /// Solves K x = b: Cholesky, or LU when Cholesky finds the matrix not positive definite.
+    /// Solves K x = b: Cholesky, or LU when Cholesky finds the matrix not positive definite or
+    /// the matrix is marked non-symmetric.
     /// Errors when both fail (singular tangent) or the solution is not finite.
     pub fn solve(&mut self, b: &[f64]) -> Result<(Vec<f64>, Factorization), String> {
         let mut rhs = Col::<f64>::from_fn(b.len(), |i| b[i]);
-        let t0 = Instant::now();
-        if self.llt.is_none() {
-            self.llt = Some(
-                SymbolicLlt::try_new(self.pattern.as_ref(), Side::Lower)
-                    .map_err(|e| format!("symbolic Cholesky: {e:?}"))?,
-            );
-            self.times.symbolic += t0.elapsed().as_secs_f64();
-        }
-        let t1 = Instant::now();
-        let llt = Llt::try_new_with_symbolic(self.llt.clone().unwrap(), self.matrix(), Side::Lower);
-        self.times.factorization += t1.elapsed().as_secs_f64();
+        let llt = if self.symmetric {
+            let t0 = Instant::now();
+            if self.llt.is_none() {
+                self.llt = Some(
+                    SymbolicLlt::try_new(self.pattern.as_ref(), Side::Lower)
+                        .map_err(|e| format!("symbolic Cholesky: {e:?}"))?,
+                );
+                self.times.symbolic += t0.elapsed().as_secs_f64();
+            }
+            let t1 = Instant::now();
+            let llt =
+                Llt::try_new_with_symbolic(self.llt.clone().unwrap(), self.matrix(), Side::Lower)
+                    .ok();
+            self.times.factorization += t1.elapsed().as_secs_f64();
+            llt
+        } else {
+            None
+        };
         let kind = match llt {
-            Ok(llt) => {
+            Some(llt) => {
                 let t2 = Instant::now();
                 llt.solve_in_place(rhs.as_mut());
                 self.times.solve += t2.elapsed().as_secs_f64();
                 Factorization::Cholesky
             }
-            Err(_) => {
+            None => {
                 let t2 = Instant::now();
                 if self.lu.is_none() {
                     self.lu = Some(

@@ -1,0 +1,150 @@
+//! Contact as a component of the implicit solver: the beam model's segments as contact capsules,
+//! the rigid obstacles and their prescribed motion, the candidate pairs (found once per load step
+//! with the broad-phase margin) and the friction history that is committed when a step converges.
+
+use super::broad_phase::{candidate_pairs, ContactSegment};
+use super::contact::ContactSettings;
+use super::contact_assembly::{assemble_contact, contact_pattern, ContactAssembly, ContactState};
+use super::friction::FrictionHistory;
+use super::model::{BeamModel, BeamState};
+use super::obstacle::Obstacle;
+
+/// Contact between the fibers of a beam model and with rigid obstacles.
+#[derive(Clone, Debug)]
+pub struct Contact {
+    pub settings: ContactSettings,
+    pub segments: Vec<ContactSegment>,
+    /// Obstacles at λ = 0 and their translation at λ = 1 (m), ramped with the load factor.
+    pub obstacles: Vec<(Obstacle, [f64; 3])>,
+    pairs: Vec<(usize, usize)>,
+    history: FrictionHistory,
+    committed_positions: Vec<[f64; 3]>,
+    committed_lambda: f64,
+}
+
+impl Contact {
+    pub fn new(
+        model: &BeamModel,
+        state: &BeamState,
+        settings: ContactSettings,
+        obstacles: Vec<(Obstacle, [f64; 3])>,
+    ) -> Contact {
+        let segments = model
+            .segments
+            .iter()
+            .map(|s| {
+                let block = &model.fibers[s.fiber];
+                ContactSegment {
+                    nodes: s.nodes,
+                    radius: block.section.radius,
+                    fiber: s.fiber,
+                    index: s.nodes[0] - block.nodes.start,
+                }
+            })
+            .collect();
+        Contact {
+            settings,
+            segments,
+            obstacles,
+            pairs: Vec::new(),
+            history: FrictionHistory::default(),
+            committed_positions: positions(model, state),
+            committed_lambda: 0.0,
+        }
+    }
+
+    /// Whether the tangent is non-symmetric (friction).
+    pub fn has_friction(&self) -> bool {
+        self.settings.mu_static > 0.0
+    }
+
+    fn obstacles_at(&self, lambda: f64) -> Vec<Obstacle> {
+        self.obstacles
+            .iter()
+            .map(|(o, d)| o.translated(d.map(|c| lambda * c)))
+            .collect()
+    }
+
+    /// Recomputes the candidate pairs at the current positions; true when they changed.
+    pub fn update_pairs(&mut self, model: &BeamModel, state: &BeamState) -> bool {
+        let x = positions(model, state);
+        let pairs = candidate_pairs(
+            &x,
+            &self.segments,
+            self.settings.search_margin,
+            self.settings.excluded_neighbours,
+        );
+        let changed = pairs != self.pairs;
+        self.pairs = pairs;
+        changed
+    }
+
+    /// Tangent entries (full DOF indices) of the current candidate pairs and obstacle segments.
+    pub fn pattern(&self, model: &BeamModel) -> Vec<(usize, usize)> {
+        let dof = |n: usize| model.node_dof[n];
+        let mut entries = contact_pattern(&self.segments, &self.pairs, &dof);
+        if !self.obstacles.is_empty() {
+            for s in &self.segments {
+                for &a in &s.nodes {
+                    for &b in &s.nodes {
+                        for i in 0..3 {
+                            for j in 0..3 {
+                                entries.push((dof(a) + i, dof(b) + j));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        entries
+    }
+
+    /// Contact and friction at the state and load factor λ (obstacles moved by λ); the trial
+    /// friction history in the result is committed with `commit` once the step converges.
+    pub fn evaluate(
+        &self,
+        model: &BeamModel,
+        state: &BeamState,
+        lambda: f64,
+    ) -> Result<ContactAssembly, String> {
+        let x = positions(model, state);
+        let obstacles = self.obstacles_at(lambda);
+        let committed_obstacles = self.obstacles_at(self.committed_lambda);
+        let contact_state = ContactState {
+            positions: &x,
+            committed_positions: &self.committed_positions,
+            segments: &self.segments,
+            pairs: &self.pairs,
+            obstacles: &obstacles,
+            committed_obstacles: &committed_obstacles,
+            history: &self.history,
+            settings: &self.settings,
+        };
+        let dof = |n: usize| model.node_dof[n];
+        assemble_contact(&contact_state, &dof, model.dofs).map_err(|e| e.to_string())
+    }
+
+    /// Commits the friction history and positions of a converged step at load factor λ.
+    pub fn commit(
+        &mut self,
+        model: &BeamModel,
+        state: &BeamState,
+        lambda: f64,
+        history: FrictionHistory,
+    ) {
+        self.history = history;
+        self.committed_positions = positions(model, state);
+        self.committed_lambda = lambda;
+    }
+
+    /// Number of candidate pairs.
+    pub fn pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+}
+
+fn positions(model: &BeamModel, state: &BeamState) -> Vec<[f64; 3]> {
+    (0..model.node_dof.len())
+        .map(|n| model.position(state, n))
+        .collect()
+}
