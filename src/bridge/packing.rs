@@ -187,27 +187,59 @@ pub fn distance(p: &[f64; 2], q: &[f64; 2]) -> f64 {
     (p[0] - q[0]).hypot(p[1] - q[1])
 }
 
+/// Lattice points the packing may be centred on, in units of the spacing: a site, the midpoint
+/// of a bond, the centroid of a triangle (best for N = 7, 19, …; 2; 3, 12, … fibers).
+const LATTICE_CENTRES: [[f64; 2]; 3] = [[0.0, 0.0], [0.5, 0.0], [0.5, 0.288_675_134_594_812_9]];
+
 /// Hexagonal packing of discs with radii `radii` (one per fiber, in the order of the sites from
 /// the centre outwards) in `section`. The lattice spacing d is the largest with every disc in
-/// the section; it must be at least rᵢ + rⱼ for every pair of lattice neighbours.
+/// the section; it must be at least rᵢ + rⱼ for every pair of lattice neighbours. Of the three
+/// lattice centrings the one with the most room (largest d over the spacing needed) is used.
 pub fn hexagonal(radii: &[f64], section: Section) -> Result<Vec<[f64; 2]>, PackingError> {
-    let sites = lattice_sites(radii.len(), section.b / section.a);
-    let spacing = fitting_spacing(&sites, radii, section);
-    let needed = neighbour_spacing(&sites, radii);
-    if spacing.is_some_and(|d| d >= needed * (1.0 - 1e-12)) {
-        let d = spacing.unwrap_or(0.0);
-        return Ok(sites.iter().map(|s| [d * s.x, d * s.y]).collect());
-    }
-    // The largest packing fraction: shrink the section (raise the fraction) until the lattice
-    // no longer fits; the fraction scales as 1/area.
-    let fiber_area: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
-    let fits = |scale: f64| {
-        let s = Section {
-            a: section.a * scale,
-            b: section.b * scale,
-        };
-        fitting_spacing(&sites, radii, s).is_some_and(|d| d >= needed)
+    let lattices: Vec<(Vec<Site>, f64)> = LATTICE_CENTRES
+        .iter()
+        .map(|centre| {
+            let sites = lattice_sites(radii.len(), section.b / section.a, *centre);
+            let needed = neighbour_spacing(&sites, radii);
+            (sites, needed)
+        })
+        .collect();
+    let room = |d: f64, needed: f64| {
+        if needed > 0.0 {
+            d / needed
+        } else {
+            f64::INFINITY
+        }
     };
+    let best = lattices
+        .iter()
+        .filter_map(|(sites, needed)| {
+            fitting_spacing(sites, radii, section).map(|d| (room(d, *needed), d, sites))
+        })
+        .max_by(|x, y| x.0.total_cmp(&y.0));
+    if let Some((room, d, sites)) = best {
+        if room >= 1.0 - 1e-12 {
+            return Ok(sites.iter().map(|s| [d * s.x, d * s.y]).collect());
+        }
+    }
+    let max_packing_fraction = lattices
+        .iter()
+        .map(|(sites, needed)| largest_fraction(sites, *needed, radii, section))
+        .fold(0.0, f64::max);
+    Err(PackingError::Hexagonal {
+        max_packing_fraction,
+    })
+}
+
+/// The largest packing fraction at which the lattice fits a section of this shape: grow the
+/// section (lower the fraction, which scales as 1/area) until the lattice fits, then bisect.
+fn largest_fraction(sites: &[Site], needed: f64, radii: &[f64], section: Section) -> f64 {
+    let scaled = |scale: f64| Section {
+        a: section.a * scale,
+        b: section.b * scale,
+    };
+    let fits =
+        |scale: f64| fitting_spacing(sites, radii, scaled(scale)).is_some_and(|d| d >= needed);
     let (mut lo, mut hi) = (1.0, 2.0);
     while !fits(hi) {
         hi *= 2.0;
@@ -220,13 +252,8 @@ pub fn hexagonal(radii: &[f64], section: Section) -> Result<Vec<[f64; 2]>, Packi
             lo = mid;
         }
     }
-    let largest = Section {
-        a: section.a * hi,
-        b: section.b * hi,
-    };
-    Err(PackingError::Hexagonal {
-        max_packing_fraction: fiber_area / largest.area(),
-    })
+    let fiber_area: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
+    fiber_area / scaled(hi).area()
 }
 
 /// A site of the unit triangular lattice: position and lattice indices (i, j), x = i + j/2,
@@ -237,8 +264,9 @@ struct Site {
     index: (i64, i64),
 }
 
-/// The `n` lattice sites with the smallest elliptical norm x² + (y/aspect)², ties by angle.
-fn lattice_sites(n: usize, aspect: f64) -> Vec<Site> {
+/// The `n` lattice sites with the smallest elliptical norm x² + (y/aspect)² about `centre`
+/// (positions relative to it), ties by angle.
+fn lattice_sites(n: usize, aspect: f64, centre: [f64; 2]) -> Vec<Site> {
     let h = 3f64.sqrt() / 2.0;
     // The n-th site lies near the ellipse of area n·h (one site per h of area).
     let mut reach = (n as f64 * h / (std::f64::consts::PI * aspect)).sqrt() + 2.0;
@@ -249,7 +277,10 @@ fn lattice_sites(n: usize, aspect: f64) -> Vec<Site> {
         for j in -jmax..=jmax {
             let imax = (rx + jmax as f64).ceil() as i64 + 1;
             for i in -imax..=imax {
-                let (x, y) = (i as f64 + 0.5 * j as f64, h * j as f64);
+                let (x, y) = (
+                    i as f64 + 0.5 * j as f64 - centre[0],
+                    h * j as f64 - centre[1],
+                );
                 if (x / rx).powi(2) + (y / ry).powi(2) <= 1.0 {
                     sites.push(Site {
                         x,
@@ -290,7 +321,7 @@ fn fitting_spacing(sites: &[Site], radii: &[f64], section: Section) -> Option<f6
         return None;
     }
     if sites.len() == 1 {
-        return Some(f64::INFINITY);
+        return Some(0.0); // one disc: any spacing; 0 puts it at the centre
     }
     let (mut lo, mut hi) = (0.0, 2.0 * section.a.max(section.b));
     for _ in 0..100 {
@@ -490,12 +521,30 @@ mod tests {
         for p in &c[1..] {
             assert!((p[0].hypot(p[1]) - 2.0).abs() < 1e-9);
         }
-        let s = Section::with_area(7.0 * std::f64::consts::PI / 0.8, 1.0);
-        match hexagonal(&radii, s) {
-            Err(PackingError::Hexagonal {
-                max_packing_fraction,
-            }) => assert!((max_packing_fraction - 7.0 / 9.0).abs() < 1e-9),
-            other => panic!("{other:?}"),
+        // Largest fractions: 7 about a site (7/9), 3 about a triangle (3/(1 + 2/√3)²), 2 about
+        // a bond (1/2), 1 (1).
+        for (n, limit) in [
+            (7, 7.0 / 9.0),
+            (3, 3.0 / (1.0 + 2.0 / 3f64.sqrt()).powi(2)),
+            (2, 0.5),
+            (1, 1.0),
+        ] {
+            let radii = vec![r; n];
+            let area = n as f64 * std::f64::consts::PI;
+            let s = Section::with_area(area / (limit * (1.0 - 1e-9)), 1.0);
+            let c = hexagonal(&radii, s).unwrap();
+            assert!(c
+                .iter()
+                .all(|p| p[0].is_finite() && s.clearance(*p) >= r * (1.0 - 1e-9)));
+            if n < 2 {
+                continue;
+            }
+            match hexagonal(&radii, Section::with_area(area / (limit * 1.01), 1.0)) {
+                Err(PackingError::Hexagonal {
+                    max_packing_fraction,
+                }) => assert!((max_packing_fraction - limit).abs() < 1e-9, "{n}"),
+                other => panic!("{other:?}"),
+            }
         }
     }
 
