@@ -5,8 +5,9 @@
 //! (rᵢ + rⱼ, or more for twisted yarns, see [`random`]).
 //!
 //! - [`hexagonal`]: the N sites of a triangular lattice nearest the centre (in the section's
-//!   elliptical norm), with the lattice spacing as large as the section allows, so the fibers
-//!   spread over the whole section. N = 1, 7, 19, 37, … give complete hexagonal shells.
+//!   elliptical norm; the lattice centred on a site, a bond or a triangle, whichever leaves the
+//!   most room), with the lattice spacing as large as the section allows, so the fibers spread
+//!   over the whole section. N = 1, 7, 19, 37, … give complete hexagonal shells.
 //! - [`random`]: random centres, then overlap removal (pairs pushed apart, discs pushed back
 //!   into the section) until no pair and no disc violates its constraint; reaches packing
 //!   fractions up to about 0.8 (random close packing of discs is about 0.82).

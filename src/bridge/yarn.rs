@@ -233,18 +233,21 @@ fn check_inputs(spec: &YarnSpec) -> Result<(), YarnError> {
     if spec.plies == 0 {
         return Err(error("plies", "must be at least 1".into()));
     }
-    let fraction_limit = PI / (2.0 * 3f64.sqrt());
-    if !(spec.packing_fraction.is_finite()
-        && spec.packing_fraction > 0.0
-        && spec.packing_fraction < fraction_limit)
-    {
+    // One fiber can fill its section; two or more equal discs never exceed π/(2√3).
+    let phi = spec.packing_fraction;
+    let (admissible, range) = if spec.fibers == 1 {
+        (phi > 0.0 && phi <= 1.0, "(0, 1]".to_string())
+    } else {
+        let limit = PI / (2.0 * 3f64.sqrt());
+        (
+            phi > 0.0 && phi < limit,
+            format!("(0, {limit:.4}) (π/(2√3), hexagonal close packing)"),
+        )
+    };
+    if !admissible {
         return Err(error(
             "packing_fraction",
-            format!(
-                "must be in (0, {fraction_limit:.4}) (fiber area / section area; no packing of \
-                 equal discs exceeds π/(2√3)), got {}",
-                spec.packing_fraction
-            ),
+            format!("fiber area / section area must be in {range}, got {phi}"),
         ));
     }
     for (field, v) in [("twist", spec.twist), ("ply_twist", spec.ply_twist)] {
@@ -296,7 +299,27 @@ fn check_inputs(spec: &YarnSpec) -> Result<(), YarnError> {
             ));
         }
     }
+    // Each break takes a gap and leaves a piece at least a gap long.
+    let smallest_gap = spec.break_gap.unwrap_or(3.0 * smallest_radius(spec));
+    let most = (spec.length / smallest_gap - 1.0) / 2.0;
+    if m > most {
+        return Err(error(
+            "breaks_per_fiber",
+            format!(
+                "{m} breaks do not fit on a {} m fiber with gaps of {smallest_gap} m (pieces at \
+                 least a gap long): at most {:.0}; lower breaks_per_fiber or break_gap",
+                spec.length,
+                most.floor()
+            ),
+        ));
+    }
     Ok(())
+}
+
+fn smallest_radius(spec: &YarnSpec) -> f64 {
+    spec.blend
+        .as_ref()
+        .map_or(spec.radius, |b| b.radius.min(spec.radius))
 }
 
 fn max_radius(spec: &YarnSpec) -> f64 {
@@ -512,10 +535,7 @@ fn axial_spacing(spec: &YarnSpec, plies: &[Ply], ply_radius: f64) -> Result<f64,
         .flat_map(|p| &p.centres)
         .map(|c| c[0].hypot(c[1]))
         .fold(0.0, f64::max);
-    let r_min = spec
-        .blend
-        .as_ref()
-        .map_or(spec.radius, |b| b.radius.min(spec.radius));
+    let r_min = smallest_radius(spec);
     let curvature =
         ply_radius * spec.ply_twist.powi(2) + rho_max * (spec.twist + spec.ply_twist).powi(2);
     let finest = if curvature > 0.0 {
@@ -546,7 +566,13 @@ fn pieces(spec: &YarnSpec, gap: f64, rng: &mut ChaCha8Rng) -> Result<Vec<(f64, f
         return Ok(vec![(0.0, spec.length)]);
     }
     const TRIES: usize = 1000;
-    for _ in 0..TRIES {
+    // count gaps and count + 1 pieces, each at least a gap long, must fit.
+    let tries = if (2 * count + 1) as f64 * gap <= spec.length {
+        TRIES
+    } else {
+        0
+    };
+    for _ in 0..tries {
         let mut breaks: Vec<f64> = (0..count)
             .map(|_| rng.gen_range(0.0..spec.length))
             .collect();
@@ -908,6 +934,10 @@ mod tests {
         s.break_count = BreakCount::Fixed;
         assert_eq!(field(&s), "breaks_per_fiber");
         s.breaks_per_fiber = 200.0;
+        assert_eq!(field(&s), "breaks_per_fiber");
+        s.breaks_per_fiber = 1e30;
+        assert_eq!(field(&s), "breaks_per_fiber");
+        s.break_count = BreakCount::Poisson;
         assert_eq!(field(&s), "breaks_per_fiber");
         let mut s = spec(7, 0.5);
         s.blend = Some(Blend {
