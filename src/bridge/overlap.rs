@@ -50,12 +50,16 @@ struct Capsule {
 
 /// The deepest overlap of the set, or `None` when no two fibers overlap by more than
 /// [`OVERLAP_TOLERANCE`] of the smaller radius. The result does not depend on the thread count.
+/// For a set that passed [`FiberSet::validate`] (radii > 0, finite points); `None` otherwise.
 pub fn worst_overlap(set: &FiberSet) -> Option<Overlap> {
     let scale = set
         .fibers
         .iter()
         .map(|f| f.radius)
         .fold(f64::INFINITY, f64::min);
+    if !(scale.is_finite() && scale > 0.0) {
+        return None;
+    }
     let origin = Vector::from(set.fibers.first()?.points.first().copied()?);
     let to_local = |p: &[f64; 3]| (Vector::from(*p) - origin) / scale;
     let mut capsules = Vec::with_capacity(set.point_count());
