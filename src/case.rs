@@ -533,10 +533,12 @@ steps = 10
         let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
             .unwrap_err();
         assert!(e.to_string().contains("foo"), "{e}");
+        // Geometry errors come when the yarn is built.
+        let build = |text: String| parse(&text).unwrap().fibers(Path::new("case.toml"));
         let e =
-            parse(&YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
+            build(YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
         assert_eq!(e.field, "geometry.packing_fraction");
-        let e = parse(&YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
+        let e = build(YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
         assert_eq!(e.field, "geometry.material");
     }
 
@@ -563,8 +565,9 @@ steps = 10
             )
         };
         let case_path = dir.join("case.toml");
-        assert!(Case::parse(&case_file("apart.json"), &case_path).is_ok());
-        let e = Case::parse(&case_file("crossing.json"), &case_path).unwrap_err();
+        let build = |name: &str| Case::parse(&case_file(name), &case_path)?.fibers(&case_path);
+        assert!(build("apart.json").is_ok());
+        let e = build("crossing.json").unwrap_err();
         assert_eq!(e.field, "geometry");
         assert!(
             e.message
