@@ -728,8 +728,8 @@ steps = 10
         let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
             .unwrap_err();
         assert!(e.to_string().contains("foo"), "{e}");
-        // Geometry errors come when the yarn is built.
-        let build = |text: String| parse(&text).unwrap().fibers(Path::new("case.toml"));
+        // Geometry errors name the yarn key, whether found at parse or when building.
+        let build = |text: String| parse(&text).and_then(|c| c.fibers(Path::new("case.toml")));
         let e =
             build(YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
         assert_eq!(e.field, "geometry.packing_fraction");
