@@ -238,4 +238,30 @@ mod tests {
         assert_eq!((o.fiber_a, o.fiber_b), pair);
         assert!((o.depth - deepest).abs() < 1e-12);
     }
+
+    #[test]
+    fn result_does_not_depend_on_the_thread_count() {
+        // Many equally deep overlaps: a bundle of parallel fibers all 1.8 r apart.
+        let r = 1e-3;
+        let fibers: Vec<Fiber> = (0..60)
+            .map(|k| {
+                let origin = [0.0, 1.8 * r * (k % 6) as f64, 1.8 * r * (k / 6) as f64];
+                straight_fiber(0.1, r, [1.0, 0.0, 0.0], origin, 25, "A")
+            })
+            .collect();
+        let s = set(fibers);
+        let serial = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| worst_overlap(&s));
+        let parallel = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap()
+            .install(|| worst_overlap(&s));
+        assert_eq!(serial, parallel);
+        let o = serial.unwrap();
+        assert!((o.depth - 0.2 * r).abs() < 1e-12);
+    }
 }
