@@ -92,7 +92,7 @@ pub fn elastica_cantilever(alpha: f64) -> Result<ElasticaTip, ElasticaError> {
 /// 1/2 (each half-beam, of length L/2, can deflect at most L/2).
 pub fn elastica_three_point(deflection_ratio: f64) -> Result<ThreePointBending, ElasticaError> {
     let d = deflection_ratio.abs();
-    if !(d < 0.5) {
+    if d.is_nan() || d >= 0.5 {
         return Err(ElasticaError {
             field: "deflection_ratio",
             message: format!(
