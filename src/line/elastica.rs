@@ -111,7 +111,7 @@ pub fn elastica_three_point(deflection_ratio: f64) -> Result<ThreePointBending, 
     // Half-beam: a cantilever of length L/2, so δ/L = δ_y(α_half) / 2.
     let half_deflection =
         |a: f64| elastica_cantilever(a).map_or(f64::NAN, |t| 0.5 * t.deflection_ratio) - d;
-    let mut upper = 48.0 * d / 8.0 * 2.0 + 1.0; // above the linear estimate α = 6 δ/L
+    let mut upper = 12.0 * d + 1.0; // twice the linear estimate α_half = 6 δ/L, plus one
     while half_deflection(upper) < 0.0 {
         upper *= 2.0;
     }
