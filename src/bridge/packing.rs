@@ -241,20 +241,13 @@ fn largest_fraction(sites: &[Site], needed: f64, radii: &[f64], section: Section
     };
     let fits =
         |scale: f64| fitting_spacing(sites, radii, scaled(scale)).is_some_and(|d| d >= needed);
-    let (mut lo, mut hi) = (1.0, 2.0);
-    while !fits(hi) {
-        hi *= 2.0;
+    let mut larger = 2.0;
+    while !fits(larger) {
+        larger *= 2.0;
     }
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if fits(mid) {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
+    let scale = bisect(larger, 1.0, 60, fits);
     let fiber_area: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
-    fiber_area / scaled(hi).area()
+    fiber_area / scaled(scale).area()
 }
 
 /// A site of the unit triangular lattice: position and lattice indices (i, j), x = i + j/2,
@@ -324,16 +317,27 @@ fn fitting_spacing(sites: &[Site], radii: &[f64], section: Section) -> Option<f6
     if sites.len() == 1 {
         return Some(0.0); // one disc: any spacing; 0 puts it at the centre
     }
-    let (mut lo, mut hi) = (0.0, 2.0 * section.a.max(section.b));
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if fits(mid) {
-            lo = mid;
+    // At 2 max(a, b) every site but the centre (|site| ≥ 1/2 … 1) is outside or on the edge.
+    Some(bisect(0.0, 2.0 * section.a.max(section.b), 100, fits))
+}
+
+/// Bisection between `pass`, where `passes` holds, and `fail`, where it does not (either order):
+/// the passing end after `iterations` halvings.
+pub fn bisect(
+    mut pass: f64,
+    mut fail: f64,
+    iterations: usize,
+    passes: impl Fn(f64) -> bool,
+) -> f64 {
+    for _ in 0..iterations {
+        let mid = 0.5 * (pass + fail);
+        if passes(mid) {
+            pass = mid;
         } else {
-            hi = mid;
+            fail = mid;
         }
     }
-    Some(lo)
+    pass
 }
 
 /// The spacing that keeps lattice neighbours apart: max (rᵢ + rⱼ) over neighbouring sites.

@@ -31,7 +31,7 @@
 //! plies' turns collide, a segment length too coarse to follow the helices.
 
 use super::geometry::{Fiber, FiberSet};
-use super::packing::{self, close_pairs, distance, PackingError, Section};
+use super::packing::{self, bisect, close_pairs, distance, PackingError, Section};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -451,16 +451,7 @@ fn check_twist(spec: &YarnSpec, ply: &Ply) -> Result<(), YarnError> {
 /// The largest x in [0, upper] with `passes(x)`, by bisection to 1e-6 of `upper` (assumes
 /// `passes(0)`); for error messages.
 fn largest_passing(upper: f64, passes: impl Fn(f64) -> bool) -> f64 {
-    let (mut lo, mut hi) = (0.0, upper);
-    for _ in 0..20 {
-        let mid = 0.5 * (lo + hi);
-        if passes(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
+    bisect(0.0, upper, 20, passes)
 }
 
 /// Radius of the circle of ply centres: the smallest at which the plies' envelopes (radius
@@ -510,16 +501,7 @@ fn ply_spacing(n: usize, envelope: f64, ply_twist: f64) -> Option<f64> {
     for m in 1..=62 {
         let r = start * growth.powi(m);
         if apart(r) {
-            let (mut lo, mut hi) = (previous, r);
-            for _ in 0..40 {
-                let mid = 0.5 * (lo + hi);
-                if apart(mid) {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            return Some(hi);
+            return Some(bisect(r, previous, 40, apart));
         }
         previous = r;
     }
