@@ -62,6 +62,19 @@ impl Section {
         self.nearest_boundary_point(p).1
     }
 
+    /// Does the disc of radius `r` at `p` lie inside the section?
+    pub fn holds_disc(&self, p: [f64; 2], r: f64) -> bool {
+        self.holds_deep_inside(p, r) || self.clearance(p) >= r
+    }
+
+    /// A cheap sufficient test for [`Section::holds_disc`]: the clearance is at least
+    /// (1 − q) min(a, b), q the point's elliptical norm (the section contains the scaled section
+    /// qE grown by (1 − q) min(a, b)).
+    fn holds_deep_inside(&self, p: [f64; 2], r: f64) -> bool {
+        let q = ((p[0] / self.a).powi(2) + (p[1] / self.b).powi(2)).sqrt();
+        (1.0 - q) * self.a.min(self.b) >= r
+    }
+
     /// Unit outward normal at a boundary point.
     fn normal(&self, q: [f64; 2]) -> [f64; 2] {
         let n = [q[0] / (self.a * self.a), q[1] / (self.b * self.b)];
@@ -309,7 +322,7 @@ fn fitting_spacing(sites: &[Site], radii: &[f64], section: Section) -> Option<f6
         sites
             .iter()
             .zip(radii)
-            .all(|(s, &r)| section.clearance([d * s.x, d * s.y]) >= r)
+            .all(|(s, &r)| section.holds_disc([d * s.x, d * s.y], r))
     };
     if !fits(0.0) {
         return None;
@@ -318,7 +331,7 @@ fn fitting_spacing(sites: &[Site], radii: &[f64], section: Section) -> Option<f6
         return Some(0.0); // one disc: any spacing; 0 puts it at the centre
     }
     // At 2 max(a, b) every site but the centre (|site| ≥ 1/2 … 1) is outside or on the edge.
-    Some(bisect(0.0, 2.0 * section.a.max(section.b), 100, fits))
+    Some(bisect(0.0, 2.0 * section.a.max(section.b), 60, fits))
 }
 
 /// Bisection between `pass`, where `passes` holds, and `fail`, where it does not (either order):
@@ -422,14 +435,9 @@ pub fn random<R: Rng>(
                     centres[j] = [cj[0] + push * dir[0], cj[1] + push * dir[1]];
                 }
             }
-            let inner = section.a.min(section.b);
             for (c, &r) in centres.iter_mut().zip(radii) {
                 let target = r * INFLATION;
-                // Clearance ≥ (1 − q) min(a, b) with q the point's elliptical norm (the section
-                // contains the scaled section qE grown by (1 − q) min(a, b)): skip the exact test
-                // deep inside.
-                let q = ((c[0] / section.a).powi(2) + (c[1] / section.b).powi(2)).sqrt();
-                if (1.0 - q) * inner >= target {
+                if section.holds_deep_inside(*c, target) {
                     continue;
                 }
                 let (q, clearance) = section.nearest_boundary_point(*c);
@@ -460,7 +468,7 @@ fn is_packed(
     centres
         .iter()
         .zip(radii)
-        .all(|(c, &r)| section.clearance(*c) >= r)
+        .all(|(c, &r)| section.holds_disc(*c, r))
         && close_pairs(centres, cutoff).into_iter().all(|(i, j)| {
             let (ci, cj) = (&centres[i], &centres[j]);
             distance(ci, cj) >= twisted_contact_distance(radii[i], radii[j], ci, cj, twist)
@@ -514,6 +522,13 @@ mod tests {
             );
         }
         assert!(e.clearance([0.3, 0.2]) > 0.0 && e.clearance([1.5, -2.5]) < 0.0);
+        // The quick inside test never accepts a disc the exact clearance rejects.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..20_000 {
+            let p = [rng.gen_range(-1.2..1.2), rng.gen_range(-3.5..3.5)];
+            let r = rng.gen_range(0.0..1.0);
+            assert_eq!(e.holds_disc(p, r), e.clearance(p) >= r, "{p:?}, r = {r}");
+        }
     }
 
     #[test]
