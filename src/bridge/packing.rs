@@ -5,8 +5,9 @@
 //! (rᵢ + rⱼ, or more for twisted yarns, see [`random`]).
 //!
 //! - [`hexagonal`]: the N sites of a triangular lattice nearest the centre (in the section's
-//!   elliptical norm), with the lattice spacing as large as the section allows, so the fibers
-//!   spread over the whole section. N = 1, 7, 19, 37, … give complete hexagonal shells.
+//!   elliptical norm; the lattice centred on a site, a bond or a triangle, whichever leaves the
+//!   most room), with the lattice spacing as large as the section allows, so the fibers spread
+//!   over the whole section. N = 1, 7, 19, 37, … give complete hexagonal shells.
 //! - [`random`]: random centres, then overlap removal (pairs pushed apart, discs pushed back
 //!   into the section) until no pair and no disc violates its constraint; reaches packing
 //!   fractions up to about 0.8 (random close packing of discs is about 0.82).
@@ -59,6 +60,19 @@ impl Section {
     /// Signed clearance of `p` (see [`Section::nearest_boundary_point`]).
     pub fn clearance(&self, p: [f64; 2]) -> f64 {
         self.nearest_boundary_point(p).1
+    }
+
+    /// Does the disc of radius `r` at `p` lie inside the section?
+    pub fn holds_disc(&self, p: [f64; 2], r: f64) -> bool {
+        self.holds_deep_inside(p, r) || self.clearance(p) >= r
+    }
+
+    /// A cheap sufficient test for [`Section::holds_disc`]: the clearance is at least
+    /// (1 − q) min(a, b), q the point's elliptical norm (the section contains the scaled section
+    /// qE grown by (1 − q) min(a, b)).
+    fn holds_deep_inside(&self, p: [f64; 2], r: f64) -> bool {
+        let q = ((p[0] / self.a).powi(2) + (p[1] / self.b).powi(2)).sqrt();
+        (1.0 - q) * self.a.min(self.b) >= r
     }
 
     /// Unit outward normal at a boundary point.
@@ -187,46 +201,66 @@ pub fn distance(p: &[f64; 2], q: &[f64; 2]) -> f64 {
     (p[0] - q[0]).hypot(p[1] - q[1])
 }
 
+/// Lattice points the packing may be centred on, in units of the spacing: a site, the midpoint
+/// of a bond, the centroid of a triangle (best for N = 7, 19, …; 2; 3, 12, … fibers).
+const LATTICE_CENTRES: [[f64; 2]; 3] = [[0.0, 0.0], [0.5, 0.0], [0.5, 0.288_675_134_594_812_9]];
+
 /// Hexagonal packing of discs with radii `radii` (one per fiber, in the order of the sites from
 /// the centre outwards) in `section`. The lattice spacing d is the largest with every disc in
-/// the section; it must be at least rᵢ + rⱼ for every pair of lattice neighbours.
+/// the section; it must be at least rᵢ + rⱼ for every pair of lattice neighbours. Of the three
+/// lattice centrings the one with the most room (largest d over the spacing needed) is used.
 pub fn hexagonal(radii: &[f64], section: Section) -> Result<Vec<[f64; 2]>, PackingError> {
-    let sites = lattice_sites(radii.len(), section.b / section.a);
-    let spacing = fitting_spacing(&sites, radii, section);
-    let needed = neighbour_spacing(&sites, radii);
-    if spacing.is_some_and(|d| d >= needed * (1.0 - 1e-12)) {
-        let d = spacing.unwrap_or(0.0);
-        return Ok(sites.iter().map(|s| [d * s.x, d * s.y]).collect());
-    }
-    // The largest packing fraction: shrink the section (raise the fraction) until the lattice
-    // no longer fits; the fraction scales as 1/area.
-    let fiber_area: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
-    let fits = |scale: f64| {
-        let s = Section {
-            a: section.a * scale,
-            b: section.b * scale,
-        };
-        fitting_spacing(&sites, radii, s).is_some_and(|d| d >= needed)
-    };
-    let (mut lo, mut hi) = (1.0, 2.0);
-    while !fits(hi) {
-        hi *= 2.0;
-    }
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if fits(mid) {
-            hi = mid;
+    let lattices: Vec<(Vec<Site>, f64)> = LATTICE_CENTRES
+        .iter()
+        .map(|centre| {
+            let sites = lattice_sites(radii.len(), section.b / section.a, *centre);
+            let needed = neighbour_spacing(&sites, radii);
+            (sites, needed)
+        })
+        .collect();
+    let room = |d: f64, needed: f64| {
+        if needed > 0.0 {
+            d / needed
         } else {
-            lo = mid;
+            f64::INFINITY
+        }
+    };
+    let best = lattices
+        .iter()
+        .filter_map(|(sites, needed)| {
+            fitting_spacing(sites, radii, section).map(|d| (room(d, *needed), d, sites))
+        })
+        .max_by(|x, y| x.0.total_cmp(&y.0));
+    if let Some((room, d, sites)) = best {
+        if room >= 1.0 - 1e-12 {
+            return Ok(sites.iter().map(|s| [d * s.x, d * s.y]).collect());
         }
     }
-    let largest = Section {
-        a: section.a * hi,
-        b: section.b * hi,
-    };
+    let max_packing_fraction = lattices
+        .iter()
+        .map(|(sites, needed)| largest_fraction(sites, *needed, radii, section))
+        .fold(0.0, f64::max);
     Err(PackingError::Hexagonal {
-        max_packing_fraction: fiber_area / largest.area(),
+        max_packing_fraction,
     })
+}
+
+/// The largest packing fraction at which the lattice fits a section of this shape: grow the
+/// section (lower the fraction, which scales as 1/area) until the lattice fits, then bisect.
+fn largest_fraction(sites: &[Site], needed: f64, radii: &[f64], section: Section) -> f64 {
+    let scaled = |scale: f64| Section {
+        a: section.a * scale,
+        b: section.b * scale,
+    };
+    let fits =
+        |scale: f64| fitting_spacing(sites, radii, scaled(scale)).is_some_and(|d| d >= needed);
+    let mut larger = 2.0;
+    while !fits(larger) {
+        larger *= 2.0;
+    }
+    let scale = bisect(larger, 1.0, 60, fits);
+    let fiber_area: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
+    fiber_area / scaled(scale).area()
 }
 
 /// A site of the unit triangular lattice: position and lattice indices (i, j), x = i + j/2,
@@ -237,8 +271,9 @@ struct Site {
     index: (i64, i64),
 }
 
-/// The `n` lattice sites with the smallest elliptical norm x² + (y/aspect)², ties by angle.
-fn lattice_sites(n: usize, aspect: f64) -> Vec<Site> {
+/// The `n` lattice sites with the smallest elliptical norm x² + (y/aspect)² about `centre`
+/// (positions relative to it), ties by angle.
+fn lattice_sites(n: usize, aspect: f64, centre: [f64; 2]) -> Vec<Site> {
     let h = 3f64.sqrt() / 2.0;
     // The n-th site lies near the ellipse of area n·h (one site per h of area).
     let mut reach = (n as f64 * h / (std::f64::consts::PI * aspect)).sqrt() + 2.0;
@@ -249,7 +284,10 @@ fn lattice_sites(n: usize, aspect: f64) -> Vec<Site> {
         for j in -jmax..=jmax {
             let imax = (rx + jmax as f64).ceil() as i64 + 1;
             for i in -imax..=imax {
-                let (x, y) = (i as f64 + 0.5 * j as f64, h * j as f64);
+                let (x, y) = (
+                    i as f64 + 0.5 * j as f64 - centre[0],
+                    h * j as f64 - centre[1],
+                );
                 if (x / rx).powi(2) + (y / ry).powi(2) <= 1.0 {
                     sites.push(Site {
                         x,
@@ -284,24 +322,35 @@ fn fitting_spacing(sites: &[Site], radii: &[f64], section: Section) -> Option<f6
         sites
             .iter()
             .zip(radii)
-            .all(|(s, &r)| section.clearance([d * s.x, d * s.y]) >= r)
+            .all(|(s, &r)| section.holds_disc([d * s.x, d * s.y], r))
     };
     if !fits(0.0) {
         return None;
     }
     if sites.len() == 1 {
-        return Some(f64::INFINITY);
+        return Some(0.0); // one disc: any spacing; 0 puts it at the centre
     }
-    let (mut lo, mut hi) = (0.0, 2.0 * section.a.max(section.b));
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if fits(mid) {
-            lo = mid;
+    // At 2 max(a, b) every site but the centre (|site| ≥ 1/2 … 1) is outside or on the edge.
+    Some(bisect(0.0, 2.0 * section.a.max(section.b), 60, fits))
+}
+
+/// Bisection between `pass`, where `passes` holds, and `fail`, where it does not (either order):
+/// the passing end after `iterations` halvings.
+pub fn bisect(
+    mut pass: f64,
+    mut fail: f64,
+    iterations: usize,
+    passes: impl Fn(f64) -> bool,
+) -> f64 {
+    for _ in 0..iterations {
+        let mid = 0.5 * (pass + fail);
+        if passes(mid) {
+            pass = mid;
         } else {
-            hi = mid;
+            fail = mid;
         }
     }
-    Some(lo)
+    pass
 }
 
 /// The spacing that keeps lattice neighbours apart: max (rᵢ + rⱼ) over neighbouring sites.
@@ -386,14 +435,9 @@ pub fn random<R: Rng>(
                     centres[j] = [cj[0] + push * dir[0], cj[1] + push * dir[1]];
                 }
             }
-            let inner = section.a.min(section.b);
             for (c, &r) in centres.iter_mut().zip(radii) {
                 let target = r * INFLATION;
-                // Clearance ≥ (1 − q) min(a, b) with q the point's elliptical norm (the section
-                // contains the scaled section qE grown by (1 − q) min(a, b)): skip the exact test
-                // deep inside.
-                let q = ((c[0] / section.a).powi(2) + (c[1] / section.b).powi(2)).sqrt();
-                if (1.0 - q) * inner >= target {
+                if section.holds_deep_inside(*c, target) {
                     continue;
                 }
                 let (q, clearance) = section.nearest_boundary_point(*c);
@@ -424,7 +468,7 @@ fn is_packed(
     centres
         .iter()
         .zip(radii)
-        .all(|(c, &r)| section.clearance(*c) >= r)
+        .all(|(c, &r)| section.holds_disc(*c, r))
         && close_pairs(centres, cutoff).into_iter().all(|(i, j)| {
             let (ci, cj) = (&centres[i], &centres[j]);
             distance(ci, cj) >= twisted_contact_distance(radii[i], radii[j], ci, cj, twist)
@@ -478,6 +522,13 @@ mod tests {
             );
         }
         assert!(e.clearance([0.3, 0.2]) > 0.0 && e.clearance([1.5, -2.5]) < 0.0);
+        // The quick inside test never accepts a disc the exact clearance rejects.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..20_000 {
+            let p = [rng.gen_range(-1.2..1.2), rng.gen_range(-3.5..3.5)];
+            let r = rng.gen_range(0.0..1.0);
+            assert_eq!(e.holds_disc(p, r), e.clearance(p) >= r, "{p:?}, r = {r}");
+        }
     }
 
     #[test]
@@ -490,12 +541,30 @@ mod tests {
         for p in &c[1..] {
             assert!((p[0].hypot(p[1]) - 2.0).abs() < 1e-9);
         }
-        let s = Section::with_area(7.0 * std::f64::consts::PI / 0.8, 1.0);
-        match hexagonal(&radii, s) {
-            Err(PackingError::Hexagonal {
-                max_packing_fraction,
-            }) => assert!((max_packing_fraction - 7.0 / 9.0).abs() < 1e-9),
-            other => panic!("{other:?}"),
+        // Largest fractions: 7 about a site (7/9), 3 about a triangle (3/(1 + 2/√3)²), 2 about
+        // a bond (1/2), 1 (1).
+        for (n, limit) in [
+            (7, 7.0 / 9.0),
+            (3, 3.0 / (1.0 + 2.0 / 3f64.sqrt()).powi(2)),
+            (2, 0.5),
+            (1, 1.0),
+        ] {
+            let radii = vec![r; n];
+            let area = n as f64 * std::f64::consts::PI;
+            let s = Section::with_area(area / (limit * (1.0 - 1e-9)), 1.0);
+            let c = hexagonal(&radii, s).unwrap();
+            assert!(c
+                .iter()
+                .all(|p| p[0].is_finite() && s.clearance(*p) >= r * (1.0 - 1e-9)));
+            if n < 2 {
+                continue;
+            }
+            match hexagonal(&radii, Section::with_area(area / (limit * 1.01), 1.0)) {
+                Err(PackingError::Hexagonal {
+                    max_packing_fraction,
+                }) => assert!((max_packing_fraction - limit).abs() < 1e-9, "{n}"),
+                other => panic!("{other:?}"),
+            }
         }
     }
 
