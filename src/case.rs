@@ -26,6 +26,8 @@
 use crate::bridge::geometry::{straight_fiber, FiberSet};
 use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
 use crate::bridge::yarn::{generate_yarn, YarnSpec};
+use crate::line::contact::ContactSettings;
+use crate::line::obstacle::Obstacle;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -301,6 +303,17 @@ pub struct Expected {
     pub source: String,
 }
 
+/// A rigid obstacle and its prescribed translation (`[[obstacle]]` with a `[obstacle.shape]`
+/// table: `kind = "cylinder"` (point, axis, radius, optional length) or `"plane"` (point, normal)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    pub shape: Obstacle,
+    /// Translation at the end of the loading (m), ramped with the load factor; default none.
+    #[serde(default)]
+    pub motion: [f64; 3],
+}
+
 /// The whole case file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -314,6 +327,12 @@ pub struct Case {
     pub line: LineSettings,
     #[serde(default)]
     pub heat: HeatSettings,
+    /// Fiber–fiber contact and friction of the line solver (`[contact]`); absent = no contact.
+    #[serde(default)]
+    pub contact: Option<ContactSettings>,
+    /// Rigid obstacles (`[[obstacle]]`) for the line solver.
+    #[serde(default)]
+    pub obstacle: Vec<ObstacleSpec>,
     #[serde(default)]
     pub expected: Vec<Expected>,
     /// The fiber set built and checked when the case was parsed.
@@ -352,6 +371,23 @@ impl Case {
     }
 
     fn check(&self, path: &Path) -> Result<(), CaseError> {
+        if let Some(contact) = &self.contact {
+            contact
+                .validate()
+                .map_err(|e| Case::error(path, &format!("contact.{}", e.field), e.message))?;
+        }
+        for (i, o) in self.obstacle.iter().enumerate() {
+            o.shape
+                .validate()
+                .map_err(|m| Case::error(path, &format!("obstacle[{i}].shape"), m))?;
+            if o.motion.iter().any(|c| !c.is_finite()) {
+                return Err(Case::error(
+                    path,
+                    &format!("obstacle[{i}].motion"),
+                    "must be finite (m)".into(),
+                ));
+            }
+        }
         if self.material.is_empty() {
             return Err(Case::error(
                 path,

@@ -24,6 +24,7 @@ fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
         fixed: vec![0, 1, 2],
         prescribed: vec![],
         forces: vec![(tip_y, 1e-3 * 3.0 * ei / l.powi(3) * l)],
+        springs: vec![],
     };
     let settings = NewtonSettings {
         force_tolerance: 1e-10,

@@ -182,6 +182,7 @@ fn tension(
         fixed,
         prescribed: vec![(ax, strain * chord)],
         forces: vec![],
+        springs: vec![],
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let history = run_steps(&mut solver, steps, progress, &|s| {
@@ -231,6 +232,7 @@ fn three_point_bending(
             fixed: fixed.clone(),
             prescribed: vec![(cy, delta)],
             forces: vec![],
+            springs: vec![],
         };
         Solver::new(model.clone(), state.clone(), loading, settings)
     };
@@ -283,6 +285,7 @@ fn torsion(
         fixed,
         prescribed: vec![(end_clamp, twist)],
         forces: vec![],
+        springs: vec![],
     };
     let theta0 = state.q[end_clamp];
     let mut solver = Solver::new(model, state, loading, settings);
@@ -333,6 +336,7 @@ fn cantilever(
         fixed: node_dofs(&model, 0).to_vec(),
         prescribed: vec![],
         forces: vec![(ty, tip_force)],
+        springs: vec![],
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let history = run_steps(&mut solver, steps, progress, &|s| {

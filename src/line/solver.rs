@@ -36,6 +36,10 @@ pub struct Loading {
     pub prescribed: Vec<(usize, f64)>,
     /// Generalised forces λ·F on free DOFs (N or N·m), fixed in direction.
     pub forces: Vec<(usize, f64)>,
+    /// Weak springs k (N/m) holding DOFs to their initial value, W = ½ k (q − q₀)²: a documented
+    /// regularisation for pieces held by nothing else (e.g. stretch-broken fiber pieces before
+    /// contact engages); studies report the force they carry.
+    pub springs: Vec<(usize, f64)>,
 }
 
 /// Why a solve failed.
@@ -212,6 +216,7 @@ impl Solver {
         let mut eval = self
             .assembler
             .evaluate(&self.model, &self.state, Some(&mut self.tangent));
+        self.add_springs(&mut eval, true);
         let mut history = None;
         if let Some(contact) = &self.contact {
             let c = contact.evaluate(&self.model, &self.state, lambda)?;
@@ -234,6 +239,37 @@ impl Solver {
         }
         self.tangent.times.assembly += t.elapsed().as_secs_f64();
         Ok((eval, history))
+    }
+
+    /// Holding-spring energy, added into `gradient`; returns (energy, |force| sum).
+    fn spring_terms(&self, gradient: &mut [f64]) -> (f64, f64) {
+        let (mut energy, mut force) = (0.0, 0.0);
+        for &(d, k) in &self.loading.springs {
+            let u = self.state.q[d] - self.initial[d];
+            energy += 0.5 * k * u * u;
+            gradient[d] += k * u;
+            force += (k * u).abs();
+        }
+        (energy, force)
+    }
+
+    fn add_springs(&mut self, eval: &mut Evaluation, tangent: bool) {
+        let (energy, _) = self.spring_terms(&mut eval.gradient);
+        eval.energy += energy;
+        if tangent {
+            for &(d, k) in &self.loading.springs {
+                if let Some(i) = self.assembler.constraints.free(d) {
+                    let p = self.tangent.position(i, i).expect("diagonal in pattern");
+                    self.tangent.values[p] += k;
+                }
+            }
+        }
+    }
+
+    /// Total force (N, sum of magnitudes) carried by the holding springs.
+    pub fn spring_force(&self) -> f64 {
+        let mut scratch = vec![0.0; self.model.dofs];
+        self.spring_terms(&mut scratch).1
     }
 
     /// Commits the contact state (friction history, positions) of a converged step.
@@ -263,6 +299,8 @@ impl Solver {
     /// are the reactions).
     pub fn internal_forces(&self) -> Evaluation {
         let mut eval = self.assembler.evaluate(&self.model, &self.state, None);
+        let (energy, _) = self.spring_terms(&mut eval.gradient);
+        eval.energy += energy;
         if let Some(contact) = &self.contact {
             if let Ok(c) = contact.evaluate(&self.model, &self.state, self.lambda) {
                 eval.energy += c.energy + c.stick_energy;
