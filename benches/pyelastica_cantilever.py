@@ -19,7 +19,8 @@ answer differs from the elastica; if that difference exceeds tol the first crite
 and the run stops at --max-steps. `--reference-self X Y` measures distance to a given converged
 PyElastica tip position instead (obtain it from a long run).
 
-Usage: venv/bin/python benches/pyelastica_cantilever.py [--tol 2.3e-4] [--damping 6e4] ...
+Usage: venv/bin/python benches/pyelastica_cantilever.py [--elements 40] [--tol 2.3e-4] [--damping G]
+       [--reference-self 0.7002109736 0.3762869] [--until-static] ...   (see notes/pyelastica.md)
 Prints one JSON object.
 """
 
@@ -131,10 +132,10 @@ def main():
     ap.add_argument("--elements", type=int, default=N_ELEMENTS)
     ap.add_argument("--tol", type=float, default=2.3e-4,
                     help="accuracy and stillness tolerance as a fraction of L")
-    ap.add_argument("--dt-factor", type=float, default=0.3,
-                    help="time step in units of dx sqrt(rho/E)")
+    ap.add_argument("--dt-factor", type=float, default=0.4,
+                    help="time step in units of dx sqrt(rho/E); 0.4 is stable at 40 elements, 0.5 is not")
     ap.add_argument("--damping", type=float, default=None,
-                    help="uniform damping constant gamma (1/s); default 2 omega_1")
+                    help="uniform damping constant gamma (1/s); default 3 omega_1, the fastest of a scan over 1-4 omega_1")
     ap.add_argument("--ramp-time", type=float, default=None,
                     help="load ramp-up time (s); default one time step (load applied at once)")
     ap.add_argument("--check-every", type=int, default=1000)
@@ -150,7 +151,7 @@ def main():
 
     omega_1 = fundamental_frequency()
     dt = args.dt_factor * wave_time_step(args.elements)
-    damping = args.damping if args.damping is not None else 2.0 * omega_1
+    damping = args.damping if args.damping is not None else 3.0 * omega_1
     ramp_time = args.ramp_time if args.ramp_time is not None else dt
     ref_dy, ref_dx = args.reference_self or (ELASTICA_DEFLECTION, ELASTICA_SHORTENING)
     target = np.array([LENGTH * (1.0 - ref_dx), LENGTH * ref_dy, 0.0])
