@@ -1,6 +1,13 @@
 //! The bridge: the shared fiber geometry, its generators, its conversion into the line or the
 //! particle representation, and the studies that work on both.
 
+pub mod conductivity;
 pub mod geometry;
+pub mod line_tests;
+pub mod overlap;
+pub mod packing;
 pub mod report;
+pub mod study;
+pub mod to_line;
 pub mod to_particle;
+pub mod yarn;

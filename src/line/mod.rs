@@ -1,4 +1,13 @@
-//! Fibers as geometrically exact beams, solved implicitly.
+//! The line (beam) representation: fibers as geometrically exact rods, solved implicitly.
+
+pub mod assembly;
+pub mod beam;
+pub mod bench;
+pub mod elastica;
+pub mod jet;
+pub mod model;
+pub mod solver;
+pub mod sparse;
 
 // Contact and friction (helper `contact`).
 pub mod broad_phase;
