@@ -17,6 +17,7 @@ use crate::line::contact::{pair_contact, ContactSettings, ContactSettingsError};
 use crate::line::friction::{
     history_from_trial, pair_friction, FrictionHistory, FrictionKey, FrictionPoint,
 };
+use crate::line::model::{BeamModel, BeamState};
 use crate::line::obstacle::{segment_obstacle_contact, segment_obstacle_friction, Obstacle};
 use rayon::prelude::*;
 use std::fmt;
@@ -285,6 +286,35 @@ pub fn assemble_contact(
     Ok(out)
 }
 
+/// The contact segments of a beam model (radius from each fiber's section, position along the
+/// fiber). Use with `dof = |n| model.node_dof[n]` and [`node_positions`].
+pub fn contact_segments(model: &BeamModel) -> Vec<ContactSegment> {
+    model
+        .fibers
+        .iter()
+        .enumerate()
+        .flat_map(|(f, block)| {
+            block
+                .segments
+                .clone()
+                .enumerate()
+                .map(move |(index, s)| ContactSegment {
+                    nodes: model.segments[s].nodes,
+                    radius: block.section.radius,
+                    fiber: f,
+                    index,
+                })
+        })
+        .collect()
+}
+
+/// Node positions of a beam state (contact acts on positions only), m.
+pub fn node_positions(model: &BeamModel, state: &BeamState) -> Vec<[f64; 3]> {
+    (0..model.node_dof.len())
+        .map(|n| model.position(state, n))
+        .collect()
+}
+
 /// (row, col) positions of every candidate pair's 12×12 block: with these as explicit zeros the
 /// sparsity pattern stays fixed while contacts open and close within a step.
 pub fn contact_pattern(
@@ -416,6 +446,50 @@ mod tests {
         // Twist DOFs are untouched.
         assert!(a.triplets.iter().all(|&(r, c, _)| r % 4 != 3 && c % 4 != 3));
         assert!(!a.trial_history.is_empty());
+    }
+
+    #[test]
+    fn beam_model_maps_to_contact_segments_and_dofs() {
+        use crate::line::model::Section;
+        let section = Section {
+            radius: 0.1,
+            youngs_modulus: 1e9,
+            shear_modulus: 4e8,
+            density: 1000.0,
+        };
+        let a: Vec<[f64; 3]> = (0..=4).map(|k| [-0.4 + 0.2 * k as f64, 0.0, 0.0]).collect();
+        let b: Vec<[f64; 3]> = (0..=4)
+            .map(|k| [0.0, -0.4 + 0.2 * k as f64, 0.19])
+            .collect();
+        let (model, state) = BeamModel::new(&[(a, section, 0.0), (b, section, 0.0)]);
+        let segs = contact_segments(&model);
+        assert_eq!(segs.len(), 8);
+        assert_eq!((segs[5].fiber, segs[5].index, segs[5].radius), (1, 1, 0.1));
+        let x = node_positions(&model, &state);
+        let s = settings();
+        let pairs = candidate_pairs(&x, &segs, s.search_margin, s.excluded_neighbours);
+        let state_c = ContactState {
+            positions: &x,
+            committed_positions: &x,
+            segments: &segs,
+            pairs: &pairs,
+            obstacles: &[],
+            committed_obstacles: &[],
+            history: &FrictionHistory::default(),
+            settings: &s,
+        };
+        let dof = |n: usize| model.node_dof[n];
+        let out = assemble_contact(&state_c, &dof, model.dofs).unwrap();
+        // Fiber b is pushed up (+z), fiber a down, equal and opposite; twist DOFs untouched.
+        let fz = |f: usize| -> f64 {
+            model.fibers[f]
+                .nodes
+                .clone()
+                .map(|n| out.force[model.node_dof[n] + 2])
+                .sum()
+        };
+        assert!(fz(1) > 0.0 && (fz(0) + fz(1)).abs() < 1e-12 * fz(1));
+        assert!(model.twist_dof.iter().all(|&d| out.force[d] == 0.0));
     }
 
     #[test]
