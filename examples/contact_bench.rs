@@ -248,6 +248,10 @@ fn solve() {
         .skip(2)
         .filter_map(|a| a.parse().ok())
         .collect();
+    let shift: f64 = std::env::var("FIBER_SHIFT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.01);
     for segments in if sizes.is_empty() { vec![100] } else { sizes } {
         let (x, segs) = bundle(segments);
         let n = 3 * x.len();
@@ -266,11 +270,12 @@ fn solve() {
             settings.search_margin,
             settings.excluded_neighbours,
         );
-        // Committed state: every fiber shifted axially by a different amount -> sliding friction.
+        // Committed state: every fiber shifted axially by a different amount -> sliding friction
+        // (FIBER_SHIFT=1e-7 gives a stick-dominated state instead).
         let x_n: Vec<[f64; 3]> = x
             .iter()
             .enumerate()
-            .map(|(i, p)| [p[0], p[1], p[2] - 0.01 * ((i / (segments + 1)) % 5) as f64])
+            .map(|(i, p)| [p[0], p[1], p[2] - shift * ((i / (segments + 1)) % 5) as f64])
             .collect();
         let history = FrictionHistory::default();
         let assemble = |s: &ContactSettings| {
@@ -366,6 +371,55 @@ fn solve() {
         )
         .expect("BiCGSTAB must converge");
         let t_bicg = ms(t);
+
+        // Variant: precondition with the Cholesky factor of `preconditioner_triplets` (normal
+        // tangent + symmetric part of the friction tangent of sticking contacts).
+        let ks = to_matrix(&frictional.preconditioner_triplets);
+        let sym_variant = match Llt::try_new_with_symbolic(
+            SymbolicLlt::try_new(ks.symbolic(), Side::Lower).unwrap(),
+            ks.as_ref(),
+            Side::Lower,
+        ) {
+            Ok(llt_s) => {
+                let t = Instant::now();
+                let mut x_s = Col::<f64>::zeros(n);
+                let pre = LltPrecond(&llt_s);
+                let mut mem = MemBuffer::new(bicgstab_scratch(
+                    IdentityPrecond { dim: n },
+                    &pre,
+                    &k,
+                    1,
+                    Par::Seq,
+                ));
+                let info = bicgstab(
+                    x_s.as_mat_mut(),
+                    IdentityPrecond { dim: n },
+                    &pre,
+                    &k,
+                    rhs.as_mat(),
+                    BicgParams {
+                        initial_guess: InitialGuessStatus::MaybeNonZero,
+                        rel_tolerance: 1e-10,
+                        max_iters: 200,
+                        ..Default::default()
+                    },
+                    |_| {},
+                    Par::Seq,
+                    MemStack::new(&mut mem),
+                );
+                match info {
+                    Ok(info) => format!(
+                        "{:.1} ms, {} iterations, residual {:.1e}",
+                        ms(t),
+                        info.iter_count,
+                        residual(&x_s)
+                    ),
+                    Err(e) => format!("no convergence ({e:?})"),
+                }
+            }
+            Err(e) => format!("symmetric part not SPD ({e:?})"),
+        };
+        eprintln!("BiCGSTAB preconditioned by the Cholesky of the stick-aware preconditioner tangent: {sym_variant}");
         eprintln!("assembly of {} candidate pairs: {t_assembly:.1} ms with friction, {t_normal:.1} ms without", pairs.len());
         println!(
             "| 37 x {segments} | {n} | {} | {} | {t_lu_sym:.1} | {t_lu_num:.1} | {t_lu_solve:.1} | {t_llt_sym:.1} | {t_llt_num:.1} | {t_bicg:.1} | {} | {:.1e} / {:.1e} |",

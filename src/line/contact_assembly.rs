@@ -51,6 +51,11 @@ pub struct ContactAssembly {
     pub force: Vec<f64>,
     /// Stiffness −∂force/∂x as (row, col, value); duplicates are to be summed.
     pub triplets: Vec<(usize, usize, f64)>,
+    /// A symmetric approximation of `triplets` for a Cholesky preconditioner (BiCGSTAB on the
+    /// non-symmetric tangent): the normal-contact tangent, plus the symmetric part of the friction
+    /// tangent of contacts whose points all stick (≈ the stick springs). Sliding contacts
+    /// contribute only their normal part. Same pattern as `triplets`.
+    pub preconditioner_triplets: Vec<(usize, usize, f64)>,
     /// Trial friction history (commit it when the step converges).
     pub trial_history: FrictionHistory,
     /// Segment pairs and segment–obstacle pairs with at least one active quadrature point.
@@ -165,7 +170,52 @@ struct Local {
     force: Vec<f64>,
     /// Row-major (3 nodes.len())² stiffness.
     stiffness: Vec<f64>,
+    /// Its symmetric preconditioner part (see [`ContactAssembly::preconditioner_triplets`]).
+    preconditioner: Vec<f64>,
     trial: Vec<(FrictionKey, FrictionPoint)>,
+}
+
+impl Local {
+    /// The normal-contact part (symmetric: it is also its own preconditioner part).
+    fn normal<const M: usize>(
+        nodes: Vec<usize>,
+        energy: f64,
+        force: &[f64; M],
+        tangent: &[[f64; M]; M],
+    ) -> Local {
+        let stiffness: Vec<f64> = tangent.iter().flatten().copied().collect();
+        Local {
+            nodes,
+            energy,
+            stick_energy: 0.0,
+            force: force.to_vec(),
+            preconditioner: stiffness.clone(),
+            stiffness,
+            trial: Vec::new(),
+        }
+    }
+
+    /// Adds friction; its symmetric part enters the preconditioner only if every point sticks.
+    fn add_friction<const M: usize>(
+        &mut self,
+        force: &[f64; M],
+        tangent: &[[f64; M]; M],
+        stick_energy: f64,
+        trial: Vec<(FrictionKey, FrictionPoint)>,
+    ) {
+        let all_stick = trial.iter().all(|(_, p)| !p.sliding);
+        for r in 0..M {
+            self.force[r] += force[r];
+            for c in 0..M {
+                self.stiffness[M * r + c] += tangent[r][c];
+                if all_stick {
+                    self.preconditioner[M * r + c] += 0.5 * (tangent[r][c] + tangent[c][r]);
+                }
+            }
+        }
+        self.stick_energy = stick_energy;
+        self.trial = trial;
+    }
 }
 
 fn pair_local(state: &ContactState, i: usize, j: usize) -> Option<Local> {
@@ -173,28 +223,12 @@ fn pair_local(state: &ContactState, i: usize, j: usize) -> Option<Local> {
     let nodes = vec![a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
     let x: [[f64; 3]; 4] = std::array::from_fn(|k| state.positions[nodes[k]]);
     let normal = pair_contact(&x, [a.radius, b.radius], state.settings)?;
-    let mut force = normal.force.to_vec();
-    let mut stiffness: Vec<f64> = normal.tangent.iter().flatten().copied().collect();
-    let (mut stick_energy, mut trial) = (0.0, Vec::new());
-    let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[nodes[k]]);
+    let mut local = Local::normal(nodes, normal.energy, &normal.force, &normal.tangent);
+    let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[local.nodes[k]]);
     if let Some(fr) = pair_friction(&x, &x_n, [a, b], state.history, state.settings) {
-        for r in 0..12 {
-            force[r] += fr.force[r];
-            for c in 0..12 {
-                stiffness[12 * r + c] += fr.tangent[r][c];
-            }
-        }
-        stick_energy = fr.stick_energy;
-        trial = fr.trial;
+        local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
     }
-    Some(Local {
-        nodes,
-        energy: normal.energy,
-        stick_energy,
-        force,
-        stiffness,
-        trial,
-    })
+    Some(local)
 }
 
 fn obstacle_local(state: &ContactState, seg: usize, ob: usize) -> Option<Local> {
@@ -203,13 +237,11 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize) -> Option<Local> 
     let x = [state.positions[nodes[0]], state.positions[nodes[1]]];
     let obstacle = &state.obstacles[ob];
     let normal = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)?;
-    let mut force = normal.force.to_vec();
-    let mut stiffness: Vec<f64> = normal.tangent.iter().flatten().copied().collect();
-    let (mut stick_energy, mut trial) = (0.0, Vec::new());
     let x_n = [
         state.committed_positions[nodes[0]],
         state.committed_positions[nodes[1]],
     ];
+    let mut local = Local::normal(nodes, normal.energy, &normal.force, &normal.tangent);
     let obstacle_n = &state.committed_obstacles[ob];
     if let Some(fr) = segment_obstacle_friction(
         &x,
@@ -221,23 +253,9 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize) -> Option<Local> 
         state.history,
         state.settings,
     ) {
-        for r in 0..6 {
-            force[r] += fr.force[r];
-            for c in 0..6 {
-                stiffness[6 * r + c] += fr.tangent[r][c];
-            }
-        }
-        stick_energy = fr.stick_energy;
-        trial = fr.trial;
+        local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
     }
-    Some(Local {
-        nodes,
-        energy: normal.energy,
-        stick_energy,
-        force,
-        stiffness,
-        trial,
-    })
+    Some(local)
 }
 
 /// Contact energy, forces, tangent triplets and trial friction history (module doc).
@@ -273,8 +291,10 @@ pub fn assemble_contact(
         for r in 0..m {
             out.force[global(r)] += local.force[r];
             for c in 0..m {
-                out.triplets
-                    .push((global(r), global(c), local.stiffness[m * r + c]));
+                let (i, j) = (global(r), global(c));
+                out.triplets.push((i, j, local.stiffness[m * r + c]));
+                out.preconditioner_triplets
+                    .push((i, j, local.preconditioner[m * r + c]));
             }
         }
         out.energy += local.energy;
@@ -443,6 +463,33 @@ mod tests {
                 }
             }
         }
+        // The preconditioner tangent is symmetric, and equals the tangent without friction.
+        let mut p = vec![vec![0.0; n_dofs]; n_dofs];
+        for &(r, c, v) in &a.preconditioner_triplets {
+            p[r][c] += v;
+        }
+        for r in 0..n_dofs {
+            for c in 0..n_dofs {
+                assert!((p[r][c] - p[c][r]).abs() <= 1e-12 * kmax);
+            }
+        }
+        let frictionless = ContactSettings {
+            mu_static: 0.0,
+            mu_kinetic: 0.0,
+            ..s
+        };
+        let state0 = ContactState {
+            positions: &x,
+            committed_positions: &x_n,
+            segments: &segs,
+            pairs: &pairs,
+            obstacles: &platen,
+            committed_obstacles: &platen,
+            history: &history,
+            settings: &frictionless,
+        };
+        let a0 = assemble_contact(&state0, &dof, n_dofs).unwrap();
+        assert_eq!(a0.triplets, a0.preconditioner_triplets);
         // Twist DOFs are untouched.
         assert!(a.triplets.iter().all(|&(r, c, _)| r % 4 != 3 && c % 4 != 3));
         assert!(!a.trial_history.is_empty());
