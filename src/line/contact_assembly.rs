@@ -196,6 +196,7 @@ impl Local {
     }
 
     /// Adds friction; its symmetric part enters the preconditioner only if every point sticks.
+    #[allow(clippy::needless_range_loop)] // (r, c) and (c, r) are both read
     fn add_friction<const M: usize>(
         &mut self,
         force: &[f64; M],
@@ -468,9 +469,9 @@ mod tests {
         for &(r, c, v) in &a.preconditioner_triplets {
             p[r][c] += v;
         }
-        for r in 0..n_dofs {
-            for c in 0..n_dofs {
-                assert!((p[r][c] - p[c][r]).abs() <= 1e-12 * kmax);
+        for (r, row) in p.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                assert!((v - p[c][r]).abs() <= 1e-12 * kmax);
             }
         }
         let frictionless = ContactSettings {
