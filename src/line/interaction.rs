@@ -4,7 +4,10 @@
 
 use super::broad_phase::{candidate_pairs, ContactSegment};
 use super::contact::ContactSettings;
-use super::contact_assembly::{assemble_contact, contact_pattern, ContactAssembly, ContactState};
+use super::contact_assembly::{
+    assemble_contact, contact_pattern, contact_segments, node_positions, ContactAssembly,
+    ContactState,
+};
 use super::friction::FrictionHistory;
 use super::model::{BeamModel, BeamState};
 use super::obstacle::Obstacle;
@@ -29,26 +32,14 @@ impl Contact {
         settings: ContactSettings,
         obstacles: Vec<(Obstacle, [f64; 3])>,
     ) -> Contact {
-        let segments = model
-            .segments
-            .iter()
-            .map(|s| {
-                let block = &model.fibers[s.fiber];
-                ContactSegment {
-                    nodes: s.nodes,
-                    radius: block.section.radius,
-                    fiber: s.fiber,
-                    index: s.nodes[0] - block.nodes.start,
-                }
-            })
-            .collect();
+        let segments = contact_segments(model);
         Contact {
             settings,
             segments,
             obstacles,
             pairs: Vec::new(),
             history: FrictionHistory::default(),
-            committed_positions: positions(model, state),
+            committed_positions: node_positions(model, state),
             committed_lambda: 0.0,
         }
     }
@@ -67,7 +58,7 @@ impl Contact {
 
     /// Recomputes the candidate pairs at the current positions; true when they changed.
     pub fn update_pairs(&mut self, model: &BeamModel, state: &BeamState) -> bool {
-        let x = positions(model, state);
+        let x = node_positions(model, state);
         let pairs = candidate_pairs(
             &x,
             &self.segments,
@@ -107,7 +98,7 @@ impl Contact {
         state: &BeamState,
         lambda: f64,
     ) -> Result<ContactAssembly, String> {
-        let x = positions(model, state);
+        let x = node_positions(model, state);
         let obstacles = self.obstacles_at(lambda);
         let committed_obstacles = self.obstacles_at(self.committed_lambda);
         let contact_state = ContactState {
@@ -133,7 +124,7 @@ impl Contact {
         history: FrictionHistory,
     ) {
         self.history = history;
-        self.committed_positions = positions(model, state);
+        self.committed_positions = node_positions(model, state);
         self.committed_lambda = lambda;
     }
 
@@ -141,10 +132,4 @@ impl Contact {
     pub fn pair_count(&self) -> usize {
         self.pairs.len()
     }
-}
-
-fn positions(model: &BeamModel, state: &BeamState) -> Vec<[f64; 3]> {
-    (0..model.node_dof.len())
-        .map(|n| model.position(state, n))
-        .collect()
 }
