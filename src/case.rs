@@ -138,6 +138,8 @@ pub enum TestSpec {
     /// Steady axial heat conduction (particle representation): the two end regions held at
     /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
     Conductivity(ConductivityTest),
+    /// A yarn (any fiber set along z) gripped at both ends and pulled to `strain`.
+    YarnTension(YarnTensionTest),
 }
 
 /// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
@@ -249,6 +251,7 @@ impl TestSpec {
             | TestSpec::Cantilever { steps, .. } => *steps,
             // One steady state.
             TestSpec::Conductivity(_) => 1,
+            TestSpec::YarnTension(t) => t.steps,
         }
     }
 
@@ -259,8 +262,25 @@ impl TestSpec {
             TestSpec::Torsion { .. } => "torsion",
             TestSpec::Cantilever { .. } => "cantilever",
             TestSpec::Conductivity(_) => "conductivity",
+            TestSpec::YarnTension(_) => "yarn_tension",
         }
     }
+}
+
+/// `[test] kind = "yarn_tension"`: the fiber ends within `grip_length` of the lowest and the highest
+/// z are gripped (positions and end twist held); the upper grip moves by `strain` × the yarn
+/// length along z in `steps` steps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct YarnTensionTest {
+    /// Final engineering strain of the yarn (−).
+    pub strain: f64,
+    pub steps: usize,
+    /// Stiffness (N/m) of the weak springs that hold fiber pieces gripped at neither end (stretch
+    /// breaking) to their place until contact engages; default 1e-6 E A / L. The force they carry
+    /// is reported as `holding_force_n`.
+    #[serde(default)]
+    pub holding_stiffness: Option<f64>,
 }
 
 /// Line-solver settings (`[line]`), all optional.
@@ -430,6 +450,12 @@ impl Case {
             TestSpec::Conductivity(c) => {
                 check_conductivity(path, c, &self.heat)?;
                 ("test.t_hot", c.t_hot)
+            }
+            TestSpec::YarnTension(t) => {
+                if let Some(k) = t.holding_stiffness {
+                    positive(path, "test.holding_stiffness", k)?;
+                }
+                ("test.strain", t.strain)
             }
         };
         if !value.is_finite() {

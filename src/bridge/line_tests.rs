@@ -40,12 +40,7 @@ pub fn run_line_test(
         )));
     }
     let fiber = to_fiber_axes(&fibers.fibers[0]);
-    let settings = NewtonSettings {
-        force_tolerance: case.line.force_tolerance,
-        energy_tolerance: case.line.energy_tolerance,
-        max_iterations: case.line.max_iterations,
-        max_step_cuts: case.line.max_step_cuts,
-    };
+    let settings = newton_settings(case);
     let set = FiberSet {
         fibers: vec![fiber],
     };
@@ -74,14 +69,24 @@ pub fn run_line_test(
         TestSpec::Cantilever { tip_force, steps } => {
             cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
         }
-        TestSpec::Conductivity(_) => {
-            return Err(StudyError::Input(
-                "the conductivity test runs on particle chains: set representation = \"particle\""
-                    .into(),
-            ))
+        TestSpec::Conductivity(_) | TestSpec::YarnTension(_) => {
+            return Err(StudyError::Input(format!(
+                "`{}` is not a single-fiber test",
+                case.test.name()
+            )))
         }
     }
     Ok(out)
+}
+
+/// The Newton settings of a case's `[line]` table.
+pub fn newton_settings(case: &Case) -> NewtonSettings {
+    NewtonSettings {
+        force_tolerance: case.line.force_tolerance,
+        energy_tolerance: case.line.energy_tolerance,
+        max_iterations: case.line.max_iterations,
+        max_step_cuts: case.line.max_step_cuts,
+    }
 }
 
 /// Rotates a fiber so its chord lies along +x from the origin.
@@ -112,13 +117,13 @@ fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     }
 }
 
-fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
+pub fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
     StudyError::Solver(e.to_string())
 }
 
 /// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
 /// returning (displacement, rotation, reaction force, reaction moment).
-fn run_steps(
+pub fn run_steps(
     solver: &mut Solver,
     steps: usize,
     progress: &dyn Fn(usize, usize),
@@ -151,7 +156,7 @@ fn run_steps(
 }
 
 /// Least-squares slope through the origin of y against x.
-fn slope(x: &[f64], y: &[f64]) -> f64 {
+pub fn slope(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| a * b).sum();
     let sxx: f64 = x.iter().map(|a| a * a).sum();
     sxy / sxx

@@ -11,3 +11,4 @@ pub mod study;
 pub mod to_line;
 pub mod to_particle;
 pub mod yarn;
+pub mod yarn_tests;

@@ -3,6 +3,7 @@
 use super::conductivity::run_conductivity;
 use super::line_tests::run_line_test;
 use super::report::{StudyError, StudyOutput};
+use super::yarn_tests::run_yarn_tension;
 use crate::case::{Case, Representation, TestSpec};
 use std::path::Path;
 
@@ -15,8 +16,12 @@ pub fn run_case(
     let fibers = case
         .fibers(case_path)
         .map_err(|e| StudyError::Input(e.to_string()))?;
-    if let TestSpec::Conductivity(_) = case.test {
-        return run_conductivity(case, &fibers);
+    match &case.test {
+        TestSpec::Conductivity(_) => return run_conductivity(case, &fibers),
+        TestSpec::YarnTension(test) if case.representation == Representation::Line => {
+            return run_yarn_tension(case, &fibers, test, progress)
+        }
+        _ => {}
     }
     match case.representation {
         Representation::Line => run_line_test(case, &fibers, progress),

@@ -1,0 +1,181 @@
+//! Yarn tension with the line solver: every fiber of a yarn (any fiber set along z) is a beam,
+//! fibers touch through line-integral contact with path-integral friction (`[contact]`), the
+//! fiber ends near the lowest and highest z are gripped, and the upper grip is pulled along z.
+//!
+//! Outputs per fiber: radial position ρ (mean distance of its centerline from the yarn axis),
+//! fiber/yarn length ratio (arc length over axial extent, 1/cos α for a helix) and axial tension
+//! N = E A ε (mean over its segments). The yarn modulus is the slope of the grip force over the
+//! fiber area crossing the mid-plane against the yarn strain; it is compared with the ideal
+//! helical-yarn estimate E_f cos²α_s (α_s the surface helix angle, from the largest length ratio).
+
+use super::geometry::FiberSet;
+use super::line_tests::{newton_settings, run_steps, slope};
+use super::report::{StudyError, StudyOutput};
+use super::to_line::beam_model;
+use crate::case::{Case, YarnTensionTest};
+use crate::line::interaction::Contact;
+use crate::line::solver::{Loading, Solver};
+use serde_json::json;
+
+pub fn run_yarn_tension(
+    case: &Case,
+    fibers: &FiberSet,
+    test: &YarnTensionTest,
+    progress: &dyn Fn(usize, usize),
+) -> Result<StudyOutput, StudyError> {
+    let (model, state) = beam_model(case, fibers)?;
+    let (z_min, z_max) = fibers
+        .fibers
+        .iter()
+        .flat_map(|f| f.points.iter().map(|p| p[2]))
+        .fold((f64::MAX, f64::MIN), |(a, b), z| (a.min(z), b.max(z)));
+    let length = z_max - z_min;
+    if !(length > 0.0) {
+        return Err(StudyError::Input(
+            "yarn_tension pulls along z: the fibers have no extent along z".into(),
+        ));
+    }
+    let grip = fibers.fibers.iter().map(|f| f.radius).fold(0.0, f64::max);
+    let mut loading = Loading::default();
+    let mut top_nodes = Vec::new();
+    let mut floating = 0usize;
+    let reference = &model.fibers[0].section;
+    let hold = test
+        .holding_stiffness
+        .unwrap_or(1e-6 * reference.youngs_modulus * reference.area() / length);
+    for block in &model.fibers {
+        let (first, last) = (block.nodes.start, block.nodes.end - 1);
+        let (s_first, s_last) = (block.segments.start, block.segments.end - 1);
+        let z = |n: usize| model.position(&state, n)[2];
+        let mut gripped = false;
+        for (node, seg) in [(first, s_first), (last, s_last)] {
+            let d = model.node_dof[node];
+            if z(node) - z_min <= grip {
+                loading
+                    .fixed
+                    .extend([d, d + 1, d + 2, model.twist_dof[seg]]);
+                gripped = true;
+            } else if z_max - z(node) <= grip {
+                loading.fixed.extend([d, d + 1, model.twist_dof[seg]]);
+                loading.prescribed.push((d + 2, test.strain * length));
+                top_nodes.push(node);
+                gripped = true;
+            }
+        }
+        if !gripped {
+            floating += 1;
+            for n in block.nodes.clone() {
+                let d = model.node_dof[n];
+                loading
+                    .springs
+                    .extend([(d, hold), (d + 1, hold), (d + 2, hold)]);
+            }
+            for s in block.segments.clone() {
+                loading.springs.push((
+                    model.twist_dof[s],
+                    hold * block.section.radius * block.section.radius,
+                ));
+            }
+        }
+    }
+    if top_nodes.is_empty() {
+        return Err(StudyError::Input(
+            "yarn_tension: no fiber reaches the upper end of the yarn to be gripped".into(),
+        ));
+    }
+    // Fiber area crossing the mid-plane, and each fiber's geometry before loading.
+    let z_mid = 0.5 * (z_min + z_max);
+    let mut area = 0.0;
+    let (cx, cy) = {
+        let pts: Vec<&[f64; 3]> = fibers.fibers.iter().flat_map(|f| f.points.iter()).collect();
+        (
+            pts.iter().map(|p| p[0]).sum::<f64>() / pts.len() as f64,
+            pts.iter().map(|p| p[1]).sum::<f64>() / pts.len() as f64,
+        )
+    };
+    let mut radial = Vec::new();
+    let mut length_ratio = Vec::new();
+    for f in &fibers.fibers {
+        let (lo, hi) = f
+            .points
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p[2]), b.max(p[2])));
+        if lo <= z_mid && hi >= z_mid {
+            area += std::f64::consts::PI * f.radius * f.radius;
+        }
+        radial.push(
+            f.points
+                .iter()
+                .map(|p| ((p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sqrt())
+                .sum::<f64>()
+                / f.points.len() as f64,
+        );
+        length_ratio.push(f.length() / (hi - lo));
+    }
+    let mut solver = Solver::new(model, state, loading, newton_settings(case));
+    if let Some(settings) = &case.contact {
+        let contact = Contact::new(&solver.model, &solver.state, settings.clone(), Vec::new());
+        solver = solver.with_contact(contact);
+    }
+    let history = run_steps(&mut solver, test.steps, progress, &|s| {
+        let g = s.internal_forces().gradient;
+        let force: f64 = top_nodes.iter().map(|&n| g[s.model.node_dof[n] + 2]).sum();
+        let torque: f64 = top_nodes
+            .iter()
+            .map(|&n| {
+                let (p, d) = (s.model.position(&s.state, n), s.model.node_dof[n]);
+                (p[0] - cx) * g[d + 1] - (p[1] - cy) * g[d]
+            })
+            .sum();
+        [s.lambda * test.strain * length, 0.0, force, torque]
+    })?;
+    let strains: Vec<f64> = history
+        .column("displacement_m")
+        .unwrap()
+        .iter()
+        .map(|u| u / length)
+        .collect();
+    let forces = history.column("reaction_force_n").unwrap();
+    let modulus = slope(&strains, &forces) / area;
+    let e_f = solver.model.fibers[0].section.youngs_modulus;
+    let surface_angle = length_ratio
+        .iter()
+        .fold(1.0f64, |m, &r| m.max(r))
+        .recip()
+        .acos();
+    let mut out = StudyOutput::default();
+    out.summary.insert("case".into(), case.name.clone().into());
+    out.summary.insert("representation".into(), "line".into());
+    out.summary.insert("test".into(), "yarn_tension".into());
+    out.set("yarn_force_n", *forces.last().unwrap());
+    out.set("yarn_modulus_pa", modulus);
+    out.set("fiber_area_m2", area);
+    out.set("yarn_length_m", length);
+    out.set("surface_helix_angle_rad", surface_angle);
+    out.set(
+        "modulus_ratio_to_cos2_estimate",
+        modulus / (e_f * surface_angle.cos().powi(2)),
+    );
+    out.set("holding_force_n", solver.spring_force());
+    out.set("floating_pieces", floating as f64);
+    out.set(
+        "contact_pairs",
+        solver.contact().map_or(0, |c| c.pair_count()) as f64,
+    );
+    out.set("newton_iterations", solver.iterations as f64);
+    let per_fiber: Vec<_> = solver
+        .model
+        .fibers
+        .iter()
+        .enumerate()
+        .map(|(f, block)| {
+            let ea = block.section.youngs_modulus * block.section.area();
+            let n = block.segments.len() as f64;
+            let tension = block.segments.clone().map(|s| ea * solver.model.strain(&solver.state, s)).sum::<f64>() / n;
+            json!({"radius_position_m": radial[f], "length_ratio": length_ratio[f], "tension_n": tension})
+        })
+        .collect();
+    out.summary.insert("fibers".into(), per_fiber.into());
+    out.history = history;
+    Ok(out)
+}
