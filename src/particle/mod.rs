@@ -1,1 +1,8 @@
+//! The particle representation: fibers as chains of bonded spheres (bonded particle model,
+//! LAMMPS `bpm/rotational`), granular contacts between spheres, explicit time integration and
+//! damped relaxation to static equilibrium.
 
+pub mod bond;
+pub mod bond_rotational;
+pub mod math;
+pub mod rupture;

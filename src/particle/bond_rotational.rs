@@ -1,0 +1,156 @@
+//! The bond law of LAMMPS `bond_style bpm/rotational` (22 Jul 2025), term by term, with its
+//! quirks: every elastic term is built in the body frame of end b (the larger LAMMPS tag), the
+//! bond-aligned frame is the shortest arc from ẑ (degenerate for a bond along −ẑ), and the
+//! damping is evaluated in the lab frame. See `/work/shared/reference/lammps/bpm_rotational.md`.
+//!
+//! With k_r = EA/L, k_s = 12EI/L³, k_b = EI/L, k_t = GJ/L a chain of these bonds is a cubic
+//! Hermite (Euler–Bernoulli) beam at small strain: shear force k_s(δ − L(θ_a + θ_b)/2), end
+//! moments (L/2)·shear ± k_b(θ_a − θ_b).
+
+use super::bond::{BondEnd, BondLoads, BondMeasures};
+use super::math::*;
+
+/// Elastic stiffnesses of a rotational bond.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotationalStiffness {
+    /// k_r (N/m), normal.
+    pub normal: f64,
+    /// k_s (N/m), shear.
+    pub shear: f64,
+    /// k_t (N·m/rad), twisting.
+    pub twisting: f64,
+    /// k_b (N·m/rad), bending.
+    pub bending: f64,
+}
+
+/// Damping coefficients γ_n, γ_s (N·s/m), γ_r (N·m·s/m, LAMMPS's rolling units) and γ_t
+/// (N·m·s, as implemented).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RotationalDamping {
+    pub normal: f64,
+    pub sliding: f64,
+    pub rolling: f64,
+    pub twisting: f64,
+}
+
+/// Elastic loads of a rotational bond with rest vector `rest` = x_a − x_b at creation (lab
+/// frame, all orientations the identity then).
+pub fn rotational_elastic(
+    a: &BondEnd,
+    b: &BondEnd,
+    rest: Vec3,
+    k: &RotationalStiffness,
+) -> (BondLoads, BondMeasures) {
+    let r0 = norm(rest);
+    let r_lab = sub(a.x, b.x);
+    let r = norm(r_lab);
+    // Current bond vector seen by b.
+    let rho = rotate_inv(b.q, r_lab);
+    let rho_hat = scale(rho, 1.0 / r);
+
+    // 1. Normal force F_r = k_r (r − r0) along ρ̂.
+    let f_r = k.normal * (r - r0);
+
+    // 2. Shear from the change of bond direction relative to b.
+    let gamma = (dot(rest, rho) / (r0 * r)).clamp(-1.0, 1.0).acos();
+    let s_hat = unit_or_zero(cross(rho, cross(rho, rest)));
+    let t_hat = unit_or_zero(cross(rest, rho));
+    let mut f_s = scale(s_hat, k.shear * r * gamma);
+    let mut t_s = scale(t_hat, 0.5 * k.shear * r * r * gamma);
+
+    // 3. Relative rotation of a w.r.t. b in the bond-aligned frame m (ẑ → ρ̂, shortest arc).
+    let (px, py, pz) = (rho_hat[0], rho_hat[1], rho_hat[2]);
+    let m_w = ((1.0 + pz) * 0.5).max(0.0).sqrt();
+    let lateral = (px * px + py * py).sqrt();
+    let m = if lateral > 0.0 {
+        let kk = ((1.0 - pz) * 0.5).max(0.0).sqrt() / lateral;
+        [m_w, -py * kk, px * kk, 0.0]
+    } else {
+        // Quirk: the zero quaternion for ρ̂ = −ẑ; every rotation term below then vanishes.
+        [m_w, 0.0, 0.0, 0.0]
+    };
+    let q_rel = qmul(qconj(b.q), a.q);
+    let [w, x, y, z] = qmul(qmul(qconj(m), q_rel), m);
+    let wz = w * w + z * z;
+    let xy = x * x + y * y;
+    let psi = if z == 0.0 || wz == 0.0 {
+        0.0
+    } else {
+        (2.0 * (w / wz.sqrt()).clamp(-1.0, 1.0).acos()).copysign(z)
+    };
+    let theta = (w * w - x * x - y * y + z * z).clamp(-1.0, 1.0).acos();
+    let (cos_phi, sin_phi) = if xy == 0.0 {
+        (0.0, 0.0)
+    } else if wz == 0.0 {
+        (y / xy.sqrt(), -x / xy.sqrt())
+    } else {
+        let d = (wz * xy).sqrt();
+        ((x * z + w * y) / d, (y * z - w * x) / d)
+    };
+    let t_bend_m = [
+        -k.bending * theta * sin_phi,
+        k.bending * theta * cos_phi,
+        0.0,
+    ];
+    let t_twist_m = [0.0, 0.0, k.twisting * psi];
+    let f_s2_m = scale([cos_phi, sin_phi, 0.0], -0.5 * k.shear * r * theta);
+    let t_s2_m = scale([sin_phi, -cos_phi, 0.0], 0.25 * k.shear * r * r * theta);
+    add_to(&mut f_s, rotate(m, f_s2_m));
+    add_to(&mut t_s, rotate(m, t_s2_m));
+    let t_bend = rotate(m, t_bend_m);
+    let t_twist = rotate(m, t_twist_m);
+
+    // 4. Back to the lab frame with R(q_b).
+    let force_b = rotate(b.q, add(scale(rho_hat, f_r), f_s));
+    let torque_b = rotate(b.q, add(add(t_s, t_twist), t_bend));
+    let torque_a = rotate(b.q, sub(sub(t_s, t_twist), t_bend));
+    let shear = norm(f_s);
+    let measures = BondMeasures {
+        normal_force: f_r,
+        shear_force: shear,
+        bending_torque: norm(t_bend),
+        twisting_torque: norm(t_twist),
+        energy: 0.5 * f_r * f_r / k.normal
+            + if k.shear > 0.0 {
+                0.5 * shear * shear / k.shear
+            } else {
+                0.0
+            }
+            + 0.5 * k.bending * theta * theta
+            + 0.5 * k.twisting * psi * psi,
+    };
+    (
+        BondLoads {
+            force_a: neg(force_b),
+            torque_a,
+            force_b,
+            torque_b,
+        },
+        measures,
+    )
+}
+
+/// Damping loads of a rotational bond (lab frame): normal, sliding, rolling and twisting.
+pub fn rotational_damping(a: &BondEnd, b: &BondEnd, g: &RotationalDamping) -> BondLoads {
+    let r_vec = sub(a.x, b.x);
+    let r_hat = scale(r_vec, 1.0 / norm(r_vec));
+    let dv = sub(a.v, b.v);
+    let mut force_b = scale(r_hat, g.normal * dot(dv, r_hat));
+    let tangential = |v: Vec3| sub(v, scale(r_hat, dot(v, r_hat)));
+    let slip = sub(
+        sub(tangential(a.v), tangential(b.v)),
+        cross(scale(add(a.omega, b.omega), 0.5), r_vec),
+    );
+    let d = scale(slip, g.sliding);
+    add_to(&mut force_b, d);
+    let t_slide = scale(cross(r_vec, d), 0.5);
+    let dw = sub(a.omega, b.omega);
+    let t_roll = scale(cross(r_vec, cross(dw, r_hat)), 0.5 * g.rolling);
+    let t_twist = scale(r_hat, 0.5 * g.twisting * dot(dw, r_hat));
+    BondLoads {
+        force_a: neg(force_b),
+        torque_a: sub(sub(t_slide, t_roll), t_twist),
+        force_b,
+        torque_b: add(add(t_slide, t_roll), t_twist),
+    }
+}
