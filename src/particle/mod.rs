@@ -4,5 +4,11 @@
 
 pub mod bond;
 pub mod bond_rotational;
+pub mod bond_spring;
+pub mod granular;
+pub mod integrator;
 pub mod math;
+pub mod neighbor;
 pub mod rupture;
+pub mod state;
+pub mod system;

@@ -1,0 +1,138 @@
+//! Velocity-Verlet time integration of translation and rotation, and the stable time step.
+//!
+//! Per step: v += ½Δt F/m, ω += ½Δt T/I (torques in the lab frame; spheres are isotropic),
+//! x += Δt v, q ← exp(Δt ω) ⊗ q, new forces, second half kick. Constrained velocity components
+//! are held at their prescribed values (frozen and prescribed-velocity groups).
+
+use super::math::*;
+use super::state::{Constraint, NO_CONSTRAINT};
+use super::system::{BondLaw, ParticleSystem};
+use rayon::prelude::*;
+
+impl ParticleSystem {
+    fn half_kick(&mut self) {
+        let h = 0.5 * self.dt;
+        let constraints = &self.constraints;
+        let p = &mut self.particles;
+        let (force, torque, mass, inertia, constraint) =
+            (&p.force, &p.torque, &p.mass, &p.inertia, &p.constraint);
+        p.velocity
+            .par_iter_mut()
+            .zip(p.angular_velocity.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (v, w))| {
+                *v = add(*v, scale(force[i], h / mass[i]));
+                if inertia[i] > 0.0 {
+                    *w = add(*w, scale(torque[i], h / inertia[i]));
+                }
+                if constraint[i] != NO_CONSTRAINT {
+                    let c = &constraints[constraint[i] as usize];
+                    *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
+                    *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
+                }
+            });
+    }
+
+    fn drift(&mut self) {
+        let dt = self.dt;
+        let p = &mut self.particles;
+        let (v, w) = (&p.velocity, &p.angular_velocity);
+        p.position
+            .par_iter_mut()
+            .zip(p.orientation.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (x, q))| {
+                *x = add(*x, scale(v[i], dt));
+                *q = qnormalize(qmul(from_rotation_vector(scale(w[i], dt)), *q));
+            });
+    }
+
+    /// Evaluates the forces of the initial state (LAMMPS's setup: no breaking, no history).
+    pub fn setup(&mut self) {
+        self.compute_forces(false);
+    }
+
+    /// One velocity-Verlet step; forces must be current (call `setup` first).
+    pub fn verlet_step(&mut self) {
+        self.half_kick();
+        self.drift();
+        self.step += 1;
+        self.compute_forces(true);
+        self.half_kick();
+    }
+
+    /// `steps` velocity-Verlet steps.
+    pub fn run(&mut self, steps: usize) {
+        for _ in 0..steps {
+            self.verlet_step();
+        }
+    }
+
+    /// Stable time step estimate 2/ω_max (s) from a Gershgorin bound on the bond stiffness
+    /// per particle (rotations measured as l₀θ): translation Σ (2 max(k_r, k_s) + k_s)/m,
+    /// rotation Σ (|k_s l₀²/4 + k_b| + |k_s l₀²/4 − k_b| + k_s l₀² + 2k_t)/I. Contacts add
+    /// 2(k_n + k_t) for Hooke and the Hertz tangent at 5 % overlap.
+    pub fn stable_timestep(&self) -> f64 {
+        let (trans, rot) = self.stiffness_row_sums();
+        let p = &self.particles;
+        let mut omega2: f64 = 0.0;
+        for i in 0..p.len() {
+            omega2 = omega2.max(trans[i] / p.mass[i]);
+            if p.inertia[i] > 0.0 {
+                omega2 = omega2.max(rot[i] / p.inertia[i]);
+            }
+        }
+        if omega2 > 0.0 {
+            2.0 / omega2.sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Per particle, the Gershgorin row sums of the stiffness for translation (N/m) and
+    /// rotation (N·m/rad) used by the stable time step and by mass scaling.
+    pub fn stiffness_row_sums(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.particles.len();
+        let mut trans = vec![0.0; n];
+        let mut rot = vec![0.0; n];
+        for (k, pair) in self.bonds.pair.iter().enumerate() {
+            if self.bonds.broken[k] {
+                continue;
+            }
+            let s = &self.bonds.stiffness[k];
+            let l2 = self.bonds.rest_length[k].powi(2);
+            let (t, r) = match self.bond_law {
+                BondLaw::Spring => (2.0 * s.normal, 0.0),
+                BondLaw::Rotational => (
+                    2.0 * s.normal.max(s.shear) + s.shear,
+                    (s.shear * l2 / 4.0 + s.bending).abs()
+                        + (s.shear * l2 / 4.0 - s.bending).abs()
+                        + s.shear * l2
+                        + 2.0 * s.twisting,
+                ),
+            };
+            for &i in pair {
+                trans[i] += t;
+                rot[i] += r;
+            }
+        }
+        if let Some(c) = &self.contacts {
+            use super::granular::NormalSpring;
+            let p = &self.particles;
+            for &[i, j] in &c.list.pairs {
+                let (i, j) = (i as usize, j as usize);
+                let r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+                let h = match c.law.spring {
+                    NormalSpring::Hooke => 1.0,
+                    NormalSpring::Hertz => 1.5 * (0.05 * r_eff * r_eff).sqrt(),
+                };
+                let k = 2.0 * h * (c.law.normal_stiffness + c.law.tangential_stiffness);
+                for (a, r) in [(i, p.radius[i]), (j, p.radius[j])] {
+                    trans[a] += k;
+                    rot[a] += k * r * r;
+                }
+            }
+        }
+        (trans, rot)
+    }
+}

@@ -1,0 +1,265 @@
+//! Contact candidates: a cell list with a Verlet skin. Pairs (i < j) closer than
+//! R_i + R_j + skin are listed; the list is rebuilt when a particle has moved more than skin/2
+//! since the last build, and the tangential history of surviving pairs is carried over.
+
+use super::math::*;
+use rayon::prelude::*;
+
+/// Periodic directions of the domain: `length[k] = Some(L)` wraps coordinate k with period L
+/// starting at `lo[k]`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Domain {
+    pub lo: Vec3,
+    pub length: [Option<f64>; 3],
+}
+
+impl Domain {
+    /// Minimum-image form of a separation vector.
+    #[inline]
+    pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
+        for k in 0..3 {
+            if let Some(l) = self.length[k] {
+                d[k] -= l * (d[k] / l).round();
+            }
+        }
+        d
+    }
+}
+
+/// Pairs of one neighbour list with their contact history, and for each particle the list of
+/// pair slots it is part of (`incidence`, for the per-particle gather of forces).
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    pub skin: f64,
+    pub pairs: Vec<[u32; 2]>,
+    /// Tangential shear history ξ of each pair (m).
+    pub shear: Vec<Vec3>,
+    /// CSR: pair slots of particle i are `incidence[offsets[i]..offsets[i + 1]]`, each
+    /// `2 · pair + side` (side 0: the particle is i of the pair, 1: j).
+    pub offsets: Vec<usize>,
+    pub incidence: Vec<u32>,
+    built_at: Vec<Vec3>,
+}
+
+impl NeighborList {
+    pub fn new(skin: f64) -> NeighborList {
+        NeighborList {
+            skin,
+            ..NeighborList::default()
+        }
+    }
+
+    /// Whether any particle moved more than skin/2 since the last build.
+    pub fn needs_rebuild(&self, positions: &[Vec3], domain: &Domain) -> bool {
+        if self.built_at.len() != positions.len() {
+            return true;
+        }
+        let limit = 0.25 * self.skin * self.skin;
+        positions.par_iter().zip(&self.built_at).any(|(x, x0)| {
+            let d = domain.minimum_image(sub(*x, *x0));
+            dot(d, d) > limit
+        })
+    }
+
+    /// Rebuilds the pair list; `excluded(i, j)` removes pairs that never interact by contact.
+    pub fn build<F>(&mut self, positions: &[Vec3], radii: &[f64], domain: &Domain, excluded: F)
+    where
+        F: Fn(usize, usize) -> bool + Sync,
+    {
+        let n = positions.len();
+        let r_max = radii.iter().cloned().fold(0.0, f64::max);
+        let cutoff = 2.0 * r_max + self.skin;
+        // Bounding box (periodic directions use their period).
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        let wrapped: Vec<Vec3> = positions
+            .iter()
+            .map(|x| {
+                let mut w = *x;
+                for k in 0..3 {
+                    if let Some(l) = domain.length[k] {
+                        w[k] = domain.lo[k] + (w[k] - domain.lo[k]).rem_euclid(l);
+                    }
+                }
+                w
+            })
+            .collect();
+        for w in &wrapped {
+            for k in 0..3 {
+                lo[k] = lo[k].min(w[k]);
+                hi[k] = hi[k].max(w[k]);
+            }
+        }
+        let mut dims = [1usize; 3];
+        let mut cell = [cutoff; 3];
+        for k in 0..3 {
+            let span = match domain.length[k] {
+                Some(l) => {
+                    lo[k] = domain.lo[k];
+                    l
+                }
+                None => (hi[k] - lo[k]).max(0.0),
+            };
+            let m = ((span / cutoff).floor() as usize).clamp(1, 1 << 10);
+            // A periodic direction needs ≥ 3 cells for the 27-cell stencil to be distinct.
+            dims[k] = if domain.length[k].is_some() && m < 3 {
+                1
+            } else {
+                m
+            };
+            cell[k] = if dims[k] == 1 {
+                span.max(cutoff)
+            } else {
+                span / dims[k] as f64
+            };
+        }
+        let cell_of = |w: &Vec3| -> [usize; 3] {
+            let mut c = [0usize; 3];
+            for k in 0..3 {
+                c[k] = (((w[k] - lo[k]) / cell[k]).floor().max(0.0) as usize).min(dims[k] - 1);
+            }
+            c
+        };
+        let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+        let ncells = dims[0] * dims[1] * dims[2];
+        let cells: Vec<[usize; 3]> = wrapped.iter().map(cell_of).collect();
+        let mut start = vec![0usize; ncells + 1];
+        for c in &cells {
+            start[flat(*c) + 1] += 1;
+        }
+        for k in 0..ncells {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut members = vec![0u32; n];
+        for (i, c) in cells.iter().enumerate() {
+            let f = flat(*c);
+            members[fill[f]] = i as u32;
+            fill[f] += 1;
+        }
+        let stencil = |k: usize, c: usize| -> Vec<usize> {
+            let periodic = domain.length[k].is_some();
+            let mut out = Vec::with_capacity(3);
+            for d in [-1i64, 0, 1] {
+                let m = c as i64 + d;
+                let m = if periodic {
+                    m.rem_euclid(dims[k] as i64)
+                } else if m < 0 || m >= dims[k] as i64 {
+                    continue;
+                } else {
+                    m
+                };
+                if !out.contains(&(m as usize)) {
+                    out.push(m as usize);
+                }
+            }
+            out
+        };
+        let skin = self.skin;
+        let per_particle: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let c = cells[i];
+                let mut found = Vec::new();
+                for cz in stencil(2, c[2]) {
+                    for cy in stencil(1, c[1]) {
+                        for cx in stencil(0, c[0]) {
+                            let f = flat([cx, cy, cz]);
+                            for &j in &members[start[f]..start[f + 1]] {
+                                let j = j as usize;
+                                if j <= i {
+                                    continue;
+                                }
+                                let d = domain.minimum_image(sub(positions[i], positions[j]));
+                                let reach = radii[i] + radii[j] + skin;
+                                if dot(d, d) < reach * reach && !excluded(i, j) {
+                                    found.push(j as u32);
+                                }
+                            }
+                        }
+                    }
+                }
+                found.sort_unstable();
+                found
+            })
+            .collect();
+        let mut pairs = Vec::with_capacity(per_particle.iter().map(Vec::len).sum());
+        for (i, js) in per_particle.iter().enumerate() {
+            pairs.extend(js.iter().map(|&j| [i as u32, j]));
+        }
+        // Carry the tangential history of pairs that stay in the list.
+        let shear: Vec<Vec3> = pairs
+            .par_iter()
+            .map(|p| match self.pairs.binary_search(p) {
+                Ok(k) => self.shear[k],
+                Err(_) => [0.0; 3],
+            })
+            .collect();
+        // Per-particle incidence (CSR), in pair order.
+        let mut offsets = vec![0usize; n + 1];
+        for p in &pairs {
+            offsets[p[0] as usize + 1] += 1;
+            offsets[p[1] as usize + 1] += 1;
+        }
+        for k in 0..n {
+            offsets[k + 1] += offsets[k];
+        }
+        let mut fill = offsets.clone();
+        let mut incidence = vec![0u32; 2 * pairs.len()];
+        for (k, p) in pairs.iter().enumerate() {
+            for side in 0..2 {
+                let i = p[side] as usize;
+                incidence[fill[i]] = (2 * k + side) as u32;
+                fill[i] += 1;
+            }
+        }
+        self.pairs = pairs;
+        self.shear = shear;
+        self.offsets = offsets;
+        self.incidence = incidence;
+        self.built_at = positions.to_vec();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn cell_list_finds_the_same_pairs_as_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 400;
+        let x: Vec<Vec3> = (0..n)
+            .map(|_| {
+                [
+                    rng.gen::<f64>() * 6.0,
+                    rng.gen::<f64>() * 5.0,
+                    rng.gen::<f64>() * 4.0,
+                ]
+            })
+            .collect();
+        let r: Vec<f64> = (0..n).map(|_| 0.2 + 0.1 * rng.gen::<f64>()).collect();
+        for domain in [
+            Domain::default(),
+            Domain {
+                lo: [0.0; 3],
+                length: [None, Some(5.0), Some(4.0)],
+            },
+        ] {
+            let mut list = NeighborList::new(0.1);
+            list.build(&x, &r, &domain, |i, j| j == i + 1);
+            let mut brute = Vec::new();
+            for i in 0..n {
+                for j in i + 2..n {
+                    let d = domain.minimum_image(sub(x[i], x[j]));
+                    if norm(d) < r[i] + r[j] + 0.1 {
+                        brute.push([i as u32, j as u32]);
+                    }
+                }
+            }
+            assert_eq!(list.pairs, brute);
+            assert!(!list.needs_rebuild(&x, &domain));
+        }
+    }
+}

@@ -1,0 +1,330 @@
+//! A particle system — particles, bonds, contacts, constraints — and its force evaluation.
+//!
+//! Forces are computed in parallel per bond and per contact pair into buffers, then gathered per
+//! particle in a fixed order (CSR incidence lists), so the result does not depend on the
+//! number of threads.
+
+use super::bond::{BondEnd, BondLoads};
+use super::bond_rotational::{rotational_damping, rotational_elastic};
+use super::bond_spring::spring_elastic;
+use super::granular::{contact, ContactLaw, ContactLoads, Sphere};
+use super::math::*;
+use super::neighbor::{Domain, NeighborList};
+use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
+use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Which bond law the bonds follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BondLaw {
+    /// LAMMPS bpm/rotational: stretch, shear, bend and twist.
+    #[default]
+    Rotational,
+    /// LAMMPS bpm/spring: a central harmonic spring (uses `stiffness.normal` only).
+    Spring,
+}
+
+/// Rupture options.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RuptureOptions {
+    /// Bonds break when their break value reaches 1.
+    pub enabled: bool,
+    pub criterion: RuptureCriterion,
+    /// Scale every bond load by w = 1 − B⁴ (LAMMPS `smooth yes`).
+    pub smoothing: bool,
+}
+
+/// Contacts between non-bonded particles.
+#[derive(Debug, Clone)]
+pub struct Contacts {
+    pub law: ContactLaw,
+    pub list: NeighborList,
+    /// Particles of one fiber with |i − j| ≤ `chain_exclusion` never touch by contact (1-2,
+    /// 1-3, 1-4 … chain neighbours).
+    pub chain_exclusion: usize,
+}
+
+/// A bond that broke: when, which pair, which load dominated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BrokenBond {
+    pub step: u64,
+    pub pair: [usize; 2],
+    pub mode: RuptureMode,
+}
+
+/// Everything the integrator and the relaxation advance.
+#[derive(Debug, Clone)]
+pub struct ParticleSystem {
+    pub particles: Particles,
+    pub bonds: Bonds,
+    pub bond_law: BondLaw,
+    pub rupture: RuptureOptions,
+    pub contacts: Option<Contacts>,
+    pub domain: Domain,
+    pub constraints: Vec<Constraint>,
+    /// External forces (particle, F in N), constant until changed.
+    pub external_forces: Vec<(usize, Vec3)>,
+    /// Viscous damping c (1/s): F −= c m v, T −= c I ω.
+    pub damping: f64,
+    /// Time step Δt (s).
+    pub dt: f64,
+    pub step: u64,
+    pub broken_log: Vec<BrokenBond>,
+    /// Σ bond elastic energy at the last force evaluation (J).
+    pub bond_energy: f64,
+    bond_offsets: Vec<usize>,
+    bond_incidence: Vec<u32>,
+    bond_loads: Vec<BondLoads>,
+    contact_loads: Vec<ContactLoads>,
+    external: Vec<Vec3>,
+}
+
+impl ParticleSystem {
+    pub fn new(particles: Particles, bonds: Bonds, bond_law: BondLaw) -> ParticleSystem {
+        let mut sys = ParticleSystem {
+            particles,
+            bonds,
+            bond_law,
+            rupture: RuptureOptions::default(),
+            contacts: None,
+            domain: Domain::default(),
+            constraints: Vec::new(),
+            external_forces: Vec::new(),
+            damping: 0.0,
+            dt: 0.0,
+            step: 0,
+            broken_log: Vec::new(),
+            bond_energy: 0.0,
+            bond_offsets: Vec::new(),
+            bond_incidence: Vec::new(),
+            bond_loads: Vec::new(),
+            contact_loads: Vec::new(),
+            external: Vec::new(),
+        };
+        sys.index_bonds();
+        sys
+    }
+
+    /// Rebuilds the per-particle bond incidence (after bonds were added).
+    pub fn index_bonds(&mut self) {
+        let n = self.particles.len();
+        let mut offsets = vec![0usize; n + 1];
+        for p in &self.bonds.pair {
+            offsets[p[0] + 1] += 1;
+            offsets[p[1] + 1] += 1;
+        }
+        for k in 0..n {
+            offsets[k + 1] += offsets[k];
+        }
+        let mut fill = offsets.clone();
+        let mut incidence = vec![0u32; 2 * self.bonds.len()];
+        for (k, p) in self.bonds.pair.iter().enumerate() {
+            for side in 0..2 {
+                incidence[fill[p[side]]] = (2 * k + side) as u32;
+                fill[p[side]] += 1;
+            }
+        }
+        self.bond_offsets = offsets;
+        self.bond_incidence = incidence;
+    }
+
+    /// Adds a constraint and puts `particles` under it.
+    pub fn constrain(&mut self, particles: &[usize], c: Constraint) {
+        let id = self.constraints.len() as u32;
+        self.constraints.push(c);
+        for &i in particles {
+            self.particles.constraint[i] = id;
+        }
+    }
+
+    fn end(&self, i: usize) -> BondEnd {
+        let p = &self.particles;
+        BondEnd {
+            x: p.position[i],
+            q: p.orientation[i],
+            v: p.velocity[i],
+            omega: p.angular_velocity[i],
+        }
+    }
+
+    /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
+    /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
+    pub fn compute_forces(&mut self, regular: bool) {
+        let n = self.particles.len();
+        // Bonds, in parallel, into a per-bond buffer.
+        let rupture = self.rupture;
+        let law = self.bond_law;
+        let results: Vec<(BondLoads, f64, Option<RuptureMode>)> = (0..self.bonds.len())
+            .into_par_iter()
+            .map(|k| {
+                if self.bonds.broken[k] {
+                    return (BondLoads::default(), 0.0, None);
+                }
+                let [ia, ib] = self.bonds.pair[k];
+                let (a, b) = (self.end(ia), self.end(ib));
+                let rest = self.bonds.rest_vector[k];
+                let stiffness = &self.bonds.stiffness[k];
+                let (elastic, measures) = match law {
+                    BondLaw::Rotational => rotational_elastic(&a, &b, rest, stiffness),
+                    BondLaw::Spring => spring_elastic(&a, &b, rest, stiffness.normal),
+                };
+                let mut damping = self.bonds.damping[k];
+                if law == BondLaw::Spring {
+                    damping.sliding = 0.0;
+                    damping.rolling = 0.0;
+                    damping.twisting = 0.0;
+                }
+                let mut loads = elastic.plus(rotational_damping(&a, &b, &damping));
+                if rupture.enabled || rupture.smoothing {
+                    let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
+                    let (bv, mode) =
+                        break_value(&measures, &self.bonds.critical[k], rupture.criterion, t);
+                    if rupture.enabled && regular && breaks(bv, rupture.criterion) {
+                        return (BondLoads::default(), 0.0, Some(mode));
+                    }
+                    if rupture.smoothing {
+                        loads = loads.scaled(smoothing_factor(bv));
+                    }
+                }
+                (loads, measures.energy, None)
+            })
+            .collect();
+        self.bond_loads.clear();
+        self.bond_energy = 0.0;
+        for (k, (loads, energy, broke)) in results.into_iter().enumerate() {
+            self.bond_loads.push(loads);
+            self.bond_energy += energy;
+            if let Some(mode) = broke {
+                self.bonds.broken[k] = true;
+                self.broken_log.push(BrokenBond {
+                    step: self.step,
+                    pair: self.bonds.pair[k],
+                    mode,
+                });
+            }
+        }
+
+        // Contacts.
+        if let Some(c) = self.contacts.as_mut() {
+            let p = &self.particles;
+            if c.list.needs_rebuild(&p.position, &self.domain) {
+                let bonds = &self.bonds;
+                let offsets = &self.bond_offsets;
+                let incidence = &self.bond_incidence;
+                let chain = c.chain_exclusion;
+                let excluded = |i: usize, j: usize| {
+                    if p.fiber[i] == p.fiber[j] && j - i <= chain {
+                        return true;
+                    }
+                    incidence[offsets[i]..offsets[i + 1]].iter().any(|&s| {
+                        let k = (s / 2) as usize;
+                        !bonds.broken[k] && bonds.pair[k].contains(&j)
+                    })
+                };
+                c.list.build(&p.position, &p.radius, &self.domain, excluded);
+            }
+            let sphere = |i: usize| Sphere {
+                v: p.velocity[i],
+                omega: p.angular_velocity[i],
+                radius: p.radius[i],
+                mass: p.mass[i],
+            };
+            let (law, dt, domain) = (c.law, self.dt, self.domain);
+            self.contact_loads = c
+                .list
+                .pairs
+                .par_iter()
+                .zip(c.list.shear.par_iter_mut())
+                .map(|(&[i, j], shear)| {
+                    let (i, j) = (i as usize, j as usize);
+                    let del = domain.minimum_image(sub(p.position[i], p.position[j]));
+                    contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
+                        .unwrap_or_default()
+                })
+                .collect();
+        }
+
+        // External loads, as a dense array for the gather.
+        self.external.clear();
+        self.external.resize(n, [0.0; 3]);
+        for &(i, f) in &self.external_forces {
+            add_to(&mut self.external[i], f);
+        }
+
+        // Gather per particle, in a fixed order.
+        let bond_loads = &self.bond_loads;
+        let (b_off, b_inc) = (&self.bond_offsets, &self.bond_incidence);
+        let contact_part = self
+            .contacts
+            .as_ref()
+            .map(|c| (&c.list.offsets, &c.list.incidence, &self.contact_loads));
+        let external = &self.external;
+        let p = &mut self.particles;
+        let damping = self.damping;
+        let (mass, inertia, vel, omega) = (&p.mass, &p.inertia, &p.velocity, &p.angular_velocity);
+        p.force
+            .par_iter_mut()
+            .zip(p.torque.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (f, t))| {
+                let mut fi = external[i];
+                let mut ti = [0.0; 3];
+                for &s in &b_inc[b_off[i]..b_off[i + 1]] {
+                    let l = &bond_loads[(s / 2) as usize];
+                    if s % 2 == 0 {
+                        add_to(&mut fi, l.force_a);
+                        add_to(&mut ti, l.torque_a);
+                    } else {
+                        add_to(&mut fi, l.force_b);
+                        add_to(&mut ti, l.torque_b);
+                    }
+                }
+                if let Some((off, inc, loads)) = contact_part {
+                    for &s in &inc[off[i]..off[i + 1]] {
+                        let l = &loads[(s / 2) as usize];
+                        if s % 2 == 0 {
+                            add_to(&mut fi, l.force_i);
+                            add_to(&mut ti, l.torque_i);
+                        } else {
+                            add_to(&mut fi, neg(l.force_i));
+                            add_to(&mut ti, l.torque_j);
+                        }
+                    }
+                }
+                if damping > 0.0 {
+                    add_to(&mut fi, scale(vel[i], -damping * mass[i]));
+                    add_to(&mut ti, scale(omega[i], -damping * inertia[i]));
+                }
+                *f = fi;
+                *t = ti;
+            });
+    }
+
+    /// The constraint of particle i, if any.
+    pub fn constraint_of(&self, i: usize) -> Option<&Constraint> {
+        let c = self.particles.constraint[i];
+        (c != NO_CONSTRAINT).then(|| &self.constraints[c as usize])
+    }
+
+    /// Number of contacts with positive overlap at the last evaluation.
+    pub fn active_contacts(&self) -> usize {
+        self.contact_loads
+            .iter()
+            .filter(|l| *l != &ContactLoads::default())
+            .count()
+    }
+
+    /// Kinetic energy ½ Σ (m v² + I ω²) (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .into_par_iter()
+            .map(|i| {
+                0.5 * (p.mass[i] * dot(p.velocity[i], p.velocity[i])
+                    + p.inertia[i] * dot(p.angular_velocity[i], p.angular_velocity[i]))
+            })
+            .sum()
+    }
+}
