@@ -202,6 +202,9 @@ pub struct Case {
     pub test: TestSpec,
     #[serde(default)]
     pub line: LineSettings,
+    /// Particle-model settings (`[particle]`), all optional.
+    #[serde(default)]
+    pub particle: crate::particle::settings::ParticleSettings,
     #[serde(default)]
     pub expected: Vec<Expected>,
 }

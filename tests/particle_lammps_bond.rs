@@ -80,14 +80,17 @@ fn bpm_rotational_matches_lammps_on_31_two_body_states() {
             v3(&case["atoms"]["2"]["torque"]),
         ];
         let got = [loads.force_a, loads.torque_a, loads.force_b, loads.torque_b];
-        let scale = want.iter().map(|w| norm(*w)).fold(1e-300, f64::max);
-        for (label, (g, w)) in ["F_1", "T_1", "F_2", "T_2"]
+        // Relative to each vector; for a vector LAMMPS gives as (near) zero, e.g. a rigid
+        // motion, relative to the bond's load scale k_r r0 (force) and k_r r0² (torque).
+        let floors = [k.normal * r0, k.normal * r0 * r0];
+        for (n, (label, (g, w))) in ["F_1", "T_1", "F_2", "T_2"]
             .iter()
             .zip(got.iter().zip(&want))
+            .enumerate()
         {
             let err = norm(sub(*g, *w));
             assert!(
-                err <= 1e-10 * norm(*w).max(1e-3 * scale),
+                err <= 1e-10 * norm(*w).max(1e-3 * floors[n % 2]),
                 "{name}: {label} = {g:?}, LAMMPS {w:?} (error {err:e})"
             );
         }

@@ -2,5 +2,7 @@
 //! particle representation, and the studies that work on both.
 
 pub mod geometry;
+pub mod particle_model;
+pub mod particle_tests;
 pub mod report;
 pub mod to_particle;

@@ -52,7 +52,9 @@ pub fn rotational_elastic(
     let f_r = k.normal * (r - r0);
 
     // 2. Shear from the change of bond direction relative to b.
-    let gamma = (dot(rest, rho) / (r0 * r)).clamp(-1.0, 1.0).acos();
+    // γ = arccos(r̂₀·ρ̂), evaluated as atan2(|r₀ × ρ|, r₀·ρ): the same angle, without the
+    // √ε round-off of arccos near 0 that would put a noise floor on static equilibria.
+    let gamma = norm(cross(rest, rho)).atan2(dot(rest, rho));
     let s_hat = unit_or_zero(cross(rho, cross(rho, rest)));
     let t_hat = unit_or_zero(cross(rest, rho));
     let mut f_s = scale(s_hat, k.shear * r * gamma);
@@ -73,12 +75,14 @@ pub fn rotational_elastic(
     let [w, x, y, z] = qmul(qmul(qconj(m), q_rel), m);
     let wz = w * w + z * z;
     let xy = x * x + y * y;
+    // ψ = 2 arccos(w/√(w²+z²)) and θ = arccos(w² − x² − y² + z²), written with atan2 (equal
+    // for a unit quaternion, well conditioned at small angles).
     let psi = if z == 0.0 || wz == 0.0 {
         0.0
     } else {
-        (2.0 * (w / wz.sqrt()).clamp(-1.0, 1.0).acos()).copysign(z)
+        (2.0 * z.abs().atan2(w)).copysign(z)
     };
-    let theta = (w * w - x * x - y * y + z * z).clamp(-1.0, 1.0).acos();
+    let theta = 2.0 * xy.sqrt().atan2(wz.sqrt());
     let (cos_phi, sin_phi) = if xy == 0.0 {
         (0.0, 0.0)
     } else if wz == 0.0 {

@@ -6,6 +6,7 @@
 
 use super::math::*;
 use super::state::{Constraint, NO_CONSTRAINT};
+use super::system::MIN_CHUNK;
 use super::system::{BondLaw, ParticleSystem};
 use rayon::prelude::*;
 
@@ -20,6 +21,7 @@ impl ParticleSystem {
             .par_iter_mut()
             .zip(p.angular_velocity.par_iter_mut())
             .enumerate()
+            .with_min_len(MIN_CHUNK)
             .for_each(|(i, (v, w))| {
                 *v = add(*v, scale(force[i], h / mass[i]));
                 if inertia[i] > 0.0 {
@@ -41,6 +43,7 @@ impl ParticleSystem {
             .par_iter_mut()
             .zip(p.orientation.par_iter_mut())
             .enumerate()
+            .with_min_len(MIN_CHUNK)
             .for_each(|(i, (x, q))| {
                 *x = add(*x, scale(v[i], dt));
                 *q = qnormalize(qmul(from_rotation_vector(scale(w[i], dt)), *q));
@@ -63,9 +66,12 @@ impl ParticleSystem {
 
     /// `steps` velocity-Verlet steps.
     pub fn run(&mut self, steps: usize) {
-        for _ in 0..steps {
-            self.verlet_step();
-        }
+        // On a pool thread: the parallel loops of each step then enter the pool cheaply.
+        rayon::scope(|_| {
+            for _ in 0..steps {
+                self.verlet_step();
+            }
+        });
     }
 
     /// Stable time step estimate 2/ω_max (s) from a Gershgorin bound on the bond stiffness

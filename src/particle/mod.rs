@@ -9,6 +9,8 @@ pub mod granular;
 pub mod integrator;
 pub mod math;
 pub mod neighbor;
+pub mod relax;
 pub mod rupture;
+pub mod settings;
 pub mod state;
 pub mod system;

@@ -13,6 +13,9 @@ use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
 use rayon::prelude::*;
+
+/// Smallest number of items a parallel loop hands to one task (below it, loops run serially).
+pub const MIN_CHUNK: usize = 512;
 use serde::{Deserialize, Serialize};
 
 /// Which bond law the bonds follow.
@@ -158,6 +161,7 @@ impl ParticleSystem {
         let law = self.bond_law;
         let results: Vec<(BondLoads, f64, Option<RuptureMode>)> = (0..self.bonds.len())
             .into_par_iter()
+            .with_min_len(MIN_CHUNK)
             .map(|k| {
                 if self.bonds.broken[k] {
                     return (BondLoads::default(), 0.0, None);
@@ -237,6 +241,7 @@ impl ParticleSystem {
                 .pairs
                 .par_iter()
                 .zip(c.list.shear.par_iter_mut())
+                .with_min_len(MIN_CHUNK)
                 .map(|(&[i, j], shear)| {
                     let (i, j) = (i as usize, j as usize);
                     let del = domain.minimum_image(sub(p.position[i], p.position[j]));
@@ -268,6 +273,7 @@ impl ParticleSystem {
             .par_iter_mut()
             .zip(p.torque.par_iter_mut())
             .enumerate()
+            .with_min_len(MIN_CHUNK)
             .for_each(|(i, (f, t))| {
                 let mut fi = external[i];
                 let mut ti = [0.0; 3];
@@ -321,6 +327,7 @@ impl ParticleSystem {
         let p = &self.particles;
         (0..p.len())
             .into_par_iter()
+            .with_min_len(MIN_CHUNK)
             .map(|i| {
                 0.5 * (p.mass[i] * dot(p.velocity[i], p.velocity[i])
                     + p.inertia[i] * dot(p.angular_velocity[i], p.angular_velocity[i]))

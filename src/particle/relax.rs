@@ -1,0 +1,221 @@
+//! Damped relaxation to static equilibrium: FIRE (Bitzek et al., Phys. Rev. Lett. 97, 170201,
+//! 2006) on fictitious, stiffness-scaled masses.
+//!
+//! Mass scaling (legitimate for statics, where inertia plays no role): every particle gets the
+//! mass m̃ = Σ translational stiffness row and inertia Ĩ = Σ rotational row (the Gershgorin
+//! bounds of `stiffness_row_sums`), so every mode has a frequency ≤ 1 in fictitious time and
+//! the step Δt̃ ≤ 1 is stable whatever the sphere size, stiffness or mass. Equilibrium is
+//! declared when the largest free residual force is ≤ tol · F_ref and the largest free
+//! residual torque ≤ tol · F_ref · l_ref (F_ref: the load scale given by the caller), or when
+//! the residual reaches the round-off floor 8 ε k_max X of positions stored to relative
+//! precision ε (k_max the stiffest bond, X the largest distance from the origin).
+
+use super::math::*;
+use super::state::{Constraint, NO_CONSTRAINT};
+use super::system::ParticleSystem;
+use super::system::MIN_CHUNK;
+use rayon::prelude::*;
+
+/// Stopping rule of a relaxation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RelaxOptions {
+    /// Relative residual tolerance.
+    pub tolerance: f64,
+    /// Load scale F_ref (N).
+    pub force_scale: f64,
+    /// Length that converts torques to forces (m), e.g. the sphere spacing.
+    pub length_scale: f64,
+    pub max_steps: usize,
+}
+
+/// How a relaxation ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RelaxReport {
+    pub steps: usize,
+    /// Largest free residual (force, or torque / length scale) over F_ref.
+    pub residual: f64,
+}
+
+/// The free part of a force (torque): fixed components removed.
+fn free(dirs: &[Vec3], f: Vec3) -> Vec3 {
+    Constraint::apply(dirs, [0.0; 3], f)
+}
+
+impl ParticleSystem {
+    /// Largest free residual relative to `opts.force_scale` at the current forces.
+    pub fn residual(&self, opts: &RelaxOptions) -> f64 {
+        let p = &self.particles;
+        let max = (0..p.len())
+            .into_par_iter()
+            .with_min_len(MIN_CHUNK)
+            .map(|i| {
+                let (f, t) = match self.constraint_of(i) {
+                    Some(c) => (
+                        free(&c.fixed_translation, p.force[i]),
+                        free(&c.fixed_rotation, p.torque[i]),
+                    ),
+                    None => (p.force[i], p.torque[i]),
+                };
+                norm(f).max(norm(t) / opts.length_scale)
+            })
+            .reduce(|| 0.0, f64::max);
+        max / opts.force_scale
+    }
+
+    /// Relaxes to static equilibrium with the constrained components held fixed (velocities
+    /// of constrained components are zero during relaxation). Velocities are zero on return.
+    pub fn relax(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
+        // Run the whole loop on a pool thread, so the many small parallel loops inside do not
+        // each pay the cost of entering the pool.
+        rayon::scope(|_| self.fire(opts))
+    }
+
+    fn fire(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
+        const N_MIN: usize = 5;
+        const F_INC: f64 = 1.1;
+        const F_DEC: f64 = 0.5;
+        const ALPHA0: f64 = 0.1;
+        const F_ALPHA: f64 = 0.99;
+        const DT_MAX: f64 = 1.0;
+        let (trans, rot) = self.stiffness_row_sums();
+        let n = self.particles.len();
+        let mass: Vec<f64> = trans
+            .iter()
+            .map(|&k| if k > 0.0 { k } else { 1.0 })
+            .collect();
+        let inertia: Vec<f64> = rot.clone();
+        let lc = opts.length_scale;
+        let mut v = vec![[0.0; 3]; n];
+        let mut w = vec![[0.0; 3]; n];
+        let (mut dt, mut alpha, mut positive) = (0.1 * DT_MAX, ALPHA0, 0usize);
+        // Round-off floor: positions carry a relative error ε, so a bond of stiffness k at
+        // distance X from the origin cannot resolve forces below ~k ε X.
+        let k_max = self
+            .bonds
+            .stiffness
+            .iter()
+            .map(|s| s.normal.max(s.shear))
+            .fold(0.0, f64::max);
+        let extent = self
+            .particles
+            .position
+            .iter()
+            .map(|x| norm(*x))
+            .fold(0.0, f64::max);
+        let floor = 8.0 * f64::EPSILON * k_max * extent / opts.force_scale;
+        let tolerance = opts.tolerance.max(floor);
+        self.compute_forces(false);
+        let mut residual = self.residual(opts);
+        let mut steps = 0;
+        while residual > tolerance {
+            if steps >= opts.max_steps {
+                return Err(format!(
+                    "static equilibrium not reached after {steps} relaxation steps (residual \
+                     {residual:.3e} > tolerance {:.1e}); raise particle.max_relaxation_steps \
+                     or loosen particle.equilibrium_tolerance",
+                    tolerance
+                ));
+            }
+            if !residual.is_finite() {
+                return Err("relaxation diverged (non-finite forces)".into());
+            }
+            let p = &self.particles;
+            let constraints = &self.constraints;
+            let free_loads = |i: usize| -> (Vec3, Vec3) {
+                let c = p.constraint[i];
+                let t = if inertia[i] > 0.0 {
+                    p.torque[i]
+                } else {
+                    [0.0; 3]
+                };
+                if c == NO_CONSTRAINT {
+                    (p.force[i], t)
+                } else {
+                    let c = &constraints[c as usize];
+                    (
+                        free(&c.fixed_translation, p.force[i]),
+                        free(&c.fixed_rotation, t),
+                    )
+                }
+            };
+            // Power P = F·v + T·ω, and the norms used by the FIRE mixing (torques in force
+            // units T/l_c, rates in velocity units ω l_c).
+            let (power, vv, ff) = (0..n)
+                .into_par_iter()
+                .with_min_len(MIN_CHUNK)
+                .map(|i| {
+                    let (f, t) = free_loads(i);
+                    (
+                        dot(f, v[i]) + dot(t, w[i]),
+                        dot(v[i], v[i]) + lc * lc * dot(w[i], w[i]),
+                        dot(f, f) + dot(t, t) / (lc * lc),
+                    )
+                })
+                .reduce(|| (0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+            if power >= 0.0 {
+                let mix = if ff > 0.0 {
+                    alpha * (vv / ff).sqrt()
+                } else {
+                    0.0
+                };
+                v.par_iter_mut()
+                    .zip(w.par_iter_mut())
+                    .enumerate()
+                    .with_min_len(MIN_CHUNK)
+                    .for_each(|(i, (vi, wi))| {
+                        let (f, t) = free_loads(i);
+                        *vi = add(scale(*vi, 1.0 - alpha), scale(f, mix));
+                        *wi = add(scale(*wi, 1.0 - alpha), scale(t, mix / (lc * lc)));
+                    });
+                positive += 1;
+                if positive > N_MIN {
+                    dt = (dt * F_INC).min(DT_MAX);
+                    alpha *= F_ALPHA;
+                }
+            } else {
+                positive = 0;
+                dt *= F_DEC;
+                alpha = ALPHA0;
+                v.iter_mut().for_each(|x| *x = [0.0; 3]);
+                w.iter_mut().for_each(|x| *x = [0.0; 3]);
+            }
+            // Semi-implicit Euler step on the fictitious masses.
+            let pm = &mut self.particles;
+            let (force, torque, constraint) = (&pm.force, &pm.torque, &pm.constraint);
+            pm.position
+                .par_iter_mut()
+                .zip(pm.orientation.par_iter_mut())
+                .zip(v.par_iter_mut().zip(w.par_iter_mut()))
+                .enumerate()
+                .with_min_len(MIN_CHUNK)
+                .for_each(|(i, ((x, q), (vi, wi)))| {
+                    let mut f = force[i];
+                    let mut t = if inertia[i] > 0.0 {
+                        torque[i]
+                    } else {
+                        [0.0; 3]
+                    };
+                    if constraint[i] != NO_CONSTRAINT {
+                        let c = &constraints[constraint[i] as usize];
+                        f = free(&c.fixed_translation, f);
+                        t = free(&c.fixed_rotation, t);
+                        *vi = free(&c.fixed_translation, *vi);
+                        *wi = free(&c.fixed_rotation, *wi);
+                    }
+                    *vi = add(*vi, scale(f, dt / mass[i]));
+                    if inertia[i] > 0.0 {
+                        *wi = add(*wi, scale(t, dt / inertia[i]));
+                    }
+                    *x = add(*x, scale(*vi, dt));
+                    *q = qnormalize(qmul(from_rotation_vector(scale(*wi, dt)), *q));
+                });
+            self.compute_forces(false);
+            residual = self.residual(opts);
+            steps += 1;
+        }
+        let p = &mut self.particles;
+        p.velocity.iter_mut().for_each(|x| *x = [0.0; 3]);
+        p.angular_velocity.iter_mut().for_each(|x| *x = [0.0; 3]);
+        Ok(RelaxReport { steps, residual })
+    }
+}

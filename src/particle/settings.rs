@@ -1,0 +1,204 @@
+//! The `[particle]` table of a case file: resolution, bond and contact models, time step,
+//! damping and the static-equilibrium tolerance. Every key is optional; the defaults run a
+//! line-model case file unchanged.
+
+use super::rupture::RuptureCriterion;
+use super::system::BondLaw;
+use serde::{Deserialize, Serialize};
+
+/// `[particle]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParticleSettings {
+    /// Sphere spacing l₀ along the fiber (m). Default: the centreline's own segment length
+    /// (one sphere per line-model node; coarse-grained lumped spheres).
+    pub sphere_spacing: Option<f64>,
+    /// Sphere diameter (m) for contacts and inertia. Default: the fiber diameter 2r.
+    pub sphere_diameter: Option<f64>,
+    /// `rotational` (bpm/rotational: stretch, shear, bend, twist) or `spring` (bpm/spring).
+    pub bond_model: BondLaw,
+    /// Bond damping ratio ζ (−): γ_n = 2ζ√(k_r m*), γ_s = 2ζ√(k_s m*),
+    /// γ_r = 4ζ√(k_b I*)/l₀, γ_t = 4ζ√(k_t I*).
+    pub bond_damping_ratio: f64,
+    /// Bond rupture.
+    pub rupture: RuptureSettings,
+    /// Contacts between non-bonded spheres.
+    pub contact: ContactSettings,
+    /// Time step Δt (s) of dynamic runs. Default: 0.5 × the stable estimate.
+    pub timestep: Option<f64>,
+    /// Viscous damping c (1/s) of dynamic runs: F −= c m v, T −= c I ω.
+    pub damping: f64,
+    /// Static equilibrium: the largest free residual force ≤ tolerance × the load scale (and
+    /// the residual torque ≤ tolerance × load scale × l₀).
+    pub equilibrium_tolerance: f64,
+    /// Relaxation steps per load step before the solve is declared diverged.
+    pub max_relaxation_steps: usize,
+}
+
+impl Default for ParticleSettings {
+    fn default() -> Self {
+        ParticleSettings {
+            sphere_spacing: None,
+            sphere_diameter: None,
+            bond_model: BondLaw::Rotational,
+            bond_damping_ratio: 0.0,
+            rupture: RuptureSettings::default(),
+            contact: ContactSettings::default(),
+            timestep: None,
+            damping: 0.0,
+            equilibrium_tolerance: 1e-8,
+            max_relaxation_steps: 2_000_000,
+        }
+    }
+}
+
+/// `[particle.rupture]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RuptureSettings {
+    /// Bonds break (needs critical loads: the material's `tensile_strength` or the keys below).
+    pub enabled: bool,
+    /// `max` (seeds: largest ratio > 1) or `additive` (LAMMPS: sum of ratios ≥ 1).
+    pub criterion: RuptureCriterion,
+    /// LAMMPS smoothing w = 1 − B⁴ on every bond load.
+    pub smoothing: bool,
+    /// F_rc (N); default σ_c A from the material's `tensile_strength`.
+    pub normal_force: Option<f64>,
+    /// F_sc (N); default F_rc.
+    pub shear_force: Option<f64>,
+    /// T_bc (N·m); default σ_c I / r (the bending moment at which the surface reaches σ_c).
+    pub bending_torque: Option<f64>,
+    /// T_tc (N·m); default σ_c J / r.
+    pub twisting_torque: Option<f64>,
+    /// T_c (K), the temperature at which a bond fails; default none.
+    pub temperature: Option<f64>,
+}
+
+impl Default for RuptureSettings {
+    fn default() -> Self {
+        RuptureSettings {
+            enabled: false,
+            criterion: RuptureCriterion::Max,
+            smoothing: false,
+            normal_force: None,
+            shear_force: None,
+            bending_torque: None,
+            twisting_torque: None,
+            temperature: None,
+        }
+    }
+}
+
+/// Contact normal spring of `[particle.contact]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactModel {
+    #[default]
+    None,
+    Hooke,
+    Hertz,
+}
+
+/// `[particle.contact]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSettings {
+    /// `none`, `hooke` or `hertz`.
+    pub model: ContactModel,
+    /// k_n: N/m (hooke) or Pa (hertz). Default: hertz 4/3 E* with E* = E/(2(1 − ν²)); hooke
+    /// the Hertz tangent at 1 % overlap, 0.2 E* R*.
+    pub normal_stiffness: Option<f64>,
+    /// k_t / k_n (−), Silbert et al.'s 2/7.
+    pub tangential_stiffness_ratio: f64,
+    /// Poisson ratio ν used by the default k_n.
+    pub poisson_ratio: f64,
+    /// γ_n (1/s), normal damping per unit effective mass.
+    pub normal_damping: f64,
+    /// γ_t (1/s); default γ_n / 2.
+    pub tangential_damping: Option<f64>,
+    /// Coulomb friction μ (−).
+    pub friction: f64,
+    /// Rolling friction μ_r (−).
+    pub rolling_friction: f64,
+    /// Work of adhesion w (J/m²), DMT cohesion.
+    pub cohesion: f64,
+    /// Chain neighbours along a fiber without contact (1 → 1-2 only, 3 → 1-2, 1-3, 1-4).
+    pub excluded_neighbours: usize,
+    /// Verlet skin as a fraction of the sphere diameter (−).
+    pub skin: f64,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        ContactSettings {
+            model: ContactModel::None,
+            normal_stiffness: None,
+            tangential_stiffness_ratio: 2.0 / 7.0,
+            poisson_ratio: 0.3,
+            normal_damping: 0.0,
+            tangential_damping: None,
+            friction: 0.5,
+            rolling_friction: 0.0,
+            cohesion: 0.0,
+            excluded_neighbours: 3,
+            skin: 0.2,
+        }
+    }
+}
+
+impl ParticleSettings {
+    /// Checks ranges; the error names the key (`particle.…`) and the fix.
+    pub fn check(&self) -> Result<(), String> {
+        let positive = |key: &str, v: Option<f64>| match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => Err(format!(
+                "`particle.{key}` must be a finite number > 0 (SI units), got {x}"
+            )),
+            _ => Ok(()),
+        };
+        let non_negative = |key: &str, x: f64| {
+            if x.is_finite() && x >= 0.0 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "`particle.{key}` must be a finite number ≥ 0, got {x}"
+                ))
+            }
+        };
+        positive("sphere_spacing", self.sphere_spacing)?;
+        positive("sphere_diameter", self.sphere_diameter)?;
+        positive("timestep", self.timestep)?;
+        positive("equilibrium_tolerance", Some(self.equilibrium_tolerance))?;
+        non_negative("bond_damping_ratio", self.bond_damping_ratio)?;
+        non_negative("damping", self.damping)?;
+        if self.max_relaxation_steps == 0 {
+            return Err("`particle.max_relaxation_steps` must be at least 1".into());
+        }
+        let r = &self.rupture;
+        positive("rupture.normal_force", r.normal_force)?;
+        positive("rupture.shear_force", r.shear_force)?;
+        positive("rupture.bending_torque", r.bending_torque)?;
+        positive("rupture.twisting_torque", r.twisting_torque)?;
+        positive("rupture.temperature", r.temperature)?;
+        let c = &self.contact;
+        positive("contact.normal_stiffness", c.normal_stiffness)?;
+        if let Some(x) = c.tangential_damping {
+            non_negative("contact.tangential_damping", x)?;
+        }
+        non_negative(
+            "contact.tangential_stiffness_ratio",
+            c.tangential_stiffness_ratio,
+        )?;
+        non_negative("contact.normal_damping", c.normal_damping)?;
+        non_negative("contact.friction", c.friction)?;
+        non_negative("contact.rolling_friction", c.rolling_friction)?;
+        non_negative("contact.cohesion", c.cohesion)?;
+        positive("contact.skin", Some(c.skin))?;
+        if !(c.poisson_ratio > -1.0 && c.poisson_ratio < 0.5) {
+            return Err(format!(
+                "`particle.contact.poisson_ratio` must lie in (−1, 0.5), got {}",
+                c.poisson_ratio
+            ));
+        }
+        Ok(())
+    }
+}

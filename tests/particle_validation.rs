@@ -1,0 +1,51 @@
+//! The particle validation cases (validation/particle_*.toml) run through
+//! `run_particle_test` and meet their `[[expected]]` values.
+
+use fibermech::bridge::particle_tests::run_particle_test;
+use fibermech::case::Case;
+use std::path::Path;
+
+fn check(file: &str) -> fibermech::bridge::report::StudyOutput {
+    let path = Path::new("validation").join(file);
+    let case = Case::load(&path).unwrap();
+    let fibers = case.fibers(&path).unwrap();
+    let t = std::time::Instant::now();
+    let out = run_particle_test(&case, &fibers).unwrap();
+    eprintln!(
+        "{file}: {:.2} s, {:?}",
+        t.elapsed().as_secs_f64(),
+        out.summary
+    );
+    assert!(!case.expected.is_empty());
+    for e in &case.expected {
+        let got = out.get(&e.quantity).unwrap();
+        let rel = (got - e.value).abs() / e.value.abs();
+        eprintln!(
+            "  {} = {got:e} (expected {:e}, rel. error {rel:.2e})",
+            e.quantity, e.value
+        );
+        assert!(
+            rel <= e.tolerance,
+            "{file}: {} = {got} vs {} ± {}",
+            e.quantity,
+            e.value,
+            e.tolerance
+        );
+    }
+    out
+}
+
+#[test]
+fn particle_tension_gives_youngs_modulus() {
+    check("particle_tension_im7.toml");
+}
+
+#[test]
+fn particle_bending_gives_48_ei_over_l3() {
+    check("particle_bending_im7.toml");
+}
+
+#[test]
+fn particle_torsion_gives_gj_over_l() {
+    check("particle_torsion_im7.toml");
+}
