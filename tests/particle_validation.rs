@@ -49,3 +49,9 @@ fn particle_bending_gives_48_ei_over_l3() {
 fn particle_torsion_gives_gj_over_l() {
     check("particle_torsion_im7.toml");
 }
+
+#[test]
+fn particle_cantilever_follows_the_elastica_beyond_60_degrees() {
+    let out = check("particle_cantilever_im7.toml");
+    assert!(out.get("tip_rotation_rad").unwrap() > 60f64.to_radians());
+}

@@ -88,7 +88,16 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             };
             sys.constrain(&[first], fixed(Constraint::AXES.to_vec()));
             sys.constrain(&[last], fixed(vec![transverse, binormal]));
-            sys.constrain(&[centre], fixed(vec![transverse]));
+            // The rigid spin about the fiber axis is a mechanism of the simply supported beam;
+            // the centre holds it (no moment about the axis arises in bending).
+            sys.constrain(
+                &[centre],
+                Constraint {
+                    fixed_translation: vec![transverse],
+                    fixed_rotation: vec![axis],
+                    ..Constraint::default()
+                },
+            );
             force_scale =
                 48.0 * material.youngs_modulus * second_moment / length.powi(3) * deflection.abs();
         }
@@ -170,7 +179,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             }
         };
         let report = sys
-            .relax(&opts)
+            .solve_static(&opts)
             .map_err(|m| StudyError::Solver(format!("load step {step}/{steps}: {m}")))?;
         let p = &sys.particles;
         let reading = match case.test {

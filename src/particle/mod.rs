@@ -13,4 +13,5 @@ pub mod relax;
 pub mod rupture;
 pub mod settings;
 pub mod state;
+pub mod static_solve;
 pub mod system;

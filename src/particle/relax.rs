@@ -62,6 +62,25 @@ impl ParticleSystem {
         max / opts.force_scale
     }
 
+    /// Round-off floor of the residual (relative to `opts.force_scale`): positions carry a
+    /// relative error ε, so a bond of stiffness k at distance X from the origin cannot resolve
+    /// forces below ~k ε X; the floor is 8 ε k_max X.
+    pub fn round_off_floor(&self, opts: &RelaxOptions) -> f64 {
+        let k_max = self
+            .bonds
+            .stiffness
+            .iter()
+            .map(|s| s.normal.max(s.shear))
+            .fold(0.0, f64::max);
+        let extent = self
+            .particles
+            .position
+            .iter()
+            .map(|x| norm(*x))
+            .fold(0.0, f64::max);
+        8.0 * f64::EPSILON * k_max * extent / opts.force_scale
+    }
+
     /// Relaxes to static equilibrium with the constrained components held fixed (velocities
     /// of constrained components are zero during relaxation). Velocities are zero on return.
     pub fn relax(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
@@ -88,22 +107,7 @@ impl ParticleSystem {
         let mut v = vec![[0.0; 3]; n];
         let mut w = vec![[0.0; 3]; n];
         let (mut dt, mut alpha, mut positive) = (0.1 * DT_MAX, ALPHA0, 0usize);
-        // Round-off floor: positions carry a relative error ε, so a bond of stiffness k at
-        // distance X from the origin cannot resolve forces below ~k ε X.
-        let k_max = self
-            .bonds
-            .stiffness
-            .iter()
-            .map(|s| s.normal.max(s.shear))
-            .fold(0.0, f64::max);
-        let extent = self
-            .particles
-            .position
-            .iter()
-            .map(|x| norm(*x))
-            .fold(0.0, f64::max);
-        let floor = 8.0 * f64::EPSILON * k_max * extent / opts.force_scale;
-        let tolerance = opts.tolerance.max(floor);
+        let tolerance = opts.tolerance.max(self.round_off_floor(opts));
         self.compute_forces(false);
         let mut residual = self.residual(opts);
         let mut steps = 0;

@@ -142,7 +142,51 @@ impl ParticleSystem {
         }
     }
 
-    fn end(&self, i: usize) -> BondEnd {
+    /// Loads of bond k with ends in the given states: elastic + damping, smoothed; in a
+    /// regular step a bond whose break value reaches 1 breaks (zero loads and its mode).
+    /// Returns (loads, elastic energy, the mode if it broke).
+    pub fn bond_loads_at(
+        &self,
+        k: usize,
+        a: &BondEnd,
+        b: &BondEnd,
+        regular: bool,
+    ) -> (BondLoads, f64, Option<RuptureMode>) {
+        if self.bonds.broken[k] {
+            return (BondLoads::default(), 0.0, None);
+        }
+        let law = self.bond_law;
+        let rupture = self.rupture;
+        let rest = self.bonds.rest_vector[k];
+        let stiffness = &self.bonds.stiffness[k];
+        let (elastic, measures) = match law {
+            BondLaw::Rotational => rotational_elastic(a, b, rest, stiffness),
+            BondLaw::Spring => spring_elastic(a, b, rest, stiffness.normal),
+        };
+        let mut damping = self.bonds.damping[k];
+        if law == BondLaw::Spring {
+            // bpm/spring has only the normal damping term.
+            damping.sliding = 0.0;
+            damping.rolling = 0.0;
+            damping.twisting = 0.0;
+        }
+        let mut loads = elastic.plus(rotational_damping(a, b, &damping));
+        if rupture.enabled || rupture.smoothing {
+            let [ia, ib] = self.bonds.pair[k];
+            let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
+            let (bv, mode) = break_value(&measures, &self.bonds.critical[k], rupture.criterion, t);
+            if rupture.enabled && regular && breaks(bv, rupture.criterion) {
+                return (BondLoads::default(), 0.0, Some(mode));
+            }
+            if rupture.smoothing {
+                loads = loads.scaled(smoothing_factor(bv));
+            }
+        }
+        (loads, measures.energy, None)
+    }
+
+    /// The kinematic state of particle i as a bond end.
+    pub fn end(&self, i: usize) -> BondEnd {
         let p = &self.particles;
         BondEnd {
             x: p.position[i],
@@ -157,42 +201,12 @@ impl ParticleSystem {
     pub fn compute_forces(&mut self, regular: bool) {
         let n = self.particles.len();
         // Bonds, in parallel, into a per-bond buffer.
-        let rupture = self.rupture;
-        let law = self.bond_law;
         let results: Vec<(BondLoads, f64, Option<RuptureMode>)> = (0..self.bonds.len())
             .into_par_iter()
             .with_min_len(MIN_CHUNK)
             .map(|k| {
-                if self.bonds.broken[k] {
-                    return (BondLoads::default(), 0.0, None);
-                }
                 let [ia, ib] = self.bonds.pair[k];
-                let (a, b) = (self.end(ia), self.end(ib));
-                let rest = self.bonds.rest_vector[k];
-                let stiffness = &self.bonds.stiffness[k];
-                let (elastic, measures) = match law {
-                    BondLaw::Rotational => rotational_elastic(&a, &b, rest, stiffness),
-                    BondLaw::Spring => spring_elastic(&a, &b, rest, stiffness.normal),
-                };
-                let mut damping = self.bonds.damping[k];
-                if law == BondLaw::Spring {
-                    damping.sliding = 0.0;
-                    damping.rolling = 0.0;
-                    damping.twisting = 0.0;
-                }
-                let mut loads = elastic.plus(rotational_damping(&a, &b, &damping));
-                if rupture.enabled || rupture.smoothing {
-                    let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
-                    let (bv, mode) =
-                        break_value(&measures, &self.bonds.critical[k], rupture.criterion, t);
-                    if rupture.enabled && regular && breaks(bv, rupture.criterion) {
-                        return (BondLoads::default(), 0.0, Some(mode));
-                    }
-                    if rupture.smoothing {
-                        loads = loads.scaled(smoothing_factor(bv));
-                    }
-                }
-                (loads, measures.energy, None)
+                self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular)
             })
             .collect();
         self.bond_loads.clear();
