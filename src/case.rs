@@ -24,6 +24,8 @@
 //! ```
 
 use crate::bridge::geometry::{straight_fiber, FiberSet};
+use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use crate::bridge::yarn::{generate_yarn, YarnSpec};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -110,6 +112,8 @@ pub enum GeometrySpec {
     /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
     /// material, twist}]`), the path relative to the case file.
     File { path: PathBuf },
+    /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
+    Yarn(YarnSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -129,6 +133,109 @@ pub enum TestSpec {
     Torsion { twist: f64, steps: usize },
     /// One end clamped, a transverse `tip_force` (N, fixed direction) on the other.
     Cantilever { tip_force: f64, steps: usize },
+    /// Steady axial heat conduction (particle representation): the two end regions held at
+    /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
+    Conductivity(ConductivityTest),
+}
+
+/// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
+/// contacts, how the steady state is found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConductivityTest {
+    /// Temperature of the hot end region (K), > t_cold.
+    pub t_hot: f64,
+    /// Temperature of the cold end region (K) and initial temperature of the rest, > 0.
+    pub t_cold: f64,
+    /// Uniform axial engineering strain ε applied to the network before solving (−, > −1);
+    /// default 0. Bonds keep their rest length l₀, so rod conductances fall as l₀/l².
+    #[serde(default)]
+    pub applied_strain: f64,
+    /// Twist τ (rad/m of reference length) applied about the conductivity axis (through the
+    /// centroid) before solving; default 0. Turns straight fibers into helices whose bonds stretch.
+    #[serde(default)]
+    pub applied_twist: f64,
+    /// `"direct"` (sparse Cholesky of the conductance Laplacian, default) or `"explicit"`
+    /// (time stepping until the end fluxes balance).
+    #[serde(default)]
+    pub method: HeatMethod,
+    /// Explicit runs stop when |Q_hot − Q_cold| ≤ flux_tolerance · |Q_hot|; default 1e-6.
+    #[serde(default = "default_flux_tolerance")]
+    pub flux_tolerance: f64,
+    /// Fiber–fiber contact conductance h (W/(m²·K)), Q = h π a² ΔT; default 0 (no contact heat).
+    #[serde(default)]
+    pub contact_conductance: f64,
+    /// Alternative contact law, LAMMPS `heat radius`: Q = 2 k_c a ΔT with k_c (W/(m·K));
+    /// default 0. Give at most one of `contact_conductance` and `contact_conductivity`.
+    #[serde(default)]
+    pub contact_conductivity: f64,
+    /// Conductivity axis `"x"`, `"y"` or `"z"`; default the longest side of the bounding box.
+    #[serde(default)]
+    pub axis: Option<Axis>,
+    /// Particles within `end_length` (m) of either end plane are held; default half the
+    /// smallest bond rest length (the end spheres of fibers that reach the end planes).
+    #[serde(default)]
+    pub end_length: Option<f64>,
+    /// Reference area A_ref (m²); default the sum of the fiber cross-sections Σ π r² ("area
+    /// averaging").
+    #[serde(default)]
+    pub reference_area: Option<f64>,
+}
+
+/// How the conductivity study reaches steady state.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HeatMethod {
+    #[default]
+    Direct,
+    Explicit,
+}
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+fn default_flux_tolerance() -> f64 {
+    1e-6
+}
+
+/// Heat-model settings (`[heat]`), all optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HeatSettings {
+    /// Sphere spacing l₀ along each fiber (m); default the fiber diameter 2r.
+    pub spacing: Option<f64>,
+    /// Sphere diameter (m), sets contact overlaps; default the spacing (touching spheres).
+    pub sphere_diameter: Option<f64>,
+    /// Explicit time step (s); default half the stability limit min C_i / Σ_j G_ij.
+    pub timestep: Option<f64>,
+    /// Explicit runs fail after this many steps.
+    pub max_steps: usize,
+    /// Explicit runs write a history row every this many steps (and at the last).
+    pub history_every: usize,
+}
+
+impl Default for HeatSettings {
+    fn default() -> Self {
+        HeatSettings {
+            spacing: None,
+            sphere_diameter: None,
+            timestep: None,
+            max_steps: 10_000_000,
+            history_every: 1000,
+        }
+    }
 }
 
 impl TestSpec {
@@ -138,6 +245,8 @@ impl TestSpec {
             | TestSpec::ThreePointBending { steps, .. }
             | TestSpec::Torsion { steps, .. }
             | TestSpec::Cantilever { steps, .. } => *steps,
+            // One steady state.
+            TestSpec::Conductivity(_) => 1,
         }
     }
 
@@ -147,6 +256,7 @@ impl TestSpec {
             TestSpec::ThreePointBending { .. } => "three_point_bending",
             TestSpec::Torsion { .. } => "torsion",
             TestSpec::Cantilever { .. } => "cantilever",
+            TestSpec::Conductivity(_) => "conductivity",
         }
     }
 }
@@ -206,7 +316,12 @@ pub struct Case {
     #[serde(default)]
     pub particle: crate::particle::settings::ParticleSettings,
     #[serde(default)]
+    pub heat: HeatSettings,
+    #[serde(default)]
     pub expected: Vec<Expected>,
+    /// The fiber set built and checked when the case was parsed.
+    #[serde(skip)]
+    geometry_cache: std::sync::OnceLock<FiberSet>,
 }
 
 impl Case {
@@ -279,6 +394,10 @@ impl Case {
             TestSpec::ThreePointBending { deflection, .. } => ("test.deflection", *deflection),
             TestSpec::Torsion { twist, .. } => ("test.twist", *twist),
             TestSpec::Cantilever { tip_force, .. } => ("test.tip_force", *tip_force),
+            TestSpec::Conductivity(c) => {
+                check_conductivity(path, c, &self.heat)?;
+                ("test.t_hot", c.t_hot)
+            }
         };
         if !value.is_finite() {
             return Err(Case::error(
@@ -323,8 +442,10 @@ impl Case {
                 "must be at least 1".into(),
             ));
         }
-        // The geometry itself (radius, zero-length segments, materials).
-        self.fibers(path)?;
+        // The geometry itself (radius, zero-length segments, materials, overlaps), built once
+        // here and kept for the study.
+        let set = self.fibers(path)?;
+        let _ = self.geometry_cache.set(set);
         Ok(())
     }
 
@@ -333,8 +454,12 @@ impl Case {
         self.material.iter().find(|m| m.name == name)
     }
 
-    /// Builds and validates the shared fiber geometry of the case.
+    /// Builds and validates the shared fiber geometry of the case: finite points, radii and
+    /// materials, and no two fibers overlapping (see [`worst_overlap`]).
     pub fn fibers(&self, case_path: &Path) -> Result<FiberSet, CaseError> {
+        if let Some(set) = self.geometry_cache.get() {
+            return Ok(set.clone());
+        }
         let set = match &self.geometry {
             GeometrySpec::StraightFiber {
                 length,
@@ -353,6 +478,8 @@ impl Case {
                 load_fiber_set(&full)
                     .map_err(|message| Case::error(case_path, "geometry.path", message))?
             }
+            GeometrySpec::Yarn(spec) => generate_yarn(spec)
+                .map_err(|e| Case::error(case_path, &format!("geometry.{}", e.field), e.message))?,
         };
         let names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
         set.validate(&names).map_err(|e| {
@@ -362,6 +489,26 @@ impl Case {
             };
             Case::error(case_path, &field, e.message)
         })?;
+        if let Some(o) = worst_overlap(&set) {
+            return Err(Case::error(
+                case_path,
+                "geometry",
+                format!(
+                    "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
+                     ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
+                     smaller radius count as contact)",
+                    o.fiber_a,
+                    o.segment_a,
+                    o.fiber_b,
+                    o.segment_b,
+                    o.depth,
+                    o.point[0],
+                    o.point[1],
+                    o.point[2],
+                    OVERLAP_TOLERANCE
+                ),
+            ));
+        }
         Ok(set)
     }
 }
@@ -376,6 +523,84 @@ pub fn load_fiber_set(path: &Path) -> Result<FiberSet, String> {
     } else {
         toml::from_str(&text).map_err(|e| format!("malformed fiber file {}: {e}", path.display()))
     }
+}
+
+/// The conductivity test and `[heat]` settings: every value finite and in range.
+fn check_conductivity(
+    path: &Path,
+    c: &ConductivityTest,
+    h: &HeatSettings,
+) -> Result<(), CaseError> {
+    positive(path, "test.t_cold", c.t_cold)?;
+    positive(path, "test.t_hot", c.t_hot)?;
+    if c.t_hot <= c.t_cold {
+        return Err(Case::error(
+            path,
+            "test.t_hot",
+            format!("must exceed t_cold ({} K), got {} K", c.t_cold, c.t_hot),
+        ));
+    }
+    if !(c.applied_strain.is_finite() && c.applied_strain > -1.0) {
+        return Err(Case::error(
+            path,
+            "test.applied_strain",
+            format!("must be a finite strain > -1, got {}", c.applied_strain),
+        ));
+    }
+    if !c.applied_twist.is_finite() {
+        return Err(Case::error(
+            path,
+            "test.applied_twist",
+            format!("must be finite (rad/m), got {}", c.applied_twist),
+        ));
+    }
+    if !(c.flux_tolerance > 0.0 && c.flux_tolerance < 1.0) {
+        return Err(Case::error(
+            path,
+            "test.flux_tolerance",
+            format!("must lie in (0, 1), got {}", c.flux_tolerance),
+        ));
+    }
+    for (key, v) in [
+        ("test.contact_conductance", c.contact_conductance),
+        ("test.contact_conductivity", c.contact_conductivity),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Case::error(
+                path,
+                key,
+                format!("must be finite and >= 0, got {v}"),
+            ));
+        }
+    }
+    if c.contact_conductance > 0.0 && c.contact_conductivity > 0.0 {
+        return Err(Case::error(
+            path,
+            "test.contact_conductivity",
+            "give either contact_conductance (Q = h pi a^2 dT) or contact_conductivity              (Q = 2 k a dT), not both"
+                .into(),
+        ));
+    }
+    for (key, v) in [
+        ("test.end_length", c.end_length),
+        ("test.reference_area", c.reference_area),
+        ("heat.spacing", h.spacing),
+        ("heat.sphere_diameter", h.sphere_diameter),
+        ("heat.timestep", h.timestep),
+    ] {
+        if let Some(v) = v {
+            positive(path, key, v)?;
+        }
+    }
+    for (key, v) in [
+        ("heat.max_steps", h.max_steps),
+        ("heat.history_every", h.history_every),
+    ] {
+        if v == 0 {
+            return Err(Case::error(path, key, "must be at least 1".into()));
+        }
+    }
+    Ok(())
 }
 
 fn positive(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
@@ -454,5 +679,96 @@ steps = 10
         let e =
             parse(&TENSION.replace("youngs_modulus = 276e9", "youngs_modulus = nan")).unwrap_err();
         assert_eq!(e.field, "material[0].youngs_modulus");
+    }
+
+    const YARN: &str = r#"
+name = "yarn"
+representation = "line"
+[[material]]
+name = "IM7"
+youngs_modulus = 276e9
+shear_modulus = 16e9
+density = 1780.0
+[[material]]
+name = "Kynol"
+youngs_modulus = 3.5e9
+shear_modulus = 1.3e9
+density = 1270.0
+[geometry]
+kind = "yarn"
+length = 1.0e-3
+fibers = 19
+radius = 2.6e-6
+material = "IM7"
+packing_fraction = 0.5
+packing = "random"
+twist = 100.0
+plies = 2
+ply_twist = -100.0
+breaks_per_fiber = 2.0
+seed = 4
+[geometry.blend]
+radius = 3e-6
+material = "Kynol"
+number_fraction = 0.3
+[test]
+kind = "tension"
+strain = 0.01
+steps = 10
+"#;
+
+    #[test]
+    fn yarn_geometry_is_built_from_the_case() {
+        let case = parse(YARN).unwrap();
+        let set = case.fibers(Path::new("case.toml")).unwrap();
+        assert!(
+            set.fibers.len() > 38,
+            "stretch-broken: more pieces than fibers"
+        );
+        assert!(set.fibers.iter().any(|f| f.material == "Kynol"));
+        let e = parse(&YARN.replace("seed = 4", "seed = 4\nply_twsit = 1.0")).unwrap_err();
+        assert!(e.to_string().contains("ply_twsit"), "{e}");
+        let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
+            .unwrap_err();
+        assert!(e.to_string().contains("foo"), "{e}");
+        let e =
+            parse(&YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
+        assert_eq!(e.field, "geometry.packing_fraction");
+        let e = parse(&YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
+        assert_eq!(e.field, "geometry.material");
+    }
+
+    #[test]
+    fn overlapping_fibers_in_a_file_are_reported_with_the_place() {
+        use crate::bridge::geometry::write_fibers_json;
+        let dir = std::env::temp_dir().join(format!("fibermech_case_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let r = 2.6e-6;
+        let fiber = |y: f64| straight_fiber(1e-4, r, [1.0, 0.0, 0.0], [0.0, y, 0.0], 10, "IM7");
+        let apart = FiberSet {
+            fibers: vec![fiber(0.0), fiber(2.5 * r)],
+        };
+        write_fibers_json(&apart, &dir.join("apart.json")).unwrap();
+        assert_eq!(load_fiber_set(&dir.join("apart.json")).unwrap(), apart);
+        let crossing = FiberSet {
+            fibers: vec![fiber(0.0), fiber(1.5 * r)],
+        };
+        write_fibers_json(&crossing, &dir.join("crossing.json")).unwrap();
+        let case_file = |name: &str| {
+            TENSION.replace(
+                "kind = \"straight_fiber\"\nlength = 1.0e-3\nradius = 2.6e-6\nsegments = 40\nmaterial = \"IM7\"",
+                &format!("kind = \"file\"\npath = \"{name}\""),
+            )
+        };
+        let case_path = dir.join("case.toml");
+        assert!(Case::parse(&case_file("apart.json"), &case_path).is_ok());
+        let e = Case::parse(&case_file("crossing.json"), &case_path).unwrap_err();
+        assert_eq!(e.field, "geometry");
+        assert!(
+            e.message
+                .contains("fibers 0 (segment 0) and 1 (segment 0) overlap by 1.300e-6 m"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

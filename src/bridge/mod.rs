@@ -1,8 +1,15 @@
 //! The bridge: the shared fiber geometry, its generators, its conversion into the line or the
 //! particle representation, and the studies that work on both.
 
+pub mod conductivity;
 pub mod geometry;
+pub mod line_tests;
+pub mod overlap;
+pub mod packing;
 pub mod particle_model;
 pub mod particle_tests;
 pub mod report;
+pub mod study;
+pub mod to_line;
 pub mod to_particle;
+pub mod yarn;

@@ -35,8 +35,41 @@ struct Reading {
     iterations: usize,
 }
 
+/// The mechanical load of a case.
+#[derive(Debug, Clone, Copy)]
+enum Load {
+    /// Engineering strain (−).
+    Tension(f64),
+    /// Centre deflection (m).
+    Bending(f64),
+    /// End rotation (rad).
+    Torsion(f64),
+    /// Tip force (N).
+    Cantilever(f64),
+}
+
 /// Runs the case's test on the particle model of `fibers` (one fiber).
 pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, StudyError> {
+    run_particle_study(case, fibers, &|_, _| {})
+}
+
+/// `run_particle_test` with `progress(step, steps)` called after each load step.
+pub fn run_particle_study(
+    case: &Case,
+    fibers: &FiberSet,
+    progress: &dyn Fn(usize, usize),
+) -> Result<StudyOutput, StudyError> {
+    let test = match case.test {
+        TestSpec::Tension { strain, .. } => Load::Tension(strain),
+        TestSpec::ThreePointBending { deflection, .. } => Load::Bending(deflection),
+        TestSpec::Torsion { twist, .. } => Load::Torsion(twist),
+        TestSpec::Cantilever { tip_force, .. } => Load::Cantilever(tip_force),
+        TestSpec::Conductivity(_) => {
+            return Err(StudyError::Input(
+                "the conductivity test is a heat study, not a mechanical particle test".into(),
+            ))
+        }
+    };
     if fibers.fibers.len() != 1 {
         return Err(StudyError::Input(format!(
             "the particle {} test needs exactly one fiber, the geometry has {}",
@@ -44,9 +77,8 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             fibers.fibers.len()
         )));
     }
-    let bending = matches!(case.test, TestSpec::ThreePointBending { .. });
-    if case.particle.bond_model == BondLaw::Spring && !matches!(case.test, TestSpec::Tension { .. })
-    {
+    let bending = matches!(test, Load::Bending(_));
+    if case.particle.bond_model == BondLaw::Spring && !matches!(test, Load::Tension(_)) {
         return Err(StudyError::Input(format!(
             "particle.bond_model = \"spring\" carries no bending or twist, so the {} test has no \
              stiffness: use bond_model = \"rotational\"",
@@ -74,13 +106,13 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
 
     // Supports, and the load scale F_ref of the relaxation stopping rule (linear estimate).
     let force_scale: f64;
-    match case.test {
-        TestSpec::Tension { strain, .. } => {
+    match test {
+        Load::Tension(strain) => {
             sys.constrain(&[first], Constraint::frozen());
             sys.constrain(&[last], Constraint::frozen());
             force_scale = material.youngs_modulus * area * strain.abs();
         }
-        TestSpec::ThreePointBending { deflection, .. } => {
+        Load::Bending(deflection) => {
             let centre = (first + last) / 2;
             let fixed = |dirs: Vec<Vec3>| Constraint {
                 fixed_translation: dirs,
@@ -101,7 +133,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             force_scale =
                 48.0 * material.youngs_modulus * second_moment / length.powi(3) * deflection.abs();
         }
-        TestSpec::Torsion { twist, .. } => {
+        Load::Torsion(twist) => {
             sys.constrain(&[first], Constraint::frozen());
             sys.constrain(
                 &[last],
@@ -113,7 +145,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             );
             force_scale = material.shear_modulus * polar / length * twist.abs() / l0;
         }
-        TestSpec::Cantilever { tip_force, .. } => {
+        Load::Cantilever(tip_force) => {
             sys.constrain(&[first], Constraint::frozen());
             force_scale = tip_force.abs();
         }
@@ -145,14 +177,14 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
         }
         previous = current;
         // Prescribed displacements and rotations of this load step.
-        let load = match case.test {
-            TestSpec::Tension { strain, .. } => {
+        let load = match test {
+            Load::Tension(strain) => {
                 let u = strain * lambda * length;
                 sys.particles.position[first] = x0[first];
                 sys.particles.position[last] = add(x0[last], scale(axis, u));
                 strain * lambda
             }
-            TestSpec::ThreePointBending { deflection, .. } => {
+            Load::Bending(deflection) => {
                 let centre = (first + last) / 2;
                 let p = &mut sys.particles.position;
                 p[first] = x0[first];
@@ -163,7 +195,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
                 p[centre] = add(along, scale(transverse, deflection * lambda));
                 deflection * lambda
             }
-            TestSpec::Torsion { twist, .. } => {
+            Load::Torsion(twist) => {
                 let p = &mut sys.particles.position;
                 p[first] = x0[first];
                 let slide = dot(sub(p[last], x0[last]), axis);
@@ -172,7 +204,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
                 sys.particles.orientation[last] = from_rotation_vector(scale(axis, twist * lambda));
                 twist * lambda
             }
-            TestSpec::Cantilever { tip_force, .. } => {
+            Load::Cantilever(tip_force) => {
                 sys.particles.position[first] = x0[first];
                 sys.external_forces = vec![(last, scale(transverse, tip_force * lambda))];
                 tip_force * lambda
@@ -182,8 +214,8 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             .solve_static(&opts)
             .map_err(|m| StudyError::Solver(format!("load step {step}/{steps}: {m}")))?;
         let p = &sys.particles;
-        let reading = match case.test {
-            TestSpec::Tension { .. } => Reading {
+        let reading = match test {
+            Load::Tension(_) => Reading {
                 load,
                 displacement: dot(sub(p.position[last], x0[last]), axis),
                 rotation: 0.0,
@@ -192,7 +224,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
                 energy: sys.bond_energy,
                 iterations: report.steps,
             },
-            TestSpec::ThreePointBending { .. } => {
+            Load::Bending(_) => {
                 let centre = (first + last) / 2;
                 Reading {
                     load,
@@ -204,7 +236,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
                     iterations: report.steps,
                 }
             }
-            TestSpec::Torsion { .. } => Reading {
+            Load::Torsion(_) => Reading {
                 load,
                 displacement: dot(sub(p.position[last], x0[last]), axis),
                 rotation: load,
@@ -213,7 +245,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
                 energy: sys.bond_energy,
                 iterations: report.steps,
             },
-            TestSpec::Cantilever { .. } => Reading {
+            Load::Cantilever(_) => Reading {
                 load,
                 displacement: dot(sub(p.position[last], x0[last]), transverse),
                 rotation: norm(to_rotation_vector(p.orientation[last])),
@@ -237,6 +269,7 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             )));
         }
         readings.push(reading);
+        progress(step, steps);
     }
 
     let mut out = StudyOutput {
@@ -257,8 +290,8 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
     }
     let final_reading = readings.last().expect("steps ≥ 1");
     let first_reading = &readings[0];
-    match case.test {
-        TestSpec::Tension { .. } => {
+    match test {
+        Load::Tension(_) => {
             // Least-squares slope through the origin of reaction force vs strain.
             let (sxy, sxx) = readings.iter().fold((0.0, 0.0), |(a, b), r| {
                 (a + r.load * r.reaction_force, b + r.load * r.load)
@@ -266,20 +299,20 @@ pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, 
             out.set("youngs_modulus_pa", sxy / sxx / area);
             out.set("reaction_force_n", final_reading.reaction_force);
         }
-        TestSpec::ThreePointBending { .. } => {
+        Load::Bending(_) => {
             out.set(
                 "bending_stiffness_n_per_m",
                 first_reading.reaction_force / first_reading.displacement,
             );
             out.set("reaction_force_n", final_reading.reaction_force);
         }
-        TestSpec::Torsion { .. } => {
+        Load::Torsion(_) => {
             let k = first_reading.reaction_moment / first_reading.load;
             out.set("torsional_stiffness_nm_per_rad", k);
             out.set("shear_modulus_pa", k * length / polar);
             out.set("reaction_moment_nm", final_reading.reaction_moment);
         }
-        TestSpec::Cantilever { .. } => {
+        Load::Cantilever(_) => {
             out.set("tip_deflection_m", final_reading.displacement);
             let p = &model.system.particles;
             out.set(

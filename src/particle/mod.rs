@@ -6,6 +6,7 @@ pub mod bond;
 pub mod bond_rotational;
 pub mod bond_spring;
 pub mod granular;
+pub mod heat;
 pub mod integrator;
 pub mod math;
 pub mod neighbor;
