@@ -2,6 +2,7 @@
 //! particle representation, and the studies that work on both.
 
 pub mod conductivity;
+pub mod export_lammps;
 pub mod geometry;
 pub mod line_tests;
 pub mod overlap;

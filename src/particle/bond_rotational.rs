@@ -45,7 +45,8 @@ pub fn rotational_elastic(
     let r_lab = sub(a.x, b.x);
     let r = norm(r_lab);
     // Current bond vector seen by b.
-    let rho = rotate_inv(b.q, r_lab);
+    let rb = rotation_matrix(b.q);
+    let rho = mat_t_vec(&rb, r_lab);
     let rho_hat = scale(rho, 1.0 / r);
 
     // 1. Normal force F_r = k_r (r − r0) along ρ̂.
@@ -99,15 +100,16 @@ pub fn rotational_elastic(
     let t_twist_m = [0.0, 0.0, k.twisting * psi];
     let f_s2_m = scale([cos_phi, sin_phi, 0.0], -0.5 * k.shear * r * theta);
     let t_s2_m = scale([sin_phi, -cos_phi, 0.0], 0.25 * k.shear * r * r * theta);
-    add_to(&mut f_s, rotate(m, f_s2_m));
-    add_to(&mut t_s, rotate(m, t_s2_m));
-    let t_bend = rotate(m, t_bend_m);
-    let t_twist = rotate(m, t_twist_m);
+    let rm = rotation_matrix(m);
+    add_to(&mut f_s, mat_vec(&rm, f_s2_m));
+    add_to(&mut t_s, mat_vec(&rm, t_s2_m));
+    let t_bend = mat_vec(&rm, t_bend_m);
+    let t_twist = mat_vec(&rm, t_twist_m);
 
     // 4. Back to the lab frame with R(q_b).
-    let force_b = rotate(b.q, add(scale(rho_hat, f_r), f_s));
-    let torque_b = rotate(b.q, add(add(t_s, t_twist), t_bend));
-    let torque_a = rotate(b.q, sub(sub(t_s, t_twist), t_bend));
+    let force_b = mat_vec(&rb, add(scale(rho_hat, f_r), f_s));
+    let torque_b = mat_vec(&rb, add(add(t_s, t_twist), t_bend));
+    let torque_a = mat_vec(&rb, sub(sub(t_s, t_twist), t_bend));
     let shear = norm(f_s);
     let measures = BondMeasures {
         normal_force: f_r,

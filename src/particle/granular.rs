@@ -102,7 +102,7 @@ pub fn contact(
     let ccel = (h * (law.normal_stiffness * overlap * rinv - damp)).max(0.0);
 
     // Slip velocity at the contact point, and the shear history.
-    let vtr = sub(vt, cross(del, wr));
+    let vtr = add(vt, cross(del, wr));
     if update_history {
         add_to(shear, scale(vtr, dt));
     }
@@ -148,4 +148,45 @@ pub fn contact(
         torque_i,
         torque_j,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rolling_without_slip_has_no_tangential_force() {
+        let law = ContactLaw {
+            spring: NormalSpring::Hooke,
+            normal_stiffness: 1e3,
+            tangential_stiffness: 300.0,
+            normal_damping: 0.0,
+            tangential_damping: 10.0,
+            friction: 0.5,
+            rolling_friction: 0.0,
+            cohesion: 0.0,
+        };
+        let (r, w) = (0.5, 2.0);
+        // i spins about z; its contact point (at −R x̂ from its centre) moves at −R w ŷ,
+        // cancelled by the translation v = R w ŷ: the contact point is at rest, as is j.
+        let i = Sphere {
+            v: [0.0, r * w, 0.0],
+            omega: [0.0, 0.0, w],
+            radius: r,
+            mass: 1.0,
+        };
+        let j = Sphere {
+            v: [0.0; 3],
+            omega: [0.0; 3],
+            radius: r,
+            mass: 1.0,
+        };
+        let mut shear = [0.0; 3];
+        let l = contact(&law, &i, &j, [0.99, 0.0, 0.0], &mut shear, 1e-3, true).unwrap();
+        assert!(l.force_i[1].abs() < 1e-12, "{:?}", l.force_i);
+        // Sliding (no spin) is resisted.
+        let slide = Sphere { omega: [0.0; 3], ..i };
+        let l = contact(&law, &slide, &j, [0.99, 0.0, 0.0], &mut [0.0; 3], 1e-3, true).unwrap();
+        assert!(l.force_i[1] < 0.0);
+    }
 }

@@ -90,6 +90,42 @@ pub fn rotate(q: Quat, v: Vec3) -> Vec3 {
 pub fn rotate_inv(q: Quat, v: Vec3) -> Vec3 {
     rotate(qconj(q), v)
 }
+/// 3×3 rotation matrix R(q) of a unit quaternion (rows).
+#[inline]
+pub fn rotation_matrix(q: Quat) -> [Vec3; 3] {
+    let [w, x, y, z] = q;
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+/// R v.
+#[inline]
+pub fn mat_vec(r: &[Vec3; 3], v: Vec3) -> Vec3 {
+    [dot(r[0], v), dot(r[1], v), dot(r[2], v)]
+}
+/// Rᵀ v.
+#[inline]
+pub fn mat_t_vec(r: &[Vec3; 3], v: Vec3) -> Vec3 {
+    [
+        r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2],
+        r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
+        r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2],
+    ]
+}
 /// The unit quaternion of a rotation by |φ| about φ/|φ| (rotation vector φ, rad).
 pub fn from_rotation_vector(phi: Vec3) -> Quat {
     let angle = norm(phi);

@@ -49,6 +49,15 @@ impl NeighborList {
         }
     }
 
+    /// Bytes held by the list (capacity).
+    pub fn memory_bytes(&self) -> usize {
+        self.pairs.capacity() * 8
+            + self.shear.capacity() * 24
+            + self.offsets.capacity() * 8
+            + self.incidence.capacity() * 4
+            + self.built_at.capacity() * 24
+    }
+
     /// Whether any particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, positions: &[Vec3], domain: &Domain) -> bool {
         if self.built_at.len() != positions.len() {

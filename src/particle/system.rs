@@ -80,6 +80,7 @@ pub struct ParticleSystem {
     bond_offsets: Vec<usize>,
     bond_incidence: Vec<u32>,
     bond_loads: Vec<BondLoads>,
+    bond_status: Vec<(f64, Option<RuptureMode>)>,
     contact_loads: Vec<ContactLoads>,
     external: Vec<Vec3>,
 }
@@ -103,6 +104,7 @@ impl ParticleSystem {
             bond_offsets: Vec::new(),
             bond_incidence: Vec::new(),
             bond_loads: Vec::new(),
+            bond_status: Vec::new(),
             contact_loads: Vec::new(),
             external: Vec::new(),
         };
@@ -201,18 +203,25 @@ impl ParticleSystem {
     pub fn compute_forces(&mut self, regular: bool) {
         let n = self.particles.len();
         // Bonds, in parallel, into a per-bond buffer.
-        let results: Vec<(BondLoads, f64, Option<RuptureMode>)> = (0..self.bonds.len())
-            .into_par_iter()
+        let nb = self.bonds.len();
+        let mut loads = std::mem::take(&mut self.bond_loads);
+        let mut status = std::mem::take(&mut self.bond_status);
+        loads.resize(nb, BondLoads::default());
+        status.resize(nb, (0.0, None));
+        loads
+            .par_iter_mut()
+            .zip(status.par_iter_mut())
+            .enumerate()
             .with_min_len(MIN_CHUNK)
-            .map(|k| {
+            .for_each(|(k, (l, st))| {
                 let [ia, ib] = self.bonds.pair[k];
-                self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular)
-            })
-            .collect();
-        self.bond_loads.clear();
+                let (loads, energy, broke) =
+                    self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular);
+                *l = loads;
+                *st = (energy, broke);
+            });
         self.bond_energy = 0.0;
-        for (k, (loads, energy, broke)) in results.into_iter().enumerate() {
-            self.bond_loads.push(loads);
+        for (k, &(energy, broke)) in status.iter().enumerate() {
             self.bond_energy += energy;
             if let Some(mode) = broke {
                 self.bonds.broken[k] = true;
@@ -223,6 +232,8 @@ impl ParticleSystem {
                 });
             }
         }
+        self.bond_loads = loads;
+        self.bond_status = status;
 
         // Contacts.
         if let Some(c) = self.contacts.as_mut() {
@@ -250,19 +261,19 @@ impl ParticleSystem {
                 mass: p.mass[i],
             };
             let (law, dt, domain) = (c.law, self.dt, self.domain);
-            self.contact_loads = c
-                .list
-                .pairs
-                .par_iter()
+            let pairs = &c.list.pairs;
+            self.contact_loads.resize(pairs.len(), ContactLoads::default());
+            self.contact_loads
+                .par_iter_mut()
                 .zip(c.list.shear.par_iter_mut())
+                .enumerate()
                 .with_min_len(MIN_CHUNK)
-                .map(|(&[i, j], shear)| {
-                    let (i, j) = (i as usize, j as usize);
+                .for_each(|(k, (out, shear))| {
+                    let (i, j) = (pairs[k][0] as usize, pairs[k][1] as usize);
                     let del = domain.minimum_image(sub(p.position[i], p.position[j]));
-                    contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
-                        .unwrap_or_default()
-                })
-                .collect();
+                    *out = contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
+                        .unwrap_or_default();
+                });
         }
 
         // External loads, as a dense array for the gather.
@@ -334,6 +345,46 @@ impl ParticleSystem {
             .iter()
             .filter(|l| *l != &ContactLoads::default())
             .count()
+    }
+
+    /// Bytes held by the system's arrays (their capacity).
+    pub fn memory_bytes(&self) -> usize {
+        fn bytes<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let p = &self.particles;
+        let b = &self.bonds;
+        let mut total = bytes(&p.position)
+            + bytes(&p.velocity)
+            + bytes(&p.angular_velocity)
+            + bytes(&p.orientation)
+            + bytes(&p.radius)
+            + bytes(&p.mass)
+            + bytes(&p.inertia)
+            + bytes(&p.temperature)
+            + bytes(&p.heat_capacity)
+            + bytes(&p.fiber)
+            + bytes(&p.group)
+            + bytes(&p.constraint)
+            + bytes(&p.force)
+            + bytes(&p.torque)
+            + bytes(&b.pair)
+            + bytes(&b.rest_length)
+            + bytes(&b.rest_vector)
+            + bytes(&b.stiffness)
+            + bytes(&b.damping)
+            + bytes(&b.critical)
+            + bytes(&b.broken)
+            + bytes(&self.bond_offsets)
+            + bytes(&self.bond_incidence)
+            + bytes(&self.bond_loads)
+            + bytes(&self.bond_status)
+            + bytes(&self.contact_loads)
+            + bytes(&self.external);
+        if let Some(c) = &self.contacts {
+            total += c.list.memory_bytes();
+        }
+        total
     }
 
     /// Kinetic energy ½ Σ (m v² + I ω²) (J).

@@ -1,0 +1,189 @@
+//! Export of the bonded particle model to LAMMPS (22 Jul 2025): a data file (`atom_style
+//! bpm/sphere`) and an input script with the same `bpm/rotational` bonds, so a model can be run
+//! in both codes. For a tension case the script also pulls the chain by damped dynamics (fix
+//! viscous, fix nve/bpm/sphere, both ends held by `fix setforce`) and prints the modulus.
+//!
+//! Conventions: SI units; one bond type per fiber; tags follow the particle order, reversed
+//! within a fiber whose bonds were flipped to keep the rest vector off −z (LAMMPS evaluates a
+//! bond in the frame of the larger tag, our end b); the density of each atom is set so that
+//! LAMMPS's mass ρ π d³/6 is our lumped mass.
+
+use super::geometry::FiberSet;
+use super::particle_model::build_chain_model;
+use super::report::StudyError;
+use crate::case::{Case, TestSpec};
+use crate::particle::math::*;
+use crate::particle::system::BondLaw;
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Writes `fibermech.data` and `in.fibermech.lmp` into `dir` (created if needed).
+pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), StudyError> {
+    if case.particle.bond_model != BondLaw::Rotational {
+        return Err(StudyError::Input(
+            "export-lammps writes bpm/rotational bonds: set particle.bond_model = \"rotational\""
+                .into(),
+        ));
+    }
+    let model = build_chain_model(case, fibers, false)?;
+    let sys = &model.system;
+    let p = &sys.particles;
+    let n = p.len();
+    // Tags: reversed inside a fiber whose bonds run from higher to lower index.
+    let mut tag = vec![0usize; n];
+    for range in &model.fiber_ranges {
+        let flipped = sys
+            .bonds
+            .pair
+            .iter()
+            .filter(|b| range.contains(&b[0]) && b[0] > b[1])
+            .count();
+        let reverse = 2 * flipped > range.len().saturating_sub(1);
+        for (k, i) in range.clone().enumerate() {
+            tag[i] = if reverse {
+                range.end - k
+            } else {
+                range.start + k + 1
+            };
+        }
+    }
+    let lo = (0..3)
+        .map(|c| p.position.iter().map(|x| x[c]).fold(f64::INFINITY, f64::min))
+        .collect::<Vec<_>>();
+    let hi = (0..3)
+        .map(|c| p.position.iter().map(|x| x[c]).fold(f64::NEG_INFINITY, f64::max))
+        .collect::<Vec<_>>();
+    let margin = 2.0 * p.radius.iter().cloned().fold(0.0, f64::max)
+        + 0.01 * (0..3).map(|c| hi[c] - lo[c]).fold(0.0, f64::max);
+    let mut data = String::new();
+    let _ = writeln!(data, "# fibermech case `{}`: bonded particle model\n", case.name);
+    let _ = writeln!(data, "{n} atoms\n{} bonds\n1 atom types", sys.bonds.len());
+    let _ = writeln!(data, "{} bond types\n", model.fiber_ranges.len());
+    for (c, axis) in ["x", "y", "z"].iter().enumerate() {
+        let _ = writeln!(
+            data,
+            "{:.12e} {:.12e} {axis}lo {axis}hi",
+            lo[c] - margin,
+            hi[c] + margin
+        );
+    }
+    let _ = writeln!(data, "\nAtoms # bpm/sphere\n");
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| tag[i]);
+    for &i in &order {
+        let d = 2.0 * p.radius[i];
+        let density = p.mass[i] / (PI / 6.0 * d * d * d);
+        let x = p.position[i];
+        let _ = writeln!(
+            data,
+            "{} {} 1 {:.12e} {:.12e} {:.15e} {:.15e} {:.15e}",
+            tag[i],
+            p.fiber[i] + 1,
+            d,
+            density,
+            x[0],
+            x[1],
+            x[2]
+        );
+    }
+    let _ = writeln!(data, "\nBonds\n");
+    for (k, pair) in sys.bonds.pair.iter().enumerate() {
+        let (a, b) = (tag[pair[0]].min(tag[pair[1]]), tag[pair[0]].max(tag[pair[1]]));
+        let _ = writeln!(data, "{} {} {a} {b}", k + 1, p.fiber[pair[0]] + 1);
+    }
+
+    let mut script = String::new();
+    let _ = writeln!(
+        script,
+        "# fibermech case `{}` exported for LAMMPS 22 Jul 2025 (bond_style bpm/rotational)\n\
+         units si\ndimension 3\nboundary s s s\nnewton on off\natom_style bpm/sphere\n\
+         atom_modify map array\ncomm_modify vel yes\nread_data fibermech.data\n\
+         special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *",
+        case.name,
+        2.0 * margin
+    );
+    let rupture = sys.rupture.enabled;
+    let _ = writeln!(
+        script,
+        "bond_style bpm/rotational smooth {} break {}",
+        if sys.rupture.smoothing { "yes" } else { "no" },
+        if rupture { "yes" } else { "no" }
+    );
+    for (f, range) in model.fiber_ranges.iter().enumerate() {
+        let Some(k) = sys.bonds.pair.iter().position(|b| range.contains(&b[0])) else {
+            continue;
+        };
+        let s = &sys.bonds.stiffness[k];
+        let g = &sys.bonds.damping[k];
+        let c = &sys.bonds.critical[k];
+        let big = |v: f64| if v.is_finite() { v } else { 1e300 };
+        let _ = writeln!(
+            script,
+            "bond_coeff {} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e}",
+            f + 1,
+            s.normal,
+            s.shear,
+            s.twisting,
+            s.bending,
+            big(c.normal_force),
+            big(c.shear_force),
+            big(c.twisting_torque),
+            big(c.bending_torque),
+            g.normal,
+            g.sliding,
+            g.rolling,
+            g.twisting
+        );
+    }
+    if let TestSpec::Tension { strain, .. } = case.test {
+        let fiber = &fibers.fibers[0];
+        let material = case.material(&fiber.material).expect("validated geometry");
+        let range = &model.fiber_ranges[0];
+        let (first, last) = (range.start, range.end - 1);
+        let chord = sub(p.position[last], p.position[first]);
+        let length = norm(chord);
+        let axis = scale(chord, 1.0 / length);
+        let area = PI * fiber.radius * fiber.radius;
+        // Damping near critical for the lowest axial mode (fixed–fixed, ω₁ = π c / L).
+        let omega1 = PI * (material.youngs_modulus / material.density).sqrt() / length;
+        let dt = 0.5 * sys.stable_timestep();
+        let steps = (40.0 * 2.0 * PI / omega1 / dt).ceil() as usize;
+        let u = scale(axis, strain * length);
+        let _ = writeln!(
+            script,
+            "\n# Tension: hold both ends, move the last one by strain * L, relax by damped dynamics.\n\
+             group first id {}\ngroup last id {}\n\
+             variable strain equal {strain:e}\nvariable area equal {area:e}\n\
+             fix hold_first first setforce 0 0 0\nfix hold_last last setforce 0 0 0\n\
+             fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
+             run 0\ndisplace_atoms last move {:e} {:e} {:e} units box\nrun {steps}\n\
+             variable force equal -(f_hold_last[1]*{:e}+f_hold_last[2]*{:e}+f_hold_last[3]*{:e})\n\
+             print \"reaction_force_n $(v_force)\"\n\
+             print \"youngs_modulus_pa $(v_force/(v_strain*v_area))\"",
+            tag[first],
+            tag[last],
+            2.0 * omega1 * p.mass.iter().cloned().fold(0.0, f64::max),
+            u[0],
+            u[1],
+            u[2],
+            axis[0],
+            axis[1],
+            axis[2]
+        );
+    } else {
+        let _ = writeln!(
+            script,
+            "\n# The {} test is not scripted for LAMMPS; the model above is complete.\nrun 0",
+            case.test.name()
+        );
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| StudyError::Input(format!("cannot create {}: {e}", dir.display())))?;
+    for (name, text) in [("fibermech.data", data), ("in.fibermech.lmp", script)] {
+        std::fs::write(dir.join(name), text).map_err(|e| {
+            StudyError::Input(format!("cannot write {}: {e}", dir.join(name).display()))
+        })?;
+    }
+    Ok(())
+}
