@@ -49,8 +49,7 @@ fn hertz_history_setup_forces_match_lammps() {
         for j in i + 1..n {
             let del = domain.minimum_image(sub(x[i], x[j]));
             let mut shear = [0.0; 3];
-            if let Some(l) = contact(&law, &spheres[i], &spheres[j], del, &mut shear, 0.0, false)
-            {
+            if let Some(l) = contact(&law, &spheres[i], &spheres[j], del, &mut shear, 0.0, false) {
                 add_to(&mut force[i], l.force_i);
                 add_to(&mut force[j], neg(l.force_i));
                 touching += 1;

@@ -26,8 +26,20 @@ fn pulled_bond(criterion: RuptureCriterion, smoothing: bool) -> ParticleSystem {
         temperature: 1500.0,
     };
     let mut b = Bonds::default();
-    b.push([0, 1], &p.position, k, RotationalDamping::default(), critical);
-    b.push([1, 2], &p.position, k, RotationalDamping::default(), critical);
+    b.push(
+        [0, 1],
+        &p.position,
+        k,
+        RotationalDamping::default(),
+        critical,
+    );
+    b.push(
+        [1, 2],
+        &p.position,
+        k,
+        RotationalDamping::default(),
+        critical,
+    );
     let mut sys = ParticleSystem::new(p, b, BondLaw::Rotational);
     sys.rupture = RuptureOptions {
         enabled: true,

@@ -49,15 +49,29 @@ pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), S
         }
     }
     let lo = (0..3)
-        .map(|c| p.position.iter().map(|x| x[c]).fold(f64::INFINITY, f64::min))
+        .map(|c| {
+            p.position
+                .iter()
+                .map(|x| x[c])
+                .fold(f64::INFINITY, f64::min)
+        })
         .collect::<Vec<_>>();
     let hi = (0..3)
-        .map(|c| p.position.iter().map(|x| x[c]).fold(f64::NEG_INFINITY, f64::max))
+        .map(|c| {
+            p.position
+                .iter()
+                .map(|x| x[c])
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
         .collect::<Vec<_>>();
     let margin = 2.0 * p.radius.iter().cloned().fold(0.0, f64::max)
         + 0.01 * (0..3).map(|c| hi[c] - lo[c]).fold(0.0, f64::max);
     let mut data = String::new();
-    let _ = writeln!(data, "# fibermech case `{}`: bonded particle model\n", case.name);
+    let _ = writeln!(
+        data,
+        "# fibermech case `{}`: bonded particle model\n",
+        case.name
+    );
     let _ = writeln!(data, "{n} atoms\n{} bonds\n1 atom types", sys.bonds.len());
     let _ = writeln!(data, "{} bond types\n", model.fiber_ranges.len());
     for (c, axis) in ["x", "y", "z"].iter().enumerate() {
@@ -89,19 +103,26 @@ pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), S
     }
     let _ = writeln!(data, "\nBonds\n");
     for (k, pair) in sys.bonds.pair.iter().enumerate() {
-        let (a, b) = (tag[pair[0]].min(tag[pair[1]]), tag[pair[0]].max(tag[pair[1]]));
+        let (a, b) = (
+            tag[pair[0]].min(tag[pair[1]]),
+            tag[pair[0]].max(tag[pair[1]]),
+        );
         let _ = writeln!(data, "{} {} {a} {b}", k + 1, p.fiber[pair[0]] + 1);
     }
 
+    let longest_bond = sys.bonds.rest_length.iter().cloned().fold(0.0, f64::max);
     let mut script = String::new();
     let _ = writeln!(
         script,
         "# fibermech case `{}` exported for LAMMPS 22 Jul 2025 (bond_style bpm/rotational)\n\
          units si\ndimension 3\nboundary s s s\nnewton on off\natom_style bpm/sphere\n\
-         atom_modify map array\ncomm_modify vel yes\nread_data fibermech.data\n\
-         special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *",
+         atom_modify map array\ncomm_modify vel yes cutoff {:.6e}\nread_data fibermech.data\n\
+         special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *\n\
+         neighbor {:.6e} nsq",
         case.name,
-        2.0 * margin
+        3.0 * longest_bond,
+        2.0 * margin,
+        0.1 * longest_bond
     );
     let rupture = sys.rupture.enabled;
     let _ = writeln!(

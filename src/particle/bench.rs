@@ -55,7 +55,11 @@ pub fn bundle(particles: usize, seed: u64) -> ParticleSystem {
     let inertia = 0.4 * mass * r * r;
     let mut p = Particles::default();
     let mut bonds = Bonds::default();
-    let (area, second, polar) = (PI * d * d / 4.0, PI * d.powi(4) / 64.0, PI * d.powi(4) / 32.0);
+    let (area, second, polar) = (
+        PI * d * d / 4.0,
+        PI * d.powi(4) / 64.0,
+        PI * d.powi(4) / 32.0,
+    );
     let g = e / (2.0 * (1.0 + nu));
     let k = RotationalStiffness {
         normal: e * area / d,

@@ -185,8 +185,20 @@ mod tests {
         let l = contact(&law, &i, &j, [0.99, 0.0, 0.0], &mut shear, 1e-3, true).unwrap();
         assert!(l.force_i[1].abs() < 1e-12, "{:?}", l.force_i);
         // Sliding (no spin) is resisted.
-        let slide = Sphere { omega: [0.0; 3], ..i };
-        let l = contact(&law, &slide, &j, [0.99, 0.0, 0.0], &mut [0.0; 3], 1e-3, true).unwrap();
+        let slide = Sphere {
+            omega: [0.0; 3],
+            ..i
+        };
+        let l = contact(
+            &law,
+            &slide,
+            &j,
+            [0.99, 0.0, 0.0],
+            &mut [0.0; 3],
+            1e-3,
+            true,
+        )
+        .unwrap();
         assert!(l.force_i[1] < 0.0);
     }
 }

@@ -2,6 +2,7 @@
 //! LAMMPS `bpm/rotational`), granular contacts between spheres, explicit time integration and
 //! damped relaxation to static equilibrium.
 
+pub mod bench;
 pub mod bond;
 pub mod bond_rotational;
 pub mod bond_spring;
@@ -16,4 +17,3 @@ pub mod settings;
 pub mod state;
 pub mod static_solve;
 pub mod system;
-pub mod bench;

@@ -262,7 +262,8 @@ impl ParticleSystem {
             };
             let (law, dt, domain) = (c.law, self.dt, self.domain);
             let pairs = &c.list.pairs;
-            self.contact_loads.resize(pairs.len(), ContactLoads::default());
+            self.contact_loads
+                .resize(pairs.len(), ContactLoads::default());
             self.contact_loads
                 .par_iter_mut()
                 .zip(c.list.shear.par_iter_mut())
