@@ -55,3 +55,35 @@ fn particle_cantilever_follows_the_elastica_beyond_60_degrees() {
     let out = check("particle_cantilever_im7.toml");
     assert!(out.get("tip_rotation_rad").unwrap() > 60f64.to_radians());
 }
+
+#[test]
+fn bad_particle_keys_are_named() {
+    let path = Path::new("validation/particle_tension_im7.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let e = Case::parse(
+        &format!("{text}\n[particle]\nsphere_spacnig = 1e-5\n"),
+        path,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("sphere_spacnig"), "{e}");
+    let case = Case::parse(
+        &format!("{text}\n[particle]\nsphere_spacing = -1e-5\n"),
+        path,
+    )
+    .unwrap();
+    let fibers = case.fibers(path).unwrap();
+    let e = run_particle_test(&case, &fibers).unwrap_err().to_string();
+    assert!(e.contains("particle.sphere_spacing"), "{e}");
+    // Spring bonds carry no twist: a torsion case says so.
+    let torsion = Path::new("validation/particle_torsion_im7.toml");
+    let text = std::fs::read_to_string(torsion).unwrap();
+    let case = Case::parse(
+        &format!("{text}\n[particle]\nbond_model = \"spring\"\n"),
+        torsion,
+    )
+    .unwrap();
+    let e = run_particle_test(&case, &case.fibers(torsion).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("spring"), "{e}");
+}

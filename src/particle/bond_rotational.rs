@@ -160,3 +160,68 @@ pub fn rotational_damping(a: &BondEnd, b: &BondEnd, g: &RotationalDamping) -> Bo
         torque_b: add(add(t_slide, t_roll), t_twist),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// At small deformation the law derives from its energy: F = −∂E/∂x, T = −∂E/∂φ (central
+    /// differences; the non-conservative part of the LAMMPS law is second order).
+    #[test]
+    fn loads_are_energy_gradients_at_small_strain() {
+        let k = RotationalStiffness {
+            normal: 1000.0,
+            shear: 300.0,
+            twisting: 20.0,
+            bending: 50.0,
+        };
+        let rest = [-0.6, 0.8, 0.0];
+        let eps = 1e-3;
+        let a0 = BondEnd {
+            x: [-0.6 + 0.3 * eps, 0.8 - 0.2 * eps, 0.5 * eps],
+            q: from_rotation_vector([0.4 * eps, -0.7 * eps, 0.2 * eps]),
+            v: [0.0; 3],
+            omega: [0.0; 3],
+        };
+        let b0 = BondEnd {
+            x: [0.1 * eps, 0.2 * eps, -0.3 * eps],
+            q: from_rotation_vector([-0.5 * eps, 0.3 * eps, 0.6 * eps]),
+            v: [0.0; 3],
+            omega: [0.0; 3],
+        };
+        let (loads, _) = rotational_elastic(&a0, &b0, rest, &k);
+        let h = 1e-7;
+        let energy = |a: &BondEnd, b: &BondEnd| rotational_elastic(a, b, rest, &k).1.energy;
+        for c in 0..3 {
+            let mut d = [0.0; 3];
+            d[c] = h;
+            let shift = |e: &BondEnd, s: f64| BondEnd {
+                x: add(e.x, scale(d, s)),
+                ..*e
+            };
+            let turn = |e: &BondEnd, s: f64| BondEnd {
+                q: qmul(from_rotation_vector(scale(d, s)), e.q),
+                ..*e
+            };
+            let fd = [
+                -(energy(&shift(&a0, 1.0), &b0) - energy(&shift(&a0, -1.0), &b0)) / (2.0 * h),
+                -(energy(&turn(&a0, 1.0), &b0) - energy(&turn(&a0, -1.0), &b0)) / (2.0 * h),
+                -(energy(&a0, &shift(&b0, 1.0)) - energy(&a0, &shift(&b0, -1.0))) / (2.0 * h),
+                -(energy(&a0, &turn(&b0, 1.0)) - energy(&a0, &turn(&b0, -1.0))) / (2.0 * h),
+            ];
+            let got = [
+                loads.force_a[c],
+                loads.torque_a[c],
+                loads.force_b[c],
+                loads.torque_b[c],
+            ];
+            for (g, f) in got.iter().zip(&fd) {
+                // load scale: k_r r0 ε
+                assert!(
+                    (g - f).abs() < 1e-2 * 1000.0 * eps,
+                    "component {c}: {g} vs −∂E = {f}"
+                );
+            }
+        }
+    }
+}
