@@ -26,6 +26,8 @@
 use crate::bridge::geometry::{straight_fiber, FiberSet};
 use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
 use crate::bridge::yarn::{generate_yarn, YarnSpec};
+use crate::line::contact::ContactSettings;
+use crate::line::obstacle::Obstacle;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -301,6 +303,17 @@ pub struct Expected {
     pub source: String,
 }
 
+/// A rigid obstacle and its prescribed translation (`[[obstacle]]` with a `[obstacle.shape]`
+/// table: `kind = "cylinder"` (point, axis, radius, optional length) or `"plane"` (point, normal)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    pub shape: Obstacle,
+    /// Translation at the end of the loading (m), ramped with the load factor; default none.
+    #[serde(default)]
+    pub motion: [f64; 3],
+}
+
 /// The whole case file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -317,6 +330,12 @@ pub struct Case {
     pub particle: crate::particle::settings::ParticleSettings,
     #[serde(default)]
     pub heat: HeatSettings,
+    /// Fiber–fiber contact and friction of the line solver (`[contact]`); absent = no contact.
+    #[serde(default)]
+    pub contact: Option<ContactSettings>,
+    /// Rigid obstacles (`[[obstacle]]`) for the line solver.
+    #[serde(default)]
+    pub obstacle: Vec<ObstacleSpec>,
     #[serde(default)]
     pub expected: Vec<Expected>,
     /// The fiber set built and checked when the case was parsed.
@@ -355,6 +374,23 @@ impl Case {
     }
 
     fn check(&self, path: &Path) -> Result<(), CaseError> {
+        if let Some(contact) = &self.contact {
+            contact
+                .validate()
+                .map_err(|e| Case::error(path, &format!("contact.{}", e.field), e.message))?;
+        }
+        for (i, o) in self.obstacle.iter().enumerate() {
+            o.shape
+                .validate()
+                .map_err(|m| Case::error(path, &format!("obstacle[{i}].shape"), m))?;
+            if o.motion.iter().any(|c| !c.is_finite()) {
+                return Err(Case::error(
+                    path,
+                    &format!("obstacle[{i}].motion"),
+                    "must be finite (m)".into(),
+                ));
+            }
+        }
         if self.material.is_empty() {
             return Err(Case::error(
                 path,
@@ -731,10 +767,12 @@ steps = 10
         let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
             .unwrap_err();
         assert!(e.to_string().contains("foo"), "{e}");
+        // Geometry errors name the yarn key, whether found at parse or when building.
+        let build = |text: String| parse(&text).and_then(|c| c.fibers(Path::new("case.toml")));
         let e =
-            parse(&YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
+            build(YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
         assert_eq!(e.field, "geometry.packing_fraction");
-        let e = parse(&YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
+        let e = build(YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
         assert_eq!(e.field, "geometry.material");
     }
 
@@ -761,8 +799,9 @@ steps = 10
             )
         };
         let case_path = dir.join("case.toml");
-        assert!(Case::parse(&case_file("apart.json"), &case_path).is_ok());
-        let e = Case::parse(&case_file("crossing.json"), &case_path).unwrap_err();
+        let build = |name: &str| Case::parse(&case_file(name), &case_path)?.fibers(&case_path);
+        assert!(build("apart.json").is_ok());
+        let e = build("crossing.json").unwrap_err();
         assert_eq!(e.field, "geometry");
         assert!(
             e.message
