@@ -345,6 +345,9 @@ pub struct Case {
     pub test: TestSpec,
     #[serde(default)]
     pub line: LineSettings,
+    /// Particle-model settings (`[particle]`), all optional.
+    #[serde(default)]
+    pub particle: crate::particle::settings::ParticleSettings,
     #[serde(default)]
     pub heat: HeatSettings,
     /// Fiber–fiber contact and friction of the line solver (`[contact]`); absent = no contact.

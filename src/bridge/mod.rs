@@ -2,10 +2,13 @@
 //! particle representation, and the studies that work on both.
 
 pub mod conductivity;
+pub mod export_lammps;
 pub mod geometry;
 pub mod line_tests;
 pub mod overlap;
 pub mod packing;
+pub mod particle_model;
+pub mod particle_tests;
 pub mod report;
 pub mod study;
 pub mod to_line;

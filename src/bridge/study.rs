@@ -2,6 +2,7 @@
 
 use super::conductivity::run_conductivity;
 use super::line_tests::run_line_test;
+use super::particle_tests::run_particle_study;
 use super::report::{StudyError, StudyOutput};
 use super::yarn_tests::run_yarn_tension;
 use crate::case::{Case, Representation, TestSpec};
@@ -25,8 +26,6 @@ pub fn run_case(
     }
     match case.representation {
         Representation::Line => run_line_test(case, &fibers, progress),
-        Representation::Particle => Err(StudyError::Input(
-            "representation = \"particle\" is not available in this build".into(),
-        )),
+        Representation::Particle => run_particle_study(case, &fibers, progress),
     }
 }

@@ -1,1 +1,19 @@
+//! The particle representation: fibers as chains of bonded spheres (bonded particle model,
+//! LAMMPS `bpm/rotational`), granular contacts between spheres, explicit time integration and
+//! damped relaxation to static equilibrium.
+
+pub mod bench;
+pub mod bond;
+pub mod bond_rotational;
+pub mod bond_spring;
+pub mod granular;
 pub mod heat;
+pub mod integrator;
+pub mod math;
+pub mod neighbor;
+pub mod relax;
+pub mod rupture;
+pub mod settings;
+pub mod state;
+pub mod static_solve;
+pub mod system;
