@@ -56,6 +56,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Write the fiber geometry of a case (generated or read) as a JSON fiber file.
+    Generate {
+        case: PathBuf,
+        #[arg(long, default_value = "fibers.json")]
+        out: PathBuf,
+    },
+    /// Write a LAMMPS data file and input script that run the case's bonded particle model.
+    ExportLammps { case: PathBuf, dir: PathBuf },
     /// Performance benchmarks.
     Bench {
         #[command(subcommand)]
@@ -71,6 +79,18 @@ enum Bench {
         fibers: usize,
         #[arg(long, default_value_t = 1000)]
         segments: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Bonded-particle fiber bundle (bpm/rotational bonds, Hertz + Mindlin contacts): particle-steps/s.
+    Particle {
+        #[arg(long, default_value_t = 20_000)]
+        particles: usize,
+        #[arg(long, default_value_t = 1000)]
+        steps: usize,
+        /// Worker threads (0 = all cores).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
         #[arg(long)]
         json: bool,
     },
@@ -114,6 +134,17 @@ pub fn main() -> ExitCode {
                     json,
                 },
         } => bench_heat(&spheres, max_explicit_steps, json),
+        Command::Bench {
+            which:
+                Bench::Particle {
+                    particles,
+                    steps,
+                    threads,
+                    json,
+                },
+        } => bench_particle(particles, steps, threads, json),
+        Command::Generate { case, out } => generate(&case, &out),
+        Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
     };
     match result {
         Ok(code) => code,
@@ -405,5 +436,55 @@ fn bench_heat(
     } else {
         println!("{}", heat_bench_markdown(&rows));
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench_particle(
+    particles: usize,
+    steps: usize,
+    threads: usize,
+    json: bool,
+) -> Result<ExitCode, String> {
+    if particles == 0 || steps == 0 {
+        return Err("--particles and --steps must be at least 1".into());
+    }
+    let report = crate::particle::bench::bench_bundle(particles, steps, threads);
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "particle bench: {} particles, {} bonds, {} steps, {} threads: {:.3} s, {:.3e} particle-steps/s, {:.0} B/particle, {} broken bonds",
+            report.particles, report.bonds, report.steps, report.threads, report.seconds,
+            report.particle_steps_per_second, report.bytes_per_particle, report.broken_bonds
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
+    let case = Case::load(case_path).map_err(|e| e.to_string())?;
+    let fibers = case.fibers(case_path).map_err(|e| e.to_string())?;
+    crate::bridge::geometry::write_fibers_json(&fibers, out)?;
+    eprintln!(
+        "{} fibers, {} points written to {}",
+        fibers.fibers.len(),
+        fibers.point_count(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
+    let case = Case::load(case_path).map_err(|e| e.to_string())?;
+    let fibers = case.fibers(case_path).map_err(|e| e.to_string())?;
+    crate::bridge::export_lammps::export_lammps(&case, &fibers, dir)
+        .map_err(|e| format!("{}: {e}", case_path.display()))?;
+    eprintln!(
+        "LAMMPS data file and input script written to {}",
+        dir.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

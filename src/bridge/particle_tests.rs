@@ -64,10 +64,11 @@ pub fn run_particle_study(
         TestSpec::ThreePointBending { deflection, .. } => Load::Bending(deflection),
         TestSpec::Torsion { twist, .. } => Load::Torsion(twist),
         TestSpec::Cantilever { tip_force, .. } => Load::Cantilever(tip_force),
-        TestSpec::Conductivity(_) => {
-            return Err(StudyError::Input(
-                "the conductivity test is a heat study, not a mechanical particle test".into(),
-            ))
+        TestSpec::Conductivity(_) | TestSpec::YarnTension(_) => {
+            return Err(StudyError::Input(format!(
+                "`{}` is not a mechanical single-fiber particle test (yarn_tension runs with representation = \"line\")",
+                case.test.name()
+            )))
         }
     };
     if fibers.fibers.len() != 1 {
