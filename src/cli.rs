@@ -82,6 +82,15 @@ enum Bench {
         #[arg(long)]
         json: bool,
     },
+    /// Twisted frictional yarn, one load step: time per step and per Newton iteration by phase.
+    Yarn {
+        #[arg(long, default_value_t = 37)]
+        fibers: usize,
+        #[arg(long, default_value_t = 500)]
+        segments: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Bonded-particle fiber bundle (bpm/rotational bonds, Hertz + Mindlin contacts): particle-steps/s.
     Particle {
         #[arg(long, default_value_t = 20_000)]
@@ -143,6 +152,14 @@ pub fn main() -> ExitCode {
                     json,
                 },
         } => bench_particle(particles, steps, threads, json),
+        Command::Bench {
+            which:
+                Bench::Yarn {
+                    fibers,
+                    segments,
+                    json,
+                },
+        } => bench_yarn(fibers, segments, json),
         Command::Generate { case, out } => generate(&case, &out),
         Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
     };
@@ -486,5 +503,22 @@ fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
         "LAMMPS data file and input script written to {}",
         dir.display()
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench_yarn(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, String> {
+    let r = crate::bridge::yarn_tests::bench_yarn(fibers, segments).map_err(|e| e.to_string())?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "yarn bench: {} fibers x {} segments, {} contact pairs, {} Newton iterations, step {:.3} s\n  broad phase {:.4} s; per iteration: contact {:.4} s, beam {:.4} s, factorization {:.4} s, solve {:.4} s",
+            r.fibers, r.segments_per_fiber, r.contact_pairs, r.newton_iterations, r.step_s, r.broad_phase_s,
+            r.contact_assembly_s_per_iteration, r.beam_assembly_s_per_iteration, r.factorization_s_per_iteration, r.solve_s_per_iteration
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

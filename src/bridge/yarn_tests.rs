@@ -15,7 +15,10 @@ use super::to_line::beam_model;
 use crate::case::{Case, YarnTensionTest};
 use crate::line::interaction::Contact;
 use crate::line::solver::{Loading, Solver};
+use crate::line::sparse::PhaseTimes;
+use serde::Serialize;
 use serde_json::json;
+use std::path::Path;
 
 pub fn run_yarn_tension(
     case: &Case,
@@ -23,6 +26,16 @@ pub fn run_yarn_tension(
     test: &YarnTensionTest,
     progress: &dyn Fn(usize, usize),
 ) -> Result<StudyOutput, StudyError> {
+    yarn_tension_with_times(case, fibers, test, progress).map(|(out, _)| out)
+}
+
+/// The yarn tension study, also returning the solver's phase times.
+fn yarn_tension_with_times(
+    case: &Case,
+    fibers: &FiberSet,
+    test: &YarnTensionTest,
+    progress: &dyn Fn(usize, usize),
+) -> Result<(StudyOutput, PhaseTimes), StudyError> {
     let (model, state) = beam_model(case, fibers)?;
     let (z_min, z_max) = fibers
         .fibers
@@ -177,5 +190,56 @@ pub fn run_yarn_tension(
         .collect();
     out.summary.insert("fibers".into(), per_fiber.into());
     out.history = history;
-    Ok(out)
+    Ok((out, solver.times()))
+}
+
+/// `fibermech bench yarn`: a twisted IM7 yarn (hexagonal packing 0.6, 0.1 rad/mm, length 1 mm) of
+/// `fibers` fibers × `segments` segments, frictional contact (μ = 0.3), pulled by 0.5 % in one load
+/// step: time per load step and per Newton iteration, split by phase.
+#[derive(Debug, Clone, Serialize)]
+pub struct YarnBenchReport {
+    pub fibers: usize,
+    pub segments_per_fiber: usize,
+    pub contact_pairs: usize,
+    pub newton_iterations: usize,
+    pub step_s: f64,
+    pub broad_phase_s: f64,
+    pub contact_assembly_s_per_iteration: f64,
+    pub beam_assembly_s_per_iteration: f64,
+    pub factorization_s_per_iteration: f64,
+    pub solve_s_per_iteration: f64,
+}
+
+pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, StudyError> {
+    let length = 1e-3;
+    let text = format!(
+        "name = \"bench_yarn\"\nrepresentation = \"line\"\n[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\n\
+         [geometry]\nkind = \"yarn\"\nlength = {length}\nfibers = {fibers}\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = 0.6\ntwist = 100.0\nsegment_length = {}\n\
+         [contact]\nmu_static = 0.3\nmu_kinetic = 0.3\n[test]\nkind = \"yarn_tension\"\nstrain = 0.005\nsteps = 1\n",
+        length / segments as f64
+    );
+    let path = Path::new("bench_yarn.toml");
+    let case = Case::parse(&text, path).map_err(|e| StudyError::Input(e.to_string()))?;
+    let set = case
+        .fibers(path)
+        .map_err(|e| StudyError::Input(e.to_string()))?;
+    let crate::case::TestSpec::YarnTension(test) = &case.test else {
+        unreachable!("built above")
+    };
+    let start = std::time::Instant::now();
+    let (out, times) = yarn_tension_with_times(&case, &set, test, &|_, _| {})?;
+    let step_s = start.elapsed().as_secs_f64();
+    let it = out.get("newton_iterations").unwrap_or(1.0).max(1.0);
+    Ok(YarnBenchReport {
+        fibers,
+        segments_per_fiber: segments,
+        contact_pairs: out.get("contact_pairs").unwrap_or(0.0) as usize,
+        newton_iterations: it as usize,
+        step_s,
+        broad_phase_s: times.broad_phase,
+        contact_assembly_s_per_iteration: times.contact / it,
+        beam_assembly_s_per_iteration: (times.assembly - times.contact) / it,
+        factorization_s_per_iteration: times.factorization / it,
+        solve_s_per_iteration: times.solve / it,
+    })
 }

@@ -193,7 +193,10 @@ impl Solver {
         let Some(contact) = self.contact.as_mut() else {
             return;
         };
-        if contact.update_pairs(&self.model, &self.state) || force {
+        let t = std::time::Instant::now();
+        let changed = contact.update_pairs(&self.model, &self.state);
+        self.tangent.times.broad_phase += t.elapsed().as_secs_f64();
+        if changed || force {
             let extra = contact.pattern(&self.model);
             let times = self.tangent.times;
             let (assembler, tangent) =
@@ -219,7 +222,9 @@ impl Solver {
         self.add_springs(&mut eval, true);
         let mut history = None;
         if let Some(contact) = &self.contact {
+            let tc = std::time::Instant::now();
             let c = contact.evaluate(&self.model, &self.state, lambda)?;
+            self.tangent.times.contact += tc.elapsed().as_secs_f64();
             eval.energy += c.energy + c.stick_energy;
             eval.gradient
                 .iter_mut()

@@ -19,7 +19,12 @@ pub enum Factorization {
 /// Seconds spent in each phase, summed over calls.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PhaseTimes {
+    /// Beam and contact assembly together (s).
     pub assembly: f64,
+    /// The contact part of `assembly` (s).
+    pub contact: f64,
+    /// Broad-phase pair searches (s).
+    pub broad_phase: f64,
     pub symbolic: f64,
     pub factorization: f64,
     pub solve: f64,
