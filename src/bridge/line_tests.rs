@@ -7,24 +7,12 @@
 //! supports are constraints on coordinate DOFs; results are invariant to this rotation.
 
 use super::geometry::{Fiber, FiberSet};
-use super::report::{History, StudyError, StudyOutput};
+use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use super::to_line::beam_model;
 use crate::case::{Case, TestSpec};
 use crate::line::beam::perpendicular;
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};
-
-/// History columns shared by the mechanical tests of both representations.
-pub const HISTORY_COLUMNS: [&str; 8] = [
-    "step",
-    "load_parameter",
-    "displacement_m",
-    "rotation_rad",
-    "reaction_force_n",
-    "reaction_moment_nm",
-    "energy_j",
-    "iterations",
-];
 
 /// Runs the case's mechanical test on its (single) fiber with the line solver.
 pub fn run_line_test(

@@ -5,24 +5,12 @@
 
 use super::geometry::FiberSet;
 use super::particle_model::{build_chain_model, section};
-use super::report::{History, StudyError, StudyOutput};
+use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use crate::case::{Case, TestSpec};
 use crate::particle::math::*;
 use crate::particle::relax::RelaxOptions;
 use crate::particle::state::Constraint;
 use crate::particle::system::BondLaw;
-
-/// History columns, shared with the line solver.
-pub const HISTORY_COLUMNS: [&str; 8] = [
-    "step",
-    "load_parameter",
-    "displacement_m",
-    "rotation_rad",
-    "reaction_force_n",
-    "reaction_moment_nm",
-    "energy_j",
-    "iterations",
-];
 
 /// One equilibrium state of a test.
 struct Reading {

@@ -4,6 +4,18 @@
 use serde_json::{Map, Value};
 use std::fmt;
 
+/// History columns shared by the mechanical tests of both representations.
+pub const HISTORY_COLUMNS: [&str; 8] = [
+    "step",
+    "load_parameter",
+    "displacement_m",
+    "rotation_rad",
+    "reaction_force_n",
+    "reaction_moment_nm",
+    "energy_j",
+    "iterations",
+];
+
 /// A table of named columns, one row per step; every row has one value per column.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct History {
