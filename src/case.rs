@@ -286,6 +286,55 @@ impl Default for LineSettings {
     }
 }
 
+/// Failure law of `[damage]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DamageLawKind {
+    /// Cohesive, linear softening to zero stress.
+    Bilinear,
+    /// Cohesive, exponential softening.
+    Exponential,
+    /// Brittle break at B = max(N/N_c, |M_b|/M_bc, |M_t|/M_tc) ≥ 1.
+    CriticalForce,
+}
+
+/// `[damage]`: one scalar damage per segment (see `line::damage`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamageSettings {
+    /// `"bilinear"` | `"exponential"` | `"critical_force"`.
+    pub law: DamageLawKind,
+    /// ε₀ (−), onset of softening; default the material's tensile_strength / youngs_modulus.
+    #[serde(default)]
+    pub onset_strain: Option<f64>,
+    /// G_f (J/m²), energy per unit crack area; required by the cohesive laws.
+    #[serde(default)]
+    pub fracture_energy: Option<f64>,
+    /// w_b (−), weight of the surface bending strain r|φ_b|/l̄ in the equivalent strain; default 1.
+    #[serde(default = "one")]
+    pub bending_weight: f64,
+    /// w_t (−), weight of the surface shear strain r|φ_t|/l̄; default 0.5.
+    #[serde(default = "half")]
+    pub twist_weight: f64,
+    /// N_c (N); default tensile_strength × π r².
+    #[serde(default)]
+    pub critical_axial_force: Option<f64>,
+    /// M_bc (N·m); default tensile_strength × π r³ / 4 (surface stress at the strength).
+    #[serde(default)]
+    pub critical_bending_moment: Option<f64>,
+    /// M_tc (N·m); default none (twist does not break the fiber).
+    #[serde(default)]
+    pub critical_twist_moment: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn half() -> f64 {
+    0.5
+}
+
 /// Expected value of a validation case (`[[expected]]`): a summary key, its expected value and
 /// the relative tolerance, with where the value comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -316,6 +365,9 @@ pub struct Case {
     pub heat: HeatSettings,
     #[serde(default)]
     pub expected: Vec<Expected>,
+    /// Damage and failure of the fibers (`[damage]`); none: the fibers stay elastic.
+    #[serde(default)]
+    pub damage: Option<DamageSettings>,
     /// The fiber set built and checked when the case was parsed.
     #[serde(skip)]
     geometry_cache: std::sync::OnceLock<FiberSet>,
@@ -428,6 +480,9 @@ impl Case {
                     "must be a non-zero finite vector".into(),
                 ));
             }
+        }
+        if let Some(d) = &self.damage {
+            check_damage(path, d)?;
         }
         let s = &self.line;
         positive(path, "line.force_tolerance", s.force_tolerance)?;
@@ -596,6 +651,41 @@ fn check_conductivity(
         if v == 0 {
             return Err(Case::error(path, key, "must be at least 1".into()));
         }
+    }
+    Ok(())
+}
+
+/// `[damage]`: positive values, finite non-negative weights, G_f for the cohesive laws.
+fn check_damage(path: &Path, d: &DamageSettings) -> Result<(), CaseError> {
+    for (key, v) in [
+        ("damage.onset_strain", d.onset_strain),
+        ("damage.fracture_energy", d.fracture_energy),
+        ("damage.critical_axial_force", d.critical_axial_force),
+        ("damage.critical_bending_moment", d.critical_bending_moment),
+        ("damage.critical_twist_moment", d.critical_twist_moment),
+    ] {
+        if let Some(v) = v {
+            positive(path, key, v)?;
+        }
+    }
+    for (key, v) in [
+        ("damage.bending_weight", d.bending_weight),
+        ("damage.twist_weight", d.twist_weight),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Case::error(
+                path,
+                key,
+                format!("must be finite and >= 0, got {v}"),
+            ));
+        }
+    }
+    if d.law != DamageLawKind::CriticalForce && d.fracture_energy.is_none() {
+        return Err(Case::error(
+            path,
+            "damage.fracture_energy",
+            "the cohesive laws need the fracture energy G_f (J/m^2)".into(),
+        ));
     }
     Ok(())
 }

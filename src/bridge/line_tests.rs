@@ -8,9 +8,10 @@
 
 use super::geometry::{Fiber, FiberSet};
 use super::report::{History, StudyError, StudyOutput};
-use super::to_line::beam_model;
+use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, TestSpec};
 use crate::line::beam::perpendicular;
+use crate::line::damage::{advance, Damage, FailureLaw, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};
 
@@ -50,6 +51,19 @@ pub fn run_line_test(
         fibers: vec![fiber],
     };
     let (model, state) = beam_model(case, &set)?;
+    let failure = failure_laws(case, &set)?;
+    let failure = failure.as_ref();
+    if failure.is_some()
+        && !matches!(
+            case.test,
+            TestSpec::Tension { .. } | TestSpec::ThreePointBending { .. }
+        )
+    {
+        return Err(StudyError::Input(format!(
+            "[damage] runs with the displacement-controlled tests `tension` and `three_point_bending`, not `{}`",
+            case.test.name()
+        )));
+    }
     let length = set.fibers[0].length();
     let chord =
         model.position(&state, model.fibers[0].nodes.end - 1)[0] - model.position(&state, 0)[0];
@@ -63,10 +77,10 @@ pub fn run_line_test(
     out.set("radius_m", section.radius);
     match case.test {
         TestSpec::Tension { strain, steps } => tension(
-            model, state, settings, strain, chord, steps, &mut out, progress,
+            model, state, settings, strain, chord, steps, failure, &mut out, progress,
         )?,
         TestSpec::ThreePointBending { deflection, steps } => three_point_bending(
-            model, state, settings, deflection, chord, steps, &mut out, progress,
+            model, state, settings, deflection, chord, steps, failure, &mut out, progress,
         )?,
         TestSpec::Torsion { twist, steps } => torsion(
             model, state, settings, twist, chord, steps, &mut out, progress,
@@ -116,38 +130,141 @@ fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
     StudyError::Solver(e.to_string())
 }
 
+/// Failure laws and equivalent-strain weights of a damage run.
+type Failure<'a> = Option<&'a (Vec<FailureLaw>, StrainWeights)>;
+
+/// A stepped test: its history, and with damage the final damage state and the largest
+/// equivalent strain of every history row.
+struct Stepped {
+    history: History,
+    damage: Option<Damage>,
+    equivalent_strain: Vec<f64>,
+}
+
 /// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
-/// returning (displacement, rotation, reaction force, reaction moment).
+/// returning (displacement, rotation, reaction force, reaction moment). With damage, rows are
+/// also recorded where a segment reaches onset, and a `broken` column counts broken segments.
 fn run_steps(
     solver: &mut Solver,
     steps: usize,
+    failure: Failure,
     progress: &dyn Fn(usize, usize),
     measure: &dyn Fn(&Solver) -> [f64; 4],
-) -> Result<History, StudyError> {
-    let mut history = History::new(&HISTORY_COLUMNS);
-    let m = measure(solver);
-    history.push(vec![0.0, 0.0, m[0], m[1], m[2], m[3], 0.0, 0.0]);
-    for k in 1..=steps {
-        let report = solver
-            .solve_to(k as f64 / steps as f64)
-            .map_err(solver_error)?;
-        let m = measure(solver);
-        if m.iter().any(|v| !v.is_finite()) {
-            return Err(StudyError::Solver(format!("non-finite result at step {k}")));
+) -> Result<Stepped, StudyError> {
+    let mut damage = match failure {
+        Some((laws, weights)) => {
+            Some(Damage::new(&solver.model, laws, *weights).map_err(StudyError::Input)?)
         }
-        history.push(vec![
-            k as f64,
-            report.lambda,
-            m[0],
-            m[1],
-            m[2],
-            m[3],
-            report.energy,
-            report.iterations as f64,
-        ]);
+        None => None,
+    };
+    let mut columns = HISTORY_COLUMNS.to_vec();
+    if damage.is_some() {
+        columns.push("broken");
+    }
+    let mut history = History::new(&columns);
+    let mut equivalent_strain = vec![0.0];
+    let m = measure(solver);
+    let mut row = vec![0.0, 0.0, m[0], m[1], m[2], m[3], 0.0, 0.0];
+    if damage.is_some() {
+        row.push(0.0);
+    }
+    history.push(row);
+    for k in 1..=steps {
+        let target = k as f64 / steps as f64;
+        loop {
+            let (lambda, energy, iterations, broken) = match damage.as_mut() {
+                None => {
+                    let r = solver.solve_to(target).map_err(solver_error)?;
+                    (r.lambda, r.energy, r.iterations, None)
+                }
+                Some(d) => {
+                    let r = advance(solver, d, target).map_err(solver_error)?;
+                    let largest = (0..solver.model.segments.len())
+                        .map(|s| d.drive(&solver.model, &solver.state, s).equivalent_strain)
+                        .fold(0.0, f64::max);
+                    equivalent_strain.push(largest);
+                    (r.lambda, r.energy, r.iterations, Some(r.breaks as f64))
+                }
+            };
+            let m = measure(solver);
+            if m.iter().chain([&energy]).any(|v| !v.is_finite()) {
+                return Err(StudyError::Solver(format!("non-finite result at step {k}")));
+            }
+            let mut row = vec![
+                history.rows.len() as f64,
+                lambda,
+                m[0],
+                m[1],
+                m[2],
+                m[3],
+                energy,
+                iterations as f64,
+            ];
+            row.extend(broken);
+            history.push(row);
+            if (target - lambda).abs() <= 1e-12 {
+                break;
+            }
+        }
         progress(k, steps);
     }
-    Ok(history)
+    Ok(Stepped {
+        history,
+        damage,
+        equivalent_strain,
+    })
+}
+
+/// Summary keys and the fiber-state file of a damage run: `peak_force_n`, `strength_pa`,
+/// `failure_strain` (from `strength_and_strain(peak row)`), `dissipated_energy_j`, `breaks`.
+fn record_failure(
+    out: &mut StudyOutput,
+    solver: &Solver,
+    stepped: &Stepped,
+    strength_and_strain: &dyn Fn(usize, f64) -> (f64, f64),
+) {
+    let Some(damage) = &stepped.damage else {
+        return;
+    };
+    let forces = stepped.history.column("reaction_force_n").unwrap();
+    let peak = (0..forces.len())
+        .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
+        .unwrap();
+    let (strength, strain) = strength_and_strain(peak, forces[peak].abs());
+    out.set("peak_force_n", forces[peak].abs());
+    out.set("strength_pa", strength);
+    out.set("failure_strain", strain);
+    out.set(
+        "dissipated_energy_j",
+        damage.dissipated_energy(&solver.model),
+    );
+    out.set("breaks", damage.breaks() as f64);
+    out.files.push((
+        "fiber_state.csv".into(),
+        fiber_state_csv(&solver.model, &solver.state, damage),
+    ));
+}
+
+/// Per segment: fiber, segment, end points (m, in the test's fiber axes), damage D, broken (0/1).
+fn fiber_state_csv(model: &BeamModel, state: &BeamState, damage: &Damage) -> String {
+    let mut text = String::from("fiber,segment,x0,y0,z0,x1,y1,z1,damage,broken\n");
+    for (s, seg) in model.segments.iter().enumerate() {
+        let [a, b] = seg.nodes.map(|n| model.position(state, n));
+        text.push_str(&format!(
+            "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}\n",
+            seg.fiber,
+            s,
+            a[0],
+            a[1],
+            a[2],
+            b[0],
+            b[1],
+            b[2],
+            damage.damage[s],
+            u8::from(damage.broken[s])
+        ));
+    }
+    text
 }
 
 /// Least-squares slope through the origin of y against x.
@@ -170,6 +287,7 @@ fn tension(
     strain: f64,
     chord: f64,
     steps: usize,
+    failure: Failure,
     out: &mut StudyOutput,
     progress: &dyn Fn(usize, usize),
 ) -> Result<(), StudyError> {
@@ -184,10 +302,11 @@ fn tension(
         forces: vec![],
     };
     let mut solver = Solver::new(model, state, loading, settings);
-    let history = run_steps(&mut solver, steps, progress, &|s| {
+    let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
         let f = s.internal_forces().gradient[ax];
         [s.state.q[ax] - chord, 0.0, f, 0.0]
     })?;
+    let history = &stepped.history;
     let strains: Vec<f64> = history
         .column("displacement_m")
         .unwrap()
@@ -195,12 +314,30 @@ fn tension(
         .map(|u| u / chord)
         .collect();
     let forces = history.column("reaction_force_n").unwrap();
-    out.set("youngs_modulus_pa", slope(&strains, &forces) / area);
+    // The modulus from the elastic rows (with damage: up to the first damaged state).
+    let elastic = match stepped.damage {
+        Some(_) => first_peak(&forces),
+        None => forces.len(),
+    };
+    out.set(
+        "youngs_modulus_pa",
+        slope(&strains[..elastic], &forces[..elastic]) / area,
+    );
+    record_failure(out, &solver, &stepped, &|peak, force| {
+        (force / area, strains[peak])
+    });
     out.set("reaction_force_n", *forces.last().unwrap());
     out.set("final_strain", *strains.last().unwrap());
     out.set("newton_iterations", solver.iterations as f64);
-    out.history = history;
+    out.history = stepped.history;
     Ok(())
+}
+
+/// Rows up to and including the largest force.
+fn first_peak(forces: &[f64]) -> usize {
+    1 + (0..forces.len())
+        .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
+        .unwrap_or(0)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -211,6 +348,7 @@ fn three_point_bending(
     deflection: f64,
     span: f64,
     steps: usize,
+    failure: Failure,
     out: &mut StudyOutput,
     progress: &dyn Fn(usize, usize),
 ) -> Result<(), StudyError> {
@@ -242,7 +380,7 @@ fn three_point_bending(
     let stiffness = probe_solver.internal_forces().gradient[cy] / probe;
     let y0 = state.q[cy];
     let mut solver = make(deflection);
-    let history = run_steps(&mut solver, steps, progress, &|s| {
+    let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
         [
             s.state.q[cy] - y0,
             0.0,
@@ -253,11 +391,22 @@ fn three_point_bending(
     out.set("bending_stiffness_n_per_m", stiffness);
     out.set(
         "reaction_force_n",
-        *history.column("reaction_force_n").unwrap().last().unwrap(),
+        *stepped
+            .history
+            .column("reaction_force_n")
+            .unwrap()
+            .last()
+            .unwrap(),
     );
     out.set("deflection_m", deflection);
     out.set("newton_iterations", solver.iterations as f64);
-    out.history = history;
+    // Flexural strength: the surface stress E ε_eq at the peak force.
+    let modulus = solver.model.fibers[0].section.youngs_modulus;
+    record_failure(out, &solver, &stepped, &|peak, _| {
+        let strain = stepped.equivalent_strain[peak];
+        (modulus * strain, strain)
+    });
+    out.history = stepped.history;
     Ok(())
 }
 
@@ -286,14 +435,15 @@ fn torsion(
     };
     let theta0 = state.q[end_clamp];
     let mut solver = Solver::new(model, state, loading, settings);
-    let history = run_steps(&mut solver, steps, progress, &|s| {
+    let history = run_steps(&mut solver, steps, None, progress, &|s| {
         [
             0.0,
             s.state.q[end_clamp] - theta0,
             0.0,
             s.internal_forces().gradient[end_clamp],
         ]
-    })?;
+    })?
+    .history;
     let k = slope(
         &history.column("rotation_rad").unwrap(),
         &history.column("reaction_moment_nm").unwrap(),
@@ -335,7 +485,7 @@ fn cantilever(
         forces: vec![(ty, tip_force)],
     };
     let mut solver = Solver::new(model, state, loading, settings);
-    let history = run_steps(&mut solver, steps, progress, &|s| {
+    let history = run_steps(&mut solver, steps, None, progress, &|s| {
         let t = s.model.frame(&s.state, last_seg)[0];
         let joint = s.model.fibers[0].joints.last().unwrap();
         let moment = joint.law.moment(s.model.joint_angle(&s.state, 0, joint));
@@ -346,7 +496,8 @@ fn cantilever(
             s.internal_forces().gradient[ry],
             bending,
         ]
-    })?;
+    })?
+    .history;
     out.set("tip_deflection_m", solver.state.q[ty] - y0);
     out.set("tip_axial_displacement_m", solver.state.q[tx] - x0);
     out.set(

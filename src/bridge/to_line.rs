@@ -3,7 +3,8 @@
 
 use super::geometry::FiberSet;
 use super::report::StudyError;
-use crate::case::Case;
+use crate::case::{Case, DamageLawKind};
+use crate::line::damage::{FailureLaw, Softening, StrainWeights};
 use crate::line::model::{BeamModel, BeamState, Section};
 
 /// Builds the beam model of `fibers` with the materials of `case`.
@@ -22,4 +23,63 @@ pub fn beam_model(case: &Case, fibers: &FiberSet) -> Result<(BeamModel, BeamStat
         input.push((fiber.points.clone(), section, fiber.twist));
     }
     Ok(BeamModel::new(&input))
+}
+
+/// The failure law of each fiber from the case's `[damage]` table and the fibers' materials, and
+/// the equivalent-strain weights; `None` without `[damage]`.
+pub fn failure_laws(
+    case: &Case,
+    fibers: &FiberSet,
+) -> Result<Option<(Vec<FailureLaw>, StrainWeights)>, StudyError> {
+    let Some(d) = &case.damage else {
+        return Ok(None);
+    };
+    let mut laws = Vec::with_capacity(fibers.fibers.len());
+    for fiber in &fibers.fibers {
+        let m = case
+            .material(&fiber.material)
+            .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", fiber.material)))?;
+        let strength = |key: &str| {
+            m.tensile_strength.ok_or_else(|| {
+                StudyError::Input(format!(
+                    "`damage.{key}` is not given and material `{}` has no `tensile_strength` to derive it from: set one of them",
+                    m.name
+                ))
+            })
+        };
+        let pi = std::f64::consts::PI;
+        let r = fiber.radius;
+        laws.push(match d.law {
+            DamageLawKind::Bilinear | DamageLawKind::Exponential => FailureLaw::Cohesive {
+                softening: if d.law == DamageLawKind::Bilinear {
+                    Softening::Bilinear
+                } else {
+                    Softening::Exponential
+                },
+                onset_strain: match d.onset_strain {
+                    Some(e) => e,
+                    None => strength("onset_strain")? / m.youngs_modulus,
+                },
+                fracture_energy: d.fracture_energy.ok_or_else(|| {
+                    StudyError::Input("`damage.fracture_energy` (J/m^2) is required".into())
+                })?,
+            },
+            DamageLawKind::CriticalForce => FailureLaw::CriticalForce {
+                axial_force: match d.critical_axial_force {
+                    Some(n) => n,
+                    None => strength("critical_axial_force")? * pi * r * r,
+                },
+                bending_moment: match d.critical_bending_moment {
+                    Some(mb) => mb,
+                    None => strength("critical_bending_moment")? * pi * r.powi(3) / 4.0,
+                },
+                twist_moment: d.critical_twist_moment.unwrap_or(f64::INFINITY),
+            },
+        });
+    }
+    let weights = StrainWeights {
+        bending: d.bending_weight,
+        twist: d.twist_weight,
+    };
+    Ok(Some((laws, weights)))
 }

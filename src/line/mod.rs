@@ -3,6 +3,7 @@
 pub mod assembly;
 pub mod beam;
 pub mod bench;
+pub mod damage;
 pub mod elastica;
 pub mod jet;
 pub mod model;

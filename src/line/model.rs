@@ -91,6 +91,9 @@ pub struct BeamModel {
     pub twist_dof: Vec<usize>,
     /// Number of DOFs.
     pub dofs: usize,
+    /// Integrity 1 − D of each segment (1 = intact; see `line::damage`): scales the segment's
+    /// stretch energy, and a joint's energy by the smaller integrity of its segments.
+    pub integrity: Vec<f64>,
 }
 
 /// Positions, twists and reference directors.
@@ -124,6 +127,7 @@ impl BeamModel {
             node_dof: Vec::new(),
             twist_dof: Vec::new(),
             dofs: 0,
+            integrity: Vec::new(),
         };
         let mut q = Vec::new();
         let mut refs = Vec::new();
@@ -186,6 +190,7 @@ impl BeamModel {
             }
             model.fibers.push(block);
         }
+        model.integrity = vec![1.0; model.segments.len()];
         let state = BeamState { q, refs };
         // Rest angles: the reference configuration is stress-free.
         for f in 0..model.fibers.len() {
@@ -280,7 +285,7 @@ impl BeamModel {
         let (energy, g, h) = beam::stretch(
             self.edge(state, s),
             seg.rest_length,
-            section.youngs_modulus * section.area(),
+            self.integrity[s] * section.youngs_modulus * section.area(),
         );
         let mut out = ElementEval {
             energy,
@@ -382,8 +387,24 @@ impl BeamModel {
             JointEnds::ClampEnd(_) => (frames[frames.len() - 1], self.clamp_frame_jet(state, f, 1)),
         };
         let phi = beam::unified_angle_disjoint(&fa, &fb);
-        let w = joint.law.energy(&phi);
+        let w = joint.law.energy(&phi).scale(self.joint_integrity(f, joint));
         scatter_inputs(&w, &self.joint_inputs(f, joint))
+    }
+
+    /// Segments whose frames a joint connects (one for a clamp joint).
+    pub fn joint_segments(&self, f: usize, joint: &Joint) -> ([usize; 2], usize) {
+        let block = &self.fibers[f];
+        match joint.ends {
+            JointEnds::Segments(a, b) => ([a, b], 2),
+            JointEnds::ClampStart(_) => ([block.segments.start; 2], 1),
+            JointEnds::ClampEnd(_) => ([block.segments.end - 1; 2], 1),
+        }
+    }
+
+    /// Integrity of a joint: the smaller integrity of the segments it connects.
+    pub fn joint_integrity(&self, f: usize, joint: &Joint) -> f64 {
+        let (segs, _) = self.joint_segments(f, joint);
+        self.integrity[segs[0]].min(self.integrity[segs[1]])
     }
 
     /// Calls `visit` with every element of fiber f in a fixed order: segment stretches, then joints.

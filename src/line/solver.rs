@@ -284,6 +284,33 @@ impl Solver {
         })
     }
 
+    /// Re-solves static equilibrium at the current load factor (after the model changed, e.g.
+    /// damaged stiffnesses); on failure the state is left as it was.
+    pub fn equilibrate(&mut self) -> Result<StepReport, SolveError> {
+        let saved = self.state.clone();
+        match self.newton(self.lambda, None) {
+            Newton::Converged(iterations, factorization) => {
+                self.update_references();
+                Ok(StepReport {
+                    lambda: self.lambda,
+                    iterations,
+                    cuts: 0,
+                    energy: self.internal_forces().energy,
+                    factorization,
+                })
+            }
+            Newton::Failed(why) => {
+                self.state = saved;
+                Err(SolveError {
+                    lambda: self.lambda,
+                    message: format!(
+                        "equilibrium after a stiffness change did not converge ({why})"
+                    ),
+                })
+            }
+        }
+    }
+
     /// Residual on free DOFs (static: ∇E − λF; dynamic adds inertia and damping).
     fn residual(&self, eval: &Evaluation, external: &[f64], inertia: Option<&[f64]>) -> Vec<f64> {
         let cons = &self.assembler.constraints;
