@@ -354,6 +354,10 @@ impl Damage {
         let (mut bending_moment, mut twist_moment) = (0.0f64, 0.0f64);
         for &(f, j) in &self.segment_joints[s] {
             let joint = &model.fibers[f].joints[j];
+            let (ends, count) = model.joint_segments(f, joint);
+            if ends[..count].iter().any(|&e| self.broken[e]) {
+                continue; // a joint at a cut carries no moment
+            }
             let phi = model.joint_angle(state, f, joint);
             let d = [0, 1, 2].map(|c| phi[c] - joint.law.rest_angle[c]);
             let bend = (d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -462,35 +466,54 @@ pub struct DamageStep {
 }
 
 /// Advances `solver` toward load factor `target` with damage and returns at `target` or, earlier,
-/// where a segment reaches onset (the step is cut back there by secant interpolation, so the
-/// caller can record the peak). At the returned load the damage has been updated and the
-/// equilibrium re-solved until D is stationary (a snap-back is absorbed there).
+/// where a segment reaches onset (the step is cut back there by regula falsi, and the state
+/// returned before the damage grows, so the caller records the peak; the next call starts with
+/// the damage update). At `target` the damage has been updated and the equilibrium re-solved
+/// until D is stationary (a snap-back is absorbed there).
 pub fn advance(
     solver: &mut Solver,
     damage: &mut Damage,
     target: f64,
 ) -> Result<DamageStep, SolveError> {
-    let mut iterations = 0;
-    let (start_state, start_lambda) = (solver.state.clone(), solver.lambda);
-    let start_index = damage.largest_onset_index(&solver.model, &solver.state);
+    // A segment left at onset by the previous call (its row recorded) starts damaging here.
+    let mut iterations = stagger(solver, damage)?;
+    // Regula falsi on the onset index in λ between the last state below onset (`low`) and the
+    // last trial above it (`high`).
+    let mut low = (
+        solver.state.clone(),
+        solver.lambda,
+        damage.largest_onset_index(&solver.model, &solver.state),
+    );
+    let mut high: Option<(f64, f64)> = None;
     let mut trial = target;
+    let mut located = false;
     for _ in 0..=4 * solver.settings.max_step_cuts {
         iterations += solver.solve_to(trial)?.iterations;
         let index = damage.largest_onset_index(&solver.model, &solver.state);
-        if index <= 1.0 + ONSET_TOLERANCE {
+        if index > 1.0 + ONSET_TOLERANCE {
+            high = Some((solver.lambda, index));
+            solver.state = low.0.clone();
+            solver.lambda = low.1;
+        } else if trial == target || index >= 1.0 {
+            located = true; // at the target, or the onset located within the tolerance
             break;
+        } else {
+            low = (solver.state.clone(), solver.lambda, index);
         }
-        // Onset passed: go back and aim at index = 1 (secant in λ).
-        let fraction = ((1.0 - start_index) / (index - start_index)).clamp(0.0, 1.0);
-        let next = start_lambda + (solver.lambda - start_lambda) * fraction;
-        if (next - start_lambda).abs() <= 1e-12 * target.abs().max(1.0) {
-            break; // the onset is at the start: the damage update takes it from here
-        }
-        solver.state = start_state.clone();
-        solver.lambda = start_lambda;
-        trial = next;
+        // Aim at the middle of the accepted band [1, 1 + tolerance].
+        let (lambda_high, index_high) = high.expect("a cut has an upper bracket");
+        let aim = 1.0 + 0.5 * ONSET_TOLERANCE;
+        let fraction = ((aim - low.2) / (index_high - low.2)).clamp(0.0, 1.0);
+        trial = low.1 + (lambda_high - low.1) * fraction;
     }
-    iterations += stagger(solver, damage)?;
+    if !located {
+        // The bracket did not close (a strongly nonlinear index): accept the overshoot.
+        let (lambda_high, _) = high.expect("a cut has an upper bracket");
+        iterations += solver.solve_to(lambda_high)?.iterations;
+    }
+    if trial == target {
+        iterations += stagger(solver, damage)?;
+    }
     Ok(DamageStep {
         lambda: solver.lambda,
         iterations,
@@ -544,7 +567,12 @@ fn blend_integrity(solver: &mut Solver, target: Vec<f64>) -> Result<usize, Solve
             .zip(&target)
             .map(|(a, b)| a + t * (b - a))
             .collect();
-        match solver.equilibrate() {
+        // Loose pieces move far after a cut: allow more iterations than a load step.
+        let settings = solver.settings;
+        solver.settings.max_iterations = 4 * settings.max_iterations;
+        let result = solver.equilibrate();
+        solver.settings = settings;
+        match result {
             Ok(report) => {
                 iterations += report.iterations;
                 done = t;
