@@ -30,8 +30,9 @@
 //!
 //! Critical-force law (brittle): a segment breaks (D: 0 → 1) when
 //! B = max(N/N_c, |M_b|/M_bc, |M_t|/M_tc) ≥ 1, with N = E A ε its axial force and M_b, M_t the
-//! largest bending and twisting moments of its end joints; its dissipation is the elastic energy
-//! released by the cut.
+//! largest bending and twisting moments of its end joints; its dissipation is the drop of the
+//! elastic energy at fixed load through the cut and the re-equilibration (the stored energy the
+//! break releases, which an energy balance W_ext − E_elastic also finds).
 //!
 //! Localization: a uniform bar has identical segments, and a softening law would then soften all of
 //! them at once (dissipating N times G_f A). The physical solution localizes in one band, so each
@@ -254,8 +255,11 @@ pub struct Damage {
     /// D of each segment.
     pub damage: Vec<f64>,
     pub broken: Vec<bool>,
-    /// Elastic energy released by brittle cuts (J).
+    /// Elastic energy released at fixed load by brittle cuts (J).
     released: f64,
+    /// Within one staggered sequence: the last (κ, ε_eq − κ) of each softening segment, for the
+    /// secant acceleration of the fixed point ε_eq(κ) = κ.
+    previous: Vec<Option<(f64, f64)>>,
 }
 
 /// What one damage update changed.
@@ -323,6 +327,7 @@ impl Damage {
             damage: vec![0.0; n],
             broken: vec![false; n],
             released: 0.0,
+            previous: vec![None; n],
         })
     }
 
@@ -332,7 +337,7 @@ impl Damage {
     }
 
     /// Energy dissipated so far (J): Σ A l_e g(κ) over cohesive segments plus the elastic energy
-    /// released by brittle cuts.
+    /// released at fixed load by brittle cuts.
     pub fn dissipated_energy(&self, model: &BeamModel) -> f64 {
         let mut total = self.released;
         for (s, law) in self.laws.iter().enumerate() {
@@ -427,9 +432,22 @@ impl Damage {
             match self.laws[s] {
                 SegmentLaw::Cohesive(law) => {
                     let eq = self.drive(model, state, s).equivalent_strain;
-                    if eq <= self.kappa[s] {
+                    let (kappa, excess) = (self.kappa[s], eq - self.kappa[s]);
+                    if excess <= 0.0 {
                         continue; // unloading or reloading on the damaged secant
                     }
+                    // Plain fixed-point step κ ← ε_eq, accelerated when the excess shrinks
+                    // (stable softening): 90 % of the way to the secant root of ε_eq(κ) − κ,
+                    // so the fixed point is approached from below (D never overshoots).
+                    let mut next = eq;
+                    if let Some((kp, ep)) = self.previous[s] {
+                        let slope = (excess - ep) / (kappa - kp);
+                        if kappa > kp && slope < 0.0 {
+                            next = next.max(kappa - 0.9 * excess / slope);
+                        }
+                    }
+                    self.previous[s] = Some((kappa, excess));
+                    let eq = next.min(law.cut_strain());
                     self.kappa[s] = eq;
                     let d = law.damage(eq);
                     change.largest_increment = change.largest_increment.max(d - self.damage[s]);
@@ -525,25 +543,24 @@ pub fn advance(
 /// Staggered damage updates and re-equilibration at the current load until D is stationary.
 fn stagger(solver: &mut Solver, damage: &mut Damage) -> Result<usize, SolveError> {
     let mut iterations = 0;
+    damage.previous.iter_mut().for_each(|p| *p = None);
     for _ in 0..MAX_STAGGERED {
-        let before = damage.clone();
+        let broken_before = damage.broken.clone();
         let (change, integrity) = damage.update(&solver.model, &solver.state);
         if change.largest_increment <= DAMAGE_TOLERANCE && change.breaks == 0 {
             return Ok(iterations);
         }
         let brittle_cut = (0..damage.laws.len()).any(|s| {
             damage.broken[s]
-                && !before.broken[s]
+                && !broken_before[s]
                 && matches!(damage.laws[s], SegmentLaw::Critical { .. })
         });
-        if brittle_cut {
-            // The elastic energy the cut releases at fixed configuration is dissipated.
-            let old = solver.internal_forces().energy;
-            let old_integrity = std::mem::replace(&mut solver.model.integrity, integrity.clone());
-            damage.released += old - solver.internal_forces().energy;
-            solver.model.integrity = old_integrity;
-        }
+        let before_energy = solver.internal_forces().energy;
         iterations += blend_integrity(solver, integrity)?;
+        if brittle_cut {
+            // At fixed load the structure's energy drop through the cut is dissipated.
+            damage.released += before_energy - solver.internal_forces().energy;
+        }
     }
     Err(SolveError {
         lambda: solver.lambda,
