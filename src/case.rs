@@ -133,6 +133,9 @@ pub enum TestSpec {
     Torsion { twist: f64, steps: usize },
     /// One end clamped, a transverse `tip_force` (N, fixed direction) on the other.
     Cantilever { tip_force: f64, steps: usize },
+    /// A yarn (or any fiber set) pulled along z to an engineering `strain` of its length: the
+    /// nodes at the lowest and highest z held by rigid grips (the top grip moves).
+    YarnTension { strain: f64, steps: usize },
     /// Steady axial heat conduction (particle representation): the two end regions held at
     /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
     Conductivity(ConductivityTest),
@@ -244,7 +247,8 @@ impl TestSpec {
             TestSpec::Tension { steps, .. }
             | TestSpec::ThreePointBending { steps, .. }
             | TestSpec::Torsion { steps, .. }
-            | TestSpec::Cantilever { steps, .. } => *steps,
+            | TestSpec::Cantilever { steps, .. }
+            | TestSpec::YarnTension { steps, .. } => *steps,
             // One steady state.
             TestSpec::Conductivity(_) => 1,
         }
@@ -256,6 +260,7 @@ impl TestSpec {
             TestSpec::ThreePointBending { .. } => "three_point_bending",
             TestSpec::Torsion { .. } => "torsion",
             TestSpec::Cantilever { .. } => "cantilever",
+            TestSpec::YarnTension { .. } => "yarn_tension",
             TestSpec::Conductivity(_) => "conductivity",
         }
     }
@@ -443,6 +448,7 @@ impl Case {
             TestSpec::ThreePointBending { deflection, .. } => ("test.deflection", *deflection),
             TestSpec::Torsion { twist, .. } => ("test.twist", *twist),
             TestSpec::Cantilever { tip_force, .. } => ("test.tip_force", *tip_force),
+            TestSpec::YarnTension { strain, .. } => ("test.strain", *strain),
             TestSpec::Conductivity(c) => {
                 check_conductivity(path, c, &self.heat)?;
                 ("test.t_hot", c.t_hot)

@@ -33,6 +33,9 @@ pub fn run_line_test(
     fibers: &FiberSet,
     progress: &dyn Fn(usize, usize),
 ) -> Result<StudyOutput, StudyError> {
+    if let TestSpec::YarnTension { strain, steps } = case.test {
+        return yarn_tension(case, fibers, strain, steps, progress);
+    }
     if fibers.fibers.len() != 1 {
         return Err(StudyError::Input(format!(
             "the {} test acts on a single fiber, the geometry has {}",
@@ -88,6 +91,7 @@ pub fn run_line_test(
         TestSpec::Cantilever { tip_force, steps } => {
             cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
         }
+        TestSpec::YarnTension { .. } => unreachable!("dispatched above"),
         TestSpec::Conductivity(_) => {
             return Err(StudyError::Input(
                 "the conductivity test runs on particle chains: set representation = \"particle\""
@@ -97,6 +101,123 @@ pub fn run_line_test(
     }
     Ok(out)
 }
+
+/// Yarn tension along z: nodes within `GRIP_DEPTH` of the lowest / highest z are gripped (held
+/// in x, y and z; the top grip moves by strain × length along z), the twist of a gripped end
+/// segment is held. Without fiber-fiber contact only fibers gripped at both ends carry load;
+/// pieces that touch at most one grip carry nothing and are left out of the model. With
+/// `[damage]` the history counts broken segments (progressive fiber breaks).
+fn yarn_tension(
+    case: &Case,
+    fibers: &FiberSet,
+    strain: f64,
+    steps: usize,
+    progress: &dyn Fn(usize, usize),
+) -> Result<StudyOutput, StudyError> {
+    let z = |p: &[f64; 3]| p[2];
+    let all = fibers.fibers.iter().flat_map(|f| f.points.iter());
+    let z_min = all.clone().map(z).fold(f64::INFINITY, f64::min);
+    let z_max = all.map(z).fold(f64::NEG_INFINITY, f64::max);
+    let length = z_max - z_min;
+    let grip = |p: &[f64; 3]| {
+        let tol = GRIP_DEPTH * length;
+        (p[2] <= z_min + tol, p[2] >= z_max - tol)
+    };
+    let spanning = FiberSet {
+        fibers: fibers
+            .fibers
+            .iter()
+            .filter(|f| {
+                let ends = [f.points[0], *f.points.last().unwrap()].map(|p| grip(&p));
+                (ends[0].0 || ends[1].0) && (ends[0].1 || ends[1].1)
+            })
+            .cloned()
+            .collect(),
+    };
+    if spanning.fibers.is_empty() {
+        return Err(StudyError::Input(
+            "yarn_tension: no fiber reaches both ends of the yarn (without contact the load needs              continuous fibers): lower `geometry.breaks_per_fiber`"
+                .into(),
+        ));
+    }
+    let (model, state) = beam_model(case, &spanning)?;
+    let failure = failure_laws(case, &spanning)?;
+    let (mut fixed, mut prescribed, mut top) = (Vec::new(), Vec::new(), Vec::new());
+    for block in &model.fibers {
+        for n in block.nodes.clone() {
+            let p = model.position(&state, n);
+            let (bottom, upper) = grip(&p);
+            let [dx, dy, dz] = node_dofs(&model, n);
+            if bottom || upper {
+                fixed.extend([dx, dy]);
+                let s = if n == block.nodes.start {
+                    block.segments.start
+                } else {
+                    block.segments.end - 1
+                };
+                if n == block.nodes.start || n + 1 == block.nodes.end {
+                    fixed.push(model.twist_dof[s]);
+                }
+            }
+            if bottom {
+                fixed.push(dz);
+            } else if upper {
+                prescribed.push((dz, strain * length));
+                top.push(dz);
+            }
+        }
+    }
+    let area: f64 = model.fibers.iter().map(|b| b.section.area()).sum();
+    let settings = NewtonSettings {
+        force_tolerance: case.line.force_tolerance,
+        energy_tolerance: case.line.energy_tolerance,
+        max_iterations: case.line.max_iterations,
+        max_step_cuts: case.line.max_step_cuts,
+    };
+    let z0 = state.q[top[0]];
+    let loading = Loading {
+        fixed,
+        prescribed,
+        forces: vec![],
+    };
+    let mut solver = Solver::new(model, state, loading, settings);
+    let stepped = run_steps(&mut solver, steps, failure.as_ref(), progress, &|s| {
+        let g = s.internal_forces().gradient;
+        [
+            s.state.q[top[0]] - z0,
+            0.0,
+            top.iter().map(|&d| g[d]).sum(),
+            0.0,
+        ]
+    })?;
+    let mut out = StudyOutput::default();
+    out.summary.insert("case".into(), case.name.clone().into());
+    out.summary.insert("representation".into(), "line".into());
+    out.summary.insert("test".into(), case.test.name().into());
+    out.set("fibers", fibers.fibers.len() as f64);
+    out.set("load_bearing_fibers", spanning.fibers.len() as f64);
+    out.set("segments", solver.model.segments.len() as f64);
+    out.set("length_m", length);
+    let forces = stepped.history.column("reaction_force_n").unwrap();
+    out.set("reaction_force_n", *forces.last().unwrap());
+    out.set("final_strain", strain);
+    out.set("newton_iterations", solver.iterations as f64);
+    let strains: Vec<f64> = stepped
+        .history
+        .column("displacement_m")
+        .unwrap()
+        .iter()
+        .map(|u| u / length)
+        .collect();
+    record_failure(&mut out, &solver, &stepped, &|peak, force| {
+        (force / area, strains[peak])
+    });
+    out.history = stepped.history;
+    Ok(out)
+}
+
+/// Grip depth of the yarn test as a fraction of the yarn length.
+const GRIP_DEPTH: f64 = 1e-6;
 
 /// Rotates a fiber so its chord lies along +x from the origin.
 fn to_fiber_axes(fiber: &Fiber) -> Fiber {
@@ -216,7 +337,8 @@ fn run_steps(
 }
 
 /// Summary keys and the fiber-state file of a damage run: `peak_force_n`, `strength_pa`,
-/// `failure_strain` (from `strength_and_strain(peak row)`), `dissipated_energy_j`, `breaks`.
+/// `failure_strain` (from `strength_and_strain(peak row)`), `dissipated_energy_j`, `breaks`,
+/// `first_break_strain` (the strain of the row before the first break).
 fn record_failure(
     out: &mut StudyOutput,
     solver: &Solver,
@@ -239,6 +361,11 @@ fn record_failure(
         damage.dissipated_energy(&solver.model),
     );
     out.set("breaks", damage.breaks() as f64);
+    // The strain (as `failure_strain`) of the last row before the first break.
+    let broken = stepped.history.column("broken").unwrap();
+    if let Some(k) = broken.iter().position(|&b| b > 0.0) {
+        out.set("first_break_strain", strength_and_strain(k - 1, 0.0).1);
+    }
     out.files.push((
         "fiber_state.csv".into(),
         fiber_state_csv(&solver.model, &solver.state, damage),
