@@ -293,3 +293,27 @@ fn bad_damage_input_is_named() {
     .unwrap_err();
     assert!(e.contains("tension"), "{e}");
 }
+
+/// A twisted yarn pulled to failure: the straight core fiber breaks first at the strength strain,
+/// the helical fibers later; the broken count never decreases and the force drops at each break.
+#[test]
+fn twisted_yarn_breaks_progressively() {
+    let text = format!(
+        "name = \"y\"\nrepresentation = \"line\"\n{KYNOL}\n[geometry]\nkind = \"yarn\"\nlength = 1e-3\nfibers = 7\nradius = 7e-6\nmaterial = \"kynol\"\npacking_fraction = 0.6\ntwist = 3000.0\nsegment_length = 5e-5\n[test]\nkind = \"yarn_tension\"\nstrain = 0.07\nsteps = 14\n[damage]\nlaw = \"critical_force\"\n"
+    );
+    let out = run(&Case::parse(&text, Path::new("y.toml")).unwrap()).unwrap();
+    let onset = 180e6 / 3.8e9;
+    let first = out.get("first_break_strain").unwrap();
+    assert!((first / onset - 1.0).abs() < 0.02, "{first} vs {onset}");
+    assert_eq!(out.get("breaks"), Some(7.0), "every fiber breaks once");
+    let broken = out.history.column("broken").unwrap();
+    let u = out.history.column("displacement_m").unwrap();
+    assert!(broken.windows(2).all(|w| w[1] >= w[0]));
+    // at least two distinct strains at which fibers break (progressive, not all at once)
+    let mut break_strains: Vec<f64> = (1..broken.len())
+        .filter(|&k| broken[k] > broken[k - 1])
+        .map(|k| u[k] / 1e-3)
+        .collect();
+    break_strains.dedup();
+    assert!(break_strains.len() >= 2, "{break_strains:?}");
+}
