@@ -101,7 +101,7 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
         for n in [20, 40, 80] {
             let out = run(&case(
                 &format!("length = 1e-4\nradius = {r}\nsegments = {n}"),
-                &format!("kind = \"tension\"\nstrain = {strain}\nsteps = 200"),
+                &format!("kind = \"tension\"\nstrain = {strain}\nsteps = 100"),
                 &format!("law = \"{law}\"\nfracture_energy = {gf}"),
             )
             .unwrap())
@@ -111,6 +111,9 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
             assert_eq!(out.get("breaks"), Some(1.0), "{law} {n}");
             let balance = energy_balance(&out);
             let expected = gf * area;
+            eprintln!(
+                "{law} {n}: peak {peak:.6e} Pa, balance {balance:.6e} J vs G_f A {expected:.6e} J"
+            );
             assert!(
                 (balance / expected - 1.0).abs() < 0.05,
                 "{law} {n}: balance {balance} vs G_f A {expected}"
