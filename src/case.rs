@@ -26,6 +26,8 @@
 use crate::bridge::geometry::{straight_fiber, FiberSet};
 use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
 use crate::bridge::yarn::{generate_yarn, YarnSpec};
+use crate::line::contact::ContactSettings;
+use crate::line::obstacle::Obstacle;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -133,12 +135,11 @@ pub enum TestSpec {
     Torsion { twist: f64, steps: usize },
     /// One end clamped, a transverse `tip_force` (N, fixed direction) on the other.
     Cantilever { tip_force: f64, steps: usize },
-    /// A yarn (or any fiber set) pulled along z to an engineering `strain` of its length: the
-    /// nodes at the lowest and highest z held by rigid grips (the top grip moves).
-    YarnTension { strain: f64, steps: usize },
     /// Steady axial heat conduction (particle representation): the two end regions held at
     /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
     Conductivity(ConductivityTest),
+    /// A yarn (any fiber set along z) gripped at both ends and pulled to `strain`.
+    YarnTension(YarnTensionTest),
 }
 
 /// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
@@ -247,10 +248,10 @@ impl TestSpec {
             TestSpec::Tension { steps, .. }
             | TestSpec::ThreePointBending { steps, .. }
             | TestSpec::Torsion { steps, .. }
-            | TestSpec::Cantilever { steps, .. }
-            | TestSpec::YarnTension { steps, .. } => *steps,
+            | TestSpec::Cantilever { steps, .. } => *steps,
             // One steady state.
             TestSpec::Conductivity(_) => 1,
+            TestSpec::YarnTension(t) => t.steps,
         }
     }
 
@@ -260,10 +261,26 @@ impl TestSpec {
             TestSpec::ThreePointBending { .. } => "three_point_bending",
             TestSpec::Torsion { .. } => "torsion",
             TestSpec::Cantilever { .. } => "cantilever",
-            TestSpec::YarnTension { .. } => "yarn_tension",
             TestSpec::Conductivity(_) => "conductivity",
+            TestSpec::YarnTension(_) => "yarn_tension",
         }
     }
+}
+
+/// `[test] kind = "yarn_tension"`: the fiber ends within `grip_length` of the lowest and the highest
+/// z are gripped (positions and end twist held); the upper grip moves by `strain` × the yarn
+/// length along z in `steps` steps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct YarnTensionTest {
+    /// Final engineering strain of the yarn (−).
+    pub strain: f64,
+    pub steps: usize,
+    /// Stiffness (N/m) of the weak springs that hold fiber pieces gripped at neither end (stretch
+    /// breaking) to their place until contact engages; default 1e-6 E A / L. The force they carry
+    /// is reported as `holding_force_n`.
+    #[serde(default)]
+    pub holding_stiffness: Option<f64>,
 }
 
 /// Line-solver settings (`[line]`), all optional.
@@ -355,6 +372,17 @@ pub struct Expected {
     pub source: String,
 }
 
+/// A rigid obstacle and its prescribed translation (`[[obstacle]]` with a `[obstacle.shape]`
+/// table: `kind = "cylinder"` (point, axis, radius, optional length) or `"plane"` (point, normal)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    pub shape: Obstacle,
+    /// Translation at the end of the loading (m), ramped with the load factor; default none.
+    #[serde(default)]
+    pub motion: [f64; 3],
+}
+
 /// The whole case file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -366,8 +394,17 @@ pub struct Case {
     pub test: TestSpec,
     #[serde(default)]
     pub line: LineSettings,
+    /// Particle-model settings (`[particle]`), all optional.
+    #[serde(default)]
+    pub particle: crate::particle::settings::ParticleSettings,
     #[serde(default)]
     pub heat: HeatSettings,
+    /// Fiber–fiber contact and friction of the line solver (`[contact]`); absent = no contact.
+    #[serde(default)]
+    pub contact: Option<ContactSettings>,
+    /// Rigid obstacles (`[[obstacle]]`) for the line solver.
+    #[serde(default)]
+    pub obstacle: Vec<ObstacleSpec>,
     #[serde(default)]
     pub expected: Vec<Expected>,
     /// Damage and failure of the fibers (`[damage]`); none: the fibers stay elastic.
@@ -409,6 +446,23 @@ impl Case {
     }
 
     fn check(&self, path: &Path) -> Result<(), CaseError> {
+        if let Some(contact) = &self.contact {
+            contact
+                .validate()
+                .map_err(|e| Case::error(path, &format!("contact.{}", e.field), e.message))?;
+        }
+        for (i, o) in self.obstacle.iter().enumerate() {
+            o.shape
+                .validate()
+                .map_err(|m| Case::error(path, &format!("obstacle[{i}].shape"), m))?;
+            if o.motion.iter().any(|c| !c.is_finite()) {
+                return Err(Case::error(
+                    path,
+                    &format!("obstacle[{i}].motion"),
+                    "must be finite (m)".into(),
+                ));
+            }
+        }
         if self.material.is_empty() {
             return Err(Case::error(
                 path,
@@ -448,10 +502,15 @@ impl Case {
             TestSpec::ThreePointBending { deflection, .. } => ("test.deflection", *deflection),
             TestSpec::Torsion { twist, .. } => ("test.twist", *twist),
             TestSpec::Cantilever { tip_force, .. } => ("test.tip_force", *tip_force),
-            TestSpec::YarnTension { strain, .. } => ("test.strain", *strain),
             TestSpec::Conductivity(c) => {
                 check_conductivity(path, c, &self.heat)?;
                 ("test.t_hot", c.t_hot)
+            }
+            TestSpec::YarnTension(t) => {
+                if let Some(k) = t.holding_stiffness {
+                    positive(path, "test.holding_stiffness", k)?;
+                }
+                ("test.strain", t.strain)
             }
         };
         if !value.is_finite() {
@@ -824,10 +883,12 @@ steps = 10
         let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
             .unwrap_err();
         assert!(e.to_string().contains("foo"), "{e}");
+        // Geometry errors name the yarn key, whether found at parse or when building.
+        let build = |text: String| parse(&text).and_then(|c| c.fibers(Path::new("case.toml")));
         let e =
-            parse(&YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
+            build(YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
         assert_eq!(e.field, "geometry.packing_fraction");
-        let e = parse(&YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
+        let e = build(YARN.replace("material = \"Kynol\"", "material = \"T300\"")).unwrap_err();
         assert_eq!(e.field, "geometry.material");
     }
 
@@ -854,8 +915,9 @@ steps = 10
             )
         };
         let case_path = dir.join("case.toml");
-        assert!(Case::parse(&case_file("apart.json"), &case_path).is_ok());
-        let e = Case::parse(&case_file("crossing.json"), &case_path).unwrap_err();
+        let build = |name: &str| Case::parse(&case_file(name), &case_path)?.fibers(&case_path);
+        assert!(build("apart.json").is_ok());
+        let e = build("crossing.json").unwrap_err();
         assert_eq!(e.field, "geometry");
         assert!(
             e.message

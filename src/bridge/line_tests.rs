@@ -33,9 +33,6 @@ pub fn run_line_test(
     fibers: &FiberSet,
     progress: &dyn Fn(usize, usize),
 ) -> Result<StudyOutput, StudyError> {
-    if let TestSpec::YarnTension { strain, steps } = case.test {
-        return yarn_tension(case, fibers, strain, steps, progress);
-    }
     if fibers.fibers.len() != 1 {
         return Err(StudyError::Input(format!(
             "the {} test acts on a single fiber, the geometry has {}",
@@ -44,12 +41,7 @@ pub fn run_line_test(
         )));
     }
     let fiber = to_fiber_axes(&fibers.fibers[0]);
-    let settings = NewtonSettings {
-        force_tolerance: case.line.force_tolerance,
-        energy_tolerance: case.line.energy_tolerance,
-        max_iterations: case.line.max_iterations,
-        max_step_cuts: case.line.max_step_cuts,
-    };
+    let settings = newton_settings(case);
     let set = FiberSet {
         fibers: vec![fiber],
     };
@@ -91,133 +83,25 @@ pub fn run_line_test(
         TestSpec::Cantilever { tip_force, steps } => {
             cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
         }
-        TestSpec::YarnTension { .. } => unreachable!("dispatched above"),
-        TestSpec::Conductivity(_) => {
-            return Err(StudyError::Input(
-                "the conductivity test runs on particle chains: set representation = \"particle\""
-                    .into(),
-            ))
+        TestSpec::Conductivity(_) | TestSpec::YarnTension(_) => {
+            return Err(StudyError::Input(format!(
+                "`{}` is not a single-fiber test",
+                case.test.name()
+            )))
         }
     }
     Ok(out)
 }
 
-/// Yarn tension along z: nodes within `GRIP_DEPTH` of the lowest / highest z are gripped (held
-/// in x, y and z; the top grip moves by strain × length along z), the twist of a gripped end
-/// segment is held. Without fiber-fiber contact only fibers gripped at both ends carry load;
-/// pieces that touch at most one grip carry nothing and are left out of the model. With
-/// `[damage]` the history counts broken segments (progressive fiber breaks).
-fn yarn_tension(
-    case: &Case,
-    fibers: &FiberSet,
-    strain: f64,
-    steps: usize,
-    progress: &dyn Fn(usize, usize),
-) -> Result<StudyOutput, StudyError> {
-    let z = |p: &[f64; 3]| p[2];
-    let all = fibers.fibers.iter().flat_map(|f| f.points.iter());
-    let z_min = all.clone().map(z).fold(f64::INFINITY, f64::min);
-    let z_max = all.map(z).fold(f64::NEG_INFINITY, f64::max);
-    let length = z_max - z_min;
-    let grip = |p: &[f64; 3]| {
-        let tol = GRIP_DEPTH * length;
-        (p[2] <= z_min + tol, p[2] >= z_max - tol)
-    };
-    let spanning = FiberSet {
-        fibers: fibers
-            .fibers
-            .iter()
-            .filter(|f| {
-                let ends = [f.points[0], *f.points.last().unwrap()].map(|p| grip(&p));
-                (ends[0].0 || ends[1].0) && (ends[0].1 || ends[1].1)
-            })
-            .cloned()
-            .collect(),
-    };
-    if spanning.fibers.is_empty() {
-        return Err(StudyError::Input(
-            "yarn_tension: no fiber reaches both ends of the yarn (without contact the load needs              continuous fibers): lower `geometry.breaks_per_fiber`"
-                .into(),
-        ));
-    }
-    let (model, state) = beam_model(case, &spanning)?;
-    let failure = failure_laws(case, &spanning)?;
-    let (mut fixed, mut prescribed, mut top) = (Vec::new(), Vec::new(), Vec::new());
-    for block in &model.fibers {
-        for n in block.nodes.clone() {
-            let p = model.position(&state, n);
-            let (bottom, upper) = grip(&p);
-            let [dx, dy, dz] = node_dofs(&model, n);
-            if bottom || upper {
-                fixed.extend([dx, dy]);
-                let s = if n == block.nodes.start {
-                    block.segments.start
-                } else {
-                    block.segments.end - 1
-                };
-                if n == block.nodes.start || n + 1 == block.nodes.end {
-                    fixed.push(model.twist_dof[s]);
-                }
-            }
-            if bottom {
-                fixed.push(dz);
-            } else if upper {
-                prescribed.push((dz, strain * length));
-                top.push(dz);
-            }
-        }
-    }
-    let area: f64 = model.fibers.iter().map(|b| b.section.area()).sum();
-    let settings = NewtonSettings {
+/// The Newton settings of a case's `[line]` table.
+pub fn newton_settings(case: &Case) -> NewtonSettings {
+    NewtonSettings {
         force_tolerance: case.line.force_tolerance,
         energy_tolerance: case.line.energy_tolerance,
         max_iterations: case.line.max_iterations,
         max_step_cuts: case.line.max_step_cuts,
-    };
-    let z0 = state.q[top[0]];
-    let loading = Loading {
-        fixed,
-        prescribed,
-        forces: vec![],
-    };
-    let mut solver = Solver::new(model, state, loading, settings);
-    let stepped = run_steps(&mut solver, steps, failure.as_ref(), progress, &|s| {
-        let g = s.internal_forces().gradient;
-        [
-            s.state.q[top[0]] - z0,
-            0.0,
-            top.iter().map(|&d| g[d]).sum(),
-            0.0,
-        ]
-    })?;
-    let mut out = StudyOutput::default();
-    out.summary.insert("case".into(), case.name.clone().into());
-    out.summary.insert("representation".into(), "line".into());
-    out.summary.insert("test".into(), case.test.name().into());
-    out.set("fibers", fibers.fibers.len() as f64);
-    out.set("load_bearing_fibers", spanning.fibers.len() as f64);
-    out.set("segments", solver.model.segments.len() as f64);
-    out.set("length_m", length);
-    let forces = stepped.history.column("reaction_force_n").unwrap();
-    out.set("reaction_force_n", *forces.last().unwrap());
-    out.set("final_strain", strain);
-    out.set("newton_iterations", solver.iterations as f64);
-    let strains: Vec<f64> = stepped
-        .history
-        .column("displacement_m")
-        .unwrap()
-        .iter()
-        .map(|u| u / length)
-        .collect();
-    record_failure(&mut out, &solver, &stepped, &|peak, force| {
-        (force / area, strains[peak])
-    });
-    out.history = stepped.history;
-    Ok(out)
+    }
 }
-
-/// Grip depth of the yarn test as a fraction of the yarn length.
-const GRIP_DEPTH: f64 = 1e-6;
 
 /// Rotates a fiber so its chord lies along +x from the origin.
 fn to_fiber_axes(fiber: &Fiber) -> Fiber {
@@ -247,25 +131,24 @@ fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     }
 }
 
-fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
+pub fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
     StudyError::Solver(e.to_string())
 }
 
 /// Failure laws and equivalent-strain weights of a damage run.
-type Failure<'a> = Option<&'a (Vec<FailureLaw>, StrainWeights)>;
+pub type Failure<'a> = Option<&'a (Vec<FailureLaw>, StrainWeights)>;
 
 /// A stepped test: its history, and with damage the final damage state and the largest
 /// equivalent strain of every history row.
-struct Stepped {
-    history: History,
-    damage: Option<Damage>,
-    equivalent_strain: Vec<f64>,
+pub struct Stepped {
+    pub history: History,
+    pub damage: Option<Damage>,
+    pub equivalent_strain: Vec<f64>,
 }
 
 /// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
-/// returning (displacement, rotation, reaction force, reaction moment). With damage, rows are
-/// also recorded where a segment reaches onset, and a `broken` column counts broken segments.
-fn run_steps(
+/// returning (displacement, rotation, reaction force, reaction moment).
+pub fn run_steps(
     solver: &mut Solver,
     steps: usize,
     failure: Failure,
@@ -339,7 +222,7 @@ fn run_steps(
 /// Summary keys and the fiber-state file of a damage run: `peak_force_n`, `strength_pa`,
 /// `failure_strain` (from `strength_and_strain(peak row)`), `dissipated_energy_j`, `breaks`,
 /// `first_break_strain` (the strain of the row before the first break).
-fn record_failure(
+pub fn record_failure(
     out: &mut StudyOutput,
     solver: &Solver,
     stepped: &Stepped,
@@ -395,7 +278,7 @@ fn fiber_state_csv(model: &BeamModel, state: &BeamState, damage: &Damage) -> Str
 }
 
 /// Least-squares slope through the origin of y against x.
-fn slope(x: &[f64], y: &[f64]) -> f64 {
+pub fn slope(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| a * b).sum();
     let sxx: f64 = x.iter().map(|a| a * a).sum();
     sxy / sxx
@@ -427,6 +310,7 @@ fn tension(
         fixed,
         prescribed: vec![(ax, strain * chord)],
         forces: vec![],
+        springs: vec![],
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
@@ -496,6 +380,7 @@ fn three_point_bending(
             fixed: fixed.clone(),
             prescribed: vec![(cy, delta)],
             forces: vec![],
+            springs: vec![],
         };
         Solver::new(model.clone(), state.clone(), loading, settings)
     };
@@ -559,6 +444,7 @@ fn torsion(
         fixed,
         prescribed: vec![(end_clamp, twist)],
         forces: vec![],
+        springs: vec![],
     };
     let theta0 = state.q[end_clamp];
     let mut solver = Solver::new(model, state, loading, settings);
@@ -610,6 +496,7 @@ fn cantilever(
         fixed: node_dofs(&model, 0).to_vec(),
         prescribed: vec![],
         forces: vec![(ty, tip_force)],
+        springs: vec![],
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let history = run_steps(&mut solver, steps, None, progress, &|s| {
