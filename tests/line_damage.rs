@@ -56,7 +56,8 @@ fn damaged_element_forces_and_tangent_match_finite_differences() {
     for (k, q) in state.q.iter_mut().enumerate() {
         *q += 0.05 * ((k as f64) * 1.7).sin();
     }
-    let (assembler, mut tangent) = BeamAssembler::new(&model, Constraints::new(model.dofs, &[]));
+    let (assembler, mut tangent) =
+        BeamAssembler::new(&model, Constraints::new(model.dofs, &[]), &[]);
     let eval = assembler.evaluate(&model, &state, Some(&mut tangent));
     let h = 1e-6;
     let scale_g = eval.gradient.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -145,7 +146,7 @@ fn tension_solver(n: usize, length: f64, strain: f64) -> Solver {
     let loading = Loading {
         fixed: vec![0, 1, 2, 3, last + 1, last + 2],
         prescribed: vec![(last, strain * length)],
-        forces: vec![],
+        ..Loading::default()
     };
     let settings = NewtonSettings {
         force_tolerance: 1e-9,
