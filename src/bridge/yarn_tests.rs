@@ -9,9 +9,9 @@
 //! helical-yarn estimate E_f cos²α_s (α_s the surface helix angle, from the largest length ratio).
 
 use super::geometry::FiberSet;
-use super::line_tests::{newton_settings, run_steps, slope};
+use super::line_tests::{newton_settings, record_failure, run_steps, slope};
 use super::report::{StudyError, StudyOutput};
-use super::to_line::beam_model;
+use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, YarnTensionTest};
 use crate::line::interaction::Contact;
 use crate::line::solver::{Loading, Solver};
@@ -130,7 +130,8 @@ fn yarn_tension_with_times(
         let contact = Contact::new(&solver.model, &solver.state, settings.clone(), Vec::new());
         solver = solver.with_contact(contact);
     }
-    let history = run_steps(&mut solver, test.steps, progress, &|s| {
+    let failure = failure_laws(case, fibers)?;
+    let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), progress, &|s| {
         let g = s.internal_forces().gradient;
         let force: f64 = top_nodes.iter().map(|&n| g[s.model.node_dof[n] + 2]).sum();
         let torque: f64 = top_nodes
@@ -142,6 +143,7 @@ fn yarn_tension_with_times(
             .sum();
         [s.lambda * test.strain * length, 0.0, force, torque]
     })?;
+    let history = &stepped.history;
     let strains: Vec<f64> = history
         .column("displacement_m")
         .unwrap()
@@ -149,7 +151,16 @@ fn yarn_tension_with_times(
         .map(|u| u / length)
         .collect();
     let forces = history.column("reaction_force_n").unwrap();
-    let modulus = slope(&strains, &forces) / area;
+    // With damage the modulus is fitted up to the peak force.
+    let elastic = match stepped.damage {
+        Some(_) => {
+            1 + (0..forces.len())
+                .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
+                .unwrap_or(0)
+        }
+        None => forces.len(),
+    };
+    let modulus = slope(&strains[..elastic], &forces[..elastic]) / area;
     let e_f = solver.model.fibers[0].section.youngs_modulus;
     let surface_angle = length_ratio
         .iter()
@@ -189,7 +200,11 @@ fn yarn_tension_with_times(
         })
         .collect();
     out.summary.insert("fibers".into(), per_fiber.into());
-    out.history = history;
+    // Damage: strength over the fiber area crossing the mid-plane, strain of the yarn.
+    record_failure(&mut out, &solver, &stepped, &|peak, force| {
+        (force / area, strains[peak])
+    });
+    out.history = stepped.history;
     Ok((out, solver.times()))
 }
 
