@@ -138,6 +138,56 @@ pub enum TestSpec {
     /// Steady axial heat conduction (particle representation): the two end regions held at
     /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
     Conductivity(ConductivityTest),
+    /// A fiber wrapped over a fixed rigid cylinder, one end held by a soft spring, the other
+    /// pulled until the fiber slides: T_out / T_in = e^{μ θ} (keys: [`CapstanTest`]).
+    Capstan(CapstanTest),
+    /// Two straight fibers crossing at an angle pressed together by a prescribed approach; the
+    /// total normal force against the penalty law (keys: [`ContactPressTest`]).
+    ContactPress(ContactPressTest),
+}
+
+/// `[test] kind = "capstan"`: the fiber (radius and material of the first `[geometry]` fiber)
+/// is built by the study: a straight input lead, an arc (a helix of `pitch` for θ > π) on the
+/// cylinder of `cylinder_radius` about the z axis, a straight output lead. Friction from `[contact]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CapstanTest {
+    /// R (m), radius of the rigid cylinder (axis z through the origin).
+    pub cylinder_radius: f64,
+    /// θ (rad), wrap angle of the fiber on the cylinder, 0 < θ ≤ 4π.
+    pub wrap_angle: f64,
+    /// Rise along the cylinder axis per turn (m); needed (> 2.5 fiber radii) when θ > π so the
+    /// fiber does not overlap itself; default 0.
+    #[serde(default)]
+    pub pitch: f64,
+    /// Length of each straight lead (m).
+    pub lead_length: f64,
+    /// Segments of each lead.
+    pub lead_segments: usize,
+    /// Segments of the wrapped arc.
+    pub arc_segments: usize,
+    /// k_s (N/m), spring holding the input end along its lead: T_in = k_s u_in.
+    pub input_stiffness: f64,
+    /// Displacement (m) of the output end along its lead, ramped over the steps.
+    pub pull: f64,
+    pub steps: usize,
+}
+
+/// `[test] kind = "contact_press"`: fiber A is the first `[geometry]` fiber (straight), fiber B
+/// a copy turned by `crossing_angle` about the normal through A's midpoint, placed at axis
+/// distance 2r + `initial_gap` above it. Both are held in the pressing direction (B moved down
+/// by `approach`), their ends held in-plane, so the penetration is known exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPressTest {
+    /// Angle between the fibers (rad), 0 (parallel) … π/2 (crossed).
+    pub crossing_angle: f64,
+    /// Total approach of fiber B toward A (m), > 0.
+    pub approach: f64,
+    /// Initial surface gap (m), ≥ 0; default 0.
+    #[serde(default)]
+    pub initial_gap: f64,
+    pub steps: usize,
 }
 
 /// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
@@ -247,6 +297,8 @@ impl TestSpec {
             | TestSpec::ThreePointBending { steps, .. }
             | TestSpec::Torsion { steps, .. }
             | TestSpec::Cantilever { steps, .. } => *steps,
+            TestSpec::Capstan(c) => c.steps,
+            TestSpec::ContactPress(c) => c.steps,
             // One steady state.
             TestSpec::Conductivity(_) => 1,
         }
@@ -259,6 +311,8 @@ impl TestSpec {
             TestSpec::Torsion { .. } => "torsion",
             TestSpec::Cantilever { .. } => "cantilever",
             TestSpec::Conductivity(_) => "conductivity",
+            TestSpec::Capstan(_) => "capstan",
+            TestSpec::ContactPress(_) => "contact_press",
         }
     }
 }
@@ -431,7 +485,27 @@ impl Case {
                 check_conductivity(path, c, &self.heat)?;
                 ("test.t_hot", c.t_hot)
             }
+            TestSpec::Capstan(c) => {
+                check_capstan(path, c)?;
+                ("test.pull", c.pull)
+            }
+            TestSpec::ContactPress(c) => {
+                check_contact_press(path, c)?;
+                ("test.approach", c.approach)
+            }
         };
+        if matches!(self.test, TestSpec::Capstan(_) | TestSpec::ContactPress(_))
+            && self.contact.is_none()
+        {
+            return Err(Case::error(
+                path,
+                "contact",
+                format!(
+                    "the {} test needs a [contact] table (penalty law and friction)",
+                    self.test.name()
+                ),
+            ));
+        }
         if !value.is_finite() {
             return Err(Case::error(
                 path,
@@ -632,6 +706,63 @@ fn check_conductivity(
         if v == 0 {
             return Err(Case::error(path, key, "must be at least 1".into()));
         }
+    }
+    Ok(())
+}
+
+/// The capstan keys: finite, in range, and a pitch that keeps the turns apart.
+fn check_capstan(path: &Path, c: &CapstanTest) -> Result<(), CaseError> {
+    positive(path, "test.cylinder_radius", c.cylinder_radius)?;
+    positive(path, "test.wrap_angle", c.wrap_angle)?;
+    positive(path, "test.lead_length", c.lead_length)?;
+    positive(path, "test.input_stiffness", c.input_stiffness)?;
+    positive(path, "test.pull", c.pull)?;
+    if c.wrap_angle > 4.0 * std::f64::consts::PI {
+        return Err(Case::error(
+            path,
+            "test.wrap_angle",
+            format!("must be at most 4 pi rad, got {}", c.wrap_angle),
+        ));
+    }
+    if !(c.pitch.is_finite() && c.pitch >= 0.0) {
+        return Err(Case::error(
+            path,
+            "test.pitch",
+            format!("must be finite and >= 0 (m per turn), got {}", c.pitch),
+        ));
+    }
+    for (key, n) in [
+        ("test.lead_segments", c.lead_segments),
+        ("test.arc_segments", c.arc_segments),
+    ] {
+        if n == 0 {
+            return Err(Case::error(path, key, "must be at least 1".into()));
+        }
+    }
+    Ok(())
+}
+
+/// The contact-press keys: angle in [0, π/2], approach > 0, gap ≥ 0.
+fn check_contact_press(path: &Path, c: &ContactPressTest) -> Result<(), CaseError> {
+    if !(c.crossing_angle.is_finite()
+        && (0.0..=std::f64::consts::FRAC_PI_2).contains(&c.crossing_angle))
+    {
+        return Err(Case::error(
+            path,
+            "test.crossing_angle",
+            format!(
+                "must lie in [0, pi/2] rad (0 parallel, pi/2 crossed), got {}",
+                c.crossing_angle
+            ),
+        ));
+    }
+    positive(path, "test.approach", c.approach)?;
+    if !(c.initial_gap.is_finite() && c.initial_gap >= 0.0) {
+        return Err(Case::error(
+            path,
+            "test.initial_gap",
+            format!("must be finite and >= 0 (m), got {}", c.initial_gap),
+        ));
     }
     Ok(())
 }

@@ -74,6 +74,12 @@ pub fn run_line_test(
         TestSpec::Cantilever { tip_force, steps } => {
             cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
         }
+        TestSpec::Capstan(_) | TestSpec::ContactPress(_) => {
+            return Err(StudyError::Input(format!(
+                "the {} test is a contact study: run it with bridge::study::run_case",
+                case.test.name()
+            )))
+        }
         TestSpec::Conductivity(_) => {
             return Err(StudyError::Input(
                 "the conductivity test runs on particle chains: set representation = \"particle\""
@@ -85,7 +91,7 @@ pub fn run_line_test(
 }
 
 /// Rotates a fiber so its chord lies along +x from the origin.
-fn to_fiber_axes(fiber: &Fiber) -> Fiber {
+pub(crate) fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     let p0 = fiber.points[0];
     let pn = *fiber.points.last().unwrap();
     let d = [pn[0] - p0[0], pn[1] - p0[1], pn[2] - p0[2]];
@@ -112,13 +118,13 @@ fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     }
 }
 
-fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
+pub(crate) fn solver_error(e: crate::line::solver::SolveError) -> StudyError {
     StudyError::Solver(e.to_string())
 }
 
 /// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
 /// returning (displacement, rotation, reaction force, reaction moment).
-fn run_steps(
+pub(crate) fn run_steps(
     solver: &mut Solver,
     steps: usize,
     progress: &dyn Fn(usize, usize),

@@ -2,6 +2,7 @@
 //! particle representation, and the studies that work on both.
 
 pub mod conductivity;
+pub mod contact_tests;
 pub mod geometry;
 pub mod line_tests;
 pub mod overlap;

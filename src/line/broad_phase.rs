@@ -37,12 +37,26 @@ pub fn excluded(a: &ContactSegment, b: &ContactSegment, excluded_neighbours: usi
 
 /// Axis-to-axis distance of two segments (m).
 pub fn axis_distance(x: &[[f64; 3]], a: &ContactSegment, b: &ContactSegment) -> f64 {
-    let v = |n: usize| Vector::new(x[n][0], x[n][1], x[n][2]);
+    // parry's segment–segment query uses absolute tolerances: work in coordinates relative to
+    // the first node, scaled by the longer segment, so micrometre fibers are handled like metre ones.
+    let o = x[a.nodes[0]];
+    let len = |s: &ContactSegment| {
+        let (p, q) = (x[s.nodes[0]], x[s.nodes[1]]);
+        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+    };
+    let unit = len(a).max(len(b)).max(f64::MIN_POSITIVE);
+    let v = |n: usize| {
+        Vector::new(
+            (x[n][0] - o[0]) / unit,
+            (x[n][1] - o[1]) / unit,
+            (x[n][2] - o[2]) / unit,
+        )
+    };
     let sa = Segment::new(v(a.nodes[0]), v(a.nodes[1]));
     let sb = Segment::new(v(b.nodes[0]), v(b.nodes[1]));
     let (la, lb) =
         closest_points_segment_segment_with_locations(&parry3d_f64::math::Pose::IDENTITY, &sa, &sb);
-    (sa.point_at(&la) - sb.point_at(&lb)).length()
+    unit * (sa.point_at(&la) - sb.point_at(&lb)).length()
 }
 
 /// Grown AABB (min, max corners) of each capsule.
