@@ -106,7 +106,7 @@ fn capstan_centerline(t: &CapstanTest, a: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64
 /// tangent. Once the whole wrap slides, the tension rises along the contact as dT/ds = μ_k p with
 /// p = T/a, so T_out / T_in = e^{μ_k θ} (θ the wrap angle; on a helix of rise b per radian the
 /// exact belt value is e^{μ θ a/√(a² + b²)}). T_in and T_out are the magnitudes of the reaction
-/// forces at the two end nodes, measured at the last step.
+/// forces at the two end nodes (the spring force at the input), measured at the last step.
 pub fn run_capstan(
     case: &Case,
     t: &CapstanTest,
@@ -168,12 +168,13 @@ pub fn run_capstan(
     let mut columns = HISTORY_COLUMNS.to_vec();
     columns.extend(["tension_in_n", "tension_out_n", "tension_ratio"]);
     let mut history = History::new(&columns);
+    // Support forces on the end nodes: at the input the spring k_s u_in along x and the y, z
+    // reactions; at the output the reactions of the prescribed node.
+    let k_s = t.input_stiffness;
     let tensions = |s: &Solver| {
         let g = s.internal_forces().gradient;
-        (
-            norm3(node_force(&g, &s.model, 0)),
-            norm3(node_force(&g, &s.model, last)),
-        )
+        let input = [k_s * (s.state.q[ix] - x0), g[iy], g[iz]];
+        (norm3(input), norm3(node_force(&g, &s.model, last)))
     };
     history.push(vec![0.0; columns.len()]);
     let (mut t_in, mut t_out_n) = (0.0, 0.0);
