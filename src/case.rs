@@ -175,8 +175,8 @@ pub struct CapstanTest {
 
 /// `[test] kind = "contact_press"`: fiber A is the first `[geometry]` fiber (straight), fiber B
 /// a copy turned by `crossing_angle` about the normal through A's midpoint, placed at axis
-/// distance 2r + `initial_gap` above it. Both are held in the pressing direction (B moved down
-/// by `approach`), their ends held in-plane, so the penetration is known exactly.
+/// distance 2r + `initial_gap` above it. Both fibers' nodes are held (B's moved down by
+/// `approach`), so the penetration is known exactly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactPressTest {

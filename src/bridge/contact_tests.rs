@@ -287,9 +287,11 @@ fn crossing_fiber(a: &Fiber, angle: f64, height: f64) -> Fiber {
 
 /// Two straight fibers pressed together: A (the geometry's first fiber, in its own axes: along
 /// x) and B, turned by the crossing angle and placed at axis distance 2r + initial_gap above A.
-/// Every node of both fibers is held in z (B's moved down by λ · approach) and the end nodes are
-/// held in-plane, so the penetration is exactly approach − initial_gap; the normal force is the
-/// sum of the z reactions on A. The analytic value is the crossing integral (infinite lines,
+/// Every node of both fibers is held (B's moved down by λ · approach; only the twists are free):
+/// at an oblique crossing the contact also exerts an in-plane torque that would turn slender
+/// fibers toward 90° (a snap-through near 2° for fibers held only at their ends), so holding the
+/// nodes makes the penetration exactly approach − initial_gap at every angle. The normal force
+/// is the sum of the z reactions on A. The analytic value is the crossing integral (infinite lines,
 /// exact while the contact zone stays clear of the fiber ends) for an angle > 0, the parallel
 /// line load less the end ramps for angle 0.
 pub fn run_contact_press(
@@ -311,16 +313,13 @@ pub fn run_contact_press(
     let mut loading = Loading::default();
     for f in 0..2 {
         let nodes = model.fibers[f].nodes.clone();
-        let ends = [nodes.start, nodes.end - 1];
         for n in nodes {
             let [x, y, z] = node_dofs(&model, n);
+            loading.fixed.extend([x, y]);
             if f == 0 {
                 loading.fixed.push(z);
             } else {
                 loading.prescribed.push((z, -t.approach));
-            }
-            if ends.contains(&n) {
-                loading.fixed.extend([x, y]);
             }
         }
         loading

@@ -463,8 +463,7 @@ impl Solver {
             .collect();
         let mut first_energy_norm: Option<f64> = None;
         self.refresh_contact_pairs(false);
-        let mut history: Option<FrictionHistory>;
-        let (mut eval, _) = match self.evaluate_all(lambda) {
+        let (mut eval, mut history) = match self.evaluate_all(lambda) {
             Ok(x) => x,
             Err(e) => return Newton::Failed(e),
         };
@@ -516,6 +515,17 @@ impl Solver {
                 alpha *= 0.5;
             }
             let Some((trial, rn, trial_history)) = accepted else {
+                // Already in equilibrium to round-off: no step can decrease the residual.
+                let limit = (self.settings.force_tolerance
+                    * self.reference_force(&eval, &external))
+                .max(self.force_floor);
+                if r0 <= limit {
+                    for &d in &free_dofs {
+                        self.state.q[d] = base[d];
+                    }
+                    self.trial_history = history;
+                    return Newton::Converged(it, k);
+                }
                 return Newton::Failed(
                     "the line search found no decrease of residual or energy".into(),
                 );
