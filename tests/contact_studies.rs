@@ -101,3 +101,26 @@ fn pressed_fibers_angle_sweep_is_smooth() {
     );
     assert!(d2 < 5e-3 * f_max, "second difference {d2} vs F_max {f_max}");
 }
+
+/// Bad capstan input is an error naming the field, never a panic.
+#[test]
+fn capstan_bad_input_names_the_field() {
+    let base = std::fs::read_to_string("validation/capstan_pi_mu03_im7.toml").unwrap();
+    let parse = |text: String| Case::parse(&text, Path::new("test.toml"));
+    let e = parse(base.replace("pull = 4.0e-5", "pull = 4.0e-5\npul = 1.0")).unwrap_err();
+    assert!(e.to_string().contains("pul"), "{e}");
+    let e = parse(base.replace("cylinder_radius = 1.0e-3", "cylinder_radius = -1.0")).unwrap_err();
+    assert_eq!(e.field, "test.cylinder_radius");
+    let start = base.find("[contact]").unwrap();
+    let end = base.find("[test]").unwrap();
+    let e = parse(format!("{}{}", &base[..start], &base[end..])).unwrap_err();
+    assert_eq!(e.field, "contact");
+    // A full turn without pitch would overlap itself.
+    let case = parse(base.replace(
+        "wrap_angle = 3.141592653589793",
+        "wrap_angle = 6.283185307179586",
+    ))
+    .unwrap();
+    let e = run_case(&case, Path::new("test.toml"), &|_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("test.pitch"), "{e}");
+}
