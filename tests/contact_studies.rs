@@ -42,6 +42,7 @@ fn capstan_quarter_turn_follows_the_belt_law() {
         out.get("input_displacement_m").unwrap() > 0.0,
         "the fiber slides"
     );
+    eprintln!("T_out/T_in = {ratio}, e^(mu theta) = {expected}");
     assert!(
         (ratio / expected - 1.0).abs() < 0.02,
         "T_out/T_in = {ratio}, e^(mu theta) = {expected}"
