@@ -27,7 +27,7 @@ fn newton_settings(case: &Case) -> NewtonSettings {
 }
 
 fn contact_settings(case: &Case) -> Result<ContactSettings, StudyError> {
-    case.contact.clone().ok_or_else(|| {
+    case.contact.ok_or_else(|| {
         StudyError::Input(format!(
             "the {} test needs a [contact] table",
             case.test.name()
