@@ -71,7 +71,10 @@ pub fn run_line_test(
         TestSpec::Cantilever { tip_force, steps } => {
             cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
         }
-        TestSpec::Conductivity(_) | TestSpec::YarnTension(_) => {
+        TestSpec::Conductivity(_)
+        | TestSpec::YarnTension(_)
+        | TestSpec::Capstan(_)
+        | TestSpec::ContactPress(_) => {
             return Err(StudyError::Input(format!(
                 "`{}` is not a single-fiber test",
                 case.test.name()
@@ -92,7 +95,7 @@ pub fn newton_settings(case: &Case) -> NewtonSettings {
 }
 
 /// Rotates a fiber so its chord lies along +x from the origin.
-fn to_fiber_axes(fiber: &Fiber) -> Fiber {
+pub(crate) fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     let p0 = fiber.points[0];
     let pn = *fiber.points.last().unwrap();
     let d = [pn[0] - p0[0], pn[1] - p0[1], pn[2] - p0[2]];

@@ -52,7 +52,10 @@ pub fn run_particle_study(
         TestSpec::ThreePointBending { deflection, .. } => Load::Bending(deflection),
         TestSpec::Torsion { twist, .. } => Load::Torsion(twist),
         TestSpec::Cantilever { tip_force, .. } => Load::Cantilever(tip_force),
-        TestSpec::Conductivity(_) | TestSpec::YarnTension(_) => {
+        TestSpec::Conductivity(_)
+        | TestSpec::YarnTension(_)
+        | TestSpec::Capstan(_)
+        | TestSpec::ContactPress(_) => {
             return Err(StudyError::Input(format!(
                 "`{}` is not a mechanical single-fiber particle test (yarn_tension runs with representation = \"line\")",
                 case.test.name()
