@@ -308,23 +308,8 @@ fn tension(
         let f = s.internal_forces().gradient[ax];
         [s.state.q[ax] - chord, 0.0, f, 0.0]
     })?;
-    let history = &stepped.history;
-    let strains: Vec<f64> = history
-        .column("displacement_m")
-        .unwrap()
-        .iter()
-        .map(|u| u / chord)
-        .collect();
-    let forces = history.column("reaction_force_n").unwrap();
-    // The modulus from the elastic rows (with damage: up to the first damaged state).
-    let elastic = match stepped.damage {
-        Some(_) => first_peak(&forces),
-        None => forces.len(),
-    };
-    out.set(
-        "youngs_modulus_pa",
-        slope(&strains[..elastic], &forces[..elastic]) / area,
-    );
+    let (strains, forces, stiffness) = strain_force_slope(&stepped, chord);
+    out.set("youngs_modulus_pa", stiffness / area);
     record_failure(out, &solver, &stepped, &|peak, force| {
         (force / area, strains[peak])
     });
@@ -340,6 +325,26 @@ fn first_peak(forces: &[f64]) -> usize {
     1 + (0..forces.len())
         .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
         .unwrap_or(0)
+}
+
+/// Strains (displacement / `length`), reaction forces, and the least-squares slope of force
+/// against strain over the elastic rows (with damage: up to the largest force).
+pub(crate) fn strain_force_slope(stepped: &Stepped, length: f64) -> (Vec<f64>, Vec<f64>, f64) {
+    let strains: Vec<f64> = stepped
+        .history
+        .column("displacement_m")
+        .unwrap()
+        .iter()
+        .map(|u| u / length)
+        .collect();
+    let forces = stepped.history.column("reaction_force_n").unwrap();
+    let elastic = if stepped.damage.is_some() {
+        first_peak(&forces)
+    } else {
+        forces.len()
+    };
+    let stiffness = slope(&strains[..elastic], &forces[..elastic]);
+    (strains, forces, stiffness)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -9,7 +9,7 @@
 //! helical-yarn estimate E_f cos²α_s (α_s the surface helix angle, from the largest length ratio).
 
 use super::geometry::FiberSet;
-use super::line_tests::{newton_settings, record_failure, run_steps, slope};
+use super::line_tests::{newton_settings, record_failure, run_steps, strain_force_slope};
 use super::report::{StudyError, StudyOutput};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, YarnTensionTest};
@@ -143,24 +143,8 @@ fn yarn_tension_with_times(
             .sum();
         [s.lambda * test.strain * length, 0.0, force, torque]
     })?;
-    let history = &stepped.history;
-    let strains: Vec<f64> = history
-        .column("displacement_m")
-        .unwrap()
-        .iter()
-        .map(|u| u / length)
-        .collect();
-    let forces = history.column("reaction_force_n").unwrap();
-    // With damage the modulus is fitted up to the peak force.
-    let elastic = match stepped.damage {
-        Some(_) => {
-            1 + (0..forces.len())
-                .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
-                .unwrap_or(0)
-        }
-        None => forces.len(),
-    };
-    let modulus = slope(&strains[..elastic], &forces[..elastic]) / area;
+    let (strains, forces, stiffness) = strain_force_slope(&stepped, length);
+    let modulus = stiffness / area;
     let e_f = solver.model.fibers[0].section.youngs_modulus;
     let surface_angle = length_ratio
         .iter()
