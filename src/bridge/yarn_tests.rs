@@ -36,7 +36,7 @@ fn yarn_tension_with_times(
     test: &YarnTensionTest,
     progress: &dyn Fn(usize, usize),
 ) -> Result<(StudyOutput, PhaseTimes), StudyError> {
-    let (model, state) = beam_model(case, fibers)?;
+    let (mut model, state) = beam_model(case, fibers)?;
     let (z_min, z_max) = fibers
         .fibers
         .iter()
@@ -56,21 +56,23 @@ fn yarn_tension_with_times(
     let hold = test
         .holding_stiffness
         .unwrap_or(1e-6 * reference.youngs_modulus * reference.area() / length);
-    for block in &model.fibers {
+    // Grips clamp the fiber ends (position, and the end frame through a clamp joint), so even a
+    // one-segment piece held at one end is a cantilever, not a mechanism.
+    let mut clamps = Vec::new();
+    for (f, block) in model.fibers.iter().enumerate() {
         let (first, last) = (block.nodes.start, block.nodes.end - 1);
-        let (s_first, s_last) = (block.segments.start, block.segments.end - 1);
         let z = |n: usize| model.position(&state, n)[2];
         let mut gripped = false;
-        for (node, seg) in [(first, s_first), (last, s_last)] {
+        for node in [first, last] {
             let d = model.node_dof[node];
             if z(node) - z_min <= grip {
-                loading
-                    .fixed
-                    .extend([d, d + 1, d + 2, model.twist_dof[seg]]);
+                loading.fixed.extend([d, d + 1, d + 2]);
+                clamps.push((f, node == first));
                 gripped = true;
             } else if z_max - z(node) <= grip {
-                loading.fixed.extend([d, d + 1, model.twist_dof[seg]]);
+                loading.fixed.extend([d, d + 1]);
                 loading.prescribed.push((d + 2, test.strain * length));
+                clamps.push((f, node == first));
                 top_nodes.push(node);
                 gripped = true;
             }
@@ -124,6 +126,9 @@ fn yarn_tension_with_times(
                 / f.points.len() as f64,
         );
         length_ratio.push(f.length() / (hi - lo));
+    }
+    for (f, at_start) in clamps {
+        model.clamp(&state, f, at_start);
     }
     let mut solver = Solver::new(model, state, loading, newton_settings(case));
     if let Some(settings) = &case.contact {
