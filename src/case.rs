@@ -335,6 +335,20 @@ pub struct YarnTensionTest {
     /// is reported as `holding_force_n`.
     #[serde(default)]
     pub holding_stiffness: Option<f64>,
+    /// `"pinned"` (default: end positions and end twist held, the fiber end free to turn) or
+    /// `"clamped"` (end positions and end frames held). A piece held at one end only is always
+    /// clamped there.
+    #[serde(default)]
+    pub grips: GripKind,
+}
+
+/// How the yarn grips hold the fiber ends.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripKind {
+    #[default]
+    Pinned,
+    Clamped,
 }
 
 /// Line-solver settings (`[line]`), all optional.

@@ -12,7 +12,7 @@ use super::geometry::FiberSet;
 use super::line_tests::{newton_settings, record_failure, run_steps, strain_force_slope};
 use super::report::{StudyError, StudyOutput};
 use super::to_line::{beam_model, failure_laws};
-use crate::case::{Case, YarnTensionTest};
+use crate::case::{Case, GripKind, YarnTensionTest};
 use crate::line::interaction::Contact;
 use crate::line::solver::{Loading, Solver};
 use crate::line::sparse::PhaseTimes;
@@ -56,27 +56,47 @@ fn yarn_tension_with_times(
     let hold = test
         .holding_stiffness
         .unwrap_or(1e-6 * reference.youngs_modulus * reference.area() / length);
-    // Grips clamp the fiber ends (position, and the end frame through a clamp joint), so even a
-    // one-segment piece held at one end is a cantilever, not a mechanism.
+    // Grips hold the end positions. A pinned grip also holds the end segment's twist; a clamped
+    // grip holds the end frame through a clamp joint. A piece held at only one end is clamped
+    // there whatever the grip kind (otherwise it would pivot freely about that end).
     let mut clamps = Vec::new();
     for (f, block) in model.fibers.iter().enumerate() {
         let (first, last) = (block.nodes.start, block.nodes.end - 1);
         let z = |n: usize| model.position(&state, n)[2];
-        let mut gripped = false;
-        for node in [first, last] {
+        let held: Vec<(usize, bool)> = [first, last]
+            .into_iter()
+            .filter_map(|n| {
+                if z(n) - z_min <= grip {
+                    Some((n, false))
+                } else if z_max - z(n) <= grip {
+                    Some((n, true))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let clamp = test.grips == GripKind::Clamped || held.len() == 1;
+        for &(node, top) in &held {
             let d = model.node_dof[node];
-            if z(node) - z_min <= grip {
-                loading.fixed.extend([d, d + 1, d + 2]);
-                clamps.push((f, node == first));
-                gripped = true;
-            } else if z_max - z(node) <= grip {
-                loading.fixed.extend([d, d + 1]);
+            loading.fixed.extend([d, d + 1]);
+            if top {
                 loading.prescribed.push((d + 2, test.strain * length));
-                clamps.push((f, node == first));
                 top_nodes.push(node);
-                gripped = true;
+            } else {
+                loading.fixed.push(d + 2);
+            }
+            let seg = if node == first {
+                block.segments.start
+            } else {
+                block.segments.end - 1
+            };
+            if clamp {
+                clamps.push((f, node == first));
+            } else {
+                loading.fixed.push(model.twist_dof[seg]);
             }
         }
+        let gripped = !held.is_empty();
         if !gripped {
             floating += 1;
             for n in block.nodes.clone() {
