@@ -614,6 +614,17 @@ pub(crate) mod tests {
         }
     }
 
+    /// `settings()` with friction (μ = 0.3, stick stiffness 1e5 N/m²), shared by the friction,
+    /// obstacle and assembly tests.
+    pub fn friction_settings() -> ContactSettings {
+        ContactSettings {
+            mu_static: 0.3,
+            mu_kinetic: 0.3,
+            stick_stiffness: 1.0e5,
+            ..settings()
+        }
+    }
+
     fn flat(nodes: &[[f64; 3]; 4]) -> [f64; 12] {
         std::array::from_fn(|i| nodes[i / 3][i % 3])
     }

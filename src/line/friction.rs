@@ -251,15 +251,7 @@ mod tests {
     use super::*;
 
     fn settings() -> ContactSettings {
-        ContactSettings {
-            penalty_stiffness: 2.0e3,
-            regularisation_gap: 0.02,
-            mu_static: 0.3,
-            mu_kinetic: 0.3,
-            stick_stiffness: 1.0e5,
-            gauss_points: 6,
-            ..Default::default()
-        }
+        crate::line::contact::tests::friction_settings()
     }
 
     fn segs() -> [ContactSegment; 2] {
