@@ -40,6 +40,7 @@ fn random_capsules(n: usize, size: f64, seed: u64) -> (Vec<[f64; 3]>, Vec<Contac
             radius: 0.05,
             fiber: i,
             index: 0,
+            piece: 0,
         });
     }
     (x, segs)
@@ -158,6 +159,7 @@ fn bundle(segments: usize) -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
                 radius: 1.0,
                 fiber: f,
                 index: k,
+                piece: 0,
             });
         }
     }

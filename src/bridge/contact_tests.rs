@@ -413,6 +413,7 @@ mod tests {
                 radius: r,
                 fiber,
                 index: 0,
+                piece: 0,
             };
             let segs = [segment(0, 0), segment(2, 1)];
             assert!((axis_distance(&x, &segs[0], &segs[1]) / d - 1.0).abs() < 1e-12);

@@ -11,7 +11,7 @@ use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, TestSpec};
 use crate::line::beam::perpendicular;
-use crate::line::damage::{advance, Damage, FailureLaw, StrainWeights};
+use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};
 
@@ -138,7 +138,9 @@ pub struct Stepped {
 }
 
 /// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
-/// returning (displacement, rotation, reaction force, reaction moment).
+/// returning (displacement, rotation, reaction force, reaction moment). With damage the rows
+/// have three more columns: `broken` (broken segments), `dynamic` (1 for the time steps of a
+/// dynamic release after a break, 0 for static rows) and `kinetic_energy_j`.
 pub fn run_steps(
     solver: &mut Solver,
     steps: usize,
@@ -154,14 +156,14 @@ pub fn run_steps(
     };
     let mut columns = HISTORY_COLUMNS.to_vec();
     if damage.is_some() {
-        columns.push("broken");
+        columns.extend(["broken", "dynamic", "kinetic_energy_j"]);
     }
     let mut history = History::new(&columns);
     let mut equivalent_strain = vec![0.0];
     let m = measure(solver);
     let mut row = vec![0.0, 0.0, m[0], m[1], m[2], m[3], 0.0, 0.0];
     if damage.is_some() {
-        row.push(0.0);
+        row.extend([0.0, 0.0, 0.0]);
     }
     history.push(row);
     for k in 1..=steps {
@@ -173,7 +175,38 @@ pub fn run_steps(
                     (r.lambda, r.energy, r.iterations, None)
                 }
                 Some(d) => {
-                    let r = advance(solver, d, target).map_err(solver_error)?;
+                    // One row per time step of a dynamic release after a break.
+                    let mut release_rows = Vec::new();
+                    let r = advance_observed(solver, d, target, &mut |s, step| {
+                        let m = measure(s);
+                        let energy = s.internal_forces().energy;
+                        release_rows.push((s.lambda, m, energy, *step));
+                    })
+                    .map_err(solver_error)?;
+                    for (lambda, m, energy, step) in release_rows {
+                        if m.iter()
+                            .chain([&energy, &step.kinetic_energy])
+                            .any(|v| !v.is_finite())
+                        {
+                            return Err(StudyError::Solver(format!(
+                                "non-finite result in a dynamic release at step {k}"
+                            )));
+                        }
+                        history.push(vec![
+                            history.rows.len() as f64,
+                            lambda,
+                            m[0],
+                            m[1],
+                            m[2],
+                            m[3],
+                            energy,
+                            step.iterations as f64,
+                            step.breaks as f64,
+                            1.0,
+                            step.kinetic_energy,
+                        ]);
+                        equivalent_strain.push(step.equivalent_strain);
+                    }
                     let largest = (0..solver.model.segments.len())
                         .map(|s| d.drive(&solver.model, &solver.state, s).equivalent_strain)
                         .fold(0.0, f64::max);
@@ -195,7 +228,9 @@ pub fn run_steps(
                 energy,
                 iterations as f64,
             ];
-            row.extend(broken);
+            if let Some(broken) = broken {
+                row.extend([broken, 0.0, 0.0]);
+            }
             history.push(row);
             if (target - lambda).abs() <= 1e-12 {
                 break;
@@ -210,8 +245,26 @@ pub fn run_steps(
     })
 }
 
+/// Whether each history row is a static equilibrium (not a time step of a dynamic release).
+fn static_rows(history: &History) -> Vec<bool> {
+    match history.column("dynamic") {
+        Some(dynamic) => dynamic.iter().map(|&d| d == 0.0).collect(),
+        None => vec![true; history.rows.len()],
+    }
+}
+
+/// The static row of the largest |force|.
+fn static_peak(history: &History, forces: &[f64]) -> usize {
+    let rows = static_rows(history);
+    (0..forces.len())
+        .filter(|&k| rows[k])
+        .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
+        .unwrap_or(0)
+}
+
 /// Summary keys and the fiber-state file of a damage run: `peak_force_n`, `strength_pa`,
-/// `failure_strain` (from `strength_and_strain(peak row)`), `dissipated_energy_j`, `breaks`,
+/// `failure_strain` (from `strength_and_strain(peak row)`; the peak over static rows),
+/// `dissipated_energy_j`, `damping_energy_j` (dissipated by dynamic releases), `breaks`,
 /// `first_break_strain` (the strain of the row before the first break).
 pub fn record_failure(
     out: &mut StudyOutput,
@@ -223,9 +276,7 @@ pub fn record_failure(
         return;
     };
     let forces = stepped.history.column("reaction_force_n").unwrap();
-    let peak = (0..forces.len())
-        .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
-        .unwrap();
+    let peak = static_peak(&stepped.history, &forces);
     let (strength, strain) = strength_and_strain(peak, forces[peak].abs());
     out.set("peak_force_n", forces[peak].abs());
     out.set("strength_pa", strength);
@@ -234,6 +285,7 @@ pub fn record_failure(
         "dissipated_energy_j",
         damage.dissipated_energy(&solver.model),
     );
+    out.set("damping_energy_j", damage.damping_energy());
     out.set("breaks", damage.breaks() as f64);
     // The strain (as `failure_strain`) of the last row before the first break.
     let broken = stepped.history.column("broken").unwrap();
@@ -320,15 +372,8 @@ fn tension(
     Ok(())
 }
 
-/// Rows up to and including the largest force.
-fn first_peak(forces: &[f64]) -> usize {
-    1 + (0..forces.len())
-        .max_by(|&a, &b| forces[a].abs().total_cmp(&forces[b].abs()))
-        .unwrap_or(0)
-}
-
 /// Strains (displacement / `length`), reaction forces, and the least-squares slope of force
-/// against strain over the elastic rows (with damage: up to the largest force).
+/// against strain over the elastic rows (with damage: the static rows up to the largest force).
 pub(crate) fn strain_force_slope(stepped: &Stepped, length: f64) -> (Vec<f64>, Vec<f64>, f64) {
     let strains: Vec<f64> = stepped
         .history
@@ -339,11 +384,16 @@ pub(crate) fn strain_force_slope(stepped: &Stepped, length: f64) -> (Vec<f64>, V
         .collect();
     let forces = stepped.history.column("reaction_force_n").unwrap();
     let elastic = if stepped.damage.is_some() {
-        first_peak(&forces)
+        1 + static_peak(&stepped.history, &forces)
     } else {
         forces.len()
     };
-    let stiffness = slope(&strains[..elastic], &forces[..elastic]);
+    let rows = static_rows(&stepped.history);
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..elastic)
+        .filter(|&k| rows[k])
+        .map(|k| (strains[k], forces[k]))
+        .unzip();
+    let stiffness = slope(&x, &y);
     (strains, forces, stiffness)
 }
 

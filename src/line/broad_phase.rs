@@ -2,9 +2,10 @@
 //!
 //! Each segment is a capsule (its axis, radius r). Pairs are candidates when their AABBs, grown
 //! by r + margin/2, overlap, and then when the exact axis-to-axis distance (parry3d
-//! segment–segment closest points) is below r_i + r_j + margin. Segments of the same fiber whose
-//! positions along the fiber differ by at most `excluded_neighbours` are never paired (1 = the
-//! neighbours sharing a node).
+//! segment–segment closest points) is below r_i + r_j + margin. Segments of the same piece of a
+//! fiber whose positions along the fiber differ by at most `excluded_neighbours` are never paired
+//! (1 = the neighbours sharing a node); the pieces of a fiber cut by damage are separate fibers
+//! for this rule, so the two sides of a cut touch like any two fibers.
 //!
 //! Search structure: a dense uniform cell list (counting sort of the AABB min corners into a grid
 //! whose cell is the largest AABB edge, then a 27-cell stencil), which is linear in the number
@@ -28,11 +29,13 @@ pub struct ContactSegment {
     pub fiber: usize,
     /// Position along its fiber (0, 1, 2, ...).
     pub index: usize,
+    /// Which piece of its fiber (0 for an uncut fiber; the count of cuts before it along the fiber).
+    pub piece: usize,
 }
 
-/// True if the two segments are the same or near neighbours on one fiber.
+/// True if the two segments are the same or near neighbours on one piece of a fiber.
 pub fn excluded(a: &ContactSegment, b: &ContactSegment, excluded_neighbours: usize) -> bool {
-    a.fiber == b.fiber && a.index.abs_diff(b.index) <= excluded_neighbours
+    a.fiber == b.fiber && a.piece == b.piece && a.index.abs_diff(b.index) <= excluded_neighbours
 }
 
 /// Axis-to-axis distance of two segments (m).
@@ -209,6 +212,7 @@ mod tests {
                     radius,
                     fiber: f,
                     index: k,
+                    piece: 0,
                 });
             }
         }
@@ -248,6 +252,7 @@ mod tests {
                 radius: 0.04,
                 fiber: 0,
                 index: k,
+                piece: 0,
             })
             .collect();
         assert_eq!(candidate_pairs(&x, &segs, 0.01, 1), vec![(0, 2)]);

@@ -310,23 +310,31 @@ pub fn assemble_contact(
 /// The contact segments of a beam model (radius from each fiber's section, position along the
 /// fiber). Use with `dof = |n| model.node_dof[n]` and [`node_positions`].
 pub fn contact_segments(model: &BeamModel) -> Vec<ContactSegment> {
-    model
-        .fibers
-        .iter()
-        .enumerate()
-        .flat_map(|(f, block)| {
-            block
-                .segments
-                .clone()
-                .enumerate()
-                .map(move |(index, s)| ContactSegment {
-                    nodes: model.segments[s].nodes,
-                    radius: block.section.radius,
-                    fiber: f,
-                    index,
-                })
-        })
-        .collect()
+    contact_segments_with_cuts(model, &vec![false; model.segments.len()])
+}
+
+/// The contact segments of a beam model whose segments `broken[s]` are cut: a cut segment takes
+/// no part in contact, and the segments after it along the fiber form the next piece
+/// ([`ContactSegment::piece`]), so the neighbour exclusion does not reach across the cut.
+pub fn contact_segments_with_cuts(model: &BeamModel, broken: &[bool]) -> Vec<ContactSegment> {
+    let mut segments = Vec::with_capacity(model.segments.len());
+    for (f, block) in model.fibers.iter().enumerate() {
+        let mut piece = 0;
+        for (index, s) in block.segments.clone().enumerate() {
+            if broken[s] {
+                piece += 1;
+                continue;
+            }
+            segments.push(ContactSegment {
+                nodes: model.segments[s].nodes,
+                radius: block.section.radius,
+                fiber: f,
+                index,
+                piece,
+            });
+        }
+    }
+    segments
 }
 
 /// Node positions of a beam state (contact acts on positions only), m.
@@ -380,6 +388,7 @@ mod tests {
                     radius: 0.1,
                     fiber: f,
                     index: k,
+                    piece: 0,
                 });
             }
         }

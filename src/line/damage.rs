@@ -53,6 +53,7 @@
 //! transmits is 10⁻⁸ of an intact one.
 
 use super::model::{BeamModel, BeamState};
+use super::release::{release, ReleaseRow, ReleaseSettings};
 use super::solver::{SolveError, Solver};
 
 /// Integrity 1 − D kept by a broken segment so that loose pieces stay determinate.
@@ -256,7 +257,13 @@ pub struct Damage {
     pub damage: Vec<f64>,
     pub broken: Vec<bool>,
     /// Elastic energy released at fixed load by brittle cuts (J).
-    released: f64,
+    pub(crate) released: f64,
+    /// Energy dissipated by the damping of dynamic releases (J).
+    pub(crate) damped: f64,
+    /// How a break that the quasi-static path cannot follow is released: dynamically with these
+    /// settings (default, from the model), or `None`: no fallback (the staggered fixed point
+    /// jumps at fixed load; a failing Newton solve is an error).
+    pub release: Option<ReleaseSettings>,
     /// Within one staggered sequence: the last (κ, ε_eq − κ) of each softening segment, for the
     /// secant acceleration of the fixed point ε_eq(κ) = κ.
     previous: Vec<Option<(f64, f64)>>,
@@ -264,9 +271,16 @@ pub struct Damage {
 
 /// What one damage update changed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Change {
-    largest_increment: f64,
-    breaks: usize,
+pub(crate) struct Change {
+    /// Largest increase of a cohesive D.
+    pub largest_increment: f64,
+    /// New cuts (cohesive and brittle).
+    pub breaks: usize,
+    /// New brittle cuts.
+    pub brittle_breaks: usize,
+    /// A softening segment whose excess ε_eq − κ grew with κ at fixed load: the fixed point
+    /// κ = ε_eq(κ) is unstable (snap-back), no quasi-static equilibrium follows.
+    pub unstable: bool,
 }
 
 impl Damage {
@@ -327,6 +341,8 @@ impl Damage {
             damage: vec![0.0; n],
             broken: vec![false; n],
             released: 0.0,
+            damped: 0.0,
+            release: Some(ReleaseSettings::for_model(model)),
             previous: vec![None; n],
         })
     }
@@ -336,8 +352,20 @@ impl Damage {
         self.broken.iter().filter(|&&b| b).count()
     }
 
+    /// Energy dissipated by the damping of dynamic releases so far (J), including the kinetic
+    /// and elastic energy given up when a settled release returns to static equilibrium.
+    pub fn damping_energy(&self) -> f64 {
+        self.damped
+    }
+
+    /// Forgets the secant history of the staggered fixed point (the next update is a plain
+    /// κ ← ε_eq step).
+    pub(crate) fn forget_secant(&mut self) {
+        self.previous.iter_mut().for_each(|p| *p = None);
+    }
+
     /// Energy dissipated so far (J): Σ A l_e g(κ) over cohesive segments plus the elastic energy
-    /// released at fixed load by brittle cuts.
+    /// released at fixed positions by brittle cuts.
     pub fn dissipated_energy(&self, model: &BeamModel) -> f64 {
         let mut total = self.released;
         for (s, law) in self.laws.iter().enumerate() {
@@ -410,7 +438,7 @@ impl Damage {
     /// One staggered update at the current (converged) state: per fiber, the softening segment
     /// (or, if none, the intact one with the largest onset index ≥ 1) advances its damage.
     /// Writes the new integrities into `solver.model`; brittle cuts add their released energy.
-    fn update(&mut self, model: &BeamModel, state: &BeamState) -> (Change, Vec<f64>) {
+    pub(crate) fn update(&mut self, model: &BeamModel, state: &BeamState) -> (Change, Vec<f64>) {
         let mut integrity = model.integrity.clone();
         let mut change = Change::default();
         for block in &model.fibers {
@@ -444,6 +472,8 @@ impl Damage {
                         let slope = (excess - ep) / (kappa - kp);
                         if kappa > kp && slope < 0.0 {
                             next = next.max(kappa - 0.9 * excess / slope);
+                        } else if kappa > kp {
+                            change.unstable = true;
                         }
                     }
                     self.previous[s] = Some((kappa, excess));
@@ -459,10 +489,10 @@ impl Damage {
                     }
                 }
                 SegmentLaw::Critical { .. } => {
-                    change.largest_increment = 1.0;
                     self.damage[s] = 1.0;
                     self.broken[s] = true;
                     change.breaks += 1;
+                    change.brittle_breaks += 1;
                 }
             }
             integrity[s] = (1.0 - self.damage[s]).max(RESIDUAL_INTEGRITY);
@@ -493,13 +523,23 @@ pub fn advance(
     damage: &mut Damage,
     target: f64,
 ) -> Result<DamageStep, SolveError> {
+    advance_observed(solver, damage, target, &mut |_, _| {})
+}
+
+/// [`advance`], calling `observer` after every time step of a dynamic release.
+pub fn advance_observed(
+    solver: &mut Solver,
+    damage: &mut Damage,
+    target: f64,
+    observer: &mut dyn FnMut(&Solver, &ReleaseRow),
+) -> Result<DamageStep, SolveError> {
     // A segment left at onset by the previous call (its row recorded) starts damaging here.
-    let mut iterations = stagger(solver, damage)?;
+    let mut iterations = stagger(solver, damage, observer)?;
     // Regula falsi on the onset index in λ between the last state below onset (`low`) and the
     // last trial above it (`high`).
+    // (The saved point includes the committed friction, so a trial past onset leaves no trace.)
     let mut low = (
-        solver.state.clone(),
-        solver.lambda,
+        solver.checkpoint(),
         damage.largest_onset_index(&solver.model, &solver.state),
     );
     let mut high: Option<(f64, f64)> = None;
@@ -510,19 +550,19 @@ pub fn advance(
         let index = damage.largest_onset_index(&solver.model, &solver.state);
         if index > 1.0 + ONSET_TOLERANCE {
             high = Some((solver.lambda, index));
-            solver.state = low.0.clone();
-            solver.lambda = low.1;
+            solver.restore(&low.0);
         } else if trial == target || index >= 1.0 {
             located = true; // at the target, or the onset located within the tolerance
             break;
         } else {
-            low = (solver.state.clone(), solver.lambda, index);
+            low = (solver.checkpoint(), index);
         }
         // Aim at the middle of the accepted band [1, 1 + tolerance].
         let (lambda_high, index_high) = high.expect("a cut has an upper bracket");
         let aim = 1.0 + 0.5 * ONSET_TOLERANCE;
-        let fraction = ((aim - low.2) / (index_high - low.2)).clamp(0.0, 1.0);
-        trial = low.1 + (lambda_high - low.1) * fraction;
+        let lambda_low = solver.lambda;
+        let fraction = ((aim - low.1) / (index_high - low.1)).clamp(0.0, 1.0);
+        trial = lambda_low + (lambda_high - lambda_low) * fraction;
     }
     if !located {
         // The bracket did not close (a strongly nonlinear index): accept the overshoot.
@@ -530,7 +570,7 @@ pub fn advance(
         iterations += solver.solve_to(lambda_high)?.iterations;
     }
     if trial == target {
-        iterations += stagger(solver, damage)?;
+        iterations += stagger(solver, damage, observer)?;
     }
     Ok(DamageStep {
         lambda: solver.lambda,
@@ -541,25 +581,52 @@ pub fn advance(
 }
 
 /// Staggered damage updates and re-equilibration at the current load until D is stationary.
-fn stagger(solver: &mut Solver, damage: &mut Damage) -> Result<usize, SolveError> {
+/// A change the quasi-static path cannot follow (an unstable softening fixed point, or Newton
+/// failing to reach the new equilibrium) is released dynamically when `damage.release` is set.
+fn stagger(
+    solver: &mut Solver,
+    damage: &mut Damage,
+    observer: &mut dyn FnMut(&Solver, &ReleaseRow),
+) -> Result<usize, SolveError> {
     let mut iterations = 0;
-    damage.previous.iter_mut().for_each(|p| *p = None);
+    damage.forget_secant();
     for _ in 0..MAX_STAGGERED {
-        let broken_before = damage.broken.clone();
         let (change, integrity) = damage.update(&solver.model, &solver.state);
         if change.largest_increment <= DAMAGE_TOLERANCE && change.breaks == 0 {
             return Ok(iterations);
         }
-        let brittle_cut = (0..damage.laws.len()).any(|s| {
-            damage.broken[s]
-                && !broken_before[s]
-                && matches!(damage.laws[s], SegmentLaw::Critical { .. })
-        });
+        if change.breaks > 0 {
+            solver.cut_contact(&damage.broken); // the pieces touch as separate fibers
+        }
+        let settings = damage.release;
+        if let (true, Some(settings)) = (change.unstable, settings) {
+            iterations += release(solver, damage, integrity, &settings, observer)?.iterations;
+            damage.forget_secant();
+            continue;
+        }
         let before_energy = solver.internal_forces().energy;
-        iterations += blend_integrity(solver, integrity)?;
-        if brittle_cut {
-            // At fixed load the structure's energy drop through the cut is dissipated.
-            damage.released += before_energy - solver.internal_forces().energy;
+        // With a dynamic fallback, a change that Newton cannot absorb in a few halvings of the
+        // integrity step is released dynamically rather than crept through.
+        let halvings = match settings {
+            Some(_) => solver.settings.max_step_cuts.min(2),
+            None => solver.settings.max_step_cuts,
+        };
+        match (
+            blend_integrity(solver, integrity.clone(), halvings),
+            settings,
+        ) {
+            (Ok(it), _) => {
+                iterations += it;
+                if change.brittle_breaks > 0 {
+                    // At fixed load the structure's energy drop through the cut is dissipated.
+                    damage.released += before_energy - solver.internal_forces().energy;
+                }
+            }
+            (Err(_), Some(settings)) => {
+                iterations += release(solver, damage, integrity, &settings, observer)?.iterations;
+                damage.forget_secant();
+            }
+            (Err(e), None) => return Err(e),
         }
     }
     Err(SolveError {
@@ -572,7 +639,11 @@ fn stagger(solver: &mut Solver, damage: &mut Damage) -> Result<usize, SolveError
 
 /// Moves the model's integrity to `target` and re-solves equilibrium, in halving sub-steps of
 /// the integrity when Newton cannot absorb the change at once.
-fn blend_integrity(solver: &mut Solver, target: Vec<f64>) -> Result<usize, SolveError> {
+fn blend_integrity(
+    solver: &mut Solver,
+    target: Vec<f64>,
+    max_halvings: usize,
+) -> Result<usize, SolveError> {
     let start = solver.model.integrity.clone();
     let (mut done, mut step) = (0.0f64, 1.0f64);
     let mut iterations = 0;
@@ -597,7 +668,7 @@ fn blend_integrity(solver: &mut Solver, target: Vec<f64>) -> Result<usize, Solve
             }
             Err(e) => {
                 halvings += 1;
-                if halvings > solver.settings.max_step_cuts {
+                if halvings > max_halvings {
                     return Err(SolveError {
                         lambda: solver.lambda,
                         message: format!(

@@ -261,12 +261,14 @@ mod tests {
                 radius: 0.1,
                 fiber: 0,
                 index: 0,
+                piece: 0,
             },
             ContactSegment {
                 nodes: [2, 3],
                 radius: 0.1,
                 fiber: 1,
                 index: 0,
+                piece: 0,
             },
         ]
     }
@@ -469,6 +471,7 @@ mod tests {
             radius: 0.1,
             fiber: 0,
             index: 0,
+            piece: 0,
         };
         let b: Vec<ContactSegment> = (0..2)
             .map(|k| ContactSegment {
@@ -476,6 +479,7 @@ mod tests {
                 radius: 0.1,
                 fiber: 1,
                 index: k,
+                piece: 0,
             })
             .collect();
         let xb = [[0.0, -1.0, 0.19], [0.0, 0.0, 0.19], [0.0, 1.0, 0.19]];

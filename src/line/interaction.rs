@@ -5,8 +5,8 @@
 use super::broad_phase::{candidate_pairs, ContactSegment};
 use super::contact::ContactSettings;
 use super::contact_assembly::{
-    assemble_contact, contact_pattern, contact_segments, node_positions, ContactAssembly,
-    ContactState,
+    assemble_contact, contact_pattern, contact_segments, contact_segments_with_cuts,
+    node_positions, ContactAssembly, ContactState,
 };
 use super::friction::FrictionHistory;
 use super::model::{BeamModel, BeamState};
@@ -68,6 +68,23 @@ impl Contact {
         let changed = pairs != self.pairs;
         self.pairs = pairs;
         changed
+    }
+
+    /// Follows the cuts of damaged fibers: segments with `broken[s]` leave contact and each fiber's
+    /// pieces become separate fibers for the neighbour exclusion. The candidate pairs are found
+    /// again by the solver's next [`Contact::update_pairs`]; the friction history is kept (it is
+    /// keyed by fiber and position along the fiber, which a cut does not change).
+    pub fn set_cuts(&mut self, model: &BeamModel, broken: &[bool]) {
+        self.segments = contact_segments_with_cuts(model, broken);
+        self.pairs.clear();
+    }
+
+    /// Takes the committed friction history and positions of `from` (a copy saved earlier), so
+    /// that a solver returned to a saved state slides from there.
+    pub fn restore_commit(&mut self, from: &Contact) {
+        self.history = from.history.clone();
+        self.committed_positions = from.committed_positions.clone();
+        self.committed_lambda = from.committed_lambda;
     }
 
     /// Tangent entries (full DOF indices) of the current candidate pairs and obstacle segments.

@@ -7,6 +7,7 @@ pub mod damage;
 pub mod elastica;
 pub mod jet;
 pub mod model;
+pub mod release;
 pub mod solver;
 pub mod sparse;
 

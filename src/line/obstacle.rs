@@ -469,6 +469,7 @@ mod tests {
             radius: 0.1,
             fiber: 0,
             index: 0,
+            piece: 0,
         };
         for ob in obstacles() {
             let at = |dx: f64, dy: f64| [[-0.5 + dx, dy, 0.09], [0.5 + dx, 0.2 + dy, 0.088]];
@@ -552,6 +553,7 @@ mod tests {
             radius: 0.1,
             fiber: 0,
             index: 0,
+            piece: 0,
         };
         let plane = Obstacle::Plane {
             point: [0.0, 0.0, 0.0],

@@ -78,6 +78,18 @@ pub struct Dynamics {
     pub mass_damping: f64,
 }
 
+/// A saved point of a solve to return to: the state, load factor, secant predictor, velocity and
+/// acceleration, and the committed contact (friction history).
+#[derive(Clone, Debug)]
+pub struct Checkpoint {
+    state: BeamState,
+    lambda: f64,
+    last_increment: Option<(Vec<f64>, f64)>,
+    velocity: Vec<f64>,
+    acceleration: Vec<f64>,
+    contact: Option<Contact>,
+}
+
 /// The model, its state and loads, and the cached sparse tangent.
 pub struct Solver {
     pub model: BeamModel,
@@ -185,6 +197,40 @@ impl Solver {
     /// The attached contact, if any.
     pub fn contact(&self) -> Option<&Contact> {
         self.contact.as_ref()
+    }
+
+    /// Saves the current point of the solve (see [`Checkpoint`]).
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            state: self.state.clone(),
+            lambda: self.lambda,
+            last_increment: self.last_increment.clone(),
+            velocity: self.velocity.clone(),
+            acceleration: self.acceleration.clone(),
+            contact: self.contact.clone(),
+        }
+    }
+
+    /// Returns to a saved point: state, load factor, predictor, velocity, acceleration and
+    /// committed friction (the contact pairs are found again at the next solve).
+    pub fn restore(&mut self, saved: &Checkpoint) {
+        self.state = saved.state.clone();
+        self.lambda = saved.lambda;
+        self.last_increment = saved.last_increment.clone();
+        self.velocity = saved.velocity.clone();
+        self.acceleration = saved.acceleration.clone();
+        if let (Some(contact), Some(from)) = (self.contact.as_mut(), saved.contact.as_ref()) {
+            contact.restore_commit(from);
+        }
+    }
+
+    /// Makes contact follow cut segments (`broken[s]`; see [`Contact::set_cuts`]) and rebuilds
+    /// the candidate pairs and the tangent pattern.
+    pub fn cut_contact(&mut self, broken: &[bool]) {
+        if let Some(contact) = self.contact.as_mut() {
+            contact.set_cuts(&self.model, broken);
+            self.refresh_contact_pairs(true);
+        }
     }
 
     /// Finds the candidate contact pairs at the current state and rebuilds the tangent pattern
@@ -420,12 +466,16 @@ impl Solver {
     }
 
     /// Re-solves static equilibrium at the current load factor (after the model changed, e.g.
-    /// damaged stiffnesses); on failure the state is left as it was.
+    /// damaged stiffnesses), commits the friction there and drops the secant predictor; on failure
+    /// the state is left as it was.
     pub fn equilibrate(&mut self) -> Result<StepReport, SolveError> {
         let saved = self.state.clone();
         match self.newton(self.lambda, None) {
             Newton::Converged(iterations, factorization) => {
+                self.commit_contact(self.lambda);
                 self.update_references();
+                // The last load increment no longer predicts the changed model's response.
+                self.last_increment = None;
                 Ok(StepReport {
                     lambda: self.lambda,
                     iterations,
@@ -598,7 +648,22 @@ impl Solver {
     ) -> Result<StepReport, SolveError> {
         let step = DynamicStep::new(dynamics, &self.state.q, &self.velocity, &self.acceleration);
         let saved = self.state.clone();
-        match self.newton(lambda, Some(&step)) {
+        // The inertial force M (q − q̃)/(β Δt²) carries the round-off of the positions amplified
+        // by 1/Δt²: below that floor the residual cannot fall (short steps, e.g. through a
+        // break); the static floor stays the lower bound.
+        let static_floor = self.force_floor;
+        let c = 1.0 / (dynamics.beta * dynamics.dt * dynamics.dt)
+            + dynamics.mass_damping * dynamics.gamma / (dynamics.beta * dynamics.dt);
+        let inertial_roundoff = (0..self.model.dofs)
+            .map(|d| (c * self.lumped_mass[d] * self.state.q[d] * self.scale[d]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            * 64.0
+            * f64::EPSILON;
+        self.force_floor = static_floor.max(inertial_roundoff);
+        let outcome = self.newton(lambda, Some(&step));
+        self.force_floor = static_floor;
+        match outcome {
             Newton::Converged(it, kind) => {
                 let (v, a) = step.update(&self.state.q);
                 self.velocity = v;
@@ -641,6 +706,40 @@ impl Solver {
             .zip(&self.lumped_mass)
             .map(|(v, m)| m * v * v)
             .sum::<f64>()
+    }
+
+    /// Starts a dynamic phase from rest at the current state and load factor: v = 0 and the
+    /// consistent acceleration a = M⁻¹ (λF − ∇E) on the free DOFs (0 on the constrained ones).
+    pub fn start_dynamics(&mut self) {
+        self.apply_constraints(self.lambda);
+        let gradient = self.internal_forces().gradient;
+        let external = self.external(self.lambda);
+        let cons = &self.assembler.constraints;
+        self.velocity = vec![0.0; self.model.dofs];
+        self.acceleration = (0..self.model.dofs)
+            .map(|d| match cons.free(d) {
+                Some(_) if self.lumped_mass[d] > 0.0 => {
+                    (external[d] - gradient[d]) / self.lumped_mass[d]
+                }
+                _ => 0.0,
+            })
+            .collect();
+    }
+
+    /// Stops all motion: v = a = 0 (the next dynamic step starts from rest).
+    pub fn halt(&mut self) {
+        self.velocity = vec![0.0; self.model.dofs];
+        self.acceleration = vec![0.0; self.model.dofs];
+    }
+
+    /// Velocities of the last dynamic step (m/s, rad/s).
+    pub fn velocity(&self) -> &[f64] {
+        &self.velocity
+    }
+
+    /// Lumped mass of each DOF (kg; kg·m² for twists).
+    pub fn lumped_mass(&self) -> &[f64] {
+        &self.lumped_mass
     }
 
     /// Sets initial velocities (m/s, rad/s) for a dynamic run.
