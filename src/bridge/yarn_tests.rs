@@ -195,6 +195,16 @@ fn yarn_tension_with_times(
         "contact_pairs",
         solver.contact().map_or(0, |c| c.pair_count()) as f64,
     );
+    if let Some(contact) = solver.contact() {
+        let active = contact
+            .evaluate(&solver.model, &solver.state, solver.lambda)
+            .map_or(0, |c| c.active_contacts);
+        out.set("active_contacts", active as f64);
+        out.set(
+            "largest_overlap_m",
+            contact.largest_overlap(&solver.model, &solver.state),
+        );
+    }
     out.set("newton_iterations", solver.iterations as f64);
     let per_fiber: Vec<_> = solver
         .model

@@ -2,7 +2,7 @@
 //! the rigid obstacles and their prescribed motion, the candidate pairs (found once per load step
 //! with the broad-phase margin) and the friction history that is committed when a step converges.
 
-use super::broad_phase::{candidate_pairs, ContactSegment};
+use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 use super::contact::ContactSettings;
 use super::contact_assembly::{
     assemble_contact, contact_pattern, contact_segments, contact_segments_with_cuts,
@@ -143,6 +143,19 @@ impl Contact {
         self.history = history;
         self.committed_positions = node_positions(model, state);
         self.committed_lambda = lambda;
+    }
+
+    /// Largest overlap r_a + r_b − (axis distance) over the candidate pairs (m; ≤ 0 when no
+    /// capsules overlap): the penalty method's interpenetration.
+    pub fn largest_overlap(&self, model: &BeamModel, state: &BeamState) -> f64 {
+        let x = node_positions(model, state);
+        self.pairs
+            .iter()
+            .map(|&(i, j)| {
+                let (a, b) = (&self.segments[i], &self.segments[j]);
+                a.radius + b.radius - axis_distance(&x, a, b)
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// Number of candidate pairs.
