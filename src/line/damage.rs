@@ -43,10 +43,20 @@
 //! (staggered). A step that takes a segment past onset (or B past 1) by more than a relative 10⁻⁴
 //! is cut back to the onset by secant interpolation of the load factor, so the peak matches the
 //! input strength. After each damage update the fixed-load equilibrium is re-solved until D stops
-//! changing; under displacement control a snap-back (the stored energy of the rest exceeds G_f A)
-//! then drives D to 1 at fixed load: the quasi-static jump, recorded as a load drop in the history.
-//! A change of stiffness that Newton cannot absorb in one go is applied gradually (the integrity
-//! is blended from old to new in halving sub-steps).
+//! changing. A change of stiffness that Newton cannot absorb in one go is applied gradually (the
+//! integrity is blended from old to new in halving sub-steps).
+//!
+//! Under displacement control a snap-back (the stored energy of the rest exceeds G_f A) makes the
+//! fixed point unstable (the excess ε_eq − κ grows with κ): no quasi-static path follows. Then,
+//! and when Newton cannot reach the equilibrium after a change in two halvings, the break is
+//! released dynamically at the fixed load ([`super::release`]: Newmark with mass-proportional
+//! damping until the motion has decayed and the static residual converges); the history records
+//! the load drop and the dynamic rows, and the damping's dissipation is reported
+//! ([`Damage::damping_energy`]). With `release = None` the fixed point is iterated through to the
+//! cut at fixed load instead (the quasi-static jump, whose released energy is then unaccounted).
+//!
+//! A cut segment takes no part in contact, and the pieces on either side of it are separate
+//! fibers for contact (`Solver::cut_contact`).
 //!
 //! Broken segments keep a residual integrity of 10⁻⁸ ([`RESIDUAL_INTEGRITY`]): a piece that lost
 //! its supports would otherwise be a rigid-body mode and make the tangent singular; the force it
