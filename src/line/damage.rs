@@ -47,7 +47,8 @@
 //! integrity is blended from old to new in halving sub-steps).
 //!
 //! Under displacement control a snap-back (the stored energy of the rest exceeds G_f A) makes the
-//! fixed point unstable (the excess ε_eq − κ grows with κ): no quasi-static path follows. Then,
+//! fixed point unstable (the excess ε_eq − κ grows with κ, here by > 10 % per iteration): no
+//! quasi-static path follows. Then,
 //! and when Newton cannot reach the equilibrium after a change in two halvings, the break is
 //! released dynamically at the fixed load ([`super::release`]: Newmark with mass-proportional
 //! damping until the motion has decayed and the static residual converges); the history records
@@ -74,6 +75,11 @@ pub const ONSET_TOLERANCE: f64 = 1e-4;
 const DAMAGE_TOLERANCE: f64 = 1e-9;
 /// Staggered iterations per load step before the step is reported as not converging.
 const MAX_STAGGERED: usize = 2000;
+/// A softening fixed point whose excess ε_eq − κ grows by more than this fraction per staggered
+/// iteration (secant slope of the excess against κ) is a snap-back released dynamically; a
+/// marginal instability (e.g. 0.017 in the three-point bending case) is iterated through at fixed
+/// load (a dynamic release from so near an equilibrium only creeps away from it).
+const SNAP_BACK_GROWTH: f64 = 0.1;
 /// The exponential law is cut where σ/σ₀ has fallen to this.
 const EXPONENTIAL_CUT: f64 = 1e-6;
 
@@ -288,8 +294,9 @@ pub(crate) struct Change {
     pub breaks: usize,
     /// New brittle cuts.
     pub brittle_breaks: usize,
-    /// A softening segment whose excess ε_eq − κ grew with κ at fixed load: the fixed point
-    /// κ = ε_eq(κ) is unstable (snap-back), no quasi-static equilibrium follows.
+    /// A softening segment whose excess ε_eq − κ grew with κ at fixed load (by more than
+    /// `SNAP_BACK_GROWTH` per iteration): the fixed point κ = ε_eq(κ) is unstable (snap-back), no
+    /// quasi-static equilibrium follows.
     pub unstable: bool,
 }
 
@@ -482,7 +489,7 @@ impl Damage {
                         let slope = (excess - ep) / (kappa - kp);
                         if kappa > kp && slope < 0.0 {
                             next = next.max(kappa - 0.9 * excess / slope);
-                        } else if kappa > kp {
+                        } else if kappa > kp && slope > SNAP_BACK_GROWTH {
                             change.unstable = true;
                         }
                     }

@@ -215,19 +215,17 @@ pub fn release(
         let growing = change.largest_increment > 0.0 || change.breaks > 0;
         settling = !growing
             && (settling || kinetic <= settings.settle_fraction * report.peak_kinetic_energy);
-        if !settling {
-            if change.largest_increment < 0.5 * settings.max_damage_increment {
-                dt = (2.0 * dt).min(settings.time_step);
-            }
-            continue;
+        if settling {
+            // Settling (see above): the kinetic energy left is damped.
+            solver.halt();
+            report.damping_energy += kinetic;
+            damage.damped += kinetic;
+            dt *= 2.0;
+        } else if change.largest_increment < 0.5 * settings.max_damage_increment {
+            dt = (2.0 * dt).min(settings.time_step);
         }
-        // Settling (see above): the kinetic energy left is damped.
-        solver.halt();
-        report.damping_energy += kinetic;
-        damage.damped += kinetic;
-        dt *= 2.0;
-        if report.steps >= next_static_try {
-            let at_rest = solver.internal_forces().energy;
+        if settling && report.steps >= next_static_try {
+            let potential = solver.internal_forces().energy;
             let saved = solver.checkpoint();
             // A static solve from a settled state converges quickly, or not at all yet.
             let newton = solver.settings;
@@ -237,7 +235,7 @@ pub fn release(
             match result {
                 Ok(r) => {
                     report.iterations += r.iterations;
-                    let settled = at_rest - r.energy;
+                    let settled = potential - r.energy;
                     report.damping_energy += settled;
                     damage.damped += settled;
                     return Ok(report);
