@@ -224,3 +224,22 @@ fn without_the_fallback_the_snap_back_energy_is_lost() {
     );
     assert!(balances[1].abs() < 0.01);
 }
+
+/// `studies/damage_contact_stretch_broken_yarn_im7.toml`: the static re-solve after its 2nd break
+/// fails without the fallback (measured: "equilibrium after a stiffness change did not converge
+/// … failed 13 times" at λ = 0.848); with the dynamic release the run completes. ~10 s: ignored
+/// by default, run with `cargo test --release --test break_contact -- --ignored`.
+#[test]
+#[ignore]
+fn stretch_broken_yarn_with_contact_completes_through_a_dynamic_release() {
+    let out = run("studies/damage_contact_stretch_broken_yarn_im7.toml");
+    let onset = 5.6e9 / 276e9;
+    let first = out.get("first_break_strain").unwrap();
+    assert!((first / onset - 1.0).abs() < 0.02, "{first}");
+    assert!(out.get("breaks").unwrap() >= 2.0);
+    assert!(out.get("damping_energy_j").unwrap() > 0.0);
+    let dynamic = out.history.column("dynamic").unwrap();
+    assert!(dynamic.iter().any(|&d| d == 1.0), "a dynamic release ran");
+    assert!(out.get("active_contacts").unwrap() > 0.0);
+    assert!(out.get("largest_overlap_m").unwrap() < 0.02 * 2.6e-6);
+}
