@@ -230,14 +230,20 @@ impl Solver {
                 .iter_mut()
                 .zip(&c.force)
                 .for_each(|(g, f)| *g -= f);
+            // With friction the symmetric part (normal contact + stick springs) also goes to the
+            // companion that preconditions the non-symmetric solve.
+            if contact.has_friction() {
+                self.tangent.split_companion();
+            }
             let cons = &self.assembler.constraints;
-            for &(r, col, v) in &c.triplets {
+            for (&(r, col, v), &(_, _, v_sym)) in c.triplets.iter().zip(&c.preconditioner_triplets)
+            {
                 if let (Some(i), Some(j)) = (cons.free(r), cons.free(col)) {
                     let k = self
                         .tangent
                         .position(i, j)
                         .ok_or("contact entry outside the tangent pattern")?;
-                    self.tangent.values[k] += v;
+                    self.tangent.add_split(k, v, v_sym);
                 }
             }
             history = Some(c.trial_history);
@@ -577,7 +583,7 @@ impl Solver {
             let converged_energy =
                 energy_norm * alpha <= self.settings.energy_tolerance * energy_scale || roundoff;
             if std::env::var_os("FIBERMECH_DEBUG").is_some() {
-                eprintln!("it {it}: |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
+                eprintln!("it {it} ({k:?}): |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
             }
             if converged_force && converged_energy {
                 self.trial_history = history;
@@ -720,7 +726,7 @@ impl DynamicStep {
         for (d, &m) in mass.iter().enumerate() {
             if let Some(i) = cons.free(d) {
                 let k = tangent.position(i, i).expect("diagonal in pattern");
-                tangent.values[k] += c * m;
+                tangent.add(k, c * m);
             }
         }
     }

@@ -1,12 +1,19 @@
 //! The sparse tangent and its factorization (faer 0.24): a fixed CSC pattern built once from the
 //! element DOF lists, values refilled every Newton iteration, the symbolic analysis reused for as
 //! long as the pattern lives; sparse Cholesky (LLᵀ) first, sparse LU when the tangent is not
-//! positive definite (compression, buckling, non-symmetric friction terms).
+//! positive definite (compression, buckling). A non-symmetric tangent (friction) is solved by
+//! BiCGSTAB right-preconditioned with the Cholesky factor of a symmetric companion matrix on the
+//! same pattern (the tangent without the non-symmetric friction terms), falling back to sparse LU
+//! when the companion is not positive definite or BiCGSTAB does not converge.
 
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::solvers::{ShapeCore, SolveCore};
+use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
+use faer::matrix_free::{IdentityPrecond, InitialGuessStatus, LinOp, Precond};
 use faer::prelude::*;
 use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::Side;
+use faer::{Conj, MatMut, MatRef, Par, Side};
 use std::time::Instant;
 
 /// Which factorization solved the last system.
@@ -14,7 +21,14 @@ use std::time::Instant;
 pub enum Factorization {
     Cholesky,
     Lu,
+    /// Cholesky-preconditioned BiCGSTAB with this many iterations.
+    BiCgStab(usize),
 }
+
+/// Relative residual ‖K x − b‖/‖b‖ at which BiCGSTAB stops.
+const BICGSTAB_TOLERANCE: f64 = 1e-10;
+/// BiCGSTAB iterations before the solve falls back to sparse LU.
+const BICGSTAB_MAX_ITERATIONS: usize = 100;
 
 /// Seconds spent in each phase, summed over calls.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -36,8 +50,12 @@ pub struct SparseTangent {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     pub values: Vec<f64>,
-    /// Whether the matrix is symmetric (Cholesky is tried first); false goes straight to LU.
+    /// Whether the matrix is symmetric (Cholesky is tried first); false goes to BiCGSTAB
+    /// preconditioned by the Cholesky factor of `companion`, or to LU.
     pub symmetric: bool,
+    /// Values of a symmetric positive definite approximation of the matrix on the same pattern
+    /// (empty: none); set with [`SparseTangent::split_companion`] before the non-symmetric terms.
+    companion: Vec<f64>,
     llt: Option<SymbolicLlt<usize>>,
     lu: Option<SymbolicLu<usize>>,
     pub times: PhaseTimes,
@@ -68,6 +86,7 @@ impl SparseTangent {
             row_idx,
             values: vec![0.0; nnz],
             symmetric: true,
+            companion: Vec::new(),
             llt: None,
             lu: None,
             times: PhaseTimes::default(),
@@ -100,6 +119,57 @@ impl SparseTangent {
         SparseColMatRef::new(self.pattern.as_ref(), &self.values)
     }
 
+    /// Starts the symmetric companion as a copy of the current (symmetric) values; from then on
+    /// [`add`](Self::add) writes to both, [`add_split`](Self::add_split) to each its own part.
+    pub fn split_companion(&mut self) {
+        self.companion.clone_from(&self.values);
+    }
+
+    /// Adds `v` at value index `k` (and to the companion, if split).
+    pub fn add(&mut self, k: usize, v: f64) {
+        self.values[k] += v;
+        if let Some(c) = self.companion.get_mut(k) {
+            *c += v;
+        }
+    }
+
+    /// Adds `v` to the matrix and `v_symmetric` to its companion at value index `k`.
+    pub fn add_split(&mut self, k: usize, v: f64, v_symmetric: f64) {
+        self.values[k] += v;
+        if let Some(c) = self.companion.get_mut(k) {
+            *c += v_symmetric;
+        }
+    }
+
+    /// The symbolic Cholesky analysis of the pattern (computed once).
+    fn symbolic_llt(&mut self) -> Result<SymbolicLlt<usize>, String> {
+        if self.llt.is_none() {
+            let t0 = Instant::now();
+            self.llt = Some(
+                SymbolicLlt::try_new(self.pattern.as_ref(), Side::Lower)
+                    .map_err(|e| format!("symbolic Cholesky: {e:?}"))?,
+            );
+            self.times.symbolic += t0.elapsed().as_secs_f64();
+        }
+        Ok(self.llt.clone().unwrap())
+    }
+
+    /// BiCGSTAB on K x = b right-preconditioned by the Cholesky factor of the companion; `None`
+    /// when the companion is not positive definite or BiCGSTAB does not converge. (Reusing the
+    /// factor across Newton iterations was measured: the extra BiCGSTAB iterations cost about
+    /// what the refactorization saves.)
+    fn preconditioned_bicgstab(&mut self, b: &Col<f64>) -> Option<(Col<f64>, usize)> {
+        let symbolic = self.symbolic_llt().ok()?;
+        let t = Instant::now();
+        let companion = SparseColMatRef::new(self.pattern.as_ref(), &self.companion);
+        let factor = Llt::try_new_with_symbolic(symbolic, companion, Side::Lower).ok();
+        self.times.factorization += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let result = bicgstab_solve(self.matrix(), &factor?, b, BICGSTAB_MAX_ITERATIONS);
+        self.times.solve += t.elapsed().as_secs_f64();
+        result
+    }
+
     /// y = K x.
     pub fn multiply(&self, x: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.dim()];
@@ -111,24 +181,23 @@ impl SparseTangent {
         y
     }
 
-    /// Solves K x = b: Cholesky, or LU when Cholesky finds the matrix not positive definite or
-    /// the matrix is marked non-symmetric.
-    /// Errors when both fail (singular tangent) or the solution is not finite.
+    /// Solves K x = b: Cholesky, or LU when Cholesky finds the matrix not positive definite; a
+    /// non-symmetric matrix with a companion goes to preconditioned BiCGSTAB first.
+    /// Errors when every method fails (singular tangent) or the solution is not finite.
     pub fn solve(&mut self, b: &[f64]) -> Result<(Vec<f64>, Factorization), String> {
         let mut rhs = Col::<f64>::from_fn(b.len(), |i| b[i]);
-        let llt = if self.symmetric {
-            let t0 = Instant::now();
-            if self.llt.is_none() {
-                self.llt = Some(
-                    SymbolicLlt::try_new(self.pattern.as_ref(), Side::Lower)
-                        .map_err(|e| format!("symbolic Cholesky: {e:?}"))?,
-                );
-                self.times.symbolic += t0.elapsed().as_secs_f64();
+        if !self.symmetric && self.companion.len() == self.values.len() {
+            if let Some((x, iterations)) = self.preconditioned_bicgstab(&rhs) {
+                let x: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
+                if x.iter().all(|v| v.is_finite()) {
+                    return Ok((x, Factorization::BiCgStab(iterations)));
+                }
             }
+        }
+        let llt = if self.symmetric {
+            let symbolic = self.symbolic_llt()?;
             let t1 = Instant::now();
-            let llt =
-                Llt::try_new_with_symbolic(self.llt.clone().unwrap(), self.matrix(), Side::Lower)
-                    .ok();
+            let llt = Llt::try_new_with_symbolic(symbolic, self.matrix(), Side::Lower).ok();
             self.times.factorization += t1.elapsed().as_secs_f64();
             llt
         } else {
@@ -168,6 +237,70 @@ impl SparseTangent {
     }
 }
 
+/// x with ‖K x − b‖ ≤ `BICGSTAB_TOLERANCE` ‖b‖ by BiCGSTAB right-preconditioned with the
+/// factor, and the iteration count; `None` without convergence in `max_iterations`.
+fn bicgstab_solve(
+    matrix: SparseColMatRef<'_, usize, f64>,
+    factor: &Llt<usize, f64>,
+    b: &Col<f64>,
+    max_iterations: usize,
+) -> Option<(Col<f64>, usize)> {
+    let n = b.nrows();
+    let precond = LltPrecond(factor);
+    let mut mem = MemBuffer::new(bicgstab_scratch(
+        IdentityPrecond { dim: n },
+        &precond,
+        matrix,
+        1,
+        Par::Seq,
+    ));
+    // faer 0.24 leaves its residual uninitialised with `InitialGuessStatus::Zero`: start from an
+    // explicit zero vector instead.
+    let mut x = Col::<f64>::zeros(n);
+    let info = bicgstab(
+        x.as_mat_mut(),
+        IdentityPrecond { dim: n },
+        &precond,
+        matrix,
+        b.as_mat(),
+        BicgParams {
+            initial_guess: InitialGuessStatus::MaybeNonZero,
+            rel_tolerance: BICGSTAB_TOLERANCE,
+            max_iters: max_iterations,
+            ..Default::default()
+        },
+        |_| {},
+        Par::Seq,
+        MemStack::new(&mut mem),
+    );
+    info.ok().map(|info| (x, info.iter_count))
+}
+
+/// The Cholesky factor of the companion as a BiCGSTAB preconditioner: x ↦ (L Lᵀ)⁻¹ x.
+#[derive(Debug)]
+struct LltPrecond<'a>(&'a Llt<usize, f64>);
+
+impl LinOp<f64> for LltPrecond<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.0.nrows()
+    }
+    fn ncols(&self) -> usize {
+        self.0.ncols()
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _s: &mut MemStack) {
+        out.copy_from(rhs);
+        self.0.solve_in_place_with_conj(Conj::No, out);
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, s: &mut MemStack) {
+        self.apply(out, rhs, par, s)
+    }
+}
+
+impl Precond<f64> for LltPrecond<'_> {}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,5 +339,61 @@ mod tests {
         assert_eq!(kind, Factorization::Lu);
         let r = k.multiply(&x);
         assert!(r.iter().zip(&b).all(|(a, b)| (a - b).abs() < 1e-12));
+    }
+
+    /// A non-symmetric matrix K = S + A (S the SPD companion, A a skew friction-like part) is
+    /// solved by preconditioned BiCGSTAB to the set tolerance; an indefinite companion falls back
+    /// to LU with the same answer.
+    #[test]
+    fn nonsymmetric_systems_use_preconditioned_bicgstab_then_lu() {
+        let n: usize = 40;
+        let mut entries = Vec::new();
+        for i in 0..n {
+            for j in i.saturating_sub(2)..(i + 3).min(n) {
+                entries.push((i, j));
+            }
+        }
+        let mut k = SparseTangent::new(n, entries);
+        k.symmetric = false;
+        let fill = |k: &mut SparseTangent, diagonal: f64| {
+            k.values.iter_mut().for_each(|v| *v = 0.0);
+            for i in 0..n {
+                let d = k.position(i, i).unwrap();
+                k.values[d] = diagonal;
+                if i + 1 < n {
+                    let (a, b) = (k.position(i, i + 1).unwrap(), k.position(i + 1, i).unwrap());
+                    k.values[a] = -1.0;
+                    k.values[b] = -1.0;
+                }
+            }
+            k.split_companion();
+            for i in 0..n.saturating_sub(2) {
+                let (a, b) = (k.position(i, i + 2).unwrap(), k.position(i + 2, i).unwrap());
+                k.add_split(a, 0.3, 0.0);
+                k.add_split(b, -0.3, 0.0);
+            }
+        };
+        fill(&mut k, 2.5);
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let (x, kind) = k.solve(&b).unwrap();
+        assert!(
+            matches!(kind, Factorization::BiCgStab(it) if it > 1 && it < 40),
+            "{kind:?}"
+        );
+        let r = k.multiply(&x);
+        let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let r_norm = r
+            .iter()
+            .zip(&b)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(r_norm <= 1.01 * BICGSTAB_TOLERANCE * b_norm, "{r_norm:e}");
+        // an indefinite companion: LU
+        fill(&mut k, -0.5);
+        let (x, kind) = k.solve(&b).unwrap();
+        assert_eq!(kind, Factorization::Lu);
+        let r = k.multiply(&x);
+        assert!(r.iter().zip(&b).all(|(a, b)| (a - b).abs() < 1e-10));
     }
 }
