@@ -515,9 +515,10 @@ fn bench_yarn(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, St
         );
     } else {
         println!(
-            "yarn bench: {} fibers x {} segments, {} contact pairs, {} Newton iterations, step {:.3} s\n  broad phase {:.4} s; per iteration: contact {:.4} s, beam {:.4} s, factorization {:.4} s, solve {:.4} s",
-            r.fibers, r.segments_per_fiber, r.contact_pairs, r.newton_iterations, r.step_s, r.broad_phase_s,
-            r.contact_assembly_s_per_iteration, r.beam_assembly_s_per_iteration, r.factorization_s_per_iteration, r.solve_s_per_iteration
+            "yarn bench: {} fibers x {} segments, {} contact pairs ({} touching), {} Newton iterations, step {:.3} s\n  broad phase {:.4} s; per iteration: contact {:.4} s, beam {:.4} s, factorization {:.4} s, solve {:.4} s\n  linear solves: {} BiCGSTAB ({:.1} iterations on average; {} preconditioned per fiber), {} LU",
+            r.fibers, r.segments_per_fiber, r.contact_pairs, r.active_contacts, r.newton_iterations, r.step_s, r.broad_phase_s,
+            r.contact_assembly_s_per_iteration, r.beam_assembly_s_per_iteration, r.factorization_s_per_iteration, r.solve_s_per_iteration,
+            r.bicgstab_solves, r.bicgstab_mean_iterations, r.block_preconditioned_solves, r.lu_solves
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -195,6 +195,14 @@ fn yarn_tension_with_times(
         "contact_pairs",
         solver.contact().map_or(0, |c| c.pair_count()) as f64,
     );
+    let active = solver.contact().map_or(Ok(0), |c| {
+        c.evaluate(&solver.model, &solver.state, solver.lambda)
+            .map(|a| a.active_contacts)
+    });
+    out.set(
+        "active_contacts",
+        active.map_err(StudyError::Solver)? as f64,
+    );
     out.set("newton_iterations", solver.iterations as f64);
     let per_fiber: Vec<_> = solver
         .model
@@ -225,6 +233,8 @@ pub struct YarnBenchReport {
     pub fibers: usize,
     pub segments_per_fiber: usize,
     pub contact_pairs: usize,
+    /// Segment pairs touching (g < ḡ) at the end of the step.
+    pub active_contacts: usize,
     pub newton_iterations: usize,
     pub step_s: f64,
     pub broad_phase_s: f64,
@@ -232,6 +242,12 @@ pub struct YarnBenchReport {
     pub beam_assembly_s_per_iteration: f64,
     pub factorization_s_per_iteration: f64,
     pub solve_s_per_iteration: f64,
+    /// Linear solves by sparse LU, and by BiCGSTAB with their mean iteration count.
+    pub lu_solves: usize,
+    pub bicgstab_solves: usize,
+    pub bicgstab_mean_iterations: f64,
+    /// Of the BiCGSTAB solves, those preconditioned per fiber (the rest by the whole companion).
+    pub block_preconditioned_solves: usize,
 }
 
 pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, StudyError> {
@@ -258,6 +274,7 @@ pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, Stu
         fibers,
         segments_per_fiber: segments,
         contact_pairs: out.get("contact_pairs").unwrap_or(0.0) as usize,
+        active_contacts: out.get("active_contacts").unwrap_or(0.0) as usize,
         newton_iterations: it as usize,
         step_s,
         broad_phase_s: times.broad_phase,
@@ -265,5 +282,10 @@ pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, Stu
         beam_assembly_s_per_iteration: (times.assembly - times.contact) / it,
         factorization_s_per_iteration: times.factorization / it,
         solve_s_per_iteration: times.solve / it,
+        lu_solves: times.lu_solves,
+        bicgstab_solves: times.bicgstab_solves,
+        block_preconditioned_solves: times.block_preconditioned_solves,
+        bicgstab_mean_iterations: times.bicgstab_iterations as f64
+            / times.bicgstab_solves.max(1) as f64,
     })
 }

@@ -205,6 +205,16 @@ impl Solver {
             self.tangent = tangent;
             self.tangent.times = times;
             self.tangent.symmetric = !contact.has_friction();
+            let cons = &self.assembler.constraints;
+            let mut blocks = vec![0; cons.free_count];
+            for (f, block) in self.model.fibers.iter().enumerate() {
+                for d in block.dofs.clone() {
+                    if let Some(i) = cons.free(d) {
+                        blocks[i] = f;
+                    }
+                }
+            }
+            self.tangent.set_blocks(blocks);
         }
     }
 

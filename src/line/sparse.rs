@@ -29,6 +29,9 @@ pub enum Factorization {
 const BICGSTAB_TOLERANCE: f64 = 1e-10;
 /// BiCGSTAB iterations before the solve falls back to sparse LU.
 const BICGSTAB_MAX_ITERATIONS: usize = 100;
+/// BiCGSTAB iterations with the block-diagonal preconditioner before the whole companion is
+/// factorized instead (its iterations are O(n), so more of them pay).
+const BLOCK_MAX_ITERATIONS: usize = 200;
 
 /// Seconds spent in each phase, summed over calls.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -42,6 +45,13 @@ pub struct PhaseTimes {
     pub symbolic: f64,
     pub factorization: f64,
     pub solve: f64,
+    /// Linear solves by sparse LU (count).
+    pub lu_solves: usize,
+    /// Linear solves by preconditioned BiCGSTAB (count) and their iterations in total.
+    pub bicgstab_solves: usize,
+    pub bicgstab_iterations: usize,
+    /// Of the BiCGSTAB solves, those preconditioned by the block-diagonal (per fiber) factor.
+    pub block_preconditioned_solves: usize,
 }
 
 /// A square sparse matrix with a fixed pattern and cached symbolic factorizations.
@@ -56,6 +66,10 @@ pub struct SparseTangent {
     /// Values of a symmetric positive definite approximation of the matrix on the same pattern
     /// (empty: none); set with [`SparseTangent::split_companion`] before the non-symmetric terms.
     companion: Vec<f64>,
+    /// Block (fiber) of each row/column, when the matrix couples several blocks (contact).
+    blocks: Option<Vec<usize>>,
+    /// Pattern and symbolic factorization of the block-diagonal part (built on first use).
+    block_part: Option<BlockPart>,
     llt: Option<SymbolicLlt<usize>>,
     lu: Option<SymbolicLu<usize>>,
     pub times: PhaseTimes,
@@ -87,6 +101,8 @@ impl SparseTangent {
             values: vec![0.0; nnz],
             symmetric: true,
             companion: Vec::new(),
+            blocks: None,
+            block_part: None,
             llt: None,
             lu: None,
             times: PhaseTimes::default(),
@@ -154,6 +170,43 @@ impl SparseTangent {
         Ok(self.llt.clone().unwrap())
     }
 
+    /// Declares the block (fiber) of every row/column. The matrix is then solved first by
+    /// BiCGSTAB preconditioned with the Cholesky factor of its block-diagonal part (each block
+    /// banded, so the factor costs O(n), where the factor of the whole contact-coupled matrix
+    /// fills in like a 3-D mesh).
+    pub fn set_blocks(&mut self, blocks: Vec<usize>) {
+        assert_eq!(blocks.len(), self.dim(), "one block per row");
+        self.blocks = Some(blocks);
+        self.block_part = None;
+    }
+
+    /// BiCGSTAB preconditioned by the Cholesky factor of the block-diagonal part of the
+    /// companion (of the matrix itself when it is symmetric); `None` without blocks, with a block
+    /// that is not positive definite, or without convergence.
+    fn block_preconditioned_bicgstab(&mut self, b: &Col<f64>) -> Option<(Col<f64>, usize)> {
+        let blocks = self.blocks.as_ref()?;
+        if self.block_part.is_none() {
+            let t = Instant::now();
+            self.block_part = Some(BlockPart::new(&self.col_ptr, &self.row_idx, blocks)?);
+            self.times.symbolic += t.elapsed().as_secs_f64();
+        }
+        let part = self.block_part.as_ref()?;
+        let source = if self.companion.len() == self.values.len() {
+            &self.companion
+        } else {
+            &self.values
+        };
+        let t = Instant::now();
+        let values: Vec<f64> = part.source.iter().map(|&k| source[k]).collect();
+        let block_matrix = SparseColMatRef::new(part.pattern.as_ref(), &values);
+        let factor = Llt::try_new_with_symbolic(part.symbolic.clone(), block_matrix, Side::Lower);
+        self.times.factorization += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let result = bicgstab_solve(self.matrix(), &factor.ok()?, b, BLOCK_MAX_ITERATIONS);
+        self.times.solve += t.elapsed().as_secs_f64();
+        result
+    }
+
     /// BiCGSTAB on K x = b right-preconditioned by the Cholesky factor of the companion; `None`
     /// when the companion is not positive definite or BiCGSTAB does not converge. (Reusing the
     /// factor across Newton iterations was measured: the extra BiCGSTAB iterations cost about
@@ -186,12 +239,18 @@ impl SparseTangent {
     /// Errors when every method fails (singular tangent) or the solution is not finite.
     pub fn solve(&mut self, b: &[f64]) -> Result<(Vec<f64>, Factorization), String> {
         let mut rhs = Col::<f64>::from_fn(b.len(), |i| b[i]);
-        if !self.symmetric && self.companion.len() == self.values.len() {
-            if let Some((x, iterations)) = self.preconditioned_bicgstab(&rhs) {
-                let x: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
-                if x.iter().all(|v| v.is_finite()) {
-                    return Ok((x, Factorization::BiCgStab(iterations)));
-                }
+        let mut iterative = self.block_preconditioned_bicgstab(&rhs);
+        if iterative.is_some() {
+            self.times.block_preconditioned_solves += 1;
+        } else if !self.symmetric && self.companion.len() == self.values.len() {
+            iterative = self.preconditioned_bicgstab(&rhs);
+        }
+        if let Some((x, iterations)) = iterative {
+            let x: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
+            if x.iter().all(|v| v.is_finite()) {
+                self.times.bicgstab_solves += 1;
+                self.times.bicgstab_iterations += iterations;
+                return Ok((x, Factorization::BiCgStab(iterations)));
             }
         }
         let llt = if self.symmetric {
@@ -226,6 +285,7 @@ impl SparseTangent {
                 let t4 = Instant::now();
                 lu.solve_in_place(rhs.as_mut());
                 self.times.solve += t4.elapsed().as_secs_f64();
+                self.times.lu_solves += 1;
                 Factorization::Lu
             }
         };
@@ -234,6 +294,42 @@ impl SparseTangent {
             return Err("the linear solve gave a non-finite correction (singular tangent)".into());
         }
         Ok((x, kind))
+    }
+}
+
+/// The block-diagonal part of a pattern: the entries whose row and column are in one block.
+#[derive(Debug)]
+struct BlockPart {
+    pattern: SymbolicSparseColMat<usize>,
+    /// Index into the full matrix's values of each entry of the part.
+    source: Vec<usize>,
+    symbolic: SymbolicLlt<usize>,
+}
+
+impl BlockPart {
+    /// `None` when the matrix couples no two blocks (the part is the whole matrix).
+    fn new(col_ptr: &[usize], row_idx: &[usize], blocks: &[usize]) -> Option<BlockPart> {
+        let n = col_ptr.len() - 1;
+        let (mut part_ptr, mut part_rows, mut source) = (vec![0usize], Vec::new(), Vec::new());
+        for c in 0..n {
+            for k in col_ptr[c]..col_ptr[c + 1] {
+                if blocks[row_idx[k]] == blocks[c] {
+                    part_rows.push(row_idx[k]);
+                    source.push(k);
+                }
+            }
+            part_ptr.push(part_rows.len());
+        }
+        if source.len() == row_idx.len() {
+            return None;
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, part_ptr, None, part_rows);
+        let symbolic = SymbolicLlt::try_new(pattern.as_ref(), Side::Lower).ok()?;
+        Some(BlockPart {
+            pattern,
+            source,
+            symbolic,
+        })
     }
 }
 
