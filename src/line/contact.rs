@@ -38,7 +38,7 @@
 //! derivative of the force actually returned.
 
 use crate::line::dual::{
-    constant_nodes, dot, gauss_legendre, lerp, scale, seed_nodes, sub, values, Dual2, Real, Vec3,
+    constant_nodes, dot, gauss_rule, lerp, scale, seed_nodes, sub, values, Dual2, Real, Vec3,
 };
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -470,7 +470,7 @@ pub fn quadrature_points<T: Real>(
     need: Need,
 ) -> Vec<QuadraturePoint<T>> {
     let law = settings.law();
-    let rule = gauss_legendre(settings.gauss_points);
+    let rule = gauss_rule(settings.gauss_points);
     let r = radii[0] + radii[1];
     let mut out = Vec::new();
     let [xa0, xa1, xb0, xb1] = [nodes[0], nodes[1], nodes[2], nodes[3]];

@@ -238,6 +238,20 @@ pub fn constant_nodes<T: Real>(nodes: &[[f64; 3]]) -> Vec<Vec3<T>> {
     nodes.iter().map(|x| x.map(T::cst)).collect()
 }
 
+/// Largest rule kept by [`gauss_rule`].
+const CACHED_RULES: usize = 32;
+
+/// The `n`-point Gauss–Legendre rule on [0, 1], computed once per `n` (n ≤ 32 are cached; the
+/// contact kernels ask for one at every pair evaluation).
+pub fn gauss_rule(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
+    static RULES: [std::sync::OnceLock<Vec<(f64, f64)>>; CACHED_RULES + 1] =
+        [const { std::sync::OnceLock::new() }; CACHED_RULES + 1];
+    match RULES.get(n) {
+        Some(cell) => std::borrow::Cow::Borrowed(cell.get_or_init(|| gauss_legendre(n))),
+        None => std::borrow::Cow::Owned(gauss_legendre(n)),
+    }
+}
+
 /// Gauss–Legendre rule with `n` points on [0, 1]: (abscissa, weight), weights summing to 1.
 /// Nodes are the roots of the Legendre polynomial P_n, found by Newton's method.
 pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {

@@ -16,7 +16,7 @@
 use crate::line::broad_phase::ContactSegment;
 use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
 use crate::line::dual::{
-    constant_nodes, dot, gauss_legendre, lerp, scale, seed_nodes, sub, values, Dual1, Dual2, Real,
+    constant_nodes, dot, gauss_rule, lerp, scale, seed_nodes, sub, values, Dual1, Dual2, Real,
     Vec3,
 };
 use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
@@ -122,7 +122,7 @@ pub fn obstacle_points<T: Real>(
     need: Need,
 ) -> Vec<QuadraturePoint<T>> {
     let law = settings.law();
-    let rule = gauss_legendre(settings.gauss_points);
+    let rule = gauss_rule(settings.gauss_points);
     let mut out = Vec::new();
     match *obstacle {
         Obstacle::Cylinder {
@@ -185,7 +185,7 @@ pub fn obstacle_points<T: Real>(
             breaks.push(hi);
             for piece in breaks.windows(2) {
                 let span = piece[1] - piece[0];
-                for &(xi, omega) in &rule {
+                for &(xi, omega) in rule.iter() {
                     let s = piece[0] + span * xi;
                     let gap = g0 + g1 * s;
                     out.push(QuadraturePoint {
