@@ -88,6 +88,10 @@ enum Bench {
         fibers: usize,
         #[arg(long, default_value_t = 500)]
         segments: usize,
+        /// Fiber area fraction of the hexagonal packing; 0.75 (the default) puts neighbouring
+        /// fibers in contact for 7, 37 and 127 fibers (hexagonal limits 0.778, 0.755, 0.751).
+        #[arg(long, default_value_t = 0.75)]
+        packing: f64,
         #[arg(long)]
         json: bool,
     },
@@ -157,9 +161,10 @@ pub fn main() -> ExitCode {
                 Bench::Yarn {
                     fibers,
                     segments,
+                    packing,
                     json,
                 },
-        } => bench_yarn(fibers, segments, json),
+        } => bench_yarn(fibers, segments, packing, json),
         Command::Generate { case, out } => generate(&case, &out),
         Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
     };
@@ -506,8 +511,14 @@ fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn bench_yarn(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, String> {
-    let r = crate::bridge::yarn_tests::bench_yarn(fibers, segments).map_err(|e| e.to_string())?;
+fn bench_yarn(
+    fibers: usize,
+    segments: usize,
+    packing: f64,
+    json: bool,
+) -> Result<ExitCode, String> {
+    let r = crate::bridge::yarn_tests::bench_yarn(fibers, segments, packing)
+        .map_err(|e| e.to_string())?;
     if json {
         println!(
             "{}",
