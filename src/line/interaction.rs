@@ -20,6 +20,9 @@ pub struct Contact {
     /// Obstacles at λ = 0 and their translation at λ = 1 (m), ramped with the load factor.
     pub obstacles: Vec<(Obstacle, [f64; 3])>,
     pairs: Vec<(usize, usize)>,
+    /// Segments of one fiber this many positions apart or closer never touch: the larger of
+    /// `settings.excluded_neighbours` and [`arc_neighbours`].
+    excluded_neighbours: usize,
     history: FrictionHistory,
     committed_positions: Vec<[f64; 3]>,
     committed_lambda: f64,
@@ -34,6 +37,7 @@ impl Contact {
     ) -> Contact {
         let segments = contact_segments(model);
         Contact {
+            excluded_neighbours: settings.excluded_neighbours.max(arc_neighbours(model)),
             settings,
             segments,
             obstacles,
@@ -63,7 +67,7 @@ impl Contact {
             &x,
             &self.segments,
             self.settings.search_margin,
-            self.settings.excluded_neighbours,
+            self.excluded_neighbours,
         );
         let changed = pairs != self.pairs;
         self.pairs = pairs;
@@ -131,5 +135,62 @@ impl Contact {
     /// Number of candidate pairs.
     pub fn pair_count(&self) -> usize {
         self.pairs.len()
+    }
+}
+
+/// Neighbour positions along a fiber that lie within 2 (r_a + r_b) = 4r of arc length of a
+/// segment, ⌈4r / l_min⌉ over the fibers (l_min the fiber's shortest segment): a segment cannot
+/// touch its own fiber that close (it would need a bend radius below the fiber radius), while
+/// the contact law, whose blending ramps reach (r_a + r_b)/2 past a segment's ends, would see
+/// short collinear neighbours as deeply overlapping.
+pub fn arc_neighbours(model: &BeamModel) -> usize {
+    model
+        .fibers
+        .iter()
+        .map(|block| {
+            let shortest = block
+                .segments
+                .clone()
+                .map(|s| model.segments[s].rest_length)
+                .fold(f64::INFINITY, f64::min);
+            (4.0 * block.section.radius / shortest).ceil() as usize
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::line::model::Section;
+
+    /// A straight fiber with segments shorter than its radius has no self-contact pairs (the
+    /// blending ramps would otherwise see collinear second and third neighbours as overlapping),
+    /// while a second fiber beside it is still found.
+    #[test]
+    fn short_segments_of_one_fiber_never_touch() {
+        let section = Section {
+            radius: 2.6e-6,
+            youngs_modulus: 276e9,
+            shear_modulus: 16e9,
+            density: 1780.0,
+        };
+        let l = 1e-6;
+        let line = |y: f64| -> Vec<[f64; 3]> { (0..=40).map(|k| [0.0, y, k as f64 * l]).collect() };
+        let (model, state) = BeamModel::new(&[(line(0.0), section, 0.0)]);
+        assert_eq!(arc_neighbours(&model), 11); // ⌈4 r / l⌉ = ⌈10.4⌉
+        let mut contact = Contact::new(&model, &state, ContactSettings::default(), Vec::new());
+        contact.update_pairs(&model, &state);
+        assert_eq!(contact.pair_count(), 0);
+        let (model, state) =
+            BeamModel::new(&[(line(0.0), section, 0.0), (line(5.25e-6), section, 0.0)]);
+        let mut contact = Contact::new(&model, &state, ContactSettings::default(), Vec::new());
+        contact.update_pairs(&model, &state);
+        let segments = contact_segments(&model);
+        assert!(contact.pair_count() > 0);
+        assert!(contact
+            .pairs
+            .iter()
+            .all(|&(i, j)| segments[i].fiber != segments[j].fiber));
     }
 }
