@@ -340,6 +340,11 @@ pub struct YarnTensionTest {
     /// clamped there.
     #[serde(default)]
     pub grips: GripKind,
+    /// q (N/m, default 0): lateral compaction, a line load per unit fiber length pushing every
+    /// fiber toward the yarn axis (fixed direction, perpendicular to the axis). Ramped from 0 to
+    /// q with the grips held before the stretch, then held constant while the yarn is stretched.
+    #[serde(default)]
+    pub lateral_load: f64,
 }
 
 /// How the yarn grips hold the fiber ends.
@@ -577,6 +582,16 @@ impl Case {
             TestSpec::YarnTension(t) => {
                 if let Some(k) = t.holding_stiffness {
                     positive(path, "test.holding_stiffness", k)?;
+                }
+                if !(t.lateral_load.is_finite() && t.lateral_load >= 0.0) {
+                    return Err(Case::error(
+                        path,
+                        "test.lateral_load",
+                        format!(
+                            "must be finite and >= 0 (N per m of fiber, toward the yarn axis), got {}",
+                            t.lateral_load
+                        ),
+                    ));
                 }
                 ("test.strain", t.strain)
             }

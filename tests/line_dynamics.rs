@@ -25,6 +25,7 @@ fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
         prescribed: vec![],
         forces: vec![(tip_y, 1e-3 * 3.0 * ei / l.powi(3) * l)],
         springs: vec![],
+        ..Loading::default()
     };
     let settings = NewtonSettings {
         force_tolerance: 1e-10,

@@ -151,6 +151,7 @@ pub fn run_capstan(
         prescribed: (0..3).map(|i| (out_dofs[i], t.pull * t_out[i])).collect(),
         forces: vec![],
         springs: vec![(ix, t.input_stiffness)],
+        ..Loading::default()
     };
     let cylinder = Obstacle::Cylinder {
         point: [0.0, 0.0, 0.0],

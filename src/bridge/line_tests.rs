@@ -302,6 +302,7 @@ fn tension(
         prescribed: vec![(ax, strain * chord)],
         forces: vec![],
         springs: vec![],
+        ..Loading::default()
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
@@ -377,6 +378,7 @@ fn three_point_bending(
             prescribed: vec![(cy, delta)],
             forces: vec![],
             springs: vec![],
+            ..Loading::default()
         };
         Solver::new(model.clone(), state.clone(), loading, settings)
     };
@@ -441,6 +443,7 @@ fn torsion(
         prescribed: vec![(end_clamp, twist)],
         forces: vec![],
         springs: vec![],
+        ..Loading::default()
     };
     let theta0 = state.q[end_clamp];
     let mut solver = Solver::new(model, state, loading, settings);
@@ -493,6 +496,7 @@ fn cantilever(
         prescribed: vec![],
         forces: vec![(ty, tip_force)],
         springs: vec![],
+        ..Loading::default()
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let history = run_steps(&mut solver, steps, None, progress, &|s| {

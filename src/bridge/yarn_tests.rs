@@ -14,7 +14,8 @@ use super::report::{StudyError, StudyOutput};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, GripKind, YarnTensionTest};
 use crate::line::interaction::Contact;
-use crate::line::solver::{Loading, Solver};
+use crate::line::model::BeamModel;
+use crate::line::solver::{AxisPull, Loading, Solver};
 use crate::line::sparse::PhaseTimes;
 use serde::Serialize;
 use serde_json::json;
@@ -49,6 +50,14 @@ fn yarn_tension_with_times(
         ));
     }
     let grip = fibers.fibers.iter().map(|f| f.radius).fold(0.0, f64::max);
+    // The yarn axis: parallel to z through the centroid of all centerline points.
+    let (cx, cy) = {
+        let pts: Vec<&[f64; 3]> = fibers.fibers.iter().flat_map(|f| f.points.iter()).collect();
+        (
+            pts.iter().map(|p| p[0]).sum::<f64>() / pts.len() as f64,
+            pts.iter().map(|p| p[1]).sum::<f64>() / pts.len() as f64,
+        )
+    };
     let mut loading = Loading::default();
     let mut top_nodes = Vec::new();
     let mut floating = 0usize;
@@ -121,13 +130,6 @@ fn yarn_tension_with_times(
     // Fiber area crossing the mid-plane, and each fiber's geometry before loading.
     let z_mid = 0.5 * (z_min + z_max);
     let mut area = 0.0;
-    let (cx, cy) = {
-        let pts: Vec<&[f64; 3]> = fibers.fibers.iter().flat_map(|f| f.points.iter()).collect();
-        (
-            pts.iter().map(|p| p[0]).sum::<f64>() / pts.len() as f64,
-            pts.iter().map(|p| p[1]).sum::<f64>() / pts.len() as f64,
-        )
-    };
     let mut radial = Vec::new();
     let mut length_ratio = Vec::new();
     for f in &fibers.fibers {
@@ -150,10 +152,47 @@ fn yarn_tension_with_times(
     for (f, at_start) in clamps {
         model.clamp(&state, f, at_start);
     }
-    let mut solver = Solver::new(model, state, loading, newton_settings(case));
+    // Stage 1 (only with a lateral load): the compaction is ramped from 0 to q with the grips
+    // held (the grip displacement is prescribed as 0); stage 2 stretches the compacted yarn with
+    // the compaction held.
+    let staged = test.lateral_load > 0.0;
+    let stretch = Loading {
+        axis_pulls: if staged {
+            lateral_compaction(&model, [cx, cy], test.lateral_load, false)
+        } else {
+            Vec::new()
+        },
+        ..loading.clone()
+    };
+    let compaction = Loading {
+        prescribed: loading.prescribed.iter().map(|&(d, _)| (d, 0.0)).collect(),
+        axis_pulls: lateral_compaction(&model, [cx, cy], test.lateral_load, true),
+        ..loading
+    };
+    let first = if staged { compaction } else { stretch.clone() };
+    let mut solver = Solver::new(model, state, first, newton_settings(case));
     if let Some(settings) = &case.contact {
-        let contact = Contact::new(&solver.model, &solver.state, settings.clone(), Vec::new());
+        let mut settings = settings.clone();
+        if staged {
+            (settings.mu_static, settings.mu_kinetic) = (0.0, 0.0);
+        }
+        let contact = Contact::new(&solver.model, &solver.state, settings, Vec::new());
         solver = solver.with_contact(contact);
+    }
+    let mut compaction_iterations = 0;
+    if staged {
+        let report = solver.solve_to(1.0).map_err(|e| {
+            StudyError::Solver(format!(
+                "yarn_tension compaction (test.lateral_load = {} N/m): {e}",
+                test.lateral_load
+            ))
+        })?;
+        compaction_iterations = report.iterations;
+        solver.start_stage(stretch).map_err(StudyError::Solver)?;
+        if let Some(settings) = &case.contact {
+            let contact = Contact::new(&solver.model, &solver.state, settings.clone(), Vec::new());
+            solver = solver.with_contact(contact);
+        }
     }
     let failure = failure_laws(case, fibers)?;
     let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), progress, &|s| {
@@ -190,6 +229,8 @@ fn yarn_tension_with_times(
         modulus / (e_f * surface_angle.cos().powi(2)),
     );
     out.set("holding_force_n", solver.spring_force());
+    out.set("lateral_load_n_per_m", test.lateral_load);
+    out.set("compaction_iterations", compaction_iterations as f64);
     out.set("floating_pieces", floating as f64);
     out.set(
         "contact_pairs",
@@ -215,6 +256,40 @@ fn yarn_tension_with_times(
     });
     out.history = stepped.history;
     Ok((out, solver.times()))
+}
+
+/// The lateral compaction of a yarn: a line load q (N per m of fiber) pulling every fiber toward
+/// the yarn axis, the line through `axis` = (x, y) parallel to z. Lumped on the nodes: node i is
+/// pulled by q l̄ᵢ (l̄ᵢ half the rest length of its segments, so a fiber's resultant is q × its
+/// length) toward the axis along its current radial direction (`AxisPull`; within half a fiber
+/// radius of the axis, where a fiber straddles the axis and the inward direction is lost, the
+/// pull falls linearly to 0). `ramped`: scaled by the load factor.
+pub fn lateral_compaction(
+    model: &BeamModel,
+    axis: [f64; 2],
+    q: f64,
+    ramped: bool,
+) -> Vec<AxisPull> {
+    let mut voronoi = vec![0.0; model.node_dof.len()];
+    for seg in &model.segments {
+        for n in seg.nodes {
+            voronoi[n] += 0.5 * seg.rest_length;
+        }
+    }
+    let mut pulls = Vec::new();
+    for block in &model.fibers {
+        for n in block.nodes.clone() {
+            let d = model.node_dof[n];
+            pulls.push(AxisPull {
+                dofs: [d, d + 1],
+                axis,
+                force: q * voronoi[n],
+                core: 0.5 * block.section.radius,
+                ramped,
+            });
+        }
+    }
+    pulls
 }
 
 /// `fibermech bench yarn`: a twisted IM7 yarn (hexagonal packing 0.6, 0.1 rad/mm, length 1 mm) of

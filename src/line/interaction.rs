@@ -128,6 +128,18 @@ impl Contact {
         self.committed_lambda = lambda;
     }
 
+    /// A new loading stage starts from the committed state: the obstacles stay where they are
+    /// (their translation is taken into their rest position and they stop) and the load factor
+    /// restarts from 0; the friction history is kept.
+    pub fn start_stage(&mut self) {
+        self.obstacles = self
+            .obstacles_at(self.committed_lambda)
+            .into_iter()
+            .map(|o| (o, [0.0; 3]))
+            .collect();
+        self.committed_lambda = 0.0;
+    }
+
     /// Number of candidate pairs.
     pub fn pair_count(&self) -> usize {
         self.pairs.len()

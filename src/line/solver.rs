@@ -40,6 +40,55 @@ pub struct Loading {
     /// regularisation for pieces held by nothing else (e.g. stretch-broken fiber pieces before
     /// contact engages); studies report the force they carry.
     pub springs: Vec<(usize, f64)>,
+    /// Forces of constant magnitude pulling nodes toward an axis parallel to z (a lateral
+    /// compaction, e.g. of a yarn by a binder), see `AxisPull`.
+    pub axis_pulls: Vec<AxisPull>,
+}
+
+/// A force of magnitude f pulling the node with position DOFs (x, y) = `dofs` toward the line
+/// through `axis` parallel to z, scaled by s = λ when `ramped` (a load of the current stage) or
+/// s = 1 (a load held from an earlier stage, see `Solver::start_stage`). Potential, with ρ the
+/// node's distance from the axis and a = `core` (m):
+/// V = s f (ρ − a/2) for ρ ≥ a (force s f toward the axis along the current radial direction),
+/// V = s f ρ²/(2a) inside the core (a linear pull, 0 on the axis, where no direction exists).
+/// V is convex and C¹; tangent s f (I − ρ̂ρ̂ᵀ)/ρ outside, s f I/a inside. Because the pull turns
+/// with a node that moves around the axis, it never pushes a fiber off a contact (a dead load
+/// of fixed direction would: a cylinder pressed onto a cylinder by a fixed force is unstable).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisPull {
+    pub dofs: [usize; 2],
+    pub axis: [f64; 2],
+    pub force: f64,
+    pub core: f64,
+    pub ramped: bool,
+}
+
+impl AxisPull {
+    /// (V, ∇V, ∇²V) over (x, y) at the DOF values `q` and load factor λ.
+    pub fn terms(&self, q: &[f64], lambda: f64) -> (f64, [f64; 2], [[f64; 2]; 2]) {
+        let f = if self.ramped { lambda } else { 1.0 } * self.force;
+        let d = [
+            q[self.dofs[0]] - self.axis[0],
+            q[self.dofs[1]] - self.axis[1],
+        ];
+        let rho = d[0].hypot(d[1]);
+        let a = self.core;
+        if rho < a {
+            let k = f / a;
+            return (
+                0.5 * k * rho * rho,
+                [k * d[0], k * d[1]],
+                [[k, 0.0], [0.0, k]],
+            );
+        }
+        let u = [d[0] / rho, d[1] / rho];
+        let h = |i: usize, j: usize| f * (if i == j { 1.0 } else { 0.0 } - u[i] * u[j]) / rho;
+        (
+            f * (rho - 0.5 * a),
+            [f * u[0], f * u[1]],
+            [[h(0, 0), h(0, 1)], [h(1, 0), h(1, 1)]],
+        )
+    }
 }
 
 /// Why a solve failed.
@@ -220,6 +269,7 @@ impl Solver {
             .assembler
             .evaluate(&self.model, &self.state, Some(&mut self.tangent));
         self.add_springs(&mut eval, true);
+        self.add_axis_pulls(&mut eval, lambda, true)?;
         let mut history = None;
         if let Some(contact) = &self.contact {
             let tc = std::time::Instant::now();
@@ -271,6 +321,39 @@ impl Solver {
         }
     }
 
+    /// Adds the axis-pull potential, its gradient and (with `tangent`) its Hessian at load
+    /// factor λ (see `AxisPull`).
+    fn add_axis_pulls(
+        &mut self,
+        eval: &mut Evaluation,
+        lambda: f64,
+        tangent: bool,
+    ) -> Result<(), String> {
+        for pull in &self.loading.axis_pulls {
+            let (energy, gradient, hessian) = pull.terms(&self.state.q, lambda);
+            eval.energy += energy;
+            for (&d, g) in pull.dofs.iter().zip(gradient) {
+                eval.gradient[d] += g;
+            }
+            if !tangent {
+                continue;
+            }
+            let cons = &self.assembler.constraints;
+            for (a, &da) in pull.dofs.iter().enumerate() {
+                for (b, &db) in pull.dofs.iter().enumerate() {
+                    if let (Some(i), Some(j)) = (cons.free(da), cons.free(db)) {
+                        let k = self
+                            .tangent
+                            .position(i, j)
+                            .ok_or("axis-pull entry outside the tangent pattern")?;
+                        self.tangent.values[k] += hessian[a][b];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Total force (N, sum of magnitudes) carried by the holding springs.
     pub fn spring_force(&self) -> f64 {
         let mut scratch = vec![0.0; self.model.dofs];
@@ -306,6 +389,13 @@ impl Solver {
         let mut eval = self.assembler.evaluate(&self.model, &self.state, None);
         let (energy, _) = self.spring_terms(&mut eval.gradient);
         eval.energy += energy;
+        for pull in &self.loading.axis_pulls {
+            let (energy, gradient, _) = pull.terms(&self.state.q, self.lambda);
+            eval.energy += energy;
+            for (&d, g) in pull.dofs.iter().zip(gradient) {
+                eval.gradient[d] += g;
+            }
+        }
         if let Some(contact) = &self.contact {
             if let Ok(c) = contact.evaluate(&self.model, &self.state, self.lambda) {
                 eval.energy += c.energy + c.stick_energy;
@@ -333,6 +423,36 @@ impl Solver {
             f[d] += lambda * v;
         }
         f
+    }
+
+    /// Starts a new loading stage from the current converged state: it becomes the reference
+    /// (λ = 0; fixed DOFs are held and prescribed DOFs moved by λ·Δ from their current values,
+    /// holding springs act from the current positions), `loading` replaces the old loads, the
+    /// friction history is kept, the secant predictor is reset and obstacles stay where the
+    /// last stage left them. `loading` must constrain the same DOFs as before (the tangent
+    /// pattern is built for them); axis pulls of the finished stage that must stay on are
+    /// passed with `ramped = false`.
+    pub fn start_stage(&mut self, loading: Loading) -> Result<(), String> {
+        let constrained = |l: &Loading| {
+            let mut d: Vec<usize> = l.fixed.clone();
+            d.extend(l.prescribed.iter().map(|p| p.0));
+            d.sort_unstable();
+            d.dedup();
+            d
+        };
+        if constrained(&loading) != constrained(&self.loading) {
+            return Err(
+                "a new loading stage must hold and prescribe the same DOFs as the last one".into(),
+            );
+        }
+        self.loading = loading;
+        self.initial = self.state.q.clone();
+        self.lambda = 0.0;
+        self.last_increment = None;
+        if let Some(contact) = self.contact.as_mut() {
+            contact.start_stage();
+        }
+        Ok(())
     }
 
     /// Carries the reference directors forward to the current tangents (the frames do not change).
