@@ -161,3 +161,14 @@ fn bending_needs_a_centre_node() {
     );
     expect_error("odd", &text, &["geometry.segments", "even"]);
 }
+
+#[test]
+fn bad_lateral_load_is_named() {
+    for (name, value) in [("lateral_negative", "-1.0"), ("lateral_nan", "nan")] {
+        let text = BASE.replace(
+            "kind = \"cantilever\"\ntip_force = 1e-6",
+            &format!("kind = \"yarn_tension\"\nstrain = 0.01\nlateral_load = {value}"),
+        );
+        expect_error(name, &text, &["test.lateral_load", "finite and >= 0"]);
+    }
+}

@@ -181,13 +181,15 @@ fn yarn_tension_with_times(
     }
     let mut compaction_iterations = 0;
     if staged {
-        let report = solver.solve_to(1.0).map_err(|e| {
-            StudyError::Solver(format!(
-                "yarn_tension compaction (test.lateral_load = {} N/m): {e}",
-                test.lateral_load
-            ))
-        })?;
-        compaction_iterations = report.iterations;
+        for k in 1..=test.steps {
+            let report = solver.solve_to(k as f64 / test.steps as f64).map_err(|e| {
+                StudyError::Solver(format!(
+                    "yarn_tension compaction (test.lateral_load = {} N/m): {e}",
+                    test.lateral_load
+                ))
+            })?;
+            compaction_iterations += report.iterations;
+        }
         solver.start_stage(stretch).map_err(StudyError::Solver)?;
         if let Some(settings) = &case.contact {
             let contact = Contact::new(&solver.model, &solver.state, settings.clone(), Vec::new());
