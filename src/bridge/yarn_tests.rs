@@ -238,6 +238,14 @@ fn yarn_tension_with_times(
         "contact_pairs",
         solver.contact().map_or(0, |c| c.pair_count()) as f64,
     );
+    let active = solver.contact().map_or(Ok(0), |c| {
+        c.evaluate(&solver.model, &solver.state, solver.lambda)
+            .map(|a| a.active_contacts)
+    });
+    out.set(
+        "active_contacts",
+        active.map_err(StudyError::Solver)? as f64,
+    );
     out.set("newton_iterations", solver.iterations as f64);
     let per_fiber: Vec<_> = solver
         .model
@@ -294,14 +302,17 @@ pub fn lateral_compaction(
     pulls
 }
 
-/// `fibermech bench yarn`: a twisted IM7 yarn (hexagonal packing 0.6, 0.1 rad/mm, length 1 mm) of
-/// `fibers` fibers × `segments` segments, frictional contact (μ = 0.3), pulled by 0.5 % in one load
-/// step: time per load step and per Newton iteration, split by phase.
+/// `fibermech bench yarn`: a twisted IM7 yarn (hexagonal packing at fiber area fraction `packing`,
+/// 0.1 rad/mm, length 1 mm) of `fibers` fibers × `segments` segments, frictional contact
+/// (μ = 0.3), pulled by 0.5 % in one load step: time per load step and per Newton iteration, split
+/// by phase.
 #[derive(Debug, Clone, Serialize)]
 pub struct YarnBenchReport {
     pub fibers: usize,
     pub segments_per_fiber: usize,
     pub contact_pairs: usize,
+    /// Segment pairs touching (g < ḡ) at the end of the step.
+    pub active_contacts: usize,
     pub newton_iterations: usize,
     pub step_s: f64,
     pub broad_phase_s: f64,
@@ -309,13 +320,23 @@ pub struct YarnBenchReport {
     pub beam_assembly_s_per_iteration: f64,
     pub factorization_s_per_iteration: f64,
     pub solve_s_per_iteration: f64,
+    /// Linear solves by sparse LU, and by BiCGSTAB with their mean iteration count.
+    pub lu_solves: usize,
+    pub bicgstab_solves: usize,
+    pub bicgstab_mean_iterations: f64,
+    /// Of the BiCGSTAB solves, those preconditioned per fiber (the rest by the whole companion).
+    pub block_preconditioned_solves: usize,
 }
 
-pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, StudyError> {
+pub fn bench_yarn(
+    fibers: usize,
+    segments: usize,
+    packing: f64,
+) -> Result<YarnBenchReport, StudyError> {
     let length = 1e-3;
     let text = format!(
         "name = \"bench_yarn\"\nrepresentation = \"line\"\n[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\n\
-         [geometry]\nkind = \"yarn\"\nlength = {length}\nfibers = {fibers}\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = 0.6\ntwist = 100.0\nsegment_length = {}\n\
+         [geometry]\nkind = \"yarn\"\nlength = {length}\nfibers = {fibers}\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = {packing}\ntwist = 100.0\nsegment_length = {}\n\
          [contact]\nmu_static = 0.3\nmu_kinetic = 0.3\n[test]\nkind = \"yarn_tension\"\nstrain = 0.005\nsteps = 1\n",
         length / segments as f64
     );
@@ -335,6 +356,7 @@ pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, Stu
         fibers,
         segments_per_fiber: segments,
         contact_pairs: out.get("contact_pairs").unwrap_or(0.0) as usize,
+        active_contacts: out.get("active_contacts").unwrap_or(0.0) as usize,
         newton_iterations: it as usize,
         step_s,
         broad_phase_s: times.broad_phase,
@@ -342,5 +364,10 @@ pub fn bench_yarn(fibers: usize, segments: usize) -> Result<YarnBenchReport, Stu
         beam_assembly_s_per_iteration: (times.assembly - times.contact) / it,
         factorization_s_per_iteration: times.factorization / it,
         solve_s_per_iteration: times.solve / it,
+        lu_solves: times.lu_solves,
+        bicgstab_solves: times.bicgstab_solves,
+        block_preconditioned_solves: times.block_preconditioned_solves,
+        bicgstab_mean_iterations: times.bicgstab_iterations as f64
+            / times.bicgstab_solves.max(1) as f64,
     })
 }
