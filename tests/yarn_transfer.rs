@@ -93,6 +93,7 @@ fn axis_pull_force_and_tangent_are_derivatives_of_its_potential() {
             axis: [1e-7, -2e-7],
             force: 4e-5,
             core: 1.3e-6,
+            rest_distance: 2e-6,
             ramped,
         };
         let lambda = 0.7;

@@ -14,7 +14,7 @@ use super::report::{StudyError, StudyOutput};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, GripKind, YarnTensionTest};
 use crate::line::interaction::Contact;
-use crate::line::model::BeamModel;
+use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{AxisPull, Loading, Solver};
 use crate::line::sparse::PhaseTimes;
 use serde::Serialize;
@@ -158,7 +158,7 @@ fn yarn_tension_with_times(
     let staged = test.lateral_load > 0.0;
     let stretch = Loading {
         axis_pulls: if staged {
-            lateral_compaction(&model, [cx, cy], test.lateral_load, false)
+            lateral_compaction(&model, &state, [cx, cy], test.lateral_load, false)
         } else {
             Vec::new()
         },
@@ -166,7 +166,7 @@ fn yarn_tension_with_times(
     };
     let compaction = Loading {
         prescribed: loading.prescribed.iter().map(|&(d, _)| (d, 0.0)).collect(),
-        axis_pulls: lateral_compaction(&model, [cx, cy], test.lateral_load, true),
+        axis_pulls: lateral_compaction(&model, &state, [cx, cy], test.lateral_load, true),
         ..loading
     };
     let first = if staged { compaction } else { stretch.clone() };
@@ -273,9 +273,11 @@ fn yarn_tension_with_times(
 /// pulled by q l̄ᵢ (l̄ᵢ half the rest length of its segments, so a fiber's resultant is q × its
 /// length) toward the axis along its current radial direction (`AxisPull`; within half a fiber
 /// radius of the axis, where a fiber straddles the axis and the inward direction is lost, the
-/// pull falls linearly to 0). `ramped`: scaled by the load factor.
+/// pull falls linearly to 0). Its potential is measured from the nodes' positions in `state`.
+/// `ramped`: scaled by the load factor.
 pub fn lateral_compaction(
     model: &BeamModel,
+    state: &BeamState,
     axis: [f64; 2],
     q: f64,
     ramped: bool,
@@ -290,11 +292,13 @@ pub fn lateral_compaction(
     for block in &model.fibers {
         for n in block.nodes.clone() {
             let d = model.node_dof[n];
+            let p = model.position(state, n);
             pulls.push(AxisPull {
                 dofs: [d, d + 1],
                 axis,
                 force: q * voronoi[n],
                 core: 0.5 * block.section.radius,
+                rest_distance: (p[0] - axis[0]).hypot(p[1] - axis[1]),
                 ramped,
             });
         }

@@ -49,9 +49,10 @@ pub struct Loading {
 /// through `axis` parallel to z, scaled by s = λ when `ramped` (a load of the current stage) or
 /// s = 1 (a load held from an earlier stage, see `Solver::start_stage`). Potential, with ρ the
 /// node's distance from the axis and a = `core` (m):
-/// V = s f (ρ − a/2) for ρ ≥ a (force s f toward the axis along the current radial direction),
-/// V = s f ρ²/(2a) inside the core (a linear pull, 0 on the axis, where no direction exists).
-/// V is convex and C¹; tangent s f (I − ρ̂ρ̂ᵀ)/ρ outside, s f I/a inside. Because the pull turns
+/// V = s f (φ(ρ) − φ(ρ₀)), φ = ρ − a/2 for ρ ≥ a (force s f toward the axis along the current
+/// radial direction), φ = ρ²/(2a) inside the core (a linear pull, 0 on the axis, where no
+/// direction exists); ρ₀ = `rest_distance`, so V is minus the work the pull has done since the
+/// node was at ρ₀. V is convex and C¹; tangent s f (I − ρ̂ρ̂ᵀ)/ρ outside, s f I/a inside. Because the pull turns
 /// with a node that moves around the axis, it never pushes a fiber off a contact (a dead load
 /// of fixed direction would: a cylinder pressed onto a cylinder by a fixed force is unstable).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,6 +61,7 @@ pub struct AxisPull {
     pub axis: [f64; 2],
     pub force: f64,
     pub core: f64,
+    pub rest_distance: f64,
     pub ramped: bool,
 }
 
@@ -73,18 +75,22 @@ impl AxisPull {
         ];
         let rho = d[0].hypot(d[1]);
         let a = self.core;
+        let phi = |rho: f64| {
+            if rho < a {
+                0.5 * rho * rho / a
+            } else {
+                rho - 0.5 * a
+            }
+        };
+        let energy = f * (phi(rho) - phi(self.rest_distance));
         if rho < a {
             let k = f / a;
-            return (
-                0.5 * k * rho * rho,
-                [k * d[0], k * d[1]],
-                [[k, 0.0], [0.0, k]],
-            );
+            return (energy, [k * d[0], k * d[1]], [[k, 0.0], [0.0, k]]);
         }
         let u = [d[0] / rho, d[1] / rho];
         let h = |i: usize, j: usize| f * (if i == j { 1.0 } else { 0.0 } - u[i] * u[j]) / rho;
         (
-            f * (rho - 0.5 * a),
+            energy,
             [f * u[0], f * u[1]],
             [[h(0, 0), h(0, 1)], [h(1, 0), h(1, 1)]],
         )
