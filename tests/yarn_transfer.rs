@@ -132,3 +132,50 @@ fn axis_pull_force_and_tangent_are_derivatives_of_its_potential() {
         assert!(gradient[0] * rho[0] + gradient[1] * rho[1] > 0.0);
     }
 }
+
+#[test]
+fn a_second_stage_starts_from_the_converged_state() {
+    use fibermech::line::model::{BeamModel, Section};
+    use fibermech::line::solver::{Loading, NewtonSettings, Solver};
+    let (l, n) = (1e-3, 10);
+    let section = Section {
+        radius: 2.6e-6,
+        youngs_modulus: 276e9,
+        shear_modulus: 16e9,
+        density: 1780.0,
+    };
+    let pts = (0..=n)
+        .map(|k| [l * k as f64 / n as f64, 0.0, 0.0])
+        .collect();
+    let (model, state) = BeamModel::new(&[(pts, section, 0.0)]);
+    let end = model.node_dof[n];
+    let mut fixed = vec![0, 1, 2, end + 1, end + 2, model.twist_dof[0]];
+    let stage = |delta: f64, fixed: &Vec<usize>| Loading {
+        fixed: fixed.clone(),
+        prescribed: vec![(end, delta)],
+        ..Loading::default()
+    };
+    let settings = NewtonSettings {
+        force_tolerance: 1e-10,
+        energy_tolerance: 1e-20,
+        max_iterations: 30,
+        max_step_cuts: 4,
+    };
+    let mut solver = Solver::new(model, state, stage(1e-6, &fixed), settings);
+    solver.solve_to(1.0).unwrap();
+    solver.start_stage(stage(2e-6, &fixed)).unwrap();
+    assert_eq!(solver.lambda, 0.0);
+    solver.solve_to(1.0).unwrap();
+    // The second stage moves the end by its own Δ from where the first left it: 3 µm in all.
+    let x = solver.state.q[end];
+    assert!((x - (l + 3e-6)).abs() < 1e-15, "{x}");
+    let ea = section.youngs_modulus * section.area();
+    let reaction = solver.internal_forces().gradient[end];
+    assert!(
+        (reaction / (ea * 3e-6 / l) - 1.0).abs() < 1e-9,
+        "{reaction}"
+    );
+    // A stage that constrains other DOFs is refused (the tangent pattern is built for them).
+    fixed.pop();
+    assert!(solver.start_stage(stage(1e-6, &fixed)).is_err());
+}
