@@ -354,6 +354,7 @@ fn tension(
         prescribed: vec![(ax, strain * chord)],
         forces: vec![],
         springs: vec![],
+        ..Loading::default()
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
@@ -427,6 +428,7 @@ fn three_point_bending(
             prescribed: vec![(cy, delta)],
             forces: vec![],
             springs: vec![],
+            ..Loading::default()
         };
         Solver::new(model.clone(), state.clone(), loading, settings)
     };
@@ -491,6 +493,7 @@ fn torsion(
         prescribed: vec![(end_clamp, twist)],
         forces: vec![],
         springs: vec![],
+        ..Loading::default()
     };
     let theta0 = state.q[end_clamp];
     let mut solver = Solver::new(model, state, loading, settings);
@@ -543,6 +546,7 @@ fn cantilever(
         prescribed: vec![],
         forces: vec![(ty, tip_force)],
         springs: vec![],
+        ..Loading::default()
     };
     let mut solver = Solver::new(model, state, loading, settings);
     let history = run_steps(&mut solver, steps, None, progress, &|s| {
