@@ -255,16 +255,6 @@ pub fn gauss_rule(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
 /// Gauss–Legendre rule with `n` points on [0, 1]: (abscissa, weight), weights summing to 1.
 /// Nodes are the roots of the Legendre polynomial P_n, found by Newton's method.
 pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-    // The rules are computed once (contact quadrature asks for one per pair and iteration).
-    static RULES: std::sync::OnceLock<Vec<Vec<(f64, f64)>>> = std::sync::OnceLock::new();
-    let rules = RULES.get_or_init(|| (0..=32).map(compute_gauss_legendre).collect());
-    match rules.get(n) {
-        Some(rule) => rule.clone(),
-        None => compute_gauss_legendre(n),
-    }
-}
-
-fn compute_gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     let mut rule = Vec::with_capacity(n);
     for i in 0..n {
         let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
