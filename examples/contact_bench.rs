@@ -6,17 +6,18 @@
 //! contact kernels plus a simple SPD chain stiffness): sparse LU vs BiCGSTAB preconditioned by
 //! the Cholesky factor of the frictionless tangent.
 
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::solvers::{ShapeCore, Solve, SolveCore};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::solvers::Solve;
 use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
-use faer::matrix_free::{IdentityPrecond, InitialGuessStatus, LinOp, Precond};
+use faer::matrix_free::{IdentityPrecond, InitialGuessStatus};
 use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Col, Conj, MatMut, MatRef, Par, Side};
+use faer::{Col, Par, Side};
 use fibermech::line::broad_phase::{candidate_pairs, cell_list_pairs, ContactSegment};
 use fibermech::line::contact::{pair_contact, ContactSettings};
 use fibermech::line::contact_assembly::{assemble_contact, ContactState};
 use fibermech::line::friction::FrictionHistory;
+use fibermech::line::sparse::LltPrecond;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::Vector;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
@@ -204,43 +205,6 @@ fn chain_triplets(x: &[[f64; 3]], segs: &[ContactSegment]) -> Vec<Triplet<usize,
     }
     t
 }
-
-/// Right preconditioner: the Cholesky solve of the frictionless tangent.
-#[derive(Debug)]
-struct LltPrecond<'a>(&'a Llt<usize, f64>);
-
-impl LinOp<f64> for LltPrecond<'_> {
-    fn apply_scratch(&self, _n: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.0.nrows()
-    }
-    fn ncols(&self) -> usize {
-        self.0.ncols()
-    }
-    fn apply(
-        &self,
-        mut out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        out.copy_from(rhs);
-        self.0.solve_in_place_with_conj(Conj::No, out);
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        par: Par,
-        stack: &mut MemStack,
-    ) {
-        self.apply(out, rhs, par, stack)
-    }
-}
-
-impl Precond<f64> for LltPrecond<'_> {}
 
 fn solve() {
     faer::set_global_parallelism(Par::Seq);

@@ -3,6 +3,8 @@
 //! `[damage]` and `[contact]` runs to failure, and a break that the quasi-static path cannot
 //! follow (snap-back) is released dynamically with a closed energy balance.
 
+mod common;
+
 use fibermech::bridge::report::StudyOutput;
 use fibermech::bridge::study::run_case;
 use fibermech::case::Case;
@@ -10,7 +12,6 @@ use fibermech::line::contact::ContactSettings;
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::interaction::Contact;
 use fibermech::line::model::{BeamModel, Section};
-use fibermech::line::solver::{Loading, NewtonSettings, Solver};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -158,22 +159,6 @@ fn without_the_fallback_the_snap_back_energy_is_lost() {
         shear_modulus: 16e9,
         density: 1780.0,
     };
-    let points: Vec<[f64; 3]> = (0..=n)
-        .map(|k| [length * k as f64 / n as f64, 0.0, 0.0])
-        .collect();
-    let (model, state) = BeamModel::new(&[(points, section, 0.0)]);
-    let last = model.node_dof[n];
-    let loading = Loading {
-        fixed: vec![0, 1, 2, 3, last + 1, last + 2],
-        prescribed: vec![(last, 0.03 * length)],
-        ..Loading::default()
-    };
-    let settings = NewtonSettings {
-        force_tolerance: 1e-9,
-        energy_tolerance: 1e-16,
-        max_iterations: 30,
-        max_step_cuts: 12,
-    };
     let law = FailureLaw::Cohesive {
         softening: Softening::Bilinear,
         onset_strain: 5.6e9 / 276e9,
@@ -181,7 +166,8 @@ fn without_the_fallback_the_snap_back_energy_is_lost() {
     };
     let mut balances = Vec::new();
     for fallback in [false, true] {
-        let mut solver = Solver::new(model.clone(), state.clone(), loading.clone(), settings);
+        let mut solver = common::bar_in_tension(section, n, length, 0.03 * length);
+        let last = solver.model.node_dof[n];
         let mut damage = Damage::new(&solver.model, &[law], StrainWeights::default()).unwrap();
         if !fallback {
             damage.release = None;

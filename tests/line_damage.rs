@@ -2,13 +2,15 @@
 //! strength, mesh-objective dissipation from the energy balance, irreversibility (load, unload,
 //! reload), the critical-force criterion, and bad input.
 
+mod common;
+
 use fibermech::bridge::report::StudyOutput;
 use fibermech::bridge::study::run_case;
 use fibermech::case::Case;
 use fibermech::line::assembly::{BeamAssembler, Constraints};
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::model::{BeamModel, Section};
-use fibermech::line::solver::{Loading, NewtonSettings, Solver};
+use fibermech::line::solver::Solver;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -138,23 +140,7 @@ fn tension_solver(n: usize, length: f64, strain: f64) -> Solver {
         shear_modulus: 1.4e9,
         density: 1270.0,
     };
-    let points: Vec<[f64; 3]> = (0..=n)
-        .map(|k| [length * k as f64 / n as f64, 0.0, 0.0])
-        .collect();
-    let (model, state) = BeamModel::new(&[(points, section, 0.0)]);
-    let last = model.node_dof[n];
-    let loading = Loading {
-        fixed: vec![0, 1, 2, 3, last + 1, last + 2],
-        prescribed: vec![(last, strain * length)],
-        ..Loading::default()
-    };
-    let settings = NewtonSettings {
-        force_tolerance: 1e-9,
-        energy_tolerance: 1e-16,
-        max_iterations: 30,
-        max_step_cuts: 12,
-    };
-    Solver::new(model, state, loading, settings)
+    common::bar_in_tension(section, n, length, strain * length)
 }
 
 /// Load into softening, unload to zero, reload: unloading follows the damaged secant (force

@@ -192,19 +192,9 @@ pub fn run_steps(
                                 "non-finite result in a dynamic release at step {k}"
                             )));
                         }
-                        history.push(vec![
-                            history.rows.len() as f64,
-                            lambda,
-                            m[0],
-                            m[1],
-                            m[2],
-                            m[3],
-                            energy,
-                            step.iterations as f64,
-                            step.breaks as f64,
-                            1.0,
-                            step.kinetic_energy,
-                        ]);
+                        let mut row = history_row(&history, lambda, m, energy, step.iterations);
+                        row.extend([step.breaks as f64, 1.0, step.kinetic_energy]);
+                        history.push(row);
                         equivalent_strain.push(step.equivalent_strain);
                     }
                     let largest = (0..solver.model.segments.len())
@@ -218,16 +208,7 @@ pub fn run_steps(
             if m.iter().chain([&energy]).any(|v| !v.is_finite()) {
                 return Err(StudyError::Solver(format!("non-finite result at step {k}")));
             }
-            let mut row = vec![
-                history.rows.len() as f64,
-                lambda,
-                m[0],
-                m[1],
-                m[2],
-                m[3],
-                energy,
-                iterations as f64,
-            ];
+            let mut row = history_row(&history, lambda, m, energy, iterations);
             if let Some(broken) = broken {
                 row.extend([broken, 0.0, 0.0]);
             }
@@ -243,6 +224,21 @@ pub fn run_steps(
         damage,
         equivalent_strain,
     })
+}
+
+/// The standard history columns of a row: step, load factor, the four measured values, energy and
+/// Newton iterations.
+fn history_row(
+    history: &History,
+    lambda: f64,
+    m: [f64; 4],
+    energy: f64,
+    iterations: usize,
+) -> Vec<f64> {
+    let mut row = vec![history.rows.len() as f64, lambda];
+    row.extend(m);
+    row.extend([energy, iterations as f64]);
+    row
 }
 
 /// Whether each history row is a static equilibrium (not a time step of a dynamic release).

@@ -372,9 +372,9 @@ fn bicgstab_solve(
     info.ok().map(|info| (x, info.iter_count))
 }
 
-/// The Cholesky factor of the companion as a BiCGSTAB preconditioner: x ↦ (L Lᵀ)⁻¹ x.
+/// A Cholesky factor as a BiCGSTAB preconditioner: x ↦ (L Lᵀ)⁻¹ x.
 #[derive(Debug)]
-struct LltPrecond<'a>(&'a Llt<usize, f64>);
+pub struct LltPrecond<'a>(pub &'a Llt<usize, f64>);
 
 impl LinOp<f64> for LltPrecond<'_> {
     fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
