@@ -2,7 +2,9 @@
 //! deflection vibrates at its first bending frequency ω₁ = 1.8751² √(E I / (ρ A L⁴)), and without
 //! damping the average-acceleration scheme conserves energy.
 
-use fibermech::line::model::{BeamModel, Section};
+mod common;
+
+use fibermech::line::model::Section;
 use fibermech::line::solver::{Dynamics, Loading, NewtonSettings, Solver};
 
 fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
@@ -13,10 +15,7 @@ fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
         shear_modulus: 1.4e9,
         density: 1270.0,
     };
-    let pts = (0..=n)
-        .map(|k| [l * k as f64 / n as f64, 0.0, 0.0])
-        .collect();
-    let (mut model, state) = BeamModel::new(&[(pts, section, 0.0)]);
+    let (mut model, state) = common::straight_fiber(section, n, l);
     model.clamp(&state, 0, true);
     let tip_y = model.node_dof[n] + 1;
     let ei = section.youngs_modulus * section.second_moment();

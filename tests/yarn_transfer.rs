@@ -2,6 +2,8 @@
 //! (`[test] lateral_load`): a pull-out pair against the full-slip formula F = μ_k q l, and a
 //! stretch-broken yarn that carries ≈ nothing without friction and more with μ and q.
 
+mod common;
+
 use fibermech::bridge::report::StudyOutput;
 use fibermech::bridge::study::run_case;
 use fibermech::case::Case;
@@ -135,7 +137,7 @@ fn axis_pull_force_and_tangent_are_derivatives_of_its_potential() {
 
 #[test]
 fn a_second_stage_starts_from_the_converged_state() {
-    use fibermech::line::model::{BeamModel, Section};
+    use fibermech::line::model::Section;
     use fibermech::line::solver::{Loading, NewtonSettings, Solver};
     let (l, n) = (1e-3, 10);
     let section = Section {
@@ -144,10 +146,7 @@ fn a_second_stage_starts_from_the_converged_state() {
         shear_modulus: 16e9,
         density: 1780.0,
     };
-    let pts = (0..=n)
-        .map(|k| [l * k as f64 / n as f64, 0.0, 0.0])
-        .collect();
-    let (model, state) = BeamModel::new(&[(pts, section, 0.0)]);
+    let (model, state) = common::straight_fiber(section, n, l);
     let end = model.node_dof[n];
     let mut fixed = vec![0, 1, 2, end + 1, end + 2, model.twist_dof[0]];
     let stage = |delta: f64, fixed: &Vec<usize>| Loading {
