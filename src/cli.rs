@@ -92,6 +92,9 @@ enum Bench {
         /// fibers in contact for 7, 37 and 127 fibers (hexagonal limits 0.778, 0.755, 0.751).
         #[arg(long, default_value_t = 0.75)]
         packing: f64,
+        /// Yarn strain of the load step (one step; stick/slip switching grows with it).
+        #[arg(long, default_value_t = 0.005)]
+        strain: f64,
         #[arg(long)]
         json: bool,
     },
@@ -162,9 +165,10 @@ pub fn main() -> ExitCode {
                     fibers,
                     segments,
                     packing,
+                    strain,
                     json,
                 },
-        } => bench_yarn(fibers, segments, packing, json),
+        } => bench_yarn(fibers, segments, packing, strain, json),
         Command::Generate { case, out } => generate(&case, &out),
         Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
     };
@@ -515,9 +519,10 @@ fn bench_yarn(
     fibers: usize,
     segments: usize,
     packing: f64,
+    strain: f64,
     json: bool,
 ) -> Result<ExitCode, String> {
-    let r = crate::bridge::yarn_tests::bench_yarn(fibers, segments, packing)
+    let r = crate::bridge::yarn_tests::bench_yarn(fibers, segments, packing, strain)
         .map_err(|e| e.to_string())?;
     if json {
         println!(

@@ -314,8 +314,8 @@ pub fn lateral_compaction(
 
 /// `fibermech bench yarn`: a twisted IM7 yarn (hexagonal packing at fiber area fraction `packing`,
 /// 0.1 rad/mm, length 1 mm) of `fibers` fibers × `segments` segments, frictional contact
-/// (μ = 0.3), pulled by 0.5 % in one load step: time per load step and per Newton iteration, split
-/// by phase.
+/// (μ = 0.3), pulled to `strain` in one load step: time per load step and per Newton iteration,
+/// split by phase.
 #[derive(Debug, Clone, Serialize)]
 pub struct YarnBenchReport {
     pub fibers: usize,
@@ -342,12 +342,13 @@ pub fn bench_yarn(
     fibers: usize,
     segments: usize,
     packing: f64,
+    strain: f64,
 ) -> Result<YarnBenchReport, StudyError> {
     let length = 1e-3;
     let text = format!(
         "name = \"bench_yarn\"\nrepresentation = \"line\"\n[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\n\
          [geometry]\nkind = \"yarn\"\nlength = {length}\nfibers = {fibers}\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = {packing}\ntwist = 100.0\nsegment_length = {}\n\
-         [contact]\nmu_static = 0.3\nmu_kinetic = 0.3\n[test]\nkind = \"yarn_tension\"\nstrain = 0.005\nsteps = 1\n",
+         [contact]\nmu_static = 0.3\nmu_kinetic = 0.3\n[test]\nkind = \"yarn_tension\"\nstrain = {strain}\nsteps = 1\n",
         length / segments as f64
     );
     let path = Path::new("bench_yarn.toml");
