@@ -238,13 +238,9 @@ fn yarn_tension_with_times(
         "contact_pairs",
         solver.contact().map_or(0, |c| c.pair_count()) as f64,
     );
-    let active = solver.contact().map_or(Ok(0), |c| {
-        c.evaluate(&solver.model, &solver.state, solver.lambda)
-            .map(|a| a.active_contacts)
-    });
     out.set(
         "active_contacts",
-        active.map_err(StudyError::Solver)? as f64,
+        solver.contact().map_or(0, |c| c.active_contacts()) as f64,
     );
     if let Some(contact) = solver.contact() {
         out.set(

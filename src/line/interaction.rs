@@ -24,6 +24,8 @@ pub struct Contact {
     /// `settings.excluded_neighbours` and [`arc_neighbours`].
     excluded_neighbours: usize,
     history: FrictionHistory,
+    /// Segment pairs and segment–obstacle pairs touching in the committed state.
+    active_contacts: usize,
     committed_positions: Vec<[f64; 3]>,
     committed_lambda: f64,
 }
@@ -43,6 +45,7 @@ impl Contact {
             obstacles,
             pairs: Vec::new(),
             history: FrictionHistory::default(),
+            active_contacts: 0,
             committed_positions: node_positions(model, state),
             committed_lambda: 0.0,
         }
@@ -87,6 +90,7 @@ impl Contact {
     /// that a solver returned to a saved state slides from there.
     pub fn restore_commit(&mut self, from: &Contact) {
         self.history = from.history.clone();
+        self.active_contacts = from.active_contacts;
         self.committed_positions = from.committed_positions.clone();
         self.committed_lambda = from.committed_lambda;
     }
@@ -136,15 +140,17 @@ impl Contact {
         assemble_contact(&contact_state, &dof, model.dofs).map_err(|e| e.to_string())
     }
 
-    /// Commits the friction history and positions of a converged step at load factor λ.
+    /// Commits the friction history, positions and touching-pair count of a converged step at
+    /// load factor λ.
     pub fn commit(
         &mut self,
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
-        history: FrictionHistory,
+        (history, active_contacts): (FrictionHistory, usize),
     ) {
         self.history = history;
+        self.active_contacts = active_contacts;
         self.committed_positions = node_positions(model, state);
         self.committed_lambda = lambda;
     }
@@ -172,6 +178,11 @@ impl Contact {
             .map(|o| (o, [0.0; 3]))
             .collect();
         self.committed_lambda = 0.0;
+    }
+
+    /// Pairs touching (an active quadrature point) in the committed state.
+    pub fn active_contacts(&self) -> usize {
+        self.active_contacts
     }
 
     /// Number of candidate pairs.

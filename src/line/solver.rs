@@ -166,8 +166,9 @@ pub struct Solver {
     pub iterations: usize,
     /// Fiber–fiber and obstacle contact, if any.
     contact: Option<Contact>,
-    /// Friction history of the last accepted evaluation (committed when the step converges).
-    trial_history: Option<FrictionHistory>,
+    /// Friction history and touching-pair count of the last accepted evaluation (committed when
+    /// the step converges).
+    trial_history: Option<(FrictionHistory, usize)>,
     /// Last converged increment (Δq, Δλ), for the secant predictor.
     last_increment: Option<(Vec<f64>, f64)>,
     /// Velocity and acceleration for dynamic steps.
@@ -315,7 +316,7 @@ impl Solver {
                     }
                 }
             }
-            self.tangent.set_blocks(blocks);
+            self.tangent.set_blocks(&blocks);
         }
     }
 
@@ -325,7 +326,7 @@ impl Solver {
     fn evaluate_all(
         &mut self,
         lambda: f64,
-    ) -> Result<(Evaluation, Option<FrictionHistory>), String> {
+    ) -> Result<(Evaluation, Option<(FrictionHistory, usize)>), String> {
         let t = std::time::Instant::now();
         let mut eval = self
             .assembler
@@ -358,7 +359,7 @@ impl Solver {
                     self.tangent.add_split(k, v, v_sym);
                 }
             }
-            history = Some(c.trial_history);
+            history = Some((c.trial_history, c.active_contacts));
         }
         self.tangent.times.assembly += t.elapsed().as_secs_f64();
         Ok((eval, history))

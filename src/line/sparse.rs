@@ -66,9 +66,8 @@ pub struct SparseTangent {
     /// Values of a symmetric positive definite approximation of the matrix on the same pattern
     /// (empty: none); set with [`SparseTangent::split_companion`] before the non-symmetric terms.
     companion: Vec<f64>,
-    /// Block (fiber) of each row/column, when the matrix couples several blocks (contact).
-    blocks: Option<Vec<usize>>,
-    /// Pattern and symbolic factorization of the block-diagonal part (built on first use).
+    /// Pattern and symbolic factorization of the block-diagonal (per fiber) part, when the
+    /// matrix couples several blocks (contact); see [`SparseTangent::set_blocks`].
     block_part: Option<BlockPart>,
     llt: Option<SymbolicLlt<usize>>,
     lu: Option<SymbolicLu<usize>>,
@@ -101,7 +100,6 @@ impl SparseTangent {
             values: vec![0.0; nnz],
             symmetric: true,
             companion: Vec::new(),
-            blocks: None,
             block_part: None,
             llt: None,
             lu: None,
@@ -174,22 +172,18 @@ impl SparseTangent {
     /// BiCGSTAB preconditioned with the Cholesky factor of its block-diagonal part (each block
     /// banded, so the factor costs O(n), where the factor of the whole contact-coupled matrix
     /// fills in like a 3-D mesh).
-    pub fn set_blocks(&mut self, blocks: Vec<usize>) {
+    pub fn set_blocks(&mut self, blocks: &[usize]) {
         assert_eq!(blocks.len(), self.dim(), "one block per row");
-        self.blocks = Some(blocks);
-        self.block_part = None;
+        let t = Instant::now();
+        self.block_part = BlockPart::new(&self.col_ptr, &self.row_idx, blocks);
+        self.times.symbolic += t.elapsed().as_secs_f64();
     }
 
     /// BiCGSTAB preconditioned by the Cholesky factor of the block-diagonal part of the
-    /// companion (of the matrix itself when it is symmetric); `None` without blocks, with a block
-    /// that is not positive definite, or without convergence.
+    /// companion (of the matrix itself when it is symmetric); `None` without a block part (no
+    /// blocks declared, or none coupled), with a block that is not positive definite, or without
+    /// convergence.
     fn block_preconditioned_bicgstab(&mut self, b: &Col<f64>) -> Option<(Col<f64>, usize)> {
-        let blocks = self.blocks.as_ref()?;
-        if self.block_part.is_none() {
-            let t = Instant::now();
-            self.block_part = Some(BlockPart::new(&self.col_ptr, &self.row_idx, blocks)?);
-            self.times.symbolic += t.elapsed().as_secs_f64();
-        }
         let part = self.block_part.as_ref()?;
         let source = if self.companion.len() == self.values.len() {
             &self.companion
