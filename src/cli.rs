@@ -1,9 +1,11 @@
 //! The command line: parse, run, report. Studies live in `bridge`; this module only dispatches
 //! and writes files.
 
-use crate::bridge::report::StudyOutput;
+use crate::bridge::case::Case;
+use crate::bridge::convert::export_lammps::{LammpsModel, LammpsRun};
+use crate::bridge::output::files::write_result_folder;
+use crate::bridge::output::report::StudyOutput;
 use crate::bridge::study::run_case;
-use crate::case::Case;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -203,28 +205,14 @@ fn run_with_progress(case: &Case, path: &Path) -> Result<StudyOutput, String> {
             bar.set_position(step as u64);
         }
     };
-    let out = run_case(case, path, &tick).map_err(|e| format!("{}: {e}", path.display()));
+    let out = run_case(case, &tick).map_err(|e| format!("{}: {e}", path.display()));
     bar.finish_and_clear();
     out
 }
 
-/// Writes summary.json, history.csv and extra files into `dir`, only after the study succeeded.
+/// Writes the result folder `dir`, only after the study succeeded (see `output::files`).
 fn write_outputs(out: &StudyOutput, dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| format!("cannot create output folder {}: {e}", dir.display()))?;
-    let write = |name: &str, text: &str| {
-        let path = dir.join(name);
-        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
-    };
-    write(
-        "summary.json",
-        &serde_json::to_string_pretty(&out.summary).unwrap(),
-    )?;
-    write("history.csv", &out.history.to_csv())?;
-    for (name, text) in &out.files {
-        write(name, text)?;
-    }
-    Ok(())
+    write_result_folder(out, dir).map_err(|e| e.to_string())
 }
 
 fn run(case_path: &Path, out_dir: &Path) -> Result<ExitCode, String> {
@@ -284,7 +272,8 @@ fn validate(dir: &Path, out: Option<&Path>, json: bool) -> Result<ExitCode, Stri
                 }
                 let output = run_with_progress(&case, path)?;
                 if let Some(base) = out {
-                    write_outputs(&output, &base.join(&case.name))?;
+                    let folder = path.file_stem().unwrap_or_default();
+                    write_outputs(&output, &base.join(folder))?;
                 }
                 Ok((case, output))
             });
@@ -452,7 +441,7 @@ fn bench_heat(
     max_explicit_steps: usize,
     json: bool,
 ) -> Result<ExitCode, String> {
-    use crate::bridge::conductivity::{bench_heat, heat_bench_markdown};
+    use crate::bridge::bench::heat::{bench_heat, heat_bench_markdown};
     let rows = bench_heat(spheres, max_explicit_steps).map_err(|e| e.to_string())?;
     if json {
         println!(
@@ -492,8 +481,8 @@ fn bench_particle(
 
 fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
     let case = Case::load(case_path).map_err(|e| e.to_string())?;
-    let fibers = case.fibers(case_path).map_err(|e| e.to_string())?;
-    crate::bridge::geometry::write_fibers_json(&fibers, out)?;
+    let fibers = case.fibers();
+    crate::bridge::geometry::write_fibers_json(fibers, out)?;
     eprintln!(
         "{} fibers, {} points written to {}",
         fibers.fibers.len(),
@@ -505,8 +494,20 @@ fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
 
 fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
     let case = Case::load(case_path).map_err(|e| e.to_string())?;
-    let fibers = case.fibers(case_path).map_err(|e| e.to_string())?;
-    crate::bridge::export_lammps::export_lammps(&case, &fibers, dir)
+    let model = LammpsModel {
+        name: &case.name,
+        materials: &case.material,
+        settings: &case.particle,
+        fibers: case.fibers(),
+    };
+    let run = case
+        .test
+        .study
+        .lammps_run()
+        .unwrap_or(LammpsRun::ModelOnly {
+            test: case.test.kind,
+        });
+    crate::bridge::convert::export_lammps::export_lammps(&model, run, dir)
         .map_err(|e| format!("{}: {e}", case_path.display()))?;
     eprintln!(
         "LAMMPS data file and input script written to {}",
@@ -522,7 +523,7 @@ fn bench_yarn(
     strain: f64,
     json: bool,
 ) -> Result<ExitCode, String> {
-    let r = crate::bridge::yarn_tests::bench_yarn(fibers, segments, packing, strain)
+    let r = crate::bridge::bench::yarn::bench_yarn(fibers, segments, packing, strain)
         .map_err(|e| e.to_string())?;
     if json {
         println!(

@@ -3,11 +3,9 @@
 //! - [`line`]: fibers as geometrically exact beams, solved implicitly (Newton on a sparse tangent).
 //! - [`particle`]: fibers as chains of bonded spheres (bonded particle model), explicit dynamics.
 //! - [`bridge`]: the shared fiber geometry, its conversion into either representation, and the
-//!   studies that work on both.
-//! - [`case`]: the case file, one TOML format for both representations.
+//!   studies that work on both (the case file is `bridge::case`).
 
 pub mod bridge;
-pub mod case;
 pub mod cli;
 pub mod line;
 pub mod particle;

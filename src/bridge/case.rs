@@ -1,5 +1,10 @@
 //! The case file: one TOML format for both representations, parsed once into typed structs.
 //!
+//! The case file knows the shared tables only: the materials, the geometry, the solver settings
+//! (`[line]`, `[particle]`, `[heat]`, `[contact]`, `[[obstacle]]`, `[damage]`) and the expected
+//! values of a validation case. `[test]` is read as its `kind` and a raw table that the study of
+//! that kind parses and checks ([`crate::bridge::study`]).
+//!
 //! Every table rejects unknown keys (`deny_unknown_fields`), so a misspelt key is an error that
 //! names the key, not a silently ignored setting. All quantities are SI.
 //!
@@ -18,45 +23,38 @@
 //! segments = 40
 //! material = "IM7"
 //! [test]
-//! kind = "tension"                   # tension | three_point_bending | torsion | cantilever
+//! kind = "tension"                   # one of the registry's kinds (bridge::study)
 //! strain = 0.01
 //! steps = 10
 //! ```
 
-use crate::bridge::geometry::{straight_fiber, FiberSet};
-use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
-use crate::bridge::yarn::{generate_yarn, YarnSpec};
+use super::geometry::spec::GeometrySpec;
+use super::geometry::FiberSet;
+use super::study::{self, Study};
 use crate::line::contact::ContactSettings;
 use crate::line::obstacle::Obstacle;
 use serde::{Deserialize, Serialize};
-use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A case-file error: the file, the field (a dotted key path) and what to do about it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {}{message}", file.display(), if field.is_empty() { String::new() } else { format!("`{field}`: ") })]
 pub struct CaseError {
     pub file: PathBuf,
     pub field: String,
     pub message: String,
 }
 
-impl fmt::Display for CaseError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.field.is_empty() {
-            write!(f, "{}: {}", self.file.display(), self.message)
-        } else {
-            write!(
-                f,
-                "{}: `{}`: {}",
-                self.file.display(),
-                self.field,
-                self.message
-            )
+impl CaseError {
+    pub fn new(file: &Path, field: &str, message: String) -> CaseError {
+        CaseError {
+            file: file.to_path_buf(),
+            field: field.to_string(),
+            message,
         }
     }
 }
-
-impl std::error::Error for CaseError {}
 
 /// Which solver runs the case.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,6 +62,16 @@ impl std::error::Error for CaseError {}
 pub enum Representation {
     Line,
     Particle,
+}
+
+impl Representation {
+    /// The case-file spelling, also the summary's `representation`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Representation::Line => "line",
+            Representation::Particle => "particle",
+        }
+    }
 }
 
 /// A material; the three moduli and density are required, the rest are needed only by the studies
@@ -92,178 +100,6 @@ pub struct Material {
     pub strain_to_failure: Option<f64>,
 }
 
-/// How the fibers are made.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum GeometrySpec {
-    /// One straight fiber from `origin` along `direction`.
-    StraightFiber {
-        /// m
-        length: f64,
-        /// m
-        radius: f64,
-        segments: usize,
-        material: String,
-        /// Unit vector (normalised on load); default +x.
-        #[serde(default = "default_direction")]
-        direction: [f64; 3],
-        /// m; default the origin.
-        #[serde(default)]
-        origin: [f64; 3],
-    },
-    /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
-    /// material, twist}]`), the path relative to the case file.
-    File { path: PathBuf },
-    /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
-    Yarn(YarnSpec),
-}
-
-fn default_direction() -> [f64; 3] {
-    [1.0, 0.0, 0.0]
-}
-
-/// The mechanical test applied to the fibers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum TestSpec {
-    /// Pull the last node along the fiber axis to an engineering `strain`; first end clamped axially.
-    Tension { strain: f64, steps: usize },
-    /// Simply supported fiber (pinned / roller at the ends, rotation free), centre pushed by
-    /// `deflection` (m) transverse.
-    ThreePointBending { deflection: f64, steps: usize },
-    /// One end clamped, the other turned about the axis by `twist` (rad).
-    Torsion { twist: f64, steps: usize },
-    /// One end clamped, a transverse `tip_force` (N, fixed direction) on the other.
-    Cantilever { tip_force: f64, steps: usize },
-    /// Steady axial heat conduction (particle representation): the two end regions held at
-    /// `t_hot` and `t_cold`, k_eff = Q L₀ / (A_ref ΔT). Discretisation and solver settings in `[heat]`.
-    Conductivity(ConductivityTest),
-    /// A yarn (any fiber set along z) gripped at both ends and pulled to `strain`.
-    YarnTension(YarnTensionTest),
-    /// A fiber wrapped over a fixed rigid cylinder, one end held by a soft spring, the other
-    /// pulled until the fiber slides: T_out / T_in = e^{μ θ} (keys: [`CapstanTest`]).
-    Capstan(CapstanTest),
-    /// Two straight fibers crossing at an angle pressed together by a prescribed approach; the
-    /// total normal force against the penalty law (keys: [`ContactPressTest`]).
-    ContactPress(ContactPressTest),
-}
-
-/// `[test] kind = "capstan"`: the fiber (radius and material of the first `[geometry]` fiber)
-/// is built by the study: a straight input lead, an arc (a helix of `pitch` for θ > π) on the
-/// cylinder of `cylinder_radius` about the z axis, a straight output lead. Friction from `[contact]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CapstanTest {
-    /// R (m), radius of the rigid cylinder (axis z through the origin).
-    pub cylinder_radius: f64,
-    /// θ (rad), wrap angle of the fiber on the cylinder, 0 < θ ≤ 4π.
-    pub wrap_angle: f64,
-    /// Rise along the cylinder axis per turn (m); needed (> 2.5 fiber radii) when θ > π so the
-    /// fiber does not overlap itself; default 0.
-    #[serde(default)]
-    pub pitch: f64,
-    /// Length of each straight lead (m).
-    pub lead_length: f64,
-    /// Segments of each lead.
-    pub lead_segments: usize,
-    /// Segments of the wrapped arc.
-    pub arc_segments: usize,
-    /// k_s (N/m), spring holding the input end along its lead: T_in = k_s u_in.
-    pub input_stiffness: f64,
-    /// Displacement (m) of the output end along its lead, ramped over the steps.
-    pub pull: f64,
-    pub steps: usize,
-}
-
-/// `[test] kind = "contact_press"`: fiber A is the first `[geometry]` fiber (straight), fiber B
-/// a copy turned by `crossing_angle` about the normal through A's midpoint, placed at axis
-/// distance 2r + `initial_gap` above it. Both fibers' nodes are held (B's moved down by
-/// `approach`), so the penetration is known exactly.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ContactPressTest {
-    /// Angle between the fibers (rad), 0 (parallel) … π/2 (crossed).
-    pub crossing_angle: f64,
-    /// Total approach of fiber B toward A (m), > 0.
-    pub approach: f64,
-    /// Initial surface gap (m), ≥ 0; default 0.
-    #[serde(default)]
-    pub initial_gap: f64,
-    pub steps: usize,
-}
-
-/// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
-/// contacts, how the steady state is found.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ConductivityTest {
-    /// Temperature of the hot end region (K), > t_cold.
-    pub t_hot: f64,
-    /// Temperature of the cold end region (K) and initial temperature of the rest, > 0.
-    pub t_cold: f64,
-    /// Uniform axial engineering strain ε applied to the network before solving (−, > −1);
-    /// default 0. Bonds keep their rest length l₀, so rod conductances fall as l₀/l².
-    #[serde(default)]
-    pub applied_strain: f64,
-    /// Twist τ (rad/m of reference length) applied about the conductivity axis (through the
-    /// centroid) before solving; default 0. Turns straight fibers into helices whose bonds stretch.
-    #[serde(default)]
-    pub applied_twist: f64,
-    /// `"direct"` (sparse Cholesky of the conductance Laplacian, default) or `"explicit"`
-    /// (time stepping until the end fluxes balance).
-    #[serde(default)]
-    pub method: HeatMethod,
-    /// Explicit runs stop when |Q_hot − Q_cold| ≤ flux_tolerance · |Q_hot|; default 1e-6.
-    #[serde(default = "default_flux_tolerance")]
-    pub flux_tolerance: f64,
-    /// Fiber–fiber contact conductance h (W/(m²·K)), Q = h π a² ΔT; default 0 (no contact heat).
-    #[serde(default)]
-    pub contact_conductance: f64,
-    /// Alternative contact law, LAMMPS `heat radius`: Q = 2 k_c a ΔT with k_c (W/(m·K));
-    /// default 0. Give at most one of `contact_conductance` and `contact_conductivity`.
-    #[serde(default)]
-    pub contact_conductivity: f64,
-    /// Conductivity axis `"x"`, `"y"` or `"z"`; default the longest side of the bounding box.
-    #[serde(default)]
-    pub axis: Option<Axis>,
-    /// Particles within `end_length` (m) of either end plane are held; default half the
-    /// smallest bond rest length (the end spheres of fibers that reach the end planes).
-    #[serde(default)]
-    pub end_length: Option<f64>,
-    /// Reference area A_ref (m²); default the sum of the fiber cross-sections Σ π r² ("area
-    /// averaging").
-    #[serde(default)]
-    pub reference_area: Option<f64>,
-}
-
-/// How the conductivity study reaches steady state.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum HeatMethod {
-    #[default]
-    Direct,
-    Explicit,
-}
-
-/// A coordinate axis.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Axis {
-    X,
-    Y,
-    Z,
-}
-
-impl Axis {
-    pub fn index(self) -> usize {
-        self as usize
-    }
-}
-
-fn default_flux_tolerance() -> f64 {
-    1e-6
-}
-
 /// Heat-model settings (`[heat]`), all optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -290,70 +126,6 @@ impl Default for HeatSettings {
             history_every: 1000,
         }
     }
-}
-
-impl TestSpec {
-    pub fn steps(&self) -> usize {
-        match self {
-            TestSpec::Tension { steps, .. }
-            | TestSpec::ThreePointBending { steps, .. }
-            | TestSpec::Torsion { steps, .. }
-            | TestSpec::Cantilever { steps, .. } => *steps,
-            TestSpec::Capstan(c) => c.steps,
-            TestSpec::ContactPress(c) => c.steps,
-            // One steady state.
-            TestSpec::Conductivity(_) => 1,
-            TestSpec::YarnTension(t) => t.steps,
-        }
-    }
-
-    pub fn name(&self) -> &'static str {
-        match self {
-            TestSpec::Tension { .. } => "tension",
-            TestSpec::ThreePointBending { .. } => "three_point_bending",
-            TestSpec::Torsion { .. } => "torsion",
-            TestSpec::Cantilever { .. } => "cantilever",
-            TestSpec::Conductivity(_) => "conductivity",
-            TestSpec::YarnTension(_) => "yarn_tension",
-            TestSpec::Capstan(_) => "capstan",
-            TestSpec::ContactPress(_) => "contact_press",
-        }
-    }
-}
-
-/// `[test] kind = "yarn_tension"`: the fiber ends within `grip_length` of the lowest and the highest
-/// z are gripped (positions and end twist held); the upper grip moves by `strain` × the yarn
-/// length along z in `steps` steps.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct YarnTensionTest {
-    /// Final engineering strain of the yarn (−).
-    pub strain: f64,
-    pub steps: usize,
-    /// Stiffness (N/m) of the weak springs that hold fiber pieces gripped at neither end (stretch
-    /// breaking) to their place until contact engages; default 1e-6 E A / L. The force they carry
-    /// is reported as `holding_force_n`.
-    #[serde(default)]
-    pub holding_stiffness: Option<f64>,
-    /// `"pinned"` (default: end positions and end twist held, the fiber end free to turn) or
-    /// `"clamped"` (end positions and end frames held). A piece held at one end only is always
-    /// clamped there.
-    #[serde(default)]
-    pub grips: GripKind,
-    /// q (N/m, default 0): lateral compaction, a line load per unit fiber length pushing every
-    /// fiber toward the yarn axis (fixed direction, perpendicular to the axis). Ramped from 0 to
-    /// q with the grips held before the stretch, then held constant while the yarn is stretched.
-    #[serde(default)]
-    pub lateral_load: f64,
-}
-
-/// How the yarn grips hold the fiber ends.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GripKind {
-    #[default]
-    Pinned,
-    Clamped,
 }
 
 /// Line-solver settings (`[line]`), all optional.
@@ -456,369 +228,195 @@ pub struct ObstacleSpec {
     pub motion: [f64; 3],
 }
 
-/// The whole case file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The `[test]` table: its kind and the study that parsed the rest of its keys.
+#[derive(Debug, Clone)]
+pub struct Test {
+    /// `[test] kind`, a registry name (e.g. `"tension"`).
+    pub kind: &'static str,
+    /// The parsed and checked test keys, which also run the study.
+    pub study: Arc<dyn Study>,
+}
+
+/// The case file as written: the shared tables, and `[test]` still raw.
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
+struct CaseFile {
+    name: String,
+    representation: Representation,
+    material: Vec<Material>,
+    geometry: GeometrySpec,
+    test: toml::Table,
+    #[serde(default)]
+    line: LineSettings,
+    #[serde(default)]
+    particle: crate::particle::settings::ParticleSettings,
+    #[serde(default)]
+    heat: HeatSettings,
+    #[serde(default)]
+    contact: Option<ContactSettings>,
+    #[serde(default)]
+    obstacle: Vec<ObstacleSpec>,
+    #[serde(default)]
+    expected: Vec<Expected>,
+    #[serde(default)]
+    damage: Option<DamageSettings>,
+}
+
+/// A parsed and checked case.
+#[derive(Debug, Clone)]
 pub struct Case {
     pub name: String,
     pub representation: Representation,
     pub material: Vec<Material>,
     pub geometry: GeometrySpec,
-    pub test: TestSpec,
-    #[serde(default)]
+    pub test: Test,
     pub line: LineSettings,
     /// Particle-model settings (`[particle]`), all optional.
-    #[serde(default)]
     pub particle: crate::particle::settings::ParticleSettings,
-    #[serde(default)]
+    /// Heat-model settings (`[heat]`), all optional.
     pub heat: HeatSettings,
     /// Fiber–fiber contact and friction of the line solver (`[contact]`); absent = no contact.
-    #[serde(default)]
     pub contact: Option<ContactSettings>,
     /// Rigid obstacles (`[[obstacle]]`) for the line solver.
-    #[serde(default)]
     pub obstacle: Vec<ObstacleSpec>,
-    #[serde(default)]
     pub expected: Vec<Expected>,
     /// Damage and failure of the fibers (`[damage]`); none: the fibers stay elastic.
-    #[serde(default)]
     pub damage: Option<DamageSettings>,
     /// The fiber set built and checked when the case was parsed.
-    #[serde(skip)]
-    geometry_cache: std::sync::OnceLock<FiberSet>,
+    fibers: FiberSet,
 }
 
 impl Case {
     /// Reads and checks a case file; every error names the file and the field.
     pub fn load(path: &Path) -> Result<Case, CaseError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CaseError {
-            file: path.to_path_buf(),
-            field: String::new(),
-            message: format!("cannot read the case file: {e}"),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CaseError::new(path, "", format!("cannot read the case file: {e}")))?;
         Case::parse(&text, path)
     }
 
     /// Parses case-file text; `path` is used for error messages and relative geometry paths.
     pub fn parse(text: &str, path: &Path) -> Result<Case, CaseError> {
-        let case: Case = toml::from_str(text).map_err(|e| CaseError {
-            file: path.to_path_buf(),
-            field: String::new(),
-            message: format!("malformed case file: {}", e.to_string().trim_end()),
+        let file: CaseFile = toml::from_str(text).map_err(|e| {
+            CaseError::new(
+                path,
+                "",
+                format!("malformed case file: {}", e.to_string().trim_end()),
+            )
         })?;
-        case.check(path)?;
-        Ok(case)
-    }
-
-    fn error(path: &Path, field: &str, message: String) -> CaseError {
-        CaseError {
-            file: path.to_path_buf(),
-            field: field.to_string(),
-            message,
-        }
-    }
-
-    fn check(&self, path: &Path) -> Result<(), CaseError> {
-        if let Some(contact) = &self.contact {
-            contact
-                .validate()
-                .map_err(|e| Case::error(path, &format!("contact.{}", e.field), e.message))?;
-        }
-        for (i, o) in self.obstacle.iter().enumerate() {
-            o.shape
-                .validate()
-                .map_err(|m| Case::error(path, &format!("obstacle[{i}].shape"), m))?;
-            if o.motion.iter().any(|c| !c.is_finite()) {
-                return Err(Case::error(
-                    path,
-                    &format!("obstacle[{i}].motion"),
-                    "must be finite (m)".into(),
-                ));
-            }
-        }
-        if self.material.is_empty() {
-            return Err(Case::error(
-                path,
-                "material",
-                "no [[material]] table: define at least one material".into(),
-            ));
-        }
-        for (i, m) in self.material.iter().enumerate() {
-            let field = |k: &str| format!("material[{i}].{k}");
-            for (key, value) in [
-                ("youngs_modulus", Some(m.youngs_modulus)),
-                ("shear_modulus", Some(m.shear_modulus)),
-                ("density", Some(m.density)),
-                ("conductivity", m.conductivity),
-                ("heat_capacity", m.heat_capacity),
-                ("tensile_strength", m.tensile_strength),
-                ("strain_to_failure", m.strain_to_failure),
-            ] {
-                if let Some(v) = value {
-                    positive(path, &field(key), v)?;
-                }
-            }
-            if self.material[..i].iter().any(|o| o.name == m.name) {
-                return Err(Case::error(
-                    path,
-                    &field("name"),
-                    format!("material `{}` is defined twice", m.name),
-                ));
-            }
-        }
-        let steps = self.test.steps();
-        if steps == 0 {
-            return Err(Case::error(path, "test.steps", "must be at least 1".into()));
-        }
-        let (key, value) = match &self.test {
-            TestSpec::Tension { strain, .. } => ("test.strain", *strain),
-            TestSpec::ThreePointBending { deflection, .. } => ("test.deflection", *deflection),
-            TestSpec::Torsion { twist, .. } => ("test.twist", *twist),
-            TestSpec::Cantilever { tip_force, .. } => ("test.tip_force", *tip_force),
-            TestSpec::Conductivity(c) => {
-                check_conductivity(path, c, &self.heat)?;
-                ("test.t_hot", c.t_hot)
-            }
-            TestSpec::YarnTension(t) => {
-                if let Some(k) = t.holding_stiffness {
-                    positive(path, "test.holding_stiffness", k)?;
-                }
-                if !(t.lateral_load.is_finite() && t.lateral_load >= 0.0) {
-                    return Err(Case::error(
-                        path,
-                        "test.lateral_load",
-                        format!(
-                            "must be finite and >= 0 (N per m of fiber, toward the yarn axis), got {}",
-                            t.lateral_load
-                        ),
-                    ));
-                }
-                ("test.strain", t.strain)
-            }
-            TestSpec::Capstan(c) => {
-                check_capstan(path, c)?;
-                ("test.pull", c.pull)
-            }
-            TestSpec::ContactPress(c) => {
-                check_contact_press(path, c)?;
-                ("test.approach", c.approach)
-            }
+        check_tables(&file, path)?;
+        let (kind, study) = study::parse_test(&file.test)
+            .map_err(|(field, message)| CaseError::new(path, &field, message))?;
+        let names: Vec<&str> = file.material.iter().map(|m| m.name.as_str()).collect();
+        let case_dir = path.parent().unwrap_or(Path::new("."));
+        let fibers = file
+            .geometry
+            .check()
+            .and_then(|()| file.geometry.build(case_dir, &names))
+            .map_err(|e| {
+                let field = if e.field.is_empty() {
+                    "geometry".to_string()
+                } else {
+                    format!("geometry.{}", e.field)
+                };
+                CaseError::new(path, &field, e.message)
+            })?;
+        let case = Case {
+            name: file.name,
+            representation: file.representation,
+            material: file.material,
+            geometry: file.geometry,
+            test: Test { kind, study },
+            line: file.line,
+            particle: file.particle,
+            heat: file.heat,
+            contact: file.contact,
+            obstacle: file.obstacle,
+            expected: file.expected,
+            damage: file.damage,
+            fibers,
         };
-        if matches!(self.test, TestSpec::Capstan(_) | TestSpec::ContactPress(_))
-            && self.contact.is_none()
-        {
-            return Err(Case::error(
-                path,
-                "contact",
-                format!(
-                    "the {} test needs a [contact] table (penalty law and friction)",
-                    self.test.name()
-                ),
-            ));
-        }
-        if !value.is_finite() {
-            return Err(Case::error(
-                path,
-                key,
-                format!("must be a finite number, got {value}"),
-            ));
-        }
-        if let GeometrySpec::StraightFiber {
-            length,
-            radius,
-            segments,
-            direction,
-            ..
-        } = &self.geometry
-        {
-            positive(path, "geometry.length", *length)?;
-            positive(path, "geometry.radius", *radius)?;
-            if *segments == 0 {
-                return Err(Case::error(
-                    path,
-                    "geometry.segments",
-                    "must be at least 1".into(),
-                ));
-            }
-            let norm = direction.iter().map(|c| c * c).sum::<f64>().sqrt();
-            if !(norm.is_finite() && norm > 0.0) {
-                return Err(Case::error(
-                    path,
-                    "geometry.direction",
-                    "must be a non-zero finite vector".into(),
-                ));
-            }
-        }
-        if let Some(d) = &self.damage {
-            check_damage(path, d)?;
-        }
-        let s = &self.line;
-        positive(path, "line.force_tolerance", s.force_tolerance)?;
-        positive(path, "line.energy_tolerance", s.energy_tolerance)?;
-        if s.max_iterations == 0 {
-            return Err(Case::error(
-                path,
-                "line.max_iterations",
-                "must be at least 1".into(),
-            ));
-        }
-        // The geometry itself (radius, zero-length segments, materials, overlaps), built once
-        // here and kept for the study.
-        let set = self.fibers(path)?;
-        let _ = self.geometry_cache.set(set);
-        Ok(())
+        case.test.study.check(&case, path)?;
+        Ok(case)
     }
 
     /// Material by name.
     pub fn material(&self, name: &str) -> Option<&Material> {
-        self.material.iter().find(|m| m.name == name)
+        material_named(&self.material, name)
     }
 
-    /// Builds and validates the shared fiber geometry of the case: finite points, radii and
-    /// materials, and no two fibers overlapping (see [`worst_overlap`]).
-    pub fn fibers(&self, case_path: &Path) -> Result<FiberSet, CaseError> {
-        if let Some(set) = self.geometry_cache.get() {
-            return Ok(set.clone());
-        }
-        let set = match &self.geometry {
-            GeometrySpec::StraightFiber {
-                length,
-                radius,
-                segments,
-                material,
-                direction,
-                origin,
-            } => FiberSet {
-                fibers: vec![straight_fiber(
-                    *length, *radius, *direction, *origin, *segments, material,
-                )],
-            },
-            GeometrySpec::File { path } => {
-                let full = case_path.parent().unwrap_or(Path::new(".")).join(path);
-                load_fiber_set(&full)
-                    .map_err(|message| Case::error(case_path, "geometry.path", message))?
-            }
-            GeometrySpec::Yarn(spec) => generate_yarn(spec)
-                .map_err(|e| Case::error(case_path, &format!("geometry.{}", e.field), e.message))?,
-        };
-        let names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
-        set.validate(&names).map_err(|e| {
-            let field = match self.geometry {
-                GeometrySpec::File { .. } => format!("geometry.fibers[{}].{}", e.fiber, e.field),
-                _ => format!("geometry.{}", e.field),
-            };
-            Case::error(case_path, &field, e.message)
-        })?;
-        if let Some(o) = worst_overlap(&set) {
-            return Err(Case::error(
-                case_path,
-                "geometry",
-                format!(
-                    "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
-                     ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
-                     smaller radius count as contact)",
-                    o.fiber_a,
-                    o.segment_a,
-                    o.fiber_b,
-                    o.segment_b,
-                    o.depth,
-                    o.point[0],
-                    o.point[1],
-                    o.point[2],
-                    OVERLAP_TOLERANCE
-                ),
-            ));
-        }
-        Ok(set)
+    /// The shared fiber geometry of the case, built and validated when the case was parsed:
+    /// finite points, radii and materials, and no two fibers overlapping.
+    pub fn fibers(&self) -> &FiberSet {
+        &self.fibers
     }
 }
 
-/// Reads a `FiberSet` from JSON (`.json`) or TOML (anything else).
-pub fn load_fiber_set(path: &Path) -> Result<FiberSet, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    if path.extension().is_some_and(|e| e == "json") {
-        serde_json::from_str(&text)
-            .map_err(|e| format!("malformed fiber file {}: {e}", path.display()))
-    } else {
-        toml::from_str(&text).map_err(|e| format!("malformed fiber file {}: {e}", path.display()))
-    }
+/// The material called `name` among `materials`.
+pub fn material_named<'a>(materials: &'a [Material], name: &str) -> Option<&'a Material> {
+    materials.iter().find(|m| m.name == name)
 }
 
-/// The conductivity test and `[heat]` settings: every value finite and in range.
-fn check_conductivity(
-    path: &Path,
-    c: &ConductivityTest,
-    h: &HeatSettings,
-) -> Result<(), CaseError> {
-    positive(path, "test.t_cold", c.t_cold)?;
-    positive(path, "test.t_hot", c.t_hot)?;
-    if c.t_hot <= c.t_cold {
-        return Err(Case::error(
-            path,
-            "test.t_hot",
-            format!("must exceed t_cold ({} K), got {} K", c.t_cold, c.t_hot),
-        ));
+/// The shared tables: materials, `[contact]`, `[[obstacle]]`, `[damage]`, `[line]`.
+fn check_tables(file: &CaseFile, path: &Path) -> Result<(), CaseError> {
+    if let Some(contact) = &file.contact {
+        contact
+            .validate()
+            .map_err(|e| CaseError::new(path, &format!("contact.{}", e.field), e.message))?;
     }
-    if !(c.applied_strain.is_finite() && c.applied_strain > -1.0) {
-        return Err(Case::error(
-            path,
-            "test.applied_strain",
-            format!("must be a finite strain > -1, got {}", c.applied_strain),
-        ));
-    }
-    if !c.applied_twist.is_finite() {
-        return Err(Case::error(
-            path,
-            "test.applied_twist",
-            format!("must be finite (rad/m), got {}", c.applied_twist),
-        ));
-    }
-    if !(c.flux_tolerance > 0.0 && c.flux_tolerance < 1.0) {
-        return Err(Case::error(
-            path,
-            "test.flux_tolerance",
-            format!("must lie in (0, 1), got {}", c.flux_tolerance),
-        ));
-    }
-    for (key, v) in [
-        ("test.contact_conductance", c.contact_conductance),
-        ("test.contact_conductivity", c.contact_conductivity),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(Case::error(
+    for (i, o) in file.obstacle.iter().enumerate() {
+        o.shape
+            .validate()
+            .map_err(|m| CaseError::new(path, &format!("obstacle[{i}].shape"), m))?;
+        if o.motion.iter().any(|c| !c.is_finite()) {
+            return Err(CaseError::new(
                 path,
-                key,
-                format!("must be finite and >= 0, got {v}"),
+                &format!("obstacle[{i}].motion"),
+                "must be finite (m)".into(),
             ));
         }
     }
-    if c.contact_conductance > 0.0 && c.contact_conductivity > 0.0 {
-        return Err(Case::error(
+    if file.material.is_empty() {
+        return Err(CaseError::new(
             path,
-            "test.contact_conductivity",
-            "give either contact_conductance (Q = h pi a^2 dT) or contact_conductivity              (Q = 2 k a dT), not both"
-                .into(),
+            "material",
+            "no [[material]] table: define at least one material".into(),
         ));
     }
-    for (key, v) in [
-        ("test.end_length", c.end_length),
-        ("test.reference_area", c.reference_area),
-        ("heat.spacing", h.spacing),
-        ("heat.sphere_diameter", h.sphere_diameter),
-        ("heat.timestep", h.timestep),
-    ] {
-        if let Some(v) = v {
-            positive(path, key, v)?;
+    for (i, m) in file.material.iter().enumerate() {
+        let field = |k: &str| format!("material[{i}].{k}");
+        for (key, value) in [
+            ("youngs_modulus", Some(m.youngs_modulus)),
+            ("shear_modulus", Some(m.shear_modulus)),
+            ("density", Some(m.density)),
+            ("conductivity", m.conductivity),
+            ("heat_capacity", m.heat_capacity),
+            ("tensile_strength", m.tensile_strength),
+            ("strain_to_failure", m.strain_to_failure),
+        ] {
+            if let Some(v) = value {
+                positive(path, &field(key), v)?;
+            }
+        }
+        if file.material[..i].iter().any(|o| o.name == m.name) {
+            return Err(CaseError::new(
+                path,
+                &field("name"),
+                format!("material `{}` is defined twice", m.name),
+            ));
         }
     }
-    for (key, v) in [
-        ("heat.max_steps", h.max_steps),
-        ("heat.history_every", h.history_every),
-    ] {
-        if v == 0 {
-            return Err(Case::error(path, key, "must be at least 1".into()));
-        }
+    if let Some(d) = &file.damage {
+        check_damage(path, d)?;
+    }
+    let s = &file.line;
+    positive(path, "line.force_tolerance", s.force_tolerance)?;
+    positive(path, "line.energy_tolerance", s.energy_tolerance)?;
+    if s.max_iterations == 0 {
+        return Err(CaseError::new(
+            path,
+            "line.max_iterations",
+            "must be at least 1".into(),
+        ));
     }
     Ok(())
 }
@@ -841,7 +439,7 @@ fn check_damage(path: &Path, d: &DamageSettings) -> Result<(), CaseError> {
         ("damage.twist_weight", d.twist_weight),
     ] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(Case::error(
+            return Err(CaseError::new(
                 path,
                 key,
                 format!("must be finite and >= 0, got {v}"),
@@ -849,7 +447,7 @@ fn check_damage(path: &Path, d: &DamageSettings) -> Result<(), CaseError> {
         }
     }
     if d.law != DamageLawKind::CriticalForce && d.fracture_energy.is_none() {
-        return Err(Case::error(
+        return Err(CaseError::new(
             path,
             "damage.fracture_energy",
             "the cohesive laws need the fracture energy G_f (J/m^2)".into(),
@@ -858,71 +456,28 @@ fn check_damage(path: &Path, d: &DamageSettings) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// The capstan keys: finite, in range, and a pitch that keeps the turns apart.
-fn check_capstan(path: &Path, c: &CapstanTest) -> Result<(), CaseError> {
-    positive(path, "test.cylinder_radius", c.cylinder_radius)?;
-    positive(path, "test.wrap_angle", c.wrap_angle)?;
-    positive(path, "test.lead_length", c.lead_length)?;
-    positive(path, "test.input_stiffness", c.input_stiffness)?;
-    positive(path, "test.pull", c.pull)?;
-    if c.wrap_angle > 4.0 * std::f64::consts::PI {
-        return Err(Case::error(
-            path,
-            "test.wrap_angle",
-            format!("must be at most 4 pi rad, got {}", c.wrap_angle),
-        ));
-    }
-    if !(c.pitch.is_finite() && c.pitch >= 0.0) {
-        return Err(Case::error(
-            path,
-            "test.pitch",
-            format!("must be finite and >= 0 (m per turn), got {}", c.pitch),
-        ));
-    }
-    for (key, n) in [
-        ("test.lead_segments", c.lead_segments),
-        ("test.arc_segments", c.arc_segments),
-    ] {
-        if n == 0 {
-            return Err(Case::error(path, key, "must be at least 1".into()));
-        }
-    }
-    Ok(())
-}
-
-/// The contact-press keys: angle in [0, π/2], approach > 0, gap ≥ 0.
-fn check_contact_press(path: &Path, c: &ContactPressTest) -> Result<(), CaseError> {
-    if !(c.crossing_angle.is_finite()
-        && (0.0..=std::f64::consts::FRAC_PI_2).contains(&c.crossing_angle))
-    {
-        return Err(Case::error(
-            path,
-            "test.crossing_angle",
-            format!(
-                "must lie in [0, pi/2] rad (0 parallel, pi/2 crossed), got {}",
-                c.crossing_angle
-            ),
-        ));
-    }
-    positive(path, "test.approach", c.approach)?;
-    if !(c.initial_gap.is_finite() && c.initial_gap >= 0.0) {
-        return Err(Case::error(
-            path,
-            "test.initial_gap",
-            format!("must be finite and >= 0 (m), got {}", c.initial_gap),
-        ));
-    }
-    Ok(())
-}
-
-fn positive(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
+/// `value` finite and > 0, else an error naming `field`.
+pub fn positive(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Case::error(
+        Err(CaseError::new(
             path,
             field,
             format!("must be a finite number > 0 (SI units), got {value}"),
+        ))
+    }
+}
+
+/// `value` finite and ≥ 0, else an error naming `field` with its unit.
+pub fn non_negative(path: &Path, field: &str, value: f64, unit: &str) -> Result<(), CaseError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(CaseError::new(
+            path,
+            field,
+            format!("must be finite and >= 0{unit}, got {value}"),
         ))
     }
 }

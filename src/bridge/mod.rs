@@ -1,18 +1,17 @@
-//! The bridge: the shared fiber geometry, its generators, its conversion into the line or the
-//! particle representation, and the studies that work on both.
+//! The bridge: the shared fiber geometry, the case file, the conversion into the line or the
+//! particle representation, and the studies that work on both. Floors, each importing only the
+//! ones before it:
+//!
+//! 1. [`output`]: what a study hands back (summary, history) and the writers of result files;
+//! 2. [`geometry`]: fiber sets, their generators (straight fibers, yarns) and checks;
+//! 3. [`case`]: the case file's shared tables (the `[test]` table is read by its study);
+//! 4. [`convert`]: fibers + materials → beam model, particle model, LAMMPS deck;
+//! 5. [`study`]: one file per test kind and the registry;
+//! 6. [`bench`]: the benchmark drivers.
 
-pub mod conductivity;
-pub mod contact_tests;
-pub mod export_lammps;
+pub mod bench;
+pub mod case;
+pub mod convert;
 pub mod geometry;
-pub mod line_tests;
-pub mod overlap;
-pub mod packing;
-pub mod particle_model;
-pub mod particle_tests;
-pub mod report;
+pub mod output;
 pub mod study;
-pub mod to_line;
-pub mod to_particle;
-pub mod yarn;
-pub mod yarn_tests;

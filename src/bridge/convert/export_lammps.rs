@@ -8,25 +8,49 @@
 //! bond in the frame of the larger tag, our end b); the density of each atom is set so that
 //! LAMMPS's mass ρ π d³/6 is our lumped mass.
 
-use super::geometry::FiberSet;
 use super::particle_model::build_chain_model;
-use super::report::StudyError;
-use crate::case::{Case, TestSpec};
+use crate::bridge::case::{material_named, Material};
+use crate::bridge::geometry::FiberSet;
+use crate::bridge::output::report::StudyError;
 use crate::particle::math::*;
+use crate::particle::settings::ParticleSettings;
 use crate::particle::system::BondLaw;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// What the exported input script runs after setting up the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LammpsRun {
+    /// Tension of the first fiber to this engineering strain, relaxed by damped dynamics.
+    Tension { strain: f64 },
+    /// The model alone (`run 0`); the test of this kind is not scripted.
+    ModelOnly { test: &'static str },
+}
+
+/// The model to export: its name, materials, fibers and `[particle]` settings.
+pub struct LammpsModel<'a> {
+    pub name: &'a str,
+    pub materials: &'a [Material],
+    pub settings: &'a ParticleSettings,
+    pub fibers: &'a FiberSet,
+}
+
 /// Writes `fibermech.data` and `in.fibermech.lmp` into `dir` (created if needed).
-pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), StudyError> {
-    if case.particle.bond_model != BondLaw::Rotational {
+pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<(), StudyError> {
+    let LammpsModel {
+        name,
+        materials,
+        settings,
+        fibers,
+    } = *model;
+    if settings.bond_model != BondLaw::Rotational {
         return Err(StudyError::Input(
             "export-lammps writes bpm/rotational bonds: set particle.bond_model = \"rotational\""
                 .into(),
         ));
     }
-    let model = build_chain_model(case, fibers, false)?;
+    let model = build_chain_model(materials, settings, fibers, false)?;
     let sys = &model.system;
     let p = &sys.particles;
     let n = p.len();
@@ -67,11 +91,7 @@ pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), S
     let margin = 2.0 * p.radius.iter().cloned().fold(0.0, f64::max)
         + 0.01 * (0..3).map(|c| hi[c] - lo[c]).fold(0.0, f64::max);
     let mut data = String::new();
-    let _ = writeln!(
-        data,
-        "# fibermech case `{}`: bonded particle model\n",
-        case.name
-    );
+    let _ = writeln!(data, "# fibermech case `{}`: bonded particle model\n", name);
     let _ = writeln!(data, "{n} atoms\n{} bonds\n1 atom types", sys.bonds.len());
     let _ = writeln!(data, "{} bond types\n", model.fiber_ranges.len());
     for (c, axis) in ["x", "y", "z"].iter().enumerate() {
@@ -119,7 +139,7 @@ pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), S
          atom_modify map array\ncomm_modify vel yes cutoff {:.6e}\nread_data fibermech.data\n\
          special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *\n\
          neighbor {:.6e} nsq",
-        case.name,
+        name,
         3.0 * longest_bond,
         2.0 * margin,
         0.1 * longest_bond
@@ -157,9 +177,9 @@ pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), S
             g.twisting
         );
     }
-    if let TestSpec::Tension { strain, .. } = case.test {
+    if let LammpsRun::Tension { strain } = run {
         let fiber = &fibers.fibers[0];
-        let material = case.material(&fiber.material).expect("validated geometry");
+        let material = material_named(materials, &fiber.material).expect("validated geometry");
         let range = &model.fiber_ranges[0];
         let (first, last) = (range.start, range.end - 1);
         let chord = sub(p.position[last], p.position[first]);
@@ -192,11 +212,10 @@ pub fn export_lammps(case: &Case, fibers: &FiberSet, dir: &Path) -> Result<(), S
             axis[1],
             axis[2]
         );
-    } else {
+    } else if let LammpsRun::ModelOnly { test } = run {
         let _ = writeln!(
             script,
-            "\n# The {} test is not scripted for LAMMPS; the model above is complete.\nrun 0",
-            case.test.name()
+            "\n# The {test} test is not scripted for LAMMPS; the model above is complete.\nrun 0"
         );
     }
     std::fs::create_dir_all(dir)

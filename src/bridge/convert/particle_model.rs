@@ -5,10 +5,10 @@
 //! Spheres are lumped: each carries the mass of its share of the fiber, ρ A l₀ (half at the
 //! ends), whatever its diameter, and the moment of inertia 0.4 m R² of a sphere of radius R.
 
-use super::geometry::{Fiber, FiberSet};
-use super::report::StudyError;
 use super::to_particle::fibers_to_chains;
-use crate::case::{Case, Material};
+use crate::bridge::case::{material_named, Material};
+use crate::bridge::geometry::{Fiber, FiberSet};
+use crate::bridge::output::report::StudyError;
 use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
 use crate::particle::granular::{ContactLaw, NormalSpring};
 use crate::particle::math::sub;
@@ -61,13 +61,13 @@ pub fn bond_count(fiber: &Fiber, settings: &ParticleSettings, even: bool) -> usi
     }
 }
 
-/// Builds the particle model of `fibers` under the case's `[particle]` settings.
+/// Builds the particle model of `fibers` of `materials` under the `[particle]` settings.
 pub fn build_chain_model(
-    case: &Case,
+    materials: &[Material],
+    settings: &ParticleSettings,
     fibers: &FiberSet,
     even: bool,
 ) -> Result<ChainModel, StudyError> {
-    let settings = &case.particle;
     settings.check().map_err(StudyError::Input)?;
     let mut particles = Particles::default();
     let mut bonds = Bonds::default();
@@ -76,7 +76,7 @@ pub fn build_chain_model(
     let zeta = settings.bond_damping_ratio;
     let rupture = &settings.rupture;
     for (f, fiber) in fibers.fibers.iter().enumerate() {
-        let material = case.material(&fiber.material).ok_or_else(|| {
+        let material = material_named(materials, &fiber.material).ok_or_else(|| {
             StudyError::Input(format!(
                 "fiber {f}: unknown material `{}`: define it in a [[material]] table",
                 fiber.material
@@ -169,7 +169,7 @@ pub fn build_chain_model(
     let c = &settings.contact;
     if c.model != ContactModel::None {
         let fiber = &fibers.fibers[0];
-        let material = case.material(&fiber.material).expect("checked above");
+        let material = material_named(materials, &fiber.material).expect("checked above");
         let radius = 0.5 * settings.sphere_diameter.unwrap_or(2.0 * fiber.radius);
         let e_star = material.youngs_modulus / (2.0 * (1.0 - c.poisson_ratio.powi(2)));
         let (spring, default_kn) = match c.model {

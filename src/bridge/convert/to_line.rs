@@ -1,18 +1,20 @@
 //! Fiber geometry → the line (beam) representation: one beam per fiber, nodes at the centerline
 //! points, the material's E, G and ρ on a solid circular section of the fiber's radius.
 
-use super::geometry::FiberSet;
-use super::report::StudyError;
-use crate::case::{Case, DamageLawKind};
+use crate::bridge::case::{material_named, DamageLawKind, DamageSettings, Material};
+use crate::bridge::geometry::FiberSet;
+use crate::bridge::output::report::StudyError;
 use crate::line::damage::{FailureLaw, Softening, StrainWeights};
 use crate::line::model::{BeamModel, BeamState, Section};
 
-/// Builds the beam model of `fibers` with the materials of `case`.
-pub fn beam_model(case: &Case, fibers: &FiberSet) -> Result<(BeamModel, BeamState), StudyError> {
+/// Builds the beam model of `fibers` of `materials`.
+pub fn beam_model(
+    materials: &[Material],
+    fibers: &FiberSet,
+) -> Result<(BeamModel, BeamState), StudyError> {
     let mut input = Vec::with_capacity(fibers.fibers.len());
     for fiber in &fibers.fibers {
-        let m = case
-            .material(&fiber.material)
+        let m = material_named(materials, &fiber.material)
             .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", fiber.material)))?;
         let section = Section {
             radius: fiber.radius,
@@ -25,19 +27,19 @@ pub fn beam_model(case: &Case, fibers: &FiberSet) -> Result<(BeamModel, BeamStat
     Ok(BeamModel::new(&input))
 }
 
-/// The failure law of each fiber from the case's `[damage]` table and the fibers' materials, and
-/// the equivalent-strain weights; `None` without `[damage]`.
+/// The failure law of each fiber from the `[damage]` table and the fibers' materials, and the
+/// equivalent-strain weights; `None` without `[damage]`.
 pub fn failure_laws(
-    case: &Case,
+    damage: Option<&DamageSettings>,
+    materials: &[Material],
     fibers: &FiberSet,
 ) -> Result<Option<(Vec<FailureLaw>, StrainWeights)>, StudyError> {
-    let Some(d) = &case.damage else {
+    let Some(d) = damage else {
         return Ok(None);
     };
     let mut laws = Vec::with_capacity(fibers.fibers.len());
     for fiber in &fibers.fibers {
-        let m = case
-            .material(&fiber.material)
+        let m = material_named(materials, &fiber.material)
             .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", fiber.material)))?;
         let strength = |key: &str| {
             m.tensile_strength.ok_or_else(|| {

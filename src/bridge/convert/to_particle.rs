@@ -4,7 +4,7 @@
 //! This is the geometric part of the conversion (where the spheres are and which pairs are
 //! bonded); bond stiffnesses and conductances are set by the particle model from the material.
 
-use super::geometry::{Fiber, FiberSet};
+use crate::bridge::geometry::{Fiber, FiberSet};
 
 /// Spheres and bonds made from a `FiberSet`, in flat arrays indexed by particle.
 #[derive(Debug, Clone, Default, PartialEq)]

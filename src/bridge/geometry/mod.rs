@@ -4,6 +4,11 @@
 //! name and an optional initial twist of the material frame. Generators (straight fibers, yarns,
 //! weaves) write `FiberSet`s; `bridge` converts them into a line (beam) model or a particle model.
 
+pub mod overlap;
+pub mod packing;
+pub mod spec;
+pub mod yarn;
+
 use serde::{Deserialize, Serialize};
 use std::fmt;
 

@@ -12,7 +12,7 @@
 //! traversal cost grows with the number of segments and of box-overlapping pairs, never with all
 //! pairs. Narrow phase: exact segment–segment closest points (Ericson), in parallel.
 
-use super::geometry::FiberSet;
+use super::FiberSet;
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::Vector;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};

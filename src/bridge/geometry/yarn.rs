@@ -30,8 +30,8 @@
 //! converge, a twist so large that neighbouring helices intersect, a ply twist that makes the
 //! plies' turns collide, a segment length too coarse to follow the helices.
 
-use super::geometry::{Fiber, FiberSet};
 use super::packing::{self, bisect, close_pairs, distance, PackingError, Section};
+use super::{Fiber, FiberSet};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -598,7 +598,7 @@ fn poisson(mean: f64, rng: &mut ChaCha8Rng) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::overlap::worst_overlap;
+    use crate::bridge::geometry::overlap::worst_overlap;
 
     /// A 1 mm yarn of IM7-like fibers (r = 2.6 µm).
     fn spec(fibers: usize, packing_fraction: f64) -> YarnSpec {

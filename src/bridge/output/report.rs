@@ -1,8 +1,12 @@
 //! What a study hands back: a summary (flat JSON object, the keys the issues name) and a history
-//! table (one row per step), written by the CLI as `summary.json` and `history.csv`.
+//! table (one row per step), written as `summary.json` and `history.csv` ([`super::files`]).
+//!
+//! The output contract: a summary starts with `case`, `representation` and `test` (added by
+//! `study::run_case`), then the study's own keys in the order it sets them; counts are JSON
+//! integers ([`StudyOutput::count`]); history columns that hold counts ([`COUNT_COLUMNS`]) are
+//! written as integers.
 
 use serde_json::{Map, Value};
-use std::fmt;
 
 /// History columns shared by the mechanical tests of both representations.
 pub const HISTORY_COLUMNS: [&str; 8] = [
@@ -15,6 +19,9 @@ pub const HISTORY_COLUMNS: [&str; 8] = [
     "energy_j",
     "iterations",
 ];
+
+/// History columns that hold counts, written as integers.
+pub const COUNT_COLUMNS: [&str; 4] = ["step", "iterations", "broken", "dynamic"];
 
 /// A table of named columns, one row per step; every row has one value per column.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -47,12 +54,27 @@ impl History {
         Some(self.rows.iter().map(|r| r[k]).collect())
     }
 
-    /// CSV text with a header line; numbers in full precision.
+    /// CSV text with a header line; numbers in full precision, counts as integers.
     pub fn to_csv(&self) -> String {
+        let counts: Vec<bool> = self
+            .columns
+            .iter()
+            .map(|c| COUNT_COLUMNS.contains(&c.as_str()))
+            .collect();
         let mut out = self.columns.join(",");
         out.push('\n');
         for row in &self.rows {
-            let cells: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
+            let cells: Vec<String> = row
+                .iter()
+                .zip(&counts)
+                .map(|(v, &count)| {
+                    if count && v.fract() == 0.0 && v.abs() < 9.0e15 {
+                        format!("{}", *v as i64)
+                    } else {
+                        format!("{v:e}")
+                    }
+                })
+                .collect();
             out.push_str(&cells.join(","));
             out.push('\n');
         }
@@ -76,6 +98,12 @@ impl StudyOutput {
         self.summary.insert(key.to_string(), Value::from(value));
     }
 
+    /// Sets a count (a JSON integer).
+    pub fn count(&mut self, key: &str, value: usize) {
+        self.summary
+            .insert(key.to_string(), Value::from(value as u64));
+    }
+
     /// A numeric summary value.
     pub fn get(&self, key: &str) -> Option<f64> {
         self.summary.get(key).and_then(Value::as_f64)
@@ -83,21 +111,12 @@ impl StudyOutput {
 }
 
 /// Why a study stopped: bad input (the user's fix) or a solver failure (what did not converge).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StudyError {
     /// The case cannot be built as given; the message names the field and the fix.
+    #[error("invalid input: {0}")]
     Input(String),
     /// The solver failed (did not converge, non-finite state); the message says where and why.
+    #[error("solver failed: {0}")]
     Solver(String),
 }
-
-impl fmt::Display for StudyError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            StudyError::Input(m) => write!(f, "invalid input: {m}"),
-            StudyError::Solver(m) => write!(f, "solver failed: {m}"),
-        }
-    }
-}
-
-impl std::error::Error for StudyError {}

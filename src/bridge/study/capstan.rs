@@ -1,71 +1,102 @@
-//! The contact studies of the line representation, each against a closed-form value:
-//! - **capstan**: a fiber over a fixed rigid cylinder, sliding under a pull; the belt (Euler–
-//!   Eytelwein) law T_out / T_in = e^{μ θ};
-//! - **contact_press**: two straight fibers crossing at an angle, pressed together; the total
-//!   normal force against the integral of the penalty law over their overlap.
+//! `[test] kind = "capstan"`: a fiber over a fixed rigid cylinder, sliding under a pull,
+//! against the belt (Euler–Eytelwein) law T_out / T_in = e^{μ θ}. Line representation, with
+//! friction from `[contact]`.
 
-use super::geometry::{Fiber, FiberSet};
-use super::line_tests::{solver_error, to_fiber_axes};
-use super::report::HISTORY_COLUMNS;
-use super::report::{History, StudyError, StudyOutput};
-use super::to_line::beam_model;
-use crate::case::{CapstanTest, Case, ContactPressTest};
-use crate::line::contact::{blend_half_width, ContactSettings, PenaltyLaw};
-use crate::line::dual::gauss_legendre;
+use super::line_steps::{
+    contact_settings, first_fiber, newton_settings, node_dofs, node_force, require_line,
+    solver_error,
+};
+use super::{check_finite, check_steps, require_contact, Study, TestKeys};
+use crate::bridge::case::{non_negative, positive, Case, CaseError};
+use crate::bridge::convert::to_line::beam_model;
+use crate::bridge::geometry::{Fiber, FiberSet};
+use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use crate::line::interaction::Contact;
-use crate::line::model::BeamModel;
 use crate::line::obstacle::Obstacle;
-use crate::line::solver::{Loading, NewtonSettings, Solver};
+use crate::line::solver::{Loading, Solver};
+use crate::particle::math::norm;
+use serde::Deserialize;
 use std::f64::consts::PI;
+use std::path::Path;
 
-fn newton_settings(case: &Case) -> NewtonSettings {
-    NewtonSettings {
-        force_tolerance: case.line.force_tolerance,
-        energy_tolerance: case.line.energy_tolerance,
-        max_iterations: case.line.max_iterations,
-        max_step_cuts: case.line.max_step_cuts,
+/// `[test] kind = "capstan"`: the fiber (radius and material of the first `[geometry]` fiber)
+/// is built by the study: a straight input lead, an arc (a helix of `pitch` for θ > π) on the
+/// cylinder of `cylinder_radius` about the z axis, a straight output lead. Friction from `[contact]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Capstan {
+    /// R (m), radius of the rigid cylinder (axis z through the origin).
+    pub cylinder_radius: f64,
+    /// θ (rad), wrap angle of the fiber on the cylinder, 0 < θ ≤ 4π.
+    pub wrap_angle: f64,
+    /// Rise along the cylinder axis per turn (m); needed (> 2.5 fiber radii) when θ > π so the
+    /// fiber does not overlap itself; default 0.
+    #[serde(default)]
+    pub pitch: f64,
+    /// Length of each straight lead (m).
+    pub lead_length: f64,
+    /// Segments of each lead.
+    pub lead_segments: usize,
+    /// Segments of the wrapped arc.
+    pub arc_segments: usize,
+    /// k_s (N/m), spring holding the input end along its lead: T_in = k_s u_in.
+    pub input_stiffness: f64,
+    /// Displacement (m) of the output end along its lead, ramped over the steps.
+    pub pull: f64,
+    pub steps: usize,
+}
+
+impl TestKeys for Capstan {
+    const KIND: &'static str = "capstan";
+}
+
+impl Study for Capstan {
+    fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
+        check_steps(path, self.steps)?;
+        check_keys(path, self)?;
+        check_finite(path, "test.pull", self.pull)?;
+        require_contact(case, path)
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn run(
+        &self,
+        case: &Case,
+        fibers: &FiberSet,
+        progress: &dyn Fn(usize, usize),
+    ) -> Result<StudyOutput, StudyError> {
+        require_line(case)?;
+        run_capstan(case, self, fibers, progress)
     }
 }
 
-fn contact_settings(case: &Case) -> Result<ContactSettings, StudyError> {
-    case.contact.ok_or_else(|| {
-        StudyError::Input(format!(
-            "the {} test needs a [contact] table",
-            case.test.name()
-        ))
-    })
-}
-
-/// The first fiber of the geometry: its radius and material are the test fiber's.
-fn first_fiber<'a>(case: &Case, fibers: &'a FiberSet) -> Result<&'a Fiber, StudyError> {
-    fibers.fibers.first().ok_or_else(|| {
-        StudyError::Input(format!(
-            "the {} test needs a fiber in [geometry]",
-            case.test.name()
-        ))
-    })
-}
-
-fn node_dofs(model: &BeamModel, n: usize) -> [usize; 3] {
-    let d = model.node_dof[n];
-    [d, d + 1, d + 2]
-}
-
-fn norm3(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
-/// Net generalised force (reaction, N) on node `n`: ∇E at its three position DOFs.
-fn node_force(gradient: &[f64], model: &BeamModel, n: usize) -> [f64; 3] {
-    node_dofs(model, n).map(|d| gradient[d])
-}
-
-fn output_header(case: &Case, model: &BeamModel, out: &mut StudyOutput) {
-    out.summary.insert("case".into(), case.name.clone().into());
-    out.summary.insert("representation".into(), "line".into());
-    out.summary.insert("test".into(), case.test.name().into());
-    out.set("segments", model.segments.len() as f64);
-    out.set("radius_m", model.fibers[0].section.radius);
+/// The capstan keys: finite, in range, and a pitch that keeps the turns apart.
+fn check_keys(path: &Path, c: &Capstan) -> Result<(), CaseError> {
+    positive(path, "test.cylinder_radius", c.cylinder_radius)?;
+    positive(path, "test.wrap_angle", c.wrap_angle)?;
+    positive(path, "test.lead_length", c.lead_length)?;
+    positive(path, "test.input_stiffness", c.input_stiffness)?;
+    positive(path, "test.pull", c.pull)?;
+    if c.wrap_angle > 4.0 * std::f64::consts::PI {
+        return Err(CaseError::new(
+            path,
+            "test.wrap_angle",
+            format!("must be at most 4 pi rad, got {}", c.wrap_angle),
+        ));
+    }
+    non_negative(path, "test.pitch", c.pitch, " (m per turn)")?;
+    for (key, n) in [
+        ("test.lead_segments", c.lead_segments),
+        ("test.arc_segments", c.arc_segments),
+    ] {
+        if n == 0 {
+            return Err(CaseError::new(path, key, "must be at least 1".into()));
+        }
+    }
+    Ok(())
 }
 
 /// The capstan centerline on a cylinder of axis z through the origin, wrap radius `a`
@@ -73,13 +104,13 @@ fn output_header(case: &Case, model: &BeamModel, out: &mut StudyOutput) {
 /// rise `b` = pitch / 2π per radian: P(φ) = (a cos φ, a sin φ, b (φ − φ₀)) for φ from
 /// φ₀ = −π/2 to φ₀ + θ, with straight leads of length `lead` along the end tangents.
 /// Returns the points and the unit tangents at the two arc ends.
-fn capstan_centerline(t: &CapstanTest, a: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64; 3]) {
+fn capstan_centerline(t: &Capstan, a: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64; 3]) {
     let b = t.pitch / (2.0 * PI);
     let phi0 = -0.5 * PI;
     let point = |phi: f64| [a * phi.cos(), a * phi.sin(), b * (phi - phi0)];
     let tangent = |phi: f64| {
         let v = [-a * phi.sin(), a * phi.cos(), b];
-        let l = norm3(v);
+        let l = norm(v);
         v.map(|c| c / l)
     };
     let (t0, t1) = (tangent(phi0), tangent(phi0 + t.wrap_angle));
@@ -108,9 +139,9 @@ fn capstan_centerline(t: &CapstanTest, a: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64
 /// p = T/a, so T_out / T_in = e^{μ_k θ} (θ the wrap angle; on a helix of rise b per radian the
 /// exact belt value is e^{μ θ a/√(a² + b²)}). T_in and T_out are the magnitudes of the reaction
 /// forces at the two end nodes (the spring force at the input), measured at the last step.
-pub fn run_capstan(
+fn run_capstan(
     case: &Case,
-    t: &CapstanTest,
+    t: &Capstan,
     fibers: &FiberSet,
     progress: &dyn Fn(usize, usize),
 ) -> Result<StudyOutput, StudyError> {
@@ -142,7 +173,7 @@ pub fn run_capstan(
             twist: 0.0,
         }],
     };
-    let (model, state) = beam_model(case, &set)?;
+    let (model, state) = beam_model(&case.material, &set)?;
     let last = model.fibers[0].nodes.end - 1;
     let [ix, iy, iz] = node_dofs(&model, 0);
     let out_dofs = node_dofs(&model, last);
@@ -164,7 +195,8 @@ pub fn run_capstan(
     let x0 = state.q[ix];
     let section = model.fibers[0].section;
     let mut out = StudyOutput::default();
-    output_header(case, &model, &mut out);
+    out.count("segments", model.segments.len());
+    out.set("radius_m", model.fibers[0].section.radius);
     let mut solver =
         Solver::new(model, state, loading, newton_settings(case)).with_contact(contact);
     let mut columns = HISTORY_COLUMNS.to_vec();
@@ -176,7 +208,7 @@ pub fn run_capstan(
     let tensions = |s: &Solver| {
         let g = s.internal_forces().gradient;
         let input = [k_s * (s.state.q[ix] - x0), g[iy], g[iz]];
-        (norm3(input), norm3(node_force(&g, &s.model, last)))
+        (norm(input), norm(node_force(&g, &s.model, last)))
     };
     history.push(vec![0.0; columns.len()]);
     let (mut t_in, mut t_out_n) = (0.0, 0.0);
@@ -224,225 +256,7 @@ pub fn run_capstan(
     out.set("input_displacement_m", u_in);
     // EI / (a² T_in): the size of the bending correction relative to the belt tension.
     out.set("bending_parameter", ei / (a * a * t_in));
-    out.set("newton_iterations", solver.iterations as f64);
+    out.count("newton_iterations", solver.iterations);
     out.history = history;
     Ok(out)
-}
-
-/// Total normal force (N) between two straight infinite fibers of radius r whose axes cross at
-/// `angle` (> 0) at the axis distance `d`: with ρ(u) = √(d² + u² sin²α) the distance from the
-/// point u (along fiber A, from the crossing) to the axis of B and g = ρ − 2r,
-/// F = ∫ p(g(u)) d/ρ(u) du over g < ḡ (= −∂/∂d of the contact energy ∫ ψ(g) du).
-/// Gauss–Legendre on the two branches of the law (g < 0 and 0 ≤ g < ḡ), where the
-/// integrand is smooth, so the rule is exact to round-off.
-pub fn crossing_normal_force(law: &PenaltyLaw, radius: f64, d: f64, angle: f64) -> f64 {
-    let sum = 2.0 * radius;
-    let s = angle.sin();
-    let reach = |g: f64| ((sum + g).powi(2) - d * d).max(0.0).sqrt() / s;
-    let (u0, u1) = (reach(0.0), reach(law.regularisation_gap));
-    let rule = gauss_legendre(24);
-    let piece = |lo: f64, hi: f64| {
-        rule.iter()
-            .map(|&(x, w)| {
-                let u = lo + (hi - lo) * x;
-                let rho = (d * d + u * u * s * s).sqrt();
-                w * (hi - lo) * law.traction(rho - sum).0 * d / rho
-            })
-            .sum::<f64>()
-    };
-    2.0 * (piece(0.0, u0) + piece(u0, u1))
-}
-
-/// Total normal force (N) between two parallel fibers of length L at uniform gap g, lying one
-/// over the other with aligned ends: p(g) L (1 − 0.3125 δ/L), the 0.3125 δ being the integral of
-/// the smooth contact ramps (half-width δ = r) at the free ends (notes/contact.md).
-pub fn parallel_normal_force(law: &PenaltyLaw, radius: f64, length: f64, gap: f64) -> f64 {
-    let delta = blend_half_width(2.0 * radius);
-    law.traction(gap).0 * (length - 0.3125 * delta)
-}
-
-/// Fiber B of the press: fiber A turned by `angle` about the z axis through A's midpoint,
-/// raised by `height`.
-fn crossing_fiber(a: &Fiber, angle: f64, height: f64) -> Fiber {
-    let n = a.points.len();
-    let first = a.points[0];
-    let last = a.points[n - 1];
-    let mid = [0, 1, 2].map(|i| 0.5 * (first[i] + last[i]));
-    let (c, s) = (angle.cos(), angle.sin());
-    let points = a
-        .points
-        .iter()
-        .map(|p| {
-            let (x, y) = (p[0] - mid[0], p[1] - mid[1]);
-            [
-                mid[0] + c * x - s * y,
-                mid[1] + s * x + c * y,
-                p[2] + height,
-            ]
-        })
-        .collect();
-    Fiber {
-        points,
-        ..a.clone()
-    }
-}
-
-/// Two straight fibers pressed together: A (the geometry's first fiber, in its own axes: along
-/// x) and B, turned by the crossing angle and placed at axis distance 2r + initial_gap above A.
-/// Every node of both fibers is held (B's moved down by λ · approach; only the twists are free):
-/// at an oblique crossing the contact also exerts an in-plane torque that would turn slender
-/// fibers toward 90° (a snap-through near 2° for fibers held only at their ends), so holding the
-/// nodes makes the penetration exactly approach − initial_gap at every angle. The normal force
-/// is the sum of the z reactions on A. The analytic value is the crossing integral (infinite lines,
-/// exact while the contact zone stays clear of the fiber ends) for an angle > 0, the parallel
-/// line load less the end ramps for angle 0.
-pub fn run_contact_press(
-    case: &Case,
-    t: &ContactPressTest,
-    fibers: &FiberSet,
-    progress: &dyn Fn(usize, usize),
-) -> Result<StudyOutput, StudyError> {
-    let settings = contact_settings(case)?;
-    let fiber_a = to_fiber_axes(first_fiber(case, fibers)?);
-    let r = fiber_a.radius;
-    let d0 = 2.0 * r + t.initial_gap;
-    let fiber_b = crossing_fiber(&fiber_a, t.crossing_angle, d0);
-    let length = fiber_a.length();
-    let set = FiberSet {
-        fibers: vec![fiber_a, fiber_b],
-    };
-    let (model, state) = beam_model(case, &set)?;
-    let mut loading = Loading::default();
-    for f in 0..2 {
-        let nodes = model.fibers[f].nodes.clone();
-        for n in nodes {
-            let [x, y, z] = node_dofs(&model, n);
-            loading.fixed.extend([x, y]);
-            if f == 0 {
-                loading.fixed.push(z);
-            } else {
-                loading.prescribed.push((z, -t.approach));
-            }
-        }
-        loading
-            .fixed
-            .push(model.twist_dof[model.fibers[f].segments.start]);
-    }
-    let law = settings.law();
-    let a_nodes = model.fibers[0].nodes.clone();
-    let contact = Contact::new(&model, &state, settings, vec![]);
-    let mut out = StudyOutput::default();
-    output_header(case, &model, &mut out);
-    let mut solver =
-        Solver::new(model, state, loading, newton_settings(case)).with_contact(contact);
-    let normal_force = |s: &Solver| {
-        let g = s.internal_forces().gradient;
-        a_nodes
-            .clone()
-            .map(|n| g[s.model.node_dof[n] + 2])
-            .sum::<f64>()
-    };
-    let mut history = History::new(&HISTORY_COLUMNS);
-    history.push(vec![0.0; HISTORY_COLUMNS.len()]);
-    let mut force = 0.0;
-    for k in 1..=t.steps {
-        let report = solver
-            .solve_to(k as f64 / t.steps as f64)
-            .map_err(solver_error)?;
-        force = normal_force(&solver);
-        if !force.is_finite() {
-            return Err(StudyError::Solver(format!(
-                "non-finite normal force at step {k}"
-            )));
-        }
-        history.push(vec![
-            k as f64,
-            report.lambda,
-            report.lambda * t.approach,
-            0.0,
-            force,
-            0.0,
-            report.energy,
-            report.iterations as f64,
-        ]);
-        progress(k, t.steps);
-    }
-    let d = d0 - t.approach;
-    let analytic = if t.crossing_angle > 0.0 {
-        crossing_normal_force(&law, r, d, t.crossing_angle)
-    } else {
-        parallel_normal_force(&law, r, length, d - 2.0 * r)
-    };
-    out.set("normal_force_n", force);
-    out.set("analytic_normal_force_n", analytic);
-    out.set(
-        "relative_error",
-        if analytic > 0.0 {
-            (force - analytic).abs() / analytic
-        } else {
-            force.abs()
-        },
-    );
-    out.set("penetration_m", 2.0 * r - d);
-    out.set("approach_m", t.approach);
-    out.set("crossing_angle_rad", t.crossing_angle);
-    out.set("length_m", length);
-    out.set("newton_iterations", solver.iterations as f64);
-    out.history = history;
-    Ok(out)
-}
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::line::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
-
-    /// The broad phase finds the same crossing pair of micrometre fibers as of metre fibers
-    /// (parry's segment query has absolute tolerances; axis_distance works in scaled coordinates).
-    #[test]
-    fn broad_phase_is_scale_invariant() {
-        for scale in [1.0, 1e-5, 1e-7] {
-            let (r, h) = (0.26 * scale, 0.5 * scale);
-            let d = 2.0 * r - 0.013 * scale;
-            let x = vec![
-                [-h, 0.3 * h, 0.0],
-                [h, 0.3 * h, 0.0],
-                [0.1 * h, -h, d],
-                [0.1 * h, h, d],
-            ];
-            let segment = |n: usize, fiber: usize| ContactSegment {
-                nodes: [n, n + 1],
-                radius: r,
-                fiber,
-                index: 0,
-                piece: 0,
-            };
-            let segs = [segment(0, 0), segment(2, 1)];
-            assert!((axis_distance(&x, &segs[0], &segs[1]) / d - 1.0).abs() < 1e-12);
-            assert_eq!(candidate_pairs(&x, &segs, 1e-6 * scale, 1), vec![(0, 1)]);
-        }
-    }
-
-    /// The piecewise Gauss rule of the crossing integral at 90° against a fine trapezoid rule.
-    #[test]
-    fn crossing_integral_converges() {
-        let law = PenaltyLaw {
-            stiffness: 1e9,
-            regularisation_gap: 1e-7,
-        };
-        let r = 2.6e-6;
-        let d = 2.0 * r - 1.3e-7;
-        let f = crossing_normal_force(&law, r, d, 0.5 * PI);
-        // Reference: composite trapezoid on a fine grid over the active zone.
-        let reach = ((2.0 * r + 1e-7f64).powi(2) - d * d).sqrt();
-        let n = 200_000;
-        let mut sum = 0.0;
-        for k in 0..=n {
-            let u = -reach + 2.0 * reach * k as f64 / n as f64;
-            let rho = (d * d + u * u).sqrt();
-            let w = if k == 0 || k == n { 0.5 } else { 1.0 };
-            sum += w * law.traction(rho - 2.0 * r).0 * d / rho;
-        }
-        let reference = sum * 2.0 * reach / n as f64;
-        assert!((f / reference - 1.0).abs() < 1e-8, "{f} vs {reference}");
-    }
 }

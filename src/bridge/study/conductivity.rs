@@ -13,43 +13,199 @@
 //! found by a direct sparse Cholesky solve or by explicit time stepping from T = T_cold
 //! (see [`crate::particle::heat`]).
 
-use crate::bridge::geometry::{straight_fiber, FiberSet};
-use crate::bridge::report::{History, StudyError, StudyOutput};
-use crate::bridge::to_particle::fibers_to_chains;
-use crate::case::{
-    Case, ConductivityTest, HeatMethod, HeatSettings, Material, Representation, TestSpec,
+use super::{Study, TestKeys};
+use crate::bridge::case::{
+    non_negative, positive, Case, CaseError, HeatSettings, Material, Representation,
 };
+use crate::bridge::convert::to_particle::fibers_to_chains;
+use crate::bridge::geometry::FiberSet;
+use crate::bridge::output::report::{History, StudyError, StudyOutput};
 use crate::particle::heat::{
     contact_radius, rod_conductance, run_to_steady_state, ConductanceNetwork, ContactLaw,
     ExplicitRun, HeatError, Link,
 };
 use rayon::prelude::*;
+use serde::Deserialize;
 use serde_json::Value;
 use std::f64::consts::PI;
+use std::path::Path;
 use std::time::Instant;
 
-/// Runs a `kind = "conductivity"` case on its fibers.
-pub fn run_conductivity(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, StudyError> {
-    let TestSpec::Conductivity(test) = &case.test else {
-        return Err(StudyError::Input(format!(
-            "test.kind: the conductivity study needs kind = \"conductivity\", got \"{}\"",
-            case.test.name()
-        )));
-    };
-    if case.representation != Representation::Particle {
-        return Err(StudyError::Input(
-            "representation: the conductivity study runs on particle chains; set \
-             representation = \"particle\""
+/// `[test] kind = "conductivity"`: what is held, how the network is deformed, how heat crosses
+/// contacts, how the steady state is found.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conductivity {
+    /// Temperature of the hot end region (K), > t_cold.
+    pub t_hot: f64,
+    /// Temperature of the cold end region (K) and initial temperature of the rest, > 0.
+    pub t_cold: f64,
+    /// Uniform axial engineering strain ε applied to the network before solving (−, > −1);
+    /// default 0. Bonds keep their rest length l₀, so rod conductances fall as l₀/l².
+    #[serde(default)]
+    pub applied_strain: f64,
+    /// Twist τ (rad/m of reference length) applied about the conductivity axis (through the
+    /// centroid) before solving; default 0. Turns straight fibers into helices whose bonds stretch.
+    #[serde(default)]
+    pub applied_twist: f64,
+    /// `"direct"` (sparse Cholesky of the conductance Laplacian, default) or `"explicit"`
+    /// (time stepping until the end fluxes balance).
+    #[serde(default)]
+    pub method: HeatMethod,
+    /// Explicit runs stop when |Q_hot − Q_cold| ≤ flux_tolerance · |Q_hot|; default 1e-6.
+    #[serde(default = "default_flux_tolerance")]
+    pub flux_tolerance: f64,
+    /// Fiber–fiber contact conductance h (W/(m²·K)), Q = h π a² ΔT; default 0 (no contact heat).
+    #[serde(default)]
+    pub contact_conductance: f64,
+    /// Alternative contact law, LAMMPS `heat radius`: Q = 2 k_c a ΔT with k_c (W/(m·K));
+    /// default 0. Give at most one of `contact_conductance` and `contact_conductivity`.
+    #[serde(default)]
+    pub contact_conductivity: f64,
+    /// Conductivity axis `"x"`, `"y"` or `"z"`; default the longest side of the bounding box.
+    #[serde(default)]
+    pub axis: Option<Axis>,
+    /// Particles within `end_length` (m) of either end plane are held; default half the
+    /// smallest bond rest length (the end spheres of fibers that reach the end planes).
+    #[serde(default)]
+    pub end_length: Option<f64>,
+    /// Reference area A_ref (m²); default the sum of the fiber cross-sections Σ π r² ("area
+    /// averaging").
+    #[serde(default)]
+    pub reference_area: Option<f64>,
+}
+
+/// How the conductivity study reaches steady state.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HeatMethod {
+    #[default]
+    Direct,
+    Explicit,
+}
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+fn default_flux_tolerance() -> f64 {
+    1e-6
+}
+
+impl TestKeys for Conductivity {
+    const KIND: &'static str = "conductivity";
+}
+
+impl Study for Conductivity {
+    fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
+        check_conductivity(path, self, &case.heat)
+    }
+
+    /// One steady state.
+    fn steps(&self) -> usize {
+        1
+    }
+
+    fn run(
+        &self,
+        case: &Case,
+        fibers: &FiberSet,
+        _progress: &dyn Fn(usize, usize),
+    ) -> Result<StudyOutput, StudyError> {
+        if case.representation != Representation::Particle {
+            return Err(StudyError::Input(
+                "representation: the conductivity study runs on particle chains; set \
+                 representation = \"particle\""
+                    .into(),
+            ));
+        }
+        let model = ThermalModel::build(self, &case.heat, &case.material, fibers)?;
+        let solution = model.solve(self, &case.heat)?;
+        Ok(report(self, &model, &solution))
+    }
+}
+
+/// The conductivity test and `[heat]` settings: every value finite and in range.
+fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result<(), CaseError> {
+    positive(path, "test.t_cold", c.t_cold)?;
+    positive(path, "test.t_hot", c.t_hot)?;
+    if c.t_hot <= c.t_cold {
+        return Err(CaseError::new(
+            path,
+            "test.t_hot",
+            format!("must exceed t_cold ({} K), got {} K", c.t_cold, c.t_hot),
+        ));
+    }
+    if !(c.applied_strain.is_finite() && c.applied_strain > -1.0) {
+        return Err(CaseError::new(
+            path,
+            "test.applied_strain",
+            format!("must be a finite strain > -1, got {}", c.applied_strain),
+        ));
+    }
+    if !c.applied_twist.is_finite() {
+        return Err(CaseError::new(
+            path,
+            "test.applied_twist",
+            format!("must be finite (rad/m), got {}", c.applied_twist),
+        ));
+    }
+    if !(c.flux_tolerance > 0.0 && c.flux_tolerance < 1.0) {
+        return Err(CaseError::new(
+            path,
+            "test.flux_tolerance",
+            format!("must lie in (0, 1), got {}", c.flux_tolerance),
+        ));
+    }
+    for (key, v) in [
+        ("test.contact_conductance", c.contact_conductance),
+        ("test.contact_conductivity", c.contact_conductivity),
+    ] {
+        non_negative(path, key, v, "")?;
+    }
+    if c.contact_conductance > 0.0 && c.contact_conductivity > 0.0 {
+        return Err(CaseError::new(
+            path,
+            "test.contact_conductivity",
+            "give either contact_conductance (Q = h pi a^2 dT) or contact_conductivity              (Q = 2 k a dT), not both"
                 .into(),
         ));
     }
-    let model = ThermalModel::build(test, &case.heat, &case.material, fibers)?;
-    let solution = model.solve(test, &case.heat)?;
-    Ok(report(test, &model, &solution))
+    for (key, v) in [
+        ("test.end_length", c.end_length),
+        ("test.reference_area", c.reference_area),
+        ("heat.spacing", h.spacing),
+        ("heat.sphere_diameter", h.sphere_diameter),
+        ("heat.timestep", h.timestep),
+    ] {
+        if let Some(v) = v {
+            positive(path, key, v)?;
+        }
+    }
+    for (key, v) in [
+        ("heat.max_steps", h.max_steps),
+        ("heat.history_every", h.history_every),
+    ] {
+        if v == 0 {
+            return Err(CaseError::new(path, key, "must be at least 1".into()));
+        }
+    }
+    Ok(())
 }
 
 /// The particle chains of a study as a thermal network, with its held end regions.
-struct ThermalModel {
+pub(crate) struct ThermalModel {
     network: ConductanceNetwork,
     /// Heat capacity C_i = c_p m_i per particle (J/K).
     capacity: Vec<f64>,
@@ -67,30 +223,30 @@ struct ThermalModel {
 }
 
 /// How the steady state was reached.
-struct Solution {
+pub(crate) struct Solution {
     temperature: Vec<f64>,
     heat_out_of_hot: f64,
     heat_into_cold: f64,
     /// Explicit steps taken (0 for the direct solve).
-    steps: usize,
+    pub(crate) steps: usize,
     /// Explicit time step (s), 0 for the direct solve.
     timestep: f64,
     floating: usize,
-    seconds: f64,
+    pub(crate) seconds: f64,
     /// (step, heat out of hot, heat into cold) on the way to steady state; the direct solve has
     /// its one final state.
     history: Vec<(usize, f64, f64)>,
 }
 
 impl Solution {
-    fn heat_flow(&self) -> f64 {
+    pub(crate) fn heat_flow(&self) -> f64 {
         0.5 * (self.heat_out_of_hot + self.heat_into_cold)
     }
 }
 
 impl ThermalModel {
-    fn build(
-        test: &ConductivityTest,
+    pub(crate) fn build(
+        test: &Conductivity,
         settings: &HeatSettings,
         materials: &[Material],
         fibers: &FiberSet,
@@ -252,9 +408,9 @@ impl ThermalModel {
         })
     }
 
-    fn solve(
+    pub(crate) fn solve(
         &self,
-        test: &ConductivityTest,
+        test: &Conductivity,
         settings: &HeatSettings,
     ) -> Result<Solution, StudyError> {
         let mut temperature = self.temperature.clone();
@@ -333,6 +489,19 @@ impl ThermalModel {
     }
 
     /// Heat leaving the hot region and entering the cold region (W) at `temperature`.
+    /// Wall time per explicit step (s), from `steps` steps at half the stable time step.
+    pub(crate) fn seconds_per_explicit_step(&self, steps: usize) -> f64 {
+        let mut t = self.temperature.clone();
+        let mut q = vec![0.0; t.len()];
+        let dt = 0.5 * self.network.stable_timestep(&self.capacity, &self.fixed);
+        let start = Instant::now();
+        for _ in 0..steps {
+            self.network
+                .explicit_step(&mut t, &self.capacity, &self.fixed, dt, &mut q);
+        }
+        start.elapsed().as_secs_f64() / steps.max(1) as f64
+    }
+
     fn end_fluxes(&self, temperature: &[f64]) -> (f64, f64) {
         let into = |group: &[usize]| -> f64 {
             group
@@ -344,7 +513,7 @@ impl ThermalModel {
     }
 }
 
-fn report(test: &ConductivityTest, model: &ThermalModel, solution: &Solution) -> StudyOutput {
+fn report(test: &Conductivity, model: &ThermalModel, solution: &Solution) -> StudyOutput {
     let dt = test.t_hot - test.t_cold;
     let q = solution.heat_flow();
     let mut out = StudyOutput::default();
@@ -356,7 +525,7 @@ fn report(test: &ConductivityTest, model: &ThermalModel, solution: &Solution) ->
     out.set("conductance_w_per_k", q / dt);
     out.set("reference_area_m2", model.reference_area);
     out.set("length_m", model.length);
-    out.set("steps_to_steady_state", solution.steps as f64);
+    out.count("steps_to_steady_state", solution.steps);
     out.set("timestep_s", solution.timestep);
     out.set(
         "time_to_steady_state_s",
@@ -368,10 +537,10 @@ fn report(test: &ConductivityTest, model: &ThermalModel, solution: &Solution) ->
             / solution.heat_out_of_hot.abs().max(f64::MIN_POSITIVE),
     );
     out.set("solve_seconds", solution.seconds);
-    out.set("particles", model.network.len() as f64);
-    out.set("bonds", model.bonds as f64);
-    out.set("contacts", model.contacts as f64);
-    out.set("floating_particles", solution.floating as f64);
+    out.count("particles", model.network.len());
+    out.count("bonds", model.bonds);
+    out.count("contacts", model.contacts);
+    out.count("floating_particles", solution.floating);
     out.summary.insert(
         "method".into(),
         Value::from(match test.method {
@@ -513,171 +682,6 @@ fn overlapping_pairs(
             found
         })
         .collect()
-}
-
-/// One row of [`bench_heat`].
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct HeatBenchRow {
-    pub spheres: usize,
-    /// Direct solve: assembly, Cholesky and solve (s).
-    pub direct_seconds: f64,
-    /// Explicit steps to a flux balance of 1e-6 (measured, or extrapolated when `extrapolated`).
-    pub explicit_steps: f64,
-    /// Explicit wall time (s), measured or extrapolated from the measured time per step.
-    pub explicit_seconds: f64,
-    /// Whether the explicit figures are extrapolated: the predicted run exceeds
-    /// `max_explicit_steps`, so the step count is scaled from the last completed size by the
-    /// slowest chain mode, steps ∝ 1 / (1 − cos(π / (N − 1))), and the time per step is measured
-    /// over a short run.
-    pub extrapolated: bool,
-    /// |k_direct / k_explicit − 1| when the explicit run was made.
-    pub relative_difference: Option<f64>,
-}
-
-/// Steps timed to extrapolate an explicit run that is too long to make.
-const EXTRAPOLATION_STEPS: usize = 1000;
-
-/// Benchmark: direct solve against explicit stepping (flux balance 1e-6, half the stable step) for
-/// straight IM7 chains of `sizes` spheres (ascending) at spacing 2r, held at 400 K and 300 K.
-/// Explicit runs predicted to need more than `max_explicit_steps` are extrapolated (see
-/// [`HeatBenchRow`]); the first size is always run.
-pub fn bench_heat(
-    sizes: &[usize],
-    max_explicit_steps: usize,
-) -> Result<Vec<HeatBenchRow>, StudyError> {
-    let radius = 2.6e-6;
-    let im7 = Material {
-        name: "IM7".into(),
-        youngs_modulus: 276e9,
-        shear_modulus: 16e9,
-        density: 1780.0,
-        conductivity: Some(5.4),
-        heat_capacity: Some(710.0),
-        tensile_strength: None,
-        strain_to_failure: None,
-    };
-    let mut test = ConductivityTest {
-        t_hot: 400.0,
-        t_cold: 300.0,
-        applied_strain: 0.0,
-        applied_twist: 0.0,
-        method: HeatMethod::Direct,
-        flux_tolerance: 1e-6,
-        contact_conductance: 0.0,
-        contact_conductivity: 0.0,
-        axis: None,
-        end_length: None,
-        reference_area: None,
-    };
-    let settings = HeatSettings {
-        max_steps: max_explicit_steps,
-        ..HeatSettings::default()
-    };
-    let slowest_mode = |n: usize| 1.0 - (PI / (n as f64 - 1.0)).cos();
-    let mut last_completed: Option<(usize, f64)> = None;
-    let mut rows = Vec::new();
-    for &n in sizes {
-        if n < 3 {
-            return Err(StudyError::Input(format!(
-                "bench heat: a chain needs at least 3 spheres, got {n}"
-            )));
-        }
-        let length = 2.0 * radius * (n - 1) as f64;
-        let fibers = FiberSet {
-            fibers: vec![straight_fiber(
-                length,
-                radius,
-                [1.0, 0.0, 0.0],
-                [0.0; 3],
-                1,
-                "IM7",
-            )],
-        };
-        let model = ThermalModel::build(&test, &settings, std::slice::from_ref(&im7), &fibers)?;
-        test.method = HeatMethod::Direct;
-        // Best of three: the first call also pays for faer's and rayon's start-up.
-        let mut direct = model.solve(&test, &settings)?;
-        for _ in 0..2 {
-            let again = model.solve(&test, &settings)?;
-            if again.seconds < direct.seconds {
-                direct = again;
-            }
-        }
-        test.method = HeatMethod::Explicit;
-        // Predicted explicit steps, from the last completed size scaled by the slowest mode.
-        let predicted = last_completed
-            .map(|(n_ref, steps_ref)| (n_ref, steps_ref * slowest_mode(n_ref) / slowest_mode(n)));
-        let row = match predicted {
-            Some((_, steps)) if steps > max_explicit_steps as f64 => {
-                let per_step = time_explicit_steps(&model, EXTRAPOLATION_STEPS);
-                HeatBenchRow {
-                    spheres: n,
-                    direct_seconds: direct.seconds,
-                    explicit_steps: steps,
-                    explicit_seconds: steps * per_step,
-                    extrapolated: true,
-                    relative_difference: None,
-                }
-            }
-            _ => {
-                let explicit = model.solve(&test, &settings)?;
-                last_completed = Some((n, explicit.steps as f64));
-                HeatBenchRow {
-                    spheres: n,
-                    direct_seconds: direct.seconds,
-                    explicit_steps: explicit.steps as f64,
-                    explicit_seconds: explicit.seconds,
-                    extrapolated: false,
-                    relative_difference: Some(
-                        (direct.heat_flow() / explicit.heat_flow() - 1.0).abs(),
-                    ),
-                }
-            }
-        };
-        rows.push(row);
-    }
-    Ok(rows)
-}
-
-/// The bench rows as a Markdown table.
-pub fn heat_bench_markdown(rows: &[HeatBenchRow]) -> String {
-    let mut out = String::from(
-        "| spheres | direct solve (s) | explicit steps | explicit (s) | explicit / direct | rel. difference |\n\
-         |---|---|---|---|---|---|\n",
-    );
-    for r in rows {
-        let mark = if r.extrapolated {
-            " (extrapolated)"
-        } else {
-            ""
-        };
-        let diff = r
-            .relative_difference
-            .map_or_else(|| "–".to_string(), |d| format!("{d:.1e}"));
-        out.push_str(&format!(
-            "| {} | {:.3e} | {:.3e}{mark} | {:.3e}{mark} | {:.1e} | {diff} |\n",
-            r.spheres,
-            r.direct_seconds,
-            r.explicit_steps,
-            r.explicit_seconds,
-            r.explicit_seconds / r.direct_seconds,
-        ));
-    }
-    out
-}
-
-/// Wall time per explicit step (s), from `steps` steps at half the stable time step.
-fn time_explicit_steps(model: &ThermalModel, steps: usize) -> f64 {
-    let mut t = model.temperature.clone();
-    let mut q = vec![0.0; t.len()];
-    let dt = 0.5 * model.network.stable_timestep(&model.capacity, &model.fixed);
-    let start = Instant::now();
-    for _ in 0..steps {
-        model
-            .network
-            .explicit_step(&mut t, &model.capacity, &model.fixed, dt, &mut q);
-    }
-    start.elapsed().as_secs_f64() / steps.max(1) as f64
 }
 
 #[cfg(test)]

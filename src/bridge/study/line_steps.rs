@@ -1,87 +1,76 @@
-//! The mechanical tests of a single fiber in the line representation: tension, three-point
-//! bending, torsion and the cantilever, each a small function that sets supports and loads on the
-//! beam model, steps the implicit solver, and records the history and the summary keys.
+//! The shared machinery of the single-fiber tests in the line representation: the fiber in its
+//! own axes as a beam model, stepping the implicit solver with or without damage, the history
+//! rows, and the summary keys of a failure.
 //!
 //! The fiber is first expressed in its own axes (x along the chord from its first to its last
 //! point, y the transverse direction of bending and of the cantilever load, z = x × y), so the
 //! supports are constraints on coordinate DOFs; results are invariant to this rotation.
 
-use super::geometry::{Fiber, FiberSet};
-use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
-use super::to_line::{beam_model, failure_laws};
-use crate::case::{Case, TestSpec};
+use crate::bridge::case::{Case, Representation};
+use crate::bridge::convert::to_line::{beam_model, failure_laws};
+use crate::bridge::geometry::{Fiber, FiberSet};
+use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use crate::line::beam::perpendicular;
+use crate::line::contact::ContactSettings;
 use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
-use crate::line::solver::{Loading, NewtonSettings, Solver};
+use crate::line::solver::{NewtonSettings, Solver};
 
-/// Runs the case's mechanical test on its (single) fiber with the line solver.
-pub fn run_line_test(
+/// A single fiber in its own axes as a beam model, with the case's solver settings and failure
+/// laws; the chord runs along +x from the origin.
+pub struct LineFiber {
+    pub model: BeamModel,
+    pub state: BeamState,
+    pub settings: NewtonSettings,
+    pub failure: Option<(Vec<FailureLaw>, StrainWeights)>,
+    /// Chord length from the first to the last node (m).
+    pub chord: f64,
+    /// Arc length of the fiber (m).
+    pub length: f64,
+}
+
+/// The beam model of the case's single fiber; `damage_allowed` says whether the test runs with
+/// `[damage]` (the displacement-controlled tests do).
+pub fn line_fiber(
     case: &Case,
     fibers: &FiberSet,
-    progress: &dyn Fn(usize, usize),
-) -> Result<StudyOutput, StudyError> {
+    damage_allowed: bool,
+) -> Result<LineFiber, StudyError> {
     if fibers.fibers.len() != 1 {
         return Err(StudyError::Input(format!(
             "the {} test acts on a single fiber, the geometry has {}",
-            case.test.name(),
+            case.test.kind,
             fibers.fibers.len()
         )));
     }
-    let fiber = to_fiber_axes(&fibers.fibers[0]);
-    let settings = newton_settings(case);
     let set = FiberSet {
-        fibers: vec![fiber],
+        fibers: vec![to_fiber_axes(&fibers.fibers[0])],
     };
-    let (model, state) = beam_model(case, &set)?;
-    let failure = failure_laws(case, &set)?;
-    let failure = failure.as_ref();
-    if failure.is_some()
-        && !matches!(
-            case.test,
-            TestSpec::Tension { .. } | TestSpec::ThreePointBending { .. }
-        )
-    {
+    let (model, state) = beam_model(&case.material, &set)?;
+    let failure = failure_laws(case.damage.as_ref(), &case.material, &set)?;
+    if failure.is_some() && !damage_allowed {
         return Err(StudyError::Input(format!(
             "[damage] runs with the displacement-controlled tests `tension` and `three_point_bending`, not `{}`",
-            case.test.name()
+            case.test.kind
         )));
     }
-    let length = set.fibers[0].length();
     let chord =
         model.position(&state, model.fibers[0].nodes.end - 1)[0] - model.position(&state, 0)[0];
-    let section = model.fibers[0].section;
-    let mut out = StudyOutput::default();
-    out.summary.insert("case".into(), case.name.clone().into());
-    out.summary.insert("representation".into(), "line".into());
-    out.summary.insert("test".into(), case.test.name().into());
-    out.set("segments", model.segments.len() as f64);
-    out.set("length_m", length);
-    out.set("radius_m", section.radius);
-    match case.test {
-        TestSpec::Tension { strain, steps } => tension(
-            model, state, settings, strain, chord, steps, failure, &mut out, progress,
-        )?,
-        TestSpec::ThreePointBending { deflection, steps } => three_point_bending(
-            model, state, settings, deflection, chord, steps, failure, &mut out, progress,
-        )?,
-        TestSpec::Torsion { twist, steps } => torsion(
-            model, state, settings, twist, chord, steps, &mut out, progress,
-        )?,
-        TestSpec::Cantilever { tip_force, steps } => {
-            cantilever(model, state, settings, tip_force, steps, &mut out, progress)?
-        }
-        TestSpec::Conductivity(_)
-        | TestSpec::YarnTension(_)
-        | TestSpec::Capstan(_)
-        | TestSpec::ContactPress(_) => {
-            return Err(StudyError::Input(format!(
-                "`{}` is not a single-fiber test",
-                case.test.name()
-            )))
-        }
-    }
-    Ok(out)
+    Ok(LineFiber {
+        settings: newton_settings(case),
+        length: set.fibers[0].length(),
+        model,
+        state,
+        failure,
+        chord,
+    })
+}
+
+/// The summary keys every single-fiber line test reports: `segments`, `length_m`, `radius_m`.
+pub fn fiber_summary(fiber: &LineFiber, out: &mut StudyOutput) {
+    out.count("segments", fiber.model.segments.len());
+    out.set("length_m", fiber.length);
+    out.set("radius_m", fiber.model.fibers[0].section.radius);
 }
 
 /// The Newton settings of a case's `[line]` table.
@@ -282,7 +271,7 @@ pub fn record_failure(
         damage.dissipated_energy(&solver.model),
     );
     out.set("damping_energy_j", damage.damping_energy());
-    out.set("breaks", damage.breaks() as f64);
+    out.count("breaks", damage.breaks());
     // The strain (as `failure_strain`) of the last row before the first break.
     let broken = stepped.history.column("broken").unwrap();
     if let Some(k) = broken.iter().position(|&b| b > 0.0) {
@@ -323,50 +312,9 @@ pub fn slope(x: &[f64], y: &[f64]) -> f64 {
     sxy / sxx
 }
 
-fn node_dofs(model: &BeamModel, n: usize) -> [usize; 3] {
+pub fn node_dofs(model: &BeamModel, n: usize) -> [usize; 3] {
     let d = model.node_dof[n];
     [d, d + 1, d + 2]
-}
-
-#[allow(clippy::too_many_arguments)]
-fn tension(
-    model: BeamModel,
-    state: BeamState,
-    settings: NewtonSettings,
-    strain: f64,
-    chord: f64,
-    steps: usize,
-    failure: Failure,
-    out: &mut StudyOutput,
-    progress: &dyn Fn(usize, usize),
-) -> Result<(), StudyError> {
-    let last = model.fibers[0].nodes.end - 1;
-    let [ax, ay, az] = node_dofs(&model, last);
-    let area = model.fibers[0].section.area();
-    let mut fixed = node_dofs(&model, 0).to_vec();
-    fixed.extend([ay, az, model.twist_dof[0]]);
-    let loading = Loading {
-        fixed,
-        prescribed: vec![(ax, strain * chord)],
-        forces: vec![],
-        springs: vec![],
-        ..Loading::default()
-    };
-    let mut solver = Solver::new(model, state, loading, settings);
-    let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
-        let f = s.internal_forces().gradient[ax];
-        [s.state.q[ax] - chord, 0.0, f, 0.0]
-    })?;
-    let (strains, forces, stiffness) = strain_force_slope(&stepped, chord);
-    out.set("youngs_modulus_pa", stiffness / area);
-    record_failure(out, &solver, &stepped, &|peak, force| {
-        (force / area, strains[peak])
-    });
-    out.set("reaction_force_n", *forces.last().unwrap());
-    out.set("final_strain", *strains.last().unwrap());
-    out.set("newton_iterations", solver.iterations as f64);
-    out.history = stepped.history;
-    Ok(())
 }
 
 /// Strains (displacement / `length`), reaction forces, and the least-squares slope of force
@@ -394,177 +342,38 @@ pub(crate) fn strain_force_slope(stepped: &Stepped, length: f64) -> (Vec<f64>, V
     (strains, forces, stiffness)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn three_point_bending(
-    model: BeamModel,
-    state: BeamState,
-    settings: NewtonSettings,
-    deflection: f64,
-    span: f64,
-    steps: usize,
-    failure: Failure,
-    out: &mut StudyOutput,
-    progress: &dyn Fn(usize, usize),
-) -> Result<(), StudyError> {
-    let n_seg = model.segments.len();
-    if n_seg % 2 != 0 {
+/// The case's `[contact]` settings (the contact studies require the table when they check).
+pub fn contact_settings(case: &Case) -> Result<ContactSettings, StudyError> {
+    case.contact.ok_or_else(|| {
+        StudyError::Input(format!(
+            "the {} test needs a [contact] table",
+            case.test.kind
+        ))
+    })
+}
+
+/// The first fiber of the geometry: its radius and material are the test fiber's.
+pub fn first_fiber<'a>(case: &Case, fibers: &'a FiberSet) -> Result<&'a Fiber, StudyError> {
+    fibers.fibers.first().ok_or_else(|| {
+        StudyError::Input(format!(
+            "the {} test needs a fiber in [geometry]",
+            case.test.kind
+        ))
+    })
+}
+
+/// Net generalised force (reaction, N) on node `n`: ∇E at its three position DOFs.
+pub fn node_force(gradient: &[f64], model: &BeamModel, n: usize) -> [f64; 3] {
+    node_dofs(model, n).map(|d| gradient[d])
+}
+
+/// An error unless the case runs as lines (the studies built on the beam solver alone).
+pub fn require_line(case: &Case) -> Result<(), StudyError> {
+    if case.representation != Representation::Line {
         return Err(StudyError::Input(format!(
-            "three_point_bending needs a node at the centre: `geometry.segments` must be even, got {n_seg}"
+            "the {} test runs with representation = \"line\"",
+            case.test.kind
         )));
     }
-    let last = model.fibers[0].nodes.end - 1;
-    let centre = n_seg / 2;
-    let [_, cy, _] = node_dofs(&model, centre);
-    let [_, ly, lz] = node_dofs(&model, last);
-    let mut fixed = node_dofs(&model, 0).to_vec(); // pinned
-    fixed.extend([ly, lz, model.twist_dof[0]]); // roller: slides along x; rotation free at both ends
-    let make = |delta: f64| {
-        let loading = Loading {
-            fixed: fixed.clone(),
-            prescribed: vec![(cy, delta)],
-            forces: vec![],
-            springs: vec![],
-            ..Loading::default()
-        };
-        Solver::new(model.clone(), state.clone(), loading, settings)
-    };
-    // Small-deflection stiffness from a probe in the linear range (δ = 1e-3 L: the geometric
-    // nonlinearity is O(δ²/L²) = 1e-6 there).
-    let probe = 1e-3 * span;
-    let mut probe_solver = make(probe);
-    probe_solver.solve_to(1.0).map_err(solver_error)?;
-    let stiffness = probe_solver.internal_forces().gradient[cy] / probe;
-    let y0 = state.q[cy];
-    let mut solver = make(deflection);
-    let stepped = run_steps(&mut solver, steps, failure, progress, &|s| {
-        [
-            s.state.q[cy] - y0,
-            0.0,
-            s.internal_forces().gradient[cy],
-            0.0,
-        ]
-    })?;
-    out.set("bending_stiffness_n_per_m", stiffness);
-    out.set(
-        "reaction_force_n",
-        *stepped
-            .history
-            .column("reaction_force_n")
-            .unwrap()
-            .last()
-            .unwrap(),
-    );
-    out.set("deflection_m", deflection);
-    out.set("newton_iterations", solver.iterations as f64);
-    // Flexural strength: the surface stress E ε_eq at the peak force.
-    let modulus = solver.model.fibers[0].section.youngs_modulus;
-    record_failure(out, &solver, &stepped, &|peak, _| {
-        let strain = stepped.equivalent_strain[peak];
-        (modulus * strain, strain)
-    });
-    out.history = stepped.history;
-    Ok(())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn torsion(
-    mut model: BeamModel,
-    state: BeamState,
-    settings: NewtonSettings,
-    twist: f64,
-    length: f64,
-    steps: usize,
-    out: &mut StudyOutput,
-    progress: &dyn Fn(usize, usize),
-) -> Result<(), StudyError> {
-    let last = model.fibers[0].nodes.end - 1;
-    model.clamp(&state, 0, true);
-    model.clamp(&state, 0, false);
-    let end_clamp = model.clamp_dof(0, 1);
-    let mut fixed = node_dofs(&model, 0).to_vec();
-    fixed.extend(node_dofs(&model, last));
-    let polar = model.fibers[0].section.polar_moment();
-    let loading = Loading {
-        fixed,
-        prescribed: vec![(end_clamp, twist)],
-        forces: vec![],
-        springs: vec![],
-        ..Loading::default()
-    };
-    let theta0 = state.q[end_clamp];
-    let mut solver = Solver::new(model, state, loading, settings);
-    let history = run_steps(&mut solver, steps, None, progress, &|s| {
-        [
-            0.0,
-            s.state.q[end_clamp] - theta0,
-            0.0,
-            s.internal_forces().gradient[end_clamp],
-        ]
-    })?
-    .history;
-    let k = slope(
-        &history.column("rotation_rad").unwrap(),
-        &history.column("reaction_moment_nm").unwrap(),
-    );
-    out.set("torsional_stiffness_nm_per_rad", k);
-    out.set("shear_modulus_pa", k * length / polar);
-    out.set(
-        "reaction_moment_nm",
-        *history
-            .column("reaction_moment_nm")
-            .unwrap()
-            .last()
-            .unwrap(),
-    );
-    out.set("newton_iterations", solver.iterations as f64);
-    out.history = history;
-    Ok(())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn cantilever(
-    mut model: BeamModel,
-    state: BeamState,
-    settings: NewtonSettings,
-    tip_force: f64,
-    steps: usize,
-    out: &mut StudyOutput,
-    progress: &dyn Fn(usize, usize),
-) -> Result<(), StudyError> {
-    let last = model.fibers[0].nodes.end - 1;
-    let last_seg = model.fibers[0].segments.end - 1;
-    model.clamp(&state, 0, true);
-    let [tx, ty, _] = node_dofs(&model, last);
-    let [_, ry, _] = node_dofs(&model, 0);
-    let (x0, y0) = (state.q[tx], state.q[ty]);
-    let loading = Loading {
-        fixed: node_dofs(&model, 0).to_vec(),
-        prescribed: vec![],
-        forces: vec![(ty, tip_force)],
-        springs: vec![],
-        ..Loading::default()
-    };
-    let mut solver = Solver::new(model, state, loading, settings);
-    let history = run_steps(&mut solver, steps, None, progress, &|s| {
-        let t = s.model.frame(&s.state, last_seg)[0];
-        let joint = s.model.fibers[0].joints.last().unwrap();
-        let moment = joint.law.moment(s.model.joint_angle(&s.state, 0, joint));
-        let bending = (moment[1] * moment[1] + moment[2] * moment[2]).sqrt();
-        [
-            s.state.q[ty] - y0,
-            t[1].atan2(t[0]),
-            s.internal_forces().gradient[ry],
-            bending,
-        ]
-    })?
-    .history;
-    out.set("tip_deflection_m", solver.state.q[ty] - y0);
-    out.set("tip_axial_displacement_m", solver.state.q[tx] - x0);
-    out.set(
-        "tip_rotation_rad",
-        *history.column("rotation_rad").unwrap().last().unwrap(),
-    );
-    out.set("newton_iterations", solver.iterations as f64);
-    out.history = history;
     Ok(())
 }

@@ -1,83 +1,107 @@
-//! The mechanical tests of the case file run on the particle representation: tension,
-//! three-point bending, torsion and the cantilever, each load step read at static equilibrium
-//! (FIRE relaxation, `particle::relax`), with the same summary keys and history columns as the
-//! line solver.
+//! The single-fiber mechanical tests on the particle representation: the shared stepping (each
+//! load step read at static equilibrium, `particle::relax`), with the same history columns as the
+//! line solver. A study supplies its supports, load and readings as a [`ParticleLoad`].
 
-use super::geometry::FiberSet;
-use super::particle_model::{build_chain_model, section};
-use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
-use crate::case::{Case, TestSpec};
+use crate::bridge::case::{Case, Material};
+use crate::bridge::convert::particle_model::{build_chain_model, section};
+use crate::bridge::geometry::FiberSet;
+use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use crate::particle::math::*;
 use crate::particle::relax::RelaxOptions;
-use crate::particle::state::Constraint;
-use crate::particle::system::BondLaw;
+use crate::particle::system::{BondLaw, ParticleSystem};
+
+/// The test fiber as a chain of spheres: its end particles, its initial positions and axes.
+pub struct Chain {
+    pub first: usize,
+    pub last: usize,
+    /// Initial particle positions (m).
+    pub x0: Vec<Vec3>,
+    /// Chord length between the end particles (m).
+    pub length: f64,
+    /// Unit chord direction.
+    pub axis: Vec3,
+    /// Unit transverse direction (bending and cantilever load).
+    pub transverse: Vec3,
+    /// axis × transverse.
+    pub binormal: Vec3,
+    /// Cross-section A, I, J of the fiber (m², m⁴, m⁴).
+    pub area: f64,
+    pub second_moment: f64,
+    pub polar: f64,
+    /// Sphere spacing l₀ (m).
+    pub spacing: f64,
+}
+
+impl Chain {
+    /// The middle particle (the bending load point).
+    pub fn centre(&self) -> usize {
+        (self.first + self.last) / 2
+    }
+}
 
 /// One equilibrium state of a test.
-struct Reading {
-    load: f64,
-    displacement: f64,
-    rotation: f64,
-    reaction_force: f64,
-    reaction_moment: f64,
-    energy: f64,
-    iterations: usize,
+pub struct Reading {
+    /// The test's load value at this step (strain, deflection, rotation or force).
+    pub load: f64,
+    pub displacement: f64,
+    pub rotation: f64,
+    pub reaction_force: f64,
+    pub reaction_moment: f64,
+    pub energy: f64,
+    pub iterations: usize,
 }
 
-/// The mechanical load of a case.
-#[derive(Debug, Clone, Copy)]
-enum Load {
-    /// Engineering strain (−).
-    Tension(f64),
-    /// Centre deflection (m).
-    Bending(f64),
-    /// End rotation (rad).
-    Torsion(f64),
-    /// Tip force (N).
-    Cantilever(f64),
+/// What a single-fiber test does to the particle chain.
+pub trait ParticleLoad {
+    /// Whether the chain needs a particle at its centre (an even number of bonds).
+    fn needs_centre(&self) -> bool {
+        false
+    }
+    /// Whether the test needs bonds that carry bending and twist (`bond_model = "rotational"`).
+    fn needs_rotational_bonds(&self) -> bool {
+        true
+    }
+    /// Sets the supports; returns the load scale F_ref (N) of the relaxation stopping rule (a
+    /// linear estimate of the final reaction).
+    fn support(&self, chain: &Chain, system: &mut ParticleSystem, material: &Material) -> f64;
+    /// Prescribes the load at load factor λ; returns the load value of the history row.
+    fn apply(&self, chain: &Chain, system: &mut ParticleSystem, lambda: f64) -> f64;
+    /// Reads (displacement, rotation, reaction force, reaction moment) at equilibrium.
+    fn read(&self, chain: &Chain, system: &ParticleSystem, load: f64) -> [f64; 4];
+    /// The study's summary keys from the readings of every step.
+    fn summarize(
+        &self,
+        chain: &Chain,
+        system: &ParticleSystem,
+        readings: &[Reading],
+        out: &mut StudyOutput,
+    );
 }
 
-/// Runs the case's test on the particle model of `fibers` (one fiber).
-pub fn run_particle_test(case: &Case, fibers: &FiberSet) -> Result<StudyOutput, StudyError> {
-    run_particle_study(case, fibers, &|_, _| {})
-}
-
-/// `run_particle_test` with `progress(step, steps)` called after each load step.
-pub fn run_particle_study(
+/// Runs a single-fiber test on the particle model of `fibers` (exactly one fiber) in `steps`
+/// load steps.
+pub fn run_particle_fiber(
     case: &Case,
     fibers: &FiberSet,
+    test: &dyn ParticleLoad,
+    steps: usize,
     progress: &dyn Fn(usize, usize),
 ) -> Result<StudyOutput, StudyError> {
-    let test = match case.test {
-        TestSpec::Tension { strain, .. } => Load::Tension(strain),
-        TestSpec::ThreePointBending { deflection, .. } => Load::Bending(deflection),
-        TestSpec::Torsion { twist, .. } => Load::Torsion(twist),
-        TestSpec::Cantilever { tip_force, .. } => Load::Cantilever(tip_force),
-        TestSpec::Conductivity(_)
-        | TestSpec::YarnTension(_)
-        | TestSpec::Capstan(_)
-        | TestSpec::ContactPress(_) => {
-            return Err(StudyError::Input(format!(
-                "`{}` is not a mechanical single-fiber particle test (yarn_tension runs with representation = \"line\")",
-                case.test.name()
-            )))
-        }
-    };
     if fibers.fibers.len() != 1 {
         return Err(StudyError::Input(format!(
             "the particle {} test needs exactly one fiber, the geometry has {}",
-            case.test.name(),
+            case.test.kind,
             fibers.fibers.len()
         )));
     }
-    let bending = matches!(test, Load::Bending(_));
-    if case.particle.bond_model == BondLaw::Spring && !matches!(test, Load::Tension(_)) {
+    if case.particle.bond_model == BondLaw::Spring && test.needs_rotational_bonds() {
         return Err(StudyError::Input(format!(
             "particle.bond_model = \"spring\" carries no bending or twist, so the {} test has no \
              stiffness: use bond_model = \"rotational\"",
-            case.test.name()
+            case.test.kind
         )));
     }
-    let mut model = build_chain_model(case, fibers, bending)?;
+    let mut model = build_chain_model(&case.material, &case.particle, fibers, test.needs_centre())?;
     let fiber = &fibers.fibers[0];
     let material = case.material(&fiber.material).expect("validated geometry");
     let (area, second_moment, polar) = section(fiber.radius);
@@ -88,73 +112,35 @@ pub fn run_particle_study(
     let length = norm(chord);
     let axis = scale(chord, 1.0 / length);
     let transverse = transverse_to(axis);
-    let binormal = cross(axis, transverse);
-    let l0 = model.spacing[0];
-    let steps = case.test.steps();
-    let tol = case.particle.equilibrium_tolerance;
-    let max_steps = case.particle.max_relaxation_steps;
-    let mut readings = Vec::with_capacity(steps);
+    let chain = Chain {
+        first,
+        last,
+        length,
+        axis,
+        transverse,
+        binormal: cross(axis, transverse),
+        area,
+        second_moment,
+        polar,
+        spacing: model.spacing[0],
+        x0,
+    };
     let sys = &mut model.system;
-
-    // Supports, and the load scale F_ref of the relaxation stopping rule (linear estimate).
-    let force_scale: f64;
-    match test {
-        Load::Tension(strain) => {
-            sys.constrain(&[first], Constraint::frozen());
-            sys.constrain(&[last], Constraint::frozen());
-            force_scale = material.youngs_modulus * area * strain.abs();
-        }
-        Load::Bending(deflection) => {
-            let centre = (first + last) / 2;
-            let fixed = |dirs: Vec<Vec3>| Constraint {
-                fixed_translation: dirs,
-                ..Constraint::default()
-            };
-            sys.constrain(&[first], fixed(Constraint::AXES.to_vec()));
-            sys.constrain(&[last], fixed(vec![transverse, binormal]));
-            // The rigid spin about the fiber axis is a mechanism of the simply supported beam;
-            // the centre holds it (no moment about the axis arises in bending).
-            sys.constrain(
-                &[centre],
-                Constraint {
-                    fixed_translation: vec![transverse],
-                    fixed_rotation: vec![axis],
-                    ..Constraint::default()
-                },
-            );
-            force_scale =
-                48.0 * material.youngs_modulus * second_moment / length.powi(3) * deflection.abs();
-        }
-        Load::Torsion(twist) => {
-            sys.constrain(&[first], Constraint::frozen());
-            sys.constrain(
-                &[last],
-                Constraint {
-                    fixed_translation: vec![transverse, binormal],
-                    fixed_rotation: Constraint::AXES.to_vec(),
-                    ..Constraint::default()
-                },
-            );
-            force_scale = material.shear_modulus * polar / length * twist.abs() / l0;
-        }
-        Load::Cantilever(tip_force) => {
-            sys.constrain(&[first], Constraint::frozen());
-            force_scale = tip_force.abs();
-        }
-    }
+    let force_scale = test.support(&chain, sys, material);
     if !(force_scale.is_finite() && force_scale > 0.0) {
         return Err(StudyError::Input(format!(
             "the {} test has a zero load: set a non-zero test value",
-            case.test.name()
+            case.test.kind
         )));
     }
     let opts = RelaxOptions {
-        tolerance: tol,
+        tolerance: case.particle.equilibrium_tolerance,
         force_scale: force_scale / steps as f64,
-        length_scale: l0,
-        max_steps,
+        length_scale: chain.spacing,
+        max_steps: case.particle.max_relaxation_steps,
     };
-    let mut previous = x0.clone();
+    let mut readings = Vec::with_capacity(steps);
+    let mut previous = chain.x0.clone();
     for step in 1..=steps {
         let lambda = step as f64 / steps as f64;
         // Predictor: extrapolate the free particles from the last two equilibria.
@@ -168,84 +154,20 @@ pub fn run_particle_study(
             *x = add(*c, sub(*c, *p));
         }
         previous = current;
-        // Prescribed displacements and rotations of this load step.
-        let load = match test {
-            Load::Tension(strain) => {
-                let u = strain * lambda * length;
-                sys.particles.position[first] = x0[first];
-                sys.particles.position[last] = add(x0[last], scale(axis, u));
-                strain * lambda
-            }
-            Load::Bending(deflection) => {
-                let centre = (first + last) / 2;
-                let p = &mut sys.particles.position;
-                p[first] = x0[first];
-                let slide = dot(sub(p[last], x0[last]), axis);
-                p[last] = add(x0[last], scale(axis, slide));
-                let c = p[centre];
-                let along = sub(c, scale(transverse, dot(sub(c, x0[centre]), transverse)));
-                p[centre] = add(along, scale(transverse, deflection * lambda));
-                deflection * lambda
-            }
-            Load::Torsion(twist) => {
-                let p = &mut sys.particles.position;
-                p[first] = x0[first];
-                let slide = dot(sub(p[last], x0[last]), axis);
-                p[last] = add(x0[last], scale(axis, slide));
-                sys.particles.orientation[first] = IDENTITY;
-                sys.particles.orientation[last] = from_rotation_vector(scale(axis, twist * lambda));
-                twist * lambda
-            }
-            Load::Cantilever(tip_force) => {
-                sys.particles.position[first] = x0[first];
-                sys.external_forces = vec![(last, scale(transverse, tip_force * lambda))];
-                tip_force * lambda
-            }
-        };
+        let load = test.apply(&chain, sys, lambda);
         let report = sys
             .solve_static(&opts)
             .map_err(|m| StudyError::Solver(format!("load step {step}/{steps}: {m}")))?;
-        let p = &sys.particles;
-        let reading = match test {
-            Load::Tension(_) => Reading {
-                load,
-                displacement: dot(sub(p.position[last], x0[last]), axis),
-                rotation: 0.0,
-                reaction_force: -dot(p.force[last], axis),
-                reaction_moment: 0.0,
-                energy: sys.bond_energy,
-                iterations: report.steps,
-            },
-            Load::Bending(_) => {
-                let centre = (first + last) / 2;
-                Reading {
-                    load,
-                    displacement: dot(sub(p.position[centre], x0[centre]), transverse),
-                    rotation: norm(to_rotation_vector(p.orientation[first])),
-                    reaction_force: -dot(p.force[centre], transverse),
-                    reaction_moment: 0.0,
-                    energy: sys.bond_energy,
-                    iterations: report.steps,
-                }
-            }
-            Load::Torsion(_) => Reading {
-                load,
-                displacement: dot(sub(p.position[last], x0[last]), axis),
-                rotation: load,
-                reaction_force: -dot(p.force[last], axis),
-                reaction_moment: -dot(p.torque[last], axis),
-                energy: sys.bond_energy,
-                iterations: report.steps,
-            },
-            Load::Cantilever(_) => Reading {
-                load,
-                displacement: dot(sub(p.position[last], x0[last]), transverse),
-                rotation: norm(to_rotation_vector(p.orientation[last])),
-                reaction_force: dot(p.force[first], transverse),
-                reaction_moment: dot(p.torque[first], binormal),
-                energy: sys.bond_energy,
-                iterations: report.steps,
-            },
+        let [displacement, rotation, reaction_force, reaction_moment] =
+            test.read(&chain, sys, load);
+        let reading = Reading {
+            load,
+            displacement,
+            rotation,
+            reaction_force,
+            reaction_moment,
+            energy: sys.bond_energy,
+            iterations: report.steps,
         };
         if ![
             reading.displacement,
@@ -280,47 +202,13 @@ pub fn run_particle_study(
             r.iterations as f64,
         ]);
     }
-    let final_reading = readings.last().expect("steps ≥ 1");
-    let first_reading = &readings[0];
-    match test {
-        Load::Tension(_) => {
-            // Least-squares slope through the origin of reaction force vs strain.
-            let (sxy, sxx) = readings.iter().fold((0.0, 0.0), |(a, b), r| {
-                (a + r.load * r.reaction_force, b + r.load * r.load)
-            });
-            out.set("youngs_modulus_pa", sxy / sxx / area);
-            out.set("reaction_force_n", final_reading.reaction_force);
-        }
-        Load::Bending(_) => {
-            out.set(
-                "bending_stiffness_n_per_m",
-                first_reading.reaction_force / first_reading.displacement,
-            );
-            out.set("reaction_force_n", final_reading.reaction_force);
-        }
-        Load::Torsion(_) => {
-            let k = first_reading.reaction_moment / first_reading.load;
-            out.set("torsional_stiffness_nm_per_rad", k);
-            out.set("shear_modulus_pa", k * length / polar);
-            out.set("reaction_moment_nm", final_reading.reaction_moment);
-        }
-        Load::Cantilever(_) => {
-            out.set("tip_deflection_m", final_reading.displacement);
-            let p = &model.system.particles;
-            out.set(
-                "tip_axial_displacement_m",
-                dot(sub(p.position[last], x0[last]), axis),
-            );
-            out.set("tip_rotation_rad", final_reading.rotation);
-            out.set("reaction_force_n", final_reading.reaction_force);
-        }
-    }
-    out.set("particles", model.system.particles.len() as f64);
-    out.set("bonds", model.system.bonds.len() as f64);
-    out.set("sphere_spacing_m", l0);
-    out.set(
+    test.summarize(&chain, &model.system, &readings, &mut out);
+    out.count("particles", model.system.particles.len());
+    out.count("bonds", model.system.bonds.len());
+    out.set("sphere_spacing_m", chain.spacing);
+    out.count(
         "relaxation_steps",
-        readings.iter().map(|r| r.iterations).sum::<usize>() as f64,
+        readings.iter().map(|r| r.iterations).sum::<usize>(),
     );
     Ok(out)
 }

@@ -8,36 +8,99 @@
 //! fiber area crossing the mid-plane against the yarn strain; it is compared with the ideal
 //! helical-yarn estimate E_f cos²α_s (α_s the surface helix angle, from the largest length ratio).
 
-use super::geometry::FiberSet;
-use super::line_tests::{newton_settings, record_failure, run_steps, strain_force_slope};
-use super::report::{StudyError, StudyOutput};
-use super::to_line::{beam_model, failure_laws};
-use crate::case::{Case, GripKind, YarnTensionTest};
+use super::line_steps::{
+    newton_settings, record_failure, require_line, run_steps, strain_force_slope,
+};
+use super::{check_finite, check_steps, Study, TestKeys};
+use crate::bridge::case::{non_negative, positive, Case, CaseError};
+use crate::bridge::convert::to_line::{beam_model, failure_laws};
+use crate::bridge::geometry::FiberSet;
+use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::line::interaction::Contact;
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{AxisPull, Loading, Solver};
 use crate::line::sparse::PhaseTimes;
-use serde::Serialize;
+use serde::Deserialize;
 use serde_json::json;
 use std::path::Path;
 
-pub fn run_yarn_tension(
-    case: &Case,
-    fibers: &FiberSet,
-    test: &YarnTensionTest,
-    progress: &dyn Fn(usize, usize),
-) -> Result<StudyOutput, StudyError> {
-    yarn_tension_with_times(case, fibers, test, progress).map(|(out, _)| out)
+/// `[test] kind = "yarn_tension"`: the fiber ends within `grip_length` of the lowest and the highest
+/// z are gripped (positions and end twist held); the upper grip moves by `strain` × the yarn
+/// length along z in `steps` steps.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct YarnTension {
+    /// Final engineering strain of the yarn (−).
+    pub strain: f64,
+    pub steps: usize,
+    /// Stiffness (N/m) of the weak springs that hold fiber pieces gripped at neither end (stretch
+    /// breaking) to their place until contact engages; default 1e-6 E A / L. The force they carry
+    /// is reported as `holding_force_n`.
+    #[serde(default)]
+    pub holding_stiffness: Option<f64>,
+    /// `"pinned"` (default: end positions and end twist held, the fiber end free to turn) or
+    /// `"clamped"` (end positions and end frames held). A piece held at one end only is always
+    /// clamped there.
+    #[serde(default)]
+    pub grips: GripKind,
+    /// q (N/m, default 0): lateral compaction, a line load per unit fiber length pushing every
+    /// fiber toward the yarn axis (fixed direction, perpendicular to the axis). Ramped from 0 to
+    /// q with the grips held before the stretch, then held constant while the yarn is stretched.
+    #[serde(default)]
+    pub lateral_load: f64,
+}
+
+/// How the yarn grips hold the fiber ends.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripKind {
+    #[default]
+    Pinned,
+    Clamped,
+}
+
+impl TestKeys for YarnTension {
+    const KIND: &'static str = "yarn_tension";
+}
+
+impl Study for YarnTension {
+    fn check(&self, _case: &Case, path: &Path) -> Result<(), CaseError> {
+        check_steps(path, self.steps)?;
+        if let Some(k) = self.holding_stiffness {
+            positive(path, "test.holding_stiffness", k)?;
+        }
+        non_negative(
+            path,
+            "test.lateral_load",
+            self.lateral_load,
+            " (N per m of fiber, toward the yarn axis)",
+        )?;
+        check_finite(path, "test.strain", self.strain)
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn run(
+        &self,
+        case: &Case,
+        fibers: &FiberSet,
+        progress: &dyn Fn(usize, usize),
+    ) -> Result<StudyOutput, StudyError> {
+        require_line(case)?;
+        yarn_tension_with_times(case, fibers, self, progress).map(|(out, _)| out)
+    }
 }
 
 /// The yarn tension study, also returning the solver's phase times.
-fn yarn_tension_with_times(
+pub fn yarn_tension_with_times(
     case: &Case,
     fibers: &FiberSet,
-    test: &YarnTensionTest,
+    test: &YarnTension,
     progress: &dyn Fn(usize, usize),
 ) -> Result<(StudyOutput, PhaseTimes), StudyError> {
-    let (mut model, state) = beam_model(case, fibers)?;
+    let (mut model, state) = beam_model(&case.material, fibers)?;
     let (z_min, z_max) = fibers
         .fibers
         .iter()
@@ -196,7 +259,7 @@ fn yarn_tension_with_times(
             solver = solver.with_contact(contact);
         }
     }
-    let failure = failure_laws(case, fibers)?;
+    let failure = failure_laws(case.damage.as_ref(), &case.material, fibers)?;
     let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), progress, &|s| {
         let g = s.internal_forces().gradient;
         let force: f64 = top_nodes.iter().map(|&n| g[s.model.node_dof[n] + 2]).sum();
@@ -218,9 +281,6 @@ fn yarn_tension_with_times(
         .recip()
         .acos();
     let mut out = StudyOutput::default();
-    out.summary.insert("case".into(), case.name.clone().into());
-    out.summary.insert("representation".into(), "line".into());
-    out.summary.insert("test".into(), "yarn_tension".into());
     out.set("yarn_force_n", *forces.last().unwrap());
     out.set("yarn_modulus_pa", modulus);
     out.set("fiber_area_m2", area);
@@ -232,15 +292,15 @@ fn yarn_tension_with_times(
     );
     out.set("holding_force_n", solver.spring_force());
     out.set("lateral_load_n_per_m", test.lateral_load);
-    out.set("compaction_iterations", compaction_iterations as f64);
-    out.set("floating_pieces", floating as f64);
-    out.set(
+    out.count("compaction_iterations", compaction_iterations);
+    out.count("floating_pieces", floating);
+    out.count(
         "contact_pairs",
-        solver.contact().map_or(0, |c| c.pair_count()) as f64,
+        solver.contact().map_or(0, |c| c.pair_count()),
     );
-    out.set(
+    out.count(
         "active_contacts",
-        solver.contact().map_or(0, |c| c.active_contacts()) as f64,
+        solver.contact().map_or(0, |c| c.active_contacts()),
     );
     if let Some(contact) = solver.contact() {
         out.set(
@@ -248,7 +308,7 @@ fn yarn_tension_with_times(
             contact.largest_overlap(&solver.model, &solver.state),
         );
     }
-    out.set("newton_iterations", solver.iterations as f64);
+    out.count("newton_iterations", solver.iterations);
     let per_fiber: Vec<_> = solver
         .model
         .fibers
@@ -306,75 +366,4 @@ pub fn lateral_compaction(
         }
     }
     pulls
-}
-
-/// `fibermech bench yarn`: a twisted IM7 yarn (hexagonal packing at fiber area fraction `packing`,
-/// 0.1 rad/mm, length 1 mm) of `fibers` fibers × `segments` segments, frictional contact
-/// (μ = 0.3), pulled to `strain` in one load step: time per load step and per Newton iteration,
-/// split by phase.
-#[derive(Debug, Clone, Serialize)]
-pub struct YarnBenchReport {
-    pub fibers: usize,
-    pub segments_per_fiber: usize,
-    pub contact_pairs: usize,
-    /// Segment pairs touching (g < ḡ) at the end of the step.
-    pub active_contacts: usize,
-    pub newton_iterations: usize,
-    pub step_s: f64,
-    pub broad_phase_s: f64,
-    pub contact_assembly_s_per_iteration: f64,
-    pub beam_assembly_s_per_iteration: f64,
-    pub factorization_s_per_iteration: f64,
-    pub solve_s_per_iteration: f64,
-    /// Linear solves by sparse LU, and by BiCGSTAB with their mean iteration count.
-    pub lu_solves: usize,
-    pub bicgstab_solves: usize,
-    pub bicgstab_mean_iterations: f64,
-    /// Of the BiCGSTAB solves, those preconditioned per fiber (the rest by the whole companion).
-    pub block_preconditioned_solves: usize,
-}
-
-pub fn bench_yarn(
-    fibers: usize,
-    segments: usize,
-    packing: f64,
-    strain: f64,
-) -> Result<YarnBenchReport, StudyError> {
-    let length = 1e-3;
-    let text = format!(
-        "name = \"bench_yarn\"\nrepresentation = \"line\"\n[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\n\
-         [geometry]\nkind = \"yarn\"\nlength = {length}\nfibers = {fibers}\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = {packing}\ntwist = 100.0\nsegment_length = {}\n\
-         [contact]\nmu_static = 0.3\nmu_kinetic = 0.3\n[test]\nkind = \"yarn_tension\"\nstrain = {strain}\nsteps = 1\n",
-        length / segments as f64
-    );
-    let path = Path::new("bench_yarn.toml");
-    let case = Case::parse(&text, path).map_err(|e| StudyError::Input(e.to_string()))?;
-    let set = case
-        .fibers(path)
-        .map_err(|e| StudyError::Input(e.to_string()))?;
-    let crate::case::TestSpec::YarnTension(test) = &case.test else {
-        unreachable!("built above")
-    };
-    let start = std::time::Instant::now();
-    let (out, times) = yarn_tension_with_times(&case, &set, test, &|_, _| {})?;
-    let step_s = start.elapsed().as_secs_f64();
-    let it = out.get("newton_iterations").unwrap_or(1.0).max(1.0);
-    Ok(YarnBenchReport {
-        fibers,
-        segments_per_fiber: segments,
-        contact_pairs: out.get("contact_pairs").unwrap_or(0.0) as usize,
-        active_contacts: out.get("active_contacts").unwrap_or(0.0) as usize,
-        newton_iterations: it as usize,
-        step_s,
-        broad_phase_s: times.broad_phase,
-        contact_assembly_s_per_iteration: times.contact / it,
-        beam_assembly_s_per_iteration: (times.assembly - times.contact) / it,
-        factorization_s_per_iteration: times.factorization / it,
-        solve_s_per_iteration: times.solve / it,
-        lu_solves: times.lu_solves,
-        bicgstab_solves: times.bicgstab_solves,
-        block_preconditioned_solves: times.block_preconditioned_solves,
-        bicgstab_mean_iterations: times.bicgstab_iterations as f64
-            / times.bicgstab_solves.max(1) as f64,
-    })
 }

@@ -1,0 +1,4 @@
+//! The benchmark drivers behind `fibermech bench` (figures in BENCHMARKS.md).
+
+pub mod heat;
+pub mod yarn;

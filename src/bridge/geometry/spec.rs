@@ -1,0 +1,173 @@
+//! The `[geometry]` table: how the fibers of a case are made, and building the checked
+//! [`FiberSet`] from it (finite points, radii, known materials, no overlapping fibers).
+
+use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use super::yarn::{generate_yarn, YarnSpec};
+use super::{straight_fiber, FiberSet};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// How the fibers are made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum GeometrySpec {
+    /// One straight fiber from `origin` along `direction`.
+    StraightFiber {
+        /// m
+        length: f64,
+        /// m
+        radius: f64,
+        segments: usize,
+        material: String,
+        /// Unit vector (normalised on load); default +x.
+        #[serde(default = "default_direction")]
+        direction: [f64; 3],
+        /// m; default the origin.
+        #[serde(default)]
+        origin: [f64; 3],
+    },
+    /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
+    /// material, twist}]`), the path relative to the case file.
+    File { path: PathBuf },
+    /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
+    Yarn(YarnSpec),
+}
+
+fn default_direction() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+
+/// A geometry that cannot be built: the key below `geometry` (dotted, e.g. `radius` or
+/// `fibers[3].points`; empty for the table as a whole) and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`geometry.{field}`: {message}")]
+pub struct GeometrySpecError {
+    pub field: String,
+    pub message: String,
+}
+
+impl GeometrySpec {
+    /// The key checks that need no building: positive sizes, a usable direction.
+    pub fn check(&self) -> Result<(), GeometrySpecError> {
+        let GeometrySpec::StraightFiber {
+            length,
+            radius,
+            segments,
+            direction,
+            ..
+        } = self
+        else {
+            return Ok(());
+        };
+        for (field, value) in [("length", *length), ("radius", *radius)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(error(
+                    field,
+                    format!("must be a finite number > 0 (SI units), got {value}"),
+                ));
+            }
+        }
+        if *segments == 0 {
+            return Err(error("segments", "must be at least 1".into()));
+        }
+        let norm = direction.iter().map(|c| c * c).sum::<f64>().sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return Err(error(
+                "direction",
+                "must be a non-zero finite vector".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Builds and validates the fibers: finite points, radii and materials (one of `materials`),
+    /// and no two fibers overlapping (see [`worst_overlap`]); file paths relative to `case_dir`.
+    pub fn build(
+        &self,
+        case_dir: &Path,
+        materials: &[&str],
+    ) -> Result<FiberSet, GeometrySpecError> {
+        let set = match self {
+            GeometrySpec::StraightFiber {
+                length,
+                radius,
+                segments,
+                material,
+                direction,
+                origin,
+            } => FiberSet {
+                fibers: vec![straight_fiber(
+                    *length, *radius, *direction, *origin, *segments, material,
+                )],
+            },
+            GeometrySpec::File { path } => {
+                load_fiber_set(&case_dir.join(path)).map_err(|e| error("path", e.to_string()))?
+            }
+            GeometrySpec::Yarn(spec) => {
+                generate_yarn(spec).map_err(|e| error(e.field, e.message))?
+            }
+        };
+        set.validate(materials).map_err(|e| match self {
+            GeometrySpec::File { .. } => {
+                error(&format!("fibers[{}].{}", e.fiber, e.field), e.message)
+            }
+            _ => error(e.field, e.message),
+        })?;
+        if let Some(o) = worst_overlap(&set) {
+            return Err(GeometrySpecError {
+                field: String::new(),
+                message: format!(
+                    "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
+                     ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
+                     smaller radius count as contact)",
+                    o.fiber_a,
+                    o.segment_a,
+                    o.fiber_b,
+                    o.segment_b,
+                    o.depth,
+                    o.point[0],
+                    o.point[1],
+                    o.point[2],
+                    OVERLAP_TOLERANCE
+                ),
+            });
+        }
+        Ok(set)
+    }
+}
+
+fn error(field: &str, message: String) -> GeometrySpecError {
+    GeometrySpecError {
+        field: field.to_string(),
+        message,
+    }
+}
+
+/// A fiber file that cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum FiberFileError {
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("malformed fiber file {}: {message}", path.display())]
+    Malformed { path: PathBuf, message: String },
+}
+
+/// Reads a `FiberSet` from JSON (`.json`) or TOML (anything else).
+pub fn load_fiber_set(path: &Path) -> Result<FiberSet, FiberFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| FiberFileError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let malformed = |message: String| FiberFileError::Malformed {
+        path: path.to_path_buf(),
+        message,
+    };
+    if path.extension().is_some_and(|e| e == "json") {
+        serde_json::from_str(&text).map_err(|e| malformed(e.to_string()))
+    } else {
+        toml::from_str(&text).map_err(|e| malformed(e.to_string()))
+    }
+}
