@@ -2,7 +2,6 @@
 //! and writes files.
 
 use crate::bridge::case::Case;
-use crate::bridge::convert::export_lammps::{LammpsModel, LammpsRun};
 use crate::bridge::output::files::write_result_folder;
 use crate::bridge::output::report::StudyOutput;
 use crate::bridge::study::run_case;
@@ -33,12 +32,15 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
-    /// Run every case under validation/ and print simulated vs expected values.
+    /// Run every case under validation/ (or the given case files) and print simulated vs
+    /// expected values.
     Validate {
+        /// Case files to run instead of every case in --dir.
+        cases: Vec<PathBuf>,
         /// Folder of validation case files.
         #[arg(long, default_value = "validation")]
         dir: PathBuf,
-        /// Also write each case's outputs to OUT/<case name>/.
+        /// Also write each case's outputs to OUT/<case file name>/.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the table as JSON.
@@ -129,7 +131,12 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { case, out } => run(&case, &out),
-        Command::Validate { dir, out, json } => validate(&dir, out.as_deref(), json),
+        Command::Validate {
+            cases,
+            dir,
+            out,
+            json,
+        } => validate(&cases, &dir, out.as_deref(), json),
         Command::Sweep {
             case,
             set,
@@ -248,13 +255,23 @@ impl Row {
     }
 }
 
-fn validate(dir: &Path, out: Option<&Path>, json: bool) -> Result<ExitCode, String> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| format!("cannot read validation folder {}: {e}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
+fn validate(
+    cases: &[PathBuf],
+    dir: &Path,
+    out: Option<&Path>,
+    json: bool,
+) -> Result<ExitCode, String> {
+    let files: Vec<PathBuf> = if cases.is_empty() {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| format!("cannot read validation folder {}: {e}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        files
+    } else {
+        cases.to_vec()
+    };
     if files.is_empty() {
         return Err(format!("no case files (*.toml) in {}", dir.display()));
     }
@@ -494,20 +511,7 @@ fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
 
 fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
     let case = Case::load(case_path).map_err(|e| e.to_string())?;
-    let model = LammpsModel {
-        name: &case.name,
-        materials: &case.material,
-        settings: &case.particle,
-        fibers: case.fibers(),
-    };
-    let run = case
-        .test
-        .study
-        .lammps_run()
-        .unwrap_or(LammpsRun::ModelOnly {
-            test: case.test.kind,
-        });
-    crate::bridge::convert::export_lammps::export_lammps(&model, run, dir)
+    crate::bridge::study::export_lammps_deck(&case, dir)
         .map_err(|e| format!("{}: {e}", case_path.display()))?;
     eprintln!(
         "LAMMPS data file and input script written to {}",

@@ -5,9 +5,9 @@
 
 mod common;
 
-use fibermech::bridge::report::StudyOutput;
+use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::run_case;
-use fibermech::case::Case;
+use fibermech::bridge::case::Case;
 use fibermech::line::contact::ContactSettings;
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::interaction::Contact;
@@ -17,7 +17,7 @@ use std::path::Path;
 
 fn run(path: &str) -> StudyOutput {
     let case = Case::load(Path::new(path)).unwrap();
-    run_case(&case, Path::new(path), &|_, _| {}).unwrap()
+    run_case(&case, &|_, _| {}).unwrap()
 }
 
 /// A fiber folded into a U: segments 0 and 2 lie side by side (axis distance 1.8 r) on either side

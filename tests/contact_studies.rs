@@ -2,9 +2,9 @@
 //! (other material, sizes, penalty settings): the capstan belt law and the crossing-angle sweep
 //! of two pressed fibers.
 
-use fibermech::bridge::report::StudyOutput;
+use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::run_case;
-use fibermech::case::Case;
+use fibermech::bridge::case::Case;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -12,7 +12,7 @@ const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshe
 
 fn run(text: &str) -> StudyOutput {
     let case = Case::parse(text, Path::new("test.toml")).unwrap();
-    run_case(&case, Path::new("test.toml"), &|_, _| {}).unwrap()
+    run_case(&case, &|_, _| {}).unwrap()
 }
 
 fn geometry(radius: f64, length: f64, segments: usize) -> String {
@@ -122,6 +122,6 @@ fn capstan_bad_input_names_the_field() {
         "wrap_angle = 6.283185307179586",
     ))
     .unwrap();
-    let e = run_case(&case, Path::new("test.toml"), &|_, _| {}).unwrap_err();
+    let e = run_case(&case, &|_, _| {}).unwrap_err();
     assert!(e.to_string().contains("test.pitch"), "{e}");
 }

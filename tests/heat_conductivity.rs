@@ -1,10 +1,10 @@
 //! Conductivity study: single chains, stretched chains, 7-fiber yarns (straight, twisted, helical),
 //! contact conduction, direct against explicit, and the validation cases.
 
-use fibermech::bridge::conductivity::run_conductivity;
+
 use fibermech::bridge::geometry::{straight_fiber, Fiber, FiberSet};
-use fibermech::bridge::report::{StudyError, StudyOutput};
-use fibermech::case::Case;
+use fibermech::bridge::output::report::{StudyError, StudyOutput};
+use fibermech::bridge::case::Case;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -62,11 +62,11 @@ t_cold = 300.0
 }
 
 fn run(case: &Case, fibers: &FiberSet) -> StudyOutput {
-    run_conductivity(case, fibers).unwrap_or_else(|e| panic!("{e}"))
+    case.test.study.run(case, fibers, &|_, _| {}).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn run_own(case: &Case) -> StudyOutput {
-    run(case, &case.fibers(Path::new("test.toml")).unwrap())
+    run(case, &case.fibers().clone())
 }
 
 fn k(out: &StudyOutput) -> f64 {
@@ -140,7 +140,7 @@ fn validation_fiber_files_match_generator() {
         if std::env::var_os("FIBERMECH_WRITE_FIBERS").is_some() {
             std::fs::write(&path, serde_json::to_string(&set).unwrap()).unwrap();
         }
-        let stored = fibermech::case::load_fiber_set(&path).unwrap();
+        let stored = fibermech::bridge::geometry::spec::load_fiber_set(&path).unwrap();
         // serde_json's float parsing may differ from the written value in the last bit.
         let same = stored.fibers.len() == set.fibers.len()
             && stored.fibers.iter().zip(&set.fibers).all(|(a, b)| {
@@ -172,7 +172,7 @@ fn validation_cases_pass() {
     assert!(paths.len() >= 5, "{paths:?}");
     for path in paths {
         let case = Case::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let out = run(&case, &case.fibers(&path).unwrap());
+        let out = run(&case, &case.fibers().clone());
         assert!(!case.expected.is_empty(), "{}", path.display());
         for e in &case.expected {
             let got = out
@@ -513,7 +513,7 @@ fn bad_conductivity_input_is_named() {
     // Study-level errors: missing conductivity, wrong representation, unstable time step.
     let no_k = IM7.replace("conductivity = 5.4\n", "");
     let c = case(&no_k, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", "", "");
-    match run_conductivity(&c, &c.fibers(Path::new("t.toml")).unwrap()) {
+    match c.test.study.run(&c, c.fibers(), &|_, _| {}) {
         Err(StudyError::Input(m)) => assert!(m.contains("conductivity"), "{m}"),
         other => panic!("{other:?}"),
     }
@@ -525,14 +525,14 @@ fn bad_conductivity_input_is_named() {
         "method = \"explicit\"",
         "[heat]\ntimestep = 1.0",
     );
-    let fibers = c.fibers(Path::new("t.toml")).unwrap();
-    match run_conductivity(&c, &fibers) {
+    let fibers = c.fibers().clone();
+    match c.test.study.run(&c, &fibers, &|_, _| {}) {
         Err(StudyError::Input(m)) => assert!(m.contains("heat.timestep"), "{m}"),
         other => panic!("{other:?}"),
     }
-    c.representation = fibermech::case::Representation::Line;
+    c.representation = fibermech::bridge::case::Representation::Line;
     assert!(
-        matches!(run_conductivity(&c, &fibers), Err(StudyError::Input(m)) if m.contains("representation"))
+        matches!(c.test.study.run(&c, &fibers, &|_, _| {}), Err(StudyError::Input(m)) if m.contains("representation"))
     );
 }
 
@@ -542,16 +542,16 @@ fn bad_conductivity_input_is_named() {
 #[ignore]
 fn bench_direct_against_explicit() {
     let rows =
-        fibermech::bridge::conductivity::bench_heat(&[21, 1000, 100_000], 20_000_000).unwrap();
+        fibermech::bridge::bench::heat::bench_heat(&[21, 1000, 100_000], 20_000_000).unwrap();
     println!(
         "{}",
-        fibermech::bridge::conductivity::heat_bench_markdown(&rows)
+        fibermech::bridge::bench::heat::heat_bench_markdown(&rows)
     );
 }
 
 #[test]
 fn bench_runs_on_small_chains() {
-    let rows = fibermech::bridge::conductivity::bench_heat(&[21, 41, 2001], 100_000).unwrap();
+    let rows = fibermech::bridge::bench::heat::bench_heat(&[21, 41, 2001], 100_000).unwrap();
     assert_eq!(rows.len(), 3);
     assert!(!rows[0].extrapolated && !rows[1].extrapolated && rows[2].extrapolated);
     // The explicit step count grows as N² (slowest mode 1 − cos(π/(N−1)) ≈ π²/(2(N−1)²)).
@@ -560,7 +560,7 @@ fn bench_runs_on_small_chains() {
     assert!(rows[0].relative_difference.unwrap() < 1e-6);
     println!(
         "{}",
-        fibermech::bridge::conductivity::heat_bench_markdown(&rows)
+        fibermech::bridge::bench::heat::heat_bench_markdown(&rows)
     );
 }
 
@@ -651,7 +651,7 @@ t_cold = 300.0
 "#
         );
         let case = Case::parse(&text, Path::new("yarn.toml")).unwrap_or_else(|e| panic!("{e}"));
-        let yarn = case.fibers(Path::new("yarn.toml")).unwrap();
+        let yarn = case.fibers().clone();
         let out = run(&case, &yarn);
         assert_eq!(out.summary["axis"], "z");
         let mean_cos = yarn

@@ -4,9 +4,9 @@
 
 mod common;
 
-use fibermech::bridge::report::StudyOutput;
+use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::run_case;
-use fibermech::case::Case;
+use fibermech::bridge::case::Case;
 use fibermech::line::assembly::{BeamAssembler, Constraints};
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::model::{BeamModel, Section};
@@ -25,7 +25,7 @@ fn case(geometry: &str, test: &str, damage: &str) -> Result<Case, String> {
 }
 
 fn run(c: &Case) -> Result<StudyOutput, String> {
-    run_case(c, Path::new("d.toml"), &|_, _| {}).map_err(|e| e.to_string())
+    run_case(c, &|_, _| {}).map_err(|e| e.to_string())
 }
 
 /// External work ∫ F du (trapezoid over the history) minus the final elastic energy.

@@ -2,7 +2,7 @@
 //! from the validation files (other materials, sizes, loads).
 
 use fibermech::bridge::study::run_case;
-use fibermech::case::Case;
+use fibermech::bridge::case::Case;
 use fibermech::line::elastica::{elastica_cantilever, elastica_three_point};
 use std::path::Path;
 
@@ -13,8 +13,8 @@ fn case(material: &str, geometry: &str, test: &str) -> Case {
 
 const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0";
 
-fn run(c: &Case) -> fibermech::bridge::report::StudyOutput {
-    run_case(c, Path::new("test.toml"), &|_, _| {}).unwrap()
+fn run(c: &Case) -> fibermech::bridge::output::report::StudyOutput {
+    run_case(c, &|_, _| {}).unwrap()
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! particle model; with LAMMPS installed (`FIBERMECH_LMP` = path of `lmp`), the exported tension
 //! case runs and gives the same modulus.
 
-use fibermech::bridge::export_lammps::export_lammps;
-use fibermech::case::Case;
+use fibermech::bridge::study::export_lammps_deck;
+use fibermech::bridge::case::Case;
 use std::path::Path;
 
 #[test]
@@ -15,9 +15,8 @@ fn exported_tension_case_is_the_same_model() {
         "segments = 10\ndirection = [0.0, 0.0, 1.0]",
     );
     let case = Case::parse(&text, path).unwrap();
-    let fibers = case.fibers(path).unwrap();
     let dir = std::env::temp_dir().join("fibermech_export_test");
-    export_lammps(&case, &fibers, &dir).unwrap();
+    export_lammps_deck(&case, &dir).unwrap();
     let data = std::fs::read_to_string(dir.join("fibermech.data")).unwrap();
     let script = std::fs::read_to_string(dir.join("in.fibermech.lmp")).unwrap();
     assert!(data.contains("11 atoms") && data.contains("10 bonds"));

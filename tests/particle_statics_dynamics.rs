@@ -1,8 +1,8 @@
 //! The steady-state solve (Newton), the FIRE relaxation and damped time stepping with the true
 //! masses reach the same static equilibrium of a loaded cantilever.
 
-use fibermech::bridge::particle_model::build_chain_model;
-use fibermech::case::Case;
+use fibermech::bridge::convert::particle_model::build_chain_model;
+use fibermech::bridge::case::Case;
 use fibermech::particle::math::sub;
 use fibermech::particle::relax::RelaxOptions;
 use fibermech::particle::state::Constraint;
@@ -34,8 +34,8 @@ sphere_diameter = 1.0e-4
 #[test]
 fn newton_fire_and_damped_dynamics_agree() {
     let case = Case::parse(CASE, Path::new("case.toml")).unwrap();
-    let fibers = case.fibers(Path::new("case.toml")).unwrap();
-    let model = build_chain_model(&case, &fibers, false).unwrap();
+    let fibers = case.fibers().clone();
+    let model = build_chain_model(&case.material, &case.particle, &fibers, false).unwrap();
     let mut base = model.system;
     let last = base.particles.len() - 1;
     let x0 = base.particles.position[last];

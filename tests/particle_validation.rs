@@ -1,16 +1,16 @@
 //! The particle validation cases (validation/particle_*.toml) run through
-//! `run_particle_test` and meet their `[[expected]]` values.
+//! `the study's run` and meet their `[[expected]]` values.
 
-use fibermech::bridge::particle_tests::run_particle_test;
-use fibermech::case::Case;
+
+use fibermech::bridge::case::Case;
 use std::path::Path;
 
-fn check(file: &str) -> fibermech::bridge::report::StudyOutput {
+fn check(file: &str) -> fibermech::bridge::output::report::StudyOutput {
     let path = Path::new("validation").join(file);
     let case = Case::load(&path).unwrap();
-    let fibers = case.fibers(&path).unwrap();
+    let fibers = case.fibers().clone();
     let t = std::time::Instant::now();
-    let out = run_particle_test(&case, &fibers).unwrap();
+    let out = case.test.study.run(&case, &fibers, &|_, _| {}).unwrap();
     eprintln!(
         "{file}: {:.2} s, {:?}",
         t.elapsed().as_secs_f64(),
@@ -71,8 +71,8 @@ fn bad_particle_keys_are_named() {
         path,
     )
     .unwrap();
-    let fibers = case.fibers(path).unwrap();
-    let e = run_particle_test(&case, &fibers).unwrap_err().to_string();
+    let fibers = case.fibers().clone();
+    let e = case.test.study.run(&case, &fibers, &|_, _| {}).unwrap_err().to_string();
     assert!(e.contains("particle.sphere_spacing"), "{e}");
     // Spring bonds carry no twist: a torsion case says so.
     let torsion = Path::new("validation/particle_torsion_im7.toml");
@@ -82,7 +82,7 @@ fn bad_particle_keys_are_named() {
         torsion,
     )
     .unwrap();
-    let e = run_particle_test(&case, &case.fibers(torsion).unwrap())
+    let e = case.test.study.run(&case, &case.fibers().clone(), &|_, _| {})
         .unwrap_err()
         .to_string();
     assert!(e.contains("spring"), "{e}");

@@ -1,9 +1,9 @@
 //! Twisted-yarn tension with the line solver: exterior fibers carry less tension than interior
 //! ones, and the yarn modulus falls with twist (compared with E_f cos²α_s).
 
-use fibermech::bridge::report::StudyOutput;
+use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::run_case;
-use fibermech::case::Case;
+use fibermech::bridge::case::Case;
 use std::path::Path;
 
 fn yarn(twist: f64, contact: bool) -> StudyOutput {
@@ -18,7 +18,7 @@ fn yarn(twist: f64, contact: bool) -> StudyOutput {
          {contact}[test]\nkind = \"yarn_tension\"\nstrain = 0.01\nsteps = 2\n"
     );
     let case = Case::parse(&text, Path::new("yarn.toml")).unwrap();
-    run_case(&case, Path::new("yarn.toml"), &|_, _| {}).unwrap()
+    run_case(&case, &|_, _| {}).unwrap()
 }
 
 #[test]

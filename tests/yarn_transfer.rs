@@ -4,9 +4,9 @@
 
 mod common;
 
-use fibermech::bridge::report::StudyOutput;
+use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::run_case;
-use fibermech::case::Case;
+use fibermech::bridge::case::Case;
 use fibermech::line::solver::AxisPull;
 use std::path::PathBuf;
 
@@ -22,7 +22,7 @@ fn pullout(mu: f64, q: f64) -> StudyOutput {
         .replace("mu_kinetic = 0.3", &format!("mu_kinetic = {mu}"))
         .replace("lateral_load = 10.0", &format!("lateral_load = {q}"));
     let case = Case::parse(&text, &path).unwrap();
-    run_case(&case, &path, &|_, _| {}).unwrap()
+    run_case(&case, &|_, _| {}).unwrap()
 }
 
 #[test]
@@ -61,7 +61,7 @@ fn broken_yarn(breaks: f64, mu: f64, q: f64) -> StudyOutput {
     );
     let path = PathBuf::from("broken.toml");
     let case = Case::parse(&text, &path).unwrap();
-    run_case(&case, &path, &|_, _| {}).unwrap()
+    run_case(&case, &|_, _| {}).unwrap()
 }
 
 #[test]

@@ -514,17 +514,9 @@ steps = 10
     fn the_contract_case_parses() {
         let case = parse(TENSION).unwrap();
         assert_eq!(case.representation, Representation::Line);
-        assert_eq!(
-            case.test,
-            TestSpec::Tension {
-                strain: 0.01,
-                steps: 10
-            }
-        );
-        assert_eq!(
-            case.fibers(Path::new("case.toml")).unwrap().fibers[0].segments(),
-            40
-        );
+        assert_eq!(case.test.kind, "tension");
+        assert_eq!(case.test.study.steps(), 10);
+        assert_eq!(case.fibers().fibers[0].segments(), 40);
     }
 
     #[test]
@@ -587,7 +579,7 @@ steps = 10
     #[test]
     fn yarn_geometry_is_built_from_the_case() {
         let case = parse(YARN).unwrap();
-        let set = case.fibers(Path::new("case.toml")).unwrap();
+        let set = case.fibers();
         assert!(
             set.fibers.len() > 38,
             "stretch-broken: more pieces than fibers"
@@ -598,8 +590,8 @@ steps = 10
         let e = parse(&YARN.replace("number_fraction = 0.3", "number_fraction = 0.3\nfoo = 1"))
             .unwrap_err();
         assert!(e.to_string().contains("foo"), "{e}");
-        // Geometry errors name the yarn key, whether found at parse or when building.
-        let build = |text: String| parse(&text).and_then(|c| c.fibers(Path::new("case.toml")));
+        // Geometry errors name the yarn key.
+        let build = |text: String| parse(&text);
         let e =
             build(YARN.replace("packing_fraction = 0.5", "packing_fraction = 0.88")).unwrap_err();
         assert_eq!(e.field, "geometry.packing_fraction");
@@ -609,7 +601,8 @@ steps = 10
 
     #[test]
     fn overlapping_fibers_in_a_file_are_reported_with_the_place() {
-        use crate::bridge::geometry::write_fibers_json;
+        use crate::bridge::geometry::spec::load_fiber_set;
+        use crate::bridge::geometry::{straight_fiber, write_fibers_json};
         let dir = std::env::temp_dir().join(format!("fibermech_case_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let r = 2.6e-6;
@@ -630,7 +623,7 @@ steps = 10
             )
         };
         let case_path = dir.join("case.toml");
-        let build = |name: &str| Case::parse(&case_file(name), &case_path)?.fibers(&case_path);
+        let build = |name: &str| Case::parse(&case_file(name), &case_path);
         assert!(build("apart.json").is_ok());
         let e = build("crossing.json").unwrap_err();
         assert_eq!(e.field, "geometry");

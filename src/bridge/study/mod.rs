@@ -10,38 +10,39 @@
 //! impl TestKeys for MyTest { const KIND: &'static str = "my_test"; }
 //! impl Study for MyTest { fn check(..), fn steps(..), fn run(..) }
 //! ```
-//! and add `pub mod my_test;` and `study::<my_test::MyTest>(),` below.
+//! and add the line `my_test::MyTest,` to `registry!` below (README: "Adding a study").
 
-pub mod cantilever;
-pub mod capstan;
-pub mod conductivity;
-pub mod contact_press;
 pub mod line_steps;
 pub mod particle_steps;
-pub mod tension;
-pub mod three_point_bending;
-pub mod torsion;
-pub mod yarn_tension;
 
 use super::case::{Case, CaseError};
-use super::convert::export_lammps::LammpsRun;
+use super::convert::export_lammps::{export_lammps, LammpsModel, LammpsRun};
 use super::geometry::FiberSet;
 use super::output::report::{StudyError, StudyOutput};
 use serde::de::DeserializeOwned;
 use std::path::Path;
 use std::sync::Arc;
 
-/// Every study, one line each: `[test] kind` selects the entry of that name.
-pub static REGISTRY: &[StudyKind] = &[
-    study::<tension::Tension>(),
-    study::<three_point_bending::ThreePointBending>(),
-    study::<torsion::Torsion>(),
-    study::<cantilever::Cantilever>(),
-    study::<conductivity::Conductivity>(),
-    study::<yarn_tension::YarnTension>(),
-    study::<capstan::Capstan>(),
-    study::<contact_press::ContactPress>(),
-];
+/// Declares each study's module and its registry entry: `module::Keys` per line.
+macro_rules! registry {
+    ($($module:ident :: $keys:ident),* $(,)?) => {
+        $(pub mod $module;)*
+
+        /// Every study: `[test] kind` selects the entry of that name.
+        pub static REGISTRY: &[StudyKind] = &[$(study::<$module::$keys>()),*];
+    };
+}
+
+registry! {
+    tension::Tension,
+    three_point_bending::ThreePointBending,
+    torsion::Torsion,
+    cantilever::Cantilever,
+    conductivity::Conductivity,
+    yarn_tension::YarnTension,
+    capstan::Capstan,
+    contact_press::ContactPress,
+}
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
 pub trait Study: std::fmt::Debug + Send + Sync {
@@ -153,6 +154,21 @@ pub fn run_case(case: &Case, progress: &dyn Fn(usize, usize)) -> Result<StudyOut
     }
     out.summary = summary;
     Ok(out)
+}
+
+/// Writes the case's bonded particle model as a LAMMPS data file and input script in `dir`,
+/// scripted for its test where the study says how ([`Study::lammps_run`]).
+pub fn export_lammps_deck(case: &Case, dir: &Path) -> Result<(), StudyError> {
+    let model = LammpsModel {
+        name: &case.name,
+        materials: &case.material,
+        settings: &case.particle,
+        fibers: case.fibers(),
+    };
+    let run = case.test.study.lammps_run().unwrap_or(LammpsRun::ModelOnly {
+        test: case.test.kind,
+    });
+    export_lammps(&model, run, dir)
 }
 
 /// `steps` ≥ 1, else an error naming `test.steps`.
