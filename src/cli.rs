@@ -4,7 +4,7 @@
 use crate::bridge::case::Case;
 use crate::bridge::output::files::write_result_folder;
 use crate::bridge::output::report::StudyOutput;
-use crate::bridge::study::run_case;
+use crate::bridge::study::{load_case, parse_case, run_case, LoadedCase};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -203,7 +203,7 @@ fn progress_bar() -> (ProgressBar, Instant) {
     (bar, Instant::now())
 }
 
-fn run_with_progress(case: &Case, path: &Path) -> Result<StudyOutput, String> {
+fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, String> {
     let (bar, start) = progress_bar();
     bar.set_message(case.name.clone());
     let tick = |step: usize, steps: usize| {
@@ -223,7 +223,7 @@ fn write_outputs(out: &StudyOutput, dir: &Path) -> Result<(), String> {
 }
 
 fn run(case_path: &Path, out_dir: &Path) -> Result<ExitCode, String> {
-    let case = Case::load(case_path).map_err(|e| e.to_string())?;
+    let case = load_case(case_path).map_err(|e| e.to_string())?;
     let start = Instant::now();
     let out = run_with_progress(&case, case_path)?;
     write_outputs(&out, out_dir)?;
@@ -278,22 +278,20 @@ fn validate(
     let mut rows = Vec::new();
     for path in &files {
         let start = Instant::now();
-        let result = Case::load(path)
-            .map_err(|e| e.to_string())
-            .and_then(|case| {
-                if case.expected.is_empty() {
-                    return Err(format!(
-                        "{}: a validation case needs at least one [[expected]] table",
-                        path.display()
-                    ));
-                }
-                let output = run_with_progress(&case, path)?;
-                if let Some(base) = out {
-                    let folder = path.file_stem().unwrap_or_default();
-                    write_outputs(&output, &base.join(folder))?;
-                }
-                Ok((case, output))
-            });
+        let result = load_case(path).map_err(|e| e.to_string()).and_then(|case| {
+            if case.expected.is_empty() {
+                return Err(format!(
+                    "{}: a validation case needs at least one [[expected]] table",
+                    path.display()
+                ));
+            }
+            let output = run_with_progress(&case, path)?;
+            if let Some(base) = out {
+                let folder = path.file_stem().unwrap_or_default();
+                write_outputs(&output, &base.join(folder))?;
+            }
+            Ok((case, output))
+        });
         match result {
             Ok((case, output)) => {
                 for e in &case.expected {
@@ -388,7 +386,7 @@ fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<Exit
             .unwrap_or_else(|_| toml::Value::String(value.into()));
         set_key(&mut table, key, parsed).map_err(|e| format!("--set {key}: {e}"))?;
         let case =
-            Case::parse(&toml::to_string(&table).unwrap(), case_path).map_err(|e| e.to_string())?;
+            parse_case(&toml::to_string(&table).unwrap(), case_path).map_err(|e| e.to_string())?;
         let out = run_with_progress(&case, case_path)?;
         let row: Vec<f64> = quantities
             .iter()
@@ -510,7 +508,7 @@ fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
 }
 
 fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
-    let case = Case::load(case_path).map_err(|e| e.to_string())?;
+    let case = load_case(case_path).map_err(|e| e.to_string())?;
     crate::bridge::study::export_lammps_deck(&case, dir)
         .map_err(|e| format!("{}: {e}", case_path.display()))?;
     eprintln!(

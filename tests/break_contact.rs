@@ -6,8 +6,8 @@
 mod common;
 
 use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::load_case;
 use fibermech::bridge::study::run_case;
-use fibermech::bridge::case::Case;
 use fibermech::line::contact::ContactSettings;
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::interaction::Contact;
@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 fn run(path: &str) -> StudyOutput {
-    let case = Case::load(Path::new(path)).unwrap();
+    let case = load_case(Path::new(path)).unwrap();
     run_case(&case, &|_, _| {}).unwrap()
 }
 

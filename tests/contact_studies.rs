@@ -3,15 +3,15 @@
 //! of two pressed fibers.
 
 use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::parse_case;
 use fibermech::bridge::study::run_case;
-use fibermech::bridge::case::Case;
 use std::f64::consts::PI;
 use std::path::Path;
 
 const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0\n";
 
 fn run(text: &str) -> StudyOutput {
-    let case = Case::parse(text, Path::new("test.toml")).unwrap();
+    let case = parse_case(text, Path::new("test.toml")).unwrap();
     run_case(&case, &|_, _| {}).unwrap()
 }
 
@@ -107,7 +107,7 @@ fn pressed_fibers_angle_sweep_is_smooth() {
 #[test]
 fn capstan_bad_input_names_the_field() {
     let base = std::fs::read_to_string("validation/capstan_pi_mu03_im7.toml").unwrap();
-    let parse = |text: String| Case::parse(&text, Path::new("test.toml"));
+    let parse = |text: String| parse_case(&text, Path::new("test.toml"));
     let e = parse(base.replace("pull = 4.0e-5", "pull = 4.0e-5\npul = 1.0")).unwrap_err();
     assert!(e.to_string().contains("pul"), "{e}");
     let e = parse(base.replace("cylinder_radius = 1.0e-3", "cylinder_radius = -1.0")).unwrap_err();

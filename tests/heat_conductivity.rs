@@ -1,10 +1,9 @@
 //! Conductivity study: single chains, stretched chains, 7-fiber yarns (straight, twisted, helical),
 //! contact conduction, direct against explicit, and the validation cases.
 
-
 use fibermech::bridge::geometry::{straight_fiber, Fiber, FiberSet};
 use fibermech::bridge::output::report::{StudyError, StudyOutput};
-use fibermech::bridge::case::Case;
+use fibermech::bridge::study::{load_case, parse_case, LoadedCase};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -37,7 +36,7 @@ fn case(
     direction: &str,
     test: &str,
     extra: &str,
-) -> Case {
+) -> LoadedCase {
     let text = format!(
         r#"
 name = "conductivity"
@@ -58,14 +57,16 @@ t_cold = 300.0
 {extra}
 "#
     );
-    Case::parse(&text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
+    parse_case(&text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn run(case: &Case, fibers: &FiberSet) -> StudyOutput {
-    case.test.study.run(case, fibers, &|_, _| {}).unwrap_or_else(|e| panic!("{e}"))
+fn run(case: &LoadedCase, fibers: &FiberSet) -> StudyOutput {
+    case.study
+        .run(case, fibers, &|_, _| {})
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn run_own(case: &Case) -> StudyOutput {
+fn run_own(case: &LoadedCase) -> StudyOutput {
     run(case, &case.fibers().clone())
 }
 
@@ -171,7 +172,7 @@ fn validation_cases_pass() {
     paths.sort();
     assert!(paths.len() >= 5, "{paths:?}");
     for path in paths {
-        let case = Case::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let case = load_case(&path).unwrap_or_else(|e| panic!("{e}"));
         let out = run(&case, &case.fibers().clone());
         assert!(!case.expected.is_empty(), "{}", path.display());
         for e in &case.expected {
@@ -460,7 +461,7 @@ fn bad_conductivity_input_is_named() {
         let text = format!(
             "name = \"c\"\nrepresentation = \"particle\"\n{IM7}\n[geometry]\nkind = \"straight_fiber\"\nlength = 1e-3\nradius = 2.6e-6\nsegments = 1\nmaterial = \"IM7\"\n[test]\nkind = \"conductivity\"\n{test}\n{extra}"
         );
-        Case::parse(&text, Path::new("bad.toml"))
+        parse_case(&text, Path::new("bad.toml"))
     };
     for (test, extra, field) in [
         ("t_hot = 300.0\nt_cold = 400.0", "", "test.t_hot"),
@@ -513,7 +514,7 @@ fn bad_conductivity_input_is_named() {
     // Study-level errors: missing conductivity, wrong representation, unstable time step.
     let no_k = IM7.replace("conductivity = 5.4\n", "");
     let c = case(&no_k, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", "", "");
-    match c.test.study.run(&c, c.fibers(), &|_, _| {}) {
+    match c.study.run(&c, c.fibers(), &|_, _| {}) {
         Err(StudyError::Input(m)) => assert!(m.contains("conductivity"), "{m}"),
         other => panic!("{other:?}"),
     }
@@ -526,13 +527,13 @@ fn bad_conductivity_input_is_named() {
         "[heat]\ntimestep = 1.0",
     );
     let fibers = c.fibers().clone();
-    match c.test.study.run(&c, &fibers, &|_, _| {}) {
+    match c.study.run(&c, &fibers, &|_, _| {}) {
         Err(StudyError::Input(m)) => assert!(m.contains("heat.timestep"), "{m}"),
         other => panic!("{other:?}"),
     }
-    c.representation = fibermech::bridge::case::Representation::Line;
+    c.case.representation = fibermech::bridge::case::Representation::Line;
     assert!(
-        matches!(c.test.study.run(&c, &fibers, &|_, _| {}), Err(StudyError::Input(m)) if m.contains("representation"))
+        matches!(c.study.run(&c, &fibers, &|_, _| {}), Err(StudyError::Input(m)) if m.contains("representation"))
     );
 }
 
@@ -650,7 +651,7 @@ t_hot = 400.0
 t_cold = 300.0
 "#
         );
-        let case = Case::parse(&text, Path::new("yarn.toml")).unwrap_or_else(|e| panic!("{e}"));
+        let case = parse_case(&text, Path::new("yarn.toml")).unwrap_or_else(|e| panic!("{e}"));
         let yarn = case.fibers().clone();
         let out = run(&case, &yarn);
         assert_eq!(out.summary["axis"], "z");

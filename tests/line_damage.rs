@@ -6,7 +6,7 @@ mod common;
 
 use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::run_case;
-use fibermech::bridge::case::Case;
+use fibermech::bridge::study::{parse_case, LoadedCase};
 use fibermech::line::assembly::{BeamAssembler, Constraints};
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::model::{BeamModel, Section};
@@ -17,14 +17,14 @@ use std::path::Path;
 /// Kynol: E 3.8 GPa, strength 180 MPa (onset strain 0.047).
 const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0\ntensile_strength = 180e6";
 
-fn case(geometry: &str, test: &str, damage: &str) -> Result<Case, String> {
+fn case(geometry: &str, test: &str, damage: &str) -> Result<LoadedCase, String> {
     let text = format!(
         "name = \"d\"\nrepresentation = \"line\"\n{KYNOL}\n[geometry]\nkind = \"straight_fiber\"\nmaterial = \"kynol\"\n{geometry}\n[test]\n{test}\n[damage]\n{damage}\n"
     );
-    Case::parse(&text, Path::new("d.toml")).map_err(|e| e.to_string())
+    parse_case(&text, Path::new("d.toml")).map_err(|e| e.to_string())
 }
 
-fn run(c: &Case) -> Result<StudyOutput, String> {
+fn run(c: &LoadedCase) -> Result<StudyOutput, String> {
     run_case(c, &|_, _| {}).map_err(|e| e.to_string())
 }
 
@@ -291,7 +291,7 @@ fn twisted_yarn_breaks_progressively() {
     let text = format!(
         "name = \"y\"\nrepresentation = \"line\"\n{KYNOL}\n[geometry]\nkind = \"yarn\"\nlength = 1e-3\nfibers = 7\nradius = 7e-6\nmaterial = \"kynol\"\npacking_fraction = 0.6\ntwist = 3000.0\nsegment_length = 5e-5\n[test]\nkind = \"yarn_tension\"\nstrain = 0.07\nsteps = 14\n[damage]\nlaw = \"critical_force\"\n"
     );
-    let out = run(&Case::parse(&text, Path::new("y.toml")).unwrap()).unwrap();
+    let out = run(&parse_case(&text, Path::new("y.toml")).unwrap()).unwrap();
     let onset = 180e6 / 3.8e9;
     let first = out.get("first_break_strain").unwrap();
     assert!((first / onset - 1.0).abs() < 0.02, "{first} vs {onset}");

@@ -2,18 +2,18 @@
 //! from the validation files (other materials, sizes, loads).
 
 use fibermech::bridge::study::run_case;
-use fibermech::bridge::case::Case;
+use fibermech::bridge::study::{parse_case, LoadedCase};
 use fibermech::line::elastica::{elastica_cantilever, elastica_three_point};
 use std::path::Path;
 
-fn case(material: &str, geometry: &str, test: &str) -> Case {
+fn case(material: &str, geometry: &str, test: &str) -> LoadedCase {
     let text = format!("name = \"t\"\nrepresentation = \"line\"\n{material}\n[geometry]\nkind = \"straight_fiber\"\n{geometry}\n[test]\n{test}\n");
-    Case::parse(&text, Path::new("test.toml")).unwrap()
+    parse_case(&text, Path::new("test.toml")).unwrap()
 }
 
 const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0";
 
-fn run(c: &Case) -> fibermech::bridge::output::report::StudyOutput {
+fn run(c: &LoadedCase) -> fibermech::bridge::output::report::StudyOutput {
     run_case(c, &|_, _| {}).unwrap()
 }
 

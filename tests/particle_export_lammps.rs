@@ -3,7 +3,7 @@
 //! case runs and gives the same modulus.
 
 use fibermech::bridge::study::export_lammps_deck;
-use fibermech::bridge::case::Case;
+use fibermech::bridge::study::parse_case;
 use std::path::Path;
 
 #[test]
@@ -14,7 +14,7 @@ fn exported_tension_case_is_the_same_model() {
         "segments = 40",
         "segments = 10\ndirection = [0.0, 0.0, 1.0]",
     );
-    let case = Case::parse(&text, path).unwrap();
+    let case = parse_case(&text, path).unwrap();
     let dir = std::env::temp_dir().join("fibermech_export_test");
     export_lammps_deck(&case, &dir).unwrap();
     let data = std::fs::read_to_string(dir.join("fibermech.data")).unwrap();

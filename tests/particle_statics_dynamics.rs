@@ -2,7 +2,7 @@
 //! masses reach the same static equilibrium of a loaded cantilever.
 
 use fibermech::bridge::convert::particle_model::build_chain_model;
-use fibermech::bridge::case::Case;
+use fibermech::bridge::study::parse_case;
 use fibermech::particle::math::sub;
 use fibermech::particle::relax::RelaxOptions;
 use fibermech::particle::state::Constraint;
@@ -33,7 +33,7 @@ sphere_diameter = 1.0e-4
 
 #[test]
 fn newton_fire_and_damped_dynamics_agree() {
-    let case = Case::parse(CASE, Path::new("case.toml")).unwrap();
+    let case = parse_case(CASE, Path::new("case.toml")).unwrap();
     let fibers = case.fibers().clone();
     let model = build_chain_model(&case.material, &case.particle, &fibers, false).unwrap();
     let mut base = model.system;

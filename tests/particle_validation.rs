@@ -1,16 +1,15 @@
 //! The particle validation cases (validation/particle_*.toml) run through
 //! `the study's run` and meet their `[[expected]]` values.
 
-
-use fibermech::bridge::case::Case;
+use fibermech::bridge::study::{load_case, parse_case};
 use std::path::Path;
 
 fn check(file: &str) -> fibermech::bridge::output::report::StudyOutput {
     let path = Path::new("validation").join(file);
-    let case = Case::load(&path).unwrap();
+    let case = load_case(&path).unwrap();
     let fibers = case.fibers().clone();
     let t = std::time::Instant::now();
-    let out = case.test.study.run(&case, &fibers, &|_, _| {}).unwrap();
+    let out = case.study.run(&case, &fibers, &|_, _| {}).unwrap();
     eprintln!(
         "{file}: {:.2} s, {:?}",
         t.elapsed().as_secs_f64(),
@@ -60,29 +59,35 @@ fn particle_cantilever_follows_the_elastica_beyond_60_degrees() {
 fn bad_particle_keys_are_named() {
     let path = Path::new("validation/particle_tension_im7.toml");
     let text = std::fs::read_to_string(path).unwrap();
-    let e = Case::parse(
+    let e = parse_case(
         &format!("{text}\n[particle]\nsphere_spacnig = 1e-5\n"),
         path,
     )
     .unwrap_err();
     assert!(e.to_string().contains("sphere_spacnig"), "{e}");
-    let case = Case::parse(
+    let case = parse_case(
         &format!("{text}\n[particle]\nsphere_spacing = -1e-5\n"),
         path,
     )
     .unwrap();
     let fibers = case.fibers().clone();
-    let e = case.test.study.run(&case, &fibers, &|_, _| {}).unwrap_err().to_string();
+    let e = case
+        .study
+        .run(&case, &fibers, &|_, _| {})
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("particle.sphere_spacing"), "{e}");
     // Spring bonds carry no twist: a torsion case says so.
     let torsion = Path::new("validation/particle_torsion_im7.toml");
     let text = std::fs::read_to_string(torsion).unwrap();
-    let case = Case::parse(
+    let case = parse_case(
         &format!("{text}\n[particle]\nbond_model = \"spring\"\n"),
         torsion,
     )
     .unwrap();
-    let e = case.test.study.run(&case, &case.fibers().clone(), &|_, _| {})
+    let e = case
+        .study
+        .run(&case, &case.fibers().clone(), &|_, _| {})
         .unwrap_err()
         .to_string();
     assert!(e.contains("spring"), "{e}");

@@ -2,8 +2,8 @@
 //! ones, and the yarn modulus falls with twist (compared with E_f cos²α_s).
 
 use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::parse_case;
 use fibermech::bridge::study::run_case;
-use fibermech::bridge::case::Case;
 use std::path::Path;
 
 fn yarn(twist: f64, contact: bool) -> StudyOutput {
@@ -17,7 +17,7 @@ fn yarn(twist: f64, contact: bool) -> StudyOutput {
          [geometry]\nkind = \"yarn\"\nlength = 4e-4\nfibers = 7\nradius = 7e-6\nmaterial = \"kynol\"\npacking_fraction = 0.6\ntwist = {twist}\nsegment_length = 1e-5\n\
          {contact}[test]\nkind = \"yarn_tension\"\nstrain = 0.01\nsteps = 2\n"
     );
-    let case = Case::parse(&text, Path::new("yarn.toml")).unwrap();
+    let case = parse_case(&text, Path::new("yarn.toml")).unwrap();
     run_case(&case, &|_, _| {}).unwrap()
 }
 

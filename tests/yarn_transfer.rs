@@ -5,8 +5,8 @@
 mod common;
 
 use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::parse_case;
 use fibermech::bridge::study::run_case;
-use fibermech::bridge::case::Case;
 use fibermech::line::solver::AxisPull;
 use std::path::PathBuf;
 
@@ -21,7 +21,7 @@ fn pullout(mu: f64, q: f64) -> StudyOutput {
         .replace("mu_static = 0.3", &format!("mu_static = {mu}"))
         .replace("mu_kinetic = 0.3", &format!("mu_kinetic = {mu}"))
         .replace("lateral_load = 10.0", &format!("lateral_load = {q}"));
-    let case = Case::parse(&text, &path).unwrap();
+    let case = parse_case(&text, &path).unwrap();
     run_case(&case, &|_, _| {}).unwrap()
 }
 
@@ -60,7 +60,7 @@ fn broken_yarn(breaks: f64, mu: f64, q: f64) -> StudyOutput {
          [contact]\nmu_static = {mu}\nmu_kinetic = {mu}\n[test]\nkind = \"yarn_tension\"\nstrain = 0.001\nsteps = 1\nlateral_load = {q}\n"
     );
     let path = PathBuf::from("broken.toml");
-    let case = Case::parse(&text, &path).unwrap();
+    let case = parse_case(&text, &path).unwrap();
     run_case(&case, &|_, _| {}).unwrap()
 }
 

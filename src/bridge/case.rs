@@ -30,12 +30,10 @@
 
 use super::geometry::spec::GeometrySpec;
 use super::geometry::FiberSet;
-use super::study::{self, Study};
 use crate::line::contact::ContactSettings;
 use crate::line::obstacle::Obstacle;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// A case-file error: the file, the field (a dotted key path) and what to do about it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -228,13 +226,14 @@ pub struct ObstacleSpec {
     pub motion: [f64; 3],
 }
 
-/// The `[test]` table: its kind and the study that parsed the rest of its keys.
-#[derive(Debug, Clone)]
+/// The `[test]` table: its kind and the rest of its keys, which the study of that kind reads and
+/// checks (`bridge::study::load_case`).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Test {
-    /// `[test] kind`, a registry name (e.g. `"tension"`).
-    pub kind: &'static str,
-    /// The parsed and checked test keys, which also run the study.
-    pub study: Arc<dyn Study>,
+    /// `[test] kind` (e.g. `"tension"`).
+    pub kind: String,
+    /// The other keys of `[test]`.
+    pub keys: toml::Table,
 }
 
 /// The case file as written: the shared tables, and `[test]` still raw.
@@ -287,7 +286,8 @@ pub struct Case {
 }
 
 impl Case {
-    /// Reads and checks a case file; every error names the file and the field.
+    /// Reads and checks the shared tables of a case file and builds its geometry; every error
+    /// names the file and the field. The `[test]` keys are read by `bridge::study::load_case`.
     pub fn load(path: &Path) -> Result<Case, CaseError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| CaseError::new(path, "", format!("cannot read the case file: {e}")))?;
@@ -304,8 +304,24 @@ impl Case {
             )
         })?;
         check_tables(&file, path)?;
-        let (kind, study) = study::parse_test(&file.test)
-            .map_err(|(field, message)| CaseError::new(path, &field, message))?;
+        let mut keys = file.test.clone();
+        let kind = match keys.remove("kind") {
+            Some(toml::Value::String(kind)) => kind,
+            Some(other) => {
+                return Err(CaseError::new(
+                    path,
+                    "test.kind",
+                    format!("must be a string (the test kind), got {other}"),
+                ))
+            }
+            None => {
+                return Err(CaseError::new(
+                    path,
+                    "test.kind",
+                    "missing: set the test kind".into(),
+                ))
+            }
+        };
         let names: Vec<&str> = file.material.iter().map(|m| m.name.as_str()).collect();
         let case_dir = path.parent().unwrap_or(Path::new("."));
         let fibers = file
@@ -325,7 +341,7 @@ impl Case {
             representation: file.representation,
             material: file.material,
             geometry: file.geometry,
-            test: Test { kind, study },
+            test: Test { kind, keys },
             line: file.line,
             particle: file.particle,
             heat: file.heat,
@@ -335,7 +351,6 @@ impl Case {
             damage: file.damage,
             fibers,
         };
-        case.test.study.check(&case, path)?;
         Ok(case)
     }
 
@@ -483,10 +498,10 @@ pub fn non_negative(path: &Path, field: &str, value: f64, unit: &str) -> Result<
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    const TENSION: &str = r#"
+    pub(crate) const TENSION: &str = r#"
 name = "tension_im7"
 representation = "line"
 [[material]]
@@ -515,14 +530,12 @@ steps = 10
         let case = parse(TENSION).unwrap();
         assert_eq!(case.representation, Representation::Line);
         assert_eq!(case.test.kind, "tension");
-        assert_eq!(case.test.study.steps(), 10);
+        assert_eq!(case.test.keys["steps"].as_integer(), Some(10));
         assert_eq!(case.fibers().fibers[0].segments(), 40);
     }
 
     #[test]
     fn unknown_key_is_named() {
-        let e = parse(&TENSION.replace("steps = 10", "steps = 10\nstrian = 2")).unwrap_err();
-        assert!(e.to_string().contains("strian"), "{e}");
         let e =
             parse(&TENSION.replace("density = 1780.0", "density = 1780.0\ncolor = 1")).unwrap_err();
         assert!(e.to_string().contains("color"), "{e}");

@@ -103,8 +103,35 @@ fn parse_keys<T: TestKeys>(table: &toml::Table) -> Result<Arc<dyn Study>, (Strin
     }
 }
 
-/// Parses a `[test]` table: its `kind` chooses the registry entry, which reads the other keys.
-pub fn parse_test(table: &toml::Table) -> Result<(&'static str, Arc<dyn Study>), (String, String)> {
+/// A case with its study: the `[test]` keys read and checked by the study of its kind.
+#[derive(Debug, Clone)]
+pub struct LoadedCase {
+    pub case: Case,
+    /// The registry name of the study.
+    pub kind: &'static str,
+    pub study: Arc<dyn Study>,
+}
+
+impl std::ops::Deref for LoadedCase {
+    type Target = Case;
+    fn deref(&self) -> &Case {
+        &self.case
+    }
+}
+
+/// Reads a case file and its study; every error names the file, the key and the fix.
+pub fn load_case(path: &Path) -> Result<LoadedCase, CaseError> {
+    with_study(Case::load(path)?, path)
+}
+
+/// Parses case-file text and its study; `path` names the file in errors and anchors relative
+/// geometry paths.
+pub fn parse_case(text: &str, path: &Path) -> Result<LoadedCase, CaseError> {
+    with_study(Case::parse(text, path)?, path)
+}
+
+/// The study of the case's `[test] kind` reads the `[test]` keys and checks them.
+fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
     let known = || {
         REGISTRY
             .iter()
@@ -112,41 +139,37 @@ pub fn parse_test(table: &toml::Table) -> Result<(&'static str, Arc<dyn Study>),
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let kind = match table.get("kind") {
-        Some(toml::Value::String(k)) => k.as_str(),
-        Some(other) => {
-            return Err((
-                "test.kind".into(),
-                format!("must be a string, one of {}; got {other}", known()),
-            ))
-        }
-        None => {
-            return Err((
-                "test.kind".into(),
-                format!("missing: set kind to one of {}", known()),
-            ))
-        }
-    };
-    let entry = REGISTRY.iter().find(|s| s.kind == kind).ok_or_else(|| {
-        (
-            "test.kind".to_string(),
-            format!("unknown test kind `{kind}`: one of {}", known()),
-        )
-    })?;
-    let mut keys = table.clone();
-    keys.remove("kind");
-    let study = (entry.parse)(&keys)?;
-    Ok((entry.kind, study))
+    let entry = REGISTRY
+        .iter()
+        .find(|s| s.kind == case.test.kind)
+        .ok_or_else(|| {
+            CaseError::new(
+                path,
+                "test.kind",
+                format!("unknown test kind `{}`: one of {}", case.test.kind, known()),
+            )
+        })?;
+    let study = (entry.parse)(&case.test.keys)
+        .map_err(|(field, message)| CaseError::new(path, &field, message))?;
+    study.check(&case, path)?;
+    Ok(LoadedCase {
+        case,
+        kind: entry.kind,
+        study,
+    })
 }
 
 /// Runs a case end to end; `progress(step, steps)` is called after each load step. The summary
 /// starts with the common keys `case`, `representation` and `test`, then the study's own.
-pub fn run_case(case: &Case, progress: &dyn Fn(usize, usize)) -> Result<StudyOutput, StudyError> {
-    let mut out = case.test.study.run(case, case.fibers(), progress)?;
+pub fn run_case(
+    case: &LoadedCase,
+    progress: &dyn Fn(usize, usize),
+) -> Result<StudyOutput, StudyError> {
+    let mut out = case.study.run(case, case.fibers(), progress)?;
     let mut summary = serde_json::Map::new();
     summary.insert("case".into(), case.name.clone().into());
     summary.insert("representation".into(), case.representation.name().into());
-    summary.insert("test".into(), case.test.kind.into());
+    summary.insert("test".into(), case.kind.into());
     for (key, value) in std::mem::take(&mut out.summary) {
         if !summary.contains_key(&key) {
             summary.insert(key, value);
@@ -158,16 +181,17 @@ pub fn run_case(case: &Case, progress: &dyn Fn(usize, usize)) -> Result<StudyOut
 
 /// Writes the case's bonded particle model as a LAMMPS data file and input script in `dir`,
 /// scripted for its test where the study says how ([`Study::lammps_run`]).
-pub fn export_lammps_deck(case: &Case, dir: &Path) -> Result<(), StudyError> {
+pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyError> {
     let model = LammpsModel {
         name: &case.name,
         materials: &case.material,
         settings: &case.particle,
         fibers: case.fibers(),
     };
-    let run = case.test.study.lammps_run().unwrap_or(LammpsRun::ModelOnly {
-        test: case.test.kind,
-    });
+    let run = case
+        .study
+        .lammps_run()
+        .unwrap_or(LammpsRun::ModelOnly { test: case.kind });
     export_lammps(&model, run, dir)
 }
 
@@ -208,4 +232,43 @@ pub fn require_contact(case: &Case, path: &Path) -> Result<(), CaseError> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bridge::case::tests::TENSION;
+
+    fn parse(text: &str) -> Result<LoadedCase, CaseError> {
+        parse_case(text, Path::new("case.toml"))
+    }
+
+    #[test]
+    fn the_study_reads_its_keys() {
+        let case = parse(TENSION).unwrap();
+        assert_eq!(case.kind, "tension");
+        assert_eq!(case.study.steps(), 10);
+    }
+
+    #[test]
+    fn test_key_errors_name_the_key() {
+        let e = parse(&TENSION.replace("steps = 10", "steps = 10\nstrian = 2")).unwrap_err();
+        assert_eq!(e.field, "test.strian", "{e}");
+        let e = parse(&TENSION.replace("strain = 0.01", "strain = \"large\"")).unwrap_err();
+        assert_eq!(e.field, "test.strain", "{e}");
+        let e = parse(&TENSION.replace("steps = 10", "steps = 0")).unwrap_err();
+        assert_eq!(e.field, "test.steps", "{e}");
+        let e = parse(&TENSION.replace("kind = \"tension\"", "kind = \"tensile\"")).unwrap_err();
+        assert_eq!(e.field, "test.kind");
+        assert!(e.message.contains("capstan"), "the known kinds are listed: {e}");
+    }
+
+    #[test]
+    fn every_summary_starts_with_the_common_keys() {
+        let case = parse(&TENSION.replace("steps = 10", "steps = 2")).unwrap();
+        let out = run_case(&case, &|_, _| {}).unwrap();
+        let keys: Vec<&str> = out.summary.keys().map(String::as_str).collect();
+        assert_eq!(keys[..3], ["case", "representation", "test"]);
+        assert!(out.summary["segments"].is_u64(), "counts are integers");
+    }
 }
