@@ -6,6 +6,7 @@ pub mod contact_tests;
 pub mod export_lammps;
 pub mod geometry;
 pub mod line_tests;
+pub mod output;
 pub mod overlap;
 pub mod packing;
 pub mod particle_model;
