@@ -5,7 +5,7 @@ Usage: python vtk_reader.py SPEC.json
 SPEC: {"pvd": path, "frames": [{"file": name relative to the pvd, "time": t,
         "points": n, "verts": n, "lines": n,
         "values": [{"data": "point"|"cell", "name": array, "tuple": k, "value": [..]}]}]}
-Exits non-zero with a message on the first mismatch or reader error; prints "ok" otherwise.
+Every listed file is read with vtkXMLPolyDataReader. Exits non-zero with a message on the first mismatch or reader error; prints "ok" otherwise.
 """
 
 import json
@@ -48,23 +48,14 @@ def main():
     pvd = spec["pvd"]
     folder = os.path.dirname(pvd)
 
-    # The collection as ParaView reads it: one data set per time, in order.
-    datasets = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
+    # The collection as ParaView's PVD reader reads it (VTK's Python wheel has no .pvd reader):
+    # a Collection of DataSet elements, each a time and a file relative to the .pvd, in order.
+    root = ET.parse(pvd).getroot()
+    check(root.get("type") == "Collection", f"{pvd}: VTKFile type is {root.get('type')}")
+    datasets = root.find("Collection").findall("DataSet")
     listed = [(float(d.get("timestep")), d.get("file")) for d in datasets]
     expected = [(frame["time"], frame["file"]) for frame in spec["frames"]]
     check(listed == expected, f"{pvd} lists {listed}, expected {expected}")
-
-    # VTK's collection reader resolves the files relative to the .pvd and reports the times.
-    collection = vtk.vtkXMLCollectionReader()
-    errors = ErrorCatcher()
-    collection.AddObserver("ErrorEvent", errors)
-    collection.SetFileName(pvd)
-    collection.UpdateInformation()
-    check(not errors.messages, f"{pvd}: collection reader reported {errors.messages}")
-    info = collection.GetExecutive().GetOutputInformation(0)
-    key = vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS()
-    times = [info.Get(key, i) for i in range(info.Length(key))] if info.Has(key) else []
-    check(times == [t for t, _ in expected], f"{pvd}: collection reader times {times}")
 
     for frame in spec["frames"]:
         path = os.path.join(folder, frame["file"])

@@ -267,8 +267,10 @@ fn tick_label(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".to_string()
-    } else if (1e-2..1e4).contains(&a) {
-        let text = format!("{v:.3}");
+    } else if (1e-3..1e4).contains(&a) {
+        // Four significant digits, trailing zeros dropped.
+        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        let text = format!("{v:.decimals$}");
         text.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         format!("{v:.2e}")
@@ -475,5 +477,241 @@ fn register_font() -> Result<(), OutputError> {
             "plot font",
             "the shipped DejaVu Sans font could not be loaded",
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const STANDARD: [&str; 8] = [
+        "step",
+        "load_parameter",
+        "displacement_m",
+        "rotation_rad",
+        "reaction_force_n",
+        "reaction_moment_nm",
+        "energy_j",
+        "iterations",
+    ];
+
+    fn names(columns: &[&str]) -> Vec<String> {
+        columns.iter().map(|c| c.to_string()).collect()
+    }
+
+    /// A tension history: displacement and force grow, rotation stays 0, moment is noise.
+    fn tension_rows() -> Vec<Vec<f64>> {
+        (0..5)
+            .map(|k| {
+                let l = k as f64 / 4.0;
+                vec![
+                    k as f64,
+                    l,
+                    1e-5 * l,
+                    0.0,
+                    0.8 * l,
+                    1e-19 * l,
+                    1e-6 * l * l,
+                    2.0,
+                ]
+            })
+            .collect()
+    }
+
+    fn temp_stem(name: &str) -> PathBuf {
+        // One folder per test: the tests run in parallel and each removes its own.
+        std::env::temp_dir()
+            .join(format!("fibermech-plot-{}-{name}", std::process::id()))
+            .join(name)
+    }
+
+    fn plot_names(specs: &[PlotSpec]) -> Vec<&str> {
+        specs.iter().map(|s| s.name.as_str()).collect()
+    }
+
+    #[test]
+    fn axis_labels_carry_the_unit_of_the_column_suffix() {
+        assert_eq!(axis_label("reaction_force_n"), "reaction force (N)");
+        assert_eq!(axis_label("reaction_moment_nm"), "reaction moment (N·m)");
+        assert_eq!(axis_label("displacement_m"), "displacement (m)");
+        assert_eq!(axis_label("rotation_rad"), "rotation (rad)");
+        assert_eq!(
+            axis_label("conductivity_w_per_mk"),
+            "conductivity (W/(m·K))"
+        );
+        assert_eq!(axis_label("time_s"), "time (s)");
+        assert_eq!(axis_label("load_parameter"), "load parameter (–)");
+        assert_eq!(axis_label("strain"), "strain (–)");
+    }
+
+    #[test]
+    fn default_plots_follow_the_study() {
+        let standard = names(&STANDARD);
+        let tension = default_plots(&standard, &tension_rows());
+        assert_eq!(plot_names(&tension), ["force_displacement"]);
+        assert_eq!(tension[0].x_label, "displacement (m)");
+        assert_eq!(tension[0].y_label, "reaction force (N)");
+
+        // Torsion: twist grows, the prescribed displacement stays 0.
+        let torsion: Vec<Vec<f64>> = (0..4)
+            .map(|k| {
+                let l = k as f64 / 3.0;
+                vec![k as f64, l, 0.0, 0.1 * l, 1e-12 * l, 2e-4 * l, 0.0, 1.0]
+            })
+            .collect();
+        assert_eq!(
+            plot_names(&default_plots(&standard, &torsion)),
+            ["moment_rotation"]
+        );
+
+        // A study that adds a strain column is plotted against strain.
+        let mut with_strain = names(&STANDARD);
+        with_strain.push("strain".into());
+        let rows: Vec<Vec<f64>> = tension_rows()
+            .into_iter()
+            .map(|mut r| {
+                r.push(r[1] * 0.01);
+                r
+            })
+            .collect();
+        assert_eq!(
+            plot_names(&default_plots(&with_strain, &rows)),
+            ["force_strain"]
+        );
+
+        let mut capstan = names(&STANDARD);
+        capstan.extend(names(&["tension_in_n", "tension_out_n", "tension_ratio"]));
+        let rows: Vec<Vec<f64>> = tension_rows()
+            .into_iter()
+            .map(|mut r| {
+                let l = r[1];
+                r.extend([l, 2.0 * l, if l > 0.0 { 2.0 } else { 0.0 }]);
+                r
+            })
+            .collect();
+        assert_eq!(
+            plot_names(&default_plots(&capstan, &rows)),
+            ["force_displacement", "tension_ratio", "capstan_tensions"]
+        );
+
+        let conductivity = names(&[
+            "step",
+            "time_s",
+            "heat_out_of_hot_w",
+            "heat_into_cold_w",
+            "conductivity_w_per_mk",
+        ]);
+        let rows: Vec<Vec<f64>> = (0..4)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                vec![k as f64, t, 1.0, t * 900.0, t * 1e4]
+            })
+            .collect();
+        let plots = default_plots(&conductivity, &rows);
+        assert_eq!(plot_names(&plots), ["conductivity_time", "heat_flow_time"]);
+        assert_eq!(plots[0].y_label, "conductivity (W/(m·K))");
+
+        let mut damage = names(&STANDARD);
+        damage.extend(names(&["broken", "dynamic", "kinetic_energy_j"]));
+        let rows: Vec<Vec<f64>> = tension_rows()
+            .into_iter()
+            .enumerate()
+            .map(|(k, mut r)| {
+                r.extend([if k > 2 { 1.0 } else { 0.0 }, 0.0, 0.0]);
+                r
+            })
+            .collect();
+        assert_eq!(
+            plot_names(&default_plots(&damage, &rows)),
+            ["force_displacement", "broken_segments"]
+        );
+        // No rows, no plots.
+        assert!(default_plots(&standard, &[]).is_empty());
+    }
+
+    #[test]
+    fn curves_are_written_as_png_and_svg_with_their_axis_labels() {
+        let stem = temp_stem("force_displacement");
+        let [png, svg] = plot_curves(
+            &names(&STANDARD),
+            &tension_rows(),
+            "displacement_m",
+            &["reaction_force_n"],
+            "displacement (m)",
+            "reaction force (N)",
+            &stem,
+        )
+        .unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(bytes[..8], *b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 10_000, "PNG of {} bytes", bytes.len());
+        // PNG width and height (IHDR, big-endian at bytes 16..24).
+        assert_eq!(bytes[16..24], [0, 0, 3, 192, 0, 0, 2, 128]);
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.contains("<svg"));
+        assert!(text.contains("displacement (m)") && text.contains("reaction force (N)"));
+        assert!(text.contains("<polyline"), "the curve is drawn");
+        std::fs::remove_dir_all(stem.parent().unwrap()).unwrap();
+    }
+
+    #[test]
+    fn bad_history_tables_are_refused() {
+        let columns = names(&STANDARD);
+        let stem = temp_stem("bad");
+        let plot = |rows: &[Vec<f64>], y: &str| {
+            plot_curves(&columns, rows, "displacement_m", &[y], "x", "y", &stem)
+                .unwrap_err()
+                .to_string()
+        };
+        let err = plot(&tension_rows(), "reaction_force");
+        assert!(
+            err.contains("column `reaction_force`: not in the history"),
+            "{err}"
+        );
+        let mut rows = tension_rows();
+        rows[3][4] = f64::NAN;
+        let err = plot(&rows, "reaction_force_n");
+        assert!(
+            err.contains("column `reaction_force_n`: entry 3 is NaN"),
+            "{err}"
+        );
+        let mut rows = tension_rows();
+        rows[1].pop();
+        let err = plot(&rows, "reaction_force_n");
+        assert_eq!(
+            err,
+            "history row 1 has 7 entries, expected 8 (one per column)"
+        );
+        assert!(plot_curves(&columns, &rows, "step", &[], "x", "y", &stem).is_err());
+        assert!(!stem.with_extension("png").exists());
+    }
+
+    #[test]
+    fn per_fiber_bars_are_written_with_their_label_and_mean() {
+        let stem = temp_stem("fiber_tension");
+        let tension = [0.05, 0.04, 0.045, 0.03, 0.052, 0.041, 0.038];
+        let [png, svg] = plot_per_fiber(&tension, "mean tension (N)", &stem).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 5_000);
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(
+            text.contains("mean tension (N)") && text.contains(">\nfiber\n</text>"),
+            "{text}"
+        );
+        assert!(text.contains("mean 0.042"), "mean label");
+        assert_eq!(text.matches("<rect").count() >= tension.len(), true);
+        assert!(plot_per_fiber(&[], "t", &stem).is_err());
+        assert!(plot_per_fiber(&[1.0, f64::INFINITY], "t", &stem).is_err());
+        std::fs::remove_dir_all(stem.parent().unwrap()).unwrap();
+    }
+
+    #[test]
+    fn tick_labels_switch_to_scientific_notation_for_small_values() {
+        assert_eq!(tick_label(0.0), "0");
+        assert_eq!(tick_label(0.25), "0.25");
+        assert_eq!(tick_label(120.0), "120");
+        assert_eq!(tick_label(0.005), "0.005");
+        assert_eq!(tick_label(-0.0125), "-0.0125");
+        assert_eq!(tick_label(1234.6), "1235");
+        assert_eq!(tick_label(2.5e-5), "2.50e-5");
     }
 }
