@@ -4,27 +4,11 @@
 //! failed write) leaves the earlier results untouched.
 
 use super::report::StudyOutput;
+use super::OutputError;
 use std::path::{Path, PathBuf};
-
-/// A result folder that could not be written.
-#[derive(Debug, thiserror::Error)]
-#[error("cannot write the results to {}: {action}: {source}", dir.display())]
-pub struct OutputError {
-    pub dir: PathBuf,
-    pub action: String,
-    pub source: std::io::Error,
-}
 
 /// Writes `out` as the folder `dir` (replacing an earlier one whole).
 pub fn write_result_folder(out: &StudyOutput, dir: &Path) -> Result<(), OutputError> {
-    let fail = |action: String| {
-        let dir = dir.to_path_buf();
-        move |source| OutputError {
-            dir,
-            action,
-            source,
-        }
-    };
     let name = dir
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
@@ -32,38 +16,26 @@ pub fn write_result_folder(out: &StudyOutput, dir: &Path) -> Result<(), OutputEr
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).map_err(fail(format!("create {}", parent.display())))?;
+    std::fs::create_dir_all(&parent).map_err(|e| OutputError::io(&parent, e))?;
     let fresh = parent.join(format!(".{name}.new-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&fresh);
-    std::fs::create_dir(&fresh).map_err(fail(format!("create {}", fresh.display())))?;
-    let written = write_files(out, &fresh);
-    if let Err(e) = written {
+    std::fs::create_dir(&fresh).map_err(|e| OutputError::io(&fresh, e))?;
+    if let Err(e) = write_files(out, &fresh) {
         let _ = std::fs::remove_dir_all(&fresh);
-        return Err(OutputError {
-            dir: dir.to_path_buf(),
-            action: e.0,
-            source: e.1,
-        });
+        return Err(e);
     }
     // Swap: the earlier folder aside, the fresh one in, the earlier one removed.
     let earlier = parent.join(format!(".{name}.old-{}", std::process::id()));
     let had_earlier = dir.exists();
     if had_earlier {
-        std::fs::rename(dir, &earlier).map_err(fail(format!(
-            "move the earlier results aside to {}",
-            earlier.display()
-        )))?;
+        std::fs::rename(dir, &earlier).map_err(|e| OutputError::io(dir, e))?;
     }
-    if let Err(source) = std::fs::rename(&fresh, dir) {
+    if let Err(e) = std::fs::rename(&fresh, dir) {
         if had_earlier {
             let _ = std::fs::rename(&earlier, dir);
         }
         let _ = std::fs::remove_dir_all(&fresh);
-        return Err(OutputError {
-            dir: dir.to_path_buf(),
-            action: "move the new results into place".into(),
-            source,
-        });
+        return Err(OutputError::io(dir, e));
     }
     if had_earlier {
         let _ = std::fs::remove_dir_all(&earlier);
@@ -71,14 +43,14 @@ pub fn write_result_folder(out: &StudyOutput, dir: &Path) -> Result<(), OutputEr
     Ok(())
 }
 
-/// summary.json, history.csv and the extra files into `dir`; an error is (what, why).
-fn write_files(out: &StudyOutput, dir: &Path) -> Result<(), (String, std::io::Error)> {
+/// summary.json, history.csv and the extra files into `dir`.
+fn write_files(out: &StudyOutput, dir: &Path) -> Result<(), OutputError> {
     let write = |name: &str, text: &str| {
         let path = dir.join(name);
-        std::fs::write(&path, text).map_err(|e| (format!("write {}", path.display()), e))
+        std::fs::write(&path, text).map_err(|e| OutputError::io(&path, e))
     };
     let summary = serde_json::to_string_pretty(&out.summary)
-        .map_err(|e| ("encode summary.json".to_string(), std::io::Error::other(e)))?;
+        .map_err(|e| OutputError::invalid("summary.json", e.to_string()))?;
     write("summary.json", &summary)?;
     write("history.csv", &out.history.to_csv())?;
     for (name, text) in &out.files {

@@ -92,11 +92,14 @@ fn parse_keys<T: TestKeys>(table: &toml::Table) -> Result<Arc<dyn Study>, (Strin
         Ok(keys) => Ok(Arc::new(keys)),
         Err(e) => {
             // The reader's span points into the table's text: its line names the key.
-            let key = e
-                .span()
-                .and_then(|span| text[..span.start].lines().last().map(|l| l.to_string()))
-                .and_then(|line| line.split('=').next().map(|k| k.trim().to_string()))
-                .filter(|k| !k.is_empty() && !k.starts_with('['));
+            let key = e.span().and_then(|span| {
+                let start = text[..span.start].rfind('\n').map_or(0, |i| i + 1);
+                let end = text[span.start..]
+                    .find('\n')
+                    .map_or(text.len(), |i| span.start + i);
+                let key = text[start..end].split('=').next()?.trim();
+                (!key.is_empty() && !key.starts_with('[')).then(|| key.to_string())
+            });
             let field = key.map_or("test".to_string(), |k| format!("test.{k}"));
             Err((field, e.message().to_string()))
         }
