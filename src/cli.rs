@@ -1,9 +1,10 @@
 //! The command line: parse, run, report. Studies live in `bridge`; this module only dispatches
 //! and writes files.
 
-use crate::bridge::case::Case;
+use crate::bridge::case::{Case, CaseError};
 use crate::bridge::output::files::write_result_folder;
-use crate::bridge::output::report::StudyOutput;
+use crate::bridge::output::report::{StudyError, StudyOutput};
+use crate::bridge::output::OutputError;
 use crate::bridge::study::{load_case, parse_case, run_case, LoadedCase};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -127,6 +128,23 @@ enum Bench {
     },
 }
 
+/// Why a command failed; printed as `error: …` with a non-zero exit.
+#[derive(Debug, thiserror::Error)]
+enum CliError {
+    /// The case file: its path, the key and the fix.
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// A study stopped (bad input or a solver failure), for the case file (or benchmark) `path`.
+    #[error("{}: {source}", path.display())]
+    Study { path: PathBuf, source: StudyError },
+    /// The result files could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// A command-line value or a file named on the command line: what is wrong and the fix.
+    #[error("{0}")]
+    Command(String),
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -203,7 +221,7 @@ fn progress_bar() -> (ProgressBar, Instant) {
     (bar, Instant::now())
 }
 
-fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, String> {
+fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, CliError> {
     let (bar, start) = progress_bar();
     bar.set_message(case.name.clone());
     let tick = |step: usize, steps: usize| {
@@ -212,21 +230,19 @@ fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, Stri
             bar.set_position(step as u64);
         }
     };
-    let out = run_case(case, &tick).map_err(|e| format!("{}: {e}", path.display()));
+    let out = run_case(case, &tick).map_err(|source| CliError::Study {
+        path: path.to_path_buf(),
+        source,
+    });
     bar.finish_and_clear();
     out
 }
 
-/// Writes the result folder `dir`, only after the study succeeded (see `output::files`).
-fn write_outputs(out: &StudyOutput, dir: &Path) -> Result<(), String> {
-    write_result_folder(out, dir).map_err(|e| e.to_string())
-}
-
-fn run(case_path: &Path, out_dir: &Path) -> Result<ExitCode, String> {
-    let case = load_case(case_path).map_err(|e| e.to_string())?;
+fn run(case_path: &Path, out_dir: &Path) -> Result<ExitCode, CliError> {
+    let case = load_case(case_path)?;
     let start = Instant::now();
     let out = run_with_progress(&case, case_path)?;
-    write_outputs(&out, out_dir)?;
+    write_result_folder(&out, out_dir)?;
     eprintln!(
         "{}: done in {:.2} s, results in {}",
         case.name,
@@ -260,10 +276,15 @@ fn validate(
     dir: &Path,
     out: Option<&Path>,
     json: bool,
-) -> Result<ExitCode, String> {
+) -> Result<ExitCode, CliError> {
     let files: Vec<PathBuf> = if cases.is_empty() {
         let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-            .map_err(|e| format!("cannot read validation folder {}: {e}", dir.display()))?
+            .map_err(|e| {
+                CliError::Command(format!(
+                    "cannot read validation folder {}: {e}",
+                    dir.display()
+                ))
+            })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
             .collect();
@@ -273,25 +294,31 @@ fn validate(
         cases.to_vec()
     };
     if files.is_empty() {
-        return Err(format!("no case files (*.toml) in {}", dir.display()));
+        return Err(CliError::Command(format!(
+            "no case files (*.toml) in {}",
+            dir.display()
+        )));
     }
     let mut rows = Vec::new();
     for path in &files {
         let start = Instant::now();
-        let result = load_case(path).map_err(|e| e.to_string()).and_then(|case| {
-            if case.expected.is_empty() {
-                return Err(format!(
-                    "{}: a validation case needs at least one [[expected]] table",
-                    path.display()
-                ));
-            }
-            let output = run_with_progress(&case, path)?;
-            if let Some(base) = out {
-                let folder = path.file_stem().unwrap_or_default();
-                write_outputs(&output, &base.join(folder))?;
-            }
-            Ok((case, output))
-        });
+        let result = load_case(path)
+            .map_err(CliError::from)
+            .and_then(|case| {
+                if case.expected.is_empty() {
+                    return Err(CliError::Command(format!(
+                        "{}: a validation case needs at least one [[expected]] table",
+                        path.display()
+                    )));
+                }
+                let output = run_with_progress(&case, path)?;
+                if let Some(base) = out {
+                    let folder = path.file_stem().unwrap_or_default();
+                    write_result_folder(&output, &base.join(folder))?;
+                }
+                Ok((case, output))
+            })
+            .map_err(|e| e.to_string());
         match result {
             Ok((case, output)) => {
                 for e in &case.expected {
@@ -369,13 +396,16 @@ fn validate(
     })
 }
 
-fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<ExitCode, String> {
-    let (key, values) = set.split_once('=').ok_or("--set takes KEY=V1,V2,...")?;
+fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<ExitCode, CliError> {
+    let command = CliError::Command;
+    let (key, values) = set
+        .split_once('=')
+        .ok_or_else(|| command("--set takes KEY=V1,V2,...".into()))?;
     let text = std::fs::read_to_string(case_path)
-        .map_err(|e| format!("cannot read {}: {e}", case_path.display()))?;
+        .map_err(|e| command(format!("cannot read {}: {e}", case_path.display())))?;
     let base: toml::Table = text
         .parse()
-        .map_err(|e| format!("{}: malformed case file: {e}", case_path.display()))?;
+        .map_err(|e| command(format!("{}: malformed case file: {e}", case_path.display())))?;
     let quantities: Vec<&str> = quantity.split(',').collect();
     let mut results = Vec::new();
     for value in values.split(',') {
@@ -384,9 +414,8 @@ fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<Exit
             .parse::<toml::Table>()
             .map(|t| t["v"].clone())
             .unwrap_or_else(|_| toml::Value::String(value.into()));
-        set_key(&mut table, key, parsed).map_err(|e| format!("--set {key}: {e}"))?;
-        let case =
-            parse_case(&toml::to_string(&table).unwrap(), case_path).map_err(|e| e.to_string())?;
+        set_key(&mut table, key, parsed).map_err(|e| command(format!("--set {key}: {e}")))?;
+        let case = parse_case(&toml::to_string(&table).unwrap(), case_path)?;
         let out = run_with_progress(&case, case_path)?;
         let row: Vec<f64> = quantities
             .iter()
@@ -427,22 +456,26 @@ fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<Exit
     Ok(ExitCode::SUCCESS)
 }
 
-fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+/// Sets the dotted `key` in `table`; the error says which table is missing.
+fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), CliError> {
     let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().ok_or("empty key")?;
+    let last = parts
+        .pop()
+        .ok_or_else(|| CliError::Command("empty key".into()))?;
     let mut t = table;
     for p in parts {
         t = t
             .get_mut(p)
             .and_then(|v| v.as_table_mut())
-            .ok_or_else(|| format!("no table `{p}` in the case file"))?;
+            .ok_or_else(|| CliError::Command(format!("no table `{p}` in the case file")))?;
     }
     t.insert(last.to_string(), value);
     Ok(())
 }
 
-fn bench_line(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, String> {
-    let report = crate::line::bench::tension_bench(fibers, segments).map_err(|e| e.to_string())?;
+fn bench_line(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, CliError> {
+    let report = crate::line::bench::tension_bench(fibers, segments)
+        .map_err(|e| CliError::Command(e.to_string()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap());
     } else {
@@ -455,13 +488,16 @@ fn bench_heat(
     spheres: &[usize],
     max_explicit_steps: usize,
     json: bool,
-) -> Result<ExitCode, String> {
+) -> Result<ExitCode, CliError> {
     use crate::bridge::bench::heat::{bench_heat, heat_bench_markdown};
-    let rows = bench_heat(spheres, max_explicit_steps).map_err(|e| e.to_string())?;
+    let rows = bench_heat(spheres, max_explicit_steps).map_err(|source| CliError::Study {
+        path: "bench heat".into(),
+        source,
+    })?;
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&rows).expect("plain numbers encode")
         );
     } else {
         println!("{}", heat_bench_markdown(&rows));
@@ -474,15 +510,17 @@ fn bench_particle(
     steps: usize,
     threads: usize,
     json: bool,
-) -> Result<ExitCode, String> {
+) -> Result<ExitCode, CliError> {
     if particles == 0 || steps == 0 {
-        return Err("--particles and --steps must be at least 1".into());
+        return Err(CliError::Command(
+            "--particles and --steps must be at least 1".into(),
+        ));
     }
     let report = crate::particle::bench::bench_bundle(particles, steps, threads);
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&report).expect("plain numbers encode")
         );
     } else {
         println!(
@@ -494,10 +532,10 @@ fn bench_particle(
     Ok(ExitCode::SUCCESS)
 }
 
-fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
-    let case = Case::load(case_path).map_err(|e| e.to_string())?;
+fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, CliError> {
+    let case = Case::load(case_path)?;
     let fibers = case.fibers();
-    crate::bridge::geometry::write_fibers_json(fibers, out)?;
+    crate::bridge::geometry::write_fibers_json(fibers, out).map_err(CliError::Command)?;
     eprintln!(
         "{} fibers, {} points written to {}",
         fibers.fibers.len(),
@@ -507,10 +545,12 @@ fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, String> {
-    let case = load_case(case_path).map_err(|e| e.to_string())?;
-    crate::bridge::study::export_lammps_deck(&case, dir)
-        .map_err(|e| format!("{}: {e}", case_path.display()))?;
+fn export_lammps(case_path: &Path, dir: &Path) -> Result<ExitCode, CliError> {
+    let case = load_case(case_path)?;
+    crate::bridge::study::export_lammps_deck(&case, dir).map_err(|source| CliError::Study {
+        path: case_path.to_path_buf(),
+        source,
+    })?;
     eprintln!(
         "LAMMPS data file and input script written to {}",
         dir.display()
@@ -524,13 +564,17 @@ fn bench_yarn(
     packing: f64,
     strain: f64,
     json: bool,
-) -> Result<ExitCode, String> {
-    let r = crate::bridge::bench::yarn::bench_yarn(fibers, segments, packing, strain)
-        .map_err(|e| e.to_string())?;
+) -> Result<ExitCode, CliError> {
+    let r = crate::bridge::bench::yarn::bench_yarn(fibers, segments, packing, strain).map_err(
+        |source| CliError::Study {
+            path: "bench yarn".into(),
+            source,
+        },
+    )?;
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&r).expect("plain numbers encode")
         );
     } else {
         println!(

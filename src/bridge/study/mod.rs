@@ -263,7 +263,10 @@ mod tests {
         assert_eq!(e.field, "test.steps", "{e}");
         let e = parse(&TENSION.replace("kind = \"tension\"", "kind = \"tensile\"")).unwrap_err();
         assert_eq!(e.field, "test.kind");
-        assert!(e.message.contains("capstan"), "the known kinds are listed: {e}");
+        assert!(
+            e.message.contains("capstan"),
+            "the known kinds are listed: {e}"
+        );
     }
 
     #[test]
