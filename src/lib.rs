@@ -4,10 +4,13 @@
 //! - [`particle`]: fibers as chains of bonded spheres (bonded particle model), explicit dynamics.
 //! - [`bridge`]: the shared fiber geometry, its conversion into either representation, and the
 //!   studies that work on both.
+//! - [`math`]: the numerical vocabulary of every layer (automatic differentiation, small
+//!   vectors and quaternions, quadrature).
 //! - [`case`]: the case file, one TOML format for both representations.
 
 pub mod bridge;
 pub mod case;
 pub mod cli;
 pub mod line;
+pub mod math;
 pub mod particle;

@@ -11,7 +11,7 @@ use super::report::{History, StudyError, StudyOutput};
 use super::to_line::beam_model;
 use crate::case::{CapstanTest, Case, ContactPressTest};
 use crate::line::contact::{blend_half_width, ContactSettings, PenaltyLaw};
-use crate::line::dual::gauss_legendre;
+use crate::math::quadrature::gauss_legendre;
 use crate::line::interaction::Contact;
 use crate::line::model::BeamModel;
 use crate::line::obstacle::Obstacle;

@@ -10,7 +10,7 @@ use super::geometry::{Fiber, FiberSet};
 use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, TestSpec};
-use crate::line::beam::perpendicular;
+use crate::math::vector::perpendicular;
 use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};

@@ -23,7 +23,8 @@
 //! with φ⁰ the angle of the stress-free reference and l̄ the joint's Voronoi length. Moments
 //! M_t = G J (φ₀ − φ₀⁰)/l̄, M_b = E I (φ_b − φ_b⁰)/l̄.
 
-use super::jet::{Jet, Vec3};
+use crate::math::ad::{Dual2, Real};
+use crate::math::vector::{add, constant, cross, cross_const, dot, dot_const, scale, sub, Vec3};
 
 /// Tangent and first director of a segment at the last converged state (unit, orthogonal).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,35 +33,32 @@ pub struct Reference {
     pub u: [f64; 3],
 }
 
-/// A material frame (t, d₁, d₂) as jets.
-pub type Frame<const N: usize> = [Vec3<N>; 3];
+/// A material frame (t, d₁, d₂) in the scalar type `T` (`f64`, or duals for derivatives).
+pub type Frame<T> = [Vec3<T>; 3];
 
 /// Parallel transport of `u_ref` (⊥ `t_ref`) onto the tangent `t`: the rotation about t_ref × t
 /// that takes t_ref to t.
-pub fn transport<const N: usize>(t: &Vec3<N>, reference: &Reference) -> Vec3<N> {
+pub fn transport<T: Real>(t: Vec3<T>, reference: &Reference) -> Vec3<T> {
     // k = t_ref × t = −(t × t_ref)
-    let k = t.cross_const(reference.t).scale(&Jet::constant(-1.0));
-    let c = t.dot_const(reference.t);
-    let k_u = k.cross_const(reference.u);
-    let k_k_u = k.cross(&k_u);
-    Vec3::constant(reference.u)
-        .add(&k_u)
-        .add(&k_k_u.scale(&c.add_const(1.0).recip()))
+    let k = scale(cross_const(t, reference.t), T::cst(-1.0));
+    let c = dot_const(t, reference.t);
+    let k_u = cross_const(k, reference.u);
+    let k_k_u = cross(k, k_u);
+    add(
+        add(constant(reference.u), k_u),
+        scale(k_k_u, (c + 1.0).recip()),
+    )
 }
 
 /// Material frame of a segment with edge vector `e` and twist `theta` about its tangent.
-pub fn material_frame<const N: usize>(
-    e: &Vec3<N>,
-    theta: &Jet<N>,
-    reference: &Reference,
-) -> Frame<N> {
-    let inv_len = e.dot(e).sqrt().recip();
-    let t = e.scale(&inv_len);
-    let u = transport(&t, reference);
-    let w = t.cross(&u);
+pub fn material_frame<T: Real>(e: Vec3<T>, theta: T, reference: &Reference) -> Frame<T> {
+    let inv_len = dot(e, e).sqrt().recip();
+    let t = scale(e, inv_len);
+    let u = transport(t, reference);
+    let w = cross(t, u);
     let (cos, sin) = (theta.cos(), theta.sin());
-    let d1 = u.scale(&cos).add(&w.scale(&sin));
-    let d2 = w.scale(&cos).sub(&u.scale(&sin));
+    let d1 = add(scale(u, cos), scale(w, sin));
+    let d2 = sub(scale(w, cos), scale(u, sin));
     [t, d1, d2]
 }
 
@@ -94,16 +92,16 @@ fn angle_over_sine(c: f64) -> (f64, f64, f64) {
 }
 
 /// The unified deformation angle φ = log(R_aᵀ R_b) in R_a's material components (twist, bend₁, bend₂).
-pub fn unified_angle<const N: usize>(a: &Frame<N>, b: &Frame<N>) -> Vec3<N> {
-    log_of_relative_rotation(|i, j| a[i].dot(&b[j]))
+pub fn unified_angle<T: Real>(a: &Frame<T>, b: &Frame<T>) -> Vec3<T> {
+    log_of_relative_rotation(|i, j| dot(a[i], b[j]))
 }
 
 /// The unified angle of two frames that depend on disjoint inputs (a on inputs 0–3, b on 4–7),
 /// with the products Q_ij = a_i · b_j formed block-wise.
-pub fn unified_angle_disjoint(a: &Frame<4>, b: &Frame<4>) -> Vec3<8> {
+pub fn unified_angle_disjoint(a: &Frame<Dual2<4>>, b: &Frame<Dual2<4>>) -> Vec3<Dual2<8>> {
     log_of_relative_rotation(|i, j| {
-        let (ai, bj) = (&a[i].0, &b[j].0);
-        let mut q = Jet::<8>::constant(0.0);
+        let (ai, bj) = (&a[i], &b[j]);
+        let mut q = Dual2::<8>::cst(0.0);
         for k in 0..3 {
             q.add_disjoint_product(&ai[k], &bj[k]);
         }
@@ -112,17 +110,17 @@ pub fn unified_angle_disjoint(a: &Frame<4>, b: &Frame<4>) -> Vec3<8> {
 }
 
 /// φ = f(c) · axial(Q − Qᵀ)/2 from the entries Q_ij = q(i, j) of the relative rotation.
-fn log_of_relative_rotation<const N: usize>(q: impl Fn(usize, usize) -> Jet<N>) -> Vec3<N> {
+fn log_of_relative_rotation<T: Real>(q: impl Fn(usize, usize) -> T) -> Vec3<T> {
     let trace = q(0, 0) + q(1, 1) + q(2, 2);
-    let c = (trace.add_const(-1.0)).scale(0.5);
-    let (f0, f1, f2) = angle_over_sine(c.v);
-    let f = c.map(f0, f1, f2);
-    let half_skew = Vec3([
-        (q(2, 1) - q(1, 2)).scale(0.5),
-        (q(0, 2) - q(2, 0)).scale(0.5),
-        (q(1, 0) - q(0, 1)).scale(0.5),
-    ]);
-    half_skew.scale(&f)
+    let c = (trace + -1.0) * 0.5;
+    let (f0, f1, f2) = angle_over_sine(c.val());
+    let f = c.apply(f0, f1, f2);
+    let half_skew = [
+        (q(2, 1) - q(1, 2)) * 0.5,
+        (q(0, 2) - q(2, 0)) * 0.5,
+        (q(1, 0) - q(0, 1)) * 0.5,
+    ];
+    scale(half_skew, f)
 }
 
 /// Stiffnesses and rest angle of one joint.
@@ -138,16 +136,16 @@ pub struct JointLaw {
 
 impl JointLaw {
     /// W_j = ½ Σ k_c (φ_c − φ_c⁰)², k = (k_t, k_b, k_b).
-    pub fn energy<const N: usize>(&self, phi: &Vec3<N>) -> Jet<N> {
+    pub fn energy<T: Real>(&self, phi: &Vec3<T>) -> T {
         let k = [
             self.twist_stiffness,
             self.bend_stiffness,
             self.bend_stiffness,
         ];
-        let mut w = Jet::constant(0.0);
+        let mut w = T::cst(0.0);
         for c in 0..3 {
-            let d = phi.0[c].add_const(-self.rest_angle[c]);
-            w = w + (d * d).scale(0.5 * k[c]);
+            let d = phi[c] + -self.rest_angle[c];
+            w = w + (d * d) * (0.5 * k[c]);
         }
         w
     }
@@ -165,15 +163,12 @@ impl JointLaw {
 
 /// Plain-value frame (no derivatives).
 pub fn frame_value(e: [f64; 3], theta: f64, reference: &Reference) -> [[f64; 3]; 3] {
-    let f = material_frame::<0>(&Vec3::constant(e), &Jet::constant(theta), reference);
-    f.map(|v| v.value())
+    material_frame(e, theta, reference)
 }
 
 /// Plain-value unified angle between two frames given as plain vectors.
 pub fn angle_value(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [f64; 3] {
-    let fa: Frame<0> = a.map(Vec3::constant);
-    let fb: Frame<0> = b.map(Vec3::constant);
-    unified_angle(&fa, &fb).value()
+    unified_angle(a, b)
 }
 
 /// Axial segment energy W = ½ E A l₀ ε², with gradient and Hessian with respect to the edge e.
@@ -199,22 +194,9 @@ pub fn stretch(
     (energy, grad, hess)
 }
 
-/// A unit vector perpendicular to `t` (for the first reference director of a fiber).
-pub fn perpendicular(t: [f64; 3]) -> [f64; 3] {
-    let k = if t[0].abs() < 0.9 {
-        [1.0, 0.0, 0.0]
-    } else {
-        [0.0, 1.0, 0.0]
-    };
-    let d = t[0] * k[0] + t[1] * k[1] + t[2] * k[2];
-    let v = [k[0] - d * t[0], k[1] - d * t[1], k[2] - d * t[2]];
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    v.map(|c| c / n)
-}
-
 /// Parallel transport of a plain director (used to carry references forward).
 pub fn transport_value(t: [f64; 3], reference: &Reference) -> [f64; 3] {
-    transport::<0>(&Vec3::constant(t), reference).value()
+    transport(t, reference)
 }
 
 #[cfg(test)]

@@ -34,12 +34,12 @@
 //!
 //! The force is −∂Π/∂X and the tangent ∂²Π/∂X² with respect to the 12 node coordinates
 //! X = (xa0, xa1, xb0, xb1), computed exactly (including the motion of the quadrature
-//! interval) by forward automatic differentiation ([`crate::line::dual`]); the tangent is the
+//! interval) by forward automatic differentiation ([`crate::math::ad`]); the tangent is the
 //! derivative of the force actually returned.
 
-use crate::line::dual::{
-    constant_nodes, dot, gauss_rule, lerp, scale, seed_nodes, sub, values, Dual2, Real, Vec3,
-};
+use crate::math::ad::{constant_nodes, seed_nodes, Dual2, Real};
+use crate::math::quadrature::gauss_rule;
+use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 

@@ -27,9 +27,8 @@
 
 use crate::line::broad_phase::ContactSegment;
 use crate::line::contact::{quadrature_points, ContactSettings, Need, Side};
-use crate::line::dual::{
-    constant_nodes, dot, lerp, scale, seed_nodes, sub, values, Dual1, Real, Vec3,
-};
+use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Real};
+use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use std::collections::BTreeMap;
 
 /// Committed (or trial) friction state at one contact quadrature point.

@@ -8,7 +8,7 @@
 //! used only where a clamp joint holds the end).
 
 use super::beam::{self, Frame, JointLaw, Reference};
-use super::jet::{Jet, Vec3};
+use crate::math::ad::{Dual2, Real};
 use std::ops::Range;
 
 /// Section and material constants of a fiber.
@@ -148,7 +148,7 @@ impl BeamModel {
                     let t = e.map(|c| c / l0);
                     // Bishop (twist-free) frame along the centerline, then the initial twist.
                     let u = match u_prev {
-                        None => beam::perpendicular(t),
+                        None => crate::math::vector::perpendicular(t),
                         Some(r) => beam::transport_value(t, &r),
                     };
                     let reference = Reference { t, u };
@@ -310,15 +310,11 @@ impl BeamModel {
     }
 
     /// Frame of segment s as jets in its 4 inputs (e, θ).
-    pub fn segment_frame_jet(&self, state: &BeamState, s: usize) -> Frame<4> {
+    pub fn segment_frame_jet(&self, state: &BeamState, s: usize) -> Frame<Dual2<4>> {
         let e = self.edge(state, s);
-        let ev = Vec3([
-            Jet::variable(e[0], 0),
-            Jet::variable(e[1], 1),
-            Jet::variable(e[2], 2),
-        ]);
-        let theta = Jet::variable(state.q[self.twist_dof[s]], 3);
-        beam::material_frame(&ev, &theta, &state.refs[s])
+        let ev = [0, 1, 2].map(|c| Dual2::var(e[c], c));
+        let theta = Dual2::var(state.q[self.twist_dof[s]], 3);
+        beam::material_frame(ev, theta, &state.refs[s])
     }
 
     /// Input map of a segment frame: e = x_b − x_a, θ.
@@ -334,11 +330,11 @@ impl BeamModel {
     }
 
     /// Frame of a clamp as jets in 4 inputs (only the twist input 3 varies).
-    fn clamp_frame_jet(&self, state: &BeamState, f: usize, end: usize) -> Frame<4> {
+    fn clamp_frame_jet(&self, state: &BeamState, f: usize, end: usize) -> Frame<Dual2<4>> {
         let r = self.fibers[f].clamp_refs[end];
         beam::material_frame(
-            &Vec3::constant(r.t),
-            &Jet::variable(state.q[self.clamp_dof(f, end)], 3),
+            r.t.map(Dual2::cst),
+            Dual2::var(state.q[self.clamp_dof(f, end)], 3),
             &r,
         )
     }
@@ -378,7 +374,7 @@ impl BeamModel {
         state: &BeamState,
         f: usize,
         joint: &Joint,
-        frames: &[Frame<4>],
+        frames: &[Frame<Dual2<4>>],
     ) -> ElementEval {
         let s0 = self.fibers[f].segments.start;
         let clamp;
@@ -394,7 +390,7 @@ impl BeamModel {
             }
         };
         let phi = beam::unified_angle_disjoint(fa, fb);
-        let w = joint.law.energy(&phi).scale(self.joint_integrity(f, joint));
+        let w = joint.law.energy(&phi) * self.joint_integrity(f, joint);
         scatter_inputs(&w, &self.joint_inputs(f, joint))
     }
 
@@ -425,7 +421,7 @@ impl BeamModel {
         for s in block.segments.clone() {
             visit(&self.stretch_element(state, s, &block.section));
         }
-        let frames: Vec<Frame<4>> = block
+        let frames: Vec<Frame<Dual2<4>>> = block
             .segments
             .clone()
             .map(|s| self.segment_frame_jet(state, s))
@@ -480,8 +476,9 @@ fn local_dofs(map: &InputMap) -> ([usize; 11], usize) {
 }
 
 /// Maps a jet over the 8 joint inputs onto the element DOFs: g_d = Σ cᵢ gᵢ, H = Bᵀ H B.
-fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
+fn scatter_inputs(w: &Dual2<8>, map: &InputMap) -> ElementEval {
     let (dofs, len, local) = local_dofs_and_index(map);
+    let h = w.hessian();
     let mut out = ElementEval {
         energy: w.v,
         dofs,
@@ -500,7 +497,7 @@ fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
                 for u in 0..2 {
                     let (kj, cj) = (local[j][u], map[j][u].1);
                     if kj != usize::MAX {
-                        out.hess[ki][kj] += ci * cj * w.h[i][j];
+                        out.hess[ki][kj] += ci * cj * h[i][j];
                     }
                 }
             }

@@ -15,9 +15,9 @@
 
 use crate::line::broad_phase::ContactSegment;
 use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
-use crate::line::dual::{
-    constant_nodes, dot, gauss_rule, lerp, scale, seed_nodes, sub, values, Dual1, Dual2, Real, Vec3,
-};
+use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Dual2, Real};
+use crate::math::quadrature::gauss_rule;
+use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
 use serde::{Deserialize, Serialize};
 

@@ -1,17 +1,20 @@
-//! Second-order forward automatic differentiation for the contact kernels.
+//! Second-order forward automatic differentiation.
 //!
-//! A [`Dual2<N>`] carries a value `v`, its gradient `g = ∂v/∂X` and Hessian `h = ∂²v/∂X²` with
-//! respect to `N` independent variables `X` (for a segment pair: the 12 node coordinates).
+//! A [`Dual<N, M>`] carries a value `v`, its gradient `g = ∂v/∂X` with respect to `N` independent
+//! variables `X` and the Hessian `h = ∂²v/∂X²` of the first `M` of them (`M = N`: full second
+//! order, [`Dual2`]; `M = 0`: gradient only, [`Dual1`]). Only the upper triangle `h[i][j]`,
+//! j ≥ i, is computed ([`Dual::hessian`] mirrors it), half the work of a full square.
 //! Every arithmetic operation applies the product / quotient / chain rule exactly, so an energy
 //! written once with [`Real`] scalars yields the force `−g` and the consistent tangent `h`
 //! without hand-derived formulas; the same generic code run with `f64` gives plain values.
-//! Friction forces (not a gradient) use the gradient part as the Jacobian.
+//! Forces that are not gradients (friction) use the gradient part as their Jacobian.
 //!
-//! Chain rule of a scalar function `f(u)`: `g_f = f'(u) g_u`, `h_f = f'(u) h_u + f''(u) g_u g_uᵀ`.
+//! Chain rule of a scalar function `f(u)`: `g_f = f'(u) g_u`, `h_f = f'(u) h_u + f''(u) g_u g_uᵀ`;
+//! product rule: `h_ab = a h_b + b h_a + g_a g_bᵀ + g_b g_aᵀ`.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// The scalar interface shared by `f64` and [`Dual2`].
+/// The scalar interface shared by `f64` and [`Dual`].
 pub trait Real:
     Copy
     + Add<Output = Self>
@@ -30,9 +33,25 @@ pub trait Real:
     fn val(&self) -> f64;
     /// `f(self)` given `f(u)`, `f'(u)`, `f''(u)` at `u = self.val()`.
     fn apply(self, f: f64, df: f64, d2f: f64) -> Self;
+    /// √u: f' = 1/(2√u), f'' = −1/(4 u^{3/2}).
     fn sqrt(self) -> Self {
         let r = self.val().sqrt();
         self.apply(r, 0.5 / r, -0.25 / (r * r * r))
+    }
+    /// 1/u: f' = −1/u², f'' = 2/u³.
+    fn recip(self) -> Self {
+        let r = 1.0 / self.val();
+        self.apply(r, -r * r, 2.0 * r * r * r)
+    }
+    /// sin u: f' = cos u, f'' = −sin u.
+    fn sin(self) -> Self {
+        let (s, c) = self.val().sin_cos();
+        self.apply(s, c, -s)
+    }
+    /// cos u: f' = −sin u, f'' = −cos u.
+    fn cos(self) -> Self {
+        let (s, c) = self.val().sin_cos();
+        self.apply(c, -s, -c)
     }
 }
 
@@ -46,11 +65,22 @@ impl Real for f64 {
     fn apply(self, f: f64, _df: f64, _d2f: f64) -> Self {
         f
     }
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    fn sin(self) -> Self {
+        f64::sin(self)
+    }
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
 }
 
 /// A value with exact derivatives with respect to `N` variables: the gradient `g` and the
-/// Hessian `h` of the first `M` variables (`M = N`: full second order, `M = 0`: gradient only).
-/// Only the upper triangle `h[i][j]`, j ≥ i, is computed; [`Dual::hessian`] mirrors it.
+/// Hessian `h` of the first `M` variables (upper triangle `h[i][j]`, j ≥ i).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual<const N: usize, const M: usize> {
     pub v: f64,
@@ -74,6 +104,26 @@ impl<const N: usize, const M: usize> Dual<N, M> {
         let mut d = Self::cst(v);
         d.g[i] = 1.0;
         d
+    }
+}
+
+impl Dual2<8> {
+    /// self += a b for a on inputs 0–3 and b on inputs 4–7 (a, b given in 4 inputs each): the
+    /// Hessian gets the blocks b h_a, a h_b and the cross block g_a g_bᵀ only.
+    pub fn add_disjoint_product(&mut self, a: &Dual2<4>, b: &Dual2<4>) {
+        let (g, h) = (&mut self.g, &mut self.h);
+        self.v += a.v * b.v;
+        for i in 0..4 {
+            g[i] += b.v * a.g[i];
+            g[4 + i] += a.v * b.g[i];
+            for j in i..4 {
+                h[i][j] += b.v * a.h[i][j];
+                h[4 + i][4 + j] += a.v * b.h[i][j];
+            }
+            for j in 0..4 {
+                h[i][4 + j] += a.g[i] * b.g[j];
+            }
+        }
     }
 }
 
@@ -156,8 +206,7 @@ impl<const N: usize, const M: usize> Mul for Dual<N, M> {
 impl<const N: usize, const M: usize> Div for Dual<N, M> {
     type Output = Self;
     fn div(self, o: Self) -> Self {
-        let inv = 1.0 / o.v;
-        self * o.apply(inv, -inv * inv, 2.0 * inv * inv * inv)
+        self * o.recip()
     }
 }
 
@@ -200,32 +249,8 @@ impl<const N: usize, const M: usize> Div<f64> for Dual<N, M> {
     }
 }
 
-/// A 3-vector of [`Real`] scalars.
-pub type Vec3<T> = [T; 3];
-
-pub fn add<T: Real>(a: Vec3<T>, b: Vec3<T>) -> Vec3<T> {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-pub fn sub<T: Real>(a: Vec3<T>, b: Vec3<T>) -> Vec3<T> {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub fn scale<T: Real>(a: Vec3<T>, s: T) -> Vec3<T> {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-pub fn dot<T: Real>(a: Vec3<T>, b: Vec3<T>) -> T {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-/// `(1 − s) x0 + s x1`: the point at parameter `s` of the segment `x0 → x1`.
-pub fn lerp<T: Real>(x0: Vec3<T>, x1: Vec3<T>, s: T) -> Vec3<T> {
-    add(x0, scale(sub(x1, x0), s))
-}
-/// Plain-value copy of a vector.
-pub fn values<T: Real>(a: Vec3<T>) -> [f64; 3] {
-    [a[0].val(), a[1].val(), a[2].val()]
-}
-
 /// Node coordinates as independent variables: node `k`, component `c` is variable `3k + c`.
-pub fn seed_nodes<const N: usize, const M: usize>(nodes: &[[f64; 3]]) -> Vec<Vec3<Dual<N, M>>> {
+pub fn seed_nodes<const N: usize, const M: usize>(nodes: &[[f64; 3]]) -> Vec<[Dual<N, M>; 3]> {
     nodes
         .iter()
         .enumerate()
@@ -234,72 +259,13 @@ pub fn seed_nodes<const N: usize, const M: usize>(nodes: &[[f64; 3]]) -> Vec<Vec
 }
 
 /// Node coordinates as constants (no derivatives).
-pub fn constant_nodes<T: Real>(nodes: &[[f64; 3]]) -> Vec<Vec3<T>> {
+pub fn constant_nodes<T: Real>(nodes: &[[f64; 3]]) -> Vec<[T; 3]> {
     nodes.iter().map(|x| x.map(T::cst)).collect()
-}
-
-/// Largest rule kept by [`gauss_rule`].
-const CACHED_RULES: usize = 32;
-
-/// The `n`-point Gauss–Legendre rule on [0, 1], computed once per `n` (n ≤ 32 are cached; the
-/// contact kernels ask for one at every pair evaluation).
-pub fn gauss_rule(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
-    static RULES: [std::sync::OnceLock<Vec<(f64, f64)>>; CACHED_RULES + 1] =
-        [const { std::sync::OnceLock::new() }; CACHED_RULES + 1];
-    match RULES.get(n) {
-        Some(cell) => std::borrow::Cow::Borrowed(cell.get_or_init(|| gauss_legendre(n))),
-        None => std::borrow::Cow::Owned(gauss_legendre(n)),
-    }
-}
-
-/// Gauss–Legendre rule with `n` points on [0, 1]: (abscissa, weight), weights summing to 1.
-/// Nodes are the roots of the Legendre polynomial P_n, found by Newton's method.
-pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-    let mut rule = Vec::with_capacity(n);
-    for i in 0..n {
-        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-        let mut dp = 1.0;
-        for _ in 0..100 {
-            // Recurrence (k+1) P_{k+1} = (2k+1) x P_k − k P_{k−1}.
-            let (mut p0, mut p1) = (1.0, x);
-            for k in 1..n {
-                let p2 = ((2 * k + 1) as f64 * x * p1 - k as f64 * p0) / (k + 1) as f64;
-                p0 = p1;
-                p1 = p2;
-            }
-            let pn = if n == 0 { 1.0 } else { p1 };
-            let pn1 = if n <= 1 { 1.0 } else { p0 };
-            dp = n as f64 * (x * pn - pn1) / (x * x - 1.0);
-            let dx = pn / dp;
-            x -= dx;
-            if dx.abs() < 1e-15 {
-                break;
-            }
-        }
-        let w = 2.0 / ((1.0 - x * x) * dp * dp);
-        rule.push((0.5 * (1.0 - x), 0.5 * w));
-    }
-    rule.sort_by(|a, b| a.0.total_cmp(&b.0));
-    rule
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn gauss_legendre_integrates_polynomials_exactly() {
-        for n in 1..=20 {
-            let rule = gauss_legendre(n);
-            for p in 0..(2 * n) {
-                let q: f64 = rule.iter().map(|(x, w)| w * x.powi(p as i32)).sum();
-                assert!(
-                    (q - 1.0 / (p as f64 + 1.0)).abs() < 1e-13,
-                    "n={n} p={p} q={q}"
-                );
-            }
-        }
-    }
 
     #[test]
     fn dual_derivatives_match_analytic() {
@@ -317,5 +283,46 @@ mod tests {
         assert!((f.g[0] - gx).abs() < 1e-7 && (f.g[1] - gy).abs() < 1e-7);
         let h = f.hessian();
         assert!((h[0][1] - hxy).abs() < 1e-6 && (h[1][0] - hxy).abs() < 1e-6);
+    }
+
+    /// f(x, y) = sin(x y) / sqrt(x² + y²) + cos(x)·x, derivatives against central differences.
+    #[test]
+    fn trigonometric_derivatives_match_finite_differences() {
+        let f = |x: Dual2<2>, y: Dual2<2>| (x * y).sin() * (x * x + y * y).sqrt().recip() + x.cos() * x;
+        let fv = |x: f64, y: f64| (x * y).sin() / (x * x + y * y).sqrt() + x.cos() * x;
+        let (x0, y0) = (0.7, -1.3);
+        let j = f(Dual2::var(x0, 0), Dual2::var(y0, 1));
+        let h = 1e-5;
+        let gx = (fv(x0 + h, y0) - fv(x0 - h, y0)) / (2.0 * h);
+        let gy = (fv(x0, y0 + h) - fv(x0, y0 - h)) / (2.0 * h);
+        assert!((j.v - fv(x0, y0)).abs() < 1e-14);
+        assert!((j.g[0] - gx).abs() < 1e-8 && (j.g[1] - gy).abs() < 1e-8);
+        let hxy = (fv(x0 + h, y0 + h) - fv(x0 + h, y0 - h) - fv(x0 - h, y0 + h)
+            + fv(x0 - h, y0 - h))
+            / (4.0 * h * h);
+        let hxx = (fv(x0 + h, y0) - 2.0 * fv(x0, y0) + fv(x0 - h, y0)) / (h * h);
+        let hess = j.hessian();
+        assert!((hess[0][1] - hxy).abs() < 1e-5 && (hess[1][0] - hxy).abs() < 1e-5);
+        assert!((hess[0][0] - hxx).abs() < 1e-4);
+    }
+
+    #[test]
+    fn disjoint_product_equals_the_general_product() {
+        let a = Dual2::<4>::var(0.3, 1).sin() * Dual2::var(1.2, 3);
+        let b = Dual2::<4>::var(-0.7, 0).cos() * Dual2::var(0.4, 2).sqrt();
+        let embed = |d: &Dual2<4>, offset: usize| {
+            let mut out = Dual2::<8>::cst(d.v);
+            for i in 0..4 {
+                out.g[offset + i] = d.g[i];
+                for j in i..4 {
+                    out.h[offset + i][offset + j] = d.h[i][j];
+                }
+            }
+            out
+        };
+        let general = embed(&a, 0) * embed(&b, 4);
+        let mut disjoint = Dual2::<8>::cst(0.0);
+        disjoint.add_disjoint_product(&a, &b);
+        assert_eq!(disjoint, general);
     }
 }
