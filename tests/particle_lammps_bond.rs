@@ -5,7 +5,7 @@ use fibermech::particle::bond::BondEnd;
 use fibermech::particle::bond_rotational::{
     rotational_damping, rotational_elastic, RotationalDamping, RotationalStiffness,
 };
-use fibermech::particle::math::{norm, sub, Vec3};
+use fibermech::math::vector::{norm, sub, Vec3};
 use fibermech::particle::rupture::{
     break_value, smoothing_factor, CriticalLoads, RuptureCriterion,
 };

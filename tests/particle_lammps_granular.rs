@@ -2,7 +2,7 @@
 //! gran/hertz/history unit test: the setup forces of 32 overlapping spheres, periodic box.
 
 use fibermech::particle::granular::{contact, ContactLaw, NormalSpring, Sphere};
-use fibermech::particle::math::{add_to, neg, norm, sub, Vec3};
+use fibermech::math::vector::{add_to, neg, norm, sub, Vec3};
 use fibermech::particle::neighbor::Domain;
 use serde_json::Value;
 

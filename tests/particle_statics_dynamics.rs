@@ -3,7 +3,7 @@
 
 use fibermech::bridge::particle_model::build_chain_model;
 use fibermech::case::Case;
-use fibermech::particle::math::sub;
+use fibermech::math::vector::sub;
 use fibermech::particle::relax::RelaxOptions;
 use fibermech::particle::state::Constraint;
 use std::path::Path;

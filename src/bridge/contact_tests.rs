@@ -12,6 +12,7 @@ use super::to_line::beam_model;
 use crate::case::{CapstanTest, Case, ContactPressTest};
 use crate::line::contact::{blend_half_width, ContactSettings, PenaltyLaw};
 use crate::math::quadrature::gauss_legendre;
+use crate::math::vector::norm;
 use crate::line::interaction::Contact;
 use crate::line::model::BeamModel;
 use crate::line::obstacle::Obstacle;
@@ -51,10 +52,6 @@ fn node_dofs(model: &BeamModel, n: usize) -> [usize; 3] {
     [d, d + 1, d + 2]
 }
 
-fn norm3(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
 /// Net generalised force (reaction, N) on node `n`: ∇E at its three position DOFs.
 fn node_force(gradient: &[f64], model: &BeamModel, n: usize) -> [f64; 3] {
     node_dofs(model, n).map(|d| gradient[d])
@@ -79,7 +76,7 @@ fn capstan_centerline(t: &CapstanTest, a: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64
     let point = |phi: f64| [a * phi.cos(), a * phi.sin(), b * (phi - phi0)];
     let tangent = |phi: f64| {
         let v = [-a * phi.sin(), a * phi.cos(), b];
-        let l = norm3(v);
+        let l = norm(v);
         v.map(|c| c / l)
     };
     let (t0, t1) = (tangent(phi0), tangent(phi0 + t.wrap_angle));
@@ -176,7 +173,7 @@ pub fn run_capstan(
     let tensions = |s: &Solver| {
         let g = s.internal_forces().gradient;
         let input = [k_s * (s.state.q[ix] - x0), g[iy], g[iz]];
-        (norm3(input), norm3(node_force(&g, &s.model, last)))
+        (norm(input), norm(node_force(&g, &s.model, last)))
     };
     history.push(vec![0.0; columns.len()]);
     let (mut t_in, mut t_out_n) = (0.0, 0.0);

@@ -12,7 +12,7 @@ use super::geometry::FiberSet;
 use super::particle_model::build_chain_model;
 use super::report::StudyError;
 use crate::case::{Case, TestSpec};
-use crate::particle::math::*;
+use crate::math::vector::*;
 use crate::particle::system::BondLaw;
 use std::f64::consts::PI;
 use std::fmt::Write as _;

@@ -4,6 +4,7 @@
 //! name and an optional initial twist of the material frame. Generators (straight fibers, yarns,
 //! weaves) write `FiberSet`s; `bridge` converts them into a line (beam) model or a particle model.
 
+use crate::math::vector::{norm, sub, unit};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -59,7 +60,7 @@ impl Fiber {
 
     /// Arc length of the centerline (m).
     pub fn length(&self) -> f64 {
-        self.points.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+        self.points.windows(2).map(|w| norm(sub(w[1], w[0]))).sum()
     }
 }
 
@@ -119,7 +120,7 @@ impl FiberSet {
             }
             let min_length = 1e-9 * fiber.radius;
             for (k, w) in fiber.points.windows(2).enumerate() {
-                if dist(&w[0], &w[1]) <= min_length {
+                if norm(sub(w[1], w[0])) <= min_length {
                     return Err(err(
                         "points",
                         format!("segment {k} (points {k} and {}) has zero length: remove the duplicate point", k + 1),
@@ -148,10 +149,6 @@ pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), S
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
 /// A straight fiber of `length` from `origin` along `direction` (normalised), cut into `segments`
 /// equal segments.
 pub fn straight_fiber(
@@ -162,8 +159,7 @@ pub fn straight_fiber(
     segments: usize,
     material: &str,
 ) -> Fiber {
-    let norm = (direction[0].powi(2) + direction[1].powi(2) + direction[2].powi(2)).sqrt();
-    let d = direction.map(|c| c / norm);
+    let d = unit(direction);
     let points = (0..=segments)
         .map(|k| {
             let s = length * k as f64 / segments as f64;

@@ -10,7 +10,7 @@ use super::geometry::{Fiber, FiberSet};
 use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, TestSpec};
-use crate::math::vector::perpendicular;
+use crate::math::vector::{cross, dot, perpendicular, sub, unit};
 use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};
@@ -97,22 +97,14 @@ pub fn newton_settings(case: &Case) -> NewtonSettings {
 /// Rotates a fiber so its chord lies along +x from the origin.
 pub(crate) fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     let p0 = fiber.points[0];
-    let pn = *fiber.points.last().unwrap();
-    let d = [pn[0] - p0[0], pn[1] - p0[1], pn[2] - p0[2]];
-    let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let ex = d.map(|c| c / l);
+    let ex = unit(sub(*fiber.points.last().unwrap(), p0));
     let ey = perpendicular(ex);
-    let ez = [
-        ex[1] * ey[2] - ex[2] * ey[1],
-        ex[2] * ey[0] - ex[0] * ey[2],
-        ex[0] * ey[1] - ex[1] * ey[0],
-    ];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let ez = cross(ex, ey);
     let points = fiber
         .points
         .iter()
         .map(|p| {
-            let r = [p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]];
+            let r = sub(*p, p0);
             [dot(r, ex), dot(r, ey), dot(r, ez)]
         })
         .collect();

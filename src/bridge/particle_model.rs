@@ -11,7 +11,7 @@ use super::to_particle::fibers_to_chains;
 use crate::case::{Case, Material};
 use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
 use crate::particle::granular::{ContactLaw, NormalSpring};
-use crate::particle::math::sub;
+use crate::math::vector::sub;
 use crate::particle::neighbor::NeighborList;
 use crate::particle::rupture::CriticalLoads;
 use crate::particle::settings::{ContactModel, ParticleSettings};
@@ -142,7 +142,7 @@ pub fn build_chain_model(
             // never points along −z (LAMMPS's degenerate bond frame).
             let rest = sub(particles.position[i], particles.position[j]);
             let pair = if rest[2] < 0.0 { [j, i] } else { [i, j] };
-            let l = crate::particle::math::norm(rest);
+            let l = crate::math::vector::norm(rest);
             let k = beam_stiffness(material, fiber.radius, l);
             let (ma, mb) = (particles.mass[pair[0]], particles.mass[pair[1]]);
             let (ia, ib) = (particles.inertia[pair[0]], particles.inertia[pair[1]]);

@@ -7,7 +7,7 @@ use super::geometry::FiberSet;
 use super::particle_model::{build_chain_model, section};
 use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use crate::case::{Case, TestSpec};
-use crate::particle::math::*;
+use crate::math::vector::*;
 use crate::particle::relax::RelaxOptions;
 use crate::particle::state::Constraint;
 use crate::particle::system::BondLaw;

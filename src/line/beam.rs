@@ -24,7 +24,7 @@
 //! M_t = G J (φ₀ − φ₀⁰)/l̄, M_b = E I (φ_b − φ_b⁰)/l̄.
 
 use crate::math::ad::{Dual2, Real};
-use crate::math::vector::{add, constant, cross, cross_const, dot, dot_const, scale, sub, Vec3};
+use crate::math::vector::{add, constant, cross, cross_const, dot, dot_const, norm, scale, sub, Vec3};
 
 /// Tangent and first director of a segment at the last converged state (unit, orthogonal).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -177,7 +177,7 @@ pub fn stretch(
     rest_length: f64,
     axial_stiffness: f64,
 ) -> (f64, [f64; 3], [[f64; 3]; 3]) {
-    let len = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+    let len = norm(e);
     let strain = len / rest_length - 1.0;
     let t = e.map(|c| c / len);
     let force = axial_stiffness * strain; // N = E A ε
@@ -204,15 +204,10 @@ mod tests {
     use super::*;
 
     fn rot(axis: [f64; 3], angle: f64, v: [f64; 3]) -> [f64; 3] {
-        let n = (axis[0].powi(2) + axis[1].powi(2) + axis[2].powi(2)).sqrt();
-        let k = axis.map(|c| c / n);
+        let k = crate::math::vector::unit(axis);
         let (s, c) = angle.sin_cos();
-        let kv = [
-            k[1] * v[2] - k[2] * v[1],
-            k[2] * v[0] - k[0] * v[2],
-            k[0] * v[1] - k[1] * v[0],
-        ];
-        let kd = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+        let kv = cross(k, v);
+        let kd = dot(k, v);
         [0, 1, 2].map(|i| v[i] * c + kv[i] * s + k[i] * kd * (1.0 - c))
     }
 

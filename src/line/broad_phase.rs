@@ -199,7 +199,7 @@ mod tests {
         for f in 0..fibers {
             let p: [f64; 3] = std::array::from_fn(|_| rng.gen_range(0.0..size));
             let d: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
-            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let n = crate::math::vector::norm(d);
             let base = x.len();
             for k in 0..=per_fiber {
                 x.push(std::array::from_fn(|c| {

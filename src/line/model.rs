@@ -9,6 +9,7 @@
 
 use super::beam::{self, Frame, JointLaw, Reference};
 use crate::math::ad::{Dual2, Real};
+use crate::math::vector::{norm, perpendicular, sub};
 use std::ops::Range;
 
 /// Section and material constants of a fiber.
@@ -148,7 +149,7 @@ impl BeamModel {
                     let t = e.map(|c| c / l0);
                     // Bishop (twist-free) frame along the centerline, then the initial twist.
                     let u = match u_prev {
-                        None => crate::math::vector::perpendicular(t),
+                        None => perpendicular(t),
                         Some(r) => beam::transport_value(t, &r),
                     };
                     let reference = Reference { t, u };
@@ -513,12 +514,4 @@ fn joint_law(section: &Section, lbar: f64) -> JointLaw {
         bend_stiffness: section.youngs_modulus * section.second_moment() / lbar,
         rest_angle: [0.0; 3],
     }
-}
-
-pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub(crate) fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }

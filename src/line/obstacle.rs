@@ -17,7 +17,7 @@ use crate::line::broad_phase::ContactSegment;
 use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
 use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Dual2, Real};
 use crate::math::quadrature::gauss_rule;
-use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
+use crate::math::vector::{dot, lerp, scale, sub, unit, values, Vec3};
 use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
 use serde::{Deserialize, Serialize};
 
@@ -42,11 +42,6 @@ pub enum Obstacle {
         /// Normal pointing into the free side (normalised internally).
         normal: [f64; 3],
     },
-}
-
-fn unit(v: [f64; 3]) -> [f64; 3] {
-    let l = dot(v, v).sqrt();
-    v.map(|c| c / l)
 }
 
 impl Obstacle {

@@ -14,8 +14,9 @@ use super::assembly::{BeamAssembler, Constraints, Evaluation};
 use super::beam::{self, Reference};
 use super::friction::FrictionHistory;
 use super::interaction::Contact;
-use super::model::{norm, BeamModel, BeamState};
+use super::model::{BeamModel, BeamState};
 use super::sparse::{Factorization, PhaseTimes, SparseTangent};
+use crate::math::vector::{norm, sub};
 use std::fmt;
 
 /// Newton settings (the case file's `[line]` table).
@@ -528,7 +529,7 @@ impl Solver {
     fn update_references(&mut self) {
         for s in 0..self.model.segments.len() {
             let [a, b] = self.model.segments[s].nodes;
-            let e = super::model::sub(
+            let e = sub(
                 self.model.position(&self.state, b),
                 self.model.position(&self.state, a),
             );

@@ -72,6 +72,12 @@ pub fn constant<T: Real>(a: Vec3) -> Vec3<T> {
 pub fn values<T: Real>(a: Vec3<T>) -> Vec3 {
     [a[0].val(), a[1].val(), a[2].val()]
 }
+/// a / |a|.
+#[inline]
+pub fn unit(a: Vec3) -> Vec3 {
+    let n = norm(a);
+    a.map(|c| c / n)
+}
 /// a / |a|, or zero for a zero vector.
 #[inline]
 pub fn unit_or_zero(a: Vec3) -> Vec3 {
@@ -96,10 +102,7 @@ pub fn perpendicular(t: Vec3) -> Vec3 {
     } else {
         [0.0, 1.0, 0.0]
     };
-    let d = dot(t, k);
-    let v = sub(k, scale(t, d));
-    let n = norm(v);
-    v.map(|c| c / n)
+    unit(sub(k, scale(t, dot(t, k))))
 }
 
 pub const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];

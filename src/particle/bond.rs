@@ -1,7 +1,7 @@
 //! What every bond law takes and returns: the two ends' kinematics in, forces and torques on
 //! both ends out, plus the load measures the rupture criterion needs.
 
-use super::math::{add, scale, Quat, Vec3};
+use crate::math::vector::{add, scale, Quat, Vec3};
 
 /// Kinematic state of one bond end (lab frame, SI).
 #[derive(Debug, Clone, Copy, PartialEq)]

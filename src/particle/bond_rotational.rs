@@ -8,7 +8,7 @@
 //! moments (L/2)·shear ± k_b(θ_a − θ_b).
 
 use super::bond::{BondEnd, BondLoads, BondMeasures};
-use super::math::*;
+use crate::math::vector::*;
 
 /// Elastic stiffnesses of a rotational bond.
 #[derive(Debug, Clone, Copy, PartialEq)]

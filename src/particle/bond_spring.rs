@@ -3,7 +3,7 @@
 //! no torques. Cheap, and enough for fiber tension; it carries no bending or twist.
 
 use super::bond::{BondEnd, BondLoads, BondMeasures};
-use super::math::*;
+use crate::math::vector::*;
 
 /// Elastic loads of a spring bond with stiffness `k` (N/m) and rest vector `rest` = x_a − x_b.
 pub fn spring_elastic(a: &BondEnd, b: &BondEnd, rest: Vec3, k: f64) -> (BondLoads, BondMeasures) {

@@ -10,7 +10,7 @@
 //! - rolling: T = −μ_r R* F_n ω̂_roll on i (ω̂_roll the unit relative rolling rate), opposite on j;
 //! - cohesion: an attractive normal force 2π w R* (DMT pull-off, w the work of adhesion, J/m²).
 
-use super::math::*;
+use crate::math::vector::*;
 
 /// Normal spring.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -4,7 +4,7 @@
 //! x += Δt v, q ← exp(Δt ω) ⊗ q, new forces, second half kick. Constrained velocity components
 //! are held at their prescribed values (frozen and prescribed-velocity groups).
 
-use super::math::*;
+use crate::math::vector::*;
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
 use super::system::{BondLaw, ParticleSystem};

@@ -9,7 +9,6 @@ pub mod bond_spring;
 pub mod granular;
 pub mod heat;
 pub mod integrator;
-pub mod math;
 pub mod neighbor;
 pub mod relax;
 pub mod rupture;

@@ -2,7 +2,7 @@
 //! R_i + R_j + skin are listed; the list is rebuilt when a particle has moved more than skin/2
 //! since the last build, and the tangential history of surviving pairs is carried over.
 
-use super::math::*;
+use crate::math::vector::*;
 use rayon::prelude::*;
 
 /// Periodic directions of the domain: `length[k] = Some(L)` wraps coordinate k with period L

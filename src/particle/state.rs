@@ -1,7 +1,7 @@
 //! The particle state in struct-of-arrays form, and the bond list.
 
 use super::bond_rotational::{RotationalDamping, RotationalStiffness};
-use super::math::{Quat, Vec3};
+use crate::math::vector::{Quat, Vec3};
 use super::rupture::CriticalLoads;
 
 /// Per-particle arrays (SI units), all of the same length.
@@ -52,7 +52,7 @@ impl Particles {
         self.position.push(x);
         self.velocity.push([0.0; 3]);
         self.angular_velocity.push([0.0; 3]);
-        self.orientation.push(super::math::IDENTITY);
+        self.orientation.push(crate::math::vector::IDENTITY);
         self.radius.push(radius);
         self.mass.push(mass);
         self.inertia.push(inertia);
@@ -100,9 +100,9 @@ impl Bonds {
         damping: RotationalDamping,
         critical: CriticalLoads,
     ) {
-        let rest = super::math::sub(positions[pair[0]], positions[pair[1]]);
+        let rest = crate::math::vector::sub(positions[pair[0]], positions[pair[1]]);
         self.pair.push(pair);
-        self.rest_length.push(super::math::norm(rest));
+        self.rest_length.push(crate::math::vector::norm(rest));
         self.rest_vector.push(rest);
         self.stiffness.push(stiffness);
         self.damping.push(damping);
@@ -136,7 +136,7 @@ impl Constraint {
 
     /// Replaces the fixed components of `v` by the prescribed ones.
     pub fn apply(dirs: &[Vec3], prescribed: Vec3, v: Vec3) -> Vec3 {
-        use super::math::{add, dot, scale};
+        use crate::math::vector::{add, dot, scale};
         let mut out = v;
         for &d in dirs {
             out = add(out, scale(d, dot(prescribed, d) - dot(out, d)));

@@ -7,7 +7,7 @@
 //! on a singular tangent (a mechanism) or with contacts, whose tangent is not assembled.
 
 use super::bond::BondEnd;
-use super::math::*;
+use crate::math::vector::*;
 use super::relax::{RelaxOptions, RelaxReport};
 use super::state::Constraint;
 use super::system::{BondLaw, ParticleSystem, MIN_CHUNK};

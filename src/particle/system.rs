@@ -8,7 +8,7 @@ use super::bond::{BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
 use super::granular::{contact, ContactLaw, ContactLoads, Sphere};
-use super::math::*;
+use crate::math::vector::*;
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
