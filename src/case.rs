@@ -28,6 +28,7 @@ use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
 use crate::bridge::yarn::{generate_yarn, YarnSpec};
 use crate::line::contact::ContactSettings;
 use crate::line::obstacle::Obstacle;
+pub use crate::material::Material;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -64,32 +65,6 @@ impl std::error::Error for CaseError {}
 pub enum Representation {
     Line,
     Particle,
-}
-
-/// A material; the three moduli and density are required, the rest are needed only by the studies
-/// that use them (heat, damage), which say so when they are missing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Material {
-    pub name: String,
-    /// E (Pa), axial Young's modulus.
-    pub youngs_modulus: f64,
-    /// G (Pa), shear modulus (torsion).
-    pub shear_modulus: f64,
-    /// ρ (kg/m³).
-    pub density: f64,
-    /// k (W/(m·K)), axial thermal conductivity.
-    #[serde(default)]
-    pub conductivity: Option<f64>,
-    /// c_p (J/(kg·K)).
-    #[serde(default)]
-    pub heat_capacity: Option<f64>,
-    /// Tensile strength σ_c (Pa).
-    #[serde(default)]
-    pub tensile_strength: Option<f64>,
-    /// Strain to failure (−).
-    #[serde(default)]
-    pub strain_to_failure: Option<f64>,
 }
 
 /// How the fibers are made.

@@ -6,11 +6,13 @@
 //!   studies that work on both.
 //! - [`math`]: the numerical vocabulary of every layer (automatic differentiation, small
 //!   vectors and quaternions, quadrature).
+//! - [`material`]: materials and fiber sections.
 //! - [`case`]: the case file, one TOML format for both representations.
 
 pub mod bridge;
 pub mod case;
 pub mod cli;
 pub mod line;
+pub mod material;
 pub mod math;
 pub mod particle;

@@ -11,7 +11,8 @@ use fibermech::case::Case;
 use fibermech::line::contact::ContactSettings;
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
 use fibermech::line::interaction::Contact;
-use fibermech::line::model::{BeamModel, Section};
+use fibermech::line::model::BeamModel;
+use fibermech::material::{CircularSection, Material};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -29,13 +30,9 @@ fn contact_acts_across_a_cut_and_not_before() {
     let (l, r) = (1.0, 0.1);
     let d = 1.8 * r;
     let points = vec![[-l, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, d, 0.0], [-l, d, 0.0]];
-    let section = Section {
-        radius: r,
-        youngs_modulus: 1e9,
-        shear_modulus: 4e8,
-        density: 1000.0,
-    };
-    let (model, state) = BeamModel::new(&[(points, section, 0.0)]);
+    let material = Material::elastic("test", 1e9, 4e8, 1000.0);
+    let section = CircularSection { radius: r };
+    let (model, state) = BeamModel::new(&[(points, material.clone(), section, 0.0)]);
     let settings = ContactSettings {
         excluded_neighbours: 2,
         mu_static: 0.0,
@@ -153,12 +150,8 @@ fn snap_back_is_released_dynamically_with_a_closed_energy_balance() {
 #[test]
 fn without_the_fallback_the_snap_back_energy_is_lost() {
     let (n, length, r) = (20, 2e-4, 2.6e-6);
-    let section = Section {
-        radius: r,
-        youngs_modulus: 276e9,
-        shear_modulus: 16e9,
-        density: 1780.0,
-    };
+    let material = Material::elastic("test", 276e9, 16e9, 1780.0);
+    let section = CircularSection { radius: r };
     let law = FailureLaw::Cohesive {
         softening: Softening::Bilinear,
         onset_strain: 5.6e9 / 276e9,
@@ -166,7 +159,7 @@ fn without_the_fallback_the_snap_back_energy_is_lost() {
     };
     let mut balances = Vec::new();
     for fallback in [false, true] {
-        let mut solver = common::bar_in_tension(section, n, length, 0.03 * length);
+        let mut solver = common::bar_in_tension(&material, section, n, length, 0.03 * length);
         let last = solver.model.node_dof[n];
         let mut damage = Damage::new(&solver.model, &[law], StrainWeights::default()).unwrap();
         if !fallback {

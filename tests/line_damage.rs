@@ -9,8 +9,9 @@ use fibermech::bridge::study::run_case;
 use fibermech::case::Case;
 use fibermech::line::assembly::{BeamAssembler, Constraints};
 use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
-use fibermech::line::model::{BeamModel, Section};
+use fibermech::line::model::BeamModel;
 use fibermech::line::solver::Solver;
+use fibermech::material::{CircularSection, Material};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -40,19 +41,15 @@ fn energy_balance(out: &StudyOutput) -> f64 {
 
 #[test]
 fn damaged_element_forces_and_tangent_match_finite_differences() {
-    let section = Section {
-        radius: 0.1,
-        youngs_modulus: 200.0,
-        shear_modulus: 70.0,
-        density: 1.0,
-    };
+    let material = Material::elastic("test", 200.0, 70.0, 1.0);
+    let section = CircularSection { radius: 0.1 };
     let points: Vec<[f64; 3]> = (0..6)
         .map(|k| {
             let s = k as f64;
             [s, 0.3 * (s * 0.9).sin(), 0.2 * s * s * 0.1]
         })
         .collect();
-    let (mut model, mut state) = BeamModel::new(&[(points, section, 0.4)]);
+    let (mut model, mut state) = BeamModel::new(&[(points, material.clone(), section, 0.4)]);
     model.clamp(&state, 0, true);
     model.integrity = vec![1.0, 0.35, 0.8, 1e-8, 0.6];
     for (k, q) in state.q.iter_mut().enumerate() {
@@ -134,13 +131,9 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
 }
 
 fn tension_solver(n: usize, length: f64, strain: f64) -> Solver {
-    let section = Section {
-        radius: 7e-6,
-        youngs_modulus: 3.8e9,
-        shear_modulus: 1.4e9,
-        density: 1270.0,
-    };
-    common::bar_in_tension(section, n, length, strain * length)
+    let material = Material::elastic("test", 3.8e9, 1.4e9, 1270.0);
+    let section = CircularSection { radius: 7e-6 };
+    common::bar_in_tension(&material, section, n, length, strain * length)
 }
 
 /// Load into softening, unload to zero, reload: unloading follows the damaged secant (force

@@ -4,21 +4,17 @@
 
 mod common;
 
-use fibermech::line::model::Section;
 use fibermech::line::solver::{Dynamics, Loading, NewtonSettings, Solver};
+use fibermech::material::{CircularSection, Material};
 
 fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
     let (l, r, n) = (1e-3, 5e-6, 20);
-    let section = Section {
-        radius: r,
-        youngs_modulus: 3.8e9,
-        shear_modulus: 1.4e9,
-        density: 1270.0,
-    };
-    let (mut model, state) = common::straight_fiber(section, n, l);
+    let material = Material::elastic("test", 3.8e9, 1.4e9, 1270.0);
+    let section = CircularSection { radius: r };
+    let (mut model, state) = common::straight_fiber(&material, section, n, l);
     model.clamp(&state, 0, true);
     let tip_y = model.node_dof[n] + 1;
-    let ei = section.youngs_modulus * section.second_moment();
+    let ei = material.youngs_modulus * section.second_moment();
     let loading = Loading {
         fixed: vec![0, 1, 2],
         prescribed: vec![],
@@ -34,7 +30,7 @@ fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
     };
     let mut solver = Solver::new(model, state, loading, settings);
     solver.solve_to(1.0).unwrap();
-    let omega = 1.8751f64.powi(2) * (ei / (section.density * section.area() * l.powi(4))).sqrt();
+    let omega = 1.8751f64.powi(2) * (ei / (material.density * section.area() * l.powi(4))).sqrt();
     let period = 2.0 * std::f64::consts::PI / omega;
     let dt = period / 400.0;
     let dynamics = Dynamics {

@@ -2,7 +2,8 @@
 //! random curved, twisted and clamped configurations.
 
 use fibermech::line::assembly::{BeamAssembler, Constraints};
-use fibermech::line::model::{BeamModel, BeamState, Section};
+use fibermech::line::model::{BeamModel, BeamState};
+use fibermech::material::{CircularSection, Material};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -23,15 +24,11 @@ fn random_fiber(rng: &mut ChaCha8Rng, n: usize) -> Vec<[f64; 3]> {
 
 fn check(seed: u64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let section = Section {
-        radius: 0.1,
-        youngs_modulus: 200.0,
-        shear_modulus: 70.0,
-        density: 1.0,
-    };
+    let material = Material::elastic("test", 200.0, 70.0, 1.0);
+    let section = CircularSection { radius: 0.1 };
     let fibers = vec![
-        (random_fiber(&mut rng, 6), section, 0.7),
-        (random_fiber(&mut rng, 3), section, -0.2),
+        (random_fiber(&mut rng, 6), material.clone(), section, 0.7),
+        (random_fiber(&mut rng, 3), material.clone(), section, -0.2),
     ];
     let (mut model, mut state): (BeamModel, BeamState) = BeamModel::new(&fibers);
     model.clamp(&state, 0, true);

@@ -1,11 +1,11 @@
 //! The bpm/rotational bond law against LAMMPS 22 Jul 2025: 31 two-body states, forces and
 //! torques on both atoms to 1e-10 relative (tests/data/README.md says where the data is from).
 
+use fibermech::math::vector::{norm, sub, Vec3};
 use fibermech::particle::bond::BondEnd;
 use fibermech::particle::bond_rotational::{
     rotational_damping, rotational_elastic, RotationalDamping, RotationalStiffness,
 };
-use fibermech::math::vector::{norm, sub, Vec3};
 use fibermech::particle::rupture::{
     break_value, smoothing_factor, CriticalLoads, RuptureCriterion,
 };

@@ -1,8 +1,8 @@
 //! Hertz contact with tangential history (Silbert et al. 2001) against LAMMPS's
 //! gran/hertz/history unit test: the setup forces of 32 overlapping spheres, periodic box.
 
-use fibermech::particle::granular::{contact, ContactLaw, NormalSpring, Sphere};
 use fibermech::math::vector::{add_to, neg, norm, sub, Vec3};
+use fibermech::particle::granular::{contact, ContactLaw, NormalSpring, Sphere};
 use fibermech::particle::neighbor::Domain;
 use serde_json::Value;
 

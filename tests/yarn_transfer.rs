@@ -137,16 +137,12 @@ fn axis_pull_force_and_tangent_are_derivatives_of_its_potential() {
 
 #[test]
 fn a_second_stage_starts_from_the_converged_state() {
-    use fibermech::line::model::Section;
     use fibermech::line::solver::{Loading, NewtonSettings, Solver};
+    use fibermech::material::{CircularSection, Material};
     let (l, n) = (1e-3, 10);
-    let section = Section {
-        radius: 2.6e-6,
-        youngs_modulus: 276e9,
-        shear_modulus: 16e9,
-        density: 1780.0,
-    };
-    let (model, state) = common::straight_fiber(section, n, l);
+    let material = Material::elastic("test", 276e9, 16e9, 1780.0);
+    let section = CircularSection { radius: 2.6e-6 };
+    let (model, state) = common::straight_fiber(&material, section, n, l);
     let end = model.node_dof[n];
     let mut fixed = vec![0, 1, 2, end + 1, end + 2, model.twist_dof[0]];
     let stage = |delta: f64, fixed: &Vec<usize>| Loading {
@@ -168,7 +164,7 @@ fn a_second_stage_starts_from_the_converged_state() {
     // The second stage moves the end by its own Δ from where the first left it: 3 µm in all.
     let x = solver.state.q[end];
     assert!((x - (l + 3e-6)).abs() < 1e-15, "{x}");
-    let ea = section.youngs_modulus * section.area();
+    let ea = material.youngs_modulus * section.area();
     let reaction = solver.internal_forces().gradient[end];
     assert!(
         (reaction / (ea * 3e-6 / l) - 1.0).abs() < 1e-9,

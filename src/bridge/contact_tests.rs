@@ -11,12 +11,12 @@ use super::report::{History, StudyError, StudyOutput};
 use super::to_line::beam_model;
 use crate::case::{CapstanTest, Case, ContactPressTest};
 use crate::line::contact::{blend_half_width, ContactSettings, PenaltyLaw};
-use crate::math::quadrature::gauss_legendre;
-use crate::math::vector::norm;
 use crate::line::interaction::Contact;
 use crate::line::model::BeamModel;
 use crate::line::obstacle::Obstacle;
 use crate::line::solver::{Loading, NewtonSettings, Solver};
+use crate::math::quadrature::gauss_legendre;
+use crate::math::vector::norm;
 use std::f64::consts::PI;
 
 fn newton_settings(case: &Case) -> NewtonSettings {
@@ -159,7 +159,10 @@ pub fn run_capstan(
     let mu = settings.mu_kinetic;
     let contact = Contact::new(&model, &state, settings, vec![(cylinder, [0.0; 3])]);
     let x0 = state.q[ix];
-    let section = model.fibers[0].section;
+    let (section, youngs_modulus) = (
+        model.fibers[0].section,
+        model.fibers[0].material.youngs_modulus,
+    );
     let mut out = StudyOutput::default();
     output_header(case, &model, &mut out);
     let mut solver =
@@ -210,7 +213,7 @@ pub fn run_capstan(
              increase test.pull"
         )));
     }
-    let ei = section.youngs_modulus * section.second_moment();
+    let ei = youngs_modulus * section.second_moment();
     out.set("tension_in_n", t_in);
     out.set("tension_out_n", t_out_n);
     out.set("tension_ratio", t_out_n / t_in);

@@ -10,10 +10,10 @@ use super::geometry::{Fiber, FiberSet};
 use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, TestSpec};
-use crate::math::vector::{cross, dot, perpendicular, sub, unit};
 use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};
+use crate::math::vector::{cross, dot, perpendicular, sub, unit};
 
 /// Runs the case's mechanical test on its (single) fiber with the line solver.
 pub fn run_line_test(
@@ -449,7 +449,7 @@ fn three_point_bending(
     out.set("deflection_m", deflection);
     out.set("newton_iterations", solver.iterations as f64);
     // Flexural strength: the surface stress E ε_eq at the peak force.
-    let modulus = solver.model.fibers[0].section.youngs_modulus;
+    let modulus = solver.model.fibers[0].material.youngs_modulus;
     record_failure(out, &solver, &stepped, &|peak, _| {
         let strain = stepped.equivalent_strain[peak];
         (modulus * strain, strain)

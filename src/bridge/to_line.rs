@@ -5,7 +5,8 @@ use super::geometry::FiberSet;
 use super::report::StudyError;
 use crate::case::{Case, DamageLawKind};
 use crate::line::damage::{FailureLaw, Softening, StrainWeights};
-use crate::line::model::{BeamModel, BeamState, Section};
+use crate::line::model::{BeamModel, BeamState};
+use crate::material::CircularSection;
 
 /// Builds the beam model of `fibers` with the materials of `case`.
 pub fn beam_model(case: &Case, fibers: &FiberSet) -> Result<(BeamModel, BeamState), StudyError> {
@@ -14,13 +15,10 @@ pub fn beam_model(case: &Case, fibers: &FiberSet) -> Result<(BeamModel, BeamStat
         let m = case
             .material(&fiber.material)
             .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", fiber.material)))?;
-        let section = Section {
+        let section = CircularSection {
             radius: fiber.radius,
-            youngs_modulus: m.youngs_modulus,
-            shear_modulus: m.shear_modulus,
-            density: m.density,
         };
-        input.push((fiber.points.clone(), section, fiber.twist));
+        input.push((fiber.points.clone(), m.clone(), section, fiber.twist));
     }
     Ok(BeamModel::new(&input))
 }

@@ -61,10 +61,10 @@ fn yarn_tension_with_times(
     let mut loading = Loading::default();
     let mut top_nodes = Vec::new();
     let mut floating = 0usize;
-    let reference = &model.fibers[0].section;
+    let reference = &model.fibers[0];
     let hold = test
         .holding_stiffness
-        .unwrap_or(1e-6 * reference.youngs_modulus * reference.area() / length);
+        .unwrap_or(1e-6 * reference.material.youngs_modulus * reference.section.area() / length);
     // Grips hold the end positions. A pinned grip also holds the end segment's twist; a clamped
     // grip holds the end frame through a clamp joint. A piece held at only one end is clamped
     // there whatever the grip kind (otherwise it would pivot freely about that end).
@@ -211,7 +211,7 @@ fn yarn_tension_with_times(
     })?;
     let (strains, forces, stiffness) = strain_force_slope(&stepped, length);
     let modulus = stiffness / area;
-    let e_f = solver.model.fibers[0].section.youngs_modulus;
+    let e_f = solver.model.fibers[0].material.youngs_modulus;
     let surface_angle = length_ratio
         .iter()
         .fold(1.0f64, |m, &r| m.max(r))
@@ -255,7 +255,7 @@ fn yarn_tension_with_times(
         .iter()
         .enumerate()
         .map(|(f, block)| {
-            let ea = block.section.youngs_modulus * block.section.area();
+            let ea = block.material.youngs_modulus * block.section.area();
             let n = block.segments.len() as f64;
             let tension = block.segments.clone().map(|s| ea * solver.model.strain(&solver.state, s)).sum::<f64>() / n;
             json!({"radius_position_m": radial[f], "length_ratio": length_ratio[f], "tension_n": tension})

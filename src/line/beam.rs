@@ -24,7 +24,9 @@
 //! M_t = G J (φ₀ − φ₀⁰)/l̄, M_b = E I (φ_b − φ_b⁰)/l̄.
 
 use crate::math::ad::{Dual2, Real};
-use crate::math::vector::{add, constant, cross, cross_const, dot, dot_const, norm, scale, sub, Vec3};
+use crate::math::vector::{
+    add, constant, cross, cross_const, dot, dot_const, norm, scale, sub, Vec3,
+};
 
 /// Tangent and first director of a segment at the last converged state (unit, orthogonal).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,8 +1,9 @@
 //! `fibermech bench line`: many parallel fibers in one system, one tension step; time per Newton
 //! iteration split into assembly, factorization and solve, and the peak memory.
 
-use super::model::{BeamModel, Section};
+use super::model::BeamModel;
 use super::solver::{Loading, NewtonSettings, Solver};
+use crate::material::{CircularSection, Material};
 use serde::Serialize;
 use std::fmt;
 use std::time::Instant;
@@ -72,19 +73,15 @@ pub fn tension_bench(fibers: usize, segments: usize) -> Result<LineBenchReport, 
     }
     let t0 = Instant::now();
     let (length, radius) = (1e-3, 2.6e-6);
-    let section = Section {
-        radius,
-        youngs_modulus: 276e9,
-        shear_modulus: 16e9,
-        density: 1780.0,
-    };
+    let material = Material::elastic("IM7", 276e9, 16e9, 1780.0);
+    let section = CircularSection { radius };
     let input: Vec<_> = (0..fibers)
         .map(|f| {
             let y = 3.0 * radius * f as f64;
             let pts = (0..=segments)
                 .map(|k| [length * k as f64 / segments as f64, y, 0.0])
                 .collect();
-            (pts, section, 0.0)
+            (pts, material.clone(), section, 0.0)
         })
         .collect();
     let (model, state) = BeamModel::new(&input);

@@ -502,18 +502,17 @@ mod tests {
 
     #[test]
     fn beam_model_maps_to_contact_segments_and_dofs() {
-        use crate::line::model::Section;
-        let section = Section {
-            radius: 0.1,
-            youngs_modulus: 1e9,
-            shear_modulus: 4e8,
-            density: 1000.0,
-        };
+        use crate::material::{CircularSection, Material};
+        let material = Material::elastic("test", 1e9, 4e8, 1000.0);
+        let section = CircularSection { radius: 0.1 };
         let a: Vec<[f64; 3]> = (0..=4).map(|k| [-0.4 + 0.2 * k as f64, 0.0, 0.0]).collect();
         let b: Vec<[f64; 3]> = (0..=4)
             .map(|k| [0.0, -0.4 + 0.2 * k as f64, 0.19])
             .collect();
-        let (model, state) = BeamModel::new(&[(a, section, 0.0), (b, section, 0.0)]);
+        let (model, state) = BeamModel::new(&[
+            (a, material.clone(), section, 0.0),
+            (b, material.clone(), section, 0.0),
+        ]);
         let segs = contact_segments(&model);
         assert_eq!(segs.len(), 8);
         assert_eq!((segs[5].fiber, segs[5].index, segs[5].radius), (1, 1, 0.1));

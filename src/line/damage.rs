@@ -66,6 +66,7 @@
 use super::model::{BeamModel, BeamState};
 use super::release::{release, ReleaseRow, ReleaseSettings};
 use super::solver::{SolveError, Solver};
+use crate::material::Material;
 
 /// Integrity 1 − D kept by a broken segment so that loose pieces stay determinate.
 pub const RESIDUAL_INTEGRITY: f64 = 1e-8;
@@ -124,12 +125,11 @@ impl Default for StrainWeights {
     }
 }
 
-/// The cohesive envelope of one segment (crack band of length l_e).
+/// The cohesive envelope of one segment (crack band of length l_e); E is the fiber material's
+/// (the `material` argument of the methods).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CohesiveLaw {
     pub softening: Softening,
-    /// E (Pa).
-    pub youngs_modulus: f64,
     /// ε₀ (−).
     pub onset_strain: f64,
     /// Bilinear: ε_f, the strain where σ = 0; exponential: ε_s, the decay strain (−).
@@ -143,11 +143,12 @@ impl CohesiveLaw {
     /// too long for G_f: l_e must be < 2 E G_f / σ₀².
     pub fn new(
         softening: Softening,
-        youngs_modulus: f64,
+        material: &Material,
         onset_strain: f64,
         fracture_energy: f64,
         band_length: f64,
     ) -> Result<CohesiveLaw, String> {
+        let youngs_modulus = material.youngs_modulus;
         let strength = youngs_modulus * onset_strain;
         let limit = 2.0 * youngs_modulus * fracture_energy / (strength * strength);
         if band_length >= limit {
@@ -168,15 +169,14 @@ impl CohesiveLaw {
         };
         Ok(CohesiveLaw {
             softening,
-            youngs_modulus,
             onset_strain,
             softening_strain,
             break_density: fracture_energy / band_length,
         })
     }
 
-    fn strength(&self) -> f64 {
-        self.youngs_modulus * self.onset_strain
+    fn strength(&self, material: &Material) -> f64 {
+        material.youngs_modulus * self.onset_strain
     }
 
     /// History strain at which the segment is cut.
@@ -190,10 +190,10 @@ impl CohesiveLaw {
     }
 
     /// Stress on the envelope σ(κ) (Pa).
-    pub fn stress(&self, kappa: f64) -> f64 {
-        let (e0, s0) = (self.onset_strain, self.strength());
+    pub fn stress(&self, material: &Material, kappa: f64) -> f64 {
+        let (e0, s0) = (self.onset_strain, self.strength(material));
         if kappa <= e0 {
-            return self.youngs_modulus * kappa;
+            return material.youngs_modulus * kappa;
         }
         if kappa >= self.cut_strain() {
             return 0.0;
@@ -207,17 +207,17 @@ impl CohesiveLaw {
     }
 
     /// D(κ) = 1 − σ(κ)/(E κ).
-    pub fn damage(&self, kappa: f64) -> f64 {
+    pub fn damage(&self, material: &Material, kappa: f64) -> f64 {
         if kappa <= self.onset_strain {
             0.0
         } else {
-            1.0 - self.stress(kappa) / (self.youngs_modulus * kappa)
+            1.0 - self.stress(material, kappa) / (material.youngs_modulus * kappa)
         }
     }
 
     /// g(κ) = ∫₀^κ σ dε − ½ σ(κ) κ (J/m³); G_f / l_e once cut.
-    pub fn dissipation_density(&self, kappa: f64) -> f64 {
-        let (e0, s0) = (self.onset_strain, self.strength());
+    pub fn dissipation_density(&self, material: &Material, kappa: f64) -> f64 {
+        let (e0, s0) = (self.onset_strain, self.strength(material));
         if kappa <= e0 {
             return 0.0;
         }
@@ -233,7 +233,7 @@ impl CohesiveLaw {
                 s0 * self.softening_strain * (1.0 - (-(kappa - e0) / self.softening_strain).exp())
             }
         };
-        0.5 * s0 * e0 + softening_area - 0.5 * self.stress(kappa) * kappa
+        0.5 * s0 * e0 + softening_area - 0.5 * self.stress(material, kappa) * kappa
     }
 }
 
@@ -312,7 +312,7 @@ impl Damage {
         let mut segment_laws = Vec::with_capacity(n);
         let mut kappa = vec![0.0; n];
         for (s, seg) in model.segments.iter().enumerate() {
-            let section = model.fibers[seg.fiber].section;
+            let material = &model.fibers[seg.fiber].material;
             segment_laws.push(match laws[seg.fiber] {
                 FailureLaw::Cohesive {
                     softening,
@@ -321,7 +321,7 @@ impl Damage {
                 } => {
                     let law = CohesiveLaw::new(
                         softening,
-                        section.youngs_modulus,
+                        material,
                         onset_strain,
                         fracture_energy,
                         seg.rest_length,
@@ -388,8 +388,10 @@ impl Damage {
         for (s, law) in self.laws.iter().enumerate() {
             if let SegmentLaw::Cohesive(law) = law {
                 let seg = &model.segments[s];
-                let area = model.fibers[seg.fiber].section.area();
-                total += area * seg.rest_length * law.dissipation_density(self.kappa[s]);
+                let block = &model.fibers[seg.fiber];
+                total += block.section.area()
+                    * seg.rest_length
+                    * law.dissipation_density(&block.material, self.kappa[s]);
             }
         }
         total
@@ -398,7 +400,8 @@ impl Damage {
     /// Equivalent strain and forces of segment s at `state`.
     pub fn drive(&self, model: &BeamModel, state: &BeamState, s: usize) -> SegmentDrive {
         let seg = &model.segments[s];
-        let section = model.fibers[seg.fiber].section;
+        let block = &model.fibers[seg.fiber];
+        let section = block.section;
         let strain = model.strain(state, s);
         let (mut bend_strain, mut shear_strain) = (0.0f64, 0.0f64);
         let (mut bending_moment, mut twist_moment) = (0.0f64, 0.0f64);
@@ -421,7 +424,10 @@ impl Damage {
         let tensile = (strain + self.weights.bending * bend_strain).max(0.0);
         SegmentDrive {
             equivalent_strain: tensile.hypot(self.weights.twist * shear_strain),
-            axial_force: model.integrity[s] * section.youngs_modulus * section.area() * strain,
+            axial_force: model.integrity[s]
+                * block.material.youngs_modulus
+                * section.area()
+                * strain,
             bending_moment,
             twist_moment,
         }
@@ -496,7 +502,7 @@ impl Damage {
                     self.previous[s] = Some((kappa, excess));
                     let eq = next.min(law.cut_strain());
                     self.kappa[s] = eq;
-                    let d = law.damage(eq);
+                    let d = law.damage(&block.material, eq);
                     change.largest_increment = change.largest_increment.max(d - self.damage[s]);
                     self.damage[s] = d;
                     if eq >= law.cut_strain() {

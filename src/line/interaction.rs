@@ -215,28 +215,26 @@ pub fn arc_neighbours(model: &BeamModel) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::model::Section;
+    use crate::material::{CircularSection, Material};
 
     /// A straight fiber with segments shorter than its radius has no self-contact pairs (the
     /// blending ramps would otherwise see collinear second and third neighbours as overlapping),
     /// while a second fiber beside it is still found.
     #[test]
     fn short_segments_of_one_fiber_never_touch() {
-        let section = Section {
-            radius: 2.6e-6,
-            youngs_modulus: 276e9,
-            shear_modulus: 16e9,
-            density: 1780.0,
-        };
+        let material = Material::elastic("test", 276e9, 16e9, 1780.0);
+        let section = CircularSection { radius: 2.6e-6 };
         let l = 1e-6;
         let line = |y: f64| -> Vec<[f64; 3]> { (0..=40).map(|k| [0.0, y, k as f64 * l]).collect() };
-        let (model, state) = BeamModel::new(&[(line(0.0), section, 0.0)]);
+        let (model, state) = BeamModel::new(&[(line(0.0), material.clone(), section, 0.0)]);
         assert_eq!(arc_neighbours(&model), 11); // ⌈4 r / l⌉ = ⌈10.4⌉
         let mut contact = Contact::new(&model, &state, ContactSettings::default(), Vec::new());
         contact.update_pairs(&model, &state);
         assert_eq!(contact.pair_count(), 0);
-        let (model, state) =
-            BeamModel::new(&[(line(0.0), section, 0.0), (line(5.25e-6), section, 0.0)]);
+        let (model, state) = BeamModel::new(&[
+            (line(0.0), material.clone(), section, 0.0),
+            (line(5.25e-6), material.clone(), section, 0.0),
+        ]);
         let mut contact = Contact::new(&model, &state, ContactSettings::default(), Vec::new());
         contact.update_pairs(&model, &state);
         let segments = contact_segments(&model);

@@ -8,37 +8,10 @@
 //! used only where a clamp joint holds the end).
 
 use super::beam::{self, Frame, JointLaw, Reference};
+use crate::material::{CircularSection, Material};
 use crate::math::ad::{Dual2, Real};
 use crate::math::vector::{norm, perpendicular, sub};
 use std::ops::Range;
-
-/// Section and material constants of a fiber.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Section {
-    /// Radius r (m).
-    pub radius: f64,
-    /// Young's modulus E (Pa).
-    pub youngs_modulus: f64,
-    /// Shear modulus G (Pa).
-    pub shear_modulus: f64,
-    /// Density ρ (kg/m³).
-    pub density: f64,
-}
-
-impl Section {
-    /// A = π r².
-    pub fn area(&self) -> f64 {
-        std::f64::consts::PI * self.radius.powi(2)
-    }
-    /// I = π r⁴ / 4.
-    pub fn second_moment(&self) -> f64 {
-        std::f64::consts::PI * self.radius.powi(4) / 4.0
-    }
-    /// J = π r⁴ / 2.
-    pub fn polar_moment(&self) -> f64 {
-        std::f64::consts::PI * self.radius.powi(4) / 2.0
-    }
-}
 
 /// Which two frames a joint connects.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,13 +40,14 @@ pub struct Segment {
     pub fiber: usize,
 }
 
-/// A fiber's index ranges and section.
+/// A fiber's index ranges, material and section.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FiberBlock {
     pub nodes: Range<usize>,
     pub segments: Range<usize>,
     pub dofs: Range<usize>,
-    pub section: Section,
+    pub material: Material,
+    pub section: CircularSection,
     /// Joints of this fiber (interior, plus clamps once attached).
     pub joints: Vec<Joint>,
     /// Clamp frames: tangent and director at the start and end (fixed in space; the clamp DOF
@@ -119,9 +93,12 @@ type InputMap = [[(usize, f64); 2]; 8];
 const NONE: (usize, f64) = (usize::MAX, 0.0);
 
 impl BeamModel {
-    /// Builds the model; `fibers` are (points, section, initial twist in rad over the fiber).
+    /// Builds the model; `fibers` are (points, material, section, initial twist in rad over the
+    /// fiber).
     /// The initial configuration is the stress-free reference.
-    pub fn new(fibers: &[(Vec<[f64; 3]>, Section, f64)]) -> (BeamModel, BeamState) {
+    pub fn new(
+        fibers: &[(Vec<[f64; 3]>, Material, CircularSection, f64)],
+    ) -> (BeamModel, BeamState) {
         let mut model = BeamModel {
             fibers: Vec::new(),
             segments: Vec::new(),
@@ -132,7 +109,7 @@ impl BeamModel {
         };
         let mut q = Vec::new();
         let mut refs = Vec::new();
-        for (f, (points, section, twist)) in fibers.iter().enumerate() {
+        for (f, (points, material, section, twist)) in fibers.iter().enumerate() {
             let n_seg = points.len() - 1;
             let node0 = model.node_dof.len();
             let seg0 = model.segments.len();
@@ -176,6 +153,7 @@ impl BeamModel {
                 nodes: node0..node0 + points.len(),
                 segments: seg0..seg0 + n_seg,
                 dofs: dof0..dof_end,
+                material: material.clone(),
                 section: *section,
                 joints: Vec::new(),
                 clamp_refs,
@@ -185,7 +163,7 @@ impl BeamModel {
                     0.5 * (model.segments[s - 1].rest_length + model.segments[s].rest_length);
                 block.joints.push(Joint {
                     ends: JointEnds::Segments(s - 1, s),
-                    law: joint_law(section, lbar),
+                    law: joint_law(material, section, lbar),
                     voronoi_length: lbar,
                 });
             }
@@ -221,7 +199,7 @@ impl BeamModel {
         };
         let mut joint = Joint {
             ends,
-            law: joint_law(&block.section, lbar),
+            law: joint_law(&block.material, &block.section, lbar),
             voronoi_length: lbar,
         };
         joint.law.rest_angle = self.joint_angle(state, f, &joint);
@@ -281,12 +259,12 @@ impl BeamModel {
     }
 
     /// Stretch element of segment s: W = ½ E A l₀ ε² on the 6 position DOFs of its nodes.
-    pub fn stretch_element(&self, state: &BeamState, s: usize, section: &Section) -> ElementEval {
+    pub fn stretch_element(&self, state: &BeamState, s: usize, block: &FiberBlock) -> ElementEval {
         let seg = &self.segments[s];
         let (energy, g, h) = beam::stretch(
             self.edge(state, s),
             seg.rest_length,
-            self.integrity[s] * section.youngs_modulus * section.area(),
+            self.integrity[s] * block.material.youngs_modulus * block.section.area(),
         );
         let mut out = ElementEval {
             energy,
@@ -420,7 +398,7 @@ impl BeamModel {
     ) {
         let block = &self.fibers[f];
         for s in block.segments.clone() {
-            visit(&self.stretch_element(state, s, &block.section));
+            visit(&self.stretch_element(state, s, block));
         }
         let frames: Vec<Frame<Dual2<4>>> = block
             .segments
@@ -508,10 +486,10 @@ fn scatter_inputs(w: &Dual2<8>, map: &InputMap) -> ElementEval {
 }
 
 /// Joint law of a section at Voronoi length l̄: k_t = G J / l̄, k_b = E I / l̄, zero rest angle.
-fn joint_law(section: &Section, lbar: f64) -> JointLaw {
+fn joint_law(material: &Material, section: &CircularSection, lbar: f64) -> JointLaw {
     JointLaw {
-        twist_stiffness: section.shear_modulus * section.polar_moment() / lbar,
-        bend_stiffness: section.youngs_modulus * section.second_moment() / lbar,
+        twist_stiffness: material.shear_modulus * section.polar_moment() / lbar,
+        bend_stiffness: material.youngs_modulus * section.second_moment() / lbar,
         rest_angle: [0.0; 3],
     }
 }

@@ -15,10 +15,10 @@
 
 use crate::line::broad_phase::ContactSegment;
 use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
+use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
 use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Dual2, Real};
 use crate::math::quadrature::gauss_rule;
 use crate::math::vector::{dot, lerp, scale, sub, unit, values, Vec3};
-use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
 use serde::{Deserialize, Serialize};
 
 /// A rigid obstacle. Case-file form: `kind = "cylinder"` or `kind = "plane"` plus the fields.

@@ -58,7 +58,7 @@ impl ReleaseSettings {
                     .clone()
                     .map(|s| model.segments[s].rest_length)
                     .sum();
-                let speed = (block.section.youngs_modulus / block.section.density).sqrt();
+                let speed = (block.material.youngs_modulus / block.material.density).sqrt();
                 4.0 * length / speed
             })
             .fold(0.0, f64::max);

@@ -217,7 +217,7 @@ impl Solver {
             * model
                 .fibers
                 .iter()
-                .map(|b| b.section.youngs_modulus * b.section.area())
+                .map(|b| b.material.youngs_modulus * b.section.area())
                 .fold(0.0, f64::max);
         let lumped_mass = lumped_mass(&model);
         let initial = state.q.clone();
@@ -1008,16 +1008,16 @@ fn dot_full(a: &[f64], b: &[f64]) -> f64 {
 fn lumped_mass(model: &BeamModel) -> Vec<f64> {
     let mut m = vec![0.0; model.dofs];
     for block in &model.fibers {
-        let sec = block.section;
+        let (sec, density) = (block.section, block.material.density);
         for s in block.segments.clone() {
             let seg = &model.segments[s];
-            let half = 0.5 * sec.density * sec.area() * seg.rest_length;
+            let half = 0.5 * density * sec.area() * seg.rest_length;
             for n in seg.nodes {
                 for c in 0..3 {
                     m[model.node_dof[n] + c] += half;
                 }
             }
-            m[model.twist_dof[s]] += sec.density * sec.polar_moment() * seg.rest_length;
+            m[model.twist_dof[s]] += density * sec.polar_moment() * seg.rest_length;
         }
     }
     m

@@ -288,7 +288,8 @@ mod tests {
     /// f(x, y) = sin(x y) / sqrt(x² + y²) + cos(x)·x, derivatives against central differences.
     #[test]
     fn trigonometric_derivatives_match_finite_differences() {
-        let f = |x: Dual2<2>, y: Dual2<2>| (x * y).sin() * (x * x + y * y).sqrt().recip() + x.cos() * x;
+        let f =
+            |x: Dual2<2>, y: Dual2<2>| (x * y).sin() * (x * x + y * y).sqrt().recip() + x.cos() * x;
         let fv = |x: f64, y: f64| (x * y).sin() / (x * x + y * y).sqrt() + x.cos() * x;
         let (x0, y0) = (0.7, -1.3);
         let j = f(Dual2::var(x0, 0), Dual2::var(y0, 1));

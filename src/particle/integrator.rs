@@ -4,10 +4,10 @@
 //! x += Δt v, q ← exp(Δt ω) ⊗ q, new forces, second half kick. Constrained velocity components
 //! are held at their prescribed values (frozen and prescribed-velocity groups).
 
-use crate::math::vector::*;
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
 use super::system::{BondLaw, ParticleSystem};
+use crate::math::vector::*;
 use rayon::prelude::*;
 
 impl ParticleSystem {

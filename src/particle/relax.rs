@@ -10,10 +10,10 @@
 //! the residual reaches the round-off floor 8 ε k_max X of positions stored to relative
 //! precision ε (k_max the stiffest bond, X the largest distance from the origin).
 
-use crate::math::vector::*;
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::ParticleSystem;
 use super::system::MIN_CHUNK;
+use crate::math::vector::*;
 use rayon::prelude::*;
 
 /// Stopping rule of a relaxation.

@@ -1,8 +1,8 @@
 //! The particle state in struct-of-arrays form, and the bond list.
 
 use super::bond_rotational::{RotationalDamping, RotationalStiffness};
-use crate::math::vector::{Quat, Vec3};
 use super::rupture::CriticalLoads;
+use crate::math::vector::{Quat, Vec3};
 
 /// Per-particle arrays (SI units), all of the same length.
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -7,10 +7,10 @@
 //! on a singular tangent (a mechanism) or with contacts, whose tangent is not assembled.
 
 use super::bond::BondEnd;
-use crate::math::vector::*;
 use super::relax::{RelaxOptions, RelaxReport};
 use super::state::Constraint;
 use super::system::{BondLaw, ParticleSystem, MIN_CHUNK};
+use crate::math::vector::*;
 use faer::prelude::*;
 use faer::sparse::{SparseColMat, Triplet};
 use rayon::prelude::*;

@@ -8,10 +8,10 @@ use super::bond::{BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
 use super::granular::{contact, ContactLaw, ContactLoads, Sphere};
-use crate::math::vector::*;
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
+use crate::math::vector::*;
 use rayon::prelude::*;
 
 /// Smallest number of items a parallel loop hands to one task (below it, loops run serially).
