@@ -1,9 +1,11 @@
-//! Throughput benchmark: the periodic fiber bundle of `/work/shared/reference/lammps/
-//! PERFORMANCE.md` (LJ units: d = 1, density 1, E = 10⁴, ν = 0.3), built as
-//! `gen_bundle_data.py` builds it: straight fibers along x of 50 beads at spacing d, lateral
+//! Throughput benchmark: the periodic fiber bundle of the LAMMPS comparison run (LJ units: d = 1,
+//! density 1, E = 10⁴, ν = 0.3; `bond_style bpm/rotational`,
+//! <https://docs.lammps.org/bond_bpm_rotational.html>; `pair_style granular hertz/material`,
+//! <https://docs.lammps.org/pair_granular.html>; `fix nve/bpm/sphere`, dt = 0.001, neighbour skin
+//! 0.2 d): straight fibers along x of 50 beads at spacing d, lateral
 //! spacing 0.99 d (periodic in y and z), so every bead starts with 4 lateral Hertz contacts.
 //! Bonds: beam-equivalent bpm/rotational with smoothing and additive breaking (critical values
-//! 0.5 k_r d, 0.5 k_r d, 0.5 k_t, 0.5 k_b; damping 1, 1, 0.1, 0.1 as in `in.bench_bundle.lmp`).
+//! 0.5 k_r d, 0.5 k_r d, 0.5 k_t, 0.5 k_b; damping 1, 1, 0.1, 0.1, as in the LAMMPS input).
 //! Contacts: Hertz with Mindlin-scaled tangential stiffness (k_n = 4/3 E*, k_t = 8 G*, both
 //! times √(δR*)), friction 0.5; only 1-2 neighbours excluded. Velocities: Gaussian, T = 10⁻³.
 

@@ -1,7 +1,12 @@
 //! The bond law of LAMMPS `bond_style bpm/rotational` (22 Jul 2025), term by term, with its
 //! quirks: every elastic term is built in the body frame of end b (the larger LAMMPS tag), the
 //! bond-aligned frame is the shortest arc from ẑ (degenerate for a bond along −ẑ), and the
-//! damping is evaluated in the lab frame. See `/work/shared/reference/lammps/bpm_rotational.md`.
+//! damping is evaluated in the lab frame. Source: the LAMMPS documentation of the bond style,
+//! <https://docs.lammps.org/bond_bpm_rotational.html> (normal law, break criterion, smoothing,
+//! and the damping in one line) and the papers it cites (Wang 2009; Wang & Mora 2009; Wang,
+//! Alonso-Marroquin & Guo 2015); the shear, bending and twisting kinematics and the damping terms
+//! are written out here as LAMMPS 22 Jul 2025 update 4 computes them, checked against that build
+//! on the 31 two-body states of `tests/data/bpm_rotational_twobody_lammps22Jul2025.json`.
 //!
 //! With k_r = EA/L, k_s = 12EI/L³, k_b = EI/L, k_t = GJ/L a chain of these bonds is a cubic
 //! Hermite (Euler–Bernoulli) beam at small strain: shear force k_s(δ − L(θ_a + θ_b)/2), end
