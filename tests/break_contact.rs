@@ -9,7 +9,9 @@ use fibermech::bridge::report::StudyOutput;
 use fibermech::bridge::study::run_case;
 use fibermech::case::Case;
 use fibermech::line::contact::ContactSettings;
-use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
+use fibermech::line::damage::{
+    advance, advance_observed, Damage, FailureLaw, Softening, StrainWeights,
+};
 use fibermech::line::interaction::Contact;
 use fibermech::line::model::BeamModel;
 use fibermech::material::{CircularSection, Material};
@@ -144,7 +146,7 @@ fn snap_back_is_released_dynamically_with_a_closed_energy_balance() {
     assert!(forces[after].abs() < 1e-6 * out.get("peak_force_n").unwrap());
 }
 
-/// Without the fallback (`Damage::release = None`) the same bar goes through its break by the
+/// Without the fallback (`advance_observed` with no release settings) the same bar goes through its break by the
 /// staggered fixed point at fixed load: it ends broken too, but the energy balance misses the
 /// released energy (≈ 10 G_f A): there is no quasi-static path through a snap-back.
 #[test]
@@ -162,14 +164,16 @@ fn without_the_fallback_the_snap_back_energy_is_lost() {
         let mut solver = common::bar_in_tension(&material, section, n, length, 0.03 * length);
         let last = solver.model.node_dof[n];
         let mut damage = Damage::new(&solver.model, &[law], StrainWeights::default()).unwrap();
-        if !fallback {
-            damage.release = None;
-        }
         let (mut w, mut u_old, mut f_old) = (0.0, 0.0, 0.0);
         for k in 1..=30 {
             let target = k as f64 / 30.0;
             loop {
-                let step = advance(&mut solver, &mut damage, target).unwrap();
+                let step = if fallback {
+                    advance(&mut solver, &mut damage, target)
+                } else {
+                    advance_observed(&mut solver, &mut damage, target, None, &mut |_, _| {})
+                }
+                .unwrap();
                 let u = solver.state.q[last] - length;
                 let f = solver.internal_forces().gradient[last];
                 // The bar is elastic until the break and carries 1e-8 of its force after it

@@ -10,7 +10,7 @@ use super::geometry::{Fiber, FiberSet};
 use super::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, TestSpec};
-use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
+use crate::line::damage::{advance_observed, Damage, FailureLaw, ReleaseSettings, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{Loading, NewtonSettings, Solver};
 use crate::math::vector::{cross, dot, perpendicular, sub, unit};
@@ -169,7 +169,8 @@ pub fn run_steps(
                 Some(d) => {
                     // One row per time step of a dynamic release after a break.
                     let mut release_rows = Vec::new();
-                    let r = advance_observed(solver, d, target, &mut |s, step| {
+                    let release = ReleaseSettings::for_model(&solver.model);
+                    let r = advance_observed(solver, d, target, Some(&release), &mut |s, step| {
                         let m = measure(s);
                         let energy = s.internal_forces().energy;
                         release_rows.push((s.lambda, m, energy, *step));

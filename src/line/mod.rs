@@ -6,7 +6,6 @@ pub mod bench;
 pub mod damage;
 pub mod elastica;
 pub mod model;
-pub mod release;
 pub mod solver;
 pub mod sparse;
 

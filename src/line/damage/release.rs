@@ -17,7 +17,7 @@
 //! Energy: with the grips held the external work is zero, and per time step
 //! Δ(K + U) = −Δt v̄ᵀ C v̄ + (the stiffness drop of the damage update), v̄ = (vₙ + vₙ₊₁)/2 (exact for
 //! a linear system with average acceleration). The damping term is summed into
-//! [`super::damage::Damage::damping_energy`], together with the drop of K + U while settling and
+//! [`super::state::Damage::damping_energy`], together with the drop of K + U while settling and
 //! in the final static solve; the damage update's drop is the cohesive dissipation
 //! A l_e Δg(κ) (to first order in the step) or, for a brittle cut, the elastic energy the cut
 //! segment held (added to the brittle released energy). So W_ext = U + D_damage + D_damping.
@@ -27,9 +27,9 @@
 //! a mode ω has the damping ratio ζ = α_M/(2ω), so faster modes ring longer but carry little of a
 //! tensile release).
 
-use super::damage::Damage;
-use super::model::BeamModel;
-use super::solver::{Dynamics, SolveError, Solver};
+use super::state::Damage;
+use crate::line::model::BeamModel;
+use crate::line::solver::{Dynamics, SolveError, Solver};
 
 /// Settings of a dynamic release.
 #[derive(Clone, Copy, Debug, PartialEq)]
