@@ -26,8 +26,8 @@
 use crate::bridge::geometry::{straight_fiber, FiberSet};
 use crate::bridge::overlap::{worst_overlap, OVERLAP_TOLERANCE};
 use crate::bridge::yarn::{generate_yarn, YarnSpec};
-use crate::line::contact::ContactSettings;
-use crate::line::obstacle::Obstacle;
+use crate::line::contact::segment_obstacle::Obstacle;
+use crate::line::contact::segment_segment::ContactSettings;
 pub use crate::material::Material;
 use serde::{Deserialize, Serialize};
 use std::fmt;

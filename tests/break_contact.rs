@@ -8,11 +8,11 @@ mod common;
 use fibermech::bridge::report::StudyOutput;
 use fibermech::bridge::study::run_case;
 use fibermech::case::Case;
-use fibermech::line::contact::ContactSettings;
+use fibermech::line::contact::interaction::Contact;
+use fibermech::line::contact::segment_segment::ContactSettings;
 use fibermech::line::damage::{
     advance, advance_observed, Damage, FailureLaw, Softening, StrainWeights,
 };
-use fibermech::line::interaction::Contact;
 use fibermech::line::model::BeamModel;
 use fibermech::material::{CircularSection, Material};
 use std::f64::consts::PI;

@@ -10,10 +10,10 @@ use super::report::HISTORY_COLUMNS;
 use super::report::{History, StudyError, StudyOutput};
 use super::to_line::beam_model;
 use crate::case::{CapstanTest, Case, ContactPressTest};
-use crate::line::contact::{blend_half_width, ContactSettings, PenaltyLaw};
-use crate::line::interaction::Contact;
+use crate::line::contact::interaction::Contact;
+use crate::line::contact::segment_obstacle::Obstacle;
+use crate::line::contact::segment_segment::{blend_half_width, ContactSettings, PenaltyLaw};
 use crate::line::model::BeamModel;
-use crate::line::obstacle::Obstacle;
 use crate::line::solver::{Loading, NewtonSettings, Solver};
 use crate::math::quadrature::gauss_legendre;
 use crate::math::vector::norm;
@@ -394,7 +394,7 @@ pub fn run_contact_press(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
+    use crate::line::contact::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 
     /// The broad phase finds the same crossing pair of micrometre fibers as of metre fibers
     /// (parry's segment query has absolute tolerances; axis_distance works in scaled coordinates).

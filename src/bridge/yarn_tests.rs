@@ -13,7 +13,7 @@ use super::line_tests::{newton_settings, record_failure, run_steps, strain_force
 use super::report::{StudyError, StudyOutput};
 use super::to_line::{beam_model, failure_laws};
 use crate::case::{Case, GripKind, YarnTensionTest};
-use crate::line::interaction::Contact;
+use crate::line::contact::interaction::Contact;
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{AxisPull, Loading, Solver};
 use crate::line::sparse::PhaseTimes;

@@ -9,10 +9,4 @@ pub mod model;
 pub mod solver;
 pub mod sparse;
 
-// Contact and friction.
-pub mod broad_phase;
 pub mod contact;
-pub mod contact_assembly;
-pub mod friction;
-pub mod interaction;
-pub mod obstacle;

@@ -12,8 +12,8 @@
 
 use super::assembly::{BeamAssembler, Constraints, Evaluation};
 use super::beam::{self, Reference};
-use super::friction::FrictionHistory;
-use super::interaction::Contact;
+use super::contact::friction::FrictionHistory;
+use super::contact::interaction::Contact;
 use super::model::{BeamModel, BeamState};
 use super::sparse::{Factorization, PhaseTimes, SparseTangent};
 use crate::math::vector::{norm, sub};

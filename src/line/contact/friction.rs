@@ -1,6 +1,6 @@
 //! Path-integral Coulomb friction at the contact quadrature points (elastic stick + return mapping).
 //!
-//! At each quadrature point of [`crate::line::contact`] (integration segment i at parameter s,
+//! At each quadrature point of [`crate::line::contact::segment_segment`] (integration segment i at parameter s,
 //! other segment o at parameter t, normal n, weight W, normal traction p) the tangential slip
 //! of i relative to o is integrated along the path of the contact point:
 //! ```text
@@ -25,8 +25,8 @@
 //! starts from zero elastic slip (a new contact). The solver keeps the committed history, passes
 //! it to every Newton iteration, and replaces it with the trial history once a step converges.
 
-use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{quadrature_points, ContactSettings, Need, Side};
+use crate::line::contact::broad_phase::ContactSegment;
+use crate::line::contact::segment_segment::{quadrature_points, ContactSettings, Need, Side};
 use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Real};
 use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use std::collections::BTreeMap;
@@ -250,7 +250,7 @@ mod tests {
     use super::*;
 
     fn settings() -> ContactSettings {
-        crate::line::contact::tests::friction_settings()
+        crate::line::contact::segment_segment::tests::friction_settings()
     }
 
     fn segs() -> [ContactSegment; 2] {
@@ -397,10 +397,14 @@ mod tests {
     /// Σ p W over the quadrature points: the total normal traction that the Coulomb cones see
     /// (slightly above the net normal force, whose normals tilt across the patch).
     fn normal_force(theta: f64, s: &ContactSettings) -> f64 {
-        crate::line::contact::contact_points(&config(theta, [0.0, 0.0]), [0.1, 0.1], s)
-            .iter()
-            .map(|q| q.traction * q.weight)
-            .sum()
+        crate::line::contact::segment_segment::contact_points(
+            &config(theta, [0.0, 0.0]),
+            [0.1, 0.1],
+            s,
+        )
+        .iter()
+        .map(|q| q.traction * q.weight)
+        .sum()
     }
 
     #[test]

@@ -2,15 +2,15 @@
 //! the rigid obstacles and their prescribed motion, the candidate pairs (found once per load step
 //! with the broad-phase margin) and the friction history that is committed when a step converges.
 
-use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
-use super::contact::ContactSettings;
-use super::contact_assembly::{
+use super::assembly::{
     assemble_contact, contact_pattern, contact_segments, contact_segments_with_cuts,
     node_positions, ContactAssembly, ContactState,
 };
+use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 use super::friction::FrictionHistory;
-use super::model::{BeamModel, BeamState};
-use super::obstacle::Obstacle;
+use super::segment_obstacle::Obstacle;
+use super::segment_segment::ContactSettings;
+use crate::line::model::{BeamModel, BeamState};
 
 /// Contact between the fibers of a beam model and with rigid obstacles.
 #[derive(Clone, Debug)]

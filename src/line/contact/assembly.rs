@@ -1,7 +1,7 @@
 //! Solver-facing assembly of contact and friction over all candidate pairs and obstacles.
 //!
 //! Given current and committed node positions, the segment list, the candidate pairs (from
-//! [`crate::line::broad_phase::candidate_pairs`], typically found once per load step with a
+//! [`crate::line::contact::broad_phase::candidate_pairs`], typically found once per load step with a
 //! margin so the sparsity pattern stays fixed), rigid obstacles, the committed friction history
 //! and the [`ContactSettings`], [`assemble_contact`] returns the contact energy, the global force
 //! vector, the tangent as (row, col, value) triplets of the stiffness −∂f/∂x, and the trial
@@ -12,13 +12,15 @@
 //! Pairs run in parallel (rayon); each pair's contribution is collected and then summed in pair
 //! order, so the result does not depend on the number of threads.
 
-use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{pair_contact, ContactSettings, ContactSettingsError};
-use crate::line::friction::{
+use crate::line::contact::broad_phase::ContactSegment;
+use crate::line::contact::friction::{
     history_from_trial, pair_friction, FrictionHistory, FrictionKey, FrictionPoint,
 };
+use crate::line::contact::segment_obstacle::{
+    segment_obstacle_contact, segment_obstacle_friction, Obstacle,
+};
+use crate::line::contact::segment_segment::{pair_contact, ContactSettings, ContactSettingsError};
 use crate::line::model::{BeamModel, BeamState};
-use crate::line::obstacle::{segment_obstacle_contact, segment_obstacle_friction, Obstacle};
 use rayon::prelude::*;
 use std::fmt;
 
@@ -367,7 +369,7 @@ pub fn contact_pattern(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::broad_phase::candidate_pairs;
+    use crate::line::contact::broad_phase::candidate_pairs;
 
     /// Two crossing fibers of 6 segments each, plus a platen under them.
     fn setup() -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
@@ -398,7 +400,7 @@ mod tests {
     fn settings() -> ContactSettings {
         ContactSettings {
             search_margin: 0.05,
-            ..crate::line::contact::tests::friction_settings()
+            ..crate::line::contact::segment_segment::tests::friction_settings()
         }
     }
 

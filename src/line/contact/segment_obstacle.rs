@@ -1,7 +1,7 @@
 //! Rigid obstacles (cylinder, plane) against one beam segment: capstans, indenters, platens.
 //!
-//! The same penalty law and friction as fiber–fiber contact ([`crate::line::contact`],
-//! [`crate::line::friction`]), integrated along the segment x(s) = (1 − s) x0 + s x1 only
+//! The same penalty law and friction as fiber–fiber contact ([`crate::line::contact::segment_segment`],
+//! [`crate::line::contact::friction`]), integrated along the segment x(s) = (1 − s) x0 + s x1 only
 //! (one-sided, weight factor 1):
 //! - **Cylinder** (axis through `point` along `axis`, radius R; infinite, or finite from `point`
 //!   to `point + length · axis` with the same smooth C² end ramp as a fiber segment):
@@ -13,9 +13,13 @@
 //! Energy Π = ∫ ψ(g) dℓ, force −∂Π/∂X and tangent ∂²Π/∂X² on the 6 node coordinates (x0, x1).
 //! An obstacle moves by translation: pass its current and committed placements to friction.
 
-use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
-use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
+use crate::line::contact::broad_phase::ContactSegment;
+use crate::line::contact::friction::{
+    return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner,
+};
+use crate::line::contact::segment_segment::{
+    side_points, Axis, ContactSettings, Need, QuadraturePoint, Side,
+};
 use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Dual2, Real};
 use crate::math::quadrature::gauss_rule;
 use crate::math::vector::{dot, lerp, scale, sub, unit, values, Vec3};
@@ -328,10 +332,10 @@ pub fn segment_obstacle_friction(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::friction::history_from_trial;
+    use crate::line::contact::friction::history_from_trial;
 
     fn settings() -> ContactSettings {
-        crate::line::contact::tests::friction_settings()
+        crate::line::contact::segment_segment::tests::friction_settings()
     }
 
     fn obstacles() -> Vec<Obstacle> {
