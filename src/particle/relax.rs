@@ -16,6 +16,31 @@ use super::system::MIN_CHUNK;
 use crate::math::vector::*;
 use rayon::prelude::*;
 
+/// Why a static solve (FIRE relaxation or Newton) failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RelaxError {
+    #[error(
+        "static equilibrium not reached after {steps} relaxation steps (residual {residual:.3e} > \
+         tolerance {tolerance:.1e}); raise particle.max_relaxation_steps or loosen \
+         particle.equilibrium_tolerance"
+    )]
+    NotConverged {
+        steps: usize,
+        residual: f64,
+        tolerance: f64,
+    },
+    #[error("relaxation diverged (non-finite forces)")]
+    Diverged,
+    #[error("Newton did not converge (residual {residual:.3e})")]
+    NewtonNotConverged { residual: f64 },
+    #[error("tangent assembly failed: {0}")]
+    TangentAssembly(String),
+    #[error("singular tangent: {0}")]
+    SingularTangent(String),
+    #[error("singular tangent")]
+    NonFiniteCorrection,
+}
+
 /// Stopping rule of a relaxation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RelaxOptions {
@@ -83,13 +108,13 @@ impl ParticleSystem {
 
     /// Relaxes to static equilibrium with the constrained components held fixed (velocities
     /// of constrained components are zero during relaxation). Velocities are zero on return.
-    pub fn relax(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
+    pub fn relax(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
         // Run the whole loop on a pool thread, so the many small parallel loops inside do not
         // each pay the cost of entering the pool.
         rayon::scope(|_| self.fire(opts))
     }
 
-    fn fire(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
+    fn fire(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
         const N_MIN: usize = 5;
         const F_INC: f64 = 1.1;
         const F_DEC: f64 = 0.5;
@@ -113,15 +138,14 @@ impl ParticleSystem {
         let mut steps = 0;
         while residual > tolerance {
             if steps >= opts.max_steps {
-                return Err(format!(
-                    "static equilibrium not reached after {steps} relaxation steps (residual \
-                     {residual:.3e} > tolerance {:.1e}); raise particle.max_relaxation_steps \
-                     or loosen particle.equilibrium_tolerance",
-                    tolerance
-                ));
+                return Err(RelaxError::NotConverged {
+                    steps,
+                    residual,
+                    tolerance,
+                });
             }
             if !residual.is_finite() {
-                return Err("relaxation diverged (non-finite forces)".into());
+                return Err(RelaxError::Diverged);
             }
             let p = &self.particles;
             let constraints = &self.constraints;

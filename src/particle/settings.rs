@@ -6,6 +6,19 @@ use super::rupture::RuptureCriterion;
 use super::system::BondLaw;
 use serde::{Deserialize, Serialize};
 
+/// An out-of-range `[particle]` setting; the message names the key and the admissible range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    #[error("`particle.{key}` must be a finite number > 0 (SI units), got {value}")]
+    NotPositive { key: &'static str, value: f64 },
+    #[error("`particle.{key}` must be a finite number ≥ 0, got {value}")]
+    Negative { key: &'static str, value: f64 },
+    #[error("`particle.max_relaxation_steps` must be at least 1")]
+    NoRelaxationSteps,
+    #[error("`particle.contact.poisson_ratio` must lie in (−1, 0.5), got {0}")]
+    PoissonRatio(f64),
+}
+
 /// `[particle]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -148,20 +161,18 @@ impl Default for ContactSettings {
 
 impl ParticleSettings {
     /// Checks ranges; the error names the key (`particle.…`) and the fix.
-    pub fn check(&self) -> Result<(), String> {
-        let positive = |key: &str, v: Option<f64>| match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => Err(format!(
-                "`particle.{key}` must be a finite number > 0 (SI units), got {x}"
-            )),
+    pub fn check(&self) -> Result<(), SettingsError> {
+        let positive = |key: &'static str, v: Option<f64>| match v {
+            Some(value) if !(value.is_finite() && value > 0.0) => {
+                Err(SettingsError::NotPositive { key, value })
+            }
             _ => Ok(()),
         };
-        let non_negative = |key: &str, x: f64| {
-            if x.is_finite() && x >= 0.0 {
+        let non_negative = |key: &'static str, value: f64| {
+            if value.is_finite() && value >= 0.0 {
                 Ok(())
             } else {
-                Err(format!(
-                    "`particle.{key}` must be a finite number ≥ 0, got {x}"
-                ))
+                Err(SettingsError::Negative { key, value })
             }
         };
         positive("sphere_spacing", self.sphere_spacing)?;
@@ -171,7 +182,7 @@ impl ParticleSettings {
         non_negative("bond_damping_ratio", self.bond_damping_ratio)?;
         non_negative("damping", self.damping)?;
         if self.max_relaxation_steps == 0 {
-            return Err("`particle.max_relaxation_steps` must be at least 1".into());
+            return Err(SettingsError::NoRelaxationSteps);
         }
         let r = &self.rupture;
         positive("rupture.normal_force", r.normal_force)?;
@@ -194,10 +205,7 @@ impl ParticleSettings {
         non_negative("contact.cohesion", c.cohesion)?;
         positive("contact.skin", Some(c.skin))?;
         if !(c.poisson_ratio > -1.0 && c.poisson_ratio < 0.5) {
-            return Err(format!(
-                "`particle.contact.poisson_ratio` must lie in (−1, 0.5), got {}",
-                c.poisson_ratio
-            ));
+            return Err(SettingsError::PoissonRatio(c.poisson_ratio));
         }
         Ok(())
     }

@@ -7,7 +7,7 @@
 //! on a singular tangent (a mechanism) or with contacts, whose tangent is not assembled.
 
 use super::bond::BondEnd;
-use super::relax::{RelaxOptions, RelaxReport};
+use super::relax::{RelaxError, RelaxOptions, RelaxReport};
 use super::state::Constraint;
 use super::system::{BondLaw, ParticleSystem, MIN_CHUNK};
 use crate::math::vector::*;
@@ -53,7 +53,7 @@ fn perturbed(end: &BondEnd, dof: &Dof, h: f64) -> BondEnd {
 
 impl ParticleSystem {
     /// Static equilibrium by Newton (falling back to FIRE); velocities are zero on return.
-    pub fn solve_static(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
+    pub fn solve_static(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
         if self.contacts.is_none() {
             let saved = (
                 self.particles.position.clone(),
@@ -183,7 +183,7 @@ impl ParticleSystem {
         }
     }
 
-    fn newton(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, String> {
+    fn newton(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
         const MAX_ITERATIONS: usize = 60;
         let (dofs, start) = self.free_dofs();
         let tolerance = opts.tolerance.max(self.round_off_floor(opts));
@@ -193,7 +193,7 @@ impl ParticleSystem {
         let norm2 = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>().sqrt();
         while residual > tolerance {
             if iterations >= MAX_ITERATIONS || !residual.is_finite() {
-                return Err(format!("Newton did not converge (residual {residual:.3e})"));
+                return Err(RelaxError::NewtonNotConverged { residual });
             }
             let r = self.generalised_forces(&dofs);
             let k = SparseColMat::<usize, f64>::try_new_from_triplets(
@@ -201,13 +201,15 @@ impl ParticleSystem {
                 dofs.len(),
                 &self.tangent(&dofs, &start),
             )
-            .map_err(|e| format!("tangent assembly failed: {e:?}"))?;
-            let lu = k.sp_lu().map_err(|e| format!("singular tangent: {e:?}"))?;
+            .map_err(|e| RelaxError::TangentAssembly(format!("{e:?}")))?;
+            let lu = k
+                .sp_lu()
+                .map_err(|e| RelaxError::SingularTangent(format!("{e:?}")))?;
             let rhs = Col::<f64>::from_fn(dofs.len(), |i| r[i]);
             let delta_col = lu.solve(&rhs);
             let delta: Vec<f64> = (0..dofs.len()).map(|i| delta_col[i]).collect();
             if delta.iter().any(|x| !x.is_finite()) {
-                return Err("singular tangent".into());
+                return Err(RelaxError::NonFiniteCorrection);
             }
             // Safeguard: after a large-rotation step the stiff axial terms make ‖R‖ jump before
             // the next iterations bring it down, so a step is accepted unless it raises ‖R‖
