@@ -502,7 +502,7 @@ impl Case {
         for (i, o) in self.obstacle.iter().enumerate() {
             o.shape
                 .validate()
-                .map_err(|m| Case::error(path, &format!("obstacle[{i}].shape"), m))?;
+                .map_err(|m| Case::error(path, &format!("obstacle[{i}].shape"), m.to_string()))?;
             if o.motion.iter().any(|c| !c.is_finite()) {
                 return Err(Case::error(
                     path,

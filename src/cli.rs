@@ -493,7 +493,7 @@ fn bench_particle(
 fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, String> {
     let case = Case::load(case_path).map_err(|e| e.to_string())?;
     let fibers = case.fibers(case_path).map_err(|e| e.to_string())?;
-    crate::bridge::geometry::write_fibers_json(&fibers, out)?;
+    crate::bridge::geometry::write_fibers_json(&fibers, out).map_err(|e| e.to_string())?;
     eprintln!(
         "{} fibers, {} points written to {}",
         fibers.fibers.len(),

@@ -144,9 +144,21 @@ impl FiberSet {
 
 /// Writes a `FiberSet` as JSON (`{"fibers": [{points, radius, material, twist}]}`), the format
 /// that `[geometry] kind = "file"` reads back.
-pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), String> {
-    let text = serde_json::to_string(set).map_err(|e| format!("cannot encode the fibers: {e}"))?;
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), WriteFibersError> {
+    let text = serde_json::to_string(set).map_err(|e| WriteFibersError::Encode(e.to_string()))?;
+    std::fs::write(path, text).map_err(|e| WriteFibersError::Write {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Why a fiber file could not be written.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum WriteFibersError {
+    #[error("cannot encode the fibers: {0}")]
+    Encode(String),
+    #[error("cannot write {path}: {message}")]
+    Write { path: String, message: String },
 }
 
 /// A straight fiber of `length` from `origin` along `direction` (normalised), cut into `segments`

@@ -141,9 +141,10 @@ pub fn run_steps(
     measure: &dyn Fn(&Solver) -> [f64; 4],
 ) -> Result<Stepped, StudyError> {
     let mut damage = match failure {
-        Some((laws, weights)) => {
-            Some(Damage::new(&solver.model, laws, *weights).map_err(StudyError::Input)?)
-        }
+        Some((laws, weights)) => Some(
+            Damage::new(&solver.model, laws, *weights)
+                .map_err(|e| StudyError::Input(e.to_string()))?,
+        ),
         None => None,
     };
     let mut columns = HISTORY_COLUMNS.to_vec();

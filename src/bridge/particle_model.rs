@@ -68,7 +68,9 @@ pub fn build_chain_model(
     even: bool,
 ) -> Result<ChainModel, StudyError> {
     let settings = &case.particle;
-    settings.check().map_err(|e| StudyError::Input(e.to_string()))?;
+    settings
+        .check()
+        .map_err(|e| StudyError::Input(e.to_string()))?;
     let mut particles = Particles::default();
     let mut bonds = Bonds::default();
     let mut ranges = Vec::new();

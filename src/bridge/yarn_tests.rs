@@ -190,7 +190,9 @@ fn yarn_tension_with_times(
             })?;
             compaction_iterations += report.iterations;
         }
-        solver.start_stage(stretch).map_err(StudyError::Solver)?;
+        solver
+            .start_stage(stretch)
+            .map_err(|e| StudyError::Solver(e.to_string()))?;
         if let Some(settings) = &case.contact {
             let contact = Contact::new(&solver.model, &solver.state, settings.clone(), Vec::new());
             solver = solver.with_contact(contact);

@@ -2,7 +2,7 @@
 //! iteration split into assembly, factorization and solve, and the peak memory.
 
 use super::model::BeamModel;
-use super::solver::{Loading, NewtonSettings, Solver};
+use super::solver::{Loading, NewtonSettings, SolveError, Solver};
 use crate::material::{CircularSection, Material};
 use serde::Serialize;
 use std::fmt;
@@ -64,12 +64,21 @@ pub fn peak_memory_mb() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+/// Why the line benchmark did not run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum BenchError {
+    #[error("--fibers and --segments must be at least 1")]
+    Empty,
+    #[error("{0}")]
+    Solve(SolveError),
+}
+
 /// `fibers` parallel IM7-like fibers (1 mm, r = 2.6 µm) of `segments` segments each, clamped at
 /// one end and pulled to 1 % strain in one load step (the tangent is assembled and factorized at
 /// every Newton iteration).
-pub fn tension_bench(fibers: usize, segments: usize) -> Result<LineBenchReport, String> {
+pub fn tension_bench(fibers: usize, segments: usize) -> Result<LineBenchReport, BenchError> {
     if fibers == 0 || segments == 0 {
-        return Err("--fibers and --segments must be at least 1".into());
+        return Err(BenchError::Empty);
     }
     let t0 = Instant::now();
     let (length, radius) = (1e-3, 2.6e-6);
@@ -108,7 +117,7 @@ pub fn tension_bench(fibers: usize, segments: usize) -> Result<LineBenchReport, 
     let mut solver = Solver::new(model, state, loading, settings);
     let setup_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    solver.solve_to(1.0).map_err(|e| e.to_string())?;
+    solver.solve_to(1.0).map_err(BenchError::Solve)?;
     let step_s = t1.elapsed().as_secs_f64();
     let times = solver.times();
     let it = solver.iterations.max(1) as f64;

@@ -12,10 +12,11 @@
 
 use super::assembly::{BeamAssembler, Constraints, Evaluation};
 use super::beam::{self, Reference};
+use super::contact::assembly::ContactError;
 use super::contact::friction::FrictionHistory;
 use super::contact::interaction::Contact;
 use super::model::{BeamModel, BeamState};
-use super::sparse::{Factorization, PhaseTimes, SparseTangent};
+use super::sparse::{Factorization, LinearSolveError, PhaseTimes, SparseTangent};
 use crate::math::vector::{norm, sub};
 use std::fmt;
 
@@ -96,6 +97,22 @@ impl AxisPull {
             [[h(0, 0), h(0, 1)], [h(1, 0), h(1, 1)]],
         )
     }
+}
+
+/// Why an evaluation, a predictor or a change of loading failed (inside a step the message
+/// becomes that of the [`SolveError`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StepError {
+    #[error("axis-pull entry outside the tangent pattern")]
+    AxisPullOutsidePattern,
+    #[error("contact entry outside the tangent pattern")]
+    ContactOutsidePattern,
+    #[error("{0}")]
+    Contact(ContactError),
+    #[error("{0}")]
+    LinearSolve(LinearSolveError),
+    #[error("a new loading stage must hold and prescribe the same DOFs as the last one")]
+    StageChangesConstraints,
 }
 
 /// Why a solve failed.
@@ -327,7 +344,7 @@ impl Solver {
     fn evaluate_all(
         &mut self,
         lambda: f64,
-    ) -> Result<(Evaluation, Option<(FrictionHistory, usize)>), String> {
+    ) -> Result<(Evaluation, Option<(FrictionHistory, usize)>), StepError> {
         let t = std::time::Instant::now();
         let mut eval = self
             .assembler
@@ -337,7 +354,9 @@ impl Solver {
         let mut history = None;
         if let Some(contact) = &self.contact {
             let tc = std::time::Instant::now();
-            let c = contact.evaluate(&self.model, &self.state, lambda)?;
+            let c = contact
+                .evaluate(&self.model, &self.state, lambda)
+                .map_err(StepError::Contact)?;
             self.tangent.times.contact += tc.elapsed().as_secs_f64();
             eval.energy += c.energy + c.stick_energy;
             eval.gradient
@@ -356,7 +375,7 @@ impl Solver {
                     let k = self
                         .tangent
                         .position(i, j)
-                        .ok_or("contact entry outside the tangent pattern")?;
+                        .ok_or(StepError::ContactOutsidePattern)?;
                     self.tangent.add_split(k, v, v_sym);
                 }
             }
@@ -398,7 +417,7 @@ impl Solver {
         eval: &mut Evaluation,
         lambda: f64,
         tangent: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         for pull in &self.loading.axis_pulls {
             let (energy, gradient, hessian) = pull.terms(&self.state.q, lambda);
             eval.energy += energy;
@@ -415,7 +434,7 @@ impl Solver {
                         let k = self
                             .tangent
                             .position(i, j)
-                            .ok_or("axis-pull entry outside the tangent pattern")?;
+                            .ok_or(StepError::AxisPullOutsidePattern)?;
                         self.tangent.add(k, hessian[a][b]);
                     }
                 }
@@ -502,7 +521,7 @@ impl Solver {
     /// last stage left them. `loading` must constrain the same DOFs as before (the tangent
     /// pattern is built for them); axis pulls of the finished stage that must stay on are
     /// passed with `ramped = false`.
-    pub fn start_stage(&mut self, loading: Loading) -> Result<(), String> {
+    pub fn start_stage(&mut self, loading: Loading) -> Result<(), StepError> {
         let constrained = |l: &Loading| {
             let mut d: Vec<usize> = l.fixed.clone();
             d.extend(l.prescribed.iter().map(|p| p.0));
@@ -511,9 +530,7 @@ impl Solver {
             d
         };
         if constrained(&loading) != constrained(&self.loading) {
-            return Err(
-                "a new loading stage must hold and prescribe the same DOFs as the last one".into(),
-            );
+            return Err(StepError::StageChangesConstraints);
         }
         self.loading = loading;
         self.initial = self.state.q.clone();
@@ -619,7 +636,7 @@ impl Solver {
     /// all of the motion, and with short segments the first Newton tangents are indefinite
     /// (measured: a 7-fiber yarn, 500 segments, 0.5 % stretch in one step: 26 s with two LU
     /// solves without, 1.8 s with the predictor).
-    fn tangent_predictor(&mut self, lambda: f64) -> Result<(), String> {
+    fn tangent_predictor(&mut self, lambda: f64) -> Result<(), StepError> {
         self.refresh_contact_pairs(false);
         self.evaluate_all(self.lambda)?;
         self.apply_constraints(lambda);
@@ -629,7 +646,7 @@ impl Solver {
             .iter()
             .map(|v| -v)
             .collect();
-        let (delta, _) = self.tangent.solve(&neg)?;
+        let (delta, _) = self.tangent.solve(&neg).map_err(StepError::LinearSolve)?;
         let cons = &self.assembler.constraints;
         for d in 0..self.model.dofs {
             if let Some(i) = cons.free(d) {
@@ -721,7 +738,7 @@ impl Solver {
         self.refresh_contact_pairs(false);
         let (mut eval, mut history) = match self.evaluate_all(lambda) {
             Ok(x) => x,
-            Err(e) => return Newton::Failed(e),
+            Err(e) => return Newton::Failed(e.to_string()),
         };
         for it in 1..=self.settings.max_iterations {
             let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
@@ -735,7 +752,7 @@ impl Solver {
             let neg: Vec<f64> = r.iter().map(|v| -v).collect();
             let (delta, k) = match self.tangent.solve(&neg) {
                 Ok(x) => x,
-                Err(e) => return Newton::Failed(e),
+                Err(e) => return Newton::Failed(e.to_string()),
             };
             self.iterations += 1;
             let energy_norm = delta.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>().abs();
@@ -755,7 +772,7 @@ impl Solver {
                 }
                 let (trial, trial_history) = match self.evaluate_all(lambda) {
                     Ok(x) => x,
-                    Err(e) => return Newton::Failed(e),
+                    Err(e) => return Newton::Failed(e.to_string()),
                 };
                 let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
                 let rt = self.residual(&trial, &external, inertia.as_deref());

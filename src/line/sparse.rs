@@ -16,6 +16,21 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, MatRef, Par, Side};
 use std::time::Instant;
 
+/// Why a linear solve of the tangent failed.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum LinearSolveError {
+    #[error("symbolic Cholesky: {0}")]
+    SymbolicCholesky(String),
+    #[error("symbolic LU: {0}")]
+    SymbolicLu(String),
+    #[error(
+        "the tangent is singular (LU failed: {0}); check that every rigid-body motion is constrained"
+    )]
+    Singular(String),
+    #[error("the linear solve gave a non-finite correction (singular tangent)")]
+    NonFinite,
+}
+
 /// Which factorization solved the last system.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Factorization {
@@ -156,12 +171,12 @@ impl SparseTangent {
     }
 
     /// The symbolic Cholesky analysis of the pattern (computed once).
-    fn symbolic_llt(&mut self) -> Result<SymbolicLlt<usize>, String> {
+    fn symbolic_llt(&mut self) -> Result<SymbolicLlt<usize>, LinearSolveError> {
         if self.llt.is_none() {
             let t0 = Instant::now();
             self.llt = Some(
                 SymbolicLlt::try_new(self.pattern.as_ref(), Side::Lower)
-                    .map_err(|e| format!("symbolic Cholesky: {e:?}"))?,
+                    .map_err(|e| LinearSolveError::SymbolicCholesky(format!("{e:?}")))?,
             );
             self.times.symbolic += t0.elapsed().as_secs_f64();
         }
@@ -231,7 +246,7 @@ impl SparseTangent {
     /// Solves K x = b: Cholesky, or LU when Cholesky finds the matrix not positive definite; a
     /// non-symmetric matrix with a companion goes to preconditioned BiCGSTAB first.
     /// Errors when every method fails (singular tangent) or the solution is not finite.
-    pub fn solve(&mut self, b: &[f64]) -> Result<(Vec<f64>, Factorization), String> {
+    pub fn solve(&mut self, b: &[f64]) -> Result<(Vec<f64>, Factorization), LinearSolveError> {
         let mut rhs = Col::<f64>::from_fn(b.len(), |i| b[i]);
         let mut iterative = self.block_preconditioned_bicgstab(&rhs);
         if iterative.is_some() {
@@ -268,13 +283,13 @@ impl SparseTangent {
                 if self.lu.is_none() {
                     self.lu = Some(
                         SymbolicLu::try_new(self.pattern.as_ref())
-                            .map_err(|e| format!("symbolic LU: {e:?}"))?,
+                            .map_err(|e| LinearSolveError::SymbolicLu(format!("{e:?}")))?,
                     );
                     self.times.symbolic += t2.elapsed().as_secs_f64();
                 }
                 let t3 = Instant::now();
                 let lu = Lu::try_new_with_symbolic(self.lu.clone().unwrap(), self.matrix())
-                    .map_err(|e| format!("the tangent is singular (LU failed: {e:?}); check that every rigid-body motion is constrained"))?;
+                    .map_err(|e| LinearSolveError::Singular(format!("{e:?}")))?;
                 self.times.factorization += t3.elapsed().as_secs_f64();
                 let t4 = Instant::now();
                 lu.solve_in_place(rhs.as_mut());
@@ -285,7 +300,7 @@ impl SparseTangent {
         };
         let x: Vec<f64> = (0..b.len()).map(|i| rhs[i]).collect();
         if x.iter().any(|v| !v.is_finite()) {
-            return Err("the linear solve gave a non-finite correction (singular tangent)".into());
+            return Err(LinearSolveError::NonFinite);
         }
         Ok((x, kind))
     }

@@ -157,8 +157,10 @@ impl ContactState<'_> {
             });
         }
         for (obstacle, o) in self.obstacles.iter().enumerate() {
-            o.validate()
-                .map_err(|message| ContactError::Obstacle { obstacle, message })?;
+            o.validate().map_err(|e| ContactError::Obstacle {
+                obstacle,
+                message: e.to_string(),
+            })?;
         }
         Ok(())
     }

@@ -4,7 +4,7 @@
 
 use super::assembly::{
     assemble_contact, contact_pattern, contact_segments, contact_segments_with_cuts,
-    node_positions, ContactAssembly, ContactState,
+    node_positions, ContactAssembly, ContactError, ContactState,
 };
 use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 use super::friction::FrictionHistory;
@@ -122,7 +122,7 @@ impl Contact {
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
-    ) -> Result<ContactAssembly, String> {
+    ) -> Result<ContactAssembly, ContactError> {
         let x = node_positions(model, state);
         let obstacles = self.obstacles_at(lambda);
         let committed_obstacles = self.obstacles_at(self.committed_lambda);
@@ -137,7 +137,7 @@ impl Contact {
             settings: &self.settings,
         };
         let dof = |n: usize| model.node_dof[n];
-        assemble_contact(&contact_state, &dof, model.dofs).map_err(|e| e.to_string())
+        assemble_contact(&contact_state, &dof, model.dofs)
     }
 
     /// Commits the friction history, positions and touching-pair count of a converged step at

@@ -48,9 +48,24 @@ pub enum Obstacle {
     },
 }
 
+/// A bad `[[obstacle]]` entry; the message names the field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ObstacleError {
+    #[error("obstacle.point: must be three finite numbers (m)")]
+    Point,
+    #[error("obstacle.axis: must be a nonzero finite vector")]
+    Axis,
+    #[error("obstacle.radius: must be > 0 (m)")]
+    Radius,
+    #[error("obstacle.length: must be > 0 (m), or omitted for an infinite cylinder")]
+    Length,
+    #[error("obstacle.normal: must be a nonzero finite vector")]
+    Normal,
+}
+
 impl Obstacle {
     /// Checks the obstacle; the error names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ObstacleError> {
         let finite = |v: &[f64; 3]| v.iter().all(|c| c.is_finite());
         let nonzero = |v: &[f64; 3]| finite(v) && dot(*v, *v) > 0.0;
         match self {
@@ -61,29 +76,26 @@ impl Obstacle {
                 length,
             } => {
                 if !finite(point) {
-                    return Err("obstacle.point: must be three finite numbers (m)".into());
+                    return Err(ObstacleError::Point);
                 }
                 if !nonzero(axis) {
-                    return Err("obstacle.axis: must be a nonzero finite vector".into());
+                    return Err(ObstacleError::Axis);
                 }
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err("obstacle.radius: must be > 0 (m)".into());
+                    return Err(ObstacleError::Radius);
                 }
                 if let Some(l) = length {
                     if !(l.is_finite() && *l > 0.0) {
-                        return Err(
-                            "obstacle.length: must be > 0 (m), or omitted for an infinite cylinder"
-                                .into(),
-                        );
+                        return Err(ObstacleError::Length);
                     }
                 }
             }
             Obstacle::Plane { point, normal } => {
                 if !finite(point) {
-                    return Err("obstacle.point: must be three finite numbers (m)".into());
+                    return Err(ObstacleError::Point);
                 }
                 if !nonzero(normal) {
-                    return Err("obstacle.normal: must be a nonzero finite vector".into());
+                    return Err(ObstacleError::Normal);
                 }
             }
         }
@@ -586,7 +598,7 @@ mod tests {
             radius: 1.0,
             length: None,
         };
-        assert!(bad.validate().unwrap_err().contains("axis"));
+        assert!(bad.validate().unwrap_err().to_string().contains("axis"));
         let parsed: Result<Obstacle, _> = toml::from_str(
             "kind = \"plane\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nradius = 1.0",
         );

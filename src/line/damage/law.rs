@@ -4,6 +4,25 @@
 
 use crate::material::Material;
 
+/// A segment too long for the crack band of its cohesive law (l_e ≥ 2 E G_f / σ₀²); the message
+/// gives the limit and the keys that lift it.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "a segment of {band_length:.4e} m is too long for the crack band: with onset strain \
+     {onset_strain} (strength {strength:.4e} Pa) and fracture energy {fracture_energy} J/m^2 \
+     segments must be shorter than 2 E G_f / sigma0^2 = {limit:.4e} m; raise \
+     `damage.fracture_energy` above {needed_fracture_energy:.4e} J/m^2 or use more segments \
+     (`geometry.segments` or `geometry.segment_length`)"
+)]
+pub struct BandTooLong {
+    pub band_length: f64,
+    pub onset_strain: f64,
+    pub strength: f64,
+    pub fracture_energy: f64,
+    pub limit: f64,
+    pub needed_fracture_energy: f64,
+}
+
 /// The exponential law is cut where σ/σ₀ has fallen to this.
 const EXPONENTIAL_CUT: f64 = 1e-6;
 
@@ -54,19 +73,19 @@ impl CohesiveLaw {
         onset_strain: f64,
         fracture_energy: f64,
         band_length: f64,
-    ) -> Result<CohesiveLaw, String> {
+    ) -> Result<CohesiveLaw, BandTooLong> {
         let youngs_modulus = material.youngs_modulus;
         let strength = youngs_modulus * onset_strain;
         let limit = 2.0 * youngs_modulus * fracture_energy / (strength * strength);
         if band_length >= limit {
-            return Err(format!(
-                "a segment of {band_length:.4e} m is too long for the crack band: with onset strain \
-                 {onset_strain} (strength {strength:.4e} Pa) and fracture energy {fracture_energy} J/m^2 \
-                 segments must be shorter than 2 E G_f / sigma0^2 = {limit:.4e} m; raise \
-                 `damage.fracture_energy` above {:.4e} J/m^2 or use more segments (`geometry.segments` \
-                 or `geometry.segment_length`)",
-                band_length * strength * strength / (2.0 * youngs_modulus)
-            ));
+            return Err(BandTooLong {
+                band_length,
+                onset_strain,
+                strength,
+                fracture_energy,
+                limit,
+                needed_fracture_energy: band_length * strength * strength / (2.0 * youngs_modulus),
+            });
         }
         let softening_strain = match softening {
             Softening::Bilinear => 2.0 * fracture_energy / (strength * band_length),

@@ -68,7 +68,9 @@ pub mod release;
 pub mod state;
 pub mod stepping;
 
-pub use law::{CohesiveLaw, FailureLaw, Softening};
+pub use law::{BandTooLong, CohesiveLaw, FailureLaw, Softening};
 pub use release::{ReleaseReport, ReleaseRow, ReleaseSettings};
-pub use state::{Damage, SegmentDrive, StrainWeights, ONSET_TOLERANCE, RESIDUAL_INTEGRITY};
+pub use state::{
+    Damage, DamageError, SegmentDrive, StrainWeights, ONSET_TOLERANCE, RESIDUAL_INTEGRITY,
+};
 pub use stepping::{advance, advance_observed, DamageStep};

@@ -1,7 +1,7 @@
 //! The damage state of every segment (history strain κ, D, cuts, dissipated energies), the
 //! equivalent strain that drives it, and the staggered update at a converged state.
 
-use super::law::{CohesiveLaw, FailureLaw, SegmentLaw};
+use super::law::{BandTooLong, CohesiveLaw, FailureLaw, SegmentLaw};
 use crate::line::model::{BeamModel, BeamState};
 
 /// Integrity 1 − D kept by a broken segment so that loose pieces stay determinate.
@@ -40,6 +40,15 @@ pub struct SegmentDrive {
     /// Largest bending and twisting moment of the end joints (N·m).
     pub bending_moment: f64,
     pub twist_moment: f64,
+}
+
+/// A failure law that does not fit a segment, naming the fiber and segment.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("fiber {fiber} segment {segment}: {source}")]
+pub struct DamageError {
+    pub fiber: usize,
+    pub segment: usize,
+    pub source: BandTooLong,
 }
 
 /// Damage state of every segment and the rules that advance it.
@@ -85,7 +94,7 @@ impl Damage {
         model: &BeamModel,
         laws: &[FailureLaw],
         weights: StrainWeights,
-    ) -> Result<Damage, String> {
+    ) -> Result<Damage, DamageError> {
         let n = model.segments.len();
         let mut segment_laws = Vec::with_capacity(n);
         let mut kappa = vec![0.0; n];
@@ -104,7 +113,11 @@ impl Damage {
                         fracture_energy,
                         seg.rest_length,
                     )
-                    .map_err(|e| format!("fiber {} segment {s}: {e}", seg.fiber))?;
+                    .map_err(|source| DamageError {
+                        fiber: seg.fiber,
+                        segment: s,
+                        source,
+                    })?;
                     kappa[s] = onset_strain;
                     SegmentLaw::Cohesive(law)
                 }
