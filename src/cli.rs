@@ -535,7 +535,8 @@ fn bench_particle(
 fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, CliError> {
     let case = Case::load(case_path)?;
     let fibers = case.fibers();
-    crate::bridge::geometry::write_fibers_json(fibers, out).map_err(CliError::Command)?;
+    crate::bridge::geometry::write_fibers_json(fibers, out)
+        .map_err(|e| CliError::Command(e.to_string()))?;
     eprintln!(
         "{} fibers, {} points written to {}",
         fibers.fibers.len(),

@@ -4,8 +4,13 @@
 //! - [`particle`]: fibers as chains of bonded spheres (bonded particle model), explicit dynamics.
 //! - [`bridge`]: the shared fiber geometry, its conversion into either representation, and the
 //!   studies that work on both (the case file is `bridge::case`).
+//! - [`math`]: the numerical vocabulary of every layer (automatic differentiation, small
+//!   vectors and quaternions, quadrature).
+//! - [`material`]: materials and fiber sections.
 
 pub mod bridge;
 pub mod cli;
 pub mod line;
+pub mod material;
+pub mod math;
 pub mod particle;

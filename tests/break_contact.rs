@@ -8,10 +8,13 @@ mod common;
 use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::load_case;
 use fibermech::bridge::study::run_case;
-use fibermech::line::contact::ContactSettings;
-use fibermech::line::damage::{advance, Damage, FailureLaw, Softening, StrainWeights};
-use fibermech::line::interaction::Contact;
-use fibermech::line::model::{BeamModel, Section};
+use fibermech::line::contact::interaction::Contact;
+use fibermech::line::contact::segment_segment::ContactSettings;
+use fibermech::line::damage::{
+    advance, advance_observed, Damage, FailureLaw, Softening, StrainWeights,
+};
+use fibermech::line::model::BeamModel;
+use fibermech::material::{CircularSection, Material};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -29,13 +32,9 @@ fn contact_acts_across_a_cut_and_not_before() {
     let (l, r) = (1.0, 0.1);
     let d = 1.8 * r;
     let points = vec![[-l, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, d, 0.0], [-l, d, 0.0]];
-    let section = Section {
-        radius: r,
-        youngs_modulus: 1e9,
-        shear_modulus: 4e8,
-        density: 1000.0,
-    };
-    let (model, state) = BeamModel::new(&[(points, section, 0.0)]);
+    let material = Material::elastic("test", 1e9, 4e8, 1000.0);
+    let section = CircularSection { radius: r };
+    let (model, state) = BeamModel::new(&[(points, material.clone(), section, 0.0)]);
     let settings = ContactSettings {
         excluded_neighbours: 2,
         mu_static: 0.0,
@@ -147,18 +146,14 @@ fn snap_back_is_released_dynamically_with_a_closed_energy_balance() {
     assert!(forces[after].abs() < 1e-6 * out.get("peak_force_n").unwrap());
 }
 
-/// Without the fallback (`Damage::release = None`) the same bar goes through its break by the
+/// Without the fallback (`advance_observed` with no release settings) the same bar goes through its break by the
 /// staggered fixed point at fixed load: it ends broken too, but the energy balance misses the
 /// released energy (≈ 10 G_f A): there is no quasi-static path through a snap-back.
 #[test]
 fn without_the_fallback_the_snap_back_energy_is_lost() {
     let (n, length, r) = (20, 2e-4, 2.6e-6);
-    let section = Section {
-        radius: r,
-        youngs_modulus: 276e9,
-        shear_modulus: 16e9,
-        density: 1780.0,
-    };
+    let material = Material::elastic("test", 276e9, 16e9, 1780.0);
+    let section = CircularSection { radius: r };
     let law = FailureLaw::Cohesive {
         softening: Softening::Bilinear,
         onset_strain: 5.6e9 / 276e9,
@@ -166,17 +161,19 @@ fn without_the_fallback_the_snap_back_energy_is_lost() {
     };
     let mut balances = Vec::new();
     for fallback in [false, true] {
-        let mut solver = common::bar_in_tension(section, n, length, 0.03 * length);
+        let mut solver = common::bar_in_tension(&material, section, n, length, 0.03 * length);
         let last = solver.model.node_dof[n];
         let mut damage = Damage::new(&solver.model, &[law], StrainWeights::default()).unwrap();
-        if !fallback {
-            damage.release = None;
-        }
         let (mut w, mut u_old, mut f_old) = (0.0, 0.0, 0.0);
         for k in 1..=30 {
             let target = k as f64 / 30.0;
             loop {
-                let step = advance(&mut solver, &mut damage, target).unwrap();
+                let step = if fallback {
+                    advance(&mut solver, &mut damage, target)
+                } else {
+                    advance_observed(&mut solver, &mut damage, target, None, &mut |_, _| {})
+                }
+                .unwrap();
                 let u = solver.state.q[last] - length;
                 let f = solver.internal_forces().gradient[last];
                 // The bar is elastic until the break and carries 1e-8 of its force after it

@@ -3,7 +3,7 @@
 
 use fibermech::bridge::convert::particle_model::build_chain_model;
 use fibermech::bridge::study::parse_case;
-use fibermech::particle::math::sub;
+use fibermech::math::vector::sub;
 use fibermech::particle::relax::RelaxOptions;
 use fibermech::particle::state::Constraint;
 use std::path::Path;

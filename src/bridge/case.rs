@@ -30,10 +30,12 @@
 
 use super::geometry::spec::GeometrySpec;
 use super::geometry::FiberSet;
-use crate::line::contact::ContactSettings;
-use crate::line::obstacle::Obstacle;
+use crate::line::contact::segment_obstacle::Obstacle;
+use crate::line::contact::segment_segment::ContactSettings;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+pub use crate::material::Material;
 
 /// A case-file error: the file, the field (a dotted key path) and what to do about it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -70,32 +72,6 @@ impl Representation {
             Representation::Particle => "particle",
         }
     }
-}
-
-/// A material; the three moduli and density are required, the rest are needed only by the studies
-/// that use them (heat, damage), which say so when they are missing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Material {
-    pub name: String,
-    /// E (Pa), axial Young's modulus.
-    pub youngs_modulus: f64,
-    /// G (Pa), shear modulus (torsion).
-    pub shear_modulus: f64,
-    /// ρ (kg/m³).
-    pub density: f64,
-    /// k (W/(m·K)), axial thermal conductivity.
-    #[serde(default)]
-    pub conductivity: Option<f64>,
-    /// c_p (J/(kg·K)).
-    #[serde(default)]
-    pub heat_capacity: Option<f64>,
-    /// Tensile strength σ_c (Pa).
-    #[serde(default)]
-    pub tensile_strength: Option<f64>,
-    /// Strain to failure (−).
-    #[serde(default)]
-    pub strain_to_failure: Option<f64>,
 }
 
 /// Heat-model settings (`[heat]`), all optional.
@@ -381,7 +357,7 @@ fn check_tables(file: &CaseFile, path: &Path) -> Result<(), CaseError> {
     for (i, o) in file.obstacle.iter().enumerate() {
         o.shape
             .validate()
-            .map_err(|m| CaseError::new(path, &format!("obstacle[{i}].shape"), m))?;
+            .map_err(|m| CaseError::new(path, &format!("obstacle[{i}].shape"), m.to_string()))?;
         if o.motion.iter().any(|c| !c.is_finite()) {
             return Err(CaseError::new(
                 path,

@@ -5,17 +5,8 @@ pub mod beam;
 pub mod bench;
 pub mod damage;
 pub mod elastica;
-pub mod jet;
 pub mod model;
-pub mod release;
 pub mod solver;
 pub mod sparse;
 
-// Contact and friction.
-pub mod broad_phase;
 pub mod contact;
-pub mod contact_assembly;
-pub mod dual;
-pub mod friction;
-pub mod interaction;
-pub mod obstacle;

@@ -8,36 +8,10 @@
 //! used only where a clamp joint holds the end).
 
 use super::beam::{self, Frame, JointLaw, Reference};
-use super::jet::{Jet, Vec3};
+use crate::material::{CircularSection, Material};
+use crate::math::ad::{Dual2, Real};
+use crate::math::vector::{norm, perpendicular, sub};
 use std::ops::Range;
-
-/// Section and material constants of a fiber.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Section {
-    /// Radius r (m).
-    pub radius: f64,
-    /// Young's modulus E (Pa).
-    pub youngs_modulus: f64,
-    /// Shear modulus G (Pa).
-    pub shear_modulus: f64,
-    /// Density ρ (kg/m³).
-    pub density: f64,
-}
-
-impl Section {
-    /// A = π r².
-    pub fn area(&self) -> f64 {
-        std::f64::consts::PI * self.radius.powi(2)
-    }
-    /// I = π r⁴ / 4.
-    pub fn second_moment(&self) -> f64 {
-        std::f64::consts::PI * self.radius.powi(4) / 4.0
-    }
-    /// J = π r⁴ / 2.
-    pub fn polar_moment(&self) -> f64 {
-        std::f64::consts::PI * self.radius.powi(4) / 2.0
-    }
-}
 
 /// Which two frames a joint connects.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,13 +40,14 @@ pub struct Segment {
     pub fiber: usize,
 }
 
-/// A fiber's index ranges and section.
+/// A fiber's index ranges, material and section.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FiberBlock {
     pub nodes: Range<usize>,
     pub segments: Range<usize>,
     pub dofs: Range<usize>,
-    pub section: Section,
+    pub material: Material,
+    pub section: CircularSection,
     /// Joints of this fiber (interior, plus clamps once attached).
     pub joints: Vec<Joint>,
     /// Clamp frames: tangent and director at the start and end (fixed in space; the clamp DOF
@@ -118,9 +93,12 @@ type InputMap = [[(usize, f64); 2]; 8];
 const NONE: (usize, f64) = (usize::MAX, 0.0);
 
 impl BeamModel {
-    /// Builds the model; `fibers` are (points, section, initial twist in rad over the fiber).
+    /// Builds the model; `fibers` are (points, material, section, initial twist in rad over the
+    /// fiber).
     /// The initial configuration is the stress-free reference.
-    pub fn new(fibers: &[(Vec<[f64; 3]>, Section, f64)]) -> (BeamModel, BeamState) {
+    pub fn new(
+        fibers: &[(Vec<[f64; 3]>, Material, CircularSection, f64)],
+    ) -> (BeamModel, BeamState) {
         let mut model = BeamModel {
             fibers: Vec::new(),
             segments: Vec::new(),
@@ -131,7 +109,7 @@ impl BeamModel {
         };
         let mut q = Vec::new();
         let mut refs = Vec::new();
-        for (f, (points, section, twist)) in fibers.iter().enumerate() {
+        for (f, (points, material, section, twist)) in fibers.iter().enumerate() {
             let n_seg = points.len() - 1;
             let node0 = model.node_dof.len();
             let seg0 = model.segments.len();
@@ -148,7 +126,7 @@ impl BeamModel {
                     let t = e.map(|c| c / l0);
                     // Bishop (twist-free) frame along the centerline, then the initial twist.
                     let u = match u_prev {
-                        None => beam::perpendicular(t),
+                        None => perpendicular(t),
                         Some(r) => beam::transport_value(t, &r),
                     };
                     let reference = Reference { t, u };
@@ -175,6 +153,7 @@ impl BeamModel {
                 nodes: node0..node0 + points.len(),
                 segments: seg0..seg0 + n_seg,
                 dofs: dof0..dof_end,
+                material: material.clone(),
                 section: *section,
                 joints: Vec::new(),
                 clamp_refs,
@@ -184,7 +163,7 @@ impl BeamModel {
                     0.5 * (model.segments[s - 1].rest_length + model.segments[s].rest_length);
                 block.joints.push(Joint {
                     ends: JointEnds::Segments(s - 1, s),
-                    law: joint_law(section, lbar),
+                    law: joint_law(material, section, lbar),
                     voronoi_length: lbar,
                 });
             }
@@ -220,7 +199,7 @@ impl BeamModel {
         };
         let mut joint = Joint {
             ends,
-            law: joint_law(&block.section, lbar),
+            law: joint_law(&block.material, &block.section, lbar),
             voronoi_length: lbar,
         };
         joint.law.rest_angle = self.joint_angle(state, f, &joint);
@@ -280,12 +259,12 @@ impl BeamModel {
     }
 
     /// Stretch element of segment s: W = ½ E A l₀ ε² on the 6 position DOFs of its nodes.
-    pub fn stretch_element(&self, state: &BeamState, s: usize, section: &Section) -> ElementEval {
+    pub fn stretch_element(&self, state: &BeamState, s: usize, block: &FiberBlock) -> ElementEval {
         let seg = &self.segments[s];
         let (energy, g, h) = beam::stretch(
             self.edge(state, s),
             seg.rest_length,
-            self.integrity[s] * section.youngs_modulus * section.area(),
+            self.integrity[s] * block.material.youngs_modulus * block.section.area(),
         );
         let mut out = ElementEval {
             energy,
@@ -310,15 +289,11 @@ impl BeamModel {
     }
 
     /// Frame of segment s as jets in its 4 inputs (e, θ).
-    pub fn segment_frame_jet(&self, state: &BeamState, s: usize) -> Frame<4> {
+    pub fn segment_frame_jet(&self, state: &BeamState, s: usize) -> Frame<Dual2<4>> {
         let e = self.edge(state, s);
-        let ev = Vec3([
-            Jet::variable(e[0], 0),
-            Jet::variable(e[1], 1),
-            Jet::variable(e[2], 2),
-        ]);
-        let theta = Jet::variable(state.q[self.twist_dof[s]], 3);
-        beam::material_frame(&ev, &theta, &state.refs[s])
+        let ev = [0, 1, 2].map(|c| Dual2::var(e[c], c));
+        let theta = Dual2::var(state.q[self.twist_dof[s]], 3);
+        beam::material_frame(ev, theta, &state.refs[s])
     }
 
     /// Input map of a segment frame: e = x_b − x_a, θ.
@@ -334,11 +309,11 @@ impl BeamModel {
     }
 
     /// Frame of a clamp as jets in 4 inputs (only the twist input 3 varies).
-    fn clamp_frame_jet(&self, state: &BeamState, f: usize, end: usize) -> Frame<4> {
+    fn clamp_frame_jet(&self, state: &BeamState, f: usize, end: usize) -> Frame<Dual2<4>> {
         let r = self.fibers[f].clamp_refs[end];
         beam::material_frame(
-            &Vec3::constant(r.t),
-            &Jet::variable(state.q[self.clamp_dof(f, end)], 3),
+            r.t.map(Dual2::cst),
+            Dual2::var(state.q[self.clamp_dof(f, end)], 3),
             &r,
         )
     }
@@ -378,7 +353,7 @@ impl BeamModel {
         state: &BeamState,
         f: usize,
         joint: &Joint,
-        frames: &[Frame<4>],
+        frames: &[Frame<Dual2<4>>],
     ) -> ElementEval {
         let s0 = self.fibers[f].segments.start;
         let clamp;
@@ -394,7 +369,7 @@ impl BeamModel {
             }
         };
         let phi = beam::unified_angle_disjoint(fa, fb);
-        let w = joint.law.energy(&phi).scale(self.joint_integrity(f, joint));
+        let w = joint.law.energy(&phi) * self.joint_integrity(f, joint);
         scatter_inputs(&w, &self.joint_inputs(f, joint))
     }
 
@@ -423,9 +398,9 @@ impl BeamModel {
     ) {
         let block = &self.fibers[f];
         for s in block.segments.clone() {
-            visit(&self.stretch_element(state, s, &block.section));
+            visit(&self.stretch_element(state, s, block));
         }
-        let frames: Vec<Frame<4>> = block
+        let frames: Vec<Frame<Dual2<4>>> = block
             .segments
             .clone()
             .map(|s| self.segment_frame_jet(state, s))
@@ -480,8 +455,9 @@ fn local_dofs(map: &InputMap) -> ([usize; 11], usize) {
 }
 
 /// Maps a jet over the 8 joint inputs onto the element DOFs: g_d = Σ cᵢ gᵢ, H = Bᵀ H B.
-fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
+fn scatter_inputs(w: &Dual2<8>, map: &InputMap) -> ElementEval {
     let (dofs, len, local) = local_dofs_and_index(map);
+    let h = w.hessian();
     let mut out = ElementEval {
         energy: w.v,
         dofs,
@@ -500,7 +476,7 @@ fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
                 for u in 0..2 {
                     let (kj, cj) = (local[j][u], map[j][u].1);
                     if kj != usize::MAX {
-                        out.hess[ki][kj] += ci * cj * w.h[i][j];
+                        out.hess[ki][kj] += ci * cj * h[i][j];
                     }
                 }
             }
@@ -510,18 +486,10 @@ fn scatter_inputs(w: &Jet<8>, map: &InputMap) -> ElementEval {
 }
 
 /// Joint law of a section at Voronoi length l̄: k_t = G J / l̄, k_b = E I / l̄, zero rest angle.
-fn joint_law(section: &Section, lbar: f64) -> JointLaw {
+fn joint_law(material: &Material, section: &CircularSection, lbar: f64) -> JointLaw {
     JointLaw {
-        twist_stiffness: section.shear_modulus * section.polar_moment() / lbar,
-        bend_stiffness: section.youngs_modulus * section.second_moment() / lbar,
+        twist_stiffness: material.shear_modulus * section.polar_moment() / lbar,
+        bend_stiffness: material.youngs_modulus * section.second_moment() / lbar,
         rest_angle: [0.0; 3],
     }
-}
-
-pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub(crate) fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }

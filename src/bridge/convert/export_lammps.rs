@@ -12,7 +12,7 @@ use super::particle_model::build_chain_model;
 use crate::bridge::case::{material_named, Material};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::StudyError;
-use crate::particle::math::*;
+use crate::math::vector::*;
 use crate::particle::settings::ParticleSettings;
 use crate::particle::system::BondLaw;
 use std::f64::consts::PI;

@@ -5,7 +5,8 @@ use crate::bridge::case::{material_named, DamageLawKind, DamageSettings, Materia
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::StudyError;
 use crate::line::damage::{FailureLaw, Softening, StrainWeights};
-use crate::line::model::{BeamModel, BeamState, Section};
+use crate::line::model::{BeamModel, BeamState};
+use crate::material::CircularSection;
 
 /// Builds the beam model of `fibers` of `materials`.
 pub fn beam_model(
@@ -16,13 +17,10 @@ pub fn beam_model(
     for fiber in &fibers.fibers {
         let m = material_named(materials, &fiber.material)
             .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", fiber.material)))?;
-        let section = Section {
+        let section = CircularSection {
             radius: fiber.radius,
-            youngs_modulus: m.youngs_modulus,
-            shear_modulus: m.shear_modulus,
-            density: m.density,
         };
-        input.push((fiber.points.clone(), section, fiber.twist));
+        input.push((fiber.points.clone(), m.clone(), section, fiber.twist));
     }
     Ok(BeamModel::new(&input))
 }

@@ -9,6 +9,7 @@ pub mod packing;
 pub mod spec;
 pub mod yarn;
 
+use crate::math::vector::{norm, sub, unit};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -64,7 +65,7 @@ impl Fiber {
 
     /// Arc length of the centerline (m).
     pub fn length(&self) -> f64 {
-        self.points.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+        self.points.windows(2).map(|w| norm(sub(w[1], w[0]))).sum()
     }
 }
 
@@ -124,7 +125,7 @@ impl FiberSet {
             }
             let min_length = 1e-9 * fiber.radius;
             for (k, w) in fiber.points.windows(2).enumerate() {
-                if dist(&w[0], &w[1]) <= min_length {
+                if norm(sub(w[1], w[0])) <= min_length {
                     return Err(err(
                         "points",
                         format!("segment {k} (points {k} and {}) has zero length: remove the duplicate point", k + 1),
@@ -148,13 +149,21 @@ impl FiberSet {
 
 /// Writes a `FiberSet` as JSON (`{"fibers": [{points, radius, material, twist}]}`), the format
 /// that `[geometry] kind = "file"` reads back.
-pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), String> {
-    let text = serde_json::to_string(set).map_err(|e| format!("cannot encode the fibers: {e}"))?;
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), WriteFibersError> {
+    let text = serde_json::to_string(set).map_err(|e| WriteFibersError::Encode(e.to_string()))?;
+    std::fs::write(path, text).map_err(|e| WriteFibersError::Write {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
 }
 
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+/// Why a fiber file could not be written.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum WriteFibersError {
+    #[error("cannot encode the fibers: {0}")]
+    Encode(String),
+    #[error("cannot write {path}: {message}")]
+    Write { path: String, message: String },
 }
 
 /// A straight fiber of `length` from `origin` along `direction` (normalised), cut into `segments`
@@ -167,8 +176,7 @@ pub fn straight_fiber(
     segments: usize,
     material: &str,
 ) -> Fiber {
-    let norm = (direction[0].powi(2) + direction[1].powi(2) + direction[2].powi(2)).sqrt();
-    let d = direction.map(|c| c / norm);
+    let d = unit(direction);
     let points = (0..=segments)
         .map(|k| {
             let s = length * k as f64 / segments as f64;

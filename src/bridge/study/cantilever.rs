@@ -9,7 +9,7 @@ use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::line::solver::{Loading, Solver};
-use crate::particle::math::{dot, norm, scale, sub, to_rotation_vector};
+use crate::math::vector::{dot, norm, scale, sub, to_rotation_vector};
 use crate::particle::state::Constraint;
 use crate::particle::system::ParticleSystem;
 use serde::Deserialize;

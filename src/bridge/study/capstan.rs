@@ -11,10 +11,10 @@ use crate::bridge::case::{non_negative, positive, Case, CaseError};
 use crate::bridge::convert::to_line::beam_model;
 use crate::bridge::geometry::{Fiber, FiberSet};
 use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
-use crate::line::interaction::Contact;
-use crate::line::obstacle::Obstacle;
+use crate::line::contact::interaction::Contact;
+use crate::line::contact::segment_obstacle::Obstacle;
 use crate::line::solver::{Loading, Solver};
-use crate::particle::math::norm;
+use crate::math::vector::norm;
 use serde::Deserialize;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -193,7 +193,10 @@ fn run_capstan(
     let mu = settings.mu_kinetic;
     let contact = Contact::new(&model, &state, settings, vec![(cylinder, [0.0; 3])]);
     let x0 = state.q[ix];
-    let section = model.fibers[0].section;
+    let (section, youngs_modulus) = (
+        model.fibers[0].section,
+        model.fibers[0].material.youngs_modulus,
+    );
     let mut out = StudyOutput::default();
     out.count("segments", model.segments.len());
     out.set("radius_m", model.fibers[0].section.radius);
@@ -245,7 +248,7 @@ fn run_capstan(
              increase test.pull"
         )));
     }
-    let ei = section.youngs_modulus * section.second_moment();
+    let ei = youngs_modulus * section.second_moment();
     out.set("tension_in_n", t_in);
     out.set("tension_out_n", t_out_n);
     out.set("tension_ratio", t_out_n / t_in);

@@ -11,9 +11,9 @@ use crate::bridge::case::{non_negative, positive, Case, CaseError};
 use crate::bridge::convert::to_line::beam_model;
 use crate::bridge::geometry::{Fiber, FiberSet};
 use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
-use crate::line::contact::{blend_half_width, PenaltyLaw};
-use crate::line::dual::gauss_legendre;
-use crate::line::interaction::Contact;
+use crate::line::contact::segment_segment::{blend_half_width, PenaltyLaw};
+use crate::math::quadrature::gauss_legendre;
+use crate::line::contact::interaction::Contact;
 use crate::line::solver::{Loading, Solver};
 use serde::Deserialize;
 use std::path::Path;
@@ -247,7 +247,7 @@ fn run_contact_press(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
+    use crate::line::contact::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
     use std::f64::consts::PI;
 
     /// The broad phase finds the same crossing pair of micrometre fibers as of metre fibers

@@ -10,11 +10,11 @@ use crate::bridge::case::{Case, Representation};
 use crate::bridge::convert::to_line::{beam_model, failure_laws};
 use crate::bridge::geometry::{Fiber, FiberSet};
 use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
-use crate::line::beam::perpendicular;
-use crate::line::contact::ContactSettings;
-use crate::line::damage::{advance_observed, Damage, FailureLaw, StrainWeights};
+use crate::line::contact::segment_segment::ContactSettings;
+use crate::line::damage::{advance_observed, Damage, FailureLaw, ReleaseSettings, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{NewtonSettings, Solver};
+use crate::math::vector::{cross, dot, perpendicular, sub, unit};
 
 /// A single fiber in its own axes as a beam model, with the case's solver settings and failure
 /// laws; the chord runs along +x from the origin.
@@ -86,22 +86,14 @@ pub fn newton_settings(case: &Case) -> NewtonSettings {
 /// Rotates a fiber so its chord lies along +x from the origin.
 pub(crate) fn to_fiber_axes(fiber: &Fiber) -> Fiber {
     let p0 = fiber.points[0];
-    let pn = *fiber.points.last().unwrap();
-    let d = [pn[0] - p0[0], pn[1] - p0[1], pn[2] - p0[2]];
-    let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let ex = d.map(|c| c / l);
+    let ex = unit(sub(*fiber.points.last().unwrap(), p0));
     let ey = perpendicular(ex);
-    let ez = [
-        ex[1] * ey[2] - ex[2] * ey[1],
-        ex[2] * ey[0] - ex[0] * ey[2],
-        ex[0] * ey[1] - ex[1] * ey[0],
-    ];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let ez = cross(ex, ey);
     let points = fiber
         .points
         .iter()
         .map(|p| {
-            let r = [p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]];
+            let r = sub(*p, p0);
             [dot(r, ex), dot(r, ey), dot(r, ez)]
         })
         .collect();
@@ -138,9 +130,10 @@ pub fn run_steps(
     measure: &dyn Fn(&Solver) -> [f64; 4],
 ) -> Result<Stepped, StudyError> {
     let mut damage = match failure {
-        Some((laws, weights)) => {
-            Some(Damage::new(&solver.model, laws, *weights).map_err(StudyError::Input)?)
-        }
+        Some((laws, weights)) => Some(
+            Damage::new(&solver.model, laws, *weights)
+                .map_err(|e| StudyError::Input(e.to_string()))?,
+        ),
         None => None,
     };
     let mut columns = HISTORY_COLUMNS.to_vec();
@@ -166,7 +159,8 @@ pub fn run_steps(
                 Some(d) => {
                     // One row per time step of a dynamic release after a break.
                     let mut release_rows = Vec::new();
-                    let r = advance_observed(solver, d, target, &mut |s, step| {
+                    let release = ReleaseSettings::for_model(&solver.model);
+                    let r = advance_observed(solver, d, target, Some(&release), &mut |s, step| {
                         let m = measure(s);
                         let energy = s.internal_forces().energy;
                         release_rows.push((s.lambda, m, energy, *step));

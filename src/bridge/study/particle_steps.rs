@@ -6,7 +6,7 @@ use crate::bridge::case::{Case, Material};
 use crate::bridge::convert::particle_model::{build_chain_model, section};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
-use crate::particle::math::*;
+use crate::math::vector::*;
 use crate::particle::relax::RelaxOptions;
 use crate::particle::system::{BondLaw, ParticleSystem};
 

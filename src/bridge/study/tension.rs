@@ -12,7 +12,7 @@ use crate::bridge::convert::export_lammps::LammpsRun;
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::line::solver::{Loading, Solver};
-use crate::particle::math::{add, dot, scale, sub};
+use crate::math::vector::{add, dot, scale, sub};
 use crate::particle::state::Constraint;
 use crate::particle::system::ParticleSystem;
 use serde::Deserialize;

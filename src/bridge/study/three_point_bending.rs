@@ -12,7 +12,7 @@ use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::line::solver::{Loading, Solver};
-use crate::particle::math::{add, dot, norm, scale, sub, to_rotation_vector, Vec3};
+use crate::math::vector::{add, dot, norm, scale, sub, to_rotation_vector, Vec3};
 use crate::particle::state::Constraint;
 use crate::particle::system::ParticleSystem;
 use serde::Deserialize;
@@ -127,7 +127,7 @@ impl ThreePointBending {
         out.set("deflection_m", self.deflection);
         out.count("newton_iterations", solver.iterations);
         // Flexural strength: the surface stress E ε_eq at the peak force.
-        let modulus = solver.model.fibers[0].section.youngs_modulus;
+        let modulus = solver.model.fibers[0].material.youngs_modulus;
         record_failure(&mut out, &solver, &stepped, &|peak, _| {
             let strain = stepped.equivalent_strain[peak];
             (modulus * strain, strain)

@@ -8,7 +8,7 @@ use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::line::solver::{Loading, Solver};
-use crate::particle::math::{add, dot, from_rotation_vector, scale, sub, IDENTITY};
+use crate::math::vector::{add, dot, from_rotation_vector, scale, sub, IDENTITY};
 use crate::particle::state::Constraint;
 use crate::particle::system::ParticleSystem;
 use serde::Deserialize;

@@ -1,42 +1,82 @@
-//! Small vector and quaternion helpers on plain arrays (`[f64; 3]`, quaternions `[w, x, y, z]`).
+//! Small-vector and quaternion helpers on plain arrays: 3-vectors `[T; 3]` of any [`Real`]
+//! scalar (`f64`, or [`super::ad::Dual`] for derivatives), quaternions `[w, x, y, z]` of `f64`.
 //!
 //! Quaternions map the body frame to the lab frame, as in LAMMPS (`R(q) v` takes a body vector
 //! into the lab).
 
-pub type Vec3 = [f64; 3];
+use super::ad::Real;
+
+/// A 3-vector (plain `f64` unless a scalar type is given).
+pub type Vec3<T = f64> = [T; 3];
+/// A quaternion `[w, x, y, z]`.
 pub type Quat = [f64; 4];
 
 #[inline]
-pub fn add(a: Vec3, b: Vec3) -> Vec3 {
+pub fn add<T: Real>(a: Vec3<T>, b: Vec3<T>) -> Vec3<T> {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 #[inline]
-pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
+pub fn sub<T: Real>(a: Vec3<T>, b: Vec3<T>) -> Vec3<T> {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 #[inline]
-pub fn scale(a: Vec3, s: f64) -> Vec3 {
+pub fn scale<T: Real>(a: Vec3<T>, s: T) -> Vec3<T> {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 #[inline]
-pub fn dot(a: Vec3, b: Vec3) -> f64 {
+pub fn dot<T: Real>(a: Vec3<T>, b: Vec3<T>) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 #[inline]
-pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
+pub fn cross<T: Real>(a: Vec3<T>, b: Vec3<T>) -> Vec3<T> {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
 }
+/// a · v for a constant vector v.
 #[inline]
-pub fn norm(a: Vec3) -> f64 {
+pub fn dot_const<T: Real>(a: Vec3<T>, v: Vec3) -> T {
+    a[0] * v[0] + a[1] * v[1] + a[2] * v[2]
+}
+/// a × v for a constant vector v.
+#[inline]
+pub fn cross_const<T: Real>(a: Vec3<T>, v: Vec3) -> Vec3<T> {
+    [
+        a[1] * v[2] - a[2] * v[1],
+        a[2] * v[0] - a[0] * v[2],
+        a[0] * v[1] - a[1] * v[0],
+    ]
+}
+#[inline]
+pub fn norm<T: Real>(a: Vec3<T>) -> T {
     dot(a, a).sqrt()
 }
 #[inline]
-pub fn neg(a: Vec3) -> Vec3 {
+pub fn neg<T: Real>(a: Vec3<T>) -> Vec3<T> {
     [-a[0], -a[1], -a[2]]
+}
+/// `(1 − s) x0 + s x1`: the point at parameter `s` of the segment `x0 → x1`.
+#[inline]
+pub fn lerp<T: Real>(x0: Vec3<T>, x1: Vec3<T>, s: T) -> Vec3<T> {
+    add(x0, scale(sub(x1, x0), s))
+}
+/// A constant vector in the scalar type `T`.
+#[inline]
+pub fn constant<T: Real>(a: Vec3) -> Vec3<T> {
+    a.map(T::cst)
+}
+/// Plain-value copy of a vector.
+#[inline]
+pub fn values<T: Real>(a: Vec3<T>) -> Vec3 {
+    [a[0].val(), a[1].val(), a[2].val()]
+}
+/// a / |a|.
+#[inline]
+pub fn unit(a: Vec3) -> Vec3 {
+    let n = norm(a);
+    a.map(|c| c / n)
 }
 /// a / |a|, or zero for a zero vector.
 #[inline]
@@ -53,6 +93,16 @@ pub fn add_to(a: &mut Vec3, b: Vec3) {
     a[0] += b[0];
     a[1] += b[1];
     a[2] += b[2];
+}
+/// A unit vector perpendicular to the unit vector `t`: the first of x̂, ŷ not nearly parallel
+/// to t, made orthogonal to t (Gram–Schmidt) and normalised.
+pub fn perpendicular(t: Vec3) -> Vec3 {
+    let k = if t[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    unit(sub(k, scale(t, dot(t, k))))
 }
 
 pub const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];

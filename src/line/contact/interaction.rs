@@ -2,15 +2,15 @@
 //! the rigid obstacles and their prescribed motion, the candidate pairs (found once per load step
 //! with the broad-phase margin) and the friction history that is committed when a step converges.
 
-use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
-use super::contact::ContactSettings;
-use super::contact_assembly::{
+use super::assembly::{
     assemble_contact, contact_pattern, contact_segments, contact_segments_with_cuts,
-    node_positions, ContactAssembly, ContactState,
+    node_positions, ContactAssembly, ContactError, ContactState,
 };
+use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 use super::friction::FrictionHistory;
-use super::model::{BeamModel, BeamState};
-use super::obstacle::Obstacle;
+use super::segment_obstacle::Obstacle;
+use super::segment_segment::ContactSettings;
+use crate::line::model::{BeamModel, BeamState};
 
 /// Contact between the fibers of a beam model and with rigid obstacles.
 #[derive(Clone, Debug)]
@@ -122,7 +122,7 @@ impl Contact {
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
-    ) -> Result<ContactAssembly, String> {
+    ) -> Result<ContactAssembly, ContactError> {
         let x = node_positions(model, state);
         let obstacles = self.obstacles_at(lambda);
         let committed_obstacles = self.obstacles_at(self.committed_lambda);
@@ -137,7 +137,7 @@ impl Contact {
             settings: &self.settings,
         };
         let dof = |n: usize| model.node_dof[n];
-        assemble_contact(&contact_state, &dof, model.dofs).map_err(|e| e.to_string())
+        assemble_contact(&contact_state, &dof, model.dofs)
     }
 
     /// Commits the friction history, positions and touching-pair count of a converged step at
@@ -215,28 +215,26 @@ pub fn arc_neighbours(model: &BeamModel) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::model::Section;
+    use crate::material::{CircularSection, Material};
 
     /// A straight fiber with segments shorter than its radius has no self-contact pairs (the
     /// blending ramps would otherwise see collinear second and third neighbours as overlapping),
     /// while a second fiber beside it is still found.
     #[test]
     fn short_segments_of_one_fiber_never_touch() {
-        let section = Section {
-            radius: 2.6e-6,
-            youngs_modulus: 276e9,
-            shear_modulus: 16e9,
-            density: 1780.0,
-        };
+        let material = Material::elastic("test", 276e9, 16e9, 1780.0);
+        let section = CircularSection { radius: 2.6e-6 };
         let l = 1e-6;
         let line = |y: f64| -> Vec<[f64; 3]> { (0..=40).map(|k| [0.0, y, k as f64 * l]).collect() };
-        let (model, state) = BeamModel::new(&[(line(0.0), section, 0.0)]);
+        let (model, state) = BeamModel::new(&[(line(0.0), material.clone(), section, 0.0)]);
         assert_eq!(arc_neighbours(&model), 11); // ⌈4 r / l⌉ = ⌈10.4⌉
         let mut contact = Contact::new(&model, &state, ContactSettings::default(), Vec::new());
         contact.update_pairs(&model, &state);
         assert_eq!(contact.pair_count(), 0);
-        let (model, state) =
-            BeamModel::new(&[(line(0.0), section, 0.0), (line(5.25e-6), section, 0.0)]);
+        let (model, state) = BeamModel::new(&[
+            (line(0.0), material.clone(), section, 0.0),
+            (line(5.25e-6), material.clone(), section, 0.0),
+        ]);
         let mut contact = Contact::new(&model, &state, ContactSettings::default(), Vec::new());
         contact.update_pairs(&model, &state);
         let segments = contact_segments(&model);

@@ -1,7 +1,7 @@
 //! Rigid obstacles (cylinder, plane) against one beam segment: capstans, indenters, platens.
 //!
-//! The same penalty law and friction as fiber–fiber contact ([`crate::line::contact`],
-//! [`crate::line::friction`]), integrated along the segment x(s) = (1 − s) x0 + s x1 only
+//! The same penalty law and friction as fiber–fiber contact ([`crate::line::contact::segment_segment`],
+//! [`crate::line::contact::friction`]), integrated along the segment x(s) = (1 − s) x0 + s x1 only
 //! (one-sided, weight factor 1):
 //! - **Cylinder** (axis through `point` along `axis`, radius R; infinite, or finite from `point`
 //!   to `point + length · axis` with the same smooth C² end ramp as a fiber segment):
@@ -13,12 +13,16 @@
 //! Energy Π = ∫ ψ(g) dℓ, force −∂Π/∂X and tangent ∂²Π/∂X² on the 6 node coordinates (x0, x1).
 //! An obstacle moves by translation: pass its current and committed placements to friction.
 
-use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{side_points, Axis, ContactSettings, Need, QuadraturePoint, Side};
-use crate::line::dual::{
-    constant_nodes, dot, gauss_rule, lerp, scale, seed_nodes, sub, values, Dual1, Dual2, Real, Vec3,
+use crate::line::contact::broad_phase::ContactSegment;
+use crate::line::contact::friction::{
+    return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner,
 };
-use crate::line::friction::{return_mapping, FrictionHistory, FrictionKey, FrictionPoint, Partner};
+use crate::line::contact::segment_segment::{
+    side_points, Axis, ContactSettings, Need, QuadraturePoint, Side,
+};
+use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Dual2, Real};
+use crate::math::quadrature::gauss_rule;
+use crate::math::vector::{dot, lerp, scale, sub, unit, values, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// A rigid obstacle. Case-file form: `kind = "cylinder"` or `kind = "plane"` plus the fields.
@@ -44,14 +48,24 @@ pub enum Obstacle {
     },
 }
 
-fn unit(v: [f64; 3]) -> [f64; 3] {
-    let l = dot(v, v).sqrt();
-    v.map(|c| c / l)
+/// A bad `[[obstacle]]` entry; the message names the field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ObstacleError {
+    #[error("obstacle.point: must be three finite numbers (m)")]
+    Point,
+    #[error("obstacle.axis: must be a nonzero finite vector")]
+    Axis,
+    #[error("obstacle.radius: must be > 0 (m)")]
+    Radius,
+    #[error("obstacle.length: must be > 0 (m), or omitted for an infinite cylinder")]
+    Length,
+    #[error("obstacle.normal: must be a nonzero finite vector")]
+    Normal,
 }
 
 impl Obstacle {
     /// Checks the obstacle; the error names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ObstacleError> {
         let finite = |v: &[f64; 3]| v.iter().all(|c| c.is_finite());
         let nonzero = |v: &[f64; 3]| finite(v) && dot(*v, *v) > 0.0;
         match self {
@@ -62,29 +76,26 @@ impl Obstacle {
                 length,
             } => {
                 if !finite(point) {
-                    return Err("obstacle.point: must be three finite numbers (m)".into());
+                    return Err(ObstacleError::Point);
                 }
                 if !nonzero(axis) {
-                    return Err("obstacle.axis: must be a nonzero finite vector".into());
+                    return Err(ObstacleError::Axis);
                 }
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err("obstacle.radius: must be > 0 (m)".into());
+                    return Err(ObstacleError::Radius);
                 }
                 if let Some(l) = length {
                     if !(l.is_finite() && *l > 0.0) {
-                        return Err(
-                            "obstacle.length: must be > 0 (m), or omitted for an infinite cylinder"
-                                .into(),
-                        );
+                        return Err(ObstacleError::Length);
                     }
                 }
             }
             Obstacle::Plane { point, normal } => {
                 if !finite(point) {
-                    return Err("obstacle.point: must be three finite numbers (m)".into());
+                    return Err(ObstacleError::Point);
                 }
                 if !nonzero(normal) {
-                    return Err("obstacle.normal: must be a nonzero finite vector".into());
+                    return Err(ObstacleError::Normal);
                 }
             }
         }
@@ -333,10 +344,10 @@ pub fn segment_obstacle_friction(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::friction::history_from_trial;
+    use crate::line::contact::friction::history_from_trial;
 
     fn settings() -> ContactSettings {
-        crate::line::contact::tests::friction_settings()
+        crate::line::contact::segment_segment::tests::friction_settings()
     }
 
     fn obstacles() -> Vec<Obstacle> {
@@ -587,7 +598,7 @@ mod tests {
             radius: 1.0,
             length: None,
         };
-        assert!(bad.validate().unwrap_err().contains("axis"));
+        assert!(bad.validate().unwrap_err().to_string().contains("axis"));
         let parsed: Result<Obstacle, _> = toml::from_str(
             "kind = \"plane\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nradius = 1.0",
         );

@@ -1,7 +1,7 @@
 //! Solver-facing assembly of contact and friction over all candidate pairs and obstacles.
 //!
 //! Given current and committed node positions, the segment list, the candidate pairs (from
-//! [`crate::line::broad_phase::candidate_pairs`], typically found once per load step with a
+//! [`crate::line::contact::broad_phase::candidate_pairs`], typically found once per load step with a
 //! margin so the sparsity pattern stays fixed), rigid obstacles, the committed friction history
 //! and the [`ContactSettings`], [`assemble_contact`] returns the contact energy, the global force
 //! vector, the tangent as (row, col, value) triplets of the stiffness −∂f/∂x, and the trial
@@ -12,13 +12,15 @@
 //! Pairs run in parallel (rayon); each pair's contribution is collected and then summed in pair
 //! order, so the result does not depend on the number of threads.
 
-use crate::line::broad_phase::ContactSegment;
-use crate::line::contact::{pair_contact, ContactSettings, ContactSettingsError};
-use crate::line::friction::{
+use crate::line::contact::broad_phase::ContactSegment;
+use crate::line::contact::friction::{
     history_from_trial, pair_friction, FrictionHistory, FrictionKey, FrictionPoint,
 };
+use crate::line::contact::segment_obstacle::{
+    segment_obstacle_contact, segment_obstacle_friction, Obstacle,
+};
+use crate::line::contact::segment_segment::{pair_contact, ContactSettings, ContactSettingsError};
 use crate::line::model::{BeamModel, BeamState};
-use crate::line::obstacle::{segment_obstacle_contact, segment_obstacle_friction, Obstacle};
 use rayon::prelude::*;
 use std::fmt;
 
@@ -155,8 +157,10 @@ impl ContactState<'_> {
             });
         }
         for (obstacle, o) in self.obstacles.iter().enumerate() {
-            o.validate()
-                .map_err(|message| ContactError::Obstacle { obstacle, message })?;
+            o.validate().map_err(|e| ContactError::Obstacle {
+                obstacle,
+                message: e.to_string(),
+            })?;
         }
         Ok(())
     }
@@ -367,7 +371,7 @@ pub fn contact_pattern(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::broad_phase::candidate_pairs;
+    use crate::line::contact::broad_phase::candidate_pairs;
 
     /// Two crossing fibers of 6 segments each, plus a platen under them.
     fn setup() -> (Vec<[f64; 3]>, Vec<ContactSegment>) {
@@ -398,7 +402,7 @@ mod tests {
     fn settings() -> ContactSettings {
         ContactSettings {
             search_margin: 0.05,
-            ..crate::line::contact::tests::friction_settings()
+            ..crate::line::contact::segment_segment::tests::friction_settings()
         }
     }
 
@@ -502,18 +506,17 @@ mod tests {
 
     #[test]
     fn beam_model_maps_to_contact_segments_and_dofs() {
-        use crate::line::model::Section;
-        let section = Section {
-            radius: 0.1,
-            youngs_modulus: 1e9,
-            shear_modulus: 4e8,
-            density: 1000.0,
-        };
+        use crate::material::{CircularSection, Material};
+        let material = Material::elastic("test", 1e9, 4e8, 1000.0);
+        let section = CircularSection { radius: 0.1 };
         let a: Vec<[f64; 3]> = (0..=4).map(|k| [-0.4 + 0.2 * k as f64, 0.0, 0.0]).collect();
         let b: Vec<[f64; 3]> = (0..=4)
             .map(|k| [0.0, -0.4 + 0.2 * k as f64, 0.19])
             .collect();
-        let (model, state) = BeamModel::new(&[(a, section, 0.0), (b, section, 0.0)]);
+        let (model, state) = BeamModel::new(&[
+            (a, material.clone(), section, 0.0),
+            (b, material.clone(), section, 0.0),
+        ]);
         let segs = contact_segments(&model);
         assert_eq!(segs.len(), 8);
         assert_eq!((segs[5].fiber, segs[5].index, segs[5].radius), (1, 1, 0.1));
