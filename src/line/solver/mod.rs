@@ -10,146 +10,22 @@
 //! at the round-off of the positions);
 //! angular residuals are scaled by 1/l̄ (moment → force) in the norms.
 
+pub mod loading;
+pub mod newmark;
+pub mod newton;
+
+pub use loading::{AxisPull, Loading};
+pub use newmark::Dynamics;
+pub use newton::{NewtonSettings, SolveError, StepError, StepReport};
+
 use super::assembly::{BeamAssembler, Constraints, Evaluation};
 use super::beam::{self, Reference};
-use super::contact::assembly::ContactError;
 use super::contact::friction::FrictionHistory;
 use super::contact::interaction::Contact;
 use super::model::{BeamModel, BeamState};
-use super::sparse::{Factorization, LinearSolveError, PhaseTimes, SparseTangent};
+use super::sparse::{Factorization, PhaseTimes, SparseTangent};
 use crate::math::vector::{norm, sub};
-use std::fmt;
-
-/// Newton settings (the case file's `[line]` table).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NewtonSettings {
-    pub force_tolerance: f64,
-    pub energy_tolerance: f64,
-    pub max_iterations: usize,
-    pub max_step_cuts: usize,
-}
-
-/// Loads and constraints, each ramped with the load factor λ ∈ [0, 1].
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Loading {
-    /// DOFs held at their initial value.
-    pub fixed: Vec<usize>,
-    /// DOFs moved by λ·Δ from their initial value (m or rad).
-    pub prescribed: Vec<(usize, f64)>,
-    /// Generalised forces λ·F on free DOFs (N or N·m), fixed in direction.
-    pub forces: Vec<(usize, f64)>,
-    /// Weak springs k (N/m) holding DOFs to their initial value, W = ½ k (q − q₀)²: a documented
-    /// regularisation for pieces held by nothing else (e.g. stretch-broken fiber pieces before
-    /// contact engages); studies report the force they carry.
-    pub springs: Vec<(usize, f64)>,
-    /// Forces of constant magnitude pulling nodes toward an axis parallel to z (a lateral
-    /// compaction, e.g. of a yarn by a binder), see `AxisPull`.
-    pub axis_pulls: Vec<AxisPull>,
-}
-
-/// A force of magnitude f pulling the node with position DOFs (x, y) = `dofs` toward the line
-/// through `axis` parallel to z, scaled by s = λ when `ramped` (a load of the current stage) or
-/// s = 1 (a load held from an earlier stage, see `Solver::start_stage`). Potential, with ρ the
-/// node's distance from the axis and a = `core` (m):
-/// V = s f (φ(ρ) − φ(ρ₀)), φ = ρ − a/2 for ρ ≥ a (force s f toward the axis along the current
-/// radial direction), φ = ρ²/(2a) inside the core (a linear pull, 0 on the axis, where no
-/// direction exists); ρ₀ = `rest_distance`, so V is minus the work the pull has done since the
-/// node was at ρ₀. V is convex and C¹; tangent s f (I − ρ̂ρ̂ᵀ)/ρ outside, s f I/a inside. Because the pull turns
-/// with a node that moves around the axis, it never pushes a fiber off a contact (a dead load
-/// of fixed direction would: a cylinder pressed onto a cylinder by a fixed force is unstable).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AxisPull {
-    pub dofs: [usize; 2],
-    pub axis: [f64; 2],
-    pub force: f64,
-    pub core: f64,
-    pub rest_distance: f64,
-    pub ramped: bool,
-}
-
-impl AxisPull {
-    /// (V, ∇V, ∇²V) over (x, y) at the DOF values `q` and load factor λ.
-    pub fn terms(&self, q: &[f64], lambda: f64) -> (f64, [f64; 2], [[f64; 2]; 2]) {
-        let f = if self.ramped { lambda } else { 1.0 } * self.force;
-        let d = [
-            q[self.dofs[0]] - self.axis[0],
-            q[self.dofs[1]] - self.axis[1],
-        ];
-        let rho = d[0].hypot(d[1]);
-        let a = self.core;
-        let phi = |rho: f64| {
-            if rho < a {
-                0.5 * rho * rho / a
-            } else {
-                rho - 0.5 * a
-            }
-        };
-        let energy = f * (phi(rho) - phi(self.rest_distance));
-        if rho < a {
-            let k = f / a;
-            return (energy, [k * d[0], k * d[1]], [[k, 0.0], [0.0, k]]);
-        }
-        let u = [d[0] / rho, d[1] / rho];
-        let h = |i: usize, j: usize| f * (if i == j { 1.0 } else { 0.0 } - u[i] * u[j]) / rho;
-        (
-            energy,
-            [f * u[0], f * u[1]],
-            [[h(0, 0), h(0, 1)], [h(1, 0), h(1, 1)]],
-        )
-    }
-}
-
-/// Why an evaluation, a predictor or a change of loading failed (inside a step the message
-/// becomes that of the [`SolveError`]).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum StepError {
-    #[error("axis-pull entry outside the tangent pattern")]
-    AxisPullOutsidePattern,
-    #[error("contact entry outside the tangent pattern")]
-    ContactOutsidePattern,
-    #[error("{0}")]
-    Contact(ContactError),
-    #[error("{0}")]
-    LinearSolve(LinearSolveError),
-    #[error("a new loading stage must hold and prescribe the same DOFs as the last one")]
-    StageChangesConstraints,
-}
-
-/// Why a solve failed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SolveError {
-    pub lambda: f64,
-    pub message: String,
-}
-
-impl fmt::Display for SolveError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "at load factor {:.6}: {}", self.lambda, self.message)
-    }
-}
-
-impl std::error::Error for SolveError {}
-
-/// What one converged load step reports.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StepReport {
-    pub lambda: f64,
-    pub iterations: usize,
-    pub cuts: usize,
-    pub energy: f64,
-    pub factorization: Factorization,
-}
-
-/// Newmark parameters of the implicit dynamic step (β = 1/4, γ = 1/2: average acceleration,
-/// no numerical dissipation; γ > 1/2 damps high frequencies) with mass-proportional damping
-/// C = α_M M on the lumped mass.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Dynamics {
-    pub dt: f64,
-    pub beta: f64,
-    pub gamma: f64,
-    pub mass_damping: f64,
-}
+use newmark::{lumped_mass, DynamicStep};
 
 /// A saved point of a solve to return to: the state, load factor, secant predictor, velocity and
 /// acceleration, and the committed contact (friction history).
@@ -939,103 +815,6 @@ impl Solver {
     }
 }
 
-/// Newmark step data: with the predictor q̃ = qₙ + Δt vₙ + Δt² (½ − β) aₙ,
-/// a = (q − q̃)/(β Δt²), v = vₙ + Δt ((1 − γ) aₙ + γ a).
-struct DynamicStep {
-    dt: f64,
-    beta: f64,
-    gamma: f64,
-    mass_damping: f64,
-    predictor: Vec<f64>,
-    v_old: Vec<f64>,
-    a_old: Vec<f64>,
-}
-
-impl DynamicStep {
-    fn new(d: &Dynamics, q: &[f64], v: &[f64], a: &[f64]) -> DynamicStep {
-        let dt = d.dt;
-        let predictor = (0..q.len())
-            .map(|i| q[i] + dt * v[i] + dt * dt * (0.5 - d.beta) * a[i])
-            .collect();
-        DynamicStep {
-            dt,
-            beta: d.beta,
-            gamma: d.gamma,
-            mass_damping: d.mass_damping,
-            predictor,
-            v_old: v.to_vec(),
-            a_old: a.to_vec(),
-        }
-    }
-
-    fn update(&self, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let a: Vec<f64> = (0..q.len())
-            .map(|i| (q[i] - self.predictor[i]) / (self.beta * self.dt * self.dt))
-            .collect();
-        let v = (0..q.len())
-            .map(|i| {
-                self.v_old[i] + self.dt * ((1.0 - self.gamma) * self.a_old[i] + self.gamma * a[i])
-            })
-            .collect();
-        (v, a)
-    }
-
-    /// Inertia and damping force M (a + α_M v) with a, v from the Newmark update.
-    fn inertial_force(&self, q: &[f64], mass: &[f64]) -> Vec<f64> {
-        let (v, a) = self.update(q);
-        (0..q.len())
-            .map(|i| mass[i] * (a[i] + self.mass_damping * v[i]))
-            .collect()
-    }
-
-    /// Potential whose gradient is the inertial force (for the line search):
-    /// ½ m (q − q̃)²/(β Δt²) + α_M m (γ/(2βΔt)) (q − q̃)² + α_M m v* q (v* the explicit part).
-    fn kinetic_potential(&self, q: &[f64], mass: &[f64]) -> f64 {
-        let c = 1.0 / (self.beta * self.dt * self.dt);
-        let cv = self.gamma / (self.beta * self.dt);
-        (0..q.len())
-            .map(|i| {
-                let d = q[i] - self.predictor[i];
-                let v_explicit = self.v_old[i] + self.dt * (1.0 - self.gamma) * self.a_old[i];
-                mass[i]
-                    * (0.5 * c * d * d + self.mass_damping * (0.5 * cv * d * d + v_explicit * q[i]))
-            })
-            .sum()
-    }
-
-    /// K ← K + (1/(βΔt²) + α_M γ/(βΔt)) M: the derivative of the inertial force.
-    fn add_to_tangent(&self, tangent: &mut SparseTangent, mass: &[f64], cons: &Constraints) {
-        let c = 1.0 / (self.beta * self.dt * self.dt)
-            + self.mass_damping * self.gamma / (self.beta * self.dt);
-        for (d, &m) in mass.iter().enumerate() {
-            if let Some(i) = cons.free(d) {
-                let k = tangent.position(i, i).expect("diagonal in pattern");
-                tangent.add(k, c * m);
-            }
-        }
-    }
-}
-
 fn dot_full(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Lumped mass per DOF: ρ A l̄ at each node (half of each adjacent segment), ρ J l₀ for each
-/// segment's twist; clamp DOFs carry a tiny mass so the dynamic tangent stays regular.
-fn lumped_mass(model: &BeamModel) -> Vec<f64> {
-    let mut m = vec![0.0; model.dofs];
-    for block in &model.fibers {
-        let (sec, density) = (block.section, block.material.density);
-        for s in block.segments.clone() {
-            let seg = &model.segments[s];
-            let half = 0.5 * density * sec.area() * seg.rest_length;
-            for n in seg.nodes {
-                for c in 0..3 {
-                    m[model.node_dof[n] + c] += half;
-                }
-            }
-            m[model.twist_dof[s]] += density * sec.polar_moment() * seg.rest_length;
-        }
-    }
-    m
 }
