@@ -4,6 +4,6 @@ fn main() {
         .skip(1)
         .map(|s| s.parse().unwrap())
         .collect();
-    let r = fibermech::particle::bench::bench_bundle(a[0], a[1], a[2]);
+    let r = fibermech::bridge::bench::particle::bench_bundle(a[0], a[1], a[2]);
     println!("{}", serde_json::to_string(&r).unwrap());
 }

@@ -474,7 +474,7 @@ fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(),
 }
 
 fn bench_line(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, CliError> {
-    let report = crate::line::bench::tension_bench(fibers, segments)
+    let report = crate::bridge::bench::line::tension_bench(fibers, segments)
         .map_err(|e| CliError::Command(e.to_string()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap());
@@ -516,7 +516,7 @@ fn bench_particle(
             "--particles and --steps must be at least 1".into(),
         ));
     }
-    let report = crate::particle::bench::bench_bundle(particles, steps, threads);
+    let report = crate::bridge::bench::particle::bench_bundle(particles, steps, threads);
     if json {
         println!(
             "{}",

@@ -1,7 +1,7 @@
 //! Force loops are gathered per particle in a fixed order: a bundle with bonds and Hertz
 //! contacts gives bit-identical trajectories on 1 and 2 threads.
 
-use fibermech::particle::bench::bundle;
+use fibermech::bridge::bench::particle::bundle;
 
 fn trajectory(threads: usize) -> Vec<[f64; 3]> {
     let pool = rayon::ThreadPoolBuilder::new()

@@ -2,7 +2,6 @@
 
 pub mod assembly;
 pub mod beam;
-pub mod bench;
 pub mod damage;
 pub mod elastica;
 pub mod model;

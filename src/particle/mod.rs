@@ -2,7 +2,6 @@
 //! LAMMPS `bpm/rotational`), granular contacts between spheres, explicit time integration and
 //! damped relaxation to static equilibrium.
 
-pub mod bench;
 pub mod bond;
 pub mod bond_rotational;
 pub mod bond_spring;

@@ -1,8 +1,8 @@
 //! `fibermech bench line`: many parallel fibers in one system, one tension step; time per Newton
 //! iteration split into assembly, factorization and solve, and the peak memory.
 
-use super::model::BeamModel;
-use super::solver::{Loading, NewtonSettings, SolveError, Solver};
+use crate::line::model::BeamModel;
+use crate::line::solver::{Loading, NewtonSettings, SolveError, Solver};
 use crate::material::{CircularSection, Material};
 use serde::Serialize;
 use std::fmt;

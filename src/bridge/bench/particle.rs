@@ -9,12 +9,12 @@
 //! Contacts: Hertz with Mindlin-scaled tangential stiffness (k_n = 4/3 E*, k_t = 8 G*, both
 //! times √(δR*)), friction 0.5; only 1-2 neighbours excluded. Velocities: Gaussian, T = 10⁻³.
 
-use super::bond_rotational::{RotationalDamping, RotationalStiffness};
-use super::granular::{ContactLaw, NormalSpring};
-use super::neighbor::{Domain, NeighborList};
-use super::rupture::{CriticalLoads, RuptureCriterion};
-use super::state::{Bonds, Particles};
-use super::system::{BondLaw, Contacts, ParticleSystem, RuptureOptions};
+use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
+use crate::particle::granular::{ContactLaw, NormalSpring};
+use crate::particle::neighbor::{Domain, NeighborList};
+use crate::particle::rupture::{CriticalLoads, RuptureCriterion};
+use crate::particle::state::{Bonds, Particles};
+use crate::particle::system::{BondLaw, Contacts, ParticleSystem, RuptureOptions};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
