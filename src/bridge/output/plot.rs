@@ -297,9 +297,16 @@ fn padded_range(values: impl Iterator<Item = f64>) -> Range<f64> {
     lo - pad..hi + pad
 }
 
+/// A plotters drawing failure, as its message.
+struct DrawFailure(String);
+
+fn draw_failure(e: impl std::fmt::Display) -> DrawFailure {
+    DrawFailure(e.to_string())
+}
+
 /// Something drawn the same way on every plotters backend.
 trait Picture {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), DrawFailure>;
 }
 
 /// Curves of history columns against one column.
@@ -314,13 +321,13 @@ struct Curves<'a> {
 }
 
 impl Picture for Curves<'_> {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), DrawFailure> {
         let mut chart = ChartBuilder::on(area)
             .margin(20)
             .x_label_area_size(60)
             .y_label_area_size(100)
             .build_cartesian_2d(self.x_range.clone(), self.y_range.clone())
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_failure)?;
         chart
             .configure_mesh()
             .x_desc(self.x_label)
@@ -330,7 +337,7 @@ impl Picture for Curves<'_> {
             .axis_desc_style(("sans-serif", 22))
             .label_style(("sans-serif", 16))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_failure)?;
         for (k, (name, values)) in self.curves.iter().enumerate() {
             let colour = COLOURS[k % COLOURS.len()];
             let points: Vec<(f64, f64)> = self
@@ -341,10 +348,10 @@ impl Picture for Curves<'_> {
                 .collect();
             chart
                 .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
-                .map_err(|e| e.to_string())?;
+                .map_err(draw_failure)?;
             chart
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-                .map_err(|e| e.to_string())?
+                .map_err(draw_failure)?
                 .label(name.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
@@ -357,7 +364,7 @@ impl Picture for Curves<'_> {
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
             .draw()
-            .map_err(|e| e.to_string())
+            .map_err(draw_failure)
     }
 }
 
@@ -369,7 +376,7 @@ struct Bars<'a> {
 }
 
 impl Picture for Bars<'_> {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), DrawFailure> {
         let n = self.values.len();
         let x_end = n as f64 - 0.5;
         let mut chart = ChartBuilder::on(area)
@@ -380,7 +387,7 @@ impl Picture for Bars<'_> {
                 -0.5..x_end,
                 padded_range(self.values.iter().copied().chain([0.0])),
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_failure)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -399,13 +406,13 @@ impl Picture for Bars<'_> {
             .axis_desc_style(("sans-serif", 22))
             .label_style(("sans-serif", 16))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_failure)?;
         chart
             .draw_series(self.values.iter().enumerate().map(|(i, &v)| {
                 let x = i as f64;
                 Rectangle::new([(x - 0.4, 0.0), (x + 0.4, v)], COLOURS[0].filled())
             }))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_failure)?;
         let mean_style = COLOURS[1].stroke_width(2);
         chart
             .draw_series(DashedLineSeries::new(
@@ -414,7 +421,7 @@ impl Picture for Bars<'_> {
                 6,
                 mean_style,
             ))
-            .map_err(|e| e.to_string())?
+            .map_err(draw_failure)?
             .label(format!("mean {}", tick_label(self.mean)))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], mean_style));
         chart
@@ -423,7 +430,7 @@ impl Picture for Bars<'_> {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
-            .map_err(|e| e.to_string())
+            .map_err(draw_failure)
     }
 }
 
@@ -438,13 +445,13 @@ fn draw_both(out_stem: &Path, picture: &impl Picture) -> Result<[PathBuf; 2], Ou
     draw_on(BitMapBackend::new(&png, SIZE).into_drawing_area(), picture).map_err(|message| {
         OutputError::Plot {
             path: png.clone(),
-            message,
+            message: message.0,
         }
     })?;
     draw_on(SVGBackend::new(&svg, SIZE).into_drawing_area(), picture).map_err(|message| {
         OutputError::Plot {
             path: svg.clone(),
-            message,
+            message: message.0,
         }
     })?;
     Ok([png, svg])
@@ -453,10 +460,10 @@ fn draw_both(out_stem: &Path, picture: &impl Picture) -> Result<[PathBuf; 2], Ou
 fn draw_on<DB: DrawingBackend>(
     area: DrawingArea<DB, Shift>,
     picture: &impl Picture,
-) -> Result<(), String> {
-    area.fill(&WHITE).map_err(|e| e.to_string())?;
+) -> Result<(), DrawFailure> {
+    area.fill(&WHITE).map_err(draw_failure)?;
     picture.draw(&area)?;
-    area.present().map_err(|e| e.to_string())
+    area.present().map_err(draw_failure)
 }
 
 /// Makes DejaVu Sans plotters' `sans-serif` font (once per process).
