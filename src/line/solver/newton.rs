@@ -1,55 +1,300 @@
-//! Newton settings, the report of a converged step, and why a step or a solve failed.
+//! Quasi-static Newton–Raphson: load stepping with step cuts and a secant (or tangent)
+//! predictor, the iteration with its backtracking line search, and the convergence tests on the
+//! residual-force and the energy norm (module doc of [`super`]).
 
-use crate::line::contact::assembly::ContactError;
-use crate::line::sparse::{Factorization, LinearSolveError};
-use std::fmt;
+use super::newmark::DynamicStep;
+use super::settings::{SolveError, StepError, StepReport};
+use super::system::Solver;
+use crate::line::assembly::Evaluation;
+use crate::line::sparse::Factorization;
 
-/// Newton settings (the case file's `[line]` table).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NewtonSettings {
-    pub force_tolerance: f64,
-    pub energy_tolerance: f64,
-    pub max_iterations: usize,
-    pub max_step_cuts: usize,
+/// Converged-iteration outcome.
+pub(super) enum Newton {
+    Converged(usize, Factorization),
+    Failed(String),
 }
 
-/// Why an evaluation, a predictor or a change of loading failed (inside a step the message
-/// becomes that of the [`SolveError`]).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum StepError {
-    #[error("axis-pull entry outside the tangent pattern")]
-    AxisPullOutsidePattern,
-    #[error("contact entry outside the tangent pattern")]
-    ContactOutsidePattern,
-    #[error("{0}")]
-    Contact(ContactError),
-    #[error("{0}")]
-    LinearSolve(LinearSolveError),
-    #[error("a new loading stage must hold and prescribe the same DOFs as the last one")]
-    StageChangesConstraints,
-}
+impl Solver {
+    /// Advances the load factor to `target` with step cutting; returns the step report.
+    /// Each increment starts from a secant predictor: the last converged increment scaled to
+    /// the new load increment (q ← q + (Δλ/Δλ_prev) Δq_prev), which keeps Newton in its
+    /// quadratic range through large rotations of slender fibers.
+    pub fn solve_to(&mut self, target: f64) -> Result<StepReport, SolveError> {
+        let mut increment = target - self.lambda;
+        let mut cuts = 0;
+        let mut iterations = 0;
+        let mut factorization = Factorization::Cholesky;
+        while (target - self.lambda).abs() > 1e-14 * target.abs().max(1.0) {
+            let step = if increment.abs() > (target - self.lambda).abs() {
+                target - self.lambda
+            } else {
+                increment
+            };
+            let saved = self.state.clone();
+            let lambda = self.lambda + step;
+            if let Some((dq, dl)) = &self.last_increment {
+                let ratio = step / dl;
+                for (q, d) in self.state.q.iter_mut().zip(dq) {
+                    *q += ratio * d;
+                }
+            } else if self.tangent_predictor(lambda).is_err() {
+                // no predictor: Newton starts from the prescribed motion alone
+                self.state = saved.clone();
+            }
+            match self.newton(lambda, None) {
+                Newton::Converged(it, kind) => {
+                    iterations += it;
+                    factorization = kind;
+                    let dq: Vec<f64> = self
+                        .state
+                        .q
+                        .iter()
+                        .zip(&saved.q)
+                        .map(|(a, b)| a - b)
+                        .collect();
+                    self.last_increment = Some((dq, step));
+                    self.lambda = lambda;
+                    self.commit_contact(lambda);
+                    self.update_references();
+                    increment = (2.0 * step)
+                        .abs()
+                        .min((target - self.lambda).abs().max(step.abs()))
+                        * step.signum();
+                }
+                Newton::Failed(why) => {
+                    self.state = saved;
+                    cuts += 1;
+                    if cuts > self.settings.max_step_cuts {
+                        return Err(SolveError {
+                            lambda,
+                            message: format!(
+                                "Newton did not converge after {} step cuts ({why}); the load may exceed what the structure carries (e.g. beyond a limit point) or the steps are too large: raise `test.steps` or `line.max_step_cuts`",
+                                self.settings.max_step_cuts
+                            ),
+                        });
+                    }
+                    increment = 0.5 * step;
+                }
+            }
+        }
+        let energy = self.internal_forces().energy;
+        Ok(StepReport {
+            lambda: self.lambda,
+            iterations,
+            cuts,
+            energy,
+            factorization,
+        })
+    }
 
-/// Why a solve failed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SolveError {
-    pub lambda: f64,
-    pub message: String,
-}
+    /// Predictor for a step without a secant history: with the tangent K at the converged state
+    /// and the residual r once the constrained DOFs have moved to load factor λ,
+    /// q_free ← q_free − K⁻¹ r. For a linear structure this is the solution (the prescribed
+    /// motion spread over the free DOFs); without it the segments next to the moved DOFs take
+    /// all of the motion, and with short segments the first Newton tangents are indefinite
+    /// (measured: a 7-fiber yarn, 500 segments, 0.5 % stretch in one step: 26 s with two LU
+    /// solves without, 1.8 s with the predictor).
+    fn tangent_predictor(&mut self, lambda: f64) -> Result<(), StepError> {
+        self.refresh_contact_pairs(false);
+        self.evaluate_all(self.lambda)?;
+        self.apply_constraints(lambda);
+        let eval = self.internal_forces();
+        let neg: Vec<f64> = self
+            .residual(&eval, &self.external(lambda), None)
+            .iter()
+            .map(|v| -v)
+            .collect();
+        let (delta, _) = self.tangent.solve(&neg).map_err(StepError::LinearSolve)?;
+        let cons = &self.assembler.constraints;
+        for d in 0..self.model.dofs {
+            if let Some(i) = cons.free(d) {
+                self.state.q[d] += delta[i];
+            }
+        }
+        Ok(())
+    }
 
-impl fmt::Display for SolveError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "at load factor {:.6}: {}", self.lambda, self.message)
+    /// Re-solves static equilibrium at the current load factor (after the model changed, e.g.
+    /// damaged stiffnesses), commits the friction there and drops the secant predictor; on failure
+    /// the state is left as it was.
+    pub fn equilibrate(&mut self) -> Result<StepReport, SolveError> {
+        let saved = self.state.clone();
+        match self.newton(self.lambda, None) {
+            Newton::Converged(iterations, factorization) => {
+                self.commit_contact(self.lambda);
+                self.update_references();
+                // The last load increment no longer predicts the changed model's response.
+                self.last_increment = None;
+                Ok(StepReport {
+                    lambda: self.lambda,
+                    iterations,
+                    cuts: 0,
+                    energy: self.internal_forces().energy,
+                    factorization,
+                })
+            }
+            Newton::Failed(why) => {
+                self.state = saved;
+                Err(SolveError {
+                    lambda: self.lambda,
+                    message: format!(
+                        "equilibrium after a stiffness change did not converge ({why})"
+                    ),
+                })
+            }
+        }
+    }
+
+    /// Residual on free DOFs (static: ∇E − λF; dynamic adds inertia and damping).
+    pub(super) fn residual(
+        &self,
+        eval: &Evaluation,
+        external: &[f64],
+        inertia: Option<&[f64]>,
+    ) -> Vec<f64> {
+        let cons = &self.assembler.constraints;
+        let mut r = vec![0.0; cons.free_count];
+        for d in 0..self.model.dofs {
+            if let Some(i) = cons.free(d) {
+                r[i] = eval.gradient[d] - external[d] + inertia.map_or(0.0, |m| m[d]);
+            }
+        }
+        r
+    }
+
+    fn scaled_norm(&self, r: &[f64]) -> f64 {
+        let cons = &self.assembler.constraints;
+        let mut s = 0.0;
+        for d in 0..self.model.dofs {
+            if let Some(i) = cons.free(d) {
+                s += (r[i] * self.scale[d]).powi(2);
+            }
+        }
+        s.sqrt()
+    }
+
+    /// Reference force: ‖λF‖ + ‖reactions‖ (scaled).
+    fn reference_force(&self, eval: &Evaluation, external: &[f64]) -> f64 {
+        let cons = &self.assembler.constraints;
+        let (mut fe, mut fr) = (0.0, 0.0);
+        for d in 0..self.model.dofs {
+            let s = self.scale[d];
+            if cons.free(d).is_some() {
+                fe += (external[d] * s).powi(2);
+            } else {
+                fr += (eval.gradient[d] * s).powi(2);
+            }
+        }
+        fe.sqrt() + fr.sqrt()
+    }
+
+    /// Newton iterations at load factor λ. `dynamic`: (Newmark coefficients, predictor) for a
+    /// dynamic step, whose residual adds M a + C v.
+    pub(super) fn newton(&mut self, lambda: f64, dynamic: Option<&DynamicStep>) -> Newton {
+        self.apply_constraints(lambda);
+        let external = self.external(lambda);
+        let cons = self.assembler.constraints.clone();
+        let free_dofs: Vec<usize> = (0..self.model.dofs)
+            .filter(|&d| cons.free(d).is_some())
+            .collect();
+        let mut first_energy_norm: Option<f64> = None;
+        self.refresh_contact_pairs(false);
+        let (mut eval, mut history) = match self.evaluate_all(lambda) {
+            Ok(x) => x,
+            Err(e) => return Newton::Failed(e.to_string()),
+        };
+        for it in 1..=self.settings.max_iterations {
+            let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
+            if let Some(d) = dynamic {
+                d.add_to_tangent(&mut self.tangent, &self.lumped_mass, &cons);
+            }
+            let r = self.residual(&eval, &external, inertia.as_deref());
+            if r.iter().any(|v| !v.is_finite()) {
+                return Newton::Failed("non-finite residual".into());
+            }
+            let neg: Vec<f64> = r.iter().map(|v| -v).collect();
+            let (delta, k) = match self.tangent.solve(&neg) {
+                Ok(x) => x,
+                Err(e) => return Newton::Failed(e.to_string()),
+            };
+            self.iterations += 1;
+            let energy_norm = delta.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>().abs();
+            let first = *first_energy_norm.get_or_insert(energy_norm.max(f64::MIN_POSITIVE));
+            // Line search: halve α until the residual or the potential decreases.
+            let r0 = self.scaled_norm(&r);
+            let pot0 = eval.energy - dot_full(&external, &self.state.q)
+                + dynamic.map_or(0.0, |d| {
+                    d.kinetic_potential(&self.state.q, &self.lumped_mass)
+                });
+            let base = self.state.q.clone();
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..8 {
+                for (k, &d) in free_dofs.iter().enumerate() {
+                    self.state.q[d] = base[d] + alpha * delta[k];
+                }
+                let (trial, trial_history) = match self.evaluate_all(lambda) {
+                    Ok(x) => x,
+                    Err(e) => return Newton::Failed(e.to_string()),
+                };
+                let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
+                let rt = self.residual(&trial, &external, inertia.as_deref());
+                let pot = trial.energy - dot_full(&external, &self.state.q)
+                    + dynamic.map_or(0.0, |d| {
+                        d.kinetic_potential(&self.state.q, &self.lumped_mass)
+                    });
+                let rn = self.scaled_norm(&rt);
+                if rn.is_finite() && pot.is_finite() && (rn <= r0 || pot <= pot0) {
+                    accepted = Some((trial, rn, trial_history));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some((trial, rn, trial_history)) = accepted else {
+                // Already in equilibrium to round-off: no step can decrease the residual.
+                let limit = (self.settings.force_tolerance
+                    * self.reference_force(&eval, &external))
+                .max(self.force_floor);
+                if r0 <= limit {
+                    for &d in &free_dofs {
+                        self.state.q[d] = base[d];
+                    }
+                    self.trial_history = history;
+                    return Newton::Converged(it, k);
+                }
+                return Newton::Failed(
+                    "the line search found no decrease of residual or energy".into(),
+                );
+            };
+            eval = trial;
+            history = trial_history;
+            let force_limit = (self.settings.force_tolerance
+                * self.reference_force(&eval, &external))
+            .max(self.force_floor);
+            let converged_force = rn <= force_limit;
+            let largest = free_dofs
+                .iter()
+                .zip(&delta)
+                .fold(0.0f64, |m, (&d, v)| m.max((v / self.scale[d]).abs()));
+            let roundoff = largest * alpha <= self.position_roundoff;
+            let energy_scale = first.max(eval.energy.abs());
+            let converged_energy =
+                energy_norm * alpha <= self.settings.energy_tolerance * energy_scale || roundoff;
+            if std::env::var_os("FIBERMECH_DEBUG").is_some() {
+                eprintln!("it {it} ({k:?}): |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
+            }
+            if converged_force && converged_energy {
+                self.trial_history = history;
+                return Newton::Converged(it, k);
+            }
+        }
+        Newton::Failed(format!(
+            "no convergence in {} Newton iterations",
+            self.settings.max_iterations
+        ))
     }
 }
 
-impl std::error::Error for SolveError {}
-
-/// What one converged load step reports.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StepReport {
-    pub lambda: f64,
-    pub iterations: usize,
-    pub cuts: usize,
-    pub energy: f64,
-    pub factorization: Factorization,
+fn dot_full(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
