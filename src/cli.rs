@@ -3,7 +3,7 @@
 
 use crate::bridge::case::{Case, CaseError};
 use crate::bridge::output::files::write_result_folder;
-use crate::bridge::output::report::{StudyError, StudyOutput};
+use crate::bridge::output::report::{History, StudyError, StudyOutput};
 use crate::bridge::output::OutputError;
 use crate::bridge::study::{load_case, parse_case, run_case, LoadedCase};
 use clap::{Parser, Subcommand};
@@ -61,6 +61,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plot a run's curves: PNG and SVG of history.csv in DIR (and the per-fiber tension of a
+    /// yarn run), written into DIR.
+    Plot { dir: PathBuf },
     /// Write the fiber geometry of a case (generated or read) as a JSON fiber file.
     Generate {
         case: PathBuf,
@@ -197,6 +200,7 @@ pub fn main() -> ExitCode {
                 },
         } => bench_yarn(fibers, segments, packing, strain, json),
         Command::Generate { case, out } => generate(&case, &out),
+        Command::Plot { dir } => plot(&dir),
         Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
     };
     match result {
@@ -528,6 +532,51 @@ fn bench_particle(
             report.particles, report.bonds, report.steps, report.threads, report.seconds,
             report.particle_steps_per_second, report.bytes_per_particle, report.broken_bonds
         );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `fibermech plot DIR`: the default curves of DIR/history.csv, and the per-fiber tension of a
+/// yarn summary, as PNG + SVG beside them.
+fn plot(dir: &Path) -> Result<ExitCode, CliError> {
+    use crate::bridge::output::plot::{plot_per_fiber, write_default_plots};
+    let path = dir.join("history.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        CliError::Command(format!(
+            "cannot read {}: {e} (give the output folder of a run)",
+            path.display()
+        ))
+    })?;
+    let history = History::from_csv(&text, &path.display().to_string())?;
+    let mut written = write_default_plots(dir, &history.columns, &history.rows)?;
+    let summary: Option<serde_json::Value> = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let tensions: Option<Vec<f64>> =
+        summary
+            .as_ref()
+            .and_then(|s| s["fibers"].as_array())
+            .map(|fibers| {
+                fibers
+                    .iter()
+                    .filter_map(|f| f["tension_n"].as_f64())
+                    .collect()
+            });
+    if let Some(t) = tensions.filter(|t| !t.is_empty()) {
+        written.extend(plot_per_fiber(
+            &t,
+            "fiber tension (N)",
+            &dir.join("fiber_tension"),
+        )?);
+    }
+    if written.is_empty() {
+        return Err(CliError::Command(format!(
+            "{}: no column of history.csv changes, nothing to plot",
+            path.display()
+        )));
+    }
+    for file in &written {
+        println!("{}", file.display());
     }
     Ok(ExitCode::SUCCESS)
 }

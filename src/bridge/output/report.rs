@@ -6,6 +6,7 @@
 //! integers ([`StudyOutput::count`]); history columns that hold counts ([`COUNT_COLUMNS`]) are
 //! written as integers.
 
+use super::OutputError;
 use serde_json::{Map, Value};
 
 /// History columns shared by the mechanical tests of both representations.
@@ -52,6 +53,35 @@ impl History {
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let k = self.columns.iter().position(|c| c == name)?;
         Some(self.rows.iter().map(|r| r[k]).collect())
+    }
+
+    /// Reads the CSV text of [`History::to_csv`] (`name` for errors); an error names the line and
+    /// what is wrong.
+    pub fn from_csv(text: &str, name: &str) -> Result<History, OutputError> {
+        let bad = |message: String| OutputError::invalid(name, message);
+        let mut lines = text.lines();
+        let header = lines
+            .next()
+            .ok_or_else(|| bad("empty file: no header line".into()))?;
+        let columns: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+        let mut rows = Vec::new();
+        for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            let row = line
+                .split(',')
+                .map(|cell| cell.trim().parse::<f64>())
+                .collect::<Result<Vec<f64>, _>>()
+                .map_err(|e| bad(format!("line {}: not a number ({e})", k + 2)))?;
+            if row.len() != columns.len() {
+                return Err(bad(format!(
+                    "line {}: {} values for {} columns",
+                    k + 2,
+                    row.len(),
+                    columns.len()
+                )));
+            }
+            rows.push(row);
+        }
+        Ok(History { columns, rows })
     }
 
     /// CSV text with a header line; numbers in full precision, counts as integers.
