@@ -178,8 +178,25 @@ pub fn run_case(
             summary.insert(key, value);
         }
     }
+    // No summary value is NaN or ±∞ (serde_json writes those as null): a study leaves a key
+    // out when it has no value, so a null here is a failed result, not an output.
+    if let Some((key, _)) = summary.iter().find(|(_, v)| contains_null(v)) {
+        return Err(StudyError::Solver(format!(
+            "the summary value `{key}` is not a finite number: the result is not usable"
+        )));
+    }
     out.summary = summary;
     Ok(out)
+}
+
+/// Whether a JSON value is null or holds one (a non-finite number stored by `StudyOutput::set`).
+fn contains_null(value: &serde_json::Value) -> bool {
+    match value {
+        serde_json::Value::Null => true,
+        serde_json::Value::Array(items) => items.iter().any(contains_null),
+        serde_json::Value::Object(map) => map.values().any(contains_null),
+        _ => false,
+    }
 }
 
 /// Writes the case's bonded particle model as a LAMMPS data file and input script in `dir`,
@@ -267,6 +284,17 @@ mod tests {
             e.message.contains("capstan"),
             "the known kinds are listed: {e}"
         );
+    }
+
+    #[test]
+    fn non_finite_summary_values_are_found() {
+        let mut out = StudyOutput::default();
+        out.set("finite", 1.0);
+        assert!(!out.summary.values().any(contains_null));
+        out.set("nan", f64::NAN);
+        assert!(contains_null(&out.summary["nan"]));
+        let nested = serde_json::json!({"fibers": [{"tension_n": f64::INFINITY}]});
+        assert!(contains_null(&nested));
     }
 
     #[test]

@@ -304,11 +304,13 @@ pub fn yarn_tension_with_times(
         "active_contacts",
         solver.contact().map_or(0, |c| c.active_contacts()),
     );
-    if let Some(contact) = solver.contact() {
-        out.set(
-            "largest_overlap_m",
-            contact.largest_overlap(&solver.model, &solver.state),
-        );
+    // Absent when no segment pair is within reach of contact (the largest overlap is then −∞).
+    if let Some(overlap) = solver
+        .contact()
+        .map(|c| c.largest_overlap(&solver.model, &solver.state))
+        .filter(|o| o.is_finite())
+    {
+        out.set("largest_overlap_m", overlap);
     }
     out.count("newton_iterations", solver.iterations);
     let per_fiber: Vec<_> = solver
