@@ -32,6 +32,9 @@ enum Command {
         case: PathBuf,
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Also plot the run's curves into OUT (as `fibermech plot OUT`).
+        #[arg(long)]
+        plot: bool,
     },
     /// Run every case under validation/ (or the given case files) and print simulated vs
     /// expected values.
@@ -151,7 +154,7 @@ enum CliError {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { case, out } => run(&case, &out),
+        Command::Run { case, out, plot } => run(&case, &out, plot),
         Command::Validate {
             cases,
             dir,
@@ -242,11 +245,17 @@ fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, CliE
     out
 }
 
-fn run(case_path: &Path, out_dir: &Path) -> Result<ExitCode, CliError> {
+fn run(case_path: &Path, out_dir: &Path, plot: bool) -> Result<ExitCode, CliError> {
     let case = load_case(case_path)?;
     let start = Instant::now();
     let out = run_with_progress(&case, case_path)?;
     write_result_folder(&out, out_dir)?;
+    if plot {
+        let written = write_plots(out_dir)?;
+        if written.is_empty() {
+            eprintln!("{}: no history column changes, no plot", case.name);
+        }
+    }
     eprintln!(
         "{}: done in {:.2} s, results in {}",
         case.name,
@@ -539,6 +548,21 @@ fn bench_particle(
 /// `fibermech plot DIR`: the default curves of DIR/history.csv, and the per-fiber tension of a
 /// yarn summary, as PNG + SVG beside them.
 fn plot(dir: &Path) -> Result<ExitCode, CliError> {
+    let written = write_plots(dir)?;
+    if written.is_empty() {
+        return Err(CliError::Command(format!(
+            "{}: no column of history.csv changes, nothing to plot",
+            dir.join("history.csv").display()
+        )));
+    }
+    for file in &written {
+        println!("{}", file.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The plots of the run folder `dir`; the files written.
+fn write_plots(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
     use crate::bridge::output::plot::{plot_per_fiber, write_default_plots};
     let path = dir.join("history.csv");
     let text = std::fs::read_to_string(&path).map_err(|e| {
@@ -569,16 +593,7 @@ fn plot(dir: &Path) -> Result<ExitCode, CliError> {
             &dir.join("fiber_tension"),
         )?);
     }
-    if written.is_empty() {
-        return Err(CliError::Command(format!(
-            "{}: no column of history.csv changes, nothing to plot",
-            path.display()
-        )));
-    }
-    for file in &written {
-        println!("{}", file.display());
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok(written)
 }
 
 fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, CliError> {
