@@ -6,7 +6,7 @@ use super::line_steps::{
     contact_settings, first_fiber, newton_settings, node_dofs, node_force, require_line,
     solver_error,
 };
-use super::{check_finite, check_steps, require_contact, Study, TestKeys};
+use super::{check_steps, require_contact, Study, TestKeys};
 use crate::bridge::case::{non_negative, positive, Case, CaseError};
 use crate::bridge::convert::to_line::beam_model;
 use crate::bridge::geometry::{Fiber, FiberSet};
@@ -54,7 +54,6 @@ impl Study for Capstan {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
         check_keys(path, self)?;
-        check_finite(path, "test.pull", self.pull)?;
         require_contact(case, path)
     }
 
