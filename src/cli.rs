@@ -2,13 +2,15 @@
 //! and writes files.
 
 use crate::bridge::case::{Case, CaseError};
-use crate::bridge::output::files::write_result_folder;
+use crate::bridge::output::files::ResultFolder;
 use crate::bridge::output::report::{History, StudyError, StudyOutput};
 use crate::bridge::output::OutputError;
+use crate::bridge::study::record::{frame_settings, FrameSettings, Phase, Recorder};
 use crate::bridge::study::{load_case, parse_case, run_case, LoadedCase};
-use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
+use std::cell::Cell;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -35,6 +37,10 @@ enum Command {
         /// Also plot the run's curves into OUT (as `fibermech plot OUT`).
         #[arg(long)]
         plot: bool,
+        /// Also write frames for ParaView (OUT/vtk/*.pvd, binary unless `--vtk ascii`) and, for
+        /// particle runs, LAMMPS dumps for OVITO (OUT/atoms.dump, OUT/bonds.dump).
+        #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "binary")]
+        vtk: Option<VtkEncoding>,
     },
     /// Run every case under validation/ (or the given case files) and print simulated vs
     /// expected values.
@@ -44,9 +50,13 @@ enum Command {
         /// Folder of validation case files.
         #[arg(long, default_value = "validation")]
         dir: PathBuf,
-        /// Also write each case's outputs to OUT/<case file name>/.
+        /// Also write each case's outputs to OUT/<case file name>/, with ParaView frames and
+        /// LAMMPS dumps as `run --vtk` writes them.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// With --out: leave out the frames and dumps (summary and history only).
+        #[arg(long, requires = "out")]
+        no_vtk: bool,
         /// Print the table as JSON.
         #[arg(long)]
         json: bool,
@@ -80,6 +90,15 @@ enum Command {
         #[command(subcommand)]
         which: Bench,
     },
+}
+
+/// How VTK frames encode their arrays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum VtkEncoding {
+    /// Base64 inline binary (smaller, exact).
+    Binary,
+    /// Numbers as text (exact: shortest round-trip form).
+    Ascii,
 }
 
 #[derive(Subcommand)]
@@ -154,13 +173,19 @@ enum CliError {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { case, out, plot } => run(&case, &out, plot),
+        Command::Run {
+            case,
+            out,
+            plot,
+            vtk,
+        } => run(&case, &out, plot, vtk),
         Command::Validate {
             cases,
             dir,
             out,
+            no_vtk,
             json,
-        } => validate(&cases, &dir, out.as_deref(), json),
+        } => validate(&cases, &dir, out.as_deref(), !no_vtk, json),
         Command::Sweep {
             case,
             set,
@@ -215,29 +240,41 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// A progress bar on stderr for runs longer than a second, hidden when stderr is not a terminal.
-fn progress_bar() -> (ProgressBar, Instant) {
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::new(0)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps ({elapsed})").unwrap(),
-    );
-    (bar, Instant::now())
-}
-
-fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, CliError> {
-    let (bar, start) = progress_bar();
-    bar.set_message(case.name.clone());
-    let tick = |step: usize, steps: usize| {
-        if start.elapsed().as_secs_f64() > 1.0 {
-            bar.set_length(steps as u64);
-            bar.set_position(step as u64);
+/// Runs a case with a progress bar on stderr (shown once a run has taken a second, and only on
+/// a terminal): the case, its phase (load step k of n, compaction, dynamic release, explicit
+/// heat step), and the ETA of the phase. Frames go where `frames` says.
+fn run_with_progress(
+    case: &LoadedCase,
+    path: &Path,
+    frames: Option<FrameSettings>,
+) -> Result<StudyOutput, CliError> {
+    let bar = ProgressBar::hidden();
+    let terminal = std::io::stderr().is_terminal();
+    let start = Instant::now();
+    let shown = Cell::new(None::<Phase>);
+    let tick = |phase: Phase, done: usize, total: usize| {
+        if !terminal || start.elapsed().as_secs_f64() < 1.0 {
+            return;
         }
+        if shown.get() != Some(phase) {
+            let template = if total > 0 {
+                "{msg} {pos}/{len} [{bar:30}] {elapsed} elapsed, ETA {eta}"
+            } else {
+                "{msg} {pos} {spinner} {elapsed} elapsed"
+            };
+            bar.set_style(ProgressStyle::with_template(template).expect("valid template"));
+            bar.set_message(format!("{}: {}", case.name, phase.label()));
+            bar.reset_eta();
+        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        if shown.get().is_none() {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+        }
+        shown.set(Some(phase));
     };
-    let out = run_case(case, &tick).map_err(|source| CliError::Study {
+    let mut recorder = Recorder::new(&tick, frames);
+    let out = run_case(case, &mut recorder).map_err(|source| CliError::Study {
         path: path.to_path_buf(),
         source,
     });
@@ -245,11 +282,30 @@ fn run_with_progress(case: &LoadedCase, path: &Path) -> Result<StudyOutput, CliE
     out
 }
 
-fn run(case_path: &Path, out_dir: &Path, plot: bool) -> Result<ExitCode, CliError> {
+/// Runs `case` into the result folder `out_dir` (replaced only when the run succeeds), with
+/// frames when `vtk` is given.
+fn run_into(
+    case: &LoadedCase,
+    path: &Path,
+    out_dir: &Path,
+    vtk: Option<VtkEncoding>,
+) -> Result<StudyOutput, CliError> {
+    let folder = ResultFolder::create(out_dir)?;
+    let frames = vtk.map(|e| frame_settings(folder.path(), e == VtkEncoding::Ascii));
+    let out = run_with_progress(case, path, frames)?;
+    folder.commit(&out)?;
+    Ok(out)
+}
+
+fn run(
+    case_path: &Path,
+    out_dir: &Path,
+    plot: bool,
+    vtk: Option<VtkEncoding>,
+) -> Result<ExitCode, CliError> {
     let case = load_case(case_path)?;
     let start = Instant::now();
-    let out = run_with_progress(&case, case_path)?;
-    write_result_folder(&out, out_dir)?;
+    run_into(&case, case_path, out_dir, vtk)?;
     if plot {
         let written = write_plots(out_dir)?;
         if written.is_empty() {
@@ -288,6 +344,7 @@ fn validate(
     cases: &[PathBuf],
     dir: &Path,
     out: Option<&Path>,
+    vtk: bool,
     json: bool,
 ) -> Result<ExitCode, CliError> {
     let files: Vec<PathBuf> = if cases.is_empty() {
@@ -324,11 +381,13 @@ fn validate(
                         path.display()
                     )));
                 }
-                let output = run_with_progress(&case, path)?;
-                if let Some(base) = out {
-                    let folder = path.file_stem().unwrap_or_default();
-                    write_result_folder(&output, &base.join(folder))?;
-                }
+                let output = match out {
+                    Some(base) => {
+                        let folder = base.join(path.file_stem().unwrap_or_default());
+                        run_into(&case, path, &folder, vtk.then_some(VtkEncoding::Binary))?
+                    }
+                    None => run_with_progress(&case, path, None)?,
+                };
                 Ok((case, output))
             })
             .map_err(|e| e.to_string());
@@ -429,7 +488,7 @@ fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<Exit
             .unwrap_or_else(|_| toml::Value::String(value.into()));
         set_key(&mut table, key, parsed).map_err(|e| command(format!("--set {key}: {e}")))?;
         let case = parse_case(&toml::to_string(&table).unwrap(), case_path)?;
-        let out = run_with_progress(&case, case_path)?;
+        let out = run_with_progress(&case, case_path, None)?;
         let row: Vec<f64> = quantities
             .iter()
             .map(|q| out.get(q).unwrap_or(f64::NAN))

@@ -7,6 +7,7 @@ mod common;
 
 use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::load_case;
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use fibermech::line::contact::interaction::Contact;
 use fibermech::line::contact::segment_segment::ContactSettings;
@@ -20,7 +21,7 @@ use std::path::Path;
 
 fn run(path: &str) -> StudyOutput {
     let case = load_case(Path::new(path)).unwrap();
-    run_case(&case, &|_, _| {}).unwrap()
+    run_case(&case, &mut Recorder::silent()).unwrap()
 }
 
 /// A fiber folded into a U: segments 0 and 2 lie side by side (axis distance 1.8 r) on either side

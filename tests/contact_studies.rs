@@ -4,6 +4,7 @@
 
 use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::parse_case;
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -12,7 +13,7 @@ const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshe
 
 fn run(text: &str) -> StudyOutput {
     let case = parse_case(text, Path::new("test.toml")).unwrap();
-    run_case(&case, &|_, _| {}).unwrap()
+    run_case(&case, &mut Recorder::silent()).unwrap()
 }
 
 fn geometry(radius: f64, length: f64, segments: usize) -> String {
@@ -122,6 +123,6 @@ fn capstan_bad_input_names_the_field() {
         "wrap_angle = 6.283185307179586",
     ))
     .unwrap();
-    let e = run_case(&case, &|_, _| {}).unwrap_err();
+    let e = run_case(&case, &mut Recorder::silent()).unwrap_err();
     assert!(e.to_string().contains("test.pitch"), "{e}");
 }

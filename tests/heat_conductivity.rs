@@ -3,6 +3,7 @@
 
 use fibermech::bridge::geometry::{straight_fiber, Fiber, FiberSet};
 use fibermech::bridge::output::report::{StudyError, StudyOutput};
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::{load_case, parse_case, LoadedCase};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -62,7 +63,7 @@ t_cold = 300.0
 
 fn run(case: &LoadedCase, fibers: &FiberSet) -> StudyOutput {
     case.study
-        .run(case, fibers, &|_, _| {})
+        .run(case, fibers, &mut Recorder::silent())
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -514,7 +515,7 @@ fn bad_conductivity_input_is_named() {
     // Study-level errors: missing conductivity, wrong representation, unstable time step.
     let no_k = IM7.replace("conductivity = 5.4\n", "");
     let c = case(&no_k, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", "", "");
-    match c.study.run(&c, c.fibers(), &|_, _| {}) {
+    match c.study.run(&c, c.fibers(), &mut Recorder::silent()) {
         Err(StudyError::Input(m)) => assert!(m.contains("conductivity"), "{m}"),
         other => panic!("{other:?}"),
     }
@@ -527,13 +528,13 @@ fn bad_conductivity_input_is_named() {
         "[heat]\ntimestep = 1.0",
     );
     let fibers = c.fibers().clone();
-    match c.study.run(&c, &fibers, &|_, _| {}) {
+    match c.study.run(&c, &fibers, &mut Recorder::silent()) {
         Err(StudyError::Input(m)) => assert!(m.contains("heat.timestep"), "{m}"),
         other => panic!("{other:?}"),
     }
     c.case.representation = fibermech::bridge::case::Representation::Line;
     assert!(
-        matches!(c.study.run(&c, &fibers, &|_, _| {}), Err(StudyError::Input(m)) if m.contains("representation"))
+        matches!(c.study.run(&c, &fibers, &mut Recorder::silent()), Err(StudyError::Input(m)) if m.contains("representation"))
     );
 }
 

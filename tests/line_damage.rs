@@ -5,6 +5,7 @@
 mod common;
 
 use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use fibermech::bridge::study::{parse_case, LoadedCase};
 use fibermech::line::assembly::{BeamAssembler, Constraints};
@@ -26,7 +27,7 @@ fn case(geometry: &str, test: &str, damage: &str) -> Result<LoadedCase, String> 
 }
 
 fn run(c: &LoadedCase) -> Result<StudyOutput, String> {
-    run_case(c, &|_, _| {}).map_err(|e| e.to_string())
+    run_case(c, &mut Recorder::silent()).map_err(|e| e.to_string())
 }
 
 /// External work ∫ F du (trapezoid over the history) minus the final elastic energy.

@@ -1,6 +1,7 @@
 //! Line-solver studies against analytic values, run through the library on cases that differ
 //! from the validation files (other materials, sizes, loads).
 
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use fibermech::bridge::study::{parse_case, LoadedCase};
 use fibermech::line::elastica::{elastica_cantilever, elastica_three_point};
@@ -14,7 +15,7 @@ fn case(material: &str, geometry: &str, test: &str) -> LoadedCase {
 const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0";
 
 fn run(c: &LoadedCase) -> fibermech::bridge::output::report::StudyOutput {
-    run_case(c, &|_, _| {}).unwrap()
+    run_case(c, &mut Recorder::silent()).unwrap()
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::parse_case;
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use std::path::Path;
 
@@ -18,7 +19,7 @@ fn yarn(twist: f64, contact: bool) -> StudyOutput {
          {contact}[test]\nkind = \"yarn_tension\"\nstrain = 0.01\nsteps = 2\n"
     );
     let case = parse_case(&text, Path::new("yarn.toml")).unwrap();
-    run_case(&case, &|_, _| {}).unwrap()
+    run_case(&case, &mut Recorder::silent()).unwrap()
 }
 
 #[test]

@@ -6,6 +6,7 @@ mod common;
 
 use fibermech::bridge::output::report::StudyOutput;
 use fibermech::bridge::study::parse_case;
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use fibermech::line::solver::AxisPull;
 use std::path::PathBuf;
@@ -22,7 +23,7 @@ fn pullout(mu: f64, q: f64) -> StudyOutput {
         .replace("mu_kinetic = 0.3", &format!("mu_kinetic = {mu}"))
         .replace("lateral_load = 10.0", &format!("lateral_load = {q}"));
     let case = parse_case(&text, &path).unwrap();
-    run_case(&case, &|_, _| {}).unwrap()
+    run_case(&case, &mut Recorder::silent()).unwrap()
 }
 
 #[test]
@@ -61,7 +62,7 @@ fn broken_yarn(breaks: f64, mu: f64, q: f64) -> StudyOutput {
     );
     let path = PathBuf::from("broken.toml");
     let case = parse_case(&text, &path).unwrap();
-    run_case(&case, &|_, _| {}).unwrap()
+    run_case(&case, &mut Recorder::silent()).unwrap()
 }
 
 #[test]

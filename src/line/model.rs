@@ -389,6 +389,26 @@ impl BeamModel {
         self.integrity[segs[0]].min(self.integrity[segs[1]])
     }
 
+    /// Per segment, the bending moment |(M_b1, M_b2)| and the twisting moment |M_t| (N·m) of the
+    /// joint law at the segment's end joints, each scaled by the joint's integrity, the larger of
+    /// the two ends: `[bending, twist]`, for output. M = K (φ − φ₀) ([`JointLaw::moment`]).
+    pub fn segment_moments(&self, state: &BeamState) -> [Vec<f64>; 2] {
+        let mut bending = vec![0.0f64; self.segments.len()];
+        let mut twist = vec![0.0f64; self.segments.len()];
+        for (f, block) in self.fibers.iter().enumerate() {
+            for joint in &block.joints {
+                let m = joint.law.moment(self.joint_angle(state, f, joint));
+                let k = self.joint_integrity(f, joint);
+                let (ends, count) = self.joint_segments(f, joint);
+                for &s in &ends[..count] {
+                    bending[s] = bending[s].max(k * m[1].hypot(m[2]));
+                    twist[s] = twist[s].max(k * m[0].abs());
+                }
+            }
+        }
+        [bending, twist]
+    }
+
     /// Calls `visit` with every element of fiber f in a fixed order: segment stretches, then joints.
     pub fn for_each_element(
         &self,

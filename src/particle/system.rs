@@ -187,6 +187,17 @@ impl ParticleSystem {
         (loads, measures.energy, None)
     }
 
+    /// Axial force of bond k (N, tension positive): the bond's force on its second particle
+    /// along the unit vector towards the first, f_b · (x_a − x_b)/|x_a − x_b|, with damping and
+    /// smoothing as in the force evaluation; 0 for a broken bond. For output: the bond does not
+    /// break here.
+    pub fn bond_tension(&self, k: usize) -> f64 {
+        let [a, b] = self.bonds.pair[k];
+        let (loads, _, _) = self.bond_loads_at(k, &self.end(a), &self.end(b), false);
+        let towards_a = unit_or_zero(sub(self.particles.position[a], self.particles.position[b]));
+        dot(loads.force_b, towards_a)
+    }
+
     /// The kinematic state of particle i as a bond end.
     pub fn end(&self, i: usize) -> BondEnd {
         let p = &self.particles;
@@ -399,5 +410,50 @@ impl ParticleSystem {
                     + p.inertia[i] * dot(p.angular_velocity[i], p.angular_velocity[i]))
             })
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
+    use crate::particle::rupture::CriticalLoads;
+
+    /// Two spheres bonded at rest distance 1, the second moved to `x`.
+    fn pair(x: f64) -> ParticleSystem {
+        let mut particles = Particles::default();
+        particles.push([0.0, 0.0, 0.0], 0.5, 1.0, 0.1, 0);
+        particles.push([1.0, 0.0, 0.0], 0.5, 1.0, 0.1, 0);
+        let mut bonds = Bonds::default();
+        let stiffness = RotationalStiffness {
+            normal: 2.0,
+            shear: 1.0,
+            twisting: 1.0,
+            bending: 1.0,
+        };
+        bonds.push(
+            [0, 1],
+            &particles.position,
+            stiffness,
+            RotationalDamping::default(),
+            CriticalLoads::UNBREAKABLE,
+        );
+        particles.position[1][0] = x;
+        ParticleSystem::new(particles, bonds, BondLaw::Rotational)
+    }
+
+    #[test]
+    fn bond_tension_is_the_axial_force_with_its_sign() {
+        for x in [1.1, 0.9] {
+            let mut sys = pair(x);
+            let tension = sys.bond_tension(0);
+            sys.compute_forces(false);
+            // The force on the second sphere points back to the first when stretched.
+            assert!((tension + sys.particles.force[1][0]).abs() <= 1e-12 * tension.abs());
+            assert_eq!(tension > 0.0, x > 1.0, "stretched bonds pull: {tension}");
+        }
+        let mut sys = pair(1.1);
+        sys.bonds.broken[0] = true;
+        assert_eq!(sys.bond_tension(0), 0.0);
     }
 }

@@ -5,6 +5,7 @@ use crate::bridge::case::{HeatSettings, Material};
 use crate::bridge::geometry::{straight_fiber, FiberSet};
 use crate::bridge::output::report::StudyError;
 use crate::bridge::study::conductivity::{Conductivity, HeatMethod, ThermalModel};
+use crate::bridge::study::record::Recorder;
 use std::f64::consts::PI;
 
 /// One row of [`bench_heat`].
@@ -88,9 +89,9 @@ pub fn bench_heat(
         let model = ThermalModel::build(&test, &settings, std::slice::from_ref(&im7), &fibers)?;
         test.method = HeatMethod::Direct;
         // Best of three: the first call also pays for faer's and rayon's start-up.
-        let mut direct = model.solve(&test, &settings)?;
+        let mut direct = model.solve(&test, &settings, &Recorder::silent())?;
         for _ in 0..2 {
-            let again = model.solve(&test, &settings)?;
+            let again = model.solve(&test, &settings, &Recorder::silent())?;
             if again.seconds < direct.seconds {
                 direct = again;
             }
@@ -112,7 +113,7 @@ pub fn bench_heat(
                 }
             }
             _ => {
-                let explicit = model.solve(&test, &settings)?;
+                let explicit = model.solve(&test, &settings, &Recorder::silent())?;
                 last_completed = Some((n, explicit.steps as f64));
                 HeatBenchRow {
                     spheres: n,

@@ -2,6 +2,7 @@
 
 use crate::bridge::case::Case;
 use crate::bridge::output::report::StudyError;
+use crate::bridge::study::record::Recorder;
 use crate::bridge::study::yarn_tension::{yarn_tension_with_times, GripKind, YarnTension};
 use serde::Serialize;
 use std::path::Path;
@@ -55,7 +56,8 @@ pub fn bench_yarn(
         lateral_load: 0.0,
     };
     let start = std::time::Instant::now();
-    let (out, times) = yarn_tension_with_times(&case, case.fibers(), &test, &|_, _| {})?;
+    let (out, times) =
+        yarn_tension_with_times(&case, case.fibers(), &test, &mut Recorder::silent())?;
     let step_s = start.elapsed().as_secs_f64();
     let it = out.get("newton_iterations").unwrap_or(1.0).max(1.0);
     Ok(YarnBenchReport {

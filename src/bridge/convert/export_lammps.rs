@@ -14,7 +14,7 @@ use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::StudyError;
 use crate::math::vector::*;
 use crate::particle::settings::ParticleSettings;
-use crate::particle::system::BondLaw;
+use crate::particle::system::{BondLaw, ParticleSystem};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -36,6 +36,36 @@ pub struct LammpsModel<'a> {
     pub fibers: &'a FiberSet,
 }
 
+/// LAMMPS atom tags of the particles (1-based): in order along each fiber (a run of equal
+/// `particles.fiber`), reversed inside a fiber whose bonds run from higher to lower index, so
+/// that each bond's first atom has the smaller tag as in LAMMPS's bond list. The exported data
+/// file and the run's `atoms.dump` use the same tags.
+pub fn atom_tags(sys: &ParticleSystem) -> Vec<u64> {
+    let fiber = &sys.particles.fiber;
+    let mut tag = vec![0u64; fiber.len()];
+    let mut start = 0;
+    while start < fiber.len() {
+        let end = start
+            + fiber[start..]
+                .iter()
+                .take_while(|&&f| f == fiber[start])
+                .count();
+        let range = start..end;
+        let flipped = sys
+            .bonds
+            .pair
+            .iter()
+            .filter(|b| range.contains(&b[0]) && b[0] > b[1])
+            .count();
+        let reverse = 2 * flipped > range.len().saturating_sub(1);
+        for (k, i) in range.clone().enumerate() {
+            tag[i] = (if reverse { end - k } else { start + k + 1 }) as u64;
+        }
+        start = end;
+    }
+    tag
+}
+
 /// Writes `fibermech.data` and `in.fibermech.lmp` into `dir` (created if needed).
 pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<(), StudyError> {
     let LammpsModel {
@@ -54,24 +84,7 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
     let sys = &model.system;
     let p = &sys.particles;
     let n = p.len();
-    // Tags: reversed inside a fiber whose bonds run from higher to lower index.
-    let mut tag = vec![0usize; n];
-    for range in &model.fiber_ranges {
-        let flipped = sys
-            .bonds
-            .pair
-            .iter()
-            .filter(|b| range.contains(&b[0]) && b[0] > b[1])
-            .count();
-        let reverse = 2 * flipped > range.len().saturating_sub(1);
-        for (k, i) in range.clone().enumerate() {
-            tag[i] = if reverse {
-                range.end - k
-            } else {
-                range.start + k + 1
-            };
-        }
-    }
+    let tag = atom_tags(sys);
     let lo = (0..3)
         .map(|c| {
             p.position
@@ -189,7 +202,9 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         // Damping near critical for the lowest axial mode (fixed–fixed, ω₁ = π c / L).
         let omega1 = PI * (material.youngs_modulus / material.density).sqrt() / length;
         let dt = 0.5 * sys.stable_timestep();
-        let steps = (40.0 * 2.0 * PI / omega1 / dt).ceil() as usize;
+        // 40 periods of the lowest mode, in 20 dump intervals (so the last step is dumped).
+        let every = ((40.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
+        let steps = 20 * every;
         let u = scale(axis, strain * length);
         let _ = writeln!(
             script,
@@ -198,13 +213,14 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
              variable strain equal {strain:e}\nvariable area equal {area:e}\n\
              fix hold_first first setforce 0 0 0\nfix hold_last last setforce 0 0 0\n\
              fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
-             run 0\ndisplace_atoms last move {:e} {:e} {:e} units box\nrun {steps}\n\
+             {}run 0\ndisplace_atoms last move {:e} {:e} {:e} units box\nrun {steps}\n\
              variable force equal -(f_hold_last[1]*{:e}+f_hold_last[2]*{:e}+f_hold_last[3]*{:e})\n\
              print \"reaction_force_n $(v_force)\"\n\
              print \"youngs_modulus_pa $(v_force/(v_strain*v_area))\"",
             tag[first],
             tag[last],
             2.0 * omega1 * p.mass.iter().cloned().fold(0.0, f64::max),
+            dump_commands(every),
             u[0],
             u[1],
             u[2],
@@ -215,7 +231,8 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
     } else if let LammpsRun::ModelOnly { test } = run {
         let _ = writeln!(
             script,
-            "\n# The {test} test is not scripted for LAMMPS; the model above is complete.\nrun 0"
+            "\n# The {test} test is not scripted for LAMMPS; the model above is complete.\n{}run 0",
+            dump_commands(1)
         );
     }
     std::fs::create_dir_all(dir)
@@ -226,4 +243,20 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         })?;
     }
     Ok(())
+}
+
+/// The dump commands of a deck: every `every` steps an atoms dump in the layout of the
+/// `atoms.dump` a particle run writes, and a bonds dump with the same atom columns. LAMMPS's
+/// `compute bond/local force` is F·r (N·m, negative in tension) and LAMMPS leaves broken bonds
+/// out, so the deck's bonds dump has `force_times_r r` where a run's has `bond_force_n broken`:
+/// bond_force_n = −force_times_r / r.
+fn dump_commands(every: usize) -> String {
+    format!(
+        "# Frames for OVITO, as `fibermech run --vtk` writes them.\n\
+         compute bond_atoms all property/local batom1 batom2\n\
+         compute bond_force all bond/local force dist\n\
+         dump atoms all custom {every} atoms.dump id type x y z radius vx vy vz\n\
+         dump bonds all local {every} bonds.dump c_bond_atoms[1] c_bond_atoms[2] c_bond_force[*]\n\
+         dump_modify bonds colname 1 batom1 colname 2 batom2 colname 3 force_times_r colname 4 r\n"
+    )
 }

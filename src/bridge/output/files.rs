@@ -9,38 +9,81 @@ use std::path::{Path, PathBuf};
 
 /// Writes `out` as the folder `dir` (replacing an earlier one whole).
 pub fn write_result_folder(out: &StudyOutput, dir: &Path) -> Result<(), OutputError> {
-    let name = dir
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|e| OutputError::io(&parent, e))?;
-    let fresh = parent.join(format!(".{name}.new-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&fresh);
-    std::fs::create_dir(&fresh).map_err(|e| OutputError::io(&fresh, e))?;
-    if let Err(e) = write_files(out, &fresh) {
+    ResultFolder::create(dir)?.commit(out)
+}
+
+/// A result folder being written: files go into a fresh folder beside the target (`.NAME.new-PID`)
+/// during the run (frames, dumps), [`ResultFolder::commit`] adds the summary and history and
+/// swaps it into place. Dropped without a commit (a failed run), the fresh folder is removed and
+/// the earlier results stay as they were.
+#[derive(Debug)]
+pub struct ResultFolder {
+    target: PathBuf,
+    fresh: PathBuf,
+    committed: bool,
+}
+
+impl ResultFolder {
+    /// Starts writing the result folder `dir`.
+    pub fn create(dir: &Path) -> Result<ResultFolder, OutputError> {
+        let name = dir
+            .file_name()
+            .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+        let parent = match dir.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent).map_err(|e| OutputError::io(&parent, e))?;
+        let fresh = parent.join(format!(".{name}.new-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&fresh);
-        return Err(e);
+        std::fs::create_dir(&fresh).map_err(|e| OutputError::io(&fresh, e))?;
+        Ok(ResultFolder {
+            target: dir.to_path_buf(),
+            fresh,
+            committed: false,
+        })
     }
-    // Swap: the earlier folder aside, the fresh one in, the earlier one removed.
-    let earlier = parent.join(format!(".{name}.old-{}", std::process::id()));
-    let had_earlier = dir.exists();
-    if had_earlier {
-        std::fs::rename(dir, &earlier).map_err(|e| OutputError::io(dir, e))?;
+
+    /// Where the run writes its files until the commit.
+    pub fn path(&self) -> &Path {
+        &self.fresh
     }
-    if let Err(e) = std::fs::rename(&fresh, dir) {
+
+    /// Writes summary.json, history.csv and the extra files of `out`, then replaces the target
+    /// folder with the fresh one.
+    pub fn commit(mut self, out: &StudyOutput) -> Result<(), OutputError> {
+        write_files(out, &self.fresh)?;
+        let dir = &self.target;
+        let parent = self.fresh.parent().expect("the fresh folder has a parent");
+        let name = dir
+            .file_name()
+            .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+        // Swap: the earlier folder aside, the fresh one in, the earlier one removed.
+        let earlier = parent.join(format!(".{name}.old-{}", std::process::id()));
+        let had_earlier = dir.exists();
         if had_earlier {
-            let _ = std::fs::rename(&earlier, dir);
+            std::fs::rename(dir, &earlier).map_err(|e| OutputError::io(dir, e))?;
         }
-        let _ = std::fs::remove_dir_all(&fresh);
-        return Err(OutputError::io(dir, e));
+        if let Err(e) = std::fs::rename(&self.fresh, dir) {
+            if had_earlier {
+                let _ = std::fs::rename(&earlier, dir);
+            }
+            return Err(OutputError::io(dir, e));
+        }
+        self.committed = true;
+        if had_earlier {
+            let _ = std::fs::remove_dir_all(&earlier);
+        }
+        Ok(())
     }
-    if had_earlier {
-        let _ = std::fs::remove_dir_all(&earlier);
+}
+
+impl Drop for ResultFolder {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.fresh);
+        }
     }
-    Ok(())
 }
 
 /// summary.json, history.csv and the extra files into `dir`.
@@ -83,6 +126,34 @@ mod tests {
         assert!(summary.contains("\"b\": 2"), "{summary}");
         let leftovers: Vec<_> = std::fs::read_dir(&base).unwrap().collect();
         assert_eq!(leftovers.len(), 1, "temporary folders left: {leftovers:?}");
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn a_run_that_does_not_commit_leaves_the_earlier_folder() {
+        let base =
+            std::env::temp_dir().join(format!("fibermech_uncommitted_{}", std::process::id()));
+        let dir = base.join("run");
+        let mut first = StudyOutput::default();
+        first.set("a", 1.0);
+        write_result_folder(&first, &dir).unwrap();
+        {
+            let folder = ResultFolder::create(&dir).unwrap();
+            std::fs::write(folder.path().join("frame.vtp"), "partial").unwrap();
+        }
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+        assert!(std::fs::read_to_string(dir.join("summary.json"))
+            .unwrap()
+            .contains("\"a\""));
+        assert_eq!(
+            std::fs::read_dir(&base).unwrap().count(),
+            1,
+            "fresh folder left behind"
+        );
         std::fs::remove_dir_all(&base).unwrap();
     }
 }

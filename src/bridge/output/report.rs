@@ -149,4 +149,7 @@ pub enum StudyError {
     /// The solver failed (did not converge, non-finite state); the message says where and why.
     #[error("solver failed: {0}")]
     Solver(String),
+    /// Frames or dumps written during the run could not be written.
+    #[error("writing results: {0}")]
+    Output(String),
 }

@@ -2,6 +2,7 @@
 //! on the other. Reports the tip deflection, axial tip displacement and tip rotation (compare
 //! with the elastica, `line::elastica`).
 
+use super::record::Recorder;
 use super::line_steps::{fiber_summary, line_fiber, node_dofs, run_steps};
 use super::particle_steps::{run_particle_fiber, Chain, ParticleLoad, Reading};
 use super::{check_finite, check_steps, Study, TestKeys};
@@ -42,12 +43,12 @@ impl Study for Cantilever {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         match case.representation {
-            Representation::Line => self.run_line(case, fibers, progress),
+            Representation::Line => self.run_line(case, fibers, recorder),
             Representation::Particle => {
-                run_particle_fiber(case, fibers, self, self.steps, progress)
+                run_particle_fiber(case, fibers, self, self.steps, recorder)
             }
         }
     }
@@ -59,7 +60,7 @@ impl Cantilever {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         let fiber = line_fiber(case, fibers, false)?;
         let mut out = StudyOutput::default();
@@ -79,7 +80,7 @@ impl Cantilever {
             ..Loading::default()
         };
         let mut solver = Solver::new(model, state, loading, fiber.settings);
-        let history = run_steps(&mut solver, self.steps, None, progress, &|s| {
+        let history = run_steps(&mut solver, self.steps, None, recorder, &|s| {
             let t = s.model.frame(&s.state, last_seg)[0];
             let joint = s.model.fibers[0].joints.last().unwrap();
             let moment = joint.law.moment(s.model.joint_angle(&s.state, 0, joint));

@@ -2,6 +2,7 @@
 //! against the belt (Euler–Eytelwein) law T_out / T_in = e^{μ θ}. Line representation, with
 //! friction from `[contact]`.
 
+use super::record::{Phase, Recorder};
 use super::line_steps::{
     contact_settings, first_fiber, newton_settings, node_dofs, node_force, require_line,
     solver_error,
@@ -65,10 +66,10 @@ impl Study for Capstan {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         require_line(case)?;
-        run_capstan(case, self, fibers, progress)
+        run_capstan(case, self, fibers, recorder)
     }
 }
 
@@ -142,7 +143,7 @@ fn run_capstan(
     case: &Case,
     t: &Capstan,
     fibers: &FiberSet,
-    progress: &dyn Fn(usize, usize),
+    recorder: &mut Recorder,
 ) -> Result<StudyOutput, StudyError> {
     let settings = contact_settings(case)?;
     if !case.obstacle.is_empty() {
@@ -214,6 +215,7 @@ fn run_capstan(
     };
     history.push(vec![0.0; columns.len()]);
     let (mut t_in, mut t_out_n) = (0.0, 0.0);
+    recorder.line(&solver)?;
     for k in 1..=t.steps {
         let report = solver
             .solve_to(k as f64 / t.steps as f64)
@@ -238,7 +240,8 @@ fn run_capstan(
             t_out_n,
             ratio,
         ]);
-        progress(k, t.steps);
+        recorder.line(&solver)?;
+        recorder.progress(Phase::LoadStep, k, t.steps);
     }
     let u_in = solver.state.q[ix] - x0;
     if !(t_in > 0.0 && u_in > 0.0) {

@@ -13,6 +13,7 @@
 //! found by a direct sparse Cholesky solve or by explicit time stepping from T = T_cold
 //! (see [`crate::particle::heat`]).
 
+use super::record::{HeatFrame, Phase, Recorder};
 use super::{Study, TestKeys};
 use crate::bridge::case::{
     non_negative, positive, Case, CaseError, HeatSettings, Material, Representation,
@@ -121,7 +122,7 @@ impl Study for Conductivity {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        _progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         if case.representation != Representation::Particle {
             return Err(StudyError::Input(
@@ -131,7 +132,15 @@ impl Study for Conductivity {
             ));
         }
         let model = ThermalModel::build(self, &case.heat, &case.material, fibers)?;
-        let solution = model.solve(self, &case.heat)?;
+        let solution = model.solve(self, &case.heat, recorder)?;
+        recorder.heat(&HeatFrame {
+            positions: &model.positions,
+            radius: &model.radius,
+            fiber_id: &model.fiber,
+            temperature: &solution.temperature,
+            links: &model.links,
+            conductance: &model.conductance,
+        })?;
         Ok(report(self, &model, &solution))
     }
 }
@@ -220,6 +229,13 @@ pub(crate) struct ThermalModel {
     bonds: usize,
     contacts: usize,
     axis: usize,
+    /// Sphere centres in the deformed configuration (m), radii (m) and fibers, for output.
+    positions: Vec<[f64; 3]>,
+    radius: Vec<f64>,
+    fiber: Vec<usize>,
+    /// The conducting links (bonds, then contacts) and their conductances (W/K).
+    links: Vec<[usize; 2]>,
+    conductance: Vec<f64>,
 }
 
 /// How the steady state was reached.
@@ -405,18 +421,26 @@ impl ThermalModel {
             bonds: chains.bonds.len(),
             contacts,
             axis,
+            links: links.iter().map(|l| [l.i, l.j]).collect(),
+            conductance: links.iter().map(|l| l.g).collect(),
+            positions,
+            radius: chains.radii,
+            fiber: chains.fiber,
         })
     }
 
+    /// The steady state, direct or by explicit steps (progress reported every history row).
     pub(crate) fn solve(
         &self,
         test: &Conductivity,
         settings: &HeatSettings,
+        recorder: &Recorder,
     ) -> Result<Solution, StudyError> {
         let mut temperature = self.temperature.clone();
         let start = Instant::now();
         let mut solution = match test.method {
             HeatMethod::Direct => {
+                recorder.progress(Phase::SteadyState, 0, 1);
                 let floating = self
                     .network
                     .steady_state(&mut temperature, &self.capacity, &self.fixed)
@@ -465,6 +489,7 @@ impl ThermalModel {
                     &mut |step, out_of_hot, into_cold| {
                         if step % settings.history_every == 0 {
                             history.push((step, out_of_hot, into_cold));
+                            recorder.progress(Phase::HeatStep, step, settings.max_steps);
                         }
                     },
                 )

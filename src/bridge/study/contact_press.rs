@@ -2,6 +2,7 @@
 //! together; the total normal force against the integral of the penalty law over their overlap.
 //! Line representation, penalty law from `[contact]`.
 
+use super::record::{Phase, Recorder};
 use super::line_steps::{
     contact_settings, first_fiber, newton_settings, node_dofs, require_line, solver_error,
     to_fiber_axes,
@@ -54,10 +55,10 @@ impl Study for ContactPress {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         require_line(case)?;
-        run_contact_press(case, self, fibers, progress)
+        run_contact_press(case, self, fibers, recorder)
     }
 }
 
@@ -151,7 +152,7 @@ fn run_contact_press(
     case: &Case,
     t: &ContactPress,
     fibers: &FiberSet,
-    progress: &dyn Fn(usize, usize),
+    recorder: &mut Recorder,
 ) -> Result<StudyOutput, StudyError> {
     let settings = contact_settings(case)?;
     let fiber_a = to_fiber_axes(first_fiber(case, fibers)?);
@@ -197,6 +198,7 @@ fn run_contact_press(
     let mut history = History::new(&HISTORY_COLUMNS);
     history.push(vec![0.0; HISTORY_COLUMNS.len()]);
     let mut force = 0.0;
+    recorder.line(&solver)?;
     for k in 1..=t.steps {
         let report = solver
             .solve_to(k as f64 / t.steps as f64)
@@ -217,7 +219,8 @@ fn run_contact_press(
             report.energy,
             report.iterations as f64,
         ]);
-        progress(k, t.steps);
+        recorder.line(&solver)?;
+        recorder.progress(Phase::LoadStep, k, t.steps);
     }
     let d = d0 - t.approach;
     let analytic = if t.crossing_angle > 0.0 {

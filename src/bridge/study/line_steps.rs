@@ -6,6 +6,7 @@
 //! point, y the transverse direction of bending and of the cantilever load, z = x × y), so the
 //! supports are constraints on coordinate DOFs; results are invariant to this rotation.
 
+use super::record::{Phase, Recorder};
 use crate::bridge::case::{Case, Representation};
 use crate::bridge::convert::to_line::{beam_model, failure_laws};
 use crate::bridge::geometry::{Fiber, FiberSet};
@@ -118,15 +119,15 @@ pub struct Stepped {
     pub equivalent_strain: Vec<f64>,
 }
 
-/// Steps λ = k/steps, k = 1..steps, recording one history row per step with `measure`
-/// returning (displacement, rotation, reaction force, reaction moment). With damage the rows
-/// have three more columns: `broken` (broken segments), `dynamic` (1 for the time steps of a
-/// dynamic release after a break, 0 for static rows) and `kinetic_energy_j`.
+/// Steps λ = k/steps, k = 1..steps, recording one history row (and one frame) per step with
+/// `measure` returning (displacement, rotation, reaction force, reaction moment). With damage
+/// the rows have three more columns: `broken` (broken segments), `dynamic` (1 for the time steps
+/// of a dynamic release after a break, 0 for static rows) and `kinetic_energy_j`.
 pub fn run_steps(
     solver: &mut Solver,
     steps: usize,
     failure: Failure,
-    progress: &dyn Fn(usize, usize),
+    recorder: &mut Recorder,
     measure: &dyn Fn(&Solver) -> [f64; 4],
 ) -> Result<Stepped, StudyError> {
     let mut damage = match failure {
@@ -148,6 +149,7 @@ pub fn run_steps(
         row.extend([0.0, 0.0, 0.0]);
     }
     history.push(row);
+    recorder.line(solver)?;
     for k in 1..=steps {
         let target = k as f64 / steps as f64;
         loop {
@@ -159,13 +161,19 @@ pub fn run_steps(
                 Some(d) => {
                     // One row per time step of a dynamic release after a break.
                     let mut release_rows = Vec::new();
+                    let mut frame = Ok(());
                     let release = ReleaseSettings::for_model(&solver.model);
                     let r = advance_observed(solver, d, target, Some(&release), &mut |s, step| {
                         let m = measure(s);
                         let energy = s.internal_forces().energy;
                         release_rows.push((s.lambda, m, energy, *step));
+                        recorder.progress(Phase::DynamicRelease, release_rows.len(), 0);
+                        if frame.is_ok() {
+                            frame = recorder.line(s);
+                        }
                     })
                     .map_err(solver_error)?;
+                    frame?;
                     for (lambda, m, energy, step) in release_rows {
                         if m.iter()
                             .chain([&energy, &step.kinetic_energy])
@@ -196,11 +204,12 @@ pub fn run_steps(
                 row.extend([broken, 0.0, 0.0]);
             }
             history.push(row);
+            recorder.line(solver)?;
             if (target - lambda).abs() <= 1e-12 {
                 break;
             }
         }
-        progress(k, steps);
+        recorder.progress(Phase::LoadStep, k, steps);
     }
     Ok(Stepped {
         history,

@@ -14,11 +14,13 @@
 
 pub mod line_steps;
 pub mod particle_steps;
+pub mod record;
 
 use super::case::{Case, CaseError};
 use super::convert::export_lammps::{export_lammps, LammpsModel, LammpsRun};
 use super::geometry::FiberSet;
 use super::output::report::{StudyError, StudyOutput};
+use record::Recorder;
 use serde::de::DeserializeOwned;
 use std::path::Path;
 use std::sync::Arc;
@@ -51,13 +53,14 @@ pub trait Study: std::fmt::Debug + Send + Sync {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError>;
     /// Number of load steps (the length of the progress bar).
     fn steps(&self) -> usize;
-    /// Runs the study on the case's fibers; `progress(step, steps)` after each load step.
-    /// The summary's common keys (`case`, `representation`, `test`) are added by [`run_case`].
+    /// Runs the study on the case's fibers, reporting progress and frames to `recorder` after
+    /// each load step. The summary's common keys (`case`, `representation`, `test`) are added
+    /// by [`run_case`].
     fn run(
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError>;
     /// What `export-lammps` scripts for this test; `None`: the model alone.
     fn lammps_run(&self) -> Option<LammpsRun> {
@@ -162,13 +165,10 @@ fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
     })
 }
 
-/// Runs a case end to end; `progress(step, steps)` is called after each load step. The summary
-/// starts with the common keys `case`, `representation` and `test`, then the study's own.
-pub fn run_case(
-    case: &LoadedCase,
-    progress: &dyn Fn(usize, usize),
-) -> Result<StudyOutput, StudyError> {
-    let mut out = case.study.run(case, case.fibers(), progress)?;
+/// Runs a case end to end, with progress and frames through `recorder`. The summary starts
+/// with the common keys `case`, `representation` and `test`, then the study's own.
+pub fn run_case(case: &LoadedCase, recorder: &mut Recorder) -> Result<StudyOutput, StudyError> {
+    let mut out = case.study.run(case, case.fibers(), recorder)?;
     let mut summary = serde_json::Map::new();
     summary.insert("case".into(), case.name.clone().into());
     summary.insert("representation".into(), case.representation.name().into());
@@ -300,7 +300,7 @@ mod tests {
     #[test]
     fn every_summary_starts_with_the_common_keys() {
         let case = parse(&TENSION.replace("steps = 10", "steps = 2")).unwrap();
-        let out = run_case(&case, &|_, _| {}).unwrap();
+        let out = run_case(&case, &mut Recorder::silent()).unwrap();
         let keys: Vec<&str> = out.summary.keys().map(String::as_str).collect();
         assert_eq!(keys[..3], ["case", "representation", "test"]);
         assert!(out.summary["segments"].is_u64(), "counts are integers");

@@ -2,6 +2,7 @@
 //! load step read at static equilibrium, `particle::relax`), with the same history columns as the
 //! line solver. A study supplies its supports, load and readings as a [`ParticleLoad`].
 
+use super::record::{Phase, Recorder};
 use crate::bridge::case::{Case, Material};
 use crate::bridge::convert::particle_model::{build_chain_model, section};
 use crate::bridge::geometry::FiberSet;
@@ -85,7 +86,7 @@ pub fn run_particle_fiber(
     fibers: &FiberSet,
     test: &dyn ParticleLoad,
     steps: usize,
-    progress: &dyn Fn(usize, usize),
+    recorder: &mut Recorder,
 ) -> Result<StudyOutput, StudyError> {
     if fibers.fibers.len() != 1 {
         return Err(StudyError::Input(format!(
@@ -141,6 +142,7 @@ pub fn run_particle_fiber(
     };
     let mut readings = Vec::with_capacity(steps);
     let mut previous = chain.x0.clone();
+    recorder.particles(sys)?;
     for step in 1..=steps {
         let lambda = step as f64 / steps as f64;
         // Predictor: extrapolate the free particles from the last two equilibria.
@@ -183,7 +185,8 @@ pub fn run_particle_fiber(
             )));
         }
         readings.push(reading);
-        progress(step, steps);
+        recorder.particles(sys)?;
+        recorder.progress(Phase::LoadStep, step, steps);
     }
 
     let mut out = StudyOutput {

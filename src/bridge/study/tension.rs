@@ -2,6 +2,7 @@
 //! first end held. Reports the Young's modulus E = slope(F, ε) / A (least squares through the
 //! origin over the elastic rows) and, with `[damage]` (line), the strength and failure strain.
 
+use super::record::Recorder;
 use super::line_steps::{
     fiber_summary, line_fiber, node_dofs, record_failure, run_steps, strain_force_slope,
 };
@@ -51,12 +52,12 @@ impl Study for Tension {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         match case.representation {
-            Representation::Line => self.run_line(case, fibers, progress),
+            Representation::Line => self.run_line(case, fibers, recorder),
             Representation::Particle => {
-                run_particle_fiber(case, fibers, self, self.steps, progress)
+                run_particle_fiber(case, fibers, self, self.steps, recorder)
             }
         }
     }
@@ -69,7 +70,7 @@ impl Tension {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         let fiber = line_fiber(case, fibers, true)?;
         let mut out = StudyOutput::default();
@@ -92,7 +93,7 @@ impl Tension {
             &mut solver,
             self.steps,
             fiber.failure.as_ref(),
-            progress,
+            recorder,
             &|s| {
                 let f = s.internal_forces().gradient[ax];
                 [s.state.q[ax] - chord, 0.0, f, 0.0]

@@ -3,6 +3,7 @@
 //! small-deflection stiffness (48 E I / L³ for a slender beam), the final reaction force and, with
 //! `[damage]` (line), the flexural strength E ε_eq at the peak force.
 
+use super::record::Recorder;
 use super::line_steps::{
     fiber_summary, line_fiber, node_dofs, record_failure, run_steps, solver_error,
 };
@@ -45,12 +46,12 @@ impl Study for ThreePointBending {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         match case.representation {
-            Representation::Line => self.run_line(case, fibers, progress),
+            Representation::Line => self.run_line(case, fibers, recorder),
             Representation::Particle => {
-                run_particle_fiber(case, fibers, self, self.steps, progress)
+                run_particle_fiber(case, fibers, self, self.steps, recorder)
             }
         }
     }
@@ -63,7 +64,7 @@ impl ThreePointBending {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         let fiber = line_fiber(case, fibers, true)?;
         let mut out = StudyOutput::default();
@@ -104,7 +105,7 @@ impl ThreePointBending {
             &mut solver,
             self.steps,
             fiber.failure.as_ref(),
-            progress,
+            recorder,
             &|s| {
                 [
                     s.state.q[cy] - y0,

@@ -1,6 +1,7 @@
 //! `[test] kind = "torsion"`: one end clamped, the other turned about the fiber axis by `twist`
 //! (rad). Reports the torsional stiffness k = M/θ and the shear modulus G = k L / J.
 
+use super::record::Recorder;
 use super::line_steps::{fiber_summary, line_fiber, node_dofs, run_steps, slope};
 use super::particle_steps::{run_particle_fiber, Chain, ParticleLoad, Reading};
 use super::{check_finite, check_steps, Study, TestKeys};
@@ -41,12 +42,12 @@ impl Study for Torsion {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         match case.representation {
-            Representation::Line => self.run_line(case, fibers, progress),
+            Representation::Line => self.run_line(case, fibers, recorder),
             Representation::Particle => {
-                run_particle_fiber(case, fibers, self, self.steps, progress)
+                run_particle_fiber(case, fibers, self, self.steps, recorder)
             }
         }
     }
@@ -59,7 +60,7 @@ impl Torsion {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         let fiber = line_fiber(case, fibers, false)?;
         let mut out = StudyOutput::default();
@@ -81,7 +82,7 @@ impl Torsion {
         };
         let theta0 = state.q[end_clamp];
         let mut solver = Solver::new(model, state, loading, fiber.settings);
-        let history = run_steps(&mut solver, self.steps, None, progress, &|s| {
+        let history = run_steps(&mut solver, self.steps, None, recorder, &|s| {
             [
                 0.0,
                 s.state.q[end_clamp] - theta0,

@@ -8,6 +8,7 @@
 //! fiber area crossing the mid-plane against the yarn strain; it is compared with the ideal
 //! helical-yarn estimate E_f cos²α_s (α_s the surface helix angle, from the largest length ratio).
 
+use super::record::{Phase, Recorder};
 use super::line_steps::{
     newton_settings, record_failure, require_line, run_steps, strain_force_slope,
 };
@@ -86,10 +87,10 @@ impl Study for YarnTension {
         &self,
         case: &Case,
         fibers: &FiberSet,
-        progress: &dyn Fn(usize, usize),
+        recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         require_line(case)?;
-        yarn_tension_with_times(case, fibers, self, progress).map(|(out, _)| out)
+        yarn_tension_with_times(case, fibers, self, recorder).map(|(out, _)| out)
     }
 }
 
@@ -98,7 +99,7 @@ pub fn yarn_tension_with_times(
     case: &Case,
     fibers: &FiberSet,
     test: &YarnTension,
-    progress: &dyn Fn(usize, usize),
+    recorder: &mut Recorder,
 ) -> Result<(StudyOutput, PhaseTimes), StudyError> {
     let (mut model, state) = beam_model(&case.material, fibers)?;
     let (z_min, z_max) = fibers
@@ -252,6 +253,7 @@ pub fn yarn_tension_with_times(
                 ))
             })?;
             compaction_iterations += report.iterations;
+            recorder.progress(Phase::Compaction, k, test.steps);
         }
         solver
             .start_stage(stretch)
@@ -262,7 +264,7 @@ pub fn yarn_tension_with_times(
         }
     }
     let failure = failure_laws(case.damage.as_ref(), &case.material, fibers)?;
-    let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), progress, &|s| {
+    let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), recorder, &|s| {
         let g = s.internal_forces().gradient;
         let force: f64 = top_nodes.iter().map(|&n| g[s.model.node_dof[n] + 2]).sum();
         let torque: f64 = top_nodes

@@ -7,10 +7,23 @@ use super::assembly::{
     node_positions, ContactAssembly, ContactError, ContactState,
 };
 use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
-use super::friction::FrictionHistory;
-use super::segment_obstacle::Obstacle;
-use super::segment_segment::ContactSettings;
+use super::friction::{FrictionHistory, FrictionKey, Partner};
+use super::segment_obstacle::{friction_reach, obstacle_points, Obstacle};
+use super::segment_segment::{contact_points, ContactSettings, Need, Side};
 use crate::line::model::{BeamModel, BeamState};
+use crate::math::vector::{add, lerp, scale};
+
+/// One contact quadrature point of the committed state, for output: where it acts, the normal
+/// force it carries and whether its friction slides.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactReading {
+    /// Midpoint between the two axes (fiber pair) or the point on the fiber axis (obstacle), m.
+    pub position: [f64; 3],
+    /// Normal force p(g) W of the point's share of the line integral, N.
+    pub normal_force: f64,
+    /// Whether the committed friction state of the point slides (false without friction).
+    pub sliding: bool,
+}
 
 /// Contact between the fibers of a beam model and with rigid obstacles.
 #[derive(Clone, Debug)]
@@ -178,6 +191,63 @@ impl Contact {
             .map(|o| (o, [0.0; 3]))
             .collect();
         self.committed_lambda = 0.0;
+    }
+
+    /// The touching quadrature points of the committed state (call after a converged step):
+    /// fiber pairs, then segment–obstacle points, with the slip state of the friction history.
+    pub fn readings(&self, model: &BeamModel, state: &BeamState) -> Vec<ContactReading> {
+        let x = node_positions(model, state);
+        let sliding = |key: FrictionKey, sigma: f64, at: [f64; 3], reach: f64| {
+            self.history
+                .lookup(key, sigma, at, reach)
+                .is_some_and(|p| p.sliding)
+        };
+        let mut out = Vec::new();
+        for &(i, j) in &self.pairs {
+            let (a, b) = (&self.segments[i], &self.segments[j]);
+            let nodes = [a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]].map(|n| x[n]);
+            let reach = a.radius + b.radius;
+            for q in contact_points(&nodes, [a.radius, b.radius], &self.settings) {
+                // The friction history is kept on the side's integration fiber.
+                let (key, sigma, at) = match q.side {
+                    Side::AOnB => (
+                        (a.fiber, Partner::Fiber(b.fiber)),
+                        a.index as f64 + q.s_a,
+                        q.on_a,
+                    ),
+                    Side::BOnA => (
+                        (b.fiber, Partner::Fiber(a.fiber)),
+                        b.index as f64 + q.s_b,
+                        q.on_b,
+                    ),
+                };
+                out.push(ContactReading {
+                    position: scale(add(q.on_a, q.on_b), 0.5),
+                    normal_force: q.traction * q.weight,
+                    sliding: sliding(key, sigma, at, reach),
+                });
+            }
+        }
+        for (o, obstacle) in self.obstacles_at(self.committed_lambda).iter().enumerate() {
+            for s in &self.segments {
+                let [x0, x1] = s.nodes.map(|n| x[n]);
+                let reach = friction_reach(s, obstacle);
+                for q in obstacle_points(x0, x1, s.radius, obstacle, &self.settings, Need::All) {
+                    let at = lerp(x0, x1, q.s_a);
+                    out.push(ContactReading {
+                        position: at,
+                        normal_force: q.traction * q.weight,
+                        sliding: sliding(
+                            (s.fiber, Partner::Obstacle(o)),
+                            s.index as f64 + q.s_a,
+                            at,
+                            reach,
+                        ),
+                    });
+                }
+            }
+        }
+        out
     }
 
     /// Pairs touching (an active quadrature point) in the committed state.

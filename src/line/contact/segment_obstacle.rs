@@ -270,6 +270,17 @@ pub struct SegmentFriction {
     pub trial: Vec<(FrictionKey, FrictionPoint)>,
 }
 
+/// How far (m) from a committed friction point of a segment–obstacle pair a new quadrature point
+/// may lie and still take its state: the fiber radius plus the cylinder's (or, for a plane, the
+/// fiber's) radius.
+pub fn friction_reach(segment: &ContactSegment, obstacle: &Obstacle) -> f64 {
+    segment.radius
+        + match obstacle {
+            Obstacle::Cylinder { radius, .. } => *radius,
+            Obstacle::Plane { .. } => segment.radius,
+        }
+}
+
 /// Friction of `segment` (current nodes `x`, committed `x_n`) against obstacle number
 /// `obstacle_id`, currently at `obstacle` and at `obstacle_n` at the last commit.
 #[allow(clippy::too_many_arguments)]
@@ -300,11 +311,7 @@ pub fn segment_obstacle_friction(
     let xd = seed_nodes::<6, 0>(x);
     let xn = constant_nodes(x_n);
     let moved = sub(obstacle.point(), obstacle_n.point()).map(Dual1::<6>::cst);
-    let reach = segment.radius
-        + match obstacle {
-            Obstacle::Cylinder { radius, .. } => *radius,
-            Obstacle::Plane { .. } => segment.radius,
-        };
+    let reach = friction_reach(segment, obstacle);
     let key = (segment.fiber, Partner::Obstacle(obstacle_id));
     let mut force = [Dual1::<6>::cst(0.0); 6];
     let mut stick_energy = 0.0;
