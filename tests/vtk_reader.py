@@ -5,6 +5,9 @@ Usage: python vtk_reader.py SPEC.json
 SPEC: {"pvd": path, "frames": [{"file": name relative to the pvd, "time": t,
         "points": n, "verts": n, "lines": n,
         "values": [{"data": "point"|"cell", "name": array, "tuple": k, "value": [..]}]}]}
+A value may give "reduce": "min"|"max"|"sum" (over all tuples, per component) instead of
+"tuple", and a relative "tolerance" (default 0: exact, as both encodings carry every bit).
+"frames" may list only some of the pvd's files when "pvd_frames" gives their number.
 Every listed file is read with vtkXMLPolyDataReader. Exits non-zero with a message on the first mismatch or reader error; prints "ok" otherwise.
 """
 
@@ -55,7 +58,13 @@ def main():
     datasets = root.find("Collection").findall("DataSet")
     listed = [(float(d.get("timestep")), d.get("file")) for d in datasets]
     expected = [(frame["time"], frame["file"]) for frame in spec["frames"]]
-    check(listed == expected, f"{pvd} lists {listed}, expected {expected}")
+    if "pvd_frames" in spec:
+        check(len(listed) == spec["pvd_frames"], f"{pvd} lists {len(listed)} frames")
+        times = [t for t, _ in listed]
+        check(times == sorted(set(times)), f"{pvd}: times not increasing: {times}")
+        check(all(e in listed for e in expected), f"{pvd} lists {listed}, expected {expected}")
+    else:
+        check(listed == expected, f"{pvd} lists {listed}, expected {expected}")
 
     for frame in spec["frames"]:
         path = os.path.join(folder, frame["file"])
@@ -75,12 +84,20 @@ def main():
             arrays = data.GetPointData() if v["data"] == "point" else data.GetCellData()
             array = arrays.GetArray(v["name"])
             check(array is not None, f"{path}: no {v['data']} array {v['name']}")
-            got = list(array.GetTuple(v["tuple"]))
-            # Exact: both encodings carry every bit of a double.
-            check(
-                got == v["value"],
-                f"{path}: {v['name']}[{v['tuple']}] = {got}, expected {v['value']}",
+            if "reduce" in v:
+                tuples = [array.GetTuple(k) for k in range(array.GetNumberOfTuples())]
+                reduce = {"min": min, "max": max, "sum": sum}[v["reduce"]]
+                got = [reduce(t[c] for t in tuples) for c in range(array.GetNumberOfComponents())]
+                where = v["reduce"]
+            else:
+                got = list(array.GetTuple(v["tuple"]))
+                where = v["tuple"]
+            tolerance = v.get("tolerance", 0.0)
+            close = len(got) == len(v["value"]) and all(
+                abs(g - e) <= tolerance * abs(e) if tolerance > 0 else g == e
+                for g, e in zip(got, v["value"])
             )
+            check(close, f"{path}: {v['name']}[{where}] = {got}, expected {v['value']} (rel. tol. {tolerance})")
     print("ok")
 
 

@@ -148,3 +148,125 @@ fn run_reader(python: &str, dir: &std::path::Path, name: &str, spec: serde_json:
         out.status
     );
 }
+
+/// Runs `fibermech run CASE --out OUT --vtk [ENCODING]` and returns the summary.
+fn run_with_frames(case: &str, out: &std::path::Path, encoding: &str) -> serde_json::Value {
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/validation/").to_string() + case;
+    let result = Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args(["run", &case, "--out"])
+        .arg(out)
+        .args(["--vtk", encoding])
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{case}: {}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Frames written by real runs, read back by VTK: a line tension (ASCII), a particle tension
+/// (binary, and its LAMMPS dump), a fiber breaking in tension and a thermal chain, each checked
+/// against the physics (E A ε, a broken segment, the series heat flow).
+#[test]
+fn vtk_reads_the_frames_of_runs() {
+    let Some(python) = python() else { return };
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("vtk_runs");
+    let _ = std::fs::remove_dir_all(&dir);
+    // IM7, r = 2.6 µm, L = 1 mm, ε = 0.01: N = E A ε.
+    let tension = 276e9 * std::f64::consts::PI * 2.6e-6f64.powi(2) * 0.01;
+
+    let line = dir.join("line");
+    run_with_frames("line_tension_im7.toml", &line, "ascii");
+    run_reader(
+        &python,
+        &dir,
+        "line_run",
+        json!({"pvd": line.join("vtk/line.pvd"), "pvd_frames": 11, "frames": [
+            {"file": "line_0010.vtp", "time": 10.0, "points": 41, "verts": 0, "lines": 40, "values": [
+                {"data": "cell", "name": "tension_n", "tuple": 0, "value": [tension], "tolerance": 1e-9},
+                {"data": "cell", "name": "axial_strain", "reduce": "min", "value": [0.01], "tolerance": 1e-9},
+                {"data": "point", "name": "displacement", "reduce": "max", "value": [1e-5, 0.0, 0.0], "tolerance": 1e-9},
+                {"data": "cell", "name": "broken", "reduce": "max", "value": [0.0]},
+            ]},
+        ]}),
+    );
+
+    let particle = dir.join("particle");
+    run_with_frames("particle_tension_im7.toml", &particle, "binary");
+    let bonds_spec = json!({"file": "bonds_0005.vtp", "time": 5.0, "points": 41, "verts": 0, "lines": 40, "values": [
+        {"data": "cell", "name": "bond_force_n", "reduce": "min", "value": [tension], "tolerance": 1e-6},
+        {"data": "cell", "name": "bond_force_n", "reduce": "max", "value": [tension], "tolerance": 1e-6},
+    ]});
+    run_reader(
+        &python,
+        &dir,
+        "particle_bonds",
+        json!({"pvd": particle.join("vtk/bonds.pvd"), "pvd_frames": 6, "frames": [bonds_spec]}),
+    );
+    run_reader(
+        &python,
+        &dir,
+        "particle_spheres",
+        json!({"pvd": particle.join("vtk/spheres.pvd"), "pvd_frames": 6, "frames": [
+            {"file": "spheres_0005.vtp", "time": 5.0, "points": 41, "verts": 41, "lines": 0, "values": [
+                {"data": "point", "name": "radius", "reduce": "max", "value": [2.6e-6]},
+                {"data": "point", "name": "bond_count", "reduce": "sum", "value": [80.0]},
+            ]},
+        ]}),
+    );
+    // The LAMMPS dump: six frames of 41 atoms, the chain stretched to L (1 + ε).
+    let dump = std::fs::read_to_string(particle.join("atoms.dump")).unwrap();
+    assert_eq!(dump.matches("ITEM: TIMESTEP").count(), 6);
+    let last = dump.rsplit("ITEM: ATOMS").next().unwrap();
+    let x: Vec<f64> = last
+        .lines()
+        .skip(1)
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(x.len(), 41);
+    let span =
+        x.iter().cloned().fold(f64::MIN, f64::max) - x.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(
+        (span / 1.01e-3 - 1.0).abs() < 1e-9,
+        "stretched chain spans {span} m"
+    );
+
+    let damage = dir.join("damage");
+    run_with_frames("damage_tension_im7.toml", &damage, "binary");
+    let frames = std::fs::read_dir(damage.join("vtk")).unwrap().count() - 1;
+    let last = format!("line_{:04}.vtp", frames - 1);
+    run_reader(
+        &python,
+        &dir,
+        "damage_run",
+        json!({"pvd": damage.join("vtk/line.pvd"), "pvd_frames": frames, "frames": [
+            {"file": last, "time": (frames - 1) as f64, "points": 21, "verts": 0, "lines": 20, "values": [
+                {"data": "cell", "name": "broken", "reduce": "max", "value": [1.0]},
+                {"data": "cell", "name": "damage", "reduce": "max", "value": [1.0], "tolerance": 1e-6},
+            ]},
+        ]}),
+    );
+
+    let heat = dir.join("heat");
+    let summary = run_with_frames("conductivity_single_chain_im7.toml", &heat, "binary");
+    // Rods in series: every bond carries Q = k A ΔT / L between the held faces.
+    let length = summary["length_m"].as_f64().unwrap();
+    let q = 5.4 * std::f64::consts::PI * 2.6e-6f64.powi(2) * 100.0 / length;
+    run_reader(
+        &python,
+        &dir,
+        "heat_links",
+        json!({"pvd": heat.join("vtk/links.pvd"), "pvd_frames": 1, "frames": [
+            {"file": "links_0000.vtp", "time": 0.0, "points": summary["particles"], "verts": 0,
+             "lines": summary["bonds"], "values": [
+                {"data": "cell", "name": "heat_flow_w", "reduce": "min", "value": [q], "tolerance": 1e-9},
+                {"data": "cell", "name": "heat_flow_w", "reduce": "max", "value": [q], "tolerance": 1e-9},
+                {"data": "point", "name": "temperature", "reduce": "max", "value": [400.0]},
+                {"data": "point", "name": "temperature", "reduce": "min", "value": [300.0]},
+            ]},
+        ]}),
+    );
+}
