@@ -251,27 +251,39 @@ fn run_with_progress(
     let bar = ProgressBar::hidden();
     let terminal = std::io::stderr().is_terminal();
     let start = Instant::now();
-    let shown = Cell::new(None::<Phase>);
+    // The phase shown, and when it started with how many steps done (for the ETA).
+    let shown = Cell::new(None::<(Phase, Instant, usize)>);
     let tick = |phase: Phase, done: usize, total: usize| {
         if !terminal || start.elapsed().as_secs_f64() < 1.0 {
             return;
         }
-        if shown.get() != Some(phase) {
-            let template = if total > 0 {
-                "{msg} {pos}/{len} [{bar:30}] {elapsed} elapsed, ETA {eta}"
-            } else {
-                "{msg} {pos} {spinner} {elapsed} elapsed"
-            };
-            bar.set_style(ProgressStyle::with_template(template).expect("valid template"));
-            bar.set_message(format!("{}: {}", case.name, phase.label()));
-            bar.reset_eta();
-        }
+        let (since, done_before) = match shown.get() {
+            Some((p, since, before)) if p == phase => (since, before),
+            _ => {
+                let template = if total > 0 {
+                    "{msg} {pos}/{len} [{bar:30}] {elapsed} elapsed{prefix}"
+                } else {
+                    "{msg} {pos} {spinner} {elapsed} elapsed"
+                };
+                bar.set_style(ProgressStyle::with_template(template).expect("valid template"));
+                (Instant::now(), done.saturating_sub(1))
+            }
+        };
+        // ETA from the pace of this phase so far (the first step of a shown phase counts).
+        let pace = since.elapsed().as_secs_f64() / (done - done_before.min(done)).max(1) as f64;
+        let eta = if total > done && done > done_before {
+            format!(", ETA {:.0} s", pace * (total - done) as f64)
+        } else {
+            String::new()
+        };
+        bar.set_message(format!("{}: {}", case.name, phase.label()));
+        bar.set_prefix(eta);
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         if shown.get().is_none() {
             bar.set_draw_target(ProgressDrawTarget::stderr());
         }
-        shown.set(Some(phase));
+        shown.set(Some((phase, since, done_before)));
     };
     let mut recorder = Recorder::new(&tick, frames);
     let out = run_case(case, &mut recorder).map_err(|source| CliError::Study {
