@@ -1,6 +1,6 @@
 //! Results do not depend on the thread count: a frictional contact case (the pull-out pair of
 //! the validation suite) run through the CLI with 1 and with 2 threads writes byte-identical
-//! `summary.json` and `history.csv`.
+//! `summary.json`, `history.csv` and VTK frames (`--vtk`: fibers and contact points).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,6 +14,7 @@ fn run(threads: usize, out: &Path) {
         .arg(case)
         .arg("--out")
         .arg(out)
+        .arg("--vtk")
         .output()
         .unwrap();
     assert!(
@@ -30,10 +31,25 @@ fn contact_case_is_identical_on_one_and_two_threads() {
     let (one, two) = (base.join("one"), base.join("two"));
     run(1, &one);
     run(2, &two);
-    for file in ["summary.json", "history.csv"] {
+    let files = |dir: &Path| {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(dir.join("vtk"))
+            .unwrap()
+            .map(|e| PathBuf::from("vtk").join(e.unwrap().file_name()))
+            .collect();
+        names.extend(["summary.json", "history.csv"].map(PathBuf::from));
+        names.sort();
+        names
+    };
+    let names = files(&one);
+    assert_eq!(names, files(&two));
+    assert!(
+        names.iter().any(|n| n.ends_with("contacts_0002.vtp")),
+        "{names:?}"
+    );
+    for file in &names {
         let a = std::fs::read(one.join(file)).unwrap();
         let b = std::fs::read(two.join(file)).unwrap();
-        assert!(a == b, "{file} differs between 1 and 2 threads");
+        assert!(a == b, "{} differs between 1 and 2 threads", file.display());
     }
     std::fs::remove_dir_all(&base).unwrap();
 }
