@@ -337,10 +337,10 @@ impl Frames {
 }
 
 /// The dump in `slot`, created by `create` on first use.
-fn open<'s, T>(
-    slot: &'s mut Option<T>,
+fn open<T>(
+    slot: &mut Option<T>,
     create: impl FnOnce() -> Result<T, OutputError>,
-) -> Result<&'s mut T, OutputError> {
+) -> Result<&mut T, OutputError> {
     if slot.is_none() {
         *slot = Some(create()?);
     }
