@@ -132,3 +132,21 @@ fn three_point_bending_follows_the_elastica() {
         );
     }
 }
+
+/// Fine segments far from the origin: 2000 segments of 0.5 µm (shorter than the radius), the fiber
+/// starting 1 mm away. The residual's round-off floor E A ε_mach (|x|/l) √n is above 10⁻¹² E A
+/// here; Newton must stop there, not fail (it did before the floor scaled with the model).
+#[test]
+fn a_finely_divided_fiber_far_from_the_origin_converges() {
+    let (r, l): (f64, f64) = (2.6e-6, 1e-3);
+    let geo = format!(
+        "length = {l}\nradius = {r}\nsegments = 2000\nmaterial = \"kynol\"\norigin = [1e-3, -1e-3, 0.0]"
+    );
+    let t = run(&case(
+        KYNOL,
+        &geo,
+        "kind = \"tension\"\nstrain = 0.002\nsteps = 2",
+    ));
+    let modulus = t.get("youngs_modulus_pa").unwrap();
+    assert!((modulus / 3.8e9 - 1.0).abs() < 1e-7, "{modulus}");
+}

@@ -57,6 +57,36 @@ pub struct Solver {
     pub(super) lumped_mass: Vec<f64>,
 }
 
+/// What Newton can resolve in double precision: (position round-off, force floor).
+///
+/// Coordinates carry a round-off of ε|x|, which a segment of length l turns into a strain error
+/// ε|x|/l and a force error E A ε|x|/l per node; the residual norm over n nodes then cannot fall
+/// below ≈ E A ε (|x|/l_min) √n. The floors are 10⁻¹³ l_mean and 10⁻¹² E A, raised to these
+/// round-off levels (×4 and ×8 for the sums) when a model is fine or far from the origin (1000
+/// segments of 1 µm at 1 mm from it: 1.3 × 10⁻¹⁰ E A).
+fn roundoff_floors(model: &BeamModel, state: &BeamState, mean_length: f64) -> (f64, f64) {
+    let extent = model
+        .node_dof
+        .iter()
+        .flat_map(|&d| state.q[d..d + 3].iter())
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let shortest = model
+        .segments
+        .iter()
+        .map(|s| s.rest_length)
+        .fold(f64::INFINITY, f64::min);
+    let stiffest = model
+        .fibers
+        .iter()
+        .map(|b| b.material.youngs_modulus * b.section.area())
+        .fold(0.0, f64::max);
+    let nodes = model.node_dof.len() as f64;
+    let position = (1e-13 * mean_length).max(4.0 * f64::EPSILON * extent);
+    let force =
+        (1e-12 * stiffest).max(8.0 * f64::EPSILON * stiffest * (extent / shortest) * nodes.sqrt());
+    (position, force)
+}
+
 impl Solver {
     pub fn new(
         model: BeamModel,
@@ -85,13 +115,7 @@ impl Solver {
                 scale[model.clamp_dof(f, end)] = 1.0 / mean_length;
             }
         }
-        let position_roundoff = 1e-13 * mean_length;
-        let force_floor = 1e-12
-            * model
-                .fibers
-                .iter()
-                .map(|b| b.material.youngs_modulus * b.section.area())
-                .fold(0.0, f64::max);
+        let (position_roundoff, force_floor) = roundoff_floors(&model, &state, mean_length);
         let lumped_mass = lumped_mass(&model);
         let initial = state.q.clone();
         let n = model.dofs;
