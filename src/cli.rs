@@ -2,6 +2,7 @@
 //! and writes files.
 
 use crate::bridge::case::{Case, CaseError};
+use crate::bridge::memory::{check_fits, geometry_bytes, line_bytes, particle_bytes};
 use crate::bridge::output::files::write_result_folder;
 use crate::bridge::output::report::{History, StudyError, StudyOutput};
 use crate::bridge::output::OutputError;
@@ -153,6 +154,7 @@ enum CliError {
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    cap_global_threads();
     let result = match cli.command {
         Command::Run { case, out, plot } => run(&case, &out, plot),
         Command::Validate {
@@ -213,6 +215,47 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Cores this machine offers (`std::thread::available_parallelism`, 1 when unknown).
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// A thread count asked for by `source` (0 = all cores), capped at the available cores with a
+/// warning on stderr: more threads than cores only slow the run down (and 100 000 of them hang it).
+fn capped_threads(requested: usize, source: &str) -> usize {
+    let cores = cores();
+    if requested == 0 {
+        cores
+    } else if requested > cores {
+        eprintln!(
+            "warning: {source} = {requested} exceeds the {cores} cores available \
+             (std::thread::available_parallelism); using {cores} threads"
+        );
+        cores
+    } else {
+        requested
+    }
+}
+
+/// `RAYON_NUM_THREADS` above the available cores: the global pool gets the cores instead.
+fn cap_global_threads() {
+    let requested = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok());
+    if let Some(requested) = requested.filter(|&n| n > cores()) {
+        let threads = capped_threads(requested, "RAYON_NUM_THREADS");
+        // Fails only when the pool was built already, which main has not done.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global();
+    }
+}
+
+/// An argument error when a benchmark of `bytes` (`what`) does not fit in memory.
+fn bench_fits(bytes: f64, what: &str, arguments: &str) -> Result<(), CliError> {
+    check_fits(bytes, what).map_err(|m| CliError::Command(format!("{arguments}: the benchmark {m}")))
 }
 
 /// A progress bar on stderr for runs longer than a second, hidden when stderr is not a terminal.
@@ -349,7 +392,9 @@ fn validate(
                     });
                 }
             }
-            Err(message) => rows.push(Row {
+            Err(message) => {
+                eprintln!("error: {message}");
+                rows.push(Row {
                 case: path
                     .file_stem()
                     .unwrap_or_default()
@@ -360,7 +405,8 @@ fn validate(
                 expected: f64::NAN,
                 tolerance: 0.0,
                 error: message,
-            }),
+            })
+            }
         }
         eprintln!(
             "  {} ({:.2} s)",
@@ -383,14 +429,22 @@ fn validate(
             "{:<34} {:<34} {:>14} {:>14} {:>10} {:>9}  pass",
             "case", "quantity", "simulated", "expected", "rel.error", "tol"
         );
+        // A case that failed has no numbers: "-" (never a NaN in the table).
+        let number = |x: f64, width: usize, digits: usize| {
+            if x.is_finite() {
+                format!("{x:>width$.digits$e}")
+            } else {
+                format!("{:>width$}", "-")
+            }
+        };
         for r in &rows {
             println!(
-                "{:<34} {:<34} {:>14.6e} {:>14.6e} {:>10.2e} {:>9.1e}  {}{}",
+                "{:<34} {:<34} {} {} {} {:>9.1e}  {}{}",
                 r.case,
                 r.quantity,
-                r.simulated,
-                r.expected,
-                r.relative_error(),
+                number(r.simulated, 14, 6),
+                number(r.expected, 14, 6),
+                number(r.relative_error(), 10, 2),
                 r.tolerance,
                 if r.pass() { "yes" } else { "NO" },
                 if r.error.is_empty() {
@@ -430,6 +484,19 @@ fn sweep(case_path: &Path, set: &str, quantity: &str, json: bool) -> Result<Exit
         set_key(&mut table, key, parsed).map_err(|e| command(format!("--set {key}: {e}")))?;
         let case = parse_case(&toml::to_string(&table).unwrap(), case_path)?;
         let out = run_with_progress(&case, case_path)?;
+        if let Some(missing) = quantities.iter().find(|q| out.get(q).is_none()) {
+            let known: Vec<&str> = out
+                .summary
+                .iter()
+                .filter(|(_, v)| v.is_number())
+                .map(|(k, _)| k.as_str())
+                .collect();
+            return Err(command(format!(
+                "--quantity {missing}: not a summary value of {}; one of {}",
+                case_path.display(),
+                known.join(", ")
+            )));
+        }
         let row: Vec<f64> = quantities
             .iter()
             .map(|q| out.get(q).unwrap_or(f64::NAN))
@@ -487,6 +554,12 @@ fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(),
 }
 
 fn bench_line(fibers: usize, segments: usize, json: bool) -> Result<ExitCode, CliError> {
+    let total = fibers as f64 * segments as f64;
+    bench_fits(
+        geometry_bytes(total + fibers as f64) + line_bytes(total),
+        &format!("{total:.2e} segments as beams"),
+        &format!("--fibers {fibers} × --segments {segments}"),
+    )?;
     let report = crate::bridge::bench::line::tension_bench(fibers, segments)
         .map_err(|e| CliError::Command(e.to_string()))?;
     if json {
@@ -503,6 +576,13 @@ fn bench_heat(
     json: bool,
 ) -> Result<ExitCode, CliError> {
     use crate::bridge::bench::heat::{bench_heat, heat_bench_markdown};
+    for &n in spheres {
+        bench_fits(
+            particle_bytes(n as f64),
+            &format!("{n} spheres"),
+            &format!("--spheres {n}"),
+        )?;
+    }
     let rows = bench_heat(spheres, max_explicit_steps).map_err(|source| CliError::Study {
         path: "bench heat".into(),
         source,
@@ -529,6 +609,12 @@ fn bench_particle(
             "--particles and --steps must be at least 1".into(),
         ));
     }
+    bench_fits(
+        particle_bytes(particles as f64),
+        &format!("{particles} particles"),
+        &format!("--particles {particles}"),
+    )?;
+    let threads = capped_threads(threads, "--threads");
     let report = crate::bridge::bench::particle::bench_bundle(particles, steps, threads);
     if json {
         println!(

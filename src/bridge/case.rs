@@ -32,6 +32,8 @@ use super::geometry::spec::GeometrySpec;
 use super::geometry::FiberSet;
 use crate::line::contact::segment_obstacle::Obstacle;
 use crate::line::contact::segment_segment::ContactSettings;
+use super::memory;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -219,14 +221,14 @@ struct CaseFile {
     name: String,
     representation: Representation,
     material: Vec<Material>,
-    geometry: GeometrySpec,
+    geometry: toml::Table,
     test: toml::Table,
     #[serde(default)]
-    line: LineSettings,
+    line: Option<LineSettings>,
     #[serde(default)]
-    particle: crate::particle::settings::ParticleSettings,
+    particle: Option<crate::particle::settings::ParticleSettings>,
     #[serde(default)]
-    heat: HeatSettings,
+    heat: Option<HeatSettings>,
     #[serde(default)]
     contact: Option<ContactSettings>,
     #[serde(default)]
@@ -257,6 +259,9 @@ pub struct Case {
     pub expected: Vec<Expected>,
     /// Damage and failure of the fibers (`[damage]`); none: the fibers stay elastic.
     pub damage: Option<DamageSettings>,
+    /// The optional tables the file gives (`line`, `particle`, `heat`, `contact`, `obstacle`,
+    /// `damage`): the study refuses those it does not read (`bridge::study::load_case`).
+    pub given: Vec<&'static str>,
     /// The fiber set built and checked when the case was parsed.
     fibers: FiberSet,
 }
@@ -272,12 +277,20 @@ impl Case {
 
     /// Parses case-file text; `path` is used for error messages and relative geometry paths.
     pub fn parse(text: &str, path: &Path) -> Result<Case, CaseError> {
-        let file: CaseFile = toml::from_str(text).map_err(|e| {
+        // Syntax first (the TOML error says where), then the tables (the error names the key).
+        let malformed = |e: toml::de::Error| {
             CaseError::new(
                 path,
                 "",
                 format!("malformed case file: {}", e.to_string().trim_end()),
             )
+        };
+        text.parse::<toml::Table>().map_err(malformed)?;
+        let file: CaseFile = toml::from_str(text).map_err(|e| {
+            match e.span().and_then(|span| key_at(text, span.start)) {
+                Some(key) => CaseError::new(path, &key, e.message().to_string()),
+                None => malformed(e),
+            }
         })?;
         check_tables(&file, path)?;
         let mut keys = file.test.clone();
@@ -298,29 +311,49 @@ impl Case {
                 ))
             }
         };
+        let geometry = read_geometry(&file.geometry)
+            .map_err(|(field, message)| CaseError::new(path, &field, message))?;
         let names: Vec<&str> = file.material.iter().map(|m| m.name.as_str()).collect();
         let case_dir = path.parent().unwrap_or(Path::new("."));
-        let fibers = file
-            .geometry
-            .check()
-            .and_then(|()| file.geometry.build(case_dir, &names))
-            .map_err(|e| {
-                let field = if e.field.is_empty() {
-                    "geometry".to_string()
-                } else {
-                    format!("geometry.{}", e.field)
-                };
-                CaseError::new(path, &field, e.message)
-            })?;
+        let geometry_error = |e: super::geometry::spec::GeometrySpecError| {
+            let field = if e.field.is_empty() {
+                "geometry".to_string()
+            } else {
+                format!("geometry.{}", e.field)
+            };
+            CaseError::new(path, &field, e.message)
+        };
+        geometry.check().map_err(geometry_error)?;
+        let representation = file.representation;
+        if let Some((fibers, points, key)) = geometry.size() {
+            check_geometry_memory(path, &format!("geometry.{key}"), representation, fibers, points)?;
+        }
+        let fibers = geometry.build(case_dir, &names).map_err(geometry_error)?;
+        if let GeometrySpec::File { .. } = geometry {
+            let points = fibers.point_count() as f64;
+            check_geometry_memory(path, "geometry.path", representation, fibers.fibers.len() as f64, points)?;
+        }
+        let given = [
+            ("line", file.line.is_some()),
+            ("particle", file.particle.is_some()),
+            ("heat", file.heat.is_some()),
+            ("contact", file.contact.is_some()),
+            ("obstacle", !file.obstacle.is_empty()),
+            ("damage", file.damage.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(table, given)| given.then_some(table))
+        .collect();
         let case = Case {
             name: file.name,
-            representation: file.representation,
+            representation,
             material: file.material,
-            geometry: file.geometry,
+            geometry,
             test: Test { kind, keys },
-            line: file.line,
-            particle: file.particle,
-            heat: file.heat,
+            line: file.line.unwrap_or_default(),
+            particle: file.particle.unwrap_or_default(),
+            heat: file.heat.unwrap_or_default(),
+            given,
             contact: file.contact,
             obstacle: file.obstacle,
             expected: file.expected,
@@ -340,6 +373,147 @@ impl Case {
     pub fn fibers(&self) -> &FiberSet {
         &self.fibers
     }
+}
+
+/// The dotted key (`table.key`, `material[1].density`) of the line holding byte `offset` of the
+/// TOML `text`, where a reader's error points: a `key = value` line gives the key in its table, a
+/// table header the table. `None` when the text has no line there.
+pub fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
+    let line = text[start..end].trim();
+    // The table of the line: the last header up to it, arrays of tables indexed.
+    let mut table: Option<String> = None;
+    let mut arrays: Vec<(String, usize)> = Vec::new();
+    for l in text[..end].lines().map(str::trim) {
+        if let Some(name) = l.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
+            let name = name.trim().to_string();
+            let index = match arrays.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, count)) => {
+                    *count += 1;
+                    *count - 1
+                }
+                None => {
+                    arrays.push((name.clone(), 1));
+                    0
+                }
+            };
+            table = Some(format!("{name}[{index}]"));
+        } else if let Some(name) = l.strip_prefix('[').and_then(|r| r.split(']').next()) {
+            table = Some(name.trim().to_string());
+        }
+    }
+    let key = line.split('=').next().unwrap_or("").trim().trim_matches('"');
+    if line.starts_with('[') || key.is_empty() || !line.contains('=') {
+        return table;
+    }
+    Some(match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    })
+}
+
+/// Reads a `T` from the TOML `table` (the keys of `[prefix]`); an error is (field, message) with
+/// the field the offending key (`prefix.key`, from the reader's span in the re-serialised
+/// table), or `prefix` when the reader names none.
+pub fn read_table<T: DeserializeOwned>(
+    table: &toml::Table,
+    prefix: &str,
+) -> Result<T, (String, String)> {
+    let text = toml::to_string(table).map_err(|e| (prefix.to_string(), e.to_string()))?;
+    toml::from_str::<T>(&text).map_err(|e| {
+        let message = e.message().to_string();
+        // An unknown variant inside a buffered table has no span of its own: the key is the
+        // one holding that string.
+        let variant = message
+            .strip_prefix("unknown variant `")
+            .and_then(|r| r.split('`').next());
+        let key = variant
+            .and_then(|v| key_holding(table, v))
+            .or_else(|| e.span().and_then(|span| key_at(&text, span.start)));
+        let field = key.map_or(prefix.to_string(), |k| format!("{prefix}.{k}"));
+        (field, message)
+    })
+}
+
+/// The dotted key of `table` (or of a table in it) whose value is the string `value`.
+fn key_holding(table: &toml::Table, value: &str) -> Option<String> {
+    table.iter().find_map(|(k, v)| match v {
+        toml::Value::String(s) if s == value => Some(k.clone()),
+        toml::Value::Table(t) => key_holding(t, value).map(|sub| format!("{k}.{sub}")),
+        _ => None,
+    })
+}
+
+/// The `[geometry]` table: `kind` selects the variant, whose keys are read with the offending
+/// key named (`geometry.segments`, `geometry.blend.radius`, `geometry.kind` for an unknown kind).
+fn read_geometry(table: &toml::Table) -> Result<GeometrySpec, (String, String)> {
+    let mut keys = table.clone();
+    let kind = match keys.remove("kind") {
+        Some(toml::Value::String(kind)) => kind,
+        Some(other) => {
+            return Err((
+                "geometry.kind".into(),
+                format!("must be a string (the geometry kind), got {other}"),
+            ))
+        }
+        None => {
+            return Err((
+                "geometry.kind".into(),
+                "missing: set the geometry kind (straight_fiber, file or yarn)".into(),
+            ))
+        }
+    };
+    // Read as the externally tagged variant `[kind] keys…`; its path below `geometry.kind`.
+    let variant = format!("geometry.{kind}");
+    let kind_name = kind.clone();
+    let mut tagged = toml::Table::new();
+    tagged.insert(kind, toml::Value::Table(keys));
+    read_table::<GeometrySpec>(&tagged, "geometry").map_err(|(field, message)| {
+        let field = match field.strip_prefix(&variant) {
+            _ if message.starts_with(&format!("unknown variant `{kind_name}`")) => {
+                "geometry.kind".to_string()
+            }
+            Some(rest) => format!("geometry{rest}"),
+            None => field,
+        };
+        (field, message)
+    })
+}
+
+/// Refuses a geometry of `fibers` fibers and `points` centerline points (as beams for the line
+/// representation) that does not fit in this machine's memory, naming `field`.
+fn check_geometry_memory(
+    path: &Path,
+    field: &str,
+    representation: Representation,
+    fibers: f64,
+    points: f64,
+) -> Result<(), CaseError> {
+    let (bytes, what) = match representation {
+        Representation::Line => (
+            memory::geometry_bytes(points) + memory::line_bytes(points - fibers),
+            format!("{:.2e} segments as beams", points - fibers),
+        ),
+        Representation::Particle => (
+            memory::geometry_bytes(points),
+            format!("{points:.2e} centerline points"),
+        ),
+    };
+    check_memory(path, field, bytes, &what)
+}
+
+/// Refuses a model of `bytes` (`what` it holds) that does not fit in this machine's memory, with
+/// the figures and the key to lower.
+pub fn check_memory(path: &Path, field: &str, bytes: f64, what: &str) -> Result<(), CaseError> {
+    memory::check_fits(bytes, what).map_err(|m| {
+        CaseError::new(
+            path,
+            field,
+            format!("the case {m}: change `{field}` so the model fits"),
+        )
+    })
 }
 
 /// The material called `name` among `materials`.
@@ -399,15 +573,20 @@ fn check_tables(file: &CaseFile, path: &Path) -> Result<(), CaseError> {
     if let Some(d) = &file.damage {
         check_damage(path, d)?;
     }
-    let s = &file.line;
-    positive(path, "line.force_tolerance", s.force_tolerance)?;
-    positive(path, "line.energy_tolerance", s.energy_tolerance)?;
-    if s.max_iterations == 0 {
-        return Err(CaseError::new(
-            path,
-            "line.max_iterations",
-            "must be at least 1".into(),
-        ));
+    if let Some(p) = &file.particle {
+        p.check()
+            .map_err(|e| CaseError::new(path, "", e.to_string()))?;
+    }
+    if let Some(s) = &file.line {
+        positive(path, "line.force_tolerance", s.force_tolerance)?;
+        positive(path, "line.energy_tolerance", s.energy_tolerance)?;
+        if s.max_iterations == 0 {
+            return Err(CaseError::new(
+                path,
+                "line.max_iterations",
+                "must be at least 1".into(),
+            ));
+        }
     }
     Ok(())
 }

@@ -2,6 +2,7 @@
 //! particle representation, and the studies that work on both. Floors, each importing only the
 //! ones before it:
 //!
+//! 0. [`memory`]: memory estimates per representation and the machine's available memory;
 //! 1. [`output`]: what a study hands back (summary, history) and the writers of result files;
 //! 2. [`geometry`]: fiber sets, their generators (straight fibers, yarns) and checks;
 //! 3. [`case`]: the case file's shared tables (the `[test]` table is read by its study);
@@ -13,5 +14,6 @@ pub mod bench;
 pub mod case;
 pub mod convert;
 pub mod geometry;
+pub mod memory;
 pub mod output;
 pub mod study;

@@ -3,6 +3,7 @@
 use crate::bridge::case::Case;
 use crate::bridge::output::report::StudyError;
 use crate::bridge::study::yarn_tension::{yarn_tension_with_times, GripKind, YarnTension};
+use crate::bridge::study::Study;
 use serde::Serialize;
 use std::path::Path;
 
@@ -54,6 +55,8 @@ pub fn bench_yarn(
         grips: GripKind::Pinned,
         lateral_load: 0.0,
     };
+    test.check(&case, path)
+        .map_err(|e| StudyError::Input(e.to_string()))?;
     let start = std::time::Instant::now();
     let (out, times) = yarn_tension_with_times(&case, case.fibers(), &test, &|_, _| {})?;
     let step_s = start.elapsed().as_secs_f64();

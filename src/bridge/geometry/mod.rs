@@ -30,6 +30,13 @@ pub struct Fiber {
     pub twist: f64,
 }
 
+/// Largest coordinate magnitude (m) of a centerline point: beyond it the input is not in metres.
+pub const MAX_COORDINATE: f64 = 1e6;
+
+/// Largest fiber length / radius: a more slender fiber has no solvable beam or chain model (a
+/// radius in the wrong unit).
+pub const MAX_SLENDERNESS: f64 = 1e9;
+
 /// A set of fibers: the shared geometry of one study.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -121,6 +128,33 @@ impl FiberSet {
                 return Err(err(
                     "points",
                     format!("point {k} has a non-finite coordinate"),
+                ));
+            }
+            if let Some((k, p)) = fiber
+                .points
+                .iter()
+                .enumerate()
+                .find(|(_, p)| p.iter().any(|c| c.abs() > MAX_COORDINATE))
+            {
+                return Err(err(
+                    "points",
+                    format!(
+                        "point {k} is at {p:?} m, beyond {MAX_COORDINATE:e} m from the origin: \
+                         give the coordinates in metres"
+                    ),
+                ));
+            }
+            let length = fiber.length();
+            if length / fiber.radius > MAX_SLENDERNESS {
+                return Err(err(
+                    "radius",
+                    format!(
+                        "length / radius = {:.3e} ({length:e} m / {:e} m) exceeds \
+                         {MAX_SLENDERNESS:e}: the fiber is too slender to model; check the unit \
+                         of the radius (m)",
+                        length / fiber.radius,
+                        fiber.radius
+                    ),
                 ));
             }
             let min_length = 1e-9 * fiber.radius;

@@ -7,9 +7,10 @@ use super::{straight_fiber, FiberSet};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// How the fibers are made.
+/// How the fibers are made. In the case file the variant is the key `kind` of `[geometry]`
+/// (`bridge::case` reads the table as the externally tagged variant, so errors name the key).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum GeometrySpec {
     /// One straight fiber from `origin` along `direction`.
     StraightFiber {
@@ -54,6 +55,7 @@ impl GeometrySpec {
             radius,
             segments,
             direction,
+            origin,
             ..
         } = self
         else {
@@ -70,6 +72,9 @@ impl GeometrySpec {
         if *segments == 0 {
             return Err(error("segments", "must be at least 1".into()));
         }
+        if origin.iter().any(|c| !c.is_finite()) {
+            return Err(error("origin", format!("must be finite (m), got {origin:?}")));
+        }
         let norm = direction.iter().map(|c| c * c).sum::<f64>().sqrt();
         if !(norm.is_finite() && norm > 0.0) {
             return Err(error(
@@ -78,6 +83,18 @@ impl GeometrySpec {
             ));
         }
         Ok(())
+    }
+
+    /// The size of the fiber set, known before building: (fibers, centerline points, the key
+    /// that sets it); a lower bound for a yarn (breaks add points), `None` for a file.
+    pub fn size(&self) -> Option<(f64, f64, &'static str)> {
+        match self {
+            GeometrySpec::StraightFiber { segments, .. } => {
+                Some((1.0, *segments as f64 + 1.0, "segments"))
+            }
+            GeometrySpec::File { .. } => None,
+            GeometrySpec::Yarn(spec) => Some(spec.size()),
+        }
     }
 
     /// Builds and validates the fibers: finite points, radii and materials (one of `materials`),

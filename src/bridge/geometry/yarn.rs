@@ -172,6 +172,24 @@ struct Ply {
 
 /// Builds the yarn. Deterministic for a given spec (seed included). The checks here are the
 /// yarn's own limits; `Case::fibers` also runs [`super::overlap::worst_overlap`] on the result.
+impl YarnSpec {
+    /// (fibers, centerline points, the key that sets the size: `fibers` or `segment_length`),
+    /// before generating: a lower bound, as the helices and breaks can only add points.
+    pub fn size(&self) -> (f64, f64, &'static str) {
+        let fibers = self.fibers as f64 * self.plies as f64;
+        let per_fiber = self
+            .segment_length
+            .map_or(DEFAULT_SEGMENTS, |l| (self.length / l).ceil())
+            + 1.0;
+        let key = if fibers >= per_fiber {
+            "fibers"
+        } else {
+            "segment_length"
+        };
+        (fibers, fibers * per_fiber, key)
+    }
+}
+
 pub fn generate_yarn(spec: &YarnSpec) -> Result<FiberSet, YarnError> {
     check_inputs(spec)?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);

@@ -45,6 +45,7 @@ pub fn write_result_folder(out: &StudyOutput, dir: &Path) -> Result<(), OutputEr
 
 /// summary.json, history.csv and the extra files into `dir`.
 fn write_files(out: &StudyOutput, dir: &Path) -> Result<(), OutputError> {
+    out.history.check_finite()?;
     let write = |name: &str, text: &str| {
         let path = dir.join(name);
         std::fs::write(&path, text).map_err(|e| OutputError::io(&path, e))

@@ -84,6 +84,18 @@ impl History {
         Ok(History { columns, rows })
     }
 
+    /// Every value finite, else an error naming the column and the row (history.csv never holds
+    /// a NaN or an infinity).
+    pub fn check_finite(&self) -> Result<(), OutputError> {
+        for (k, name) in self.columns.iter().enumerate() {
+            super::check_finite(
+                &format!("history.csv column `{name}` (row index)"),
+                self.rows.iter().map(|r| &r[k]),
+            )?;
+        }
+        Ok(())
+    }
+
     /// CSV text with a header line; numbers in full precision, counts as integers.
     pub fn to_csv(&self) -> String {
         let counts: Vec<bool> = self
@@ -146,6 +158,10 @@ pub enum StudyError {
     /// The case cannot be built as given; the message names the field and the fix.
     #[error("invalid input: {0}")]
     Input(String),
+    /// A converged state that is not physical (a strain beyond 100 %, a fiber thrown far away):
+    /// the load is too large; `study::run_case` names the study's load key.
+    #[error("invalid input: {0}")]
+    Unphysical(String),
     /// The solver failed (did not converge, non-finite state); the message says where and why.
     #[error("solver failed: {0}")]
     Solver(String),

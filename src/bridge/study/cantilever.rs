@@ -4,7 +4,7 @@
 
 use super::line_steps::{fiber_summary, line_fiber, node_dofs, run_steps};
 use super::particle_steps::{run_particle_fiber, Chain, ParticleLoad, Reading};
-use super::{check_finite, check_steps, Study, TestKeys};
+use super::{check_load, check_steps, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
@@ -26,12 +26,14 @@ pub struct Cantilever {
 
 impl TestKeys for Cantilever {
     const KIND: &'static str = "cantilever";
+    const TABLES: &'static [&'static str] = &["line", "particle"];
+    const LOAD: &'static str = "test.tip_force";
 }
 
 impl Study for Cantilever {
     fn check(&self, _case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
-        check_finite(path, "test.tip_force", self.tip_force)
+        check_load(path, "test.tip_force", self.tip_force)
     }
 
     fn steps(&self) -> usize {

@@ -7,7 +7,8 @@ use super::line_steps::{
     solver_error,
 };
 use super::{check_steps, require_contact, Study, TestKeys};
-use crate::bridge::case::{non_negative, positive, Case, CaseError};
+use crate::bridge::case::{check_memory, non_negative, positive, Case, CaseError};
+use crate::bridge::memory::{geometry_bytes, line_bytes};
 use crate::bridge::convert::to_line::beam_model;
 use crate::bridge::geometry::{Fiber, FiberSet};
 use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
@@ -48,6 +49,8 @@ pub struct Capstan {
 
 impl TestKeys for Capstan {
     const KIND: &'static str = "capstan";
+    const TABLES: &'static [&'static str] = &["line", "contact"];
+    const LOAD: &'static str = "test.pull";
 }
 
 impl Study for Capstan {
@@ -94,6 +97,57 @@ fn check_keys(path: &Path, c: &Capstan) -> Result<(), CaseError> {
         if n == 0 {
             return Err(CaseError::new(path, key, "must be at least 1".into()));
         }
+    }
+    let segments = 2.0 * c.lead_segments as f64 + c.arc_segments as f64;
+    let key = if c.arc_segments >= c.lead_segments {
+        "test.arc_segments"
+    } else {
+        "test.lead_segments"
+    };
+    check_memory(
+        path,
+        key,
+        geometry_bytes(segments + 1.0) + line_bytes(segments),
+        &format!("{segments:.2e} segments as beams"),
+    )
+}
+
+/// Largest relative difference between the input end's motion over the last load step and its
+/// full-slip value before the study refuses the state as not sliding.
+const FULL_SLIP_TOLERANCE: f64 = 0.1;
+
+/// An error unless the fiber slides over the whole wrap at the last step (the tension ratio means
+/// the belt law only then). In full slip the pulled end's increment δ splits into the input end's
+/// motion δu and the stretch of the fiber, whose tension follows T(φ) = T_in e^{μφ} along the
+/// wrap: δ = δu (1 + k_s C), C = (L_lead (1 + e^{μθ}) + a (e^{μθ} − 1)/μ) / (E A). So the input
+/// end must move by δ/(1 + k_s C) over the last step, measured as δT_in / k_s; a fiber still
+/// sticking moves it less, one still settling onto the cylinder (a pull too small against the
+/// bending of the wrap) more.
+fn check_full_slip(
+    t: &Capstan,
+    history: &History,
+    a: f64,
+    mu: f64,
+    axial_stiffness: f64,
+) -> Result<(), StudyError> {
+    let growth = (mu * t.wrap_angle).exp();
+    let wrap = if mu > 0.0 {
+        a * (growth - 1.0) / mu
+    } else {
+        a * t.wrap_angle
+    };
+    let compliance = (t.lead_length * (1.0 + growth) + wrap) / axial_stiffness;
+    let full_slip = 1.0 / (1.0 + t.input_stiffness * compliance);
+    let tension = history.column("tension_in_n").expect("capstan history");
+    let n = tension.len();
+    let moved = (tension[n - 1] - tension[n - 2]) / t.input_stiffness;
+    let fraction = moved / (t.pull / t.steps as f64);
+    if (fraction / full_slip - 1.0).abs() > FULL_SLIP_TOLERANCE {
+        return Err(StudyError::Input(format!(
+            "the fiber did not slide in full slip over the wrap: over the last step the input end \
+             moved {fraction:.3} of the pull increment, full slip moves {full_slip:.3}; the tension \
+             ratio is meaningful only in full slip: increase test.pull (or test.steps)"
+        )));
     }
     Ok(())
 }
@@ -247,6 +301,7 @@ fn run_capstan(
              increase test.pull"
         )));
     }
+    check_full_slip(t, &history, a, mu, youngs_modulus * section.area())?;
     let ei = youngs_modulus * section.second_moment();
     out.set("tension_in_n", t_in);
     out.set("tension_out_n", t_out_n);

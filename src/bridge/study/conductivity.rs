@@ -13,7 +13,7 @@
 //! found by a direct sparse Cholesky solve or by explicit time stepping from T = T_cold
 //! (see [`crate::particle::heat`]).
 
-use super::{Study, TestKeys};
+use super::{check_particle_memory, Study, TestKeys};
 use crate::bridge::case::{
     non_negative, positive, Case, CaseError, HeatSettings, Material, Representation,
 };
@@ -105,11 +105,21 @@ fn default_flux_tolerance() -> f64 {
 
 impl TestKeys for Conductivity {
     const KIND: &'static str = "conductivity";
+    const TABLES: &'static [&'static str] = &["heat"];
+    const LOAD: &'static str = "test.applied_strain";
 }
 
 impl Study for Conductivity {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
-        check_conductivity(path, self, &case.heat)
+        check_conductivity(path, self, &case.heat)?;
+        // Spheres at `heat.spacing` (default 2r) along every fiber.
+        let particles: f64 = case
+            .fibers()
+            .fibers
+            .iter()
+            .map(|f| f.length() / case.heat.spacing.unwrap_or(2.0 * f.radius) + 1.0)
+            .sum();
+        check_particle_memory(path, "heat.spacing", particles)
     }
 
     /// One steady state.

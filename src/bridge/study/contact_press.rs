@@ -37,6 +37,8 @@ pub struct ContactPress {
 
 impl TestKeys for ContactPress {
     const KIND: &'static str = "contact_press";
+    const TABLES: &'static [&'static str] = &["line", "contact"];
+    const LOAD: &'static str = "test.approach";
 }
 
 impl Study for ContactPress {

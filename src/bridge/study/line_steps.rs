@@ -14,7 +14,7 @@ use crate::line::contact::segment_segment::ContactSettings;
 use crate::line::damage::{advance_observed, Damage, FailureLaw, ReleaseSettings, StrainWeights};
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{NewtonSettings, Solver};
-use crate::math::vector::{cross, dot, perpendicular, sub, unit};
+use crate::math::vector::{cross, dot, norm, perpendicular, sub, unit};
 
 /// A single fiber in its own axes as a beam model, with the case's solver settings and failure
 /// laws; the chord runs along +x from the origin.
@@ -142,6 +142,9 @@ pub fn run_steps(
     }
     let mut history = History::new(&columns);
     let mut equivalent_strain = vec![0.0];
+    let x0: Vec<[f64; 3]> = (0..solver.model.node_dof.len())
+        .map(|n| solver.model.position(&solver.state, n))
+        .collect();
     let m = measure(solver);
     let mut row = vec![0.0, 0.0, m[0], m[1], m[2], m[3], 0.0, 0.0];
     if damage.is_some() {
@@ -191,6 +194,7 @@ pub fn run_steps(
             if m.iter().chain([&energy]).any(|v| !v.is_finite()) {
                 return Err(StudyError::Solver(format!("non-finite result at step {k}")));
             }
+            check_physical(solver, &x0, k)?;
             let mut row = history_row(&history, lambda, m, energy, iterations);
             if let Some(broken) = broken {
                 row.extend([broken, 0.0, 0.0]);
@@ -207,6 +211,53 @@ pub fn run_steps(
         damage,
         equivalent_strain,
     })
+}
+
+/// Largest axial strain magnitude of an intact segment in a converged state (100 %).
+pub const MAX_STRAIN: f64 = 1.0;
+
+/// Largest displacement of a node in a converged state, in lengths of the longest fiber.
+pub const MAX_DISPLACEMENT: f64 = 100.0;
+
+/// An error when the converged state of load step `k` is not physical: an intact segment
+/// strained beyond ±[`MAX_STRAIN`], or a node moved from `x0` by more than [`MAX_DISPLACEMENT`]
+/// fiber lengths (the load is absurd for the fiber; `study::run_case` names the load key).
+pub fn check_physical(solver: &Solver, x0: &[[f64; 3]], k: usize) -> Result<(), StudyError> {
+    let (model, state) = (&solver.model, &solver.state);
+    let unphysical = |what: String| {
+        StudyError::Unphysical(format!(
+            "the converged state of load step {k} is not physical: {what}"
+        ))
+    };
+    if let Some((s, e)) = (0..model.segments.len())
+        .filter(|&s| model.integrity[s] >= 1.0)
+        .map(|s| (s, model.strain(state, s)))
+        .find(|(_, e)| !(e.abs() <= MAX_STRAIN))
+    {
+        return Err(unphysical(format!(
+            "segment {s} has an axial strain of {e:.3e} (beyond ±{MAX_STRAIN}, i.e. 100 %)"
+        )));
+    }
+    let length = model
+        .fibers
+        .iter()
+        .map(|f| {
+            f.segments
+                .clone()
+                .map(|s| model.segments[s].rest_length)
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max);
+    for (n, p0) in x0.iter().enumerate() {
+        let d = norm(sub(model.position(state, n), *p0));
+        if !(d <= MAX_DISPLACEMENT * length) {
+            return Err(unphysical(format!(
+                "node {n} moved {d:.3e} m (displacement), more than {MAX_DISPLACEMENT} × the \
+                 fiber length {length:.3e} m"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The standard history columns of a row: step, load factor, the four measured values, energy and

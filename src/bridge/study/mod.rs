@@ -15,9 +15,11 @@
 pub mod line_steps;
 pub mod particle_steps;
 
-use super::case::{Case, CaseError};
+use super::case::{check_memory, read_table, Case, CaseError, Representation};
+use super::convert::particle_model::bond_count;
 use super::convert::export_lammps::{export_lammps, LammpsModel, LammpsRun};
 use super::geometry::FiberSet;
+use super::memory::particle_bytes;
 use super::output::report::{StudyError, StudyOutput};
 use serde::de::DeserializeOwned;
 use std::path::Path;
@@ -65,14 +67,21 @@ pub trait Study: std::fmt::Debug + Send + Sync {
     }
 }
 
-/// The `[test]` keys of a study, read by serde; `KIND` is its `[test] kind`.
+/// The `[test]` keys of a study, read by serde; `KIND` is its `[test] kind`, `TABLES` the
+/// optional tables it reads (of `line`, `particle`, `heat`, `contact`, `obstacle`, `damage`;
+/// a case giving another is refused), `LOAD` the key of its load (named when a converged state
+/// is not physical).
 pub trait TestKeys: Study + DeserializeOwned + 'static {
     const KIND: &'static str;
+    const TABLES: &'static [&'static str];
+    const LOAD: &'static str;
 }
 
-/// A registry entry: a kind and the parser of its keys.
+/// A registry entry: a kind, the tables it reads, its load key and the parser of its keys.
 pub struct StudyKind {
     pub kind: &'static str,
+    pub tables: &'static [&'static str],
+    pub load: &'static str,
     parse: fn(&toml::Table) -> Result<Arc<dyn Study>, (String, String)>,
 }
 
@@ -80,6 +89,8 @@ pub struct StudyKind {
 pub const fn study<T: TestKeys>() -> StudyKind {
     StudyKind {
         kind: T::KIND,
+        tables: T::TABLES,
+        load: T::LOAD,
         parse: parse_keys::<T>,
     }
 }
@@ -87,23 +98,12 @@ pub const fn study<T: TestKeys>() -> StudyKind {
 /// Reads the keys of `T` from the `[test]` table (without `kind`); an error is (field, message)
 /// with the field the offending key when the reader names one.
 fn parse_keys<T: TestKeys>(table: &toml::Table) -> Result<Arc<dyn Study>, (String, String)> {
-    let text = toml::to_string(table).map_err(|e| ("test".to_string(), e.to_string()))?;
-    match toml::from_str::<T>(&text) {
-        Ok(keys) => Ok(Arc::new(keys)),
-        Err(e) => {
-            // The reader's span points into the table's text: its line names the key.
-            let key = e.span().and_then(|span| {
-                let start = text[..span.start].rfind('\n').map_or(0, |i| i + 1);
-                let end = text[span.start..]
-                    .find('\n')
-                    .map_or(text.len(), |i| span.start + i);
-                let key = text[start..end].split('=').next()?.trim();
-                (!key.is_empty() && !key.starts_with('[')).then(|| key.to_string())
-            });
-            let field = key.map_or("test".to_string(), |k| format!("test.{k}"));
-            Err((field, e.message().to_string()))
-        }
-    }
+    read_table::<T>(table, "test").map(|keys| Arc::new(keys) as Arc<dyn Study>)
+}
+
+/// The registry entry of `kind`.
+fn entry(kind: &str) -> Option<&'static StudyKind> {
+    REGISTRY.iter().find(|s| s.kind == kind)
 }
 
 /// A case with its study: the `[test]` keys read and checked by the study of its kind.
@@ -142,10 +142,7 @@ fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let entry = REGISTRY
-        .iter()
-        .find(|s| s.kind == case.test.kind)
-        .ok_or_else(|| {
+    let entry = entry(&case.test.kind).ok_or_else(|| {
             CaseError::new(
                 path,
                 "test.kind",
@@ -155,11 +152,87 @@ fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
     let study = (entry.parse)(&case.test.keys)
         .map_err(|(field, message)| CaseError::new(path, &field, message))?;
     study.check(&case, path)?;
+    check_tables_used(&case, path, entry)?;
+    if case.representation == Representation::Particle && entry.tables.contains(&"particle") {
+        let particles: usize = case
+            .fibers()
+            .fibers
+            .iter()
+            .map(|f| bond_count(f, &case.particle, false) + 1)
+            .sum();
+        let field = if case.particle.sphere_spacing.is_some() {
+            "particle.sphere_spacing"
+        } else {
+            "geometry"
+        };
+        check_particle_memory(path, field, particles as f64)?;
+    }
     Ok(LoadedCase {
         case,
         kind: entry.kind,
         study,
     })
+}
+
+/// Every optional table the case gives is read: with its representation (`[particle]` and
+/// `[heat]` with particles, the rest with lines) and by the study; else an error naming the
+/// table, why, and the tests that read it.
+fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), CaseError> {
+    for &table in &case.given {
+        let header = if table == "obstacle" {
+            "[[obstacle]]".to_string()
+        } else {
+            format!("[{table}]")
+        };
+        let readers: Vec<&str> = REGISTRY
+            .iter()
+            .filter(|s| s.tables.contains(&table))
+            .map(|s| s.kind)
+            .collect();
+        let read_by = if readers.is_empty() {
+            "no test reads it".to_string()
+        } else {
+            format!("read by {}", readers.join(", "))
+        };
+        let needs = if matches!(table, "particle" | "heat") {
+            Representation::Particle
+        } else {
+            Representation::Line
+        };
+        if case.representation != needs {
+            return Err(CaseError::new(
+                path,
+                table,
+                format!(
+                    "{header} is read only with representation = \"{}\" ({read_by}); remove it \
+                     or change the representation",
+                    needs.name()
+                ),
+            ));
+        }
+        if !entry.tables.contains(&table) {
+            return Err(CaseError::new(
+                path,
+                table,
+                format!(
+                    "{header} is not used by the {} test ({read_by}); remove it",
+                    entry.kind
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a particle model of `particles` spheres that does not fit in memory, naming `field`
+/// (the key that sets the sphere count).
+pub fn check_particle_memory(path: &Path, field: &str, particles: f64) -> Result<(), CaseError> {
+    check_memory(
+        path,
+        field,
+        particle_bytes(particles),
+        &format!("{particles:.2e} particles"),
+    )
 }
 
 /// Runs a case end to end; `progress(step, steps)` is called after each load step. The summary
@@ -168,7 +241,15 @@ pub fn run_case(
     case: &LoadedCase,
     progress: &dyn Fn(usize, usize),
 ) -> Result<StudyOutput, StudyError> {
-    let mut out = case.study.run(case, case.fibers(), progress)?;
+    // A converged state that is not physical: the study's load is too large.
+    let load = entry(case.kind).map_or("the load", |e| e.load);
+    let mut out = case
+        .study
+        .run(case, case.fibers(), progress)
+        .map_err(|e| match e {
+            StudyError::Unphysical(m) => StudyError::Input(format!("{m}: lower `{load}`")),
+            e => e,
+        })?;
     let mut summary = serde_json::Map::new();
     summary.insert("case".into(), case.name.clone().into());
     summary.insert("representation".into(), case.representation.name().into());
@@ -227,13 +308,27 @@ pub fn check_steps(path: &Path, steps: usize) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// `value` finite, else an error naming `field`.
-pub fn check_finite(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
-    if !value.is_finite() {
+/// A load `value` finite and non-zero (a zero load has no response to measure: its stiffness
+/// would be 0/0), else an error naming `field`.
+pub fn check_load(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
+    if !(value.is_finite() && value != 0.0) {
         return Err(CaseError::new(
             path,
             field,
-            format!("must be a finite number, got {value}"),
+            format!("must be a finite, non-zero number (the test load), got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+/// A strain `value` > −1 (−1 compresses the fiber to zero length), else an error naming `field`.
+pub fn check_strain(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {
+    check_load(path, field, value)?;
+    if value <= -1.0 {
+        return Err(CaseError::new(
+            path,
+            field,
+            format!("must be > -1 (a strain of -1 compresses the fiber to zero length), got {value}"),
         ));
     }
     Ok(())

@@ -6,7 +6,7 @@ use super::line_steps::{
     fiber_summary, line_fiber, node_dofs, record_failure, run_steps, strain_force_slope,
 };
 use super::particle_steps::{run_particle_fiber, Chain, ParticleLoad, Reading};
-use super::{check_finite, check_steps, Study, TestKeys};
+use super::{check_steps, check_strain, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::convert::export_lammps::LammpsRun;
 use crate::bridge::geometry::FiberSet;
@@ -29,12 +29,14 @@ pub struct Tension {
 
 impl TestKeys for Tension {
     const KIND: &'static str = "tension";
+    const TABLES: &'static [&'static str] = &["line", "particle", "damage"];
+    const LOAD: &'static str = "test.strain";
 }
 
 impl Study for Tension {
     fn check(&self, _case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
-        check_finite(path, "test.strain", self.strain)
+        check_strain(path, "test.strain", self.strain)
     }
 
     fn steps(&self) -> usize {

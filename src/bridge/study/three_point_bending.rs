@@ -7,7 +7,7 @@ use super::line_steps::{
     fiber_summary, line_fiber, node_dofs, record_failure, run_steps, solver_error,
 };
 use super::particle_steps::{run_particle_fiber, Chain, ParticleLoad, Reading};
-use super::{check_finite, check_steps, Study, TestKeys};
+use super::{check_load, check_steps, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
@@ -29,12 +29,14 @@ pub struct ThreePointBending {
 
 impl TestKeys for ThreePointBending {
     const KIND: &'static str = "three_point_bending";
+    const TABLES: &'static [&'static str] = &["line", "particle", "damage"];
+    const LOAD: &'static str = "test.deflection";
 }
 
 impl Study for ThreePointBending {
     fn check(&self, _case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
-        check_finite(path, "test.deflection", self.deflection)
+        check_load(path, "test.deflection", self.deflection)
     }
 
     fn steps(&self) -> usize {

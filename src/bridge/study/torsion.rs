@@ -3,7 +3,7 @@
 
 use super::line_steps::{fiber_summary, line_fiber, node_dofs, run_steps, slope};
 use super::particle_steps::{run_particle_fiber, Chain, ParticleLoad, Reading};
-use super::{check_finite, check_steps, Study, TestKeys};
+use super::{check_load, check_steps, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError, Material, Representation};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
@@ -25,12 +25,14 @@ pub struct Torsion {
 
 impl TestKeys for Torsion {
     const KIND: &'static str = "torsion";
+    const TABLES: &'static [&'static str] = &["line", "particle"];
+    const LOAD: &'static str = "test.twist";
 }
 
 impl Study for Torsion {
     fn check(&self, _case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
-        check_finite(path, "test.twist", self.twist)
+        check_load(path, "test.twist", self.twist)
     }
 
     fn steps(&self) -> usize {

@@ -11,7 +11,7 @@
 use super::line_steps::{
     newton_settings, record_failure, require_line, run_steps, strain_force_slope,
 };
-use super::{check_finite, check_steps, Study, TestKeys};
+use super::{check_steps, check_strain, Study, TestKeys};
 use crate::bridge::case::{non_negative, positive, Case, CaseError};
 use crate::bridge::convert::to_line::{beam_model, failure_laws};
 use crate::bridge::geometry::FiberSet;
@@ -61,6 +61,8 @@ pub enum GripKind {
 
 impl TestKeys for YarnTension {
     const KIND: &'static str = "yarn_tension";
+    const TABLES: &'static [&'static str] = &["line", "contact", "damage"];
+    const LOAD: &'static str = "test.strain";
 }
 
 impl Study for YarnTension {
@@ -75,7 +77,7 @@ impl Study for YarnTension {
             self.lateral_load,
             " (N per m of fiber, toward the yarn axis)",
         )?;
-        check_finite(path, "test.strain", self.strain)
+        check_strain(path, "test.strain", self.strain)
     }
 
     fn steps(&self) -> usize {
