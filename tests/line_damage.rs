@@ -266,15 +266,14 @@ fn bad_damage_input_is_named() {
         e.contains("damage.fracture_energy") && e.contains("geometry.segments"),
         "{e}"
     );
-    // Force control cannot follow softening.
-    let e = run(&case(
+    // Force control cannot follow softening: the cantilever refuses [damage] on load.
+    let e = case(
         geo,
         "kind = \"cantilever\"\ntip_force = 1e-6\nsteps = 5",
         "law = \"critical_force\"",
     )
-    .unwrap())
     .unwrap_err();
-    assert!(e.contains("tension"), "{e}");
+    assert!(e.contains("[damage]") && e.contains("tension"), "{e}");
 }
 
 /// A twisted yarn pulled to failure: the straight core fiber breaks first at the strength strain,

@@ -65,18 +65,13 @@ fn bad_particle_keys_are_named() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("sphere_spacnig"), "{e}");
-    let case = parse_case(
+    // Refused on load, before any model is built.
+    let e = parse_case(
         &format!("{text}\n[particle]\nsphere_spacing = -1e-5\n"),
         path,
     )
-    .unwrap();
-    let fibers = case.fibers().clone();
-    let e = case
-        .study
-        .run(&case, &fibers, &|_, _| {})
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("particle.sphere_spacing"), "{e}");
+    .unwrap_err();
+    assert!(e.to_string().contains("particle.sphere_spacing"), "{e}");
     // Spring bonds carry no twist: a torsion case says so.
     let torsion = Path::new("validation/particle_torsion_im7.toml");
     let text = std::fs::read_to_string(torsion).unwrap();
