@@ -96,6 +96,25 @@ impl Study for YarnTension {
     }
 }
 
+/// The yarn's initial tangent stiffness dF/dε (N): a probe to 10⁻⁴ of the test strain from the
+/// unloaded (or compacted) state, read with `measure` (the grip force is entry 2) and undone, so
+/// the yarn modulus does not depend on how the test is stepped.
+fn initial_tangent_stiffness(
+    solver: &mut Solver,
+    test: &YarnTension,
+    measure: &dyn Fn(&Solver) -> [f64; 4],
+) -> Result<f64, StudyError> {
+    let probe = 1e-4;
+    let saved = solver.checkpoint();
+    let unloaded = measure(solver)[2];
+    solver.solve_to(probe).map_err(|e| {
+        StudyError::Solver(format!("yarn_tension: the modulus probe (strain {:e}): {e}", probe * test.strain))
+    })?;
+    let probed = measure(solver)[2];
+    solver.restore(&saved);
+    Ok((probed - unloaded) / (probe * test.strain))
+}
+
 /// The yarn tension study, also returning the solver's phase times.
 pub fn yarn_tension_with_times(
     case: &Case,
@@ -266,7 +285,7 @@ pub fn yarn_tension_with_times(
         }
     }
     let failure = failure_laws(case.damage.as_ref(), &case.material, fibers)?;
-    let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), recorder, &|s| {
+    let measure = |s: &Solver| {
         let g = s.internal_forces().gradient;
         let force: f64 = top_nodes.iter().map(|&n| g[s.model.node_dof[n] + 2]).sum();
         let torque: f64 = top_nodes
@@ -277,9 +296,12 @@ pub fn yarn_tension_with_times(
             })
             .sum();
         [s.lambda * test.strain * length, 0.0, force, torque]
-    })?;
-    let (strains, forces, stiffness) = strain_force_slope(&stepped, length);
-    let modulus = stiffness / area;
+    };
+    let modulus = initial_tangent_stiffness(&mut solver, test, &measure)? / area;
+    let stepped = run_steps(&mut solver, test.steps, failure.as_ref(), recorder, &measure)?;
+    let (strains, forces, _) = strain_force_slope(&stepped, length);
+    let last = forces.len() - 1;
+    let secant_modulus = (forces[last] - forces[0]) / (strains[last] * area);
     let e_f = solver.model.fibers[0].material.youngs_modulus;
     let surface_angle = length_ratio
         .iter()
@@ -289,6 +311,7 @@ pub fn yarn_tension_with_times(
     let mut out = StudyOutput::default();
     out.set("yarn_force_n", *forces.last().unwrap());
     out.set("yarn_modulus_pa", modulus);
+    out.set("secant_modulus_pa", secant_modulus);
     out.set("fiber_area_m2", area);
     out.set("yarn_length_m", length);
     out.set("surface_helix_angle_rad", surface_angle);
