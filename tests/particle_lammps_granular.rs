@@ -2,7 +2,7 @@
 //! gran/hertz/history unit test: the setup forces of 32 overlapping spheres, periodic box.
 
 use fibermech::math::vector::{add_to, neg, norm, sub, Vec3};
-use fibermech::particle::granular::{contact, ContactLaw, NormalSpring, Sphere};
+use fibermech::particle::granular::{contact, ContactLaw, Damping, NormalSpring, Sphere};
 use fibermech::particle::neighbor::Domain;
 use serde_json::Value;
 
@@ -25,6 +25,8 @@ fn hertz_history_setup_forces_match_lammps() {
         friction: g("friction"),
         rolling_friction: 0.0,
         cohesion: 0.0,
+        damping: Damping::Silbert,
+        limit_damping: true,
     };
     let atoms = data["atoms"].as_array().unwrap();
     let box_len = v3(&data["box"]);

@@ -17,6 +17,18 @@ pub enum SettingsError {
     NoRelaxationSteps,
     #[error("`particle.contact.poisson_ratio` must lie in (−1, 0.5), got {0}")]
     PoissonRatio(f64),
+    #[error("`particle.contact.restitution` must lie in [0, 1], got {0}")]
+    Restitution(f64),
+    #[error(
+        "`particle.contact.{key}` is not used with `particle.contact.damping = \"{damping}\"`{hint}"
+    )]
+    NotForDamping {
+        key: &'static str,
+        damping: &'static str,
+        hint: &'static str,
+    },
+    #[error("`particle.contact.damping = \"tsuji\"` needs `particle.contact.restitution` (e, 0 ≤ e ≤ 1)")]
+    NoRestitution,
 }
 
 /// `[particle]`.
@@ -112,6 +124,32 @@ pub enum ContactModel {
     Hertz,
 }
 
+/// Normal damping model of `[particle.contact]` (`damping`): Silbert's (LAMMPS's classic
+/// `gran/*/history`) or one of LAMMPS `pair granular`'s.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactDamping {
+    #[default]
+    Silbert,
+    Velocity,
+    MassVelocity,
+    Viscoelastic,
+    Tsuji,
+}
+
+impl ContactDamping {
+    pub fn model(self) -> super::granular::Damping {
+        use super::granular::Damping;
+        match self {
+            ContactDamping::Silbert => Damping::Silbert,
+            ContactDamping::Velocity => Damping::Velocity,
+            ContactDamping::MassVelocity => Damping::MassVelocity,
+            ContactDamping::Viscoelastic => Damping::Viscoelastic,
+            ContactDamping::Tsuji => Damping::Tsuji,
+        }
+    }
+}
+
 /// `[particle.contact]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -125,10 +163,21 @@ pub struct ContactSettings {
     pub tangential_stiffness_ratio: f64,
     /// Poisson ratio ν used by the default k_n.
     pub poisson_ratio: f64,
-    /// γ_n (1/s), normal damping per unit effective mass.
+    /// Damping model: `silbert` (default), `velocity`, `mass_velocity`, `viscoelastic`, `tsuji`
+    /// (LAMMPS `pair granular` `damping`).
+    pub damping: ContactDamping,
+    /// Silbert: γ_n (1/s), per unit effective mass. LAMMPS models: η_n0 — `velocity` N·s/m,
+    /// `mass_velocity` 1/s, `viscoelastic` 1/(m·s); not used by `tsuji`.
     pub normal_damping: f64,
-    /// γ_t (1/s); default γ_n / 2.
+    /// Silbert only: γ_t (1/s); default γ_n / 2.
     pub tangential_damping: Option<f64>,
+    /// LAMMPS models only: x_γt, η_t = x_γt η_n (default 1).
+    pub tangential_damping_ratio: Option<f64>,
+    /// `tsuji` only: restitution coefficient e (−), α from Tsuji's fit.
+    pub restitution: Option<f64>,
+    /// LAMMPS `limit_damping`: no attractive normal force from damping. Default: true for
+    /// Silbert (the classic behaviour), false for the LAMMPS models (LAMMPS's default).
+    pub limit_damping: Option<bool>,
     /// Coulomb friction μ (−).
     pub friction: f64,
     /// Rolling friction μ_r (−).
@@ -148,8 +197,12 @@ impl Default for ContactSettings {
             normal_stiffness: None,
             tangential_stiffness_ratio: 2.0 / 7.0,
             poisson_ratio: 0.3,
+            damping: ContactDamping::Silbert,
             normal_damping: 0.0,
             tangential_damping: None,
+            tangential_damping_ratio: None,
+            restitution: None,
+            limit_damping: None,
             friction: 0.5,
             rolling_friction: 0.0,
             cohesion: 0.0,
@@ -206,6 +259,72 @@ impl ParticleSettings {
         positive("contact.skin", Some(c.skin))?;
         if !(c.poisson_ratio > -1.0 && c.poisson_ratio < 0.5) {
             return Err(SettingsError::PoissonRatio(c.poisson_ratio));
+        }
+        if let Some(x) = c.tangential_damping_ratio {
+            non_negative("contact.tangential_damping_ratio", x)?;
+        }
+        if let Some(e) = c.restitution {
+            if !(0.0..=1.0).contains(&e) {
+                return Err(SettingsError::Restitution(e));
+            }
+        }
+        let damping = c.damping.model().name();
+        let not_for = |key: &'static str, hint: &'static str| SettingsError::NotForDamping {
+            key,
+            damping,
+            hint,
+        };
+        match c.damping {
+            ContactDamping::Silbert => {
+                if c.tangential_damping_ratio.is_some() {
+                    return Err(not_for(
+                        "tangential_damping_ratio",
+                        " (Silbert damping takes `tangential_damping`, γ_t in 1/s)",
+                    ));
+                }
+                if c.restitution.is_some() {
+                    return Err(not_for(
+                        "restitution",
+                        " (only `damping = \"tsuji\"` uses it)",
+                    ));
+                }
+            }
+            _ => {
+                if c.tangential_damping.is_some() {
+                    return Err(not_for(
+                        "tangential_damping",
+                        " (the LAMMPS models take `tangential_damping_ratio`, η_t = x_γt η_n)",
+                    ));
+                }
+                if c.cohesion != 0.0 {
+                    return Err(not_for(
+                        "cohesion",
+                        " (only Silbert damping has DMT cohesion)",
+                    ));
+                }
+                if c.rolling_friction != 0.0 {
+                    return Err(not_for(
+                        "rolling_friction",
+                        " (only Silbert damping has rolling friction)",
+                    ));
+                }
+                if c.damping == ContactDamping::Tsuji {
+                    if c.restitution.is_none() {
+                        return Err(SettingsError::NoRestitution);
+                    }
+                    if c.normal_damping != 0.0 {
+                        return Err(not_for(
+                            "normal_damping",
+                            " (Tsuji damping follows from `restitution`)",
+                        ));
+                    }
+                } else if c.restitution.is_some() {
+                    return Err(not_for(
+                        "restitution",
+                        " (only `damping = \"tsuji\"` uses it)",
+                    ));
+                }
+            }
         }
         Ok(())
     }

@@ -6,11 +6,13 @@
 //! spacing 0.99 d (periodic in y and z), so every bead starts with 4 lateral Hertz contacts.
 //! Bonds: beam-equivalent bpm/rotational with smoothing and additive breaking (critical values
 //! 0.5 k_r d, 0.5 k_r d, 0.5 k_t, 0.5 k_b; damping 1, 1, 0.1, 0.1, as in the LAMMPS input).
-//! Contacts: Hertz with Mindlin-scaled tangential stiffness (k_n = 4/3 E*, k_t = 8 G*, both
-//! times √(δR*)), friction 0.5; only 1-2 neighbours excluded. Velocities: Gaussian, T = 10⁻³.
+//! Contacts: `pair granular hertz/material 1e4 0.5 0.3 tangential mindlin NULL 1.0 0.5 damping
+//! tsuji` — Hertz with Mindlin tangential stiffness (k_n = 4/3 E*, k_t = 8 G*, both times
+//! √(δR*)), Tsuji damping with restitution 0.5, η_t = η_n, friction 0.5; only 1-2 neighbours
+//! excluded. Velocities: Gaussian, T = 10⁻³.
 
 use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
-use crate::particle::granular::{ContactLaw, NormalSpring};
+use crate::particle::granular::{tsuji_alpha, ContactLaw, Damping, NormalSpring};
 use crate::particle::neighbor::{Domain, NeighborList};
 use crate::particle::rupture::{CriticalLoads, RuptureCriterion};
 use crate::particle::state::{Bonds, Particles};
@@ -49,6 +51,7 @@ pub const BEADS_PER_FIBER: usize = 50;
 /// ny × nz lattice as square as possible), velocities from `seed`.
 pub fn bundle(particles: usize, seed: u64) -> ParticleSystem {
     let (d, e, nu, mu, gap, t0) = (1.0, 1.0e4, 0.3, 0.5, 0.99, 1.0e-3);
+    let restitution = 0.5;
     let fibers = (particles / BEADS_PER_FIBER).max(1);
     let ny = (fibers as f64).sqrt().ceil() as usize;
     let nz = fibers.div_ceil(ny);
@@ -138,11 +141,15 @@ pub fn bundle(particles: usize, seed: u64) -> ParticleSystem {
             spring: NormalSpring::Hertz,
             normal_stiffness: 4.0 / 3.0 * e_star,
             tangential_stiffness: 8.0 * g_star,
-            normal_damping: 1.0,
-            tangential_damping: 0.5,
+            // `damping tsuji` with e = 0.5 (the deck's hertz/material damping coefficient),
+            // tangential x_γt = 1.0, no limit_damping (the deck does not set it).
+            normal_damping: tsuji_alpha(restitution),
+            tangential_damping: 1.0,
             friction: mu,
             rolling_friction: 0.0,
             cohesion: 0.0,
+            damping: Damping::Tsuji,
+            limit_damping: false,
         },
         list: NeighborList::new(0.2 * d),
         chain_exclusion: 1,

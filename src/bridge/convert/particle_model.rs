@@ -11,10 +11,10 @@ use crate::bridge::geometry::{Fiber, FiberSet};
 use crate::bridge::output::report::StudyError;
 use crate::math::vector::sub;
 use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
-use crate::particle::granular::{ContactLaw, NormalSpring};
+use crate::particle::granular::{tsuji_alpha, ContactLaw, NormalSpring};
 use crate::particle::neighbor::NeighborList;
 use crate::particle::rupture::CriticalLoads;
-use crate::particle::settings::{ContactModel, ParticleSettings};
+use crate::particle::settings::{ContactDamping, ContactModel, ParticleSettings};
 use crate::particle::state::{Bonds, Particles};
 use crate::particle::system::{Contacts, ParticleSystem, RuptureOptions};
 use std::f64::consts::PI;
@@ -184,11 +184,23 @@ pub fn build_chain_model(
                 spring,
                 normal_stiffness: kn,
                 tangential_stiffness: c.tangential_stiffness_ratio * kn,
-                normal_damping: c.normal_damping,
-                tangential_damping: c.tangential_damping.unwrap_or(0.5 * c.normal_damping),
+                normal_damping: match c.damping {
+                    ContactDamping::Tsuji => tsuji_alpha(c.restitution.expect("checked")),
+                    _ => c.normal_damping,
+                },
+                tangential_damping: match c.damping {
+                    ContactDamping::Silbert => {
+                        c.tangential_damping.unwrap_or(0.5 * c.normal_damping)
+                    }
+                    _ => c.tangential_damping_ratio.unwrap_or(1.0),
+                },
                 friction: c.friction,
                 rolling_friction: c.rolling_friction,
                 cohesion: c.cohesion,
+                damping: c.damping.model(),
+                limit_damping: c
+                    .limit_damping
+                    .unwrap_or(c.damping == ContactDamping::Silbert),
             },
             list: NeighborList::new(c.skin * 2.0 * radius),
             chain_exclusion: c.excluded_neighbours,
