@@ -55,8 +55,48 @@ impl ParticleSystem {
         self.compute_forces(false);
     }
 
-    /// One velocity-Verlet step; forces must be current (call `setup` first).
+    /// First half kick and drift in one pass: v += ½Δt F/m, ω += ½Δt T/I (constrained
+    /// components prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q — per particle the same operations
+    /// in the same order as `half_kick` then `drift`.
+    fn kick_drift(&mut self) {
+        let (h, dt) = (0.5 * self.dt, self.dt);
+        let constraints = &self.constraints;
+        let p = &mut self.particles;
+        let (force, torque, mass, inertia, constraint) =
+            (&p.force, &p.torque, &p.mass, &p.inertia, &p.constraint);
+        p.velocity
+            .par_iter_mut()
+            .zip(p.angular_velocity.par_iter_mut())
+            .zip(p.position.par_iter_mut().zip(p.orientation.par_iter_mut()))
+            .enumerate()
+            .with_min_len(MIN_CHUNK)
+            .for_each(|(i, ((v, w), (x, q)))| {
+                *v = add(*v, scale(force[i], h / mass[i]));
+                if inertia[i] > 0.0 {
+                    *w = add(*w, scale(torque[i], h / inertia[i]));
+                }
+                if constraint[i] != NO_CONSTRAINT {
+                    let c = &constraints[constraint[i] as usize];
+                    *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
+                    *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
+                }
+                *x = add(*x, scale(*v, dt));
+                *q = qnormalize(qmul(from_rotation_vector(scale(*w, dt)), *q));
+            });
+    }
+
+    /// One velocity-Verlet step; forces must be current (call `setup` first). The second half
+    /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`).
     pub fn verlet_step(&mut self) {
+        self.kick_drift();
+        self.step += 1;
+        self.compute_forces_kick(true, true);
+    }
+
+    /// The unfused step (half kick, drift, forces, half kick), kept for the test that the fused
+    /// step gives the same bits.
+    #[doc(hidden)]
+    pub fn verlet_step_unfused(&mut self) {
         self.half_kick();
         self.drift();
         self.step += 1;

@@ -212,6 +212,13 @@ impl ParticleSystem {
     /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
     /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
     pub fn compute_forces(&mut self, regular: bool) {
+        self.compute_forces_kick(regular, false);
+    }
+
+    /// `compute_forces`, and with `kick` the second velocity-Verlet half kick of each particle
+    /// right after its force is gathered (v += ½Δt F/m, ω += ½Δt T/I, constrained components
+    /// prescribed) — one pass over the particles instead of two.
+    pub(crate) fn compute_forces_kick(&mut self, regular: bool, kick: bool) {
         let n = self.particles.len();
         // Bonds, in parallel, into a per-bond buffer.
         let nb = self.bonds.len();
@@ -305,13 +312,20 @@ impl ParticleSystem {
         let external = &self.external;
         let p = &mut self.particles;
         let damping = self.damping;
-        let (mass, inertia, vel, omega) = (&p.mass, &p.inertia, &p.velocity, &p.angular_velocity);
+        let h = 0.5 * self.dt;
+        let constraints = &self.constraints;
+        let (mass, inertia, constraint) = (&p.mass, &p.inertia, &p.constraint);
         p.force
             .par_iter_mut()
             .zip(p.torque.par_iter_mut())
+            .zip(
+                p.velocity
+                    .par_iter_mut()
+                    .zip(p.angular_velocity.par_iter_mut()),
+            )
             .enumerate()
             .with_min_len(MIN_CHUNK)
-            .for_each(|(i, (f, t))| {
+            .for_each(|(i, ((f, t), (vel, omega)))| {
                 let mut fi = external[i];
                 let mut ti = [0.0; 3];
                 for &s in &b_inc[b_off[i]..b_off[i + 1]] {
@@ -337,11 +351,22 @@ impl ParticleSystem {
                     }
                 }
                 if damping > 0.0 {
-                    add_to(&mut fi, scale(vel[i], -damping * mass[i]));
-                    add_to(&mut ti, scale(omega[i], -damping * inertia[i]));
+                    add_to(&mut fi, scale(*vel, -damping * mass[i]));
+                    add_to(&mut ti, scale(*omega, -damping * inertia[i]));
                 }
                 *f = fi;
                 *t = ti;
+                if kick {
+                    *vel = add(*vel, scale(fi, h / mass[i]));
+                    if inertia[i] > 0.0 {
+                        *omega = add(*omega, scale(ti, h / inertia[i]));
+                    }
+                    if constraint[i] != NO_CONSTRAINT {
+                        let c = &constraints[constraint[i] as usize];
+                        *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
+                        *omega = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+                    }
+                }
             });
     }
 

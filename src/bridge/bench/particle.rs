@@ -38,6 +38,10 @@ pub struct BenchReport {
     pub contacts_initial: usize,
     pub contacts_final: usize,
     pub broken_bonds: usize,
+    /// Translational kinetic energy per particle, ½ Σ m v² / N, at the start and the end
+    /// (LAMMPS's thermo `ke` in LJ units).
+    pub translational_ke_initial: f64,
+    pub translational_ke_final: f64,
     /// Bytes held by the particle system's arrays (capacity), per particle.
     pub bytes_per_particle: f64,
     /// Peak resident memory of the whole process (bytes), from /proc/self/status, if known.
@@ -179,6 +183,14 @@ pub fn bench_bundle(particles: usize, steps: usize, threads: usize) -> BenchRepo
         let mut sys = bundle(particles, 4928459);
         sys.setup();
         let contacts_initial = sys.active_contacts();
+        let ke = |sys: &ParticleSystem| {
+            let p = &sys.particles;
+            (0..p.len())
+                .map(|i| 0.5 * p.mass[i] * crate::math::vector::dot(p.velocity[i], p.velocity[i]))
+                .sum::<f64>()
+                / p.len() as f64
+        };
+        let translational_ke_initial = ke(&sys);
         let start = Instant::now();
         sys.run(steps);
         let seconds = start.elapsed().as_secs_f64();
@@ -194,6 +206,8 @@ pub fn bench_bundle(particles: usize, steps: usize, threads: usize) -> BenchRepo
             contacts_initial,
             contacts_final: sys.active_contacts(),
             broken_bonds: sys.broken_log.len(),
+            translational_ke_initial,
+            translational_ke_final: ke(&sys),
             bytes_per_particle: sys.memory_bytes() as f64 / n as f64,
             peak_rss_bytes: peak_rss(),
         }
