@@ -77,9 +77,16 @@ pub fn rotational_elastic(
     // 2. Shear from the change of bond direction relative to b.
     // γ = arccos(r̂₀·ρ̂), evaluated as atan2(|r₀ × ρ|, r₀·ρ): the same angle, without the
     // √ε round-off of arccos near 0 that would put a noise floor on static equilibria.
-    let gamma = atan2_small(norm(cross(rest, rho)), dot(rest, rho));
+    let rest_x_rho = cross(rest, rho);
+    let rest_x_rho_len = norm(rest_x_rho);
+    let gamma = atan2_small(rest_x_rho_len, dot(rest, rho));
     let s_hat = unit_or_zero(cross(rho, cross(rho, rest)));
-    let t_hat = unit_or_zero(cross(rest, rho));
+    // unit_or_zero(rest × ρ) with the length already at hand (same bits).
+    let t_hat = if rest_x_rho_len > 0.0 {
+        scale(rest_x_rho, 1.0 / rest_x_rho_len)
+    } else {
+        [0.0; 3]
+    };
     let mut f_s = scale(s_hat, k.shear * r * gamma);
     let mut t_s = scale(t_hat, 0.5 * k.shear * r * r * gamma);
 

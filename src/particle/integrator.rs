@@ -10,6 +10,31 @@ use super::system::{BondLaw, ParticleSystem};
 use crate::math::vector::*;
 use rayon::prelude::*;
 
+/// The unit quaternion exp(φ/2) of the rotation vector φ = Δt ω: [cos(|φ|/2), φ sin(|φ|/2)/|φ|]
+/// (`from_rotation_vector`). For |φ|/2 = h ≤ 1/64 — every step of a stable run — by the Taylor
+/// series sin h = h(1 − h²/6 + h⁴/120 − h⁶/5040 + h⁸/362880), cos h = 1 − h²/2 + h⁴/24 −
+/// h⁶/720 + h⁸/40320 − h¹⁰/3628800 (truncation < h¹⁰/11! and h¹²/12! < 1e-43, within 2 ulp of
+/// libm's sin/cos), libm's sincos otherwise.
+#[inline]
+pub fn exp_rotation(phi: Vec3) -> Quat {
+    let angle = norm(phi);
+    let half = 0.5 * angle;
+    if !(half <= 1.0 / 64.0) || angle < 1e-300 {
+        return from_rotation_vector(phi);
+    }
+    let h2 = half * half;
+    let sin_h = half
+        * (1.0
+            + h2 * (-1.0 / 6.0
+                + h2 * (1.0 / 120.0 + h2 * (-1.0 / 5040.0 + h2 * (1.0 / 362880.0)))));
+    let cos_h = 1.0
+        + h2 * (-0.5
+            + h2 * (1.0 / 24.0
+                + h2 * (-1.0 / 720.0 + h2 * (1.0 / 40320.0 + h2 * (-1.0 / 3628800.0)))));
+    let s = sin_h / angle;
+    [cos_h, phi[0] * s, phi[1] * s, phi[2] * s]
+}
+
 impl ParticleSystem {
     fn half_kick(&mut self) {
         let h = 0.5 * self.dt;
@@ -46,7 +71,7 @@ impl ParticleSystem {
             .with_min_len(MIN_CHUNK)
             .for_each(|(i, (x, q))| {
                 *x = add(*x, scale(v[i], dt));
-                *q = qnormalize(qmul(from_rotation_vector(scale(w[i], dt)), *q));
+                *q = qnormalize(qmul(exp_rotation(scale(w[i], dt)), *q));
             });
     }
 
@@ -81,7 +106,7 @@ impl ParticleSystem {
                     *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
                 }
                 *x = add(*x, scale(*v, dt));
-                *q = qnormalize(qmul(from_rotation_vector(scale(*w, dt)), *q));
+                *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
             });
     }
 
@@ -180,5 +205,30 @@ impl ParticleSystem {
             }
         }
         (trans, rot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_rotation_is_from_rotation_vector_to_two_ulp() {
+        let mut worst: f64 = 0.0;
+        for k in 0..20000 {
+            let a = 10f64.powf(-14.0 + 12.5 * k as f64 / 20000.0); // |φ| up to 0.03 (> 2/64)
+            let phi = [0.6 * a, -0.48 * a, 0.64 * a];
+            let (got, want) = (exp_rotation(phi), from_rotation_vector(phi));
+            for c in 0..4 {
+                let scale = if c == 0 { 1.0 } else { a };
+                worst = worst.max((got[c] - want[c]).abs() / (scale * f64::EPSILON));
+            }
+        }
+        assert!(worst <= 2.0, "{worst} ulp");
+        assert_eq!(exp_rotation([0.0; 3]), from_rotation_vector([0.0; 3]));
+        assert_eq!(
+            exp_rotation([0.5, 0.2, 0.0]),
+            from_rotation_vector([0.5, 0.2, 0.0])
+        );
     }
 }

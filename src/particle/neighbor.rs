@@ -14,12 +14,17 @@ pub struct Domain {
 }
 
 impl Domain {
-    /// Minimum-image form of a separation vector.
+    /// Minimum-image form of a separation vector: d_k −= L round(d_k/L). `round` is only
+    /// called when |d_k/L| ≥ ½ (it is ±0 below; without SSE4.1 it is a software routine, 3 % of
+    /// a bundle step when called for every pair).
     #[inline]
     pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
         for k in 0..3 {
             if let Some(l) = self.length[k] {
-                d[k] -= l * (d[k] / l).round();
+                let q = d[k] / l;
+                if q.abs() >= 0.5 {
+                    d[k] -= l * q.round();
+                }
             }
         }
         d
