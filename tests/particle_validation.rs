@@ -1,6 +1,7 @@
 //! The particle validation cases (validation/particle_*.toml) run through
 //! `the study's run` and meet their `[[expected]]` values.
 
+use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::{load_case, parse_case};
 use std::path::Path;
 
@@ -9,7 +10,10 @@ fn check(file: &str) -> fibermech::bridge::output::report::StudyOutput {
     let case = load_case(&path).unwrap();
     let fibers = case.fibers().clone();
     let t = std::time::Instant::now();
-    let out = case.study.run(&case, &fibers, &|_, _| {}).unwrap();
+    let out = case
+        .study
+        .run(&case, &fibers, &mut Recorder::silent())
+        .unwrap();
     eprintln!(
         "{file}: {:.2} s, {:?}",
         t.elapsed().as_secs_f64(),
@@ -73,7 +77,7 @@ fn bad_particle_keys_are_named() {
     let fibers = case.fibers().clone();
     let e = case
         .study
-        .run(&case, &fibers, &|_, _| {})
+        .run(&case, &fibers, &mut Recorder::silent())
         .unwrap_err()
         .to_string();
     assert!(e.contains("particle.sphere_spacing"), "{e}");
@@ -87,7 +91,7 @@ fn bad_particle_keys_are_named() {
     .unwrap();
     let e = case
         .study
-        .run(&case, &case.fibers().clone(), &|_, _| {})
+        .run(&case, &case.fibers().clone(), &mut Recorder::silent())
         .unwrap_err()
         .to_string();
     assert!(e.contains("spring"), "{e}");

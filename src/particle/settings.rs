@@ -329,3 +329,51 @@ impl ParticleSettings {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<ParticleSettings, String> {
+        toml::from_str::<ParticleSettings>(text).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn damping_keys_parse_and_bad_values_name_the_key() {
+        let s = parse("[contact]\nmodel = \"hertz\"\ndamping = \"tsuji\"\nrestitution = 0.5\n")
+            .unwrap();
+        assert_eq!(s.contact.damping, ContactDamping::Tsuji);
+        assert_eq!(s.check(), Ok(()));
+        let s = parse("[contact]\ndamping = \"mass_velocity\"\nnormal_damping = 3.0\nlimit_damping = true\ntangential_damping_ratio = 0.5\n").unwrap();
+        assert_eq!(s.check(), Ok(()));
+        // Unknown variant: the message shows the key's line and lists the variants.
+        let e = parse("[contact]\ndamping = \"dashpot\"\n").unwrap_err();
+        for word in [
+            "damping",
+            "dashpot",
+            "silbert",
+            "velocity",
+            "mass_velocity",
+            "viscoelastic",
+            "tsuji",
+        ] {
+            assert!(e.contains(word), "{word} missing in: {e}");
+        }
+        let check = |text: &str| parse(text).unwrap().check().unwrap_err().to_string();
+        let e = check("[contact]\ndamping = \"tsuji\"\n");
+        assert!(e.contains("particle.contact.restitution"), "{e}");
+        let e = check("[contact]\ndamping = \"tsuji\"\nrestitution = 1.5\n");
+        assert!(e.contains("particle.contact.restitution"), "{e}");
+        let e = check("[contact]\ndamping = \"velocity\"\ntangential_damping = 2.0\n");
+        assert!(e.contains("particle.contact.tangential_damping`"), "{e}");
+        let e = check("[contact]\nrestitution = 0.5\n");
+        assert!(e.contains("particle.contact.restitution"), "{e}");
+        let e = check("[contact]\ndamping = \"viscoelastic\"\ncohesion = 0.1\n");
+        assert!(e.contains("particle.contact.cohesion"), "{e}");
+        let e = check("[contact]\ndamping = \"velocity\"\ntangential_damping_ratio = -1.0\n");
+        assert!(
+            e.contains("particle.contact.tangential_damping_ratio"),
+            "{e}"
+        );
+    }
+}
