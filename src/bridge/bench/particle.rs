@@ -6,11 +6,13 @@
 //! spacing 0.99 d (periodic in y and z), so every bead starts with 4 lateral Hertz contacts.
 //! Bonds: beam-equivalent bpm/rotational with smoothing and additive breaking (critical values
 //! 0.5 k_r d, 0.5 k_r d, 0.5 k_t, 0.5 k_b; damping 1, 1, 0.1, 0.1, as in the LAMMPS input).
-//! Contacts: Hertz with Mindlin-scaled tangential stiffness (k_n = 4/3 E*, k_t = 8 G*, both
-//! times √(δR*)), friction 0.5; only 1-2 neighbours excluded. Velocities: Gaussian, T = 10⁻³.
+//! Contacts: `pair granular hertz/material 1e4 0.5 0.3 tangential mindlin NULL 1.0 0.5 damping
+//! tsuji` — Hertz with Mindlin tangential stiffness (k_n = 4/3 E*, k_t = 8 G*, both times
+//! √(δR*)), Tsuji damping with restitution 0.5, η_t = η_n, friction 0.5; only 1-2 neighbours
+//! excluded. Velocities: Gaussian, T = 10⁻³.
 
 use crate::particle::bond_rotational::{RotationalDamping, RotationalStiffness};
-use crate::particle::granular::{ContactLaw, NormalSpring};
+use crate::particle::granular::{tsuji_alpha, ContactLaw, Damping, NormalSpring};
 use crate::particle::neighbor::{Domain, NeighborList};
 use crate::particle::rupture::{CriticalLoads, RuptureCriterion};
 use crate::particle::state::{Bonds, Particles};
@@ -36,6 +38,10 @@ pub struct BenchReport {
     pub contacts_initial: usize,
     pub contacts_final: usize,
     pub broken_bonds: usize,
+    /// Translational kinetic energy per particle, ½ Σ m v² / N, at the start and the end
+    /// (LAMMPS's thermo `ke` in LJ units).
+    pub translational_ke_initial: f64,
+    pub translational_ke_final: f64,
     /// Bytes held by the particle system's arrays (capacity), per particle.
     pub bytes_per_particle: f64,
     /// Peak resident memory of the whole process (bytes), from /proc/self/status, if known.
@@ -49,6 +55,7 @@ pub const BEADS_PER_FIBER: usize = 50;
 /// ny × nz lattice as square as possible), velocities from `seed`.
 pub fn bundle(particles: usize, seed: u64) -> ParticleSystem {
     let (d, e, nu, mu, gap, t0) = (1.0, 1.0e4, 0.3, 0.5, 0.99, 1.0e-3);
+    let restitution = 0.5;
     let fibers = (particles / BEADS_PER_FIBER).max(1);
     let ny = (fibers as f64).sqrt().ceil() as usize;
     let nz = fibers.div_ceil(ny);
@@ -138,11 +145,15 @@ pub fn bundle(particles: usize, seed: u64) -> ParticleSystem {
             spring: NormalSpring::Hertz,
             normal_stiffness: 4.0 / 3.0 * e_star,
             tangential_stiffness: 8.0 * g_star,
-            normal_damping: 1.0,
-            tangential_damping: 0.5,
+            // `damping tsuji` with e = 0.5 (the deck's hertz/material damping coefficient),
+            // tangential x_γt = 1.0, no limit_damping (the deck does not set it).
+            normal_damping: tsuji_alpha(restitution),
+            tangential_damping: 1.0,
             friction: mu,
             rolling_friction: 0.0,
             cohesion: 0.0,
+            damping: Damping::Tsuji,
+            limit_damping: false,
         },
         list: NeighborList::new(0.2 * d),
         chain_exclusion: 1,
@@ -172,6 +183,14 @@ pub fn bench_bundle(particles: usize, steps: usize, threads: usize) -> BenchRepo
         let mut sys = bundle(particles, 4928459);
         sys.setup();
         let contacts_initial = sys.active_contacts();
+        let ke = |sys: &ParticleSystem| {
+            let p = &sys.particles;
+            (0..p.len())
+                .map(|i| 0.5 * p.mass[i] * crate::math::vector::dot(p.velocity[i], p.velocity[i]))
+                .sum::<f64>()
+                / p.len() as f64
+        };
+        let translational_ke_initial = ke(&sys);
         let start = Instant::now();
         sys.run(steps);
         let seconds = start.elapsed().as_secs_f64();
@@ -187,6 +206,8 @@ pub fn bench_bundle(particles: usize, steps: usize, threads: usize) -> BenchRepo
             contacts_initial,
             contacts_final: sys.active_contacts(),
             broken_bonds: sys.broken_log.len(),
+            translational_ke_initial,
+            translational_ke_final: ke(&sys),
             bytes_per_particle: sys.memory_bytes() as f64 / n as f64,
             peak_rss_bytes: peak_rss(),
         }
