@@ -41,6 +41,8 @@ pub struct Contact {
     active_contacts: usize,
     committed_positions: Vec<[f64; 3]>,
     committed_lambda: f64,
+    /// Node positions when the candidate pairs were last found.
+    pair_positions: Vec<[f64; 3]>,
 }
 
 impl Contact {
@@ -61,6 +63,7 @@ impl Contact {
             active_contacts: 0,
             committed_positions: node_positions(model, state),
             committed_lambda: 0.0,
+            pair_positions: Vec::new(),
         }
     }
 
@@ -87,7 +90,24 @@ impl Contact {
         );
         let changed = pairs != self.pairs;
         self.pairs = pairs;
+        self.pair_positions = x;
         changed
+    }
+
+    /// Whether the candidate pairs may miss a contact: a node has moved more than
+    /// (search_margin − ḡ)/2 since they were found, so two segments left out (axes farther apart
+    /// than r_a + r_b + margin) may have come within the reach r_a + r_b + ḡ of the law. Never
+    /// with a margin at or below ḡ (the pairs are then refreshed only per solve).
+    pub fn pairs_stale(&self, model: &BeamModel, state: &BeamState) -> bool {
+        let reach = 0.5 * (self.settings.search_margin - self.settings.regularisation_gap);
+        if reach <= 0.0 {
+            return false;
+        }
+        self.pair_positions.len() != model.node_dof.len()
+            || node_positions(model, state)
+                .iter()
+                .zip(&self.pair_positions)
+                .any(|(x, p)| (0..3).map(|c| (x[c] - p[c]).powi(2)).sum::<f64>() > reach * reach)
     }
 
     /// Follows the cuts of damaged fibers: segments with `broken[s]` leave contact and each fiber's
@@ -313,5 +333,34 @@ mod tests {
             .pairs
             .iter()
             .all(|&(i, j)| segments[i].fiber != segments[j].fiber));
+    }
+
+    /// The pair list is stale once a node has moved (margin − ḡ)/2: two fibers 3 µm apart
+    /// (margin 1 µm) are not candidates; moving one by 0.4 µm keeps the list, by 0.5 µm not.
+    #[test]
+    fn pairs_go_stale_when_a_node_moves_half_the_margin() {
+        let material = Material::elastic("test", 276e9, 16e9, 1780.0);
+        let section = CircularSection { radius: 2.6e-6 };
+        let line =
+            |y: f64| -> Vec<[f64; 3]> { (0..=4).map(|k| [0.0, y, k as f64 * 2e-5]).collect() };
+        let (model, mut state) = BeamModel::new(&[
+            (line(0.0), material.clone(), section, 0.0),
+            (line(5.2e-6 + 3e-6), material.clone(), section, 0.0),
+        ]);
+        let settings = ContactSettings::default();
+        assert_eq!(
+            (settings.search_margin, settings.regularisation_gap),
+            (1e-6, 1e-7)
+        );
+        let mut contact = Contact::new(&model, &state, settings, Vec::new());
+        assert!(contact.pairs_stale(&model, &state), "no search yet");
+        contact.update_pairs(&model, &state);
+        assert_eq!(contact.pair_count(), 0);
+        assert!(!contact.pairs_stale(&model, &state));
+        let y = model.node_dof[model.fibers[1].nodes.start] + 1;
+        state.q[y] -= 0.4e-6;
+        assert!(!contact.pairs_stale(&model, &state));
+        state.q[y] -= 0.1e-6;
+        assert!(contact.pairs_stale(&model, &state));
     }
 }

@@ -268,6 +268,20 @@ impl Solver {
             };
             eval = trial;
             history = trial_history;
+            // Fibers moved beyond the broad-phase margin within this solve: find the pairs
+            // again (and the tangent pattern with them) before judging convergence.
+            if self
+                .contact
+                .as_ref()
+                .is_some_and(|c| c.pairs_stale(&self.model, &self.state))
+            {
+                self.refresh_contact_pairs(false);
+                (eval, history) = match self.evaluate_all(lambda) {
+                    Ok(x) => x,
+                    Err(e) => return Newton::Failed(e.to_string()),
+                };
+                continue;
+            }
             let force_limit = (self.settings.force_tolerance
                 * self.reference_force(&eval, &external))
             .max(self.force_floor);
