@@ -4,6 +4,7 @@ use crate::bridge::case::Case;
 use crate::bridge::output::report::StudyError;
 use crate::bridge::study::record::Recorder;
 use crate::bridge::study::yarn_tension::{yarn_tension_with_times, GripKind, YarnTension};
+use crate::line::contact::assembly::touching_pair_evaluations;
 use serde::Serialize;
 use std::path::Path;
 
@@ -19,6 +20,13 @@ pub struct YarnBenchReport {
     /// Segment pairs touching (g < ḡ) at the end of the step.
     pub active_contacts: usize,
     pub newton_iterations: usize,
+    /// Touching segment pairs evaluated with tangent (summed over the Newton iterations), and
+    /// force-only (predictor, outputs).
+    pub touching_pair_evaluations: usize,
+    pub force_only_pair_evaluations: usize,
+    /// Contact assembly time (with tangent; friction, obstacles and assembly overhead included)
+    /// per touching pair per evaluation, µs.
+    pub contact_us_per_touching_pair: f64,
     pub step_s: f64,
     pub broad_phase_s: f64,
     pub contact_assembly_s_per_iteration: f64,
@@ -55,10 +63,13 @@ pub fn bench_yarn(
         grips: GripKind::Pinned,
         lateral_load: 0.0,
     };
+    let evaluations_before = touching_pair_evaluations();
     let start = std::time::Instant::now();
     let (out, times) =
         yarn_tension_with_times(&case, case.fibers(), &test, &mut Recorder::silent())?;
     let step_s = start.elapsed().as_secs_f64();
+    let evaluations_after = touching_pair_evaluations();
+    let pair_evaluations = evaluations_after.0 - evaluations_before.0;
     let it = out.get("newton_iterations").unwrap_or(1.0).max(1.0);
     Ok(YarnBenchReport {
         fibers,
@@ -66,6 +77,9 @@ pub fn bench_yarn(
         contact_pairs: out.get("contact_pairs").unwrap_or(0.0) as usize,
         active_contacts: out.get("active_contacts").unwrap_or(0.0) as usize,
         newton_iterations: it as usize,
+        touching_pair_evaluations: pair_evaluations,
+        force_only_pair_evaluations: evaluations_after.1 - evaluations_before.1,
+        contact_us_per_touching_pair: 1e6 * times.contact / pair_evaluations.max(1) as f64,
         step_s,
         broad_phase_s: times.broad_phase,
         contact_assembly_s_per_iteration: times.contact / it,

@@ -14,15 +14,19 @@
 
 use crate::line::contact::broad_phase::ContactSegment;
 use crate::line::contact::friction::{
-    history_from_trial, pair_friction, FrictionHistory, FrictionKey, FrictionPoint,
+    history_from_trial, pair_friction, pair_friction_force, FrictionHistory, FrictionKey,
+    FrictionPoint,
 };
 use crate::line::contact::segment_obstacle::{
-    segment_obstacle_contact, segment_obstacle_friction, Obstacle,
+    segment_obstacle_contact, segment_obstacle_contact_force, segment_obstacle_friction, Obstacle,
 };
-use crate::line::contact::segment_segment::{pair_contact, ContactSettings, ContactSettingsError};
+use crate::line::contact::segment_segment::{
+    pair_contact, pair_contact_force, ContactSettings, ContactSettingsError,
+};
 use crate::line::model::{BeamModel, BeamState};
 use rayon::prelude::*;
 use std::fmt;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Everything the contact assembly reads.
 #[derive(Debug, Clone, Copy)]
@@ -62,6 +66,8 @@ pub struct ContactAssembly {
     pub trial_history: FrictionHistory,
     /// Segment pairs and segment–obstacle pairs with at least one active quadrature point.
     pub active_contacts: usize,
+    /// Of these, the segment pairs.
+    pub touching_pairs: usize,
 }
 
 /// Bad contact input, naming what is wrong.
@@ -223,31 +229,93 @@ impl Local {
     }
 }
 
-fn pair_local(state: &ContactState, i: usize, j: usize) -> Option<Local> {
+/// Whether an assembly also builds the tangent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Order {
+    /// Force, energy and tangent (Newton iterations).
+    Tangent,
+    /// Force and energy only (predictor, outputs): the closed-form kernels skip all second
+    /// derivatives and the friction Jacobian.
+    Force,
+}
+
+impl Local {
+    /// Force-only contribution (empty stiffness).
+    fn force_only<const M: usize>(nodes: Vec<usize>, energy: f64, force: &[f64; M]) -> Local {
+        Local {
+            nodes,
+            energy,
+            stick_energy: 0.0,
+            force: force.to_vec(),
+            stiffness: Vec::new(),
+            preconditioner: Vec::new(),
+            trial: Vec::new(),
+        }
+    }
+
+    fn add_friction_force<const M: usize>(
+        &mut self,
+        force: &[f64; M],
+        stick_energy: f64,
+        trial: Vec<(FrictionKey, FrictionPoint)>,
+    ) {
+        for (f, g) in self.force.iter_mut().zip(force) {
+            *f += g;
+        }
+        self.stick_energy = stick_energy;
+        self.trial = trial;
+    }
+}
+
+fn pair_local(state: &ContactState, i: usize, j: usize, order: Order) -> Option<Local> {
     let (a, b) = (&state.segments[i], &state.segments[j]);
     let nodes = vec![a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
     let x: [[f64; 3]; 4] = std::array::from_fn(|k| state.positions[nodes[k]]);
-    let normal = pair_contact(&x, [a.radius, b.radius], state.settings)?;
-    let mut local = Local::normal(nodes, normal.energy, &normal.force, &normal.tangent);
-    let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[local.nodes[k]]);
-    if let Some(fr) = pair_friction(&x, &x_n, [a, b], state.history, state.settings) {
-        local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
+    let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[nodes[k]]);
+    let radii = [a.radius, b.radius];
+    match order {
+        Order::Tangent => {
+            let normal = pair_contact(&x, radii, state.settings)?;
+            let mut local = Local::normal(nodes, normal.energy, &normal.force, &normal.tangent);
+            if let Some(fr) = pair_friction(&x, &x_n, [a, b], state.history, state.settings) {
+                local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
+            }
+            Some(local)
+        }
+        Order::Force => {
+            let (energy, force) = pair_contact_force(&x, radii, state.settings)?;
+            let mut local = Local::force_only(nodes, energy, &force);
+            if let Some(fr) = pair_friction_force(&x, &x_n, [a, b], state.history, state.settings) {
+                local.add_friction_force(&fr.force, fr.stick_energy, fr.trial);
+            }
+            Some(local)
+        }
     }
-    Some(local)
 }
 
-fn obstacle_local(state: &ContactState, seg: usize, ob: usize) -> Option<Local> {
+fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> Option<Local> {
     let s = &state.segments[seg];
     let nodes = vec![s.nodes[0], s.nodes[1]];
     let x = [state.positions[nodes[0]], state.positions[nodes[1]]];
     let obstacle = &state.obstacles[ob];
-    let normal = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)?;
     let x_n = [
         state.committed_positions[nodes[0]],
         state.committed_positions[nodes[1]],
     ];
-    let mut local = Local::normal(nodes, normal.energy, &normal.force, &normal.tangent);
+    let mut local = match order {
+        Order::Tangent => {
+            let normal = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)?;
+            Local::normal(nodes, normal.energy, &normal.force, &normal.tangent)
+        }
+        Order::Force => {
+            let (energy, force) =
+                segment_obstacle_contact_force(&x, s.radius, obstacle, state.settings)?;
+            Local::force_only(nodes, energy, &force)
+        }
+    };
     let obstacle_n = &state.committed_obstacles[ob];
+    // Segment–obstacle friction has no force-only kernel (few segments touch an obstacle, and its
+    // 6-variable Jacobian is cheap): the force-only path evaluates it and ignores the tangent.
     if let Some(fr) = segment_obstacle_friction(
         &x,
         &x_n,
@@ -258,9 +326,24 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize) -> Option<Local> 
         state.history,
         state.settings,
     ) {
-        local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
+        match order {
+            Order::Tangent => local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial),
+            Order::Force => local.add_friction_force(&fr.force, fr.stick_energy, fr.trial),
+        }
     }
     Some(local)
+}
+
+/// Touching segment pairs evaluated so far in this process, with tangent and force-only
+/// (counted per assembly; `fibermech bench yarn` divides the contact time by the first).
+static TOUCHING_PAIRS: [AtomicUsize; 2] = [AtomicUsize::new(0), AtomicUsize::new(0)];
+
+/// Touching segment-pair evaluations so far in this process: (with tangent, force only).
+pub fn touching_pair_evaluations() -> (usize, usize) {
+    (
+        TOUCHING_PAIRS[0].load(Ordering::Relaxed),
+        TOUCHING_PAIRS[1].load(Ordering::Relaxed),
+    )
 }
 
 /// Contact energy, forces, tangent triplets and trial friction history (module doc).
@@ -271,22 +354,44 @@ pub fn assemble_contact(
     dof: &(dyn Fn(usize) -> usize + Sync),
     n_dofs: usize,
 ) -> Result<ContactAssembly, ContactError> {
+    assemble(state, dof, n_dofs, Order::Tangent)
+}
+
+/// As [`assemble_contact`] without the tangent (`triplets` and `preconditioner_triplets` stay
+/// empty): the same energy, force and trial history, at a fraction of the cost.
+pub fn assemble_contact_forces(
+    state: &ContactState,
+    dof: &(dyn Fn(usize) -> usize + Sync),
+    n_dofs: usize,
+) -> Result<ContactAssembly, ContactError> {
+    assemble(state, dof, n_dofs, Order::Force)
+}
+
+fn assemble(
+    state: &ContactState,
+    dof: &(dyn Fn(usize) -> usize + Sync),
+    n_dofs: usize,
+    order: Order,
+) -> Result<ContactAssembly, ContactError> {
     state.validate()?;
     let pair_results: Vec<Option<Local>> = state
         .pairs
         .par_iter()
-        .map(|&(i, j)| pair_local(state, i, j))
+        .map(|&(i, j)| pair_local(state, i, j, order))
         .collect();
     let obstacle_jobs: Vec<(usize, usize)> = (0..state.obstacles.len())
         .flat_map(|o| (0..state.segments.len()).map(move |s| (s, o)))
         .collect();
     let obstacle_results: Vec<Option<Local>> = obstacle_jobs
         .par_iter()
-        .map(|&(s, o)| obstacle_local(state, s, o))
+        .map(|&(s, o)| obstacle_local(state, s, o, order))
         .collect();
+    let touching = pair_results.iter().flatten().count();
+    TOUCHING_PAIRS[(order == Order::Force) as usize].fetch_add(touching, Ordering::Relaxed);
 
     let mut out = ContactAssembly {
         force: vec![0.0; n_dofs],
+        touching_pairs: touching,
         ..Default::default()
     };
     let mut trial = Vec::new();
@@ -295,11 +400,13 @@ pub fn assemble_contact(
         let global = |k: usize| dof(local.nodes[k / 3]) + k % 3;
         for r in 0..m {
             out.force[global(r)] += local.force[r];
-            for c in 0..m {
-                let (i, j) = (global(r), global(c));
-                out.triplets.push((i, j, local.stiffness[m * r + c]));
-                out.preconditioner_triplets
-                    .push((i, j, local.preconditioner[m * r + c]));
+            if order == Order::Tangent {
+                for c in 0..m {
+                    let (i, j) = (global(r), global(c));
+                    out.triplets.push((i, j, local.stiffness[m * r + c]));
+                    out.preconditioner_triplets
+                        .push((i, j, local.preconditioner[m * r + c]));
+                }
             }
         }
         out.energy += local.energy;
@@ -502,6 +609,24 @@ mod tests {
         // Twist DOFs are untouched.
         assert!(a.triplets.iter().all(|&(r, c, _)| r % 4 != 3 && c % 4 != 3));
         assert!(!a.trial_history.is_empty());
+        // The force-only assembly: same energy, force and trial history, no tangent.
+        let state = ContactState {
+            positions: &x,
+            committed_positions: &x_n,
+            segments: &segs,
+            pairs: &pairs,
+            obstacles: &platen,
+            committed_obstacles: &platen,
+            history: &history,
+            settings: &s,
+        };
+        let f = assemble_contact_forces(&state, &dof, n_dofs).unwrap();
+        assert_eq!(f.force, a.force);
+        assert_eq!((f.energy, f.stick_energy), (a.energy, a.stick_energy));
+        assert_eq!(f.trial_history, a.trial_history);
+        assert_eq!(f.active_contacts, a.active_contacts);
+        assert_eq!(f.touching_pairs, a.touching_pairs);
+        assert!(f.touching_pairs >= 2 && f.triplets.is_empty());
     }
 
     #[test]

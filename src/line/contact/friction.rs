@@ -13,8 +13,11 @@
 //! ```
 //! The force on the material point of i is −k_t e W (and the opposite on o), spread to the nodes
 //! with the linear shape functions. Its tangent −∂f/∂X (non-symmetric in slip, and coupled to the
-//! normal traction through p) is computed exactly by forward automatic differentiation at fixed
-//! committed state.
+//! normal traction through p) is exact at fixed committed state: the quadrature points' first
+//! derivatives (s, t, W, p, n, including the motion of the quadrature interval) come in closed
+//! form from [`crate::line::contact::segment_segment::first_order_points`], the return mapping
+//! is differentiated by gradient-only forward AD over the 12 node coordinates. The former
+//! all-AD evaluation is kept as the test oracle.
 //!
 //! **History.** A [`FrictionHistory`] stores, per quadrature point of the last converged step,
 //! the integration fiber, the other fiber, the position along the integration fiber
@@ -26,8 +29,10 @@
 //! it to every Newton iteration, and replaces it with the trial history once a step converges.
 
 use crate::line::contact::broad_phase::ContactSegment;
-use crate::line::contact::segment_segment::{quadrature_points, ContactSettings, Need, Side};
-use crate::math::ad::{constant_nodes, seed_nodes, Dual1, Real};
+use crate::line::contact::segment_segment::{
+    first_order_points, quadrature_points, ContactSettings, Need, Plain, QuadraturePoint, Side,
+};
+use crate::math::ad::{constant_nodes, seed_nodes, Real};
 use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use std::collections::BTreeMap;
 
@@ -169,6 +174,10 @@ pub fn return_mapping<T: Real>(
 
 /// Friction of the pair `segments = [a, b]` with current nodes `x` and committed nodes `x_n`
 /// (both `[xa0, xa1, xb0, xb1]`); `None` if not in contact or friction is off (μ_s = 0).
+///
+/// The quadrature points come with their first derivatives from the closed-form chain rule
+/// ([`first_order_points`]); the return mapping and the spreading to the nodes run on
+/// gradient-only duals over the 12 node coordinates (13 doubles each), which is the Jacobian.
 pub fn pair_friction(
     x: &[[f64; 3]; 4],
     x_n: &[[f64; 3]; 4],
@@ -176,20 +185,84 @@ pub fn pair_friction(
     history: &FrictionHistory,
     settings: &ContactSettings,
 ) -> Option<PairFriction> {
-    let radii = [segments[0].radius, segments[1].radius];
-    if settings.mu_static == 0.0
-        || quadrature_points(&constant_nodes::<f64>(x), radii, settings, Need::Energy).is_empty()
-    {
+    if settings.mu_static == 0.0 {
         return None;
     }
-    let xd = seed_nodes::<12, 0>(x);
-    let xn = constant_nodes(x_n);
-    let reach = radii[0] + radii[1];
+    let radii = [segments[0].radius, segments[1].radius];
+    let points = first_order_points(x, radii, settings);
+    if points.is_empty() {
+        return None;
+    }
+    let (force, stick_energy, trial) = friction_terms(
+        &points,
+        &seed_nodes::<12, 0>(x),
+        x_n,
+        segments,
+        history,
+        settings,
+    );
+    Some(PairFriction {
+        force: force.map(|f| f.v),
+        tangent: std::array::from_fn(|i| force[i].g.map(|g| -g)),
+        stick_energy,
+        trial,
+    })
+}
+
+/// Friction force, stick energy and trial states of a pair, without the tangent (plain values,
+/// bit-identical to those of [`pair_friction`]); `None` as for [`pair_friction`].
+pub fn pair_friction_force(
+    x: &[[f64; 3]; 4],
+    x_n: &[[f64; 3]; 4],
+    segments: [&ContactSegment; 2],
+    history: &FrictionHistory,
+    settings: &ContactSettings,
+) -> Option<FrictionForce> {
+    if settings.mu_static == 0.0 {
+        return None;
+    }
+    let radii = [segments[0].radius, segments[1].radius];
+    let xp = constant_nodes::<Plain>(x);
+    let points = quadrature_points(&xp, radii, settings, Need::All);
+    if points.is_empty() {
+        return None;
+    }
+    let (force, stick_energy, trial) =
+        friction_terms(&points, &xp, x_n, segments, history, settings);
+    Some(FrictionForce {
+        force: force.map(|f| f.v),
+        stick_energy,
+        trial,
+    })
+}
+
+/// Friction force without tangent ([`pair_friction_force`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrictionForce {
+    /// N.
+    pub force: [f64; 12],
+    /// J.
+    pub stick_energy: f64,
+    pub trial: Vec<(FrictionKey, FrictionPoint)>,
+}
+
+/// The friction forces (in the scalar type of the quadrature points and nodes `xd`), stick
+/// energy and trial states at the quadrature points `points` of a pair (module doc).
+fn friction_terms<T: Real>(
+    points: &[QuadraturePoint<T>],
+    xd: &[Vec3<T>],
+    x_n: &[[f64; 3]; 4],
+    segments: [&ContactSegment; 2],
+    history: &FrictionHistory,
+    settings: &ContactSettings,
+) -> ([T; 12], f64, Vec<(FrictionKey, FrictionPoint)>) {
+    let xn = constant_nodes::<T>(x_n);
+    let reach = segments[0].radius + segments[1].radius;
     let kt = settings.stick_stiffness;
-    let mut force = [Dual1::<12>::cst(0.0); 12];
+    let mut force = [T::cst(0.0); 12];
     let mut stick_energy = 0.0;
-    let mut trial = Vec::new();
-    for q in quadrature_points(&xd, radii, settings, Need::All) {
+    let mut trial = Vec::with_capacity(points.len());
+    for q in points {
         // Integration segment i (nodes ni) at s, other segment o (nodes no) at t.
         let (ni, no, s, t, seg_i, seg_o) = match q.side {
             Side::AOnB => (0, 2, q.s_a, q.s_b, segments[0], segments[1]),
@@ -225,6 +298,26 @@ pub fn pair_friction(
             },
         ));
     }
+    (force, stick_energy, trial)
+}
+
+/// The 12-variable AD evaluation of the pair friction (the test oracle of [`pair_friction`]).
+#[cfg(test)]
+pub(crate) fn pair_friction_ad(
+    x: &[[f64; 3]; 4],
+    x_n: &[[f64; 3]; 4],
+    segments: [&ContactSegment; 2],
+    history: &FrictionHistory,
+    settings: &ContactSettings,
+) -> Option<PairFriction> {
+    let radii = [segments[0].radius, segments[1].radius];
+    let xd = seed_nodes::<12, 0>(x);
+    let points = quadrature_points(&xd, radii, settings, Need::All);
+    if settings.mu_static == 0.0 || points.is_empty() {
+        return None;
+    }
+    let (force, stick_energy, trial) =
+        friction_terms(&points, &xd, x_n, segments, history, settings);
     Some(PairFriction {
         force: force.map(|f| f.v),
         tangent: std::array::from_fn(|i| force[i].g.map(|g| -g)),
@@ -353,6 +446,69 @@ mod tests {
             let e = fd_error(&x3, &x1, &h, &s);
             assert!(e < 1e-5, "slip theta {theta}: {e}");
         }
+    }
+
+    /// The closed-form friction (and its force-only kernel) against the AD oracle.
+    fn check_oracle(x: &[[f64; 3]; 4], x_n: &[[f64; 3]; 4], h: &FrictionHistory, what: &str) {
+        let s = settings();
+        let [a, b] = segs();
+        let ad = pair_friction_ad(x, x_n, [&a, &b], h, &s).unwrap();
+        let cf = pair_friction(x, x_n, [&a, &b], h, &s).unwrap();
+        assert_eq!(ad.force, cf.force, "{what}");
+        assert_eq!(ad.trial, cf.trial, "{what}");
+        assert_eq!(ad.stick_energy, cf.stick_energy, "{what}");
+        let kmax = ad
+            .tangent
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        for i in 0..12 {
+            for j in 0..12 {
+                let e = (cf.tangent[i][j] - ad.tangent[i][j]).abs();
+                assert!(e <= 1e-10 * kmax, "{what} K[{i}][{j}]: {e} of {kmax}");
+            }
+        }
+        let fo = pair_friction_force(x, x_n, [&a, &b], h, &s).unwrap();
+        assert_eq!(
+            (fo.force, fo.stick_energy, fo.trial),
+            (cf.force, cf.stick_energy, cf.trial),
+            "{what}"
+        );
+    }
+
+    #[test]
+    fn closed_form_matches_the_ad_oracle_in_stick_and_slip() {
+        let s = settings();
+        for theta in [1.4, 0.7, 0.05, 0.0] {
+            let x0 = config(theta, [0.0, 0.0]);
+            let x1 = config(theta, [1e-6, 2e-6]);
+            let h = history_after(&x0, &x1, &s);
+            check_oracle(&x1, &x0, &FrictionHistory::default(), "fresh");
+            check_oracle(&config(theta, [3e-6, 1e-6]), &x1, &h, "stick");
+            check_oracle(&config(theta, [0.02, -0.01]), &x1, &h, "slip");
+        }
+        // Random pairs (crossed, parallel, blend zones), moved rigidly, sliding or sticking.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut tested = 0;
+        for case in 0..300 {
+            let x = crate::line::contact::segment_segment::tests::random_pair(case, &mut rng);
+            let size = if case % 2 == 0 { 1e-6 } else { 3e-2 };
+            let x_n = x.map(|p| p.map(|c| c + rng.gen_range(-size..size)));
+            let [a, b] = segs();
+            let Some(r) = pair_friction_ad(&x, &x_n, [&a, &b], &FrictionHistory::default(), &s)
+            else {
+                continue;
+            };
+            let h = history_from_trial(r.trial);
+            let x2 = x.map(|p| p.map(|c| c + rng.gen_range(-size..size)));
+            if pair_friction_ad(&x2, &x, [&a, &b], &h, &s).is_none() {
+                continue;
+            }
+            check_oracle(&x2, &x, &h, &format!("random case {case}"));
+            tested += 1;
+        }
+        assert!(tested > 150, "only {tested}");
     }
 
     /// Drives b along `path` (in-plane shifts), committing every step; returns the work done on

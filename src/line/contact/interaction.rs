@@ -3,8 +3,8 @@
 //! with the broad-phase margin) and the friction history that is committed when a step converges.
 
 use super::assembly::{
-    assemble_contact, contact_pattern, contact_segments, contact_segments_with_cuts,
-    node_positions, ContactAssembly, ContactError, ContactState,
+    assemble_contact, assemble_contact_forces, contact_pattern, contact_segments,
+    contact_segments_with_cuts, node_positions, ContactAssembly, ContactError, ContactState,
 };
 use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 use super::friction::{FrictionHistory, FrictionKey, Partner};
@@ -24,6 +24,13 @@ pub struct ContactReading {
     /// Whether the committed friction state of the point slides (false without friction).
     pub sliding: bool,
 }
+
+/// [`assemble_contact`] or [`assemble_contact_forces`].
+type AssembleFn = fn(
+    &ContactState,
+    &(dyn Fn(usize) -> usize + Sync),
+    usize,
+) -> Result<ContactAssembly, ContactError>;
 
 /// Contact between the fibers of a beam model and with rigid obstacles.
 #[derive(Clone, Debug)]
@@ -136,6 +143,27 @@ impl Contact {
         state: &BeamState,
         lambda: f64,
     ) -> Result<ContactAssembly, ContactError> {
+        self.assemble(model, state, lambda, assemble_contact)
+    }
+
+    /// As [`Contact::evaluate`] without the tangent (no triplets): energy, force and trial
+    /// history only, for predictors and outputs.
+    pub fn evaluate_forces(
+        &self,
+        model: &BeamModel,
+        state: &BeamState,
+        lambda: f64,
+    ) -> Result<ContactAssembly, ContactError> {
+        self.assemble(model, state, lambda, assemble_contact_forces)
+    }
+
+    fn assemble(
+        &self,
+        model: &BeamModel,
+        state: &BeamState,
+        lambda: f64,
+        assemble: AssembleFn,
+    ) -> Result<ContactAssembly, ContactError> {
         let x = node_positions(model, state);
         let obstacles = self.obstacles_at(lambda);
         let committed_obstacles = self.obstacles_at(self.committed_lambda);
@@ -150,7 +178,7 @@ impl Contact {
             settings: &self.settings,
         };
         let dof = |n: usize| model.node_dof[n];
-        assemble_contact(&contact_state, &dof, model.dofs)
+        assemble(&contact_state, &dof, model.dofs)
     }
 
     /// Commits the friction history, positions and touching-pair count of a converged step at

@@ -258,6 +258,23 @@ pub fn segment_obstacle_contact(
     })
 }
 
+/// Energy and force of segment `nodes` against an obstacle without the tangent (gradient-only
+/// AD over the 6 coordinates; bit-identical to [`segment_obstacle_contact`]); `None` if apart.
+pub fn segment_obstacle_contact_force(
+    nodes: &[[f64; 3]; 2],
+    radius: f64,
+    obstacle: &Obstacle,
+    settings: &ContactSettings,
+) -> Option<(f64, [f64; 6])> {
+    let plain = constant_nodes::<f64>(nodes);
+    if obstacle_points(plain[0], plain[1], radius, obstacle, settings, Need::Energy).is_empty() {
+        return None;
+    }
+    let x = seed_nodes::<6, 0>(nodes);
+    let e: Dual1<6> = obstacle_energy(&x, radius, obstacle, settings);
+    Some((e.v, e.g.map(|g| -g)))
+}
+
 /// Friction of one segment against an obstacle; DOF order (x0, x1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SegmentFriction {

@@ -37,7 +37,7 @@
 //! interval) by forward automatic differentiation ([`crate::math::ad`]); the tangent is the
 //! derivative of the force actually returned.
 
-use crate::math::ad::{constant_nodes, seed_nodes, Dual2, Real};
+use crate::math::ad::{constant_nodes, Dual, Dual1, Real};
 use crate::math::quadrature::gauss_rule;
 use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use serde::{Deserialize, Serialize};
@@ -328,36 +328,88 @@ pub(crate) struct Axis<T> {
     pub blended: bool,
 }
 
-/// Quadrature points integrating along segment `x0 → x1`, projected onto `axis`; `share` is the
-/// weight factor of this side (½ for the two-sided pair average, 1 for a rigid obstacle).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn side_points<T: Real>(
-    side: Side,
+/// The scalars that one quadrature side needs, in any [`Real`] scalar: lengths `lx` = |e_x|,
+/// `ly` = |e_y|, the projection t(s) = t0 + t1 s onto the line of y, and the squared axis distance
+/// |d(s)|² = qa s² + qb s + qc (d(s) = d0 + d1 s, d0 = r − t0 e_y, d1 = e_x − t1 e_y,
+/// r = x0 − y0, e_x = x1 − x0, e_y = y1 − y0).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SideGeometry<T> {
+    pub lx: T,
+    pub ly: T,
+    pub t0: T,
+    pub t1: T,
+    pub qa: T,
+    pub qb: T,
+    pub qc: T,
+}
+
+/// [`SideGeometry`] of segment `x0 → x1` against the line `y0 → y1`, with d0 and d1; `None` for a
+/// degenerate (zero-length) segment.
+pub(crate) fn side_geometry<T: Real>(
     x0: Vec3<T>,
     x1: Vec3<T>,
-    axis: &Axis<T>,
-    radius_sum: f64,
-    share: f64,
-    law: &PenaltyLaw,
-    rule: &[(f64, f64)],
-    need: Need,
-    out: &mut Vec<QuadraturePoint<T>>,
-) {
-    let (y0, y1) = (axis.y0, axis.y1);
+    y0: Vec3<T>,
+    y1: Vec3<T>,
+) -> Option<(SideGeometry<T>, Vec3<T>, Vec3<T>)> {
     let ex = sub(x1, x0);
     let ey = sub(y1, y0);
     let ly2 = dot(ey, ey);
     if ly2.val() <= 0.0 || dot(ex, ex).val() <= 0.0 {
-        return;
+        return None;
     }
     let (lx, ly) = (dot(ex, ex).sqrt(), ly2.sqrt());
-    // t(s) = t0 + t1 s, d(s) = d0 + d1 s (distance vector from the line of y to x(s)).
     let rel = sub(x0, y0);
     let t0 = dot(rel, ey) / ly2;
     let t1 = dot(ex, ey) / ly2;
     let d0 = sub(rel, scale(ey, t0));
     let d1 = sub(ex, scale(ey, t1));
     let (qa, qb, qc) = (dot(d1, d1), dot(d0, d1) * 2.0, dot(d0, d0));
+    let geometry = SideGeometry {
+        lx,
+        ly,
+        t0,
+        t1,
+        qa,
+        qb,
+        qc,
+    };
+    Some((geometry, d0, d1))
+}
+
+/// One Gauss point of a side: parameter s along the integration segment, t on the other line,
+/// axis distance, gap and quadrature weight (arc length × blend × share × Gauss weight).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GaussPoint<T> {
+    pub s: T,
+    pub t: T,
+    pub dist: T,
+    pub gap: T,
+    pub weight: T,
+}
+
+/// The Gauss points of one side (module doc: active interval, break points, blending), handed to
+/// `visit` in order; `share` is the weight factor of this side (½ for the two-sided pair
+/// average, 1 for a rigid obstacle), `blended` whether the other line has partition-of-unity
+/// ramps at its ends (a segment) or is infinite.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn side_quadrature<T: Real>(
+    geometry: &SideGeometry<T>,
+    blended: bool,
+    radius_sum: f64,
+    share: f64,
+    law: &PenaltyLaw,
+    rule: &[(f64, f64)],
+    mut visit: impl FnMut(&GaussPoint<T>),
+) {
+    let SideGeometry {
+        lx,
+        ly,
+        t0,
+        t1,
+        qa,
+        qb,
+        qc,
+    } = *geometry;
     let reach = radius_sum + law.regularisation_gap;
     let delta = blend_half_width(radius_sum);
 
@@ -377,7 +429,7 @@ pub(crate) fn side_points<T: Real>(
         hi = min_by_value(hi, r2);
     }
     let dt = delta / ly.val();
-    if axis.blended {
+    if blended {
         // The blend weight of the other segment is nonzero for t ∈ (−δ/L, 1 + δ/L).
         if t1.val() == 0.0 {
             if t0.val() <= -dt || t0.val() >= 1.0 + dt {
@@ -402,26 +454,47 @@ pub(crate) fn side_points<T: Real>(
     // Break points inside the interval: law branch change g = 0 and the blend ramp ends. A break
     // point is only used where it is well conditioned (two distinct roots; a ramp crossed within
     // fewer than 50 segment lengths) -- otherwise the integrand is smooth there anyway, and the
-    // break point's ill-conditioned derivative would only add round-off.
-    let mut breaks = vec![lo];
+    // break point's ill-conditioned derivative would only add round-off. At most 8 points, kept
+    // on the stack: in order of creation, then stably sorted by value and deduplicated (the
+    // first of equal values is kept).
+    let mut breaks = [lo; 8];
+    let mut n = 1;
+    let mut push = |b: T| {
+        if b.val() >= lo.val() && b.val() <= hi.val() {
+            breaks[n] = b;
+            n += 1;
+        }
+    };
     if let Some((r1, r2)) = quadratic_roots(qa, qb, qc - radius_sum * radius_sum) {
         if r2.val() - r1.val() > 1e-6 {
-            breaks.extend([r1, r2]);
+            push(r1);
+            push(r2);
         }
     }
-    if axis.blended && t1.val().abs() > dt / 50.0 {
+    if blended && t1.val().abs() > dt / 50.0 {
         for tb in [-dt, dt, 1.0 - dt, 1.0 + dt] {
-            breaks.push((-t0 + tb) / t1);
+            push((-t0 + tb) / t1);
         }
     }
-    breaks.push(hi);
-    breaks.retain(|b| b.val() >= lo.val() && b.val() <= hi.val());
-    breaks.sort_by(|a, b| a.val().total_cmp(&b.val()));
-    breaks.dedup_by(|a, b| a.val() == b.val());
+    push(hi);
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && breaks[j - 1].val().total_cmp(&breaks[j].val()).is_gt() {
+            breaks.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    let mut m = 1;
+    for i in 1..n {
+        if breaks[i].val() != breaks[m - 1].val() {
+            breaks[m] = breaks[i];
+            m += 1;
+        }
+    }
 
     // A tiny floor on |d| keeps the normal defined if the two axes intersect.
     let floor = (1e-9 * radius_sum).powi(2);
-    for piece in breaks.windows(2) {
+    for piece in breaks[..m].windows(2) {
         let span = piece[1] - piece[0];
         let length = lx * span;
         for &(xi, omega) in rule {
@@ -430,36 +503,66 @@ pub(crate) fn side_points<T: Real>(
             // |d(s)|² = qa s² + qb s + qc (cheaper than forming d when only the energy is needed).
             let dist = ((qa * s + qb) * s + qc + floor).sqrt();
             let gap = dist - radius_sum;
-            let blend = if axis.blended {
+            let blend = if blended {
                 blend_weight(t, ly, delta)
             } else {
                 T::cst(1.0)
             };
             let weight = length * blend * (share * omega);
-            let (s_a, s_b) = match side {
-                Side::AOnB => (s, t),
-                Side::BOnA => (t, s),
-            };
-            let (normal, traction) = match need {
-                Need::Energy => ([T::cst(0.0); 3], T::cst(0.0)),
-                Need::All => {
-                    let sign = if side == Side::AOnB { 1.0 } else { -1.0 };
-                    let d: Vec3<T> = std::array::from_fn(|c| d0[c] + d1[c] * s);
-                    (scale(d, T::cst(sign) / dist), law.traction_of(gap))
-                }
-            };
-            out.push(QuadraturePoint {
-                side,
-                s_a,
-                s_b,
+            visit(&GaussPoint {
+                s,
+                t,
+                dist,
                 gap,
-                normal,
                 weight,
-                traction,
-                energy_density: law.energy_of(gap),
             });
         }
     }
+}
+
+/// Quadrature points integrating along segment `x0 → x1`, projected onto `axis`; `share` is the
+/// weight factor of this side (½ for the two-sided pair average, 1 for a rigid obstacle).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn side_points<T: Real>(
+    side: Side,
+    x0: Vec3<T>,
+    x1: Vec3<T>,
+    axis: &Axis<T>,
+    radius_sum: f64,
+    share: f64,
+    law: &PenaltyLaw,
+    rule: &[(f64, f64)],
+    need: Need,
+    out: &mut Vec<QuadraturePoint<T>>,
+) {
+    let Some((geometry, d0, d1)) = side_geometry(x0, x1, axis.y0, axis.y1) else {
+        return;
+    };
+    let visit = |p: &GaussPoint<T>| {
+        let (s_a, s_b) = match side {
+            Side::AOnB => (p.s, p.t),
+            Side::BOnA => (p.t, p.s),
+        };
+        let (normal, traction) = match need {
+            Need::Energy => ([T::cst(0.0); 3], T::cst(0.0)),
+            Need::All => {
+                let sign = if side == Side::AOnB { 1.0 } else { -1.0 };
+                let d: Vec3<T> = std::array::from_fn(|c| d0[c] + d1[c] * p.s);
+                (scale(d, T::cst(sign) / p.dist), law.traction_of(p.gap))
+            }
+        };
+        out.push(QuadraturePoint {
+            side,
+            s_a,
+            s_b,
+            gap: p.gap,
+            normal,
+            weight: p.weight,
+            traction,
+            energy_density: law.energy_of(p.gap),
+        });
+    };
+    side_quadrature(&geometry, axis.blended, radius_sum, share, law, rule, visit);
 }
 
 /// All quadrature points of the pair with nodes `[xa0, xa1, xb0, xb1]` and radii `[ra, rb]`.
@@ -529,13 +632,6 @@ pub fn contact_points(
         .collect()
 }
 
-/// Contact energy Π of a pair (J).
-pub fn pair_energy<T: Real>(nodes: &[Vec3<T>], radii: [f64; 2], settings: &ContactSettings) -> T {
-    quadrature_points(nodes, radii, settings, Need::Energy)
-        .iter()
-        .fold(T::cst(0.0), |e, q| e + q.energy_density * q.weight)
-}
-
 /// Energy, force and tangent of one segment pair; DOF order (xa0, xa1, xb0, xb1) × (x, y, z).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PairResponse {
@@ -547,60 +643,433 @@ pub struct PairResponse {
     pub tangent: [[f64; 12]; 12],
 }
 
+/// A value without derivatives that rounds like a [`Dual`] (a/b as a·(1/b)): plain values of
+/// the closed-form kernels are bit-identical to those of the differentiated oracle.
+pub(crate) type Plain = Dual<0, 0>;
+
+/// Invariant m = v_a · v_b of the side vectors v = (r, e_x, e_y): (a, b) = `GRAM[m]`, i.e.
+/// p = (r·r, r·e_x, r·e_y, e_x·e_x, e_x·e_y, e_y·e_y).
+const GRAM: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// ∂v_i/∂x_n (times the 3×3 identity) for the side nodes n = (x0, x1, y0, y1) and the vectors
+/// r = x0 − y0, e_x = x1 − x0, e_y = y1 − y0.
+const INCIDENCE: [[f64; 3]; 4] = [
+    [1.0, -1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [-1.0, 0.0, -1.0],
+    [0.0, 0.0, 1.0],
+];
+
+/// Chain rule from the six Gram invariants p of one side to the 12 node coordinates of the pair.
+///
+/// A side's energy depends on its nodes only through p (translation and rotation invariance:
+/// t0 = p₂/p₅, t1 = p₄/p₅, qa = p₃ − p₄²/p₅, qb = 2(p₁ − p₂ p₄/p₅), qc = p₀ − p₂²/p₅,
+/// |e_x| = √p₃, |e_y| = √p₅). With p_m = v_a·v_b:
+/// ```text
+/// ∂E/∂v_i      = Σ_m E_m (δ_ia v_b + δ_ib v_a)
+/// ∂²E/∂v_i∂v_j = Σ_mn E_mn ∂p_m/∂v_i ∂p_n/∂v_jᵀ + Σ_m E_m (δ_ia δ_jb + δ_ib δ_ja) I
+/// ∂/∂x_n       = Σ_i INCIDENCE[n][i] ∂/∂v_i
+/// ```
+/// (the Gram-matrix form of the chain rule, e.g. Wriggers, *Computational Contact Mechanics*,
+/// 2006, §4 for the vector derivatives of projections).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GramChain {
+    /// v = (r, e_x, e_y), m.
+    pub v: [Vec3; 3],
+    /// Pair node (0..4) of each side node (x0, x1, y0, y1).
+    pub nodes: [usize; 4],
+}
+
+#[allow(clippy::needless_range_loop)] // (node, component) index arithmetic
+impl GramChain {
+    pub fn new(x: [Vec3; 4], nodes: [usize; 4]) -> GramChain {
+        GramChain {
+            v: [sub(x[0], x[2]), sub(x[1], x[0]), sub(x[3], x[2])],
+            nodes,
+        }
+    }
+
+    /// The invariants p.
+    pub fn invariants(&self) -> [f64; 6] {
+        GRAM.map(|(a, b)| dot(self.v[a], self.v[b]))
+    }
+
+    /// ∂E/∂v_i from the invariant gradient `g`.
+    fn vector_gradient(&self, g: &[f64; 6]) -> [Vec3; 3] {
+        let mut out = [[0.0; 3]; 3];
+        for (m, &(a, b)) in GRAM.iter().enumerate() {
+            for c in 0..3 {
+                out[a][c] += g[m] * self.v[b][c];
+                out[b][c] += g[m] * self.v[a][c];
+            }
+        }
+        out
+    }
+
+    /// Adds `factor` × ∂E/∂X (pair DOF order) to `out`.
+    pub fn add_gradient(&self, g: &[f64; 6], factor: f64, out: &mut [f64; 12]) {
+        let gv = self.vector_gradient(g);
+        for (n, inc) in INCIDENCE.iter().enumerate() {
+            for (i, &a) in inc.iter().enumerate() {
+                if a != 0.0 {
+                    for c in 0..3 {
+                        out[3 * self.nodes[n] + c] += factor * a * gv[i][c];
+                    }
+                }
+            }
+        }
+    }
+
+    /// ∂E/∂X (pair DOF order).
+    pub fn gradient(&self, g: &[f64; 6]) -> [f64; 12] {
+        let mut out = [0.0; 12];
+        self.add_gradient(g, 1.0, &mut out);
+        out
+    }
+
+    /// Adds ∂²E/∂X² (pair DOF order) from the invariant gradient `g` and Hessian `h`.
+    pub fn add_hessian(&self, g: &[f64; 6], h: &[[f64; 6]; 6], out: &mut [[f64; 12]; 12]) {
+        // j[3i + c][m] = ∂p_m/∂(v_i)_c.
+        let mut j = [[0.0; 6]; 9];
+        for (m, &(a, b)) in GRAM.iter().enumerate() {
+            for c in 0..3 {
+                j[3 * a + c][m] += self.v[b][c];
+                j[3 * b + c][m] += self.v[a][c];
+            }
+        }
+        let mut jh = [[0.0; 6]; 9];
+        for (row, jr) in jh.iter_mut().zip(&j) {
+            for (m, x) in row.iter_mut().enumerate() {
+                *x = (0..6).map(|k| jr[k] * h[k][m]).sum();
+            }
+        }
+        let mut hv = [[0.0; 9]; 9];
+        for r in 0..9 {
+            for s in r..9 {
+                let v: f64 = (0..6).map(|m| jh[r][m] * j[s][m]).sum();
+                hv[r][s] = v;
+                hv[s][r] = v;
+            }
+        }
+        for (m, &(a, b)) in GRAM.iter().enumerate() {
+            for c in 0..3 {
+                hv[3 * a + c][3 * b + c] += g[m];
+                hv[3 * b + c][3 * a + c] += g[m];
+            }
+        }
+        for (n, inc_n) in INCIDENCE.iter().enumerate() {
+            for (i, &a) in inc_n.iter().enumerate() {
+                if a == 0.0 {
+                    continue;
+                }
+                for (n2, inc_m) in INCIDENCE.iter().enumerate() {
+                    for (i2, &b) in inc_m.iter().enumerate() {
+                        if b == 0.0 {
+                            continue;
+                        }
+                        let f = a * b;
+                        for c in 0..3 {
+                            let row = &mut out[3 * self.nodes[n] + c];
+                            for d in 0..3 {
+                                row[3 * self.nodes[n2] + d] += f * hv[3 * i + c][3 * i2 + d];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// [`SideGeometry`] as functions of the invariants p (variables 0..6, [`GramChain`]), with the
+/// values of the plain evaluation `plain` (so that every value is that of the node-coordinate
+/// evaluation: qc = |d0|² is not recomputed from p₀ − p₂²/p₅, which cancels).
+fn gram_geometry<const M: usize>(
+    plain: &SideGeometry<Plain>,
+    p: [f64; 6],
+) -> SideGeometry<Dual<6, M>> {
+    let [c, b1, b2, a11, a12, a22]: [Dual<6, M>; 6] = std::array::from_fn(|k| Dual::var(p[k], k));
+    let with = |mut d: Dual<6, M>, v: Plain| {
+        d.v = v.v;
+        d
+    };
+    let inv = a22.recip();
+    let (t0, t1) = (with(b2 * inv, plain.t0), with(a12 * inv, plain.t1));
+    SideGeometry {
+        lx: with(a11.sqrt(), plain.lx),
+        ly: with(a22.sqrt(), plain.ly),
+        t0,
+        t1,
+        qa: with(a11 - a12 * t1, plain.qa),
+        qb: with((b1 - b2 * t1) * 2.0, plain.qb),
+        qc: with(c - b2 * t0, plain.qc),
+    }
+}
+
+/// One side of a pair for the closed-form kernels: plain geometry, d0 and d1, chain rule.
+pub(crate) struct PairSide {
+    pub side: Side,
+    pub plain: SideGeometry<Plain>,
+    pub d0: Vec3,
+    pub d1: Vec3,
+    pub chain: GramChain,
+}
+
+/// The two sides (along a onto b, along b onto a) of the pair with nodes `x` = [xa0, xa1, xb0,
+/// xb1]; `None` for a degenerate side.
+pub(crate) fn pair_sides(x: &[[f64; 3]; 4]) -> [Option<PairSide>; 2] {
+    let make = |side, n: [usize; 4]| {
+        let p = |k: usize| x[n[k]].map(Plain::cst);
+        let (plain, d0, d1) = side_geometry(p(0), p(1), p(2), p(3))?;
+        Some(PairSide {
+            side,
+            plain,
+            d0: values(d0),
+            d1: values(d1),
+            chain: GramChain::new(n.map(|k| x[k]), n),
+        })
+    };
+    [
+        make(Side::AOnB, [0, 1, 2, 3]),
+        make(Side::BOnA, [2, 3, 0, 1]),
+    ]
+}
+
+/// The node coordinates relative to xa0 (the variables of the AD oracle, whose rounding the
+/// closed form reproduces).
+fn relative_nodes(nodes: &[[f64; 3]; 4]) -> [[f64; 3]; 4] {
+    std::array::from_fn(|k| {
+        if k == 0 {
+            [0.0; 3]
+        } else {
+            std::array::from_fn(|c| nodes[k][c] - nodes[0][c])
+        }
+    })
+}
+
+/// The pair energy Π (value), each side's energy as a function of its invariants (value,
+/// gradient and, for M = 6, Hessian), and the number of Gauss points.
+fn pair_gram_energy<const M: usize>(
+    sides: &[Option<PairSide>; 2],
+    radii: [f64; 2],
+    settings: &ContactSettings,
+) -> (f64, [Option<Dual<6, M>>; 2], usize) {
+    let law = settings.law();
+    let rule = gauss_rule(settings.gauss_points);
+    let r = radii[0] + radii[1];
+    let mut energy = 0.0;
+    let mut count = 0;
+    let parts = sides.each_ref().map(|side| {
+        let side = side.as_ref()?;
+        let geometry = gram_geometry::<M>(&side.plain, side.chain.invariants());
+        let mut e = Dual::<6, M>::cst(0.0);
+        side_quadrature(&geometry, true, r, 0.5, &law, &rule, |p| {
+            let term = law.energy_of(p.gap) * p.weight;
+            energy += term.v;
+            e = e + term;
+            count += 1;
+        });
+        Some(e)
+    });
+    (energy, parts, count)
+}
+
 /// Energy, force and consistent tangent of a segment pair; `None` if the pair is not in contact.
+///
+/// Closed form: each side's energy is differentiated with respect to its six Gram invariants
+/// ([`GramChain`]; second-order forward differentiation over those 6 scalars, through the
+/// quadrature interval, its break points, the blending weights and the law), then mapped to the
+/// 12 node coordinates by the chain rule of [`GramChain`] in plain f64 on stack arrays. The
+/// 12-variable AD evaluation of the same energy is kept as the test oracle.
 pub fn pair_contact(
     nodes: &[[f64; 3]; 4],
     radii: [f64; 2],
     settings: &ContactSettings,
 ) -> Option<PairResponse> {
-    // Cheap plain-number screen before the differentiated evaluation.
-    let plain = constant_nodes::<f64>(nodes);
-    if quadrature_points(&plain, radii, settings, Need::Energy).is_empty() {
+    let sides = pair_sides(&relative_nodes(nodes));
+    let (energy, parts, count) = pair_gram_energy::<6>(&sides, radii, settings);
+    if count == 0 {
         return None;
     }
-    // Translation invariance: Π depends on X only through u = (xa1, xb0, xb1) − xa0, so
-    // differentiate with respect to these 9 variables and map back (∂/∂xa0 = −Σ ∂/∂u).
-    let rel: [[f64; 3]; 3] =
-        std::array::from_fn(|k| std::array::from_fn(|c| nodes[k + 1][c] - nodes[0][c]));
-    let u = seed_nodes::<9, 9>(&rel);
-    let x = [[Dual2::<9>::cst(0.0); 3], u[0], u[1], u[2]];
-    let e: Dual2<9> = pair_energy(&x, radii, settings);
-    let (g, h) = (e.g, e.hessian());
-    // coef(k, m) = ∂u_m/∂x_k (node k of the pair, relative node m).
-    let coef = |k: usize, m: usize| {
-        if k == 0 {
-            -1.0
-        } else if k == m + 1 {
-            1.0
-        } else {
-            0.0
+    let mut force = [0.0; 12];
+    let mut tangent = [[0.0; 12]; 12];
+    for (side, e) in sides.iter().zip(&parts) {
+        if let (Some(side), Some(e)) = (side, e) {
+            side.chain.add_gradient(&e.g, -1.0, &mut force);
+            side.chain.add_hessian(&e.g, &e.hessian(), &mut tangent);
         }
-    };
-    let force = std::array::from_fn(|i| {
-        let (k, c) = (i / 3, i % 3);
-        -(0..3).map(|m| coef(k, m) * g[3 * m + c]).sum::<f64>()
-    });
-    let tangent = std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            let (k, c, l, d) = (i / 3, i % 3, j / 3, j % 3);
-            let mut v = 0.0;
-            for m in 0..3 {
-                for n in 0..3 {
-                    v += coef(k, m) * coef(l, n) * h[3 * m + c][3 * n + d];
-                }
-            }
-            v
-        })
-    });
+    }
+    // Exactly symmetric (the node contraction sums the two triangles in different orders).
+    for i in 1..12 {
+        let (upper, lower) = tangent.split_at_mut(i);
+        for (j, row) in upper.iter().enumerate() {
+            lower[0][j] = row[i];
+        }
+    }
     Some(PairResponse {
-        energy: e.v,
+        energy,
         force,
         tangent,
     })
 }
 
+/// Energy and force of a segment pair without the tangent (first order over the invariants):
+/// bit-identical to those of [`pair_contact`]; `None` if the pair is not in contact.
+pub fn pair_contact_force(
+    nodes: &[[f64; 3]; 4],
+    radii: [f64; 2],
+    settings: &ContactSettings,
+) -> Option<(f64, [f64; 12])> {
+    let sides = pair_sides(&relative_nodes(nodes));
+    let (energy, parts, count) = pair_gram_energy::<0>(&sides, radii, settings);
+    if count == 0 {
+        return None;
+    }
+    let mut force = [0.0; 12];
+    for (side, e) in sides.iter().zip(&parts) {
+        if let (Some(side), Some(e)) = (side, e) {
+            side.chain.add_gradient(&e.g, -1.0, &mut force);
+        }
+    }
+    Some((energy, force))
+}
+
+/// The pair's quadrature points with their first derivatives with respect to the 12 node
+/// coordinates `x` (absolute, as the friction oracle seeds them), for the friction Jacobian:
+/// s, t, gap, weight and traction by the [`GramChain`] of each side, and the normal
+/// n = ±d/|d| with, by hand,
+/// ```text
+/// ∂d = ∂r − t0 ∂e_y − e_y ∂t0 + s (∂e_x − t1 ∂e_y − e_y ∂t1) + d1 ∂s,   d = d0 + d1 s
+/// ```
+/// Values are bit-identical to the AD evaluation ([`quadrature_points`] on seeded nodes).
+pub(crate) fn first_order_points(
+    x: &[[f64; 3]; 4],
+    radii: [f64; 2],
+    settings: &ContactSettings,
+) -> Vec<QuadraturePoint<Dual1<12>>> {
+    let law = settings.law();
+    let rule = gauss_rule(settings.gauss_points);
+    let r = radii[0] + radii[1];
+    let mut out = Vec::new();
+    for side in pair_sides(x).iter().flatten() {
+        let geometry = gram_geometry::<0>(&side.plain, side.chain.invariants());
+        let chain = &side.chain;
+        let lift = |d: &Dual<6, 0>| Dual1::<12> {
+            v: d.v,
+            g: chain.gradient(&d.g),
+            h: [],
+        };
+        let (gt0, gt1) = (
+            chain.gradient(&geometry.t0.g),
+            chain.gradient(&geometry.t1.g),
+        );
+        let (t0, t1) = (side.plain.t0.v, side.plain.t1.v);
+        let ey = chain.v[2];
+        let sign = if side.side == Side::AOnB { 1.0 } else { -1.0 };
+        side_quadrature(&geometry, true, r, 0.5, &law, &rule, |p| {
+            let (s, t, dist, gap) = (lift(&p.s), lift(&p.t), lift(&p.dist), lift(&p.gap));
+            let d: Vec3<Dual1<12>> = std::array::from_fn(|c| {
+                let mut dc = Dual1::<12>::cst(side.d0[c] + side.d1[c] * s.v);
+                for (n, inc) in INCIDENCE.iter().enumerate() {
+                    dc.g[3 * chain.nodes[n] + c] +=
+                        inc[0] - t0 * inc[2] + s.v * (inc[1] - t1 * inc[2]);
+                }
+                for k in 0..12 {
+                    dc.g[k] += side.d1[c] * s.g[k] - ey[c] * (gt0[k] + s.v * gt1[k]);
+                }
+                dc
+            });
+            let (s_a, s_b) = match side.side {
+                Side::AOnB => (s, t),
+                Side::BOnA => (t, s),
+            };
+            out.push(QuadraturePoint {
+                side: side.side,
+                s_a,
+                s_b,
+                gap,
+                normal: scale(d, dist.recip() * sign),
+                weight: lift(&p.weight),
+                traction: law.traction_of(gap),
+                energy_density: law.energy_of(gap),
+            });
+        });
+    }
+    out
+}
+
+/// The 12-variable AD evaluation of the pair (the test oracle of the closed-form kernels).
+#[cfg(test)]
+pub(crate) mod oracle {
+    use super::*;
+    use crate::math::ad::{constant_nodes, seed_nodes, Dual2};
+
+    /// Contact energy Π of a pair (J).
+    pub fn pair_energy<T: Real>(
+        nodes: &[Vec3<T>],
+        radii: [f64; 2],
+        settings: &ContactSettings,
+    ) -> T {
+        quadrature_points(nodes, radii, settings, Need::Energy)
+            .iter()
+            .fold(T::cst(0.0), |e, q| e + q.energy_density * q.weight)
+    }
+
+    /// Energy, force and tangent by forward AD over the 9 node coordinates relative to xa0.
+    pub fn pair_contact_ad(
+        nodes: &[[f64; 3]; 4],
+        radii: [f64; 2],
+        settings: &ContactSettings,
+    ) -> Option<PairResponse> {
+        let plain = constant_nodes::<f64>(nodes);
+        if quadrature_points(&plain, radii, settings, Need::Energy).is_empty() {
+            return None;
+        }
+        // Translation invariance: Π depends on X only through u = (xa1, xb0, xb1) − xa0, so
+        // differentiate with respect to these 9 variables and map back (∂/∂xa0 = −Σ ∂/∂u).
+        let rel: [[f64; 3]; 3] =
+            std::array::from_fn(|k| std::array::from_fn(|c| nodes[k + 1][c] - nodes[0][c]));
+        let u = seed_nodes::<9, 9>(&rel);
+        let x = [[Dual2::<9>::cst(0.0); 3], u[0], u[1], u[2]];
+        let e: Dual2<9> = pair_energy(&x, radii, settings);
+        let (g, h) = (e.g, e.hessian());
+        // coef(k, m) = ∂u_m/∂x_k (node k of the pair, relative node m).
+        let coef = |k: usize, m: usize| {
+            if k == 0 {
+                -1.0
+            } else if k == m + 1 {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let force = std::array::from_fn(|i| {
+            let (k, c) = (i / 3, i % 3);
+            -(0..3).map(|m| coef(k, m) * g[3 * m + c]).sum::<f64>()
+        });
+        let tangent = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let (k, c, l, d) = (i / 3, i % 3, j / 3, j % 3);
+                let mut v = 0.0;
+                for m in 0..3 {
+                    for n in 0..3 {
+                        v += coef(k, m) * coef(l, n) * h[3 * m + c][3 * n + d];
+                    }
+                }
+                v
+            })
+        });
+        Some(PairResponse {
+            energy: e.v,
+            force,
+            tangent,
+        })
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
+    use super::oracle::{pair_contact_ad, pair_energy};
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -669,6 +1138,151 @@ pub(crate) mod tests {
             [c[0] - d[0], c[1] - d[1], c[2] - d[2]],
             [c[0] + d[0], c[1] + d[1], c[2] + d[2]],
         ]
+    }
+
+    /// A random rotation (unit quaternion) and translation applied to the four nodes.
+    pub fn random_rigid_motion(nodes: &[[f64; 3]; 4], rng: &mut ChaCha8Rng) -> [[f64; 3]; 4] {
+        let q: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
+        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let [w, x, y, z] = q.map(|v| v / n);
+        let rot = [
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
+        ];
+        let shift: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-2.0..2.0));
+        nodes.map(|p| {
+            std::array::from_fn(|r| shift[r] + (0..3).map(|c| rot[r][c] * p[c]).sum::<f64>())
+        })
+    }
+
+    /// Random touching pairs: crossed, (nearly) parallel, and near the segment ends (blend
+    /// zones), rigidly moved in space. Kind k = case % 3.
+    pub fn random_pair(case: usize, rng: &mut ChaCha8Rng) -> [[f64; 3]; 4] {
+        let [a0, a1] = seg([0.0, 0.0, 0.0], 0.0, 1.0);
+        let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+        let (theta, along, len): (f64, f64, f64) = match case % 3 {
+            0 => (
+                rng.gen_range(0.5..1.57),
+                rng.gen_range(-0.3..0.3),
+                rng.gen_range(0.6..1.4),
+            ),
+            1 => (
+                rng.gen_range(0.0..0.02),
+                rng.gen_range(-0.3..0.3),
+                rng.gen_range(0.6..1.4),
+            ),
+            // Near an end of a (crossing) or overlapping its end zone (parallel-ish).
+            _ => {
+                if rng.gen_bool(0.5) {
+                    (
+                        rng.gen_range(0.3..1.57),
+                        side * rng.gen_range(0.35..0.65),
+                        1.0,
+                    )
+                } else {
+                    (
+                        rng.gen_range(0.0..0.1),
+                        side * rng.gen_range(0.85..1.15),
+                        1.0,
+                    )
+                }
+            }
+        };
+        let depth = rng.gen_range(-0.015..0.04);
+        let c = [along, rng.gen_range(-0.05..0.05), 0.17 - depth];
+        let [b0, b1] = seg(c, theta, len);
+        let tilt = rng.gen_range(-0.05..0.05);
+        let nodes = [
+            a0,
+            a1,
+            [b0[0], b0[1], b0[2] - tilt],
+            [b1[0], b1[1], b1[2] + tilt],
+        ];
+        random_rigid_motion(&nodes, rng)
+    }
+
+    fn max_abs<'a>(v: impl IntoIterator<Item = &'a f64>) -> f64 {
+        v.into_iter().fold(0.0f64, |m, x| m.max(x.abs()))
+    }
+
+    #[test]
+    fn closed_form_matches_the_ad_oracle_on_random_pairs() {
+        let s = settings();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let radii = [0.1, 0.07];
+        let mut tested = [0usize; 3];
+        for case in 0..600 {
+            let nodes = random_pair(case, &mut rng);
+            let ad = pair_contact_ad(&nodes, radii, &s);
+            let cf = pair_contact(&nodes, radii, &s);
+            assert_eq!(ad.is_some(), cf.is_some(), "case {case}");
+            let (Some(ad), Some(cf)) = (ad, cf) else {
+                continue;
+            };
+            // The energy value follows the oracle's operations exactly.
+            assert_eq!(ad.energy, cf.energy, "case {case}");
+            let fmax = max_abs(&ad.force);
+            let ef = max_abs(&std::array::from_fn::<f64, 12, _>(|i| {
+                cf.force[i] - ad.force[i]
+            }));
+            assert!(ef <= 1e-10 * fmax, "case {case}: force {ef} of {fmax}");
+            let kmax = max_abs(ad.tangent.iter().flatten());
+            for i in 0..12 {
+                for j in 0..12 {
+                    let e = (cf.tangent[i][j] - ad.tangent[i][j]).abs();
+                    assert!(e <= 1e-10 * kmax, "case {case} K[{i}][{j}]: {e} of {kmax}");
+                    assert_eq!(cf.tangent[i][j], cf.tangent[j][i]);
+                }
+            }
+            // The force-only kernel returns the same numbers, bit for bit.
+            let (energy, force) = pair_contact_force(&nodes, radii, &s).unwrap();
+            assert_eq!((energy, force), (cf.energy, cf.force), "case {case}");
+            tested[case % 3] += 1;
+        }
+        assert!(tested.iter().all(|&n| n > 100), "{tested:?}");
+    }
+
+    /// Near the segment ends a break point of the quadrature can switch on or off within the
+    /// difference step (the conditioning thresholds in [`side_quadrature`]), which makes the
+    /// discrete energy jump by its quadrature error; there central differences say nothing. Such
+    /// configurations show up as a force that disagrees with the energy's differences, and are
+    /// skipped (a few %); everywhere else the closed-form tangent must match.
+    #[test]
+    fn closed_form_tangent_matches_finite_differences_near_the_segment_ends() {
+        let s = settings();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let radii = [0.1, 0.07];
+        let (mut tested, mut skipped) = (0, 0);
+        for case in 0..150 {
+            let nodes = random_pair(3 * case + 2, &mut rng);
+            if pair_contact(&nodes, radii, &s).is_none() {
+                continue;
+            }
+            let (ef, et) = check_fd(&nodes, radii, &s);
+            if ef >= 1e-6 {
+                skipped += 1;
+                continue;
+            }
+            assert!(et < 1e-5, "case {case}: tangent error {et}");
+            tested += 1;
+        }
+        assert!(
+            tested > 80 && skipped * 10 < tested,
+            "{tested} tested, {skipped} skipped"
+        );
     }
 
     #[test]

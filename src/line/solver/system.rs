@@ -342,7 +342,7 @@ impl Solver {
             }
         }
         if let Some(contact) = &self.contact {
-            if let Ok(c) = contact.evaluate(&self.model, &self.state, self.lambda) {
+            if let Ok(c) = contact.evaluate_forces(&self.model, &self.state, self.lambda) {
                 eval.energy += c.energy + c.stick_energy;
                 eval.gradient
                     .iter_mut()
