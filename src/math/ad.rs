@@ -128,6 +128,7 @@ impl Dual2<8> {
 }
 
 impl<const N: usize, const M: usize> Real for Dual<N, M> {
+    #[inline]
     fn cst(v: f64) -> Self {
         Dual {
             v,
@@ -138,6 +139,7 @@ impl<const N: usize, const M: usize> Real for Dual<N, M> {
     fn val(&self) -> f64 {
         self.v
     }
+    #[inline]
     fn apply(self, f: f64, df: f64, d2f: f64) -> Self {
         let mut r = Self::cst(f);
         for i in 0..N {
@@ -155,6 +157,7 @@ impl<const N: usize, const M: usize> Real for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Add for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn add(mut self, o: Self) -> Self {
         self.v += o.v;
         for i in 0..N {
@@ -171,6 +174,7 @@ impl<const N: usize, const M: usize> Add for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Sub for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn sub(self, o: Self) -> Self {
         self + (-o)
     }
@@ -178,6 +182,7 @@ impl<const N: usize, const M: usize> Sub for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Neg for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn neg(self) -> Self {
         self * -1.0
     }
@@ -186,6 +191,7 @@ impl<const N: usize, const M: usize> Neg for Dual<N, M> {
 impl<const N: usize, const M: usize> Mul for Dual<N, M> {
     type Output = Self;
     /// Product rule: `h_ab = a h_b + b h_a + g_a g_bᵀ + g_b g_aᵀ`.
+    #[inline]
     fn mul(self, o: Self) -> Self {
         let mut r = Self::cst(self.v * o.v);
         for i in 0..N {
@@ -205,6 +211,7 @@ impl<const N: usize, const M: usize> Mul for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Div for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn div(self, o: Self) -> Self {
         self * o.recip()
     }
@@ -212,6 +219,7 @@ impl<const N: usize, const M: usize> Div for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Add<f64> for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn add(mut self, c: f64) -> Self {
         self.v += c;
         self
@@ -220,6 +228,7 @@ impl<const N: usize, const M: usize> Add<f64> for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Sub<f64> for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn sub(mut self, c: f64) -> Self {
         self.v -= c;
         self
@@ -228,6 +237,7 @@ impl<const N: usize, const M: usize> Sub<f64> for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Mul<f64> for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn mul(mut self, c: f64) -> Self {
         self.v *= c;
         for i in 0..N {
@@ -244,6 +254,7 @@ impl<const N: usize, const M: usize> Mul<f64> for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Div<f64> for Dual<N, M> {
     type Output = Self;
+    #[inline]
     fn div(self, c: f64) -> Self {
         self * (1.0 / c)
     }

@@ -32,7 +32,7 @@ use crate::line::contact::broad_phase::ContactSegment;
 use crate::line::contact::segment_segment::{
     first_order_points, quadrature_points, ContactSettings, Need, Plain, QuadraturePoint, Side,
 };
-use crate::math::ad::{constant_nodes, seed_nodes, Real};
+use crate::math::ad::{constant_nodes, Dual1, Real};
 use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use std::collections::BTreeMap;
 
@@ -175,9 +175,9 @@ pub fn return_mapping<T: Real>(
 /// Friction of the pair `segments = [a, b]` with current nodes `x` and committed nodes `x_n`
 /// (both `[xa0, xa1, xb0, xb1]`); `None` if not in contact or friction is off (μ_s = 0).
 ///
-/// The quadrature points come with their first derivatives from the closed-form chain rule
-/// ([`first_order_points`]); the return mapping and the spreading to the nodes run on
-/// gradient-only duals over the 12 node coordinates (13 doubles each), which is the Jacobian.
+/// Values on plain numbers; the Jacobian in closed form: the quadrature points' first derivatives
+/// from the chain rule of [`first_order_points`], the return mapping's partial derivatives
+/// ([`return_mapping_jacobian`]) and the spreading to the nodes ([`point_friction_tangent`]).
 pub fn pair_friction(
     x: &[[f64; 3]; 4],
     x_n: &[[f64; 3]; 4],
@@ -193,20 +193,179 @@ pub fn pair_friction(
     if points.is_empty() {
         return None;
     }
+    // Values on plain numbers (bit-identical to the AD oracle), the Jacobian by hand per point.
+    let plain: Vec<QuadraturePoint<Plain>> = points.iter().map(plain_point).collect();
+    let mut tangent = [[0.0; 12]; 12];
     let (force, stick_energy, trial) = friction_terms(
-        &points,
-        &seed_nodes::<12, 0>(x),
+        &plain,
+        &constant_nodes::<Plain>(x),
         x_n,
         segments,
         history,
         settings,
+        |k, committed, du, e, sliding| {
+            let point = &points[k];
+            let n = values(point.normal);
+            let jacobian =
+                return_mapping_jacobian(committed, n, du, point.traction.v, sliding, settings);
+            point_friction_tangent(point, x, x_n, e, jacobian, settings, &mut tangent)
+        },
     );
     Some(PairFriction {
         force: force.map(|f| f.v),
-        tangent: std::array::from_fn(|i| force[i].g.map(|g| -g)),
+        tangent,
         stick_energy,
         trial,
     })
+}
+
+/// The values of a quadrature point.
+fn plain_point(q: &QuadraturePoint<Dual1<12>>) -> QuadraturePoint<Plain> {
+    let p = |d: Dual1<12>| Plain::cst(d.v);
+    QuadraturePoint {
+        side: q.side,
+        s_a: p(q.s_a),
+        s_b: p(q.s_b),
+        gap: p(q.gap),
+        normal: q.normal.map(p),
+        weight: p(q.weight),
+        traction: p(q.traction),
+        energy_density: p(q.energy_density),
+    }
+}
+
+/// Partial derivatives of the return mapping e(n, Δu, p) ([`return_mapping`]) at fixed committed
+/// state: (∂e/∂n, ∂e/∂Δu, ∂e/∂p). With P = I − n nᵀ, ẽ = P eⁿ, ℓ = |ẽ|, e* = |eⁿ| ẽ/ℓ,
+/// e_tr = e* + P Δu, m = |e_tr|, ê = e_tr/m:
+/// ```text
+/// ∂ẽ/∂n      = −(n·eⁿ) I − n eⁿᵀ            ∂e*/∂ẽ = (|eⁿ|/ℓ)(I − ẽẽᵀ/ℓ²)   (ℓ > 0; else e* = ẽ)
+/// ∂e_tr/∂n   = ∂e*/∂ẽ ∂ẽ/∂n − (n·Δu) I − n Δuᵀ,   ∂e_tr/∂Δu = P
+/// stick:  e = e_tr
+/// slip:   e = (μ_k p/k_t) ê:  ∂e/∂e_tr = (μ_k p/(k_t m))(I − ê êᵀ),  ∂e/∂p = (μ_k/k_t) ê
+/// ```
+/// (Simo & Hughes, *Computational Inelasticity*, 1998, §2.7 for the radial return; Wriggers 2006,
+/// §5.2 for the frictional contact form.)
+#[allow(clippy::needless_range_loop)]
+/// `sliding` is the slip flag that [`return_mapping`] returned for these arguments.
+pub fn return_mapping_jacobian(
+    committed: Option<&FrictionPoint>,
+    n: Vec3,
+    du: Vec3,
+    traction: f64,
+    sliding: bool,
+    settings: &ContactSettings,
+) -> ([[f64; 3]; 3], [[f64; 3]; 3], Vec3) {
+    let kt = settings.stick_stiffness;
+    let e_old = committed.map_or([0.0; 3], |p| p.elastic_slip);
+    let proj: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| (i == j) as u8 as f64 - n[i] * n[j]));
+    let ne = dot(n, e_old);
+    let nu = dot(n, du);
+    // ∂ẽ/∂n and e*.
+    let de_tilde: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| -ne * ((i == j) as u8 as f64) - n[i] * e_old[j])
+    });
+    let e_tilde = sub(e_old, scale(n, ne));
+    let l = dot(e_tilde, e_tilde).sqrt();
+    let l_old = dot(e_old, e_old).sqrt();
+    let (e_star, de_star) = if l > 0.0 {
+        let f = l_old / l;
+        let h: [[f64; 3]; 3] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| f * ((i == j) as u8 as f64 - e_tilde[i] * e_tilde[j] / (l * l)))
+        });
+        let d = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..3).map(|k| h[i][k] * de_tilde[k][j]).sum())
+        });
+        (scale(e_tilde, f), d)
+    } else {
+        (e_tilde, de_tilde)
+    };
+    let e_trial: Vec3 = std::array::from_fn(|c| e_star[c] + du[c] - n[c] * nu);
+    let mut a_n: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| de_star[i][j] - nu * ((i == j) as u8 as f64) - n[i] * du[j])
+    });
+    let mut a_du = proj;
+    let mut a_p = [0.0; 3];
+    let m = dot(e_trial, e_trial).sqrt();
+    if sliding && m > 0.0 {
+        let hat = scale(e_trial, 1.0 / m);
+        let f = settings.mu_kinetic * traction / (kt * m);
+        let r: [[f64; 3]; 3] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| f * ((i == j) as u8 as f64 - hat[i] * hat[j]))
+        });
+        let times = |a: &[[f64; 3]; 3]| -> [[f64; 3]; 3] {
+            std::array::from_fn(|i| {
+                std::array::from_fn(|j| (0..3).map(|k| r[i][k] * a[k][j]).sum())
+            })
+        };
+        a_n = times(&a_n);
+        a_du = times(&a_du);
+        a_p = scale(hat, settings.mu_kinetic / kt);
+    }
+    (a_n, a_du, a_p)
+}
+
+/// Adds −∂F/∂X of one quadrature point's friction force to `tangent` (pair DOF order). With the
+/// integration segment i at s, the other o at t, f = −k_t W e and F = (1−s, s, −(1−t), −t) f on
+/// the nodes (i0, i1, o0, o1):
+/// ```text
+/// ∂Δu = [(1−s) I, s I, −(1−t) I, −t I] + (e_i − eⁿ_i) ∂sᵀ − (e_o − eⁿ_o) ∂tᵀ   (e = segment vectors)
+/// ∂e  = ∂e/∂n ∂n + ∂e/∂Δu ∂Δu + ∂e/∂p ∂pᵀ           ([`return_mapping_jacobian`])
+/// ∂f  = −k_t (e ∂Wᵀ + W ∂e),    ∂F_j = c_j ∂f + f ∂c_jᵀ,   ∂c = (−∂s, ∂s, ∂t, −∂t)
+/// ```
+/// ∂s, ∂t, ∂W, ∂p and ∂n come from [`first_order_points`].
+#[allow(clippy::needless_range_loop)]
+fn point_friction_tangent(
+    q: &QuadraturePoint<Dual1<12>>,
+    x: &[[f64; 3]; 4],
+    x_n: &[[f64; 3]; 4],
+    e: Vec3,
+    (a_n, a_du, a_p): ([[f64; 3]; 3], [[f64; 3]; 3], Vec3),
+    settings: &ContactSettings,
+    tangent: &mut [[f64; 12]; 12],
+) {
+    let kt = settings.stick_stiffness;
+    let (ni, no, s, t) = match q.side {
+        Side::AOnB => (0, 2, &q.s_a, &q.s_b),
+        Side::BOnA => (2, 0, &q.s_b, &q.s_a),
+    };
+    let seg = |x: &[[f64; 3]; 4], k: usize| sub(x[k + 1], x[k]);
+    let (ei, eo) = (sub(seg(x, ni), seg(x_n, ni)), sub(seg(x, no), seg(x_n, no)));
+    // ∂Δu (3 × 12).
+    let mut ddu = [[0.0; 12]; 3];
+    for c in 0..3 {
+        for k in 0..12 {
+            ddu[c][k] = ei[c] * s.g[k] - eo[c] * t.g[k];
+        }
+        ddu[c][3 * ni + c] += 1.0 - s.v;
+        ddu[c][3 * (ni + 1) + c] += s.v;
+        ddu[c][3 * no + c] -= 1.0 - t.v;
+        ddu[c][3 * (no + 1) + c] -= t.v;
+    }
+    // ∂f (3 × 12).
+    let w = q.weight.v;
+    let mut df = [[0.0; 12]; 3];
+    for c in 0..3 {
+        for k in 0..12 {
+            let mut de = a_p[c] * q.traction.g[k];
+            for d in 0..3 {
+                de += a_n[c][d] * q.normal[d].g[k] + a_du[c][d] * ddu[d][k];
+            }
+            df[c][k] = -kt * (e[c] * q.weight.g[k] + w * de);
+        }
+    }
+    let f = scale(e, -kt * w);
+    let coef = [1.0 - s.v, s.v, t.v - 1.0, -t.v];
+    let dcoef = [(-1.0, &s.g), (1.0, &s.g), (1.0, &t.g), (-1.0, &t.g)];
+    for (j, node) in [ni, ni + 1, no, no + 1].into_iter().enumerate() {
+        let (sign, dc) = dcoef[j];
+        for c in 0..3 {
+            let row = &mut tangent[3 * node + c];
+            for k in 0..12 {
+                row[k] -= coef[j] * df[c][k] + f[c] * sign * dc[k];
+            }
+        }
+    }
 }
 
 /// Friction force, stick energy and trial states of a pair, without the tangent (plain values,
@@ -227,8 +386,15 @@ pub fn pair_friction_force(
     if points.is_empty() {
         return None;
     }
-    let (force, stick_energy, trial) =
-        friction_terms(&points, &xp, x_n, segments, history, settings);
+    let (force, stick_energy, trial) = friction_terms(
+        &points,
+        &xp,
+        x_n,
+        segments,
+        history,
+        settings,
+        |_, _, _, _, _| {},
+    );
     Some(FrictionForce {
         force: force.map(|f| f.v),
         stick_energy,
@@ -248,6 +414,9 @@ pub struct FrictionForce {
 
 /// The friction forces (in the scalar type of the quadrature points and nodes `xd`), stick
 /// energy and trial states at the quadrature points `points` of a pair (module doc).
+/// `each(k, committed, Δu, e, sliding)` is called for point k with its committed state, relative
+/// displacement, new elastic slip and slip flag (plain values).
+#[allow(clippy::too_many_arguments)]
 fn friction_terms<T: Real>(
     points: &[QuadraturePoint<T>],
     xd: &[Vec3<T>],
@@ -255,6 +424,7 @@ fn friction_terms<T: Real>(
     segments: [&ContactSegment; 2],
     history: &FrictionHistory,
     settings: &ContactSettings,
+    mut each: impl FnMut(usize, Option<&FrictionPoint>, Vec3, Vec3, bool),
 ) -> ([T; 12], f64, Vec<(FrictionKey, FrictionPoint)>) {
     let xn = constant_nodes::<T>(x_n);
     let reach = segments[0].radius + segments[1].radius;
@@ -262,7 +432,7 @@ fn friction_terms<T: Real>(
     let mut force = [T::cst(0.0); 12];
     let mut stick_energy = 0.0;
     let mut trial = Vec::with_capacity(points.len());
-    for q in points {
+    for (k, q) in points.iter().enumerate() {
         // Integration segment i (nodes ni) at s, other segment o (nodes no) at t.
         let (ni, no, s, t, seg_i, seg_o) = match q.side {
             Side::AOnB => (0, 2, q.s_a, q.s_b, segments[0], segments[1]),
@@ -278,6 +448,7 @@ fn friction_terms<T: Real>(
         let sigma = seg_i.index as f64 + s.val();
         let committed = history.lookup(key, sigma, values(on_i), reach);
         let (e, sliding) = return_mapping(committed, q.normal, du, q.traction, settings);
+        each(k, committed, values(du), values(e), sliding);
         // Force on the material point of i: −k_t e W; opposite on o.
         let f = scale(e, q.weight * (-kt));
         for c in 0..3 {
@@ -311,13 +482,20 @@ pub(crate) fn pair_friction_ad(
     settings: &ContactSettings,
 ) -> Option<PairFriction> {
     let radii = [segments[0].radius, segments[1].radius];
-    let xd = seed_nodes::<12, 0>(x);
+    let xd = crate::math::ad::seed_nodes::<12, 0>(x);
     let points = quadrature_points(&xd, radii, settings, Need::All);
     if settings.mu_static == 0.0 || points.is_empty() {
         return None;
     }
-    let (force, stick_energy, trial) =
-        friction_terms(&points, &xd, x_n, segments, history, settings);
+    let (force, stick_energy, trial) = friction_terms(
+        &points,
+        &xd,
+        x_n,
+        segments,
+        history,
+        settings,
+        |_, _, _, _, _| {},
+    );
     Some(PairFriction {
         force: force.map(|f| f.v),
         tangent: std::array::from_fn(|i| force[i].g.map(|g| -g)),
@@ -445,6 +623,61 @@ mod tests {
             );
             let e = fd_error(&x3, &x1, &h, &s);
             assert!(e < 1e-5, "slip theta {theta}: {e}");
+        }
+    }
+
+    #[test]
+    fn return_mapping_jacobian_matches_finite_differences() {
+        let s = settings();
+        let n0 = crate::math::vector::unit([0.2, -0.3, 1.0]);
+        let committed = FrictionPoint {
+            sigma: 0.0,
+            position: [0.0; 3],
+            elastic_slip: [1e-6, -2e-6, 0.3e-6],
+            sliding: false,
+        };
+        // Stick (small Δu), slip (large Δu), and a fresh contact.
+        for (c, du, p) in [
+            (Some(&committed), [1e-7, 2e-7, -1e-7], 1.0),
+            (Some(&committed), [3e-5, -1e-5, 2e-6], 1.0),
+            (None, [4e-5, 1e-5, 0.0], 0.5),
+        ] {
+            let (_, sliding) = return_mapping(c, n0, du, p, &s);
+            let (a_n, a_du, a_p) = return_mapping_jacobian(c, n0, du, p, sliding, &s);
+            let e = |n: Vec3, du: Vec3, p: f64| return_mapping(c, n, du, p, &s).0;
+            let scale_e = 1e-6;
+            let n_max = a_n.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for j in 0..3 {
+                let h = 1e-7;
+                let (mut np, mut nm) = (n0, n0);
+                np[j] += h;
+                nm[j] -= h;
+                let (mut dp, mut dm) = (du, du);
+                dp[j] += 1e-12;
+                dm[j] -= 1e-12;
+                for i in 0..3 {
+                    let fd_n = (e(np, du, p)[i] - e(nm, du, p)[i]) / (2.0 * h);
+                    assert!(
+                        (fd_n - a_n[i][j]).abs() < 1e-6 * n_max,
+                        "n {i}{j}: {fd_n} vs {}",
+                        a_n[i][j]
+                    );
+                    let fd_u = (e(n0, dp, p)[i] - e(n0, dm, p)[i]) / 2e-12;
+                    assert!(
+                        (fd_u - a_du[i][j]).abs() < 1e-5,
+                        "du {i}{j}: {fd_u} vs {}",
+                        a_du[i][j]
+                    );
+                }
+            }
+            for i in 0..3 {
+                let fd_p = (e(n0, du, p + 1e-6)[i] - e(n0, du, p - 1e-6)[i]) / 2e-6;
+                assert!(
+                    (fd_p - a_p[i]).abs() < 1e-6 * scale_e,
+                    "p {i}: {fd_p} vs {}",
+                    a_p[i]
+                );
+            }
         }
     }
 

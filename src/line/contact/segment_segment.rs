@@ -950,7 +950,8 @@ pub(crate) fn first_order_points(
     let law = settings.law();
     let rule = gauss_rule(settings.gauss_points);
     let r = radii[0] + radii[1];
-    let mut out = Vec::new();
+    // Room for 3 pieces per side without growing.
+    let mut out = Vec::with_capacity(6 * rule.len());
     for side in pair_sides(x).iter().flatten() {
         let geometry = gram_geometry::<0>(&side.plain, side.chain.invariants());
         let chain = &side.chain;
