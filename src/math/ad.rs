@@ -174,9 +174,19 @@ impl<const N: usize, const M: usize> Add for Dual<N, M> {
 
 impl<const N: usize, const M: usize> Sub for Dual<N, M> {
     type Output = Self;
+    /// a − b, component by component (bit-identical to a + (−b)).
     #[inline]
-    fn sub(self, o: Self) -> Self {
-        self + (-o)
+    fn sub(mut self, o: Self) -> Self {
+        self.v -= o.v;
+        for i in 0..N {
+            self.g[i] -= o.g[i];
+        }
+        for i in 0..M {
+            for j in i..M {
+                self.h[i][j] -= o.h[i][j];
+            }
+        }
+        self
     }
 }
 

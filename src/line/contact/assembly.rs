@@ -394,7 +394,13 @@ fn assemble(
         touching_pairs: touching,
         ..Default::default()
     };
-    let mut trial = Vec::new();
+    let points = pair_results
+        .iter()
+        .chain(&obstacle_results)
+        .flatten()
+        .map(|l| l.trial.len())
+        .sum();
+    let mut trial = Vec::with_capacity(points);
     for local in pair_results.into_iter().chain(obstacle_results).flatten() {
         let m = 3 * local.nodes.len();
         let global = |k: usize| dof(local.nodes[k / 3]) + k % 3;

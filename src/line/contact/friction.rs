@@ -257,49 +257,63 @@ pub fn return_mapping_jacobian(
 ) -> ([[f64; 3]; 3], [[f64; 3]; 3], Vec3) {
     let kt = settings.stick_stiffness;
     let e_old = committed.map_or([0.0; 3], |p| p.elastic_slip);
-    let proj: [[f64; 3]; 3] =
-        std::array::from_fn(|i| std::array::from_fn(|j| (i == j) as u8 as f64 - n[i] * n[j]));
+    let eye = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
     let ne = dot(n, e_old);
     let nu = dot(n, du);
-    // ∂ẽ/∂n and e*.
-    let de_tilde: [[f64; 3]; 3] = std::array::from_fn(|i| {
-        std::array::from_fn(|j| -ne * ((i == j) as u8 as f64) - n[i] * e_old[j])
-    });
     let e_tilde = sub(e_old, scale(n, ne));
     let l = dot(e_tilde, e_tilde).sqrt();
     let l_old = dot(e_old, e_old).sqrt();
+    // ∂ẽ/∂n, then ∂e*/∂n and e*.
+    let mut de_tilde = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            de_tilde[i][j] = -ne * eye(i, j) - n[i] * e_old[j];
+        }
+    }
     let (e_star, de_star) = if l > 0.0 {
         let f = l_old / l;
-        let h: [[f64; 3]; 3] = std::array::from_fn(|i| {
-            std::array::from_fn(|j| f * ((i == j) as u8 as f64 - e_tilde[i] * e_tilde[j] / (l * l)))
-        });
-        let d = std::array::from_fn(|i| {
-            std::array::from_fn(|j| (0..3).map(|k| h[i][k] * de_tilde[k][j]).sum())
-        });
+        let u = scale(e_tilde, 1.0 / l);
+        // (I − u uᵀ) A = A − u (uᵀ A).
+        let mut ut_a = [0.0; 3];
+        for j in 0..3 {
+            ut_a[j] = u[0] * de_tilde[0][j] + u[1] * de_tilde[1][j] + u[2] * de_tilde[2][j];
+        }
+        let mut d = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                d[i][j] = f * (de_tilde[i][j] - u[i] * ut_a[j]);
+            }
+        }
         (scale(e_tilde, f), d)
     } else {
         (e_tilde, de_tilde)
     };
     let e_trial: Vec3 = std::array::from_fn(|c| e_star[c] + du[c] - n[c] * nu);
-    let mut a_n: [[f64; 3]; 3] = std::array::from_fn(|i| {
-        std::array::from_fn(|j| de_star[i][j] - nu * ((i == j) as u8 as f64) - n[i] * du[j])
-    });
-    let mut a_du = proj;
+    let mut a_n = [[0.0; 3]; 3];
+    let mut a_du = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            a_n[i][j] = de_star[i][j] - nu * eye(i, j) - n[i] * du[j];
+            a_du[i][j] = eye(i, j) - n[i] * n[j];
+        }
+    }
     let mut a_p = [0.0; 3];
     let m = dot(e_trial, e_trial).sqrt();
     if sliding && m > 0.0 {
         let hat = scale(e_trial, 1.0 / m);
         let f = settings.mu_kinetic * traction / (kt * m);
-        let r: [[f64; 3]; 3] = std::array::from_fn(|i| {
-            std::array::from_fn(|j| f * ((i == j) as u8 as f64 - hat[i] * hat[j]))
-        });
-        let times = |a: &[[f64; 3]; 3]| -> [[f64; 3]; 3] {
-            std::array::from_fn(|i| {
-                std::array::from_fn(|j| (0..3).map(|k| r[i][k] * a[k][j]).sum())
-            })
-        };
-        a_n = times(&a_n);
-        a_du = times(&a_du);
+        // R A = f (A − ê (êᵀ A)).
+        for a in [&mut a_n, &mut a_du] {
+            let mut ht_a = [0.0; 3];
+            for j in 0..3 {
+                ht_a[j] = hat[0] * a[0][j] + hat[1] * a[1][j] + hat[2] * a[2][j];
+            }
+            for i in 0..3 {
+                for j in 0..3 {
+                    a[i][j] = f * (a[i][j] - hat[i] * ht_a[j]);
+                }
+            }
+        }
         a_p = scale(hat, settings.mu_kinetic / kt);
     }
     (a_n, a_du, a_p)

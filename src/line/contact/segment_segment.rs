@@ -33,9 +33,14 @@
 //! load p(g) L.
 //!
 //! The force is −∂Π/∂X and the tangent ∂²Π/∂X² with respect to the 12 node coordinates
-//! X = (xa0, xa1, xb0, xb1), computed exactly (including the motion of the quadrature
-//! interval) by forward automatic differentiation ([`crate::math::ad`]); the tangent is the
-//! derivative of the force actually returned.
+//! X = (xa0, xa1, xb0, xb1), exact (including the motion of the quadrature interval, its break
+//! points and the blending weights); the tangent is the derivative of the force actually
+//! returned. **Closed form** ([`pair_contact`], [`GramChain`]): a side's energy depends on its
+//! nodes only through the six Gram invariants of r = x0 − y0, e_x, e_y, so it is differentiated
+//! over those 6 scalars (second-order [`crate::math::ad::Dual`] over 6 variables, through the
+//! interval ends, break points, blend and law) and mapped to the nodes by the hand-written chain
+//! rule in plain f64. Every value (energy, gap, weights) follows the operations of the
+//! 12-coordinate AD evaluation, which is kept as the test oracle (`oracle`, tests only).
 
 use crate::math::ad::{constant_nodes, Dual, Dual1, Real};
 use crate::math::quadrature::gauss_rule;
@@ -968,7 +973,9 @@ pub(crate) fn first_order_points(
         let ey = chain.v[2];
         let sign = if side.side == Side::AOnB { 1.0 } else { -1.0 };
         side_quadrature(&geometry, true, r, 0.5, &law, &rule, |p| {
-            let (s, t, dist, gap) = (lift(&p.s), lift(&p.t), lift(&p.dist), lift(&p.gap));
+            let (s, t, dist) = (lift(&p.s), lift(&p.t), lift(&p.dist));
+            // gap = dist − (r_a + r_b): the same gradient.
+            let gap = Dual1::<12> { v: p.gap.v, ..dist };
             let d: Vec3<Dual1<12>> = std::array::from_fn(|c| {
                 let mut dc = Dual1::<12>::cst(side.d0[c] + side.d1[c] * s.v);
                 for (n, inc) in INCIDENCE.iter().enumerate() {
