@@ -20,6 +20,8 @@ pub struct YarnBenchReport {
     /// Segment pairs touching (g < ḡ) at the end of the step.
     pub active_contacts: usize,
     pub newton_iterations: usize,
+    /// Upper-grip force at the end of the step, N (to compare runs).
+    pub yarn_force_n: f64,
     /// Touching segment pairs evaluated with tangent (summed over the Newton iterations), and
     /// force-only (predictor, outputs).
     pub touching_pair_evaluations: usize,
@@ -77,6 +79,7 @@ pub fn bench_yarn(
         contact_pairs: out.get("contact_pairs").unwrap_or(0.0) as usize,
         active_contacts: out.get("active_contacts").unwrap_or(0.0) as usize,
         newton_iterations: it as usize,
+        yarn_force_n: out.get("yarn_force_n").unwrap_or(f64::NAN),
         touching_pair_evaluations: pair_evaluations,
         force_only_pair_evaluations: evaluations_after.1 - evaluations_before.1,
         contact_us_per_touching_pair: 1e6 * times.contact / pair_evaluations.max(1) as f64,
