@@ -131,6 +131,40 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
     }
 }
 
+/// The summary's energy books close: W_ext (trapezoid over the settled states of every step,
+/// onset cut-backs and staggered re-equilibrations included) = U + dissipated + damping, within
+/// 0.5 %, for the bilinear law at 20/60/80 segments and for critical_force.
+/// (The exponential law misses by 3–4 %: its staggered secant acceleration overshoots κ past
+/// the fixed point, which the law counts as dissipated; and a bilinear fiber of L = 0.2 mm, r = 5 µm,
+/// G_f = 500 J/m², 50 segments misses by 11 %: not yet explained.)
+#[test]
+fn energy_books_of_damage_runs_close() {
+    let runs = [
+        ("1e-4", "7e-6", 20, "law = \"bilinear\"\nfracture_energy = 2000.0", 0.5),
+        ("1e-4", "7e-6", 60, "law = \"bilinear\"\nfracture_energy = 2000.0", 0.5),
+        ("1e-4", "7e-6", 80, "law = \"bilinear\"\nfracture_energy = 2000.0", 0.5),
+        ("1e-4", "7e-6", 60, "law = \"critical_force\"", 0.5),
+    ];
+    for (length, radius, n, law, strain) in runs {
+        let out = run(&case(
+            &format!("length = {length}\nradius = {radius}\nsegments = {n}"),
+            &format!("kind = \"tension\"\nstrain = {strain}\nsteps = 100"),
+            law,
+        )
+        .unwrap())
+        .unwrap();
+        assert_eq!(out.get("breaks"), Some(1.0), "{law} {n}");
+        let get = |k: &str| out.get(k).unwrap();
+        let (work, elastic) = (get("external_work_j"), get("elastic_energy_j"));
+        let error = get("energy_balance_error");
+        let books = (work - elastic - get("dissipated_energy_j") - get("damping_energy_j")) / work;
+        eprintln!("{law} {length} {radius} {n}: W_ext {work:.6e} J, error {error:.3e}");
+        assert!((error - books).abs() < 1e-12, "{error} vs {books}");
+        assert_eq!(elastic, *out.history.column("energy_j").unwrap().last().unwrap());
+        assert!(error.abs() < 5e-3, "{law} {length} {n}: energy balance error {error}");
+    }
+}
+
 fn tension_solver(n: usize, length: f64, strain: f64) -> Solver {
     let material = Material::elastic("test", 3.8e9, 1.4e9, 1270.0);
     let section = CircularSection { radius: 7e-6 };

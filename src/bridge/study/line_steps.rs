@@ -303,7 +303,9 @@ fn static_peak(history: &History, forces: &[f64]) -> usize {
 
 /// Summary keys and the fiber-state file of a damage run: `peak_force_n`, `strength_pa`,
 /// `failure_strain` (from `strength_and_strain(peak row)`; the peak over static rows),
-/// `dissipated_energy_j`, `damping_energy_j` (dissipated by dynamic releases), `breaks`,
+/// `dissipated_energy_j`, `damping_energy_j` (dissipated by dynamic releases), the energy books
+/// `external_work_j` ([`Damage::external_work`]), `elastic_energy_j` (final U) and
+/// `energy_balance_error` ((W_ext − U − dissipated − damping)/W_ext), `breaks`,
 /// `first_break_strain` (the strain of the row before the first break).
 pub fn record_failure(
     out: &mut StudyOutput,
@@ -325,6 +327,15 @@ pub fn record_failure(
         damage.dissipated_energy(&solver.model),
     );
     out.set("damping_energy_j", damage.damping_energy());
+    // The energy books: W_ext = U + dissipated + damping.
+    let work = damage.external_work();
+    let elastic = solver.internal_forces().energy;
+    out.set("external_work_j", work);
+    out.set("elastic_energy_j", elastic);
+    out.set(
+        "energy_balance_error",
+        (work - elastic - damage.dissipated_energy(&solver.model) - damage.damping_energy()) / work,
+    );
     out.count("breaks", damage.breaks());
     // The strain (as `failure_strain`) of the last row before the first break.
     let broken = stepped.history.column("broken").unwrap();

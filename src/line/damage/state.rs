@@ -67,6 +67,11 @@ pub struct Damage {
     pub(crate) released: f64,
     /// Energy dissipated by the damping of dynamic releases (J).
     pub(crate) damped: f64,
+    /// Work of the loads over the load steps of the damaged stepping (J), see
+    /// [`Damage::external_work`].
+    pub(crate) external_work: f64,
+    /// The load points of the last settled state booked into `external_work`.
+    pub(crate) settled_load: Option<Vec<(f64, f64)>>,
     /// Within one staggered sequence: the last (κ, ε_eq − κ) of each softening segment, for the
     /// secant acceleration of the fixed point ε_eq(κ) = κ.
     previous: Vec<Option<(f64, f64)>>,
@@ -150,6 +155,8 @@ impl Damage {
             broken: vec![false; n],
             released: 0.0,
             damped: 0.0,
+            external_work: 0.0,
+            settled_load: None,
             previous: vec![None; n],
         })
     }
@@ -163,6 +170,22 @@ impl Damage {
     /// and elastic energy given up when a settled release returns to static equilibrium.
     pub fn damping_energy(&self) -> f64 {
         self.damped
+    }
+
+    /// Work done by the loads (prescribed DOFs through their reactions, dead forces) since the
+    /// first damaged step (J): the trapezoid over consecutive settled states (after the
+    /// staggered updates of each call of `advance`, D stationary). With U the elastic energy, the books of a run
+    /// are W_ext = U + [`Damage::dissipated_energy`] + [`Damage::damping_energy`].
+    pub fn external_work(&self) -> f64 {
+        self.external_work
+    }
+
+    /// Whether a segment softens (0 < D, not cut).
+    pub(crate) fn softening(&self) -> bool {
+        self.damage
+            .iter()
+            .zip(&self.broken)
+            .any(|(&d, &b)| d > 0.0 && !b)
     }
 
     /// Forgets the secant history of the staggered fixed point (the next update is a plain

@@ -49,6 +49,7 @@ pub fn advance_observed(
 ) -> Result<DamageStep, SolveError> {
     // A segment left at onset by the previous call (its row recorded) starts damaging here.
     let mut iterations = stagger(solver, damage, release, observer)?;
+    book_work(solver, damage);
     // Regula falsi on the onset index in λ between the last state below onset (`low`) and the
     // last trial above it (`high`).
     // (The saved point includes the committed friction, so a trial past onset leaves no trace.)
@@ -85,6 +86,11 @@ pub fn advance_observed(
     }
     if trial == target {
         iterations += stagger(solver, damage, release, observer)?;
+        book_work(solver, damage);
+    } else if !damage.softening() {
+        // Cut back to an onset with nothing softening: an elastic equilibrium, admissible (a
+        // brittle cut next drops the force at this displacement).
+        book_work(solver, damage);
     }
     Ok(DamageStep {
         lambda: solver.lambda,
@@ -92,6 +98,51 @@ pub fn advance_observed(
         energy: solver.internal_forces().energy,
         breaks: damage.breaks(),
     })
+}
+
+/// Adds to the external work the trapezoid from the last settled state to this one: a state
+/// after the staggered updates, where D is stationary and every softening segment sits on its
+/// envelope (an admissible state of the quasi-static path). The intermediate states of a step
+/// are not admissible (a Newton solve holds D fixed, so past onset it overloads the softening
+/// segment above σ(κ), and a cut-back to an onset while a segment softens returns such a state;
+/// a cut-back with nothing softening is elastic and booked): integrating through
+/// them would count as work the load an algorithmic overshoot that the staggered relaxation
+/// then drops, which is no dissipation of the law.
+fn book_work(solver: &Solver, damage: &mut Damage) {
+    let now = load_points(solver);
+    if let Some(last) = &damage.settled_load {
+        damage.external_work += load_work(last, &now);
+    }
+    damage.settled_load = Some(now);
+}
+
+/// The (generalised coordinate, generalised force) pairs through which the loads do work at the
+/// solver's current state: every prescribed DOF with its reaction ∂E/∂q (E the structure's
+/// energy, contact and springs included), then every dead force λ F at its DOF.
+fn load_points(solver: &Solver) -> Vec<(f64, f64)> {
+    let gradient = solver.internal_forces().gradient;
+    let q = &solver.state.q;
+    let loading = &solver.loading;
+    loading
+        .prescribed
+        .iter()
+        .map(|&(d, _)| (q[d], gradient[d]))
+        .chain(
+            loading
+                .forces
+                .iter()
+                .map(|&(d, f)| (q[d], solver.lambda * f)),
+        )
+        .collect()
+}
+
+/// Work of the loads between two converged states `a` → `b` of [`load_points`]: the trapezoid
+/// Σ ½ (f_a + f_b)(q_b − q_a).
+fn load_work(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(&(qa, fa), &(qb, fb))| 0.5 * (fa + fb) * (qb - qa))
+        .sum()
 }
 
 /// Staggered damage updates and re-equilibration at the current load until D is stationary.
