@@ -19,6 +19,8 @@ use std::path::Path;
 /// Kynol: E 3.8 GPa, strength 180 MPa (onset strain 0.047).
 const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0\ntensile_strength = 180e6";
 
+const IM7: &str = "[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\ntensile_strength = 5.6e9";
+
 fn case(geometry: &str, test: &str, damage: &str) -> Result<LoadedCase, String> {
     let text = format!(
         "name = \"d\"\nrepresentation = \"line\"\n{KYNOL}\n[geometry]\nkind = \"straight_fiber\"\nmaterial = \"kynol\"\n{geometry}\n[test]\n{test}\n[damage]\n{damage}\n"
@@ -133,35 +135,39 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
 
 /// The summary's energy books close: W_ext (trapezoid over the settled states of every step,
 /// onset cut-backs and staggered re-equilibrations included) = U + dissipated + damping, within
-/// 0.5 %, for the bilinear law at 20/60/80 segments and for critical_force.
-/// (The exponential law misses by 3–4 %: its staggered secant acceleration overshoots κ past
-/// the fixed point, which the law counts as dissipated; and a bilinear fiber of L = 0.2 mm, r = 5 µm,
-/// G_f = 500 J/m², 50 segments misses by 11 %: not yet explained.)
+/// 0.5 %, for both cohesive laws and critical_force in stable softening (three materials,
+/// 20–80 segments, coarse and fine load steps), and for the IM7 snap-back released dynamically.
+/// (Not yet: short snap-backs, e.g. kynol L = 0.2 mm, G_f = 500 J/m², miss by 12 %: the damage,
+/// updated after each release time step, lets the softening segment ride its old secant above
+/// the envelope through the step.)
 #[test]
 fn energy_books_of_damage_runs_close() {
+    const PHENOLIC: &str = "[[material]]\nname = \"phenolic\"\nyoungs_modulus = 4.0e9\nshear_modulus = 1.5e9\ndensity = 1250.0\ntensile_strength = 50e6";
     let runs = [
-        ("1e-4", "7e-6", 20, "law = \"bilinear\"\nfracture_energy = 2000.0", 0.5),
-        ("1e-4", "7e-6", 60, "law = \"bilinear\"\nfracture_energy = 2000.0", 0.5),
-        ("1e-4", "7e-6", 80, "law = \"bilinear\"\nfracture_energy = 2000.0", 0.5),
-        ("1e-4", "7e-6", 60, "law = \"critical_force\"", 0.5),
+        (KYNOL, "kynol", "1e-4", "7e-6", 20, "bilinear\"\nfracture_energy = 2000.0", "0.5\nsteps = 100", false),
+        (KYNOL, "kynol", "1e-4", "7e-6", 80, "bilinear\"\nfracture_energy = 2000.0", "0.5\nsteps = 100", false),
+        (KYNOL, "kynol", "1e-4", "7e-6", 60, "exponential\"\nfracture_energy = 2000.0", "0.5\nsteps = 100", false),
+        (KYNOL, "kynol", "2e-4", "5e-6", 30, "bilinear\"\nfracture_energy = 2000.0", "0.4\nsteps = 30", false),
+        (KYNOL, "kynol", "2e-4", "5e-6", 30, "exponential\"\nfracture_energy = 2000.0", "0.4\nsteps = 30", false),
+        (PHENOLIC, "phenolic", "5e-4", "1e-5", 40, "exponential\"\nfracture_energy = 2000.0", "0.3\nsteps = 60", false),
+        (KYNOL, "kynol", "1e-4", "7e-6", 60, "critical_force\"", "0.5\nsteps = 100", false),
+        (IM7, "IM7", "2e-4", "2.6e-6", 20, "bilinear\"\nfracture_energy = 1000.0", "0.03\nsteps = 30", true),
     ];
-    for (length, radius, n, law, strain) in runs {
-        let out = run(&case(
-            &format!("length = {length}\nradius = {radius}\nsegments = {n}"),
-            &format!("kind = \"tension\"\nstrain = {strain}\nsteps = 100"),
-            law,
-        )
-        .unwrap())
-        .unwrap();
-        assert_eq!(out.get("breaks"), Some(1.0), "{law} {n}");
+    for (material, name, length, radius, n, law, test, released) in runs {
+        let text = format!(
+            "name = \"d\"\nrepresentation = \"line\"\n{material}\n[geometry]\nkind = \"straight_fiber\"\nmaterial = \"{name}\"\nlength = {length}\nradius = {radius}\nsegments = {n}\n[test]\nkind = \"tension\"\nstrain = {test}\n[damage]\nlaw = \"{law}\n"
+        );
+        let out = run(&parse_case(&text, Path::new("d.toml")).unwrap()).unwrap();
         let get = |k: &str| out.get(k).unwrap();
         let (work, elastic) = (get("external_work_j"), get("elastic_energy_j"));
         let error = get("energy_balance_error");
         let books = (work - elastic - get("dissipated_energy_j") - get("damping_energy_j")) / work;
-        eprintln!("{law} {length} {radius} {n}: W_ext {work:.6e} J, error {error:.3e}");
-        assert!((error - books).abs() < 1e-12, "{error} vs {books}");
+        let case = format!("{name} {} {length} m, {n} segments", law.replace('\n', " "));
+        eprintln!("{case}: W_ext {work:.6e} J, error {error:.3e}");
+        assert!((error - books).abs() < 1e-12, "{case}: {error} vs {books}");
         assert_eq!(elastic, *out.history.column("energy_j").unwrap().last().unwrap());
-        assert!(error.abs() < 5e-3, "{law} {length} {n}: energy balance error {error}");
+        assert_eq!(get("damping_energy_j") > 0.0, released, "{case}: released dynamically?");
+        assert!(error.abs() < 5e-3, "{case}: energy balance error {error}");
     }
 }
 

@@ -153,9 +153,9 @@ pub fn release(
             }
         };
         // The damage follows the motion.
-        damage.forget_secant();
+        damage.commit_history();
         let (change, new_integrity) = damage.update(&solver.model, &solver.state);
-        if change.largest_increment > settings.max_damage_increment && dt > smallest_step {
+        if change.largest_change > settings.max_damage_increment && dt > smallest_step {
             solver.restore(&saved);
             *damage = saved_damage;
             dt *= 0.5;
@@ -212,7 +212,7 @@ pub fn release(
                 report.steps, report.duration, report.peak_kinetic_energy, damage.breaks()
             );
         }
-        let growing = change.largest_increment > 0.0 || change.breaks > 0;
+        let growing = change.largest_change > 0.0 || change.breaks > 0;
         settling = !growing
             && (settling || kinetic <= settings.settle_fraction * report.peak_kinetic_energy);
         if settling {
@@ -221,7 +221,7 @@ pub fn release(
             report.damping_energy += kinetic;
             damage.damped += kinetic;
             dt *= 2.0;
-        } else if change.largest_increment < 0.5 * settings.max_damage_increment {
+        } else if change.largest_change < 0.5 * settings.max_damage_increment {
             dt = (2.0 * dt).min(settings.time_step);
         }
         if settling && report.steps >= next_static_try {

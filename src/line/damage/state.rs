@@ -6,6 +6,9 @@ use crate::line::model::{BeamModel, BeamState};
 
 /// Integrity 1 − D kept by a broken segment so that loose pieces stay determinate.
 pub const RESIDUAL_INTEGRITY: f64 = 1e-8;
+/// A staggered damage iteration (at fixed load, or within a release time step) stops when no D
+/// changes by more than this.
+pub(crate) const DAMAGE_TOLERANCE: f64 = 1e-9;
 /// A step may overshoot the onset (ε_eq/ε₀ or B) by this relative amount before it is cut.
 pub const ONSET_TOLERANCE: f64 = 1e-4;
 /// A softening fixed point whose excess ε_eq − κ grows by more than this fraction per staggered
@@ -70,18 +73,76 @@ pub struct Damage {
     /// Work of the loads over the load steps of the damaged stepping (J), see
     /// [`Damage::external_work`].
     pub(crate) external_work: f64,
-    /// The load points of the last settled state booked into `external_work`.
-    pub(crate) settled_load: Option<Vec<(f64, f64)>>,
-    /// Within one staggered sequence: the last (κ, ε_eq − κ) of each softening segment, for the
-    /// secant acceleration of the fixed point ε_eq(κ) = κ.
-    previous: Vec<Option<(f64, f64)>>,
+    /// The load points of the last settled state booked into `external_work`, and there the
+    /// right side of the books U + dissipated + damping (J).
+    pub(crate) settled: Option<(Vec<(f64, f64)>, f64)>,
+    /// Within one staggered sequence: the iterates of each softening segment's fixed point
+    /// ε_eq(κ) = κ.
+    fixed_points: Vec<Option<FixedPoint>>,
+}
+
+/// The iterates of one segment's staggered fixed point ε_eq(κ) = κ at fixed load: κ is a trial
+/// value until the sequence settles, bounded below by the history κ it started from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FixedPoint {
+    /// κ when the sequence started: the committed history (κ never falls below it).
+    committed: f64,
+    /// The last iterate (κ, excess ε_eq − κ) below the fixed point (excess > 0).
+    below: Option<(f64, f64)>,
+    /// The last iterate above it (excess < 0): an overshoot to be taken back.
+    above: Option<(f64, f64)>,
+}
+
+impl FixedPoint {
+    /// The next trial κ from the iterate (κ, excess) (module doc of [`Damage::update`]), and
+    /// whether the excess grows with κ by more than `SNAP_BACK_GROWTH` (an unstable fixed
+    /// point). `plain` = ε_eq, the plain fixed-point step.
+    fn next(&mut self, kappa: f64, excess: f64) -> (f64, bool) {
+        let plain = kappa + excess;
+        let mut unstable = false;
+        let next = if excess > 0.0 {
+            let next = match (self.below, self.above) {
+                // Bracketed: the secant root between this iterate and the overshoot.
+                (_, Some(above)) => secant_root((kappa, excess), above),
+                (Some((kb, eb)), None) if kappa > kb => {
+                    let slope = (excess - eb) / (kappa - kb);
+                    unstable = slope > SNAP_BACK_GROWTH;
+                    // Stable softening (the excess shrinks): 90 % of the way to the secant root.
+                    if slope < 0.0 {
+                        plain.max(kappa - 0.9 * excess / slope)
+                    } else {
+                        plain
+                    }
+                }
+                _ => plain,
+            };
+            self.below = Some((kappa, excess));
+            next
+        } else {
+            // Past the fixed point: back to the secant root with the last iterate below it,
+            // or the plain step, never below the committed history.
+            self.above = Some((kappa, excess));
+            match self.below {
+                Some(below) => secant_root(below, (kappa, excess)),
+                None => plain,
+            }
+            .max(self.committed)
+        };
+        (next, unstable)
+    }
+}
+
+/// The root of the line through (κ_a, f_a) and (κ_b, f_b), f of opposite signs.
+fn secant_root((ka, fa): (f64, f64), (kb, fb): (f64, f64)) -> f64 {
+    ka - fa * (kb - ka) / (fb - fa)
 }
 
 /// What one damage update changed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct Change {
-    /// Largest increase of a cohesive D.
-    pub largest_increment: f64,
+    /// Largest change |ΔD| of a cohesive D (within a staggered sequence, a trial κ past the
+    /// fixed point is taken back: D may fall to the committed history).
+    pub largest_change: f64,
     /// New cuts (cohesive and brittle).
     pub breaks: usize,
     /// New brittle cuts.
@@ -156,8 +217,8 @@ impl Damage {
             released: 0.0,
             damped: 0.0,
             external_work: 0.0,
-            settled_load: None,
-            previous: vec![None; n],
+            settled: None,
+            fixed_points: vec![None; n],
         })
     }
 
@@ -188,10 +249,10 @@ impl Damage {
             .any(|(&d, &b)| d > 0.0 && !b)
     }
 
-    /// Forgets the secant history of the staggered fixed point (the next update is a plain
-    /// κ ← ε_eq step).
-    pub(crate) fn forget_secant(&mut self) {
-        self.previous.iter_mut().for_each(|p| *p = None);
+    /// Commits the current κ as history and starts a new staggered fixed point (the next
+    /// update is a plain κ ← max(κ, ε_eq) step).
+    pub(crate) fn commit_history(&mut self) {
+        self.fixed_points.iter_mut().for_each(|p| *p = None);
     }
 
     /// Energy dissipated so far (J): Σ A l_e g(κ) over cohesive segments plus the elastic energy
@@ -273,7 +334,15 @@ impl Damage {
 
     /// One staggered update at the current (converged) state: per fiber, the softening segment
     /// (or, if none, the intact one with the largest onset index ≥ 1) advances its damage.
-    /// Writes the new integrities into `solver.model`; brittle cuts add their released energy.
+    /// Returns the new integrities; brittle cuts add their released energy.
+    ///
+    /// A cohesive segment solves the fixed point ε_eq(κ) = κ at fixed load over the calls since
+    /// [`Damage::commit_history`]: the plain step κ ← ε_eq, accelerated while the excess
+    /// ε_eq − κ shrinks (90 % of the way to the secant root, from below), and a trial κ that
+    /// overshoots the fixed point (excess < 0 above the committed κ) is taken back to the
+    /// secant root of the bracket (regula falsi), never below the committed κ. A κ left past the
+    /// fixed point would count as dissipated, by g(κ), energy the structure never released (the
+    /// energy books W_ext = U + dissipated + damping would not close).
     pub(crate) fn update(&mut self, model: &BeamModel, state: &BeamState) -> (Change, Vec<f64>) {
         let mut integrity = model.integrity.clone();
         let mut change = Change::default();
@@ -296,29 +365,24 @@ impl Damage {
             match self.laws[s] {
                 SegmentLaw::Cohesive(law) => {
                     let eq = self.drive(model, state, s).equivalent_strain;
-                    let (kappa, excess) = (self.kappa[s], eq - self.kappa[s]);
-                    if excess <= 0.0 {
+                    let kappa = self.kappa[s];
+                    let point = self.fixed_points[s].get_or_insert(FixedPoint {
+                        committed: kappa,
+                        below: None,
+                        above: None,
+                    });
+                    let excess = eq - kappa;
+                    if excess <= 0.0 && kappa <= point.committed {
                         continue; // unloading or reloading on the damaged secant
                     }
-                    // Plain fixed-point step κ ← ε_eq, accelerated when the excess shrinks
-                    // (stable softening): 90 % of the way to the secant root of ε_eq(κ) − κ,
-                    // so the fixed point is approached from below (D never overshoots).
-                    let mut next = eq;
-                    if let Some((kp, ep)) = self.previous[s] {
-                        let slope = (excess - ep) / (kappa - kp);
-                        if kappa > kp && slope < 0.0 {
-                            next = next.max(kappa - 0.9 * excess / slope);
-                        } else if kappa > kp && slope > SNAP_BACK_GROWTH {
-                            change.unstable = true;
-                        }
-                    }
-                    self.previous[s] = Some((kappa, excess));
-                    let eq = next.min(law.cut_strain());
-                    self.kappa[s] = eq;
-                    let d = law.damage(&block.material, eq);
-                    change.largest_increment = change.largest_increment.max(d - self.damage[s]);
+                    let (next, unstable) = point.next(kappa, excess);
+                    change.unstable |= unstable;
+                    let next = next.min(law.cut_strain());
+                    self.kappa[s] = next;
+                    let d = law.damage(&block.material, next);
+                    change.largest_change = change.largest_change.max((d - self.damage[s]).abs());
                     self.damage[s] = d;
-                    if eq >= law.cut_strain() {
+                    if next >= law.cut_strain() {
                         self.damage[s] = 1.0;
                         self.broken[s] = true;
                         change.breaks += 1;
@@ -334,5 +398,45 @@ impl Damage {
             integrity[s] = (1.0 - self.damage[s]).max(RESIDUAL_INTEGRITY);
         }
         (change, integrity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FixedPoint;
+
+    /// The staggered fixed point ε_eq(κ) = κ converges to the root from the committed κ on a
+    /// concave excess (where the secant from below overshoots), takes an overshoot back within
+    /// the bracket, and never goes below the committed κ.
+    #[test]
+    fn fixed_point_takes_overshoots_back_and_keeps_the_history() {
+        // ε_eq(κ) = 1.5 + 0.6 κ − 0.05 κ²: excess f(κ) = 1.5 − 0.4 κ − 0.05 κ², concave.
+        let equivalent_strain = |k: f64| 1.5 + 0.6 * k - 0.05 * k * k;
+        let root = (-0.4 + (0.16f64 + 4.0 * 0.05 * 1.5).sqrt()) / (2.0 * 0.05);
+        let committed = 1.0;
+        let mut point = FixedPoint {
+            committed,
+            below: None,
+            above: None,
+        };
+        let (mut kappa, mut overshoots) = (committed, 0);
+        for _ in 0..60 {
+            let excess = equivalent_strain(kappa) - kappa;
+            if excess.abs() < 1e-13 {
+                break;
+            }
+            overshoots += usize::from(excess < 0.0);
+            kappa = point.next(kappa, excess).0;
+            assert!(kappa >= committed);
+        }
+        assert!((kappa - root).abs() < 1e-12, "{kappa} vs {root}");
+        assert!(overshoots > 0, "the concave case must test the overshoot branch");
+        // An overshoot with nothing below it returns to the plain step, not below the history.
+        let mut point = FixedPoint {
+            committed,
+            below: None,
+            above: None,
+        };
+        assert_eq!(point.next(1.2, -0.5).0, committed);
     }
 }

@@ -2,11 +2,12 @@
 //! and re-equilibration at fixed load, gradual stiffness changes, and the dynamic fallback.
 
 use super::release::{release, ReleaseRow, ReleaseSettings};
-use super::state::{Damage, ONSET_TOLERANCE};
-use crate::line::solver::{SolveError, Solver};
+use super::state::{Damage, DAMAGE_TOLERANCE, ONSET_TOLERANCE};
+use crate::line::solver::{Checkpoint, SolveError, Solver};
 
-/// The staggered damage iteration at fixed load stops when no D changes by more than this.
-const DAMAGE_TOLERANCE: f64 = 1e-9;
+/// A quasi-static load step's books may miss by this fraction of the work so far before the
+/// step is cut back ([`settle_at_target`]).
+const BOOKS_TOLERANCE: f64 = 1e-4;
 /// Staggered iterations per load step before the step is reported as not converging.
 const MAX_STAGGERED: usize = 2000;
 
@@ -85,8 +86,7 @@ pub fn advance_observed(
         iterations += solver.solve_to(lambda_high)?.iterations;
     }
     if trial == target {
-        iterations += stagger(solver, damage, release, observer)?;
-        book_work(solver, damage);
+        iterations += settle_at_target(solver, damage, &low.0, release, observer)?;
     } else if !damage.softening() {
         // Cut back to an onset with nothing softening: an elastic equilibrium, admissible (a
         // brittle cut next drops the force at this displacement).
@@ -100,6 +100,52 @@ pub fn advance_observed(
     })
 }
 
+/// The staggered updates at the load step's target, where the solver stands (`low`: the last
+/// settled state of the step, before it). The books of the step, its work by the trapezoid
+/// against the change of U + dissipated + damping, close only to the trapezoid's quadrature
+/// error on a curved force path (exponential softening, a cut reached inside the step: the
+/// force falls to zero somewhere between `low` and the target, and ½ f_low Δq counts work the
+/// cut structure never took). While a quasi-static step (no dynamic release in it) misses by
+/// more than `BOOKS_TOLERANCE` of the work so far, it is cut back to the middle of
+/// [λ_low, λ] (D, κ and the state restored), at most `max_step_cuts` times, and returns there;
+/// the caller's next call goes on toward the target.
+fn settle_at_target(
+    solver: &mut Solver,
+    damage: &mut Damage,
+    low: &Checkpoint,
+    release: Option<&ReleaseSettings>,
+    observer: &mut dyn FnMut(&Solver, &ReleaseRow),
+) -> Result<usize, SolveError> {
+    let (mut iterations, mut cuts) = (0, 0);
+    loop {
+        let (saved, saved_damage) = (solver.checkpoint(), damage.clone());
+        let saved_integrity = solver.model.integrity.clone();
+        iterations += stagger(solver, damage, release, observer)?;
+        let quasi_static = damage.damping_energy() == saved_damage.damping_energy();
+        let (load, balance) = books(solver, damage);
+        let miss = match &damage.settled {
+            Some((last, last_balance)) if quasi_static => {
+                load_work(last, &load) - (balance - last_balance)
+            }
+            _ => 0.0,
+        };
+        if miss.abs() <= BOOKS_TOLERANCE * damage.external_work.abs()
+            || cuts == solver.settings.max_step_cuts
+        {
+            book_work(solver, damage);
+            return Ok(iterations);
+        }
+        solver.restore(&saved);
+        *damage = saved_damage;
+        solver.model.integrity = saved_integrity;
+        let lambda = solver.lambda;
+        solver.restore(low);
+        let middle = 0.5 * (solver.lambda + lambda);
+        iterations += solver.solve_to(middle)?.iterations;
+        cuts += 1;
+    }
+}
+
 /// Adds to the external work the trapezoid from the last settled state to this one: a state
 /// after the staggered updates, where D is stationary and every softening segment sits on its
 /// envelope (an admissible state of the quasi-static path). The intermediate states of a step
@@ -109,34 +155,38 @@ pub fn advance_observed(
 /// them would count as work the load an algorithmic overshoot that the staggered relaxation
 /// then drops, which is no dissipation of the law.
 fn book_work(solver: &Solver, damage: &mut Damage) {
-    let now = load_points(solver);
-    if let Some(last) = &damage.settled_load {
-        damage.external_work += load_work(last, &now);
+    let (load, balance) = books(solver, damage);
+    if let Some((last, _)) = &damage.settled {
+        damage.external_work += load_work(last, &load);
     }
-    damage.settled_load = Some(now);
+    damage.settled = Some((load, balance));
 }
 
-/// The (generalised coordinate, generalised force) pairs through which the loads do work at the
-/// solver's current state: every prescribed DOF with its reaction ∂E/∂q (E the structure's
-/// energy, contact and springs included), then every dead force λ F at its DOF.
-fn load_points(solver: &Solver) -> Vec<(f64, f64)> {
-    let gradient = solver.internal_forces().gradient;
+/// The books at the solver's current state: the (generalised coordinate, generalised force)
+/// pairs through which the loads do work — every prescribed DOF with its reaction ∂E/∂q (E the
+/// structure's energy, contact and springs included), then every dead force λ F at its DOF —
+/// and U + dissipated + damping (J).
+fn books(solver: &Solver, damage: &Damage) -> (Vec<(f64, f64)>, f64) {
+    let forces = solver.internal_forces();
     let q = &solver.state.q;
     let loading = &solver.loading;
-    loading
+    let load = loading
         .prescribed
         .iter()
-        .map(|&(d, _)| (q[d], gradient[d]))
+        .map(|&(d, _)| (q[d], forces.gradient[d]))
         .chain(
             loading
                 .forces
                 .iter()
                 .map(|&(d, f)| (q[d], solver.lambda * f)),
         )
-        .collect()
+        .collect();
+    let balance =
+        forces.energy + damage.dissipated_energy(&solver.model) + damage.damping_energy();
+    (load, balance)
 }
 
-/// Work of the loads between two converged states `a` → `b` of [`load_points`]: the trapezoid
+/// Work of the loads between two converged states `a` → `b` of [`books`]: the trapezoid
 /// Σ ½ (f_a + f_b)(q_b − q_a).
 fn load_work(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
     a.iter()
@@ -155,10 +205,10 @@ fn stagger(
     observer: &mut dyn FnMut(&Solver, &ReleaseRow),
 ) -> Result<usize, SolveError> {
     let mut iterations = 0;
-    damage.forget_secant();
+    damage.commit_history();
     for _ in 0..MAX_STAGGERED {
         let (change, integrity) = damage.update(&solver.model, &solver.state);
-        if change.largest_increment <= DAMAGE_TOLERANCE && change.breaks == 0 {
+        if change.largest_change <= DAMAGE_TOLERANCE && change.breaks == 0 {
             return Ok(iterations);
         }
         if change.breaks > 0 {
@@ -166,7 +216,7 @@ fn stagger(
         }
         if let (true, Some(settings)) = (change.unstable, settings) {
             iterations += release(solver, damage, integrity, settings, observer)?.iterations;
-            damage.forget_secant();
+            damage.commit_history();
             continue;
         }
         let before_energy = solver.internal_forces().energy;
@@ -189,7 +239,7 @@ fn stagger(
             }
             (Err(_), Some(settings)) => {
                 iterations += release(solver, damage, integrity, settings, observer)?.iterations;
-                damage.forget_secant();
+                damage.commit_history();
             }
             (Err(e), None) => return Err(e),
         }
