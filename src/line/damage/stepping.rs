@@ -105,10 +105,11 @@ pub fn advance_observed(
 /// against the change of U + dissipated + damping, close only to the trapezoid's quadrature
 /// error on a curved force path (exponential softening, a cut reached inside the step: the
 /// force falls to zero somewhere between `low` and the target, and ½ f_low Δq counts work the
-/// cut structure never took). While a quasi-static step (no dynamic release in it) misses by
-/// more than `BOOKS_TOLERANCE` of the work so far, it is cut back to the middle of
-/// [λ_low, λ] (D, κ and the state restored), at most `max_step_cuts` times, and returns there;
-/// the caller's next call goes on toward the target.
+/// cut structure never took). While a quasi-static step (no dynamic release in it) in which the
+/// damage moved misses by more than `BOOKS_TOLERANCE` of the work so far, and each halving at
+/// least halves the miss, it is cut back to the middle of [λ_low, λ] (D, κ and the state
+/// restored), at most `max_step_cuts` times, and returns there; the caller's next call goes on
+/// toward the target.
 fn settle_at_target(
     solver: &mut Solver,
     damage: &mut Damage,
@@ -117,24 +118,31 @@ fn settle_at_target(
     observer: &mut dyn FnMut(&Solver, &ReleaseRow),
 ) -> Result<usize, SolveError> {
     let (mut iterations, mut cuts) = (0, 0);
+    let mut last_miss = f64::INFINITY;
     loop {
         let (saved, saved_damage) = (solver.checkpoint(), damage.clone());
         let saved_integrity = solver.model.integrity.clone();
         iterations += stagger(solver, damage, release, observer)?;
-        let quasi_static = damage.damping_energy() == saved_damage.damping_energy();
+        // Only a quasi-static step in which the damage moved has a curved force path.
+        let softened = damage.damping_energy() == saved_damage.damping_energy()
+            && damage.damage != saved_damage.damage;
         let (load, balance) = books(solver, damage);
         let miss = match &damage.settled {
-            Some((last, last_balance)) if quasi_static => {
-                load_work(last, &load) - (balance - last_balance)
+            Some((last, last_balance)) if softened => {
+                (load_work(last, &load) - (balance - last_balance)).abs()
             }
             _ => 0.0,
         };
-        if miss.abs() <= BOOKS_TOLERANCE * damage.external_work.abs()
+        // A miss that halving does not shrink (as h² at a cut, h³ on a smooth path) is not
+        // the quadrature's (e.g. frictional dissipation, outside these books): keep the step.
+        if miss <= BOOKS_TOLERANCE * damage.external_work.abs()
+            || miss > 0.5 * last_miss
             || cuts == solver.settings.max_step_cuts
         {
             book_work(solver, damage);
             return Ok(iterations);
         }
+        last_miss = miss;
         solver.restore(&saved);
         *damage = saved_damage;
         solver.model.integrity = saved_integrity;
