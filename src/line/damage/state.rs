@@ -91,6 +91,8 @@ struct FixedPoint {
     below: Option<(f64, f64)>,
     /// The last iterate above it (excess < 0): an overshoot to be taken back.
     above: Option<(f64, f64)>,
+    /// Whether the last iterate was above the fixed point (for the Illinois step).
+    last_above: bool,
 }
 
 impl FixedPoint {
@@ -100,7 +102,17 @@ impl FixedPoint {
     fn next(&mut self, kappa: f64, excess: f64) -> (f64, bool) {
         let plain = kappa + excess;
         let mut unstable = false;
-        let next = if excess > 0.0 {
+        let is_above = excess <= 0.0;
+        // Illinois: when the bracket's other end stays for a second iterate, its excess is
+        // halved (plain regula falsi creeps toward the root from one side).
+        let repeated = is_above == self.last_above;
+        self.last_above = is_above;
+        let next = if !is_above {
+            if repeated {
+                if let Some(above) = self.above.as_mut() {
+                    above.1 *= 0.5;
+                }
+            }
             let next = match (self.below, self.above) {
                 // Bracketed: the secant root between this iterate and the overshoot.
                 (_, Some(above)) => secant_root((kappa, excess), above),
@@ -121,6 +133,11 @@ impl FixedPoint {
         } else {
             // Past the fixed point: back to the secant root with the last iterate below it,
             // or the plain step, never below the committed history.
+            if repeated {
+                if let Some(below) = self.below.as_mut() {
+                    below.1 *= 0.5;
+                }
+            }
             self.above = Some((kappa, excess));
             match self.below {
                 Some(below) => secant_root(below, (kappa, excess)),
@@ -370,6 +387,7 @@ impl Damage {
                         committed: kappa,
                         below: None,
                         above: None,
+                        last_above: false,
                     });
                     let excess = eq - kappa;
                     if excess <= 0.0 && kappa <= point.committed {
@@ -418,6 +436,7 @@ mod tests {
             committed,
             below: None,
             above: None,
+            last_above: false,
         };
         let (mut kappa, mut overshoots) = (committed, 0);
         for _ in 0..60 {
@@ -436,6 +455,7 @@ mod tests {
             committed,
             below: None,
             above: None,
+            last_above: false,
         };
         assert_eq!(point.next(1.2, -0.5).0, committed);
     }
