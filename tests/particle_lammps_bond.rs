@@ -2,7 +2,7 @@
 //! torques on both atoms to 1e-10 relative (tests/data/README.md says where the data is from).
 
 use fibermech::math::vector::{norm, sub, Vec3};
-use fibermech::particle::bond::BondEnd;
+use fibermech::particle::bond::{BondAxis, BondEnd};
 use fibermech::particle::bond_rotational::{
     rotational_damping, rotational_elastic, RotationalDamping, RotationalStiffness,
 };
@@ -67,8 +67,9 @@ fn bpm_rotational_matches_lammps_on_31_two_body_states() {
             temperature: f64::INFINITY,
         };
         let (a, b) = (end(&case["atoms"]["1"]), end(&case["atoms"]["2"]));
-        let (elastic, measures) = rotational_elastic(&a, &b, rest, &k);
-        let mut loads = elastic.plus(rotational_damping(&a, &b, &g));
+        let axis = BondAxis::between(&a, &b);
+        let (elastic, measures) = rotational_elastic(&a, &b, &axis, rest, &k);
+        let mut loads = elastic.plus(rotational_damping(&a, &b, &axis, &g));
         if smooth {
             let (bv, _) = break_value(&measures, &critical, RuptureCriterion::Additive, 0.0);
             loads = loads.scaled(smoothing_factor(bv));

@@ -1,7 +1,7 @@
 //! What every bond law takes and returns: the two ends' kinematics in, forces and torques on
 //! both ends out, plus the load measures the rupture criterion needs.
 
-use crate::math::vector::{add, scale, Quat, Vec3};
+use crate::math::vector::{add, norm, scale, sub, Quat, Vec3};
 
 /// Kinematic state of one bond end (lab frame, SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -14,6 +14,28 @@ pub struct BondEnd {
     pub v: Vec3,
     /// Angular velocity ω (rad/s).
     pub omega: Vec3,
+}
+
+/// The bond vector r = x_a − x_b with its length |r| and direction r̂ = r/|r|, formed once
+/// per bond and shared by the elastic and the damping terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BondAxis {
+    pub vector: Vec3,
+    pub length: f64,
+    pub unit: Vec3,
+}
+
+impl BondAxis {
+    #[inline]
+    pub fn between(a: &BondEnd, b: &BondEnd) -> BondAxis {
+        let vector = sub(a.x, b.x);
+        let length = norm(vector);
+        BondAxis {
+            vector,
+            length,
+            unit: scale(vector, 1.0 / length),
+        }
+    }
 }
 
 /// Forces (N) and torques (N·m) a bond puts on its ends a and b.

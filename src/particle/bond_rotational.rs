@@ -1,7 +1,9 @@
 //! The bond law of LAMMPS `bond_style bpm/rotational` (22 Jul 2025), term by term, with its
 //! quirks: every elastic term is built in the body frame of end b (the larger LAMMPS tag), the
 //! bond-aligned frame is the shortest arc from ẑ (degenerate for a bond along −ẑ), and the
-//! damping is evaluated in the lab frame. Source: the LAMMPS documentation of the bond style,
+//! damping is evaluated in the lab frame. Here the elastic terms are those same vectors rotated
+//! into the lab frame (one quaternion product and one rotation instead of two rotation matrices
+//! and three quaternion products; [`rotational_elastic`]). Source: the LAMMPS documentation of the bond style,
 //! <https://docs.lammps.org/bond_bpm_rotational.html> (normal law, break criterion, smoothing,
 //! and the damping in one line) and the papers it cites (Wang 2009; Wang & Mora 2009; Wang,
 //! Alonso-Marroquin & Guo 2015); the shear, bending and twisting kinematics and the damping terms
@@ -12,7 +14,7 @@
 //! Hermite (Euler–Bernoulli) beam at small strain: shear force k_s(δ − L(θ_a + θ_b)/2), end
 //! moments (L/2)·shear ± k_b(θ_a − θ_b).
 
-use super::bond::{BondEnd, BondLoads, BondMeasures};
+use super::bond::{BondAxis, BondEnd, BondLoads, BondMeasures};
 use crate::math::vector::*;
 
 /// Elastic stiffnesses of a rotational bond.
@@ -56,95 +58,101 @@ pub fn atan2_small(y: f64, x: f64) -> f64 {
 }
 
 /// Elastic loads of a rotational bond with rest vector `rest` = x_a − x_b at creation (lab
-/// frame, all orientations the identity then).
+/// frame, all orientations the identity then), for the current bond `axis` = x_a − x_b.
+///
+/// LAMMPS builds every term in the body frame of b and in a bond-aligned frame m (the shortest
+/// arc from ẑ to the bond direction ρ̂ seen by b). Rotated into the lab frame the same terms are
+/// (r = |x_a − x_b|, r̂ the bond direction, ê = R(q_b) R(m) ẑ the image of m's ẑ, = r̂ except in
+/// the degenerate case of [`bond_frame_axis`]):
+/// - normal: F_r = k_r (r − r₀) along r̂;
+/// - shear from the change of bond direction relative to b: r₀' = R(q_b) r₀, n = r₀' × r,
+///   γ = atan2(|n|, r₀'·r) (LAMMPS's arccos(r̂₀·ρ̂), without its √ε round-off at small angles),
+///   t̂ = n/|n|, ŝ = t̂ × r̂ (LAMMPS's unit(ρ × (ρ × r₀))): F_s = k_s r γ ŝ, T_s = ½ k_s r² γ t̂;
+/// - relative rotation q_a ⊗ q_b* = [w, v] (lab; LAMMPS's m* q_b* q_a m = [w, R(q_b m)ᵀ v]):
+///   z = ê·v, v_⊥ = v − z ê, twist ψ = 2 atan2(|z|, w) sign z, bend θ = 2 atan2(|v_⊥|, √(w² +
+///   z²)); the bending plane (m's [cos φ, sin φ, 0] and [sin φ, −cos φ, 0]) e₁ = (z v_⊥ + w v ×
+///   ê)/d, e₂ = (z v × ê − w v_⊥)/d, d = √((w² + z²)|v_⊥|²) (for w = z = 0: z = 0, w = 1);
+///   F_s += −½ k_s r θ e₁, T_s += ¼ k_s r² θ e₂, T_bend = −k_b θ e₂, T_twist = k_t ψ ê;
+/// - loads: F_b = F_r r̂ + F_s, F_a = −F_b, T_b = T_s + T_twist + T_bend, T_a = T_s − T_twist −
+///   T_bend.
+#[inline]
 pub fn rotational_elastic(
     a: &BondEnd,
     b: &BondEnd,
+    axis: &BondAxis,
     rest: Vec3,
     k: &RotationalStiffness,
 ) -> (BondLoads, BondMeasures) {
-    let r0 = norm(rest);
-    let r_lab = sub(a.x, b.x);
-    let r = norm(r_lab);
-    // Current bond vector seen by b.
-    let rb = rotation_matrix(b.q);
-    let rho = mat_t_vec(&rb, r_lab);
-    let rho_hat = scale(rho, 1.0 / r);
+    let (r_vec, r, r_hat) = (axis.vector, axis.length, axis.unit);
 
-    // 1. Normal force F_r = k_r (r − r0) along ρ̂.
-    let f_r = k.normal * (r - r0);
+    // 1. Normal force.
+    let f_r = k.normal * (r - norm(rest));
 
     // 2. Shear from the change of bond direction relative to b.
-    // γ = arccos(r̂₀·ρ̂), evaluated as atan2(|r₀ × ρ|, r₀·ρ): the same angle, without the
-    // √ε round-off of arccos near 0 that would put a noise floor on static equilibria.
-    let rest_x_rho = cross(rest, rho);
-    let rest_x_rho_len = norm(rest_x_rho);
-    let gamma = atan2_small(rest_x_rho_len, dot(rest, rho));
-    let s_hat = unit_or_zero(cross(rho, cross(rho, rest)));
-    // unit_or_zero(rest × ρ) with the length already at hand (same bits).
-    let t_hat = if rest_x_rho_len > 0.0 {
-        scale(rest_x_rho, 1.0 / rest_x_rho_len)
+    let rest_lab = rotate(b.q, rest);
+    let n = cross(rest_lab, r_vec);
+    let n_len = norm(n);
+    let gamma = atan2_small(n_len, dot(rest_lab, r_vec));
+    let t_hat = if n_len > 0.0 {
+        scale(n, 1.0 / n_len)
     } else {
         [0.0; 3]
     };
-    let mut f_s = scale(s_hat, k.shear * r * gamma);
-    let mut t_s = scale(t_hat, 0.5 * k.shear * r * r * gamma);
+    let shear_rate = k.shear * r * gamma;
+    let mut f_s = scale(cross(t_hat, r_hat), shear_rate);
+    let mut t_s = scale(t_hat, 0.5 * shear_rate * r);
 
-    // 3. Relative rotation of a w.r.t. b in the bond-aligned frame m (ẑ → ρ̂, shortest arc).
-    let (px, py, pz) = (rho_hat[0], rho_hat[1], rho_hat[2]);
-    let m_w = ((1.0 + pz) * 0.5).max(0.0).sqrt();
-    let lateral = (px * px + py * py).sqrt();
-    let m = if lateral > 0.0 {
-        let kk = ((1.0 - pz) * 0.5).max(0.0).sqrt() / lateral;
-        [m_w, -py * kk, px * kk, 0.0]
-    } else {
-        // Quirk: the zero quaternion for ρ̂ = −ẑ; every rotation term below then vanishes.
-        [m_w, 0.0, 0.0, 0.0]
+    // 3. Twist and bending from the relative rotation of a w.r.t. b.
+    let [w, vx, vy, vz] = qmul(a.q, qconj(b.q));
+    let v = [vx, vy, vz];
+    let (psi, theta, e, e1, e2) = match bond_frame_axis(b.q, axis) {
+        None => (0.0, 0.0, [0.0; 3], [0.0; 3], [0.0; 3]),
+        Some(e) => {
+            let z = dot(e, v);
+            let v_perp = sub(v, scale(e, z));
+            let wz = w * w + z * z;
+            let xy = dot(v_perp, v_perp);
+            let psi = if z == 0.0 || wz == 0.0 {
+                0.0
+            } else {
+                (2.0 * atan2_small(z.abs(), w)).copysign(z)
+            };
+            let theta = 2.0 * atan2_small(xy.sqrt(), wz.sqrt());
+            let (e1, e2) = if xy == 0.0 {
+                ([0.0; 3], [0.0; 3])
+            } else {
+                let (z, w, d) = if wz == 0.0 {
+                    (0.0, 1.0, xy.sqrt())
+                } else {
+                    (z, w, (wz * xy).sqrt())
+                };
+                let v_x_e = cross(v, e);
+                let inv_d = 1.0 / d;
+                (
+                    scale(add(scale(v_perp, z), scale(v_x_e, w)), inv_d),
+                    scale(sub(scale(v_x_e, z), scale(v_perp, w)), inv_d),
+                )
+            };
+            (psi, theta, e, e1, e2)
+        }
     };
-    let q_rel = qmul(qconj(b.q), a.q);
-    let [w, x, y, z] = qmul(qmul(qconj(m), q_rel), m);
-    let wz = w * w + z * z;
-    let xy = x * x + y * y;
-    // ψ = 2 arccos(w/√(w²+z²)) and θ = arccos(w² − x² − y² + z²), written with atan2 (equal
-    // for a unit quaternion, well conditioned at small angles).
-    let psi = if z == 0.0 || wz == 0.0 {
-        0.0
-    } else {
-        (2.0 * atan2_small(z.abs(), w)).copysign(z)
-    };
-    let theta = 2.0 * atan2_small(xy.sqrt(), wz.sqrt());
-    let (cos_phi, sin_phi) = if xy == 0.0 {
-        (0.0, 0.0)
-    } else if wz == 0.0 {
-        (y / xy.sqrt(), -x / xy.sqrt())
-    } else {
-        let d = (wz * xy).sqrt();
-        ((x * z + w * y) / d, (y * z - w * x) / d)
-    };
-    let t_bend_m = [
-        -k.bending * theta * sin_phi,
-        k.bending * theta * cos_phi,
-        0.0,
-    ];
-    let t_twist_m = [0.0, 0.0, k.twisting * psi];
-    let f_s2_m = scale([cos_phi, sin_phi, 0.0], -0.5 * k.shear * r * theta);
-    let t_s2_m = scale([sin_phi, -cos_phi, 0.0], 0.25 * k.shear * r * r * theta);
-    let rm = rotation_matrix(m);
-    add_to(&mut f_s, mat_vec(&rm, f_s2_m));
-    add_to(&mut t_s, mat_vec(&rm, t_s2_m));
-    let t_bend = mat_vec(&rm, t_bend_m);
-    let t_twist = mat_vec(&rm, t_twist_m);
+    add_to(&mut f_s, scale(e1, -0.5 * k.shear * r * theta));
+    add_to(&mut t_s, scale(e2, 0.25 * k.shear * r * r * theta));
+    let bending = k.bending * theta;
+    let twisting = k.twisting * psi;
+    let t_bend = scale(e2, -bending);
+    let t_twist = scale(e, twisting);
 
-    // 4. Back to the lab frame with R(q_b).
-    let force_b = mat_vec(&rb, add(scale(rho_hat, f_r), f_s));
-    let torque_b = mat_vec(&rb, add(add(t_s, t_twist), t_bend));
-    let torque_a = mat_vec(&rb, sub(sub(t_s, t_twist), t_bend));
+    // 4. Loads on both ends.
+    let force_b = add(scale(r_hat, f_r), f_s);
+    let torque_b = add(add(t_s, t_twist), t_bend);
+    let torque_a = sub(sub(t_s, t_twist), t_bend);
     let shear = norm(f_s);
     let measures = BondMeasures {
         normal_force: f_r,
         shear_force: shear,
-        bending_torque: norm(t_bend),
-        twisting_torque: norm(t_twist),
+        bending_torque: bending.abs(),
+        twisting_torque: twisting.abs(),
         energy: 0.5 * f_r * f_r / k.normal
             + if k.shear > 0.0 {
                 0.5 * shear * shear / k.shear
@@ -165,15 +173,51 @@ pub fn rotational_elastic(
     )
 }
 
-/// Damping loads of a rotational bond (lab frame): normal, sliding, rolling and twisting.
-pub fn rotational_damping(a: &BondEnd, b: &BondEnd, g: &RotationalDamping) -> BondLoads {
-    let r_vec = sub(a.x, b.x);
-    let r_hat = scale(r_vec, 1.0 / norm(r_vec));
+/// The lab-frame image ê of the ẑ axis of LAMMPS's bond-aligned frame m, the shortest arc from
+/// ẑ to ρ̂ = R(q_b)ᵀ r̂: r̂ itself, except where that arc is undefined, ρ̂_x = ρ̂_y = 0 exactly.
+/// There LAMMPS's m is a multiple of the identity, so ê = R(q_b) ẑ, when ρ̂_z > −1, and the zero
+/// quaternion when ρ̂_z ≤ −1 (`None`; quirk: a bond exactly along −ẑ of b has no twist or
+/// bending terms). ρ̂ is only formed (as LAMMPS does) when r̂ is within 10⁻⁹ of ±R(q_b) ẑ.
+#[inline]
+pub fn bond_frame_axis(q_b: Quat, axis: &BondAxis) -> Option<Vec3> {
+    let [w, x, y, z] = q_b;
+    let b_z = [
+        2.0 * (x * z + w * y),
+        2.0 * (y * z - w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    ];
+    if dot(b_z, axis.unit).abs() < 1.0 - 1e-9 {
+        return Some(axis.unit);
+    }
+    let rho = mat_t_vec(&rotation_matrix(q_b), axis.vector);
+    let inv_r = 1.0 / axis.length;
+    let (px, py, pz) = (rho[0] * inv_r, rho[1] * inv_r, rho[2] * inv_r);
+    if px * px + py * py > 0.0 {
+        Some(axis.unit)
+    } else if 1.0 + pz > 0.0 {
+        Some(b_z)
+    } else {
+        None
+    }
+}
+
+/// Damping loads of a rotational bond (lab frame), with r = x_a − x_b = `axis`:
+/// normal F = γ_n ((v_a − v_b)·r̂) r̂, sliding F = γ_s ((v_a − v_b)_t − ½(ω_a + ω_b) × r) with
+/// T = ½ r × F on each end, rolling T = ±½ γ_r r × ((ω_a − ω_b) × r̂), twisting
+/// T = ±½ γ_t ((ω_a − ω_b)·r̂) r̂; the force on b, −F on a.
+#[inline]
+pub fn rotational_damping(
+    a: &BondEnd,
+    b: &BondEnd,
+    axis: &BondAxis,
+    g: &RotationalDamping,
+) -> BondLoads {
+    let (r_vec, r_hat) = (axis.vector, axis.unit);
     let dv = sub(a.v, b.v);
-    let mut force_b = scale(r_hat, g.normal * dot(dv, r_hat));
-    let tangential = |v: Vec3| sub(v, scale(r_hat, dot(v, r_hat)));
+    let dv_n = dot(dv, r_hat);
+    let mut force_b = scale(r_hat, g.normal * dv_n);
     let slip = sub(
-        sub(tangential(a.v), tangential(b.v)),
+        sub(dv, scale(r_hat, dv_n)),
         cross(scale(add(a.omega, b.omega), 0.5), r_vec),
     );
     let d = scale(slip, g.sliding);
@@ -242,9 +286,12 @@ mod tests {
             v: [0.0; 3],
             omega: [0.0; 3],
         };
-        let (loads, _) = rotational_elastic(&a0, &b0, rest, &k);
+        let elastic = |a: &BondEnd, b: &BondEnd| {
+            rotational_elastic(a, b, &BondAxis::between(a, b), rest, &k)
+        };
+        let (loads, _) = elastic(&a0, &b0);
         let h = 1e-7;
-        let energy = |a: &BondEnd, b: &BondEnd| rotational_elastic(a, b, rest, &k).1.energy;
+        let energy = |a: &BondEnd, b: &BondEnd| elastic(a, b).1.energy;
         for c in 0..3 {
             let mut d = [0.0; 3];
             d[c] = h;

@@ -179,6 +179,7 @@ pub fn contact(
 /// - F_t = −k ξ − x_γt η_n v_tr with k = k_t (Hooke) or k_t a (Mindlin), capped at
 ///   F_crit = μ |F_n| (on sliding ξ = −(F_t − F_t,damp)/k);
 /// - torques −(R − δ/2) n̂ × F_t on both spheres.
+#[inline]
 pub fn granular_contact(
     law: &ContactLaw,
     i: &Sphere,

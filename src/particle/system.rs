@@ -4,7 +4,7 @@
 //! particle in a fixed order (CSR incidence lists), so the result does not depend on the
 //! number of threads.
 
-use super::bond::{BondEnd, BondLoads};
+use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
 use super::granular::{contact, ContactLaw, ContactLoads, Sphere};
@@ -147,6 +147,7 @@ impl ParticleSystem {
     /// Loads of bond k with ends in the given states: elastic + damping, smoothed; in a
     /// regular step a bond whose break value reaches 1 breaks (zero loads and its mode).
     /// Returns (loads, elastic energy, the mode if it broke).
+    #[inline]
     pub fn bond_loads_at(
         &self,
         k: usize,
@@ -161,8 +162,9 @@ impl ParticleSystem {
         let rupture = self.rupture;
         let rest = self.bonds.rest_vector[k];
         let stiffness = &self.bonds.stiffness[k];
+        let axis = BondAxis::between(a, b);
         let (elastic, measures) = match law {
-            BondLaw::Rotational => rotational_elastic(a, b, rest, stiffness),
+            BondLaw::Rotational => rotational_elastic(a, b, &axis, rest, stiffness),
             BondLaw::Spring => spring_elastic(a, b, rest, stiffness.normal),
         };
         let mut damping = self.bonds.damping[k];
@@ -172,7 +174,7 @@ impl ParticleSystem {
             damping.rolling = 0.0;
             damping.twisting = 0.0;
         }
-        let mut loads = elastic.plus(rotational_damping(a, b, &damping));
+        let mut loads = elastic.plus(rotational_damping(a, b, &axis, &damping));
         if rupture.enabled || rupture.smoothing {
             let [ia, ib] = self.bonds.pair[k];
             let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
@@ -199,6 +201,7 @@ impl ParticleSystem {
     }
 
     /// The kinematic state of particle i as a bond end.
+    #[inline]
     pub fn end(&self, i: usize) -> BondEnd {
         let p = &self.particles;
         BondEnd {
