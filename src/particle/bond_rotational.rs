@@ -286,9 +286,8 @@ mod tests {
             v: [0.0; 3],
             omega: [0.0; 3],
         };
-        let elastic = |a: &BondEnd, b: &BondEnd| {
-            rotational_elastic(a, b, &BondAxis::between(a, b), rest, &k)
-        };
+        let elastic =
+            |a: &BondEnd, b: &BondEnd| rotational_elastic(a, b, &BondAxis::between(a, b), rest, &k);
         let (loads, _) = elastic(&a0, &b0);
         let h = 1e-7;
         let energy = |a: &BondEnd, b: &BondEnd| elastic(a, b).1.energy;
