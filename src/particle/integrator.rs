@@ -90,23 +90,31 @@ impl ParticleSystem {
         let (force, torque, mass, inertia, constraint) =
             (&p.force, &p.torque, &p.mass, &p.inertia, &p.constraint);
         p.velocity
-            .par_iter_mut()
-            .zip(p.angular_velocity.par_iter_mut())
-            .zip(p.position.par_iter_mut().zip(p.orientation.par_iter_mut()))
+            .par_chunks_mut(MIN_CHUNK)
+            .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK))
+            .zip(
+                p.position
+                    .par_chunks_mut(MIN_CHUNK)
+                    .zip(p.orientation.par_chunks_mut(MIN_CHUNK)),
+            )
             .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(i, ((v, w), (x, q)))| {
-                *v = add(*v, scale(force[i], h / mass[i]));
-                if inertia[i] > 0.0 {
-                    *w = add(*w, scale(torque[i], h / inertia[i]));
+            .for_each(|(chunk, ((v, w), (x, q)))| {
+                let first = chunk * MIN_CHUNK;
+                let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
+                for (o, ((v, w), (x, q))) in particles.enumerate() {
+                    let i = first + o;
+                    *v = add(*v, scale(force[i], h / mass[i]));
+                    if inertia[i] > 0.0 {
+                        *w = add(*w, scale(torque[i], h / inertia[i]));
+                    }
+                    if constraint[i] != NO_CONSTRAINT {
+                        let c = &constraints[constraint[i] as usize];
+                        *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
+                        *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
+                    }
+                    *x = add(*x, scale(*v, dt));
+                    *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
                 }
-                if constraint[i] != NO_CONSTRAINT {
-                    let c = &constraints[constraint[i] as usize];
-                    *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
-                    *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
-                }
-                *x = add(*x, scale(*v, dt));
-                *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
             });
     }
 

@@ -2,6 +2,7 @@
 //! R_i + R_j + skin are listed; the list is rebuilt when a particle has moved more than skin/2
 //! since the last build, and the tangential history of surviving pairs is carried over.
 
+use super::system::MIN_CHUNK;
 use crate::math::vector::*;
 use rayon::prelude::*;
 
@@ -69,10 +70,15 @@ impl NeighborList {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin;
-        positions.par_iter().zip(&self.built_at).any(|(x, x0)| {
-            let d = domain.minimum_image(sub(*x, *x0));
-            dot(d, d) > limit
-        })
+        positions
+            .par_chunks(MIN_CHUNK)
+            .zip(self.built_at.par_chunks(MIN_CHUNK))
+            .any(|(x, x0)| {
+                x.iter().zip(x0).any(|(x, x0)| {
+                    let d = domain.minimum_image(sub(*x, *x0));
+                    dot(d, d) > limit
+                })
+            })
     }
 
     /// Rebuilds the pair list; `excluded(i, j)` removes pairs that never interact by contact.

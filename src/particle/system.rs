@@ -14,7 +14,8 @@ use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
 use crate::math::vector::*;
 use rayon::prelude::*;
 
-/// Smallest number of items a parallel loop hands to one task (below it, loops run serially).
+/// Items per task of the parallel loops (below it, loops run serially): each task runs a plain
+/// loop over its chunk, so the per-item cost of entering a closure is paid per chunk.
 pub const MIN_CHUNK: usize = 512;
 use serde::{Deserialize, Serialize};
 
@@ -230,16 +231,19 @@ impl ParticleSystem {
         loads.resize(nb, BondLoads::default());
         status.resize(nb, (0.0, None));
         loads
-            .par_iter_mut()
-            .zip(status.par_iter_mut())
+            .par_chunks_mut(MIN_CHUNK)
+            .zip(status.par_chunks_mut(MIN_CHUNK))
             .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(k, (l, st))| {
-                let [ia, ib] = self.bonds.pair[k];
-                let (loads, energy, broke) =
-                    self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular);
-                *l = loads;
-                *st = (energy, broke);
+            .for_each(|(chunk, (loads, status))| {
+                let first = chunk * MIN_CHUNK;
+                for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
+                    let k = first + o;
+                    let [ia, ib] = self.bonds.pair[k];
+                    let (loads, energy, broke) =
+                        self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular);
+                    *l = loads;
+                    *st = (energy, broke);
+                }
             });
         self.bond_energy = 0.0;
         for (k, &(energy, broke)) in status.iter().enumerate() {
@@ -286,15 +290,16 @@ impl ParticleSystem {
             self.contact_loads
                 .resize(pairs.len(), ContactLoads::default());
             self.contact_loads
-                .par_iter_mut()
-                .zip(c.list.shear.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_CHUNK)
-                .for_each(|(k, (out, shear))| {
-                    let (i, j) = (pairs[k][0] as usize, pairs[k][1] as usize);
-                    let del = domain.minimum_image(sub(p.position[i], p.position[j]));
-                    *out = contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
-                        .unwrap_or_default();
+                .par_chunks_mut(MIN_CHUNK)
+                .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
+                .zip(pairs.par_chunks(MIN_CHUNK))
+                .for_each(|((outs, shears), pairs)| {
+                    for ((out, shear), pair) in outs.iter_mut().zip(shears).zip(pairs) {
+                        let (i, j) = (pair[0] as usize, pair[1] as usize);
+                        let del = domain.minimum_image(sub(p.position[i], p.position[j]));
+                        *out = contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
+                            .unwrap_or_default();
+                    }
                 });
         }
 
@@ -319,55 +324,60 @@ impl ParticleSystem {
         let constraints = &self.constraints;
         let (mass, inertia, constraint) = (&p.mass, &p.inertia, &p.constraint);
         p.force
-            .par_iter_mut()
-            .zip(p.torque.par_iter_mut())
+            .par_chunks_mut(MIN_CHUNK)
+            .zip(p.torque.par_chunks_mut(MIN_CHUNK))
             .zip(
                 p.velocity
-                    .par_iter_mut()
-                    .zip(p.angular_velocity.par_iter_mut()),
+                    .par_chunks_mut(MIN_CHUNK)
+                    .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK)),
             )
             .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(i, ((f, t), (vel, omega)))| {
-                let mut fi = external[i];
-                let mut ti = [0.0; 3];
-                for &s in &b_inc[b_off[i]..b_off[i + 1]] {
-                    let l = &bond_loads[(s / 2) as usize];
-                    if s % 2 == 0 {
-                        add_to(&mut fi, l.force_a);
-                        add_to(&mut ti, l.torque_a);
-                    } else {
-                        add_to(&mut fi, l.force_b);
-                        add_to(&mut ti, l.torque_b);
-                    }
-                }
-                if let Some((off, inc, loads)) = contact_part {
-                    for &s in &inc[off[i]..off[i + 1]] {
-                        let l = &loads[(s / 2) as usize];
+            .for_each(|(chunk, ((f, t), (vel, omega)))| {
+                let first = chunk * MIN_CHUNK;
+                let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega));
+                for (o, ((f, t), (vel, omega))) in particles.enumerate() {
+                    let i = first + o;
+                    let mut fi = external[i];
+                    let mut ti = [0.0; 3];
+                    for &s in &b_inc[b_off[i]..b_off[i + 1]] {
+                        let l = &bond_loads[(s / 2) as usize];
                         if s % 2 == 0 {
-                            add_to(&mut fi, l.force_i);
-                            add_to(&mut ti, l.torque_i);
+                            add_to(&mut fi, l.force_a);
+                            add_to(&mut ti, l.torque_a);
                         } else {
-                            add_to(&mut fi, neg(l.force_i));
-                            add_to(&mut ti, l.torque_j);
+                            add_to(&mut fi, l.force_b);
+                            add_to(&mut ti, l.torque_b);
                         }
                     }
-                }
-                if damping > 0.0 {
-                    add_to(&mut fi, scale(*vel, -damping * mass[i]));
-                    add_to(&mut ti, scale(*omega, -damping * inertia[i]));
-                }
-                *f = fi;
-                *t = ti;
-                if kick {
-                    *vel = add(*vel, scale(fi, h / mass[i]));
-                    if inertia[i] > 0.0 {
-                        *omega = add(*omega, scale(ti, h / inertia[i]));
+                    if let Some((off, inc, loads)) = contact_part {
+                        for &s in &inc[off[i]..off[i + 1]] {
+                            let l = &loads[(s / 2) as usize];
+                            if s % 2 == 0 {
+                                add_to(&mut fi, l.force_i);
+                                add_to(&mut ti, l.torque_i);
+                            } else {
+                                add_to(&mut fi, neg(l.force_i));
+                                add_to(&mut ti, l.torque_j);
+                            }
+                        }
                     }
-                    if constraint[i] != NO_CONSTRAINT {
-                        let c = &constraints[constraint[i] as usize];
-                        *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
-                        *omega = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+                    if damping > 0.0 {
+                        add_to(&mut fi, scale(*vel, -damping * mass[i]));
+                        add_to(&mut ti, scale(*omega, -damping * inertia[i]));
+                    }
+                    *f = fi;
+                    *t = ti;
+                    if kick {
+                        *vel = add(*vel, scale(fi, h / mass[i]));
+                        if inertia[i] > 0.0 {
+                            *omega = add(*omega, scale(ti, h / inertia[i]));
+                        }
+                        if constraint[i] != NO_CONSTRAINT {
+                            let c = &constraints[constraint[i] as usize];
+                            *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
+                            *omega =
+                                Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+                        }
                     }
                 }
             });
