@@ -1,6 +1,8 @@
 //! The particle state in struct-of-arrays form, and the bond list.
 
+use super::bond::BondEnd;
 use super::bond_rotational::{RotationalDamping, RotationalStiffness};
+use super::granular::Sphere;
 use super::rupture::CriticalLoads;
 use crate::math::vector::{Quat, Vec3};
 
@@ -38,6 +40,43 @@ pub struct Particles {
 
 pub const NO_CONSTRAINT: u32 = u32::MAX;
 
+/// Equal-length views of the arrays a force loop reads per particle (x, q, v, ω, R, m). Made
+/// inside a loop's task, their lengths are one value, so indexing all of them at one particle
+/// costs one bounds check instead of one per array.
+#[derive(Debug, Clone, Copy)]
+pub struct Kinematics<'a> {
+    pub position: &'a [Vec3],
+    pub orientation: &'a [Quat],
+    pub velocity: &'a [Vec3],
+    pub angular_velocity: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+}
+
+impl Kinematics<'_> {
+    /// Particle i as a bond end.
+    #[inline]
+    pub fn end(&self, i: usize) -> BondEnd {
+        BondEnd {
+            x: self.position[i],
+            q: self.orientation[i],
+            v: self.velocity[i],
+            omega: self.angular_velocity[i],
+        }
+    }
+
+    /// Particle i as a contact sphere.
+    #[inline]
+    pub fn sphere(&self, i: usize) -> Sphere {
+        Sphere {
+            v: self.velocity[i],
+            omega: self.angular_velocity[i],
+            radius: self.radius[i],
+            mass: self.mass[i],
+        }
+    }
+}
+
 impl Particles {
     pub fn len(&self) -> usize {
         self.position.len()
@@ -45,6 +84,20 @@ impl Particles {
 
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
+    }
+
+    /// The kinematic arrays, cut to one length.
+    #[inline]
+    pub fn kinematics(&self) -> Kinematics<'_> {
+        let n = self.len();
+        Kinematics {
+            position: &self.position[..n],
+            orientation: &self.orientation[..n],
+            velocity: &self.velocity[..n],
+            angular_velocity: &self.angular_velocity[..n],
+            radius: &self.radius[..n],
+            mass: &self.mass[..n],
+        }
     }
 
     /// Appends a particle at rest with identity orientation.

@@ -7,7 +7,7 @@
 use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
-use super::granular::{contact, ContactLaw, ContactLoads, Sphere};
+use super::granular::{contact, ContactLaw, ContactLoads};
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
@@ -204,13 +204,7 @@ impl ParticleSystem {
     /// The kinematic state of particle i as a bond end.
     #[inline]
     pub fn end(&self, i: usize) -> BondEnd {
-        let p = &self.particles;
-        BondEnd {
-            x: p.position[i],
-            q: p.orientation[i],
-            v: p.velocity[i],
-            omega: p.angular_velocity[i],
-        }
+        self.particles.kinematics().end(i)
     }
 
     /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
@@ -236,11 +230,12 @@ impl ParticleSystem {
             .enumerate()
             .for_each(|(chunk, (loads, status))| {
                 let first = chunk * MIN_CHUNK;
+                let kin = self.particles.kinematics();
                 for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
                     let k = first + o;
                     let [ia, ib] = self.bonds.pair[k];
                     let (loads, energy, broke) =
-                        self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular);
+                        self.bond_loads_at(k, &kin.end(ia), &kin.end(ib), regular);
                     *l = loads;
                     *st = (energy, broke);
                 }
@@ -279,12 +274,6 @@ impl ParticleSystem {
                 };
                 c.list.build(&p.position, &p.radius, &self.domain, excluded);
             }
-            let sphere = |i: usize| Sphere {
-                v: p.velocity[i],
-                omega: p.angular_velocity[i],
-                radius: p.radius[i],
-                mass: p.mass[i],
-            };
             let (law, dt, domain) = (c.law, self.dt, self.domain);
             let pairs = &c.list.pairs;
             self.contact_loads
@@ -294,11 +283,12 @@ impl ParticleSystem {
                 .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
                 .zip(pairs.par_chunks(MIN_CHUNK))
                 .for_each(|((outs, shears), pairs)| {
+                    let kin = p.kinematics();
                     for ((out, shear), pair) in outs.iter_mut().zip(shears).zip(pairs) {
                         let (i, j) = (pair[0] as usize, pair[1] as usize);
-                        let del = domain.minimum_image(sub(p.position[i], p.position[j]));
-                        *out = contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
-                            .unwrap_or_default();
+                        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
+                        let (si, sj) = (kin.sphere(i), kin.sphere(j));
+                        *out = contact(&law, &si, &sj, del, shear, dt, regular).unwrap_or_default();
                     }
                 });
         }
