@@ -262,6 +262,33 @@ mod tests {
         }
     }
 
+    #[test]
+    fn bond_frame_axis_is_the_bond_but_where_lammps_frame_degenerates() {
+        let at = |x: Vec3| BondEnd {
+            x,
+            q: IDENTITY,
+            v: [0.0; 3],
+            omega: [0.0; 3],
+        };
+        let axis = |x: Vec3| BondAxis::between(&at(x), &at([0.0; 3]));
+        let oblique = axis([-0.6, 0.8, 0.3]);
+        let turned = from_rotation_vector([0.1, -0.2, 0.3]);
+        assert_eq!(bond_frame_axis(turned, &oblique), Some(oblique.unit));
+        // Along −ẑ of b (also after b turned about its ẑ): LAMMPS's zero quaternion.
+        let down = axis([0.0, 0.0, -1.0]);
+        assert_eq!(bond_frame_axis(IDENTITY, &down), None);
+        assert_eq!(
+            bond_frame_axis(from_rotation_vector([0.0, 0.0, 0.4]), &down),
+            None
+        );
+        // Along +ẑ of b: m is the identity, its ẑ is b's.
+        let up = axis([0.0, 0.0, 2.0]);
+        assert_eq!(bond_frame_axis(IDENTITY, &up), Some([0.0, 0.0, 1.0]));
+        // Near −ẑ but not on it: the bond.
+        let near = axis([1e-6, 0.0, -1.0]);
+        assert_eq!(bond_frame_axis(IDENTITY, &near), Some(near.unit));
+    }
+
     /// At small deformation the law derives from its energy: F = −∂E/∂x, T = −∂E/∂φ (central
     /// differences; the non-conservative part of the LAMMPS law is second order).
     #[test]
