@@ -4,17 +4,18 @@
 //! particle in a fixed order (CSR incidence lists), so the result does not depend on the
 //! number of threads.
 
-use super::bond::{BondEnd, BondLoads};
+use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
-use super::granular::{contact, ContactLaw, ContactLoads, Sphere};
+use super::granular::{contact, ContactLaw, ContactLoads};
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
 use crate::math::vector::*;
 use rayon::prelude::*;
 
-/// Smallest number of items a parallel loop hands to one task (below it, loops run serially).
+/// Items per task of the parallel loops (below it, loops run serially): each task runs a plain
+/// loop over its chunk, so the per-item cost of entering a closure is paid per chunk.
 pub const MIN_CHUNK: usize = 512;
 use serde::{Deserialize, Serialize};
 
@@ -147,6 +148,7 @@ impl ParticleSystem {
     /// Loads of bond k with ends in the given states: elastic + damping, smoothed; in a
     /// regular step a bond whose break value reaches 1 breaks (zero loads and its mode).
     /// Returns (loads, elastic energy, the mode if it broke).
+    #[inline]
     pub fn bond_loads_at(
         &self,
         k: usize,
@@ -161,8 +163,9 @@ impl ParticleSystem {
         let rupture = self.rupture;
         let rest = self.bonds.rest_vector[k];
         let stiffness = &self.bonds.stiffness[k];
+        let axis = BondAxis::between(a, b);
         let (elastic, measures) = match law {
-            BondLaw::Rotational => rotational_elastic(a, b, rest, stiffness),
+            BondLaw::Rotational => rotational_elastic(a, b, &axis, rest, stiffness),
             BondLaw::Spring => spring_elastic(a, b, rest, stiffness.normal),
         };
         let mut damping = self.bonds.damping[k];
@@ -172,7 +175,7 @@ impl ParticleSystem {
             damping.rolling = 0.0;
             damping.twisting = 0.0;
         }
-        let mut loads = elastic.plus(rotational_damping(a, b, &damping));
+        let mut loads = elastic.plus(rotational_damping(a, b, &axis, &damping));
         if rupture.enabled || rupture.smoothing {
             let [ia, ib] = self.bonds.pair[k];
             let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
@@ -199,14 +202,9 @@ impl ParticleSystem {
     }
 
     /// The kinematic state of particle i as a bond end.
+    #[inline]
     pub fn end(&self, i: usize) -> BondEnd {
-        let p = &self.particles;
-        BondEnd {
-            x: p.position[i],
-            q: p.orientation[i],
-            v: p.velocity[i],
-            omega: p.angular_velocity[i],
-        }
+        self.particles.kinematics().end(i)
     }
 
     /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
@@ -227,16 +225,20 @@ impl ParticleSystem {
         loads.resize(nb, BondLoads::default());
         status.resize(nb, (0.0, None));
         loads
-            .par_iter_mut()
-            .zip(status.par_iter_mut())
+            .par_chunks_mut(MIN_CHUNK)
+            .zip(status.par_chunks_mut(MIN_CHUNK))
             .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(k, (l, st))| {
-                let [ia, ib] = self.bonds.pair[k];
-                let (loads, energy, broke) =
-                    self.bond_loads_at(k, &self.end(ia), &self.end(ib), regular);
-                *l = loads;
-                *st = (energy, broke);
+            .for_each(|(chunk, (loads, status))| {
+                let first = chunk * MIN_CHUNK;
+                let kin = self.particles.kinematics();
+                for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
+                    let k = first + o;
+                    let [ia, ib] = self.bonds.pair[k];
+                    let (loads, energy, broke) =
+                        self.bond_loads_at(k, &kin.end(ia), &kin.end(ib), regular);
+                    *l = loads;
+                    *st = (energy, broke);
+                }
             });
         self.bond_energy = 0.0;
         for (k, &(energy, broke)) in status.iter().enumerate() {
@@ -272,26 +274,22 @@ impl ParticleSystem {
                 };
                 c.list.build(&p.position, &p.radius, &self.domain, excluded);
             }
-            let sphere = |i: usize| Sphere {
-                v: p.velocity[i],
-                omega: p.angular_velocity[i],
-                radius: p.radius[i],
-                mass: p.mass[i],
-            };
             let (law, dt, domain) = (c.law, self.dt, self.domain);
             let pairs = &c.list.pairs;
             self.contact_loads
                 .resize(pairs.len(), ContactLoads::default());
             self.contact_loads
-                .par_iter_mut()
-                .zip(c.list.shear.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_CHUNK)
-                .for_each(|(k, (out, shear))| {
-                    let (i, j) = (pairs[k][0] as usize, pairs[k][1] as usize);
-                    let del = domain.minimum_image(sub(p.position[i], p.position[j]));
-                    *out = contact(&law, &sphere(i), &sphere(j), del, shear, dt, regular)
-                        .unwrap_or_default();
+                .par_chunks_mut(MIN_CHUNK)
+                .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
+                .zip(pairs.par_chunks(MIN_CHUNK))
+                .for_each(|((outs, shears), pairs)| {
+                    let kin = p.kinematics();
+                    for ((out, shear), pair) in outs.iter_mut().zip(shears).zip(pairs) {
+                        let (i, j) = (pair[0] as usize, pair[1] as usize);
+                        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
+                        let (si, sj) = (kin.sphere(i), kin.sphere(j));
+                        *out = contact(&law, &si, &sj, del, shear, dt, regular).unwrap_or_default();
+                    }
                 });
         }
 
@@ -316,55 +314,60 @@ impl ParticleSystem {
         let constraints = &self.constraints;
         let (mass, inertia, constraint) = (&p.mass, &p.inertia, &p.constraint);
         p.force
-            .par_iter_mut()
-            .zip(p.torque.par_iter_mut())
+            .par_chunks_mut(MIN_CHUNK)
+            .zip(p.torque.par_chunks_mut(MIN_CHUNK))
             .zip(
                 p.velocity
-                    .par_iter_mut()
-                    .zip(p.angular_velocity.par_iter_mut()),
+                    .par_chunks_mut(MIN_CHUNK)
+                    .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK)),
             )
             .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(i, ((f, t), (vel, omega)))| {
-                let mut fi = external[i];
-                let mut ti = [0.0; 3];
-                for &s in &b_inc[b_off[i]..b_off[i + 1]] {
-                    let l = &bond_loads[(s / 2) as usize];
-                    if s % 2 == 0 {
-                        add_to(&mut fi, l.force_a);
-                        add_to(&mut ti, l.torque_a);
-                    } else {
-                        add_to(&mut fi, l.force_b);
-                        add_to(&mut ti, l.torque_b);
-                    }
-                }
-                if let Some((off, inc, loads)) = contact_part {
-                    for &s in &inc[off[i]..off[i + 1]] {
-                        let l = &loads[(s / 2) as usize];
+            .for_each(|(chunk, ((f, t), (vel, omega)))| {
+                let first = chunk * MIN_CHUNK;
+                let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega));
+                for (o, ((f, t), (vel, omega))) in particles.enumerate() {
+                    let i = first + o;
+                    let mut fi = external[i];
+                    let mut ti = [0.0; 3];
+                    for &s in &b_inc[b_off[i]..b_off[i + 1]] {
+                        let l = &bond_loads[(s / 2) as usize];
                         if s % 2 == 0 {
-                            add_to(&mut fi, l.force_i);
-                            add_to(&mut ti, l.torque_i);
+                            add_to(&mut fi, l.force_a);
+                            add_to(&mut ti, l.torque_a);
                         } else {
-                            add_to(&mut fi, neg(l.force_i));
-                            add_to(&mut ti, l.torque_j);
+                            add_to(&mut fi, l.force_b);
+                            add_to(&mut ti, l.torque_b);
                         }
                     }
-                }
-                if damping > 0.0 {
-                    add_to(&mut fi, scale(*vel, -damping * mass[i]));
-                    add_to(&mut ti, scale(*omega, -damping * inertia[i]));
-                }
-                *f = fi;
-                *t = ti;
-                if kick {
-                    *vel = add(*vel, scale(fi, h / mass[i]));
-                    if inertia[i] > 0.0 {
-                        *omega = add(*omega, scale(ti, h / inertia[i]));
+                    if let Some((off, inc, loads)) = contact_part {
+                        for &s in &inc[off[i]..off[i + 1]] {
+                            let l = &loads[(s / 2) as usize];
+                            if s % 2 == 0 {
+                                add_to(&mut fi, l.force_i);
+                                add_to(&mut ti, l.torque_i);
+                            } else {
+                                add_to(&mut fi, neg(l.force_i));
+                                add_to(&mut ti, l.torque_j);
+                            }
+                        }
                     }
-                    if constraint[i] != NO_CONSTRAINT {
-                        let c = &constraints[constraint[i] as usize];
-                        *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
-                        *omega = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+                    if damping > 0.0 {
+                        add_to(&mut fi, scale(*vel, -damping * mass[i]));
+                        add_to(&mut ti, scale(*omega, -damping * inertia[i]));
+                    }
+                    *f = fi;
+                    *t = ti;
+                    if kick {
+                        *vel = add(*vel, scale(fi, h / mass[i]));
+                        if inertia[i] > 0.0 {
+                            *omega = add(*omega, scale(ti, h / inertia[i]));
+                        }
+                        if constraint[i] != NO_CONSTRAINT {
+                            let c = &constraints[constraint[i] as usize];
+                            *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
+                            *omega =
+                                Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+                        }
                     }
                 }
             });
