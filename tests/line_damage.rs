@@ -143,31 +143,59 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
 #[test]
 fn energy_books_of_damage_runs_close() {
     const PHENOLIC: &str = "[[material]]\nname = \"phenolic\"\nyoungs_modulus = 4.0e9\nshear_modulus = 1.5e9\ndensity = 1250.0\ntensile_strength = 50e6";
+    // material, length (m), radius (m), segments, law, G_f (J/m², - for none), strain, steps;
+    // whether the break is released dynamically.
     let runs = [
-        (KYNOL, "kynol", "1e-4", "7e-6", 20, "bilinear\"\nfracture_energy = 2000.0", "0.5\nsteps = 100", false),
-        (KYNOL, "kynol", "1e-4", "7e-6", 80, "bilinear\"\nfracture_energy = 2000.0", "0.5\nsteps = 100", false),
-        (KYNOL, "kynol", "1e-4", "7e-6", 60, "exponential\"\nfracture_energy = 2000.0", "0.5\nsteps = 100", false),
-        (KYNOL, "kynol", "2e-4", "5e-6", 30, "bilinear\"\nfracture_energy = 2000.0", "0.4\nsteps = 30", false),
-        (KYNOL, "kynol", "2e-4", "5e-6", 30, "exponential\"\nfracture_energy = 2000.0", "0.4\nsteps = 30", false),
-        (PHENOLIC, "phenolic", "5e-4", "1e-5", 40, "exponential\"\nfracture_energy = 2000.0", "0.3\nsteps = 60", false),
-        (KYNOL, "kynol", "1e-4", "7e-6", 60, "critical_force\"", "0.5\nsteps = 100", false),
-        (IM7, "IM7", "2e-4", "2.6e-6", 20, "bilinear\"\nfracture_energy = 1000.0", "0.03\nsteps = 30", true),
+        ("kynol 1e-4 7e-6 20 bilinear 2000 0.5 100", false),
+        ("kynol 1e-4 7e-6 80 bilinear 2000 0.5 100", false),
+        ("kynol 1e-4 7e-6 60 exponential 2000 0.5 100", false),
+        ("kynol 2e-4 5e-6 30 bilinear 2000 0.4 30", false),
+        ("kynol 2e-4 5e-6 30 exponential 2000 0.4 30", false),
+        ("phenolic 5e-4 1e-5 40 exponential 2000 0.3 60", false),
+        ("kynol 1e-4 7e-6 60 critical_force - 0.5 100", false),
+        ("IM7 2e-4 2.6e-6 20 bilinear 1000 0.03 30", true),
     ];
-    for (material, name, length, radius, n, law, test, released) in runs {
+    for (run_case, released) in runs {
+        let [name, length, radius, n, law, fracture_energy, strain, steps] = run_case
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap();
+        let material = match name {
+            "kynol" => KYNOL,
+            "phenolic" => PHENOLIC,
+            _ => IM7,
+        };
+        let fracture_energy = match fracture_energy {
+            "-" => String::new(),
+            g => format!("fracture_energy = {g}\n"),
+        };
         let text = format!(
-            "name = \"d\"\nrepresentation = \"line\"\n{material}\n[geometry]\nkind = \"straight_fiber\"\nmaterial = \"{name}\"\nlength = {length}\nradius = {radius}\nsegments = {n}\n[test]\nkind = \"tension\"\nstrain = {test}\n[damage]\nlaw = \"{law}\n"
+            "name = \"d\"\nrepresentation = \"line\"\n{material}\n[geometry]\nkind = \"straight_fiber\"\nmaterial = \"{name}\"\nlength = {length}\nradius = {radius}\nsegments = {n}\n[test]\nkind = \"tension\"\nstrain = {strain}\nsteps = {steps}\n[damage]\nlaw = \"{law}\"\n{fracture_energy}"
         );
         let out = run(&parse_case(&text, Path::new("d.toml")).unwrap()).unwrap();
         let get = |k: &str| out.get(k).unwrap();
         let (work, elastic) = (get("external_work_j"), get("elastic_energy_j"));
         let error = get("energy_balance_error");
         let books = (work - elastic - get("dissipated_energy_j") - get("damping_energy_j")) / work;
-        let case = format!("{name} {} {length} m, {n} segments", law.replace('\n', " "));
-        eprintln!("{case}: W_ext {work:.6e} J, error {error:.3e}");
-        assert!((error - books).abs() < 1e-12, "{case}: {error} vs {books}");
-        assert_eq!(elastic, *out.history.column("energy_j").unwrap().last().unwrap());
-        assert_eq!(get("damping_energy_j") > 0.0, released, "{case}: released dynamically?");
-        assert!(error.abs() < 5e-3, "{case}: energy balance error {error}");
+        eprintln!("{run_case}: W_ext {work:.6e} J, error {error:.3e}");
+        assert!(
+            (error - books).abs() < 1e-12,
+            "{run_case}: {error} vs {books}"
+        );
+        assert_eq!(
+            elastic,
+            *out.history.column("energy_j").unwrap().last().unwrap()
+        );
+        assert_eq!(
+            get("damping_energy_j") > 0.0,
+            released,
+            "{run_case}: released?"
+        );
+        assert!(
+            error.abs() < 5e-3,
+            "{run_case}: energy balance error {error}"
+        );
     }
 }
 

@@ -449,7 +449,10 @@ mod tests {
             assert!(kappa >= committed);
         }
         assert!((kappa - root).abs() < 1e-12, "{kappa} vs {root}");
-        assert!(overshoots > 0, "the concave case must test the overshoot branch");
+        assert!(
+            overshoots > 0,
+            "the concave case must test the overshoot branch"
+        );
         // An overshoot with nothing below it returns to the plain step, not below the history.
         let mut point = FixedPoint {
             committed,

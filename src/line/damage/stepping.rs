@@ -189,8 +189,7 @@ fn books(solver: &Solver, damage: &Damage) -> (Vec<(f64, f64)>, f64) {
                 .map(|&(d, f)| (q[d], solver.lambda * f)),
         )
         .collect();
-    let balance =
-        forces.energy + damage.dissipated_energy(&solver.model) + damage.damping_energy();
+    let balance = forces.energy + damage.dissipated_energy(&solver.model) + damage.damping_energy();
     (load, balance)
 }
 
