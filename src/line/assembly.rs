@@ -48,10 +48,14 @@ pub struct Evaluation {
     pub gradient: Vec<f64>,
 }
 
+/// Scatter-map entry of an element Hessian entry on a constrained row or column.
+const CONSTRAINED: u32 = u32::MAX;
+
 /// The tangent pattern of a model with its constraints, and the per-fiber scatter maps.
 pub struct BeamAssembler {
     pub constraints: Constraints,
-    /// For each fiber, the CSC value index of every free-free element entry, in element order.
+    /// For each fiber, the CSC value index of every element entry (row-major per element, in
+    /// element order; [`CONSTRAINED`] where the row or column DOF is constrained).
     scatter: Vec<Vec<u32>>,
     /// For each fiber, its range in the CSC values.
     value_ranges: Vec<std::ops::Range<usize>>,
@@ -97,9 +101,12 @@ impl BeamAssembler {
             model.for_each_element_dofs(f, |dofs| {
                 for &di in dofs {
                     for &dj in dofs {
-                        if let (Some(i), Some(j)) = (constraints.free(di), constraints.free(dj)) {
-                            map.push(tangent.position(i, j).expect("entry in pattern") as u32);
-                        }
+                        map.push(match (constraints.free(di), constraints.free(dj)) {
+                            (Some(i), Some(j)) => {
+                                tangent.position(i, j).expect("entry in pattern") as u32
+                            }
+                            _ => CONSTRAINED,
+                        });
                     }
                 }
             });
@@ -125,7 +132,6 @@ impl BeamAssembler {
     ) -> Evaluation {
         let mut gradient = vec![0.0; model.dofs];
         let grad_slices = split_by(&mut gradient, model.fibers.iter().map(|b| b.dofs.clone()));
-        let cons = &self.constraints;
         let energy: f64 = match tangent {
             Some(tangent) => {
                 tangent.values.iter_mut().for_each(|v| *v = 0.0);
@@ -139,19 +145,17 @@ impl BeamAssembler {
                         let map = &self.scatter[f];
                         let mut k = 0;
                         let mut energy = 0.0;
-                        model.for_each_element(state, f, |el| {
+                        model.for_each_element(state, f, true, |el| {
                             energy += el.energy;
-                            for a in 0..el.len {
+                            let n = el.len;
+                            for (a, row) in el.hess[..n].iter().enumerate() {
                                 grad[el.dofs[a] - dof0] += el.grad[a];
-                                if cons.free(el.dofs[a]).is_none() {
-                                    continue;
-                                }
-                                for b in 0..el.len {
-                                    if cons.free(el.dofs[b]).is_some() {
-                                        values[map[k] as usize - val0] += el.hess[a][b];
-                                        k += 1;
+                                for (&position, &h) in map[k..k + n].iter().zip(&row[..n]) {
+                                    if position != CONSTRAINED {
+                                        values[position as usize - val0] += h;
                                     }
                                 }
+                                k += n;
                             }
                         });
                         energy
@@ -166,7 +170,7 @@ impl BeamAssembler {
                     .map(|(f, grad)| {
                         let dof0 = model.fibers[f].dofs.start;
                         let mut energy = 0.0;
-                        model.for_each_element(state, f, |el| {
+                        model.for_each_element(state, f, false, |el| {
                             energy += el.energy;
                             for a in 0..el.len {
                                 grad[el.dofs[a] - dof0] += el.grad[a];

@@ -7,9 +7,8 @@
 //! angle per segment (rad), and the twist angles of the two end clamps (rad; always constrained,
 //! used only where a clamp joint holds the end).
 
-use super::beam::{self, Frame, JointLaw, Reference};
+use super::beam::{self, FrameJet, JointJet, JointLaw, Reference};
 use crate::material::{CircularSection, Material};
-use crate::math::ad::{Dual2, Real};
 use crate::math::vector::{norm, perpendicular, sub};
 use std::ops::Range;
 
@@ -87,10 +86,6 @@ pub struct ElementEval {
     pub grad: [f64; 11],
     pub hess: [[f64; 11]; 11],
 }
-
-/// Input → DOF map of a joint: each of the 8 inputs (eₐ, θₐ, e_b, θ_b) is a sum of ≤ 2 signed DOFs.
-type InputMap = [[(usize, f64); 2]; 8];
-const NONE: (usize, f64) = (usize::MAX, 0.0);
 
 impl BeamModel {
     /// Builds the model; `fibers` are (points, material, section, initial twist in rad over the
@@ -259,20 +254,21 @@ impl BeamModel {
     }
 
     /// Stretch element of segment s: W = ½ E A l₀ ε² on the 6 position DOFs of its nodes.
-    pub fn stretch_element(&self, state: &BeamState, s: usize, block: &FiberBlock) -> ElementEval {
+    fn stretch_element(
+        &self,
+        state: &BeamState,
+        s: usize,
+        block: &FiberBlock,
+        out: &mut ElementEval,
+    ) {
         let seg = &self.segments[s];
         let (energy, g, h) = beam::stretch(
             self.edge(state, s),
             seg.rest_length,
             self.integrity[s] * block.material.youngs_modulus * block.section.area(),
         );
-        let mut out = ElementEval {
-            energy,
-            dofs: [usize::MAX; 11],
-            len: 6,
-            grad: [0.0; 11],
-            hess: [[0.0; 11]; 11],
-        };
+        out.energy = energy;
+        out.len = 6;
         for c in 0..3 {
             out.dofs[c] = self.node_dof[seg.nodes[0]] + c;
             out.dofs[3 + c] = self.node_dof[seg.nodes[1]] + c;
@@ -285,92 +281,96 @@ impl BeamModel {
                 out.hess[3 + c][d] = -h[c][d];
             }
         }
-        out
     }
 
-    /// Frame of segment s as jets in its 4 inputs (e, θ).
-    pub fn segment_frame_jet(&self, state: &BeamState, s: usize) -> Frame<Dual2<4>> {
-        let e = self.edge(state, s);
-        let ev = [0, 1, 2].map(|c| Dual2::var(e[c], c));
-        let theta = Dual2::var(state.q[self.twist_dof[s]], 3);
-        beam::material_frame(ev, theta, &state.refs[s])
+    /// Writes the frame of segment s and its derivatives in (e, θ) into `out`.
+    fn segment_frame_jet(&self, state: &BeamState, s: usize, second: bool, out: &mut FrameJet) {
+        out.segment(
+            self.edge(state, s),
+            state.q[self.twist_dof[s]],
+            &state.refs[s],
+            second,
+        );
     }
 
-    /// Input map of a segment frame: e = x_b − x_a, θ.
-    fn segment_inputs(&self, s: usize) -> [[(usize, f64); 2]; 4] {
+    /// DOFs [x_tail, θ, x_head] of segment s.
+    fn segment_dofs(&self, s: usize) -> [usize; 7] {
         let [a, b] = self.segments[s].nodes;
         let (da, db) = (self.node_dof[a], self.node_dof[b]);
-        [
-            [(db, 1.0), (da, -1.0)],
-            [(db + 1, 1.0), (da + 1, -1.0)],
-            [(db + 2, 1.0), (da + 2, -1.0)],
-            [(self.twist_dof[s], 1.0), NONE],
-        ]
+        [da, da + 1, da + 2, self.twist_dof[s], db, db + 1, db + 2]
     }
 
-    /// Frame of a clamp as jets in 4 inputs (only the twist input 3 varies).
-    fn clamp_frame_jet(&self, state: &BeamState, f: usize, end: usize) -> Frame<Dual2<4>> {
-        let r = self.fibers[f].clamp_refs[end];
-        beam::material_frame(
-            r.t.map(Dual2::cst),
-            Dual2::var(state.q[self.clamp_dof(f, end)], 3),
-            &r,
-        )
-    }
-
-    fn clamp_inputs(&self, f: usize, end: usize) -> [[(usize, f64); 2]; 4] {
-        [
-            [NONE; 2],
-            [NONE; 2],
-            [NONE; 2],
-            [(self.clamp_dof(f, end), 1.0), NONE],
-        ]
-    }
-
-    /// The 8 inputs of a joint (frame a: 0–3, frame b: 4–7) as DOF combinations.
-    fn joint_inputs(&self, f: usize, joint: &Joint) -> InputMap {
-        let (ma, mb) = match joint.ends {
-            JointEnds::Segments(sa, sb) => (self.segment_inputs(sa), self.segment_inputs(sb)),
-            JointEnds::ClampStart(_) => (
-                self.clamp_inputs(f, 0),
-                self.segment_inputs(self.fibers[f].segments.start),
-            ),
-            JointEnds::ClampEnd(_) => (
-                self.segment_inputs(self.fibers[f].segments.end - 1),
-                self.clamp_inputs(f, 1),
-            ),
+    /// The local DOFs of a joint and its inputs in terms of them.
+    fn joint_dofs(&self, f: usize, joint: &Joint) -> JointDofs {
+        let mut map = JointDofs {
+            dofs: [usize::MAX; 11],
+            len: 0,
+            terms: [[(0, 0.0); 2]; 11],
         };
-        let mut map: InputMap = [[NONE; 2]; 8];
-        map[..4].copy_from_slice(&ma);
-        map[4..].copy_from_slice(&mb);
+        let block = &self.fibers[f];
+        match joint.ends {
+            JointEnds::Segments(sa, sb) => {
+                debug_assert_eq!(self.segments[sa].nodes[1], self.segments[sb].nodes[0]);
+                let (a, b) = (self.segment_dofs(sa), self.segment_dofs(sb));
+                map.dofs[..7].copy_from_slice(&a);
+                map.dofs[7..11].copy_from_slice(&b[3..]);
+                map.len = 11;
+                map.segment_frame(0, 0);
+                map.segment_frame(1, 4);
+            }
+            JointEnds::ClampStart(_) => {
+                map.dofs[..7].copy_from_slice(&self.segment_dofs(block.segments.start));
+                map.dofs[7] = self.clamp_dof(f, 0);
+                map.len = 8;
+                map.clamp_frame(0, 7);
+                map.segment_frame(1, 0);
+            }
+            JointEnds::ClampEnd(_) => {
+                map.dofs[..7].copy_from_slice(&self.segment_dofs(block.segments.end - 1));
+                map.dofs[7] = self.clamp_dof(f, 1);
+                map.len = 8;
+                map.segment_frame(0, 0);
+                map.clamp_frame(1, 7);
+            }
+        }
         map
     }
 
-    /// Joint element W_j(φ) with exact gradient and Hessian on its ≤ 11 DOFs; `frames` holds the
-    /// jets of the fiber's segment frames (index s − first segment).
+    /// Joint element κ W_j(φ) with exact gradient and (with `tangent`) Hessian on its ≤ 11 DOFs,
+    /// by the closed-form kernel [`beam::joint_jet`]; `frames` holds the fiber's segment frames.
     fn joint_element(
         &self,
         state: &BeamState,
         f: usize,
         joint: &Joint,
-        frames: &[Frame<Dual2<4>>],
-    ) -> ElementEval {
-        let s0 = self.fibers[f].segments.start;
-        let clamp;
+        frames: &mut FrameCache,
+        tangent: bool,
+        out: &mut ElementEval,
+    ) {
+        let block = &self.fibers[f];
         let (fa, fb) = match joint.ends {
-            JointEnds::Segments(sa, sb) => (&frames[sa - s0], &frames[sb - s0]),
+            JointEnds::Segments(sa, sb) => {
+                let ia = frames.fetch(self, state, sa, usize::MAX);
+                let ib = frames.fetch(self, state, sb, sa);
+                (&frames.segments[ia], &frames.segments[ib])
+            }
             JointEnds::ClampStart(_) => {
-                clamp = self.clamp_frame_jet(state, f, 0);
-                (&clamp, &frames[0])
+                let s = frames.fetch(self, state, block.segments.start, usize::MAX);
+                frames
+                    .clamp
+                    .clamp_frame(state.q[self.clamp_dof(f, 0)], &block.clamp_refs[0]);
+                (&frames.clamp, &frames.segments[s])
             }
             JointEnds::ClampEnd(_) => {
-                clamp = self.clamp_frame_jet(state, f, 1);
-                (&frames[frames.len() - 1], &clamp)
+                let s = frames.fetch(self, state, block.segments.end - 1, usize::MAX);
+                frames
+                    .clamp
+                    .clamp_frame(state.q[self.clamp_dof(f, 1)], &block.clamp_refs[1]);
+                (&frames.segments[s], &frames.clamp)
             }
         };
-        let phi = beam::unified_angle_disjoint(fa, fb);
-        let w = joint.law.energy(&phi) * self.joint_integrity(f, joint);
-        scatter_inputs(&w, &self.joint_inputs(f, joint))
+        let jet = beam::joint_jet(&joint.law, self.joint_integrity(f, joint), fa, fb, tangent);
+        self.joint_dofs(f, joint).to_element(&jet, tangent, out);
     }
 
     /// Segments whose frames a joint connects (one for a clamp joint).
@@ -409,24 +409,36 @@ impl BeamModel {
         [bending, twist]
     }
 
-    /// Calls `visit` with every element of fiber f in a fixed order: segment stretches, then joints.
+    /// Calls `visit` with every element of fiber f in a fixed order: segment stretches, then
+    /// joints; with `tangent`, the elements carry their Hessians (else only energy and gradient).
     pub fn for_each_element(
         &self,
         state: &BeamState,
         f: usize,
+        tangent: bool,
         mut visit: impl FnMut(&ElementEval),
     ) {
         let block = &self.fibers[f];
+        let mut element = ElementEval {
+            energy: 0.0,
+            dofs: [usize::MAX; 11],
+            len: 0,
+            grad: [0.0; 11],
+            hess: [[0.0; 11]; 11],
+        };
         for s in block.segments.clone() {
-            visit(&self.stretch_element(state, s, block));
+            self.stretch_element(state, s, block, &mut element);
+            visit(&element);
         }
-        let frames: Vec<Frame<Dual2<4>>> = block
-            .segments
-            .clone()
-            .map(|s| self.segment_frame_jet(state, s))
-            .collect();
+        let mut frames = FrameCache {
+            segments: [FrameJet::ZERO; 2],
+            held: [usize::MAX; 2],
+            clamp: FrameJet::ZERO,
+            second: tangent,
+        };
         for joint in &block.joints {
-            visit(&self.joint_element(state, f, joint, &frames));
+            self.joint_element(state, f, joint, &mut frames, tangent, &mut element);
+            visit(&element);
         }
     }
 
@@ -439,70 +451,94 @@ impl BeamModel {
             visit(&[da, da + 1, da + 2, db, db + 1, db + 2]);
         }
         for joint in &block.joints {
-            let (dofs, len) = local_dofs(&self.joint_inputs(f, joint));
-            visit(&dofs[..len]);
+            let map = self.joint_dofs(f, joint);
+            visit(&map.dofs[..map.len]);
         }
     }
 }
 
-/// Distinct DOFs of a joint in first-occurrence order, and the local index of each (input, term).
-fn local_dofs_and_index(map: &InputMap) -> ([usize; 11], usize, [[usize; 2]; 8]) {
-    let mut dofs = [usize::MAX; 11];
-    let mut len = 0;
-    let mut local = [[usize::MAX; 2]; 8];
-    for i in 0..8 {
-        for t in 0..2 {
-            let (dof, _) = map[i][t];
-            if dof == usize::MAX {
-                continue;
-            }
-            local[i][t] = match dofs[..len].iter().position(|&d| d == dof) {
-                Some(k) => k,
-                None => {
-                    dofs[len] = dof;
-                    len += 1;
-                    len - 1
-                }
-            };
-        }
-    }
-    (dofs, len, local)
+/// The frame jets of a fiber's joints as they are visited in order: the two most recent segment
+/// frames (consecutive joints share one) and a clamp frame.
+struct FrameCache {
+    segments: [FrameJet; 2],
+    /// Segment held in each slot (`usize::MAX`: none).
+    held: [usize; 2],
+    clamp: FrameJet,
+    /// Whether the jets carry second derivatives.
+    second: bool,
 }
 
-fn local_dofs(map: &InputMap) -> ([usize; 11], usize) {
-    let (dofs, len, _) = local_dofs_and_index(map);
-    (dofs, len)
+impl FrameCache {
+    /// Slot of segment s's frame, computed into the slot not holding segment `keep` if absent.
+    fn fetch(&mut self, model: &BeamModel, state: &BeamState, s: usize, keep: usize) -> usize {
+        if let Some(i) = self.held.iter().position(|&h| h == s) {
+            return i;
+        }
+        let i = usize::from(self.held[0] == keep);
+        model.segment_frame_jet(state, s, self.second, &mut self.segments[i]);
+        self.held[i] = s;
+        i
+    }
 }
 
-/// Maps a jet over the 8 joint inputs onto the element DOFs: g_d = Σ cᵢ gᵢ, H = Bᵀ H B.
-fn scatter_inputs(w: &Dual2<8>, map: &InputMap) -> ElementEval {
-    let (dofs, len, local) = local_dofs_and_index(map);
-    let h = w.hessian();
-    let mut out = ElementEval {
-        energy: w.v,
-        dofs,
-        len,
-        grad: [0.0; 11],
-        hess: [[0.0; 11]; 11],
-    };
-    for i in 0..8 {
-        for t in 0..2 {
-            let (ki, ci) = (local[i][t], map[i][t].1);
-            if ki == usize::MAX {
-                continue;
-            }
-            out.grad[ki] += ci * w.g[i];
-            for j in 0..8 {
-                for u in 0..2 {
-                    let (kj, cj) = (local[j][u], map[j][u].1);
-                    if kj != usize::MAX {
-                        out.hess[ki][kj] += ci * cj * h[i][j];
-                    }
-                }
+/// A joint's local DOFs and its 8 inputs (eₐ, θₐ, e_b, θ_b) in terms of them: local DOF k enters
+/// inputs `terms[k]` = [(i₀, c₀), (i₁, c₁)] with signs c (c₁ = 0 where it enters one input), so
+/// ∂/∂q_k = Σ c ∂/∂x_i.
+struct JointDofs {
+    dofs: [usize; 11],
+    len: usize,
+    terms: [[(usize, f64); 2]; 11],
+}
+
+impl JointDofs {
+    /// Frame `frame` (0 = a, 1 = b) on a segment whose DOFs [x_tail, θ, x_head] are local
+    /// `at..at + 7`: e = x_head − x_tail, θ.
+    fn segment_frame(&mut self, frame: usize, at: usize) {
+        for c in 0..3 {
+            self.enter(at + c, 4 * frame + c, -1.0);
+            self.enter(at + 4 + c, 4 * frame + c, 1.0);
+        }
+        self.enter(at + 3, 4 * frame + 3, 1.0);
+    }
+
+    /// Frame `frame` on a clamp whose twist DOF is local `at` (its edge inputs are fixed).
+    fn clamp_frame(&mut self, frame: usize, at: usize) {
+        self.enter(at, 4 * frame + 3, 1.0);
+    }
+
+    /// Local DOF k enters input i with sign c.
+    fn enter(&mut self, k: usize, i: usize, c: f64) {
+        let slot = usize::from(self.terms[k][0].1 != 0.0);
+        self.terms[k][slot] = (i, c);
+        if slot == 0 {
+            self.terms[k][1] = (i, 0.0);
+        }
+    }
+
+    /// The element of a joint jet on these DOFs: g_k = Σ c g_i, H_kl = Σ c c′ H_ii′.
+    fn to_element(&self, jet: &JointJet, tangent: bool, out: &mut ElementEval) {
+        let n = self.len;
+        out.energy = jet.energy;
+        out.dofs = self.dofs;
+        out.len = n;
+        for (g, &[(i0, c0), (i1, c1)]) in out.grad.iter_mut().zip(&self.terms[..n]) {
+            *g = c0 * jet.gradient[i0] + c1 * jet.gradient[i1];
+        }
+        if !tangent {
+            return;
+        }
+        let h = &jet.hessian;
+        for k in 0..n {
+            let [(i0, c0), (i1, c1)] = self.terms[k];
+            let (h0, h1) = (&h[i0], &h[i1]);
+            for l in k..n {
+                let [(j0, d0), (j1, d1)] = self.terms[l];
+                let v = c0 * (d0 * h0[j0] + d1 * h0[j1]) + c1 * (d0 * h1[j0] + d1 * h1[j1]);
+                out.hess[k][l] = v;
+                out.hess[l][k] = v;
             }
         }
     }
-    out
 }
 
 /// Joint law of a section at Voronoi length l̄: k_t = G J / l̄, k_b = E I / l̄, zero rest angle.
@@ -511,5 +547,160 @@ fn joint_law(material: &Material, section: &CircularSection, lbar: f64) -> Joint
         twist_stiffness: material.shear_modulus * section.polar_moment() / lbar,
         bend_stiffness: material.youngs_modulus * section.second_moment() / lbar,
         rest_angle: [0.0; 3],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The closed-form joint kernel against its AD oracle: the same energy differentiated by
+    //! second-order forward AD over the 8 joint inputs (`Dual2<8>`, frames as `Dual2<4>`).
+    use super::*;
+    use crate::math::ad::{Dual2, Real};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    impl BeamModel {
+        /// Joint element by AD (the oracle of `joint_element`).
+        fn joint_element_ad(&self, state: &BeamState, f: usize, joint: &Joint) -> ElementEval {
+            let block = &self.fibers[f];
+            let segment = |s: usize| {
+                let e = self.edge(state, s);
+                let ev = [0, 1, 2].map(|c| Dual2::var(e[c], c));
+                let theta = Dual2::var(state.q[self.twist_dof[s]], 3);
+                beam::material_frame(ev, theta, &state.refs[s])
+            };
+            let clamp = |end: usize| {
+                let r = block.clamp_refs[end];
+                beam::material_frame(
+                    r.t.map(Dual2::cst),
+                    Dual2::var(state.q[self.clamp_dof(f, end)], 3),
+                    &r,
+                )
+            };
+            let (fa, fb) = match joint.ends {
+                JointEnds::Segments(sa, sb) => (segment(sa), segment(sb)),
+                JointEnds::ClampStart(_) => (clamp(0), segment(block.segments.start)),
+                JointEnds::ClampEnd(_) => (segment(block.segments.end - 1), clamp(1)),
+            };
+            let phi = beam::unified_angle_disjoint(&fa, &fb);
+            let w = joint.law.energy(&phi) * self.joint_integrity(f, joint);
+            let jet = JointJet {
+                energy: w.v,
+                gradient: w.g,
+                hessian: w.hessian(),
+            };
+            let mut out = ElementEval {
+                energy: 0.0,
+                dofs: [usize::MAX; 11],
+                len: 0,
+                grad: [0.0; 11],
+                hess: [[0.0; 11]; 11],
+            };
+            self.joint_dofs(f, joint).to_element(&jet, true, &mut out);
+            out
+        }
+    }
+
+    /// A polyline of `n` segments of length ≈ 1 with random bends of up to `bend`.
+    fn random_fiber(rng: &mut ChaCha8Rng, n: usize, bend: f64) -> Vec<[f64; 3]> {
+        let mut p = [0.0; 3];
+        let mut pts = vec![p];
+        for _ in 0..n {
+            let step = [
+                1.0 + rng.gen_range(-0.3..0.3),
+                rng.gen_range(-bend..=bend),
+                rng.gen_range(-bend..=bend),
+            ];
+            p = [p[0] + step[0], p[1] + step[1], p[2] + step[2]];
+            pts.push(p);
+        }
+        pts
+    }
+
+    /// Energy, gradient and Hessian of every joint element (interior and clamp joints) agree
+    /// with the AD oracle to 1e-10 of the largest entry, on random curved, twisted and clamped
+    /// fibers deformed by random displacements, twists, clamp rotations and damage, from nearly
+    /// straight (the series branch of f(c)) to strongly bent (|φ| beyond 1 rad).
+    #[test]
+    fn joint_kernel_matches_the_ad_oracle() {
+        let material = crate::material::Material::elastic("test", 200.0, 70.0, 1.0);
+        let section = CircularSection { radius: 0.1 };
+        let mut largest_angle: f64 = 0.0;
+        let mut smallest_angle = f64::INFINITY;
+        for seed in 0..40 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (bend, shake) =
+                [(0.0, 1e-4), (0.05, 0.02), (0.5, 0.15), (1.0, 0.5)][seed as usize % 4];
+            let fibers = vec![
+                (
+                    random_fiber(&mut rng, 6, bend),
+                    material.clone(),
+                    section,
+                    2.0 * bend,
+                ),
+                (
+                    random_fiber(&mut rng, 3, bend),
+                    material.clone(),
+                    section,
+                    -3.0 * bend,
+                ),
+            ];
+            let (mut model, mut state) = BeamModel::new(&fibers);
+            model.clamp(&state, 0, true);
+            model.clamp(&state, 0, false);
+            model.clamp(&state, 1, false);
+            for q in state.q.iter_mut() {
+                *q += rng.gen_range(-shake..shake);
+            }
+            for k in model.integrity.iter_mut() {
+                *k = rng.gen_range(0.3..1.0);
+            }
+            for f in 0..model.fibers.len() {
+                let mut frames = FrameCache {
+                    segments: [FrameJet::ZERO; 2],
+                    held: [usize::MAX; 2],
+                    clamp: FrameJet::ZERO,
+                    second: true,
+                };
+                for joint in &model.fibers[f].joints {
+                    let angle = norm(model.joint_angle(&state, f, joint));
+                    largest_angle = largest_angle.max(angle);
+                    smallest_angle = smallest_angle.min(angle);
+                    let mut kernel = model.joint_element_ad(&state, f, joint);
+                    model.joint_element(&state, f, joint, &mut frames, true, &mut kernel);
+                    let oracle = model.joint_element_ad(&state, f, joint);
+                    assert_eq!(kernel.dofs, oracle.dofs);
+                    let n = oracle.len;
+                    let largest =
+                        |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |m, x| m.max(x.abs()));
+                    let g_scale = largest(&mut oracle.grad[..n].iter().copied());
+                    let h_scale =
+                        largest(&mut oracle.hess[..n].iter().flat_map(|r| r[..n].to_vec()));
+                    let g_err = largest(&mut (0..n).map(|a| kernel.grad[a] - oracle.grad[a]));
+                    let h_err = largest(
+                        &mut (0..n)
+                            .flat_map(|a| (0..n).map(move |b| (a, b)))
+                            .map(|(a, b)| kernel.hess[a][b] - oracle.hess[a][b]),
+                    );
+                    let e_err = (kernel.energy - oracle.energy).abs();
+                    assert!(
+                        e_err <= 1e-10 * oracle.energy.abs(),
+                        "seed {seed}: energy {e_err:e}"
+                    );
+                    assert!(
+                        g_err <= 1e-10 * g_scale,
+                        "seed {seed}: gradient {g_err:e} of {g_scale:e}"
+                    );
+                    assert!(
+                        h_err <= 1e-10 * h_scale,
+                        "seed {seed}: Hessian {h_err:e} of {h_scale:e}"
+                    );
+                }
+            }
+        }
+        assert!(
+            smallest_angle < 1e-3 && largest_angle > 1.0,
+            "{smallest_angle} {largest_angle}"
+        );
     }
 }

@@ -107,6 +107,7 @@ impl<const N: usize, const M: usize> Dual<N, M> {
     }
 }
 
+#[cfg(test)]
 impl Dual2<8> {
     /// self += a b for a on inputs 0–3 and b on inputs 4–7 (a, b given in 4 inputs each): the
     /// Hessian gets the blocks b h_a, a h_b and the cross block g_a g_bᵀ only.
