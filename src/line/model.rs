@@ -302,38 +302,28 @@ impl BeamModel {
 
     /// The local DOFs of a joint and its inputs in terms of them.
     fn joint_dofs(&self, f: usize, joint: &Joint) -> JointDofs {
-        let mut map = JointDofs {
-            dofs: [usize::MAX; 11],
-            len: 0,
-            terms: [[(0, 0.0); 2]; 11],
-        };
+        let mut dofs = [usize::MAX; 11];
         let block = &self.fibers[f];
-        match joint.ends {
+        let (len, terms) = match joint.ends {
             JointEnds::Segments(sa, sb) => {
                 debug_assert_eq!(self.segments[sa].nodes[1], self.segments[sb].nodes[0]);
                 let (a, b) = (self.segment_dofs(sa), self.segment_dofs(sb));
-                map.dofs[..7].copy_from_slice(&a);
-                map.dofs[7..11].copy_from_slice(&b[3..]);
-                map.len = 11;
-                map.segment_frame(0, 0);
-                map.segment_frame(1, 4);
+                dofs[..7].copy_from_slice(&a);
+                dofs[7..11].copy_from_slice(&b[3..]);
+                (11, &InputTerms::SEGMENTS)
             }
             JointEnds::ClampStart(_) => {
-                map.dofs[..7].copy_from_slice(&self.segment_dofs(block.segments.start));
-                map.dofs[7] = self.clamp_dof(f, 0);
-                map.len = 8;
-                map.clamp_frame(0, 7);
-                map.segment_frame(1, 0);
+                dofs[..7].copy_from_slice(&self.segment_dofs(block.segments.start));
+                dofs[7] = self.clamp_dof(f, 0);
+                (8, &InputTerms::CLAMP_START)
             }
             JointEnds::ClampEnd(_) => {
-                map.dofs[..7].copy_from_slice(&self.segment_dofs(block.segments.end - 1));
-                map.dofs[7] = self.clamp_dof(f, 1);
-                map.len = 8;
-                map.segment_frame(0, 0);
-                map.clamp_frame(1, 7);
+                dofs[..7].copy_from_slice(&self.segment_dofs(block.segments.end - 1));
+                dofs[7] = self.clamp_dof(f, 1);
+                (8, &InputTerms::CLAMP_END)
             }
-        }
-        map
+        };
+        JointDofs { dofs, len, terms }
     }
 
     /// Joint element κ W_j(φ) with exact gradient and (with `tangent`) Hessian on its ≤ 11 DOFs,
@@ -481,47 +471,66 @@ impl FrameCache {
     }
 }
 
-/// A joint's local DOFs and its 8 inputs (eₐ, θₐ, e_b, θ_b) in terms of them: local DOF k enters
-/// inputs `terms[k]` = [(i₀, c₀), (i₁, c₁)] with signs c (c₁ = 0 where it enters one input), so
+/// How the local DOFs of a kind of joint enter its 8 inputs (eₐ, θₐ, e_b, θ_b): local DOF k
+/// enters [(i₀, c₀), (i₁, c₁)] with signs c (c₁ = 0 where it enters one input), so
 /// ∂/∂q_k = Σ c ∂/∂x_i.
-struct JointDofs {
-    dofs: [usize; 11],
-    len: usize,
-    terms: [[(usize, f64); 2]; 11],
-}
+struct InputTerms([[(usize, f64); 2]; 11]);
 
-impl JointDofs {
+impl InputTerms {
+    /// Consecutive segments: local DOFs [x₀, θₐ, x₁, θ_b, x₂].
+    const SEGMENTS: InputTerms = InputTerms::NONE.segment_frame(0, 0).segment_frame(1, 4);
+    /// Start clamp (frame a) and first segment: [x₀, θ, x₁, ψ_start].
+    const CLAMP_START: InputTerms = InputTerms::NONE.clamp_frame(0, 7).segment_frame(1, 0);
+    /// Last segment and end clamp (frame b): [x₀, θ, x₁, ψ_end].
+    const CLAMP_END: InputTerms = InputTerms::NONE.segment_frame(0, 0).clamp_frame(1, 7);
+    const NONE: InputTerms = InputTerms([[(0, 0.0); 2]; 11]);
+
     /// Frame `frame` (0 = a, 1 = b) on a segment whose DOFs [x_tail, θ, x_head] are local
     /// `at..at + 7`: e = x_head − x_tail, θ.
-    fn segment_frame(&mut self, frame: usize, at: usize) {
-        for c in 0..3 {
-            self.enter(at + c, 4 * frame + c, -1.0);
-            self.enter(at + 4 + c, 4 * frame + c, 1.0);
+    const fn segment_frame(self, frame: usize, at: usize) -> InputTerms {
+        let mut terms = self;
+        let mut c = 0;
+        while c < 3 {
+            terms = terms
+                .enter(at + c, 4 * frame + c, -1.0)
+                .enter(at + 4 + c, 4 * frame + c, 1.0);
+            c += 1;
         }
-        self.enter(at + 3, 4 * frame + 3, 1.0);
+        terms.enter(at + 3, 4 * frame + 3, 1.0)
     }
 
     /// Frame `frame` on a clamp whose twist DOF is local `at` (its edge inputs are fixed).
-    fn clamp_frame(&mut self, frame: usize, at: usize) {
-        self.enter(at, 4 * frame + 3, 1.0);
+    const fn clamp_frame(self, frame: usize, at: usize) -> InputTerms {
+        self.enter(at, 4 * frame + 3, 1.0)
     }
 
     /// Local DOF k enters input i with sign c.
-    fn enter(&mut self, k: usize, i: usize, c: f64) {
-        let slot = usize::from(self.terms[k][0].1 != 0.0);
-        self.terms[k][slot] = (i, c);
-        if slot == 0 {
-            self.terms[k][1] = (i, 0.0);
+    const fn enter(mut self, k: usize, i: usize, c: f64) -> InputTerms {
+        if self.0[k][0].1 == 0.0 {
+            self.0[k] = [(i, c), (i, 0.0)];
+        } else {
+            self.0[k][1] = (i, c);
         }
+        self
     }
+}
 
+/// A joint's local DOFs and how they enter its inputs.
+struct JointDofs {
+    dofs: [usize; 11],
+    len: usize,
+    terms: &'static InputTerms,
+}
+
+impl JointDofs {
     /// The element of a joint jet on these DOFs: g_k = Σ c g_i, H_kl = Σ c c′ H_ii′.
     fn to_element(&self, jet: &JointJet, tangent: bool, out: &mut ElementEval) {
         let n = self.len;
         out.energy = jet.energy;
         out.dofs = self.dofs;
         out.len = n;
-        for (g, &[(i0, c0), (i1, c1)]) in out.grad.iter_mut().zip(&self.terms[..n]) {
+        let terms = &self.terms.0;
+        for (g, &[(i0, c0), (i1, c1)]) in out.grad.iter_mut().zip(&terms[..n]) {
             *g = c0 * jet.gradient[i0] + c1 * jet.gradient[i1];
         }
         if !tangent {
@@ -529,10 +538,10 @@ impl JointDofs {
         }
         let h = &jet.hessian;
         for k in 0..n {
-            let [(i0, c0), (i1, c1)] = self.terms[k];
+            let [(i0, c0), (i1, c1)] = terms[k];
             let (h0, h1) = (&h[i0], &h[i1]);
             for l in k..n {
-                let [(j0, d0), (j1, d1)] = self.terms[l];
+                let [(j0, d0), (j1, d1)] = terms[l];
                 let v = c0 * (d0 * h0[j0] + d1 * h0[j1]) + c1 * (d0 * h1[j0] + d1 * h1[j1]);
                 out.hess[k][l] = v;
                 out.hess[l][k] = v;
