@@ -60,6 +60,10 @@ pub struct PhaseTimes {
     pub symbolic: f64,
     pub factorization: f64,
     pub solve: f64,
+    /// Tangent assemblies (count; each refills the whole tangent).
+    pub tangent_assemblies: usize,
+    /// Linear solves K x = b (count; each factorizes the tangent or its companion once).
+    pub linear_solves: usize,
     /// Linear solves by sparse LU (count).
     pub lu_solves: usize,
     /// Linear solves by preconditioned BiCGSTAB (count) and their iterations in total.
@@ -247,6 +251,7 @@ impl SparseTangent {
     /// non-symmetric matrix with a companion goes to preconditioned BiCGSTAB first.
     /// Errors when every method fails (singular tangent) or the solution is not finite.
     pub fn solve(&mut self, b: &[f64]) -> Result<(Vec<f64>, Factorization), LinearSolveError> {
+        self.times.linear_solves += 1;
         let mut rhs = Col::<f64>::from_fn(b.len(), |i| b[i]);
         let mut iterative = self.block_preconditioned_bicgstab(&rhs);
         if iterative.is_some() {

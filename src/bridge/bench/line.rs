@@ -1,5 +1,6 @@
 //! `fibermech bench line`: many parallel fibers in one system, one tension step; time per Newton
-//! iteration split into assembly, factorization and solve, and the peak memory.
+//! iteration split into assembly, factorization and solve, the time of one steady-state Newton
+//! iteration (one tangent assembly, one factorization, one solve), and the peak memory.
 
 use crate::line::model::BeamModel;
 use crate::line::solver::{Loading, NewtonSettings, SolveError, Solver};
@@ -22,6 +23,15 @@ pub struct LineBenchReport {
     pub factorization_s_per_iteration: f64,
     pub solve_s_per_iteration: f64,
     pub total_s_per_iteration: f64,
+    /// Tangent assemblies and linear solves in the step (predictor and line search included).
+    pub tangent_assemblies: usize,
+    pub linear_solves: usize,
+    /// Mean time of one tangent assembly, of one factorization and of one solve.
+    pub assembly_s_per_tangent: f64,
+    pub factorization_s_per_solve: f64,
+    pub solve_s_per_solve: f64,
+    /// One steady-state Newton iteration: a tangent assembly, a factorization and a solve.
+    pub steady_iteration_s: f64,
     pub step_s: f64,
     pub peak_memory_mb: f64,
 }
@@ -43,6 +53,16 @@ impl fmt::Display for LineBenchReport {
             self.newton_iterations
         )?;
         writeln!(f, "  per iteration: assembly {:.4} s, factorization {:.4} s, solve {:.4} s, total {:.4} s", self.assembly_s_per_iteration, self.factorization_s_per_iteration, self.solve_s_per_iteration, self.total_s_per_iteration)?;
+        writeln!(
+            f,
+            "  {} tangent assemblies, {} linear solves; one steady-state iteration {:.4} s (tangent assembly {:.4} s, factorization {:.4} s, solve {:.4} s)",
+            self.tangent_assemblies,
+            self.linear_solves,
+            self.steady_iteration_s,
+            self.assembly_s_per_tangent,
+            self.factorization_s_per_solve,
+            self.solve_s_per_solve
+        )?;
         writeln!(
             f,
             "  symbolic analysis (once) {:.4} s, model setup {:.4} s, whole step {:.4} s",
@@ -121,6 +141,13 @@ pub fn tension_bench(fibers: usize, segments: usize) -> Result<LineBenchReport, 
     let step_s = t1.elapsed().as_secs_f64();
     let times = solver.times();
     let it = solver.iterations.max(1) as f64;
+    let assemblies = times.tangent_assemblies.max(1) as f64;
+    let solves = times.linear_solves.max(1) as f64;
+    let (assembly_s_per_tangent, factorization_s_per_solve, solve_s_per_solve) = (
+        times.assembly / assemblies,
+        times.factorization / solves,
+        times.solve / solves,
+    );
     Ok(LineBenchReport {
         fibers,
         segments_per_fiber: segments,
@@ -134,6 +161,12 @@ pub fn tension_bench(fibers: usize, segments: usize) -> Result<LineBenchReport, 
         factorization_s_per_iteration: times.factorization / it,
         solve_s_per_iteration: times.solve / it,
         total_s_per_iteration: (times.assembly + times.factorization + times.solve) / it,
+        tangent_assemblies: times.tangent_assemblies,
+        linear_solves: times.linear_solves,
+        assembly_s_per_tangent,
+        factorization_s_per_solve,
+        solve_s_per_solve,
+        steady_iteration_s: assembly_s_per_tangent + factorization_s_per_solve + solve_s_per_solve,
         step_s,
         peak_memory_mb: peak_memory_mb(),
     })

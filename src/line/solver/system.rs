@@ -262,6 +262,7 @@ impl Solver {
             history = Some((c.trial_history, c.active_contacts));
         }
         self.tangent.times.assembly += t.elapsed().as_secs_f64();
+        self.tangent.times.tangent_assemblies += 1;
         Ok((eval, history))
     }
 
