@@ -6,7 +6,7 @@
 //! a reference director u: u is the last converged director parallel-transported onto the current
 //! tangent, so the frame is an exact function of (e, θ) without small-angle shortcuts:
 //!
-//!   u  = P(t_ref → t) u_ref = u_ref + k × u_ref + k × (k × u_ref) / (1 + t_ref·t),  k = t_ref × t
+//!   u  = P(t_ref → t) u_ref = u_ref − (u_ref·t)/(1 + t_ref·t) (t_ref + t)
 //!   d₁ = cos θ u + sin θ (t × u),   d₂ = t × d₁.
 //!
 //! Unified deformation angle at a joint between frames R_a = [t_a d₁ₐ d₂ₐ] and R_b: the rotation
@@ -22,6 +22,12 @@
 //!
 //! with φ⁰ the angle of the stress-free reference and l̄ the joint's Voronoi length. Moments
 //! M_t = G J (φ₀ − φ₀⁰)/l̄, M_b = E I (φ_b − φ_b⁰)/l̄.
+//!
+//! Derivatives, in closed form on plain `f64` stack arrays: [`stretch`] by hand; a segment's frame
+//! with its first and second derivatives in (e, θ) by [`FrameJet::segment`]; the joint energy's
+//! gradient and Hessian in its 8 inputs by [`joint_jet`], the chain rule through the four
+//! invariants (c, s) of Q, which are bilinear in the two frames. The forward-AD evaluation of the
+//! same energy (`Dual2<8>` over the joint inputs, [`unified_angle_disjoint`]) is the test oracle.
 
 use crate::math::ad::Real;
 use crate::math::vector::{add, constant, cross, dot, dot_const, norm, scale, sub, Vec3};
