@@ -27,7 +27,7 @@
 //! with its first and second derivatives in (e, θ) by [`FrameJet::segment`]; the joint energy's
 //! gradient and Hessian in its 8 inputs by [`joint_jet`], the chain rule through the four
 //! invariants (c, s) of Q, which are bilinear in the two frames. The forward-AD evaluation of the
-//! same energy (`Dual2<8>` over the joint inputs, [`unified_angle_disjoint`]) is the test oracle.
+//! same energy (`Dual2<8>` over the joint inputs, `unified_angle_disjoint`) is the test oracle.
 
 use crate::math::ad::Real;
 use crate::math::vector::{add, constant, cross, dot, dot_const, norm, scale, sub, Vec3};
@@ -67,8 +67,8 @@ pub fn material_frame<T: Real>(e: Vec3<T>, theta: T, reference: &Reference) -> F
 }
 
 /// A segment's material frame (t, d₁, d₂) with its derivatives in the segment's 4 inputs
-/// x = (e₀, e₁, e₂, θ): `value[i]` is frame vector i, `first[i][p]` = ∂value[i]/∂x_p and
-/// `second[i][p][q]` = ∂²value[i]/∂x_p∂x_q (symmetric, both triangles; zero unless asked for).
+/// x = (e₀, e₁, e₂, θ): `value[i]` is frame vector i, `first[i][p]` = ∂`value[i]`/∂x_p and
+/// `second[i][p][q]` = ∂²`value[i]`/∂x_p∂x_q (symmetric, both triangles; zero unless asked for).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameJet {
     pub value: [Vec3; 3],
@@ -312,7 +312,7 @@ pub struct JointJet {
 ///   W_ss = κ f² K,  W_cs = f′ (κ f K s + m),  W_cc = κ f′² sᵀK s + f″ m·s,
 ///
 /// and, since y is linear in Q, Σ_k W_y_k ∇²y_k = ∇²Z with Z = Σ_ij M_ij Q_ij = W_y·y + const,
-/// M = ½ W_c I + ½ [W_s]×:
+/// M = ½ W_c I + ½ skew(W_s), skew(w) v = w × v:
 ///
 ///   ∇W = ∇Z,  ∇²W = Jᵀ W_yy J + ∇²Z,  J = ∂y/∂x,
 ///   ∂²Z/∂xₐ² = Σ_i ∂²a_i · B_i,  ∂²Z/∂x_b² = Σ_j A_j · ∂²b_j,  ∂²Z/∂xₐ∂x_b = Σ_ij M_ij ∂a_i · ∂b_j,
