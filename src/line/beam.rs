@@ -190,26 +190,32 @@ fn delta(i: usize, j: usize) -> f64 {
     }
 }
 
-/// f(c) = acos(c)/√(1 − c²) with f' and f'', smooth through c = 1 (zero rotation): a power series
-/// in x = 1 − c there, f = Σ 2ⁿ (n!)² / (2n+1)! xⁿ.
+/// Coefficients a_n = 2ⁿ (n!)² / (2n+1)! of the series f = Σ a_n xⁿ, x = 1 − c
+/// (a₀ = 1, a_{n+1} = a_n (n+1)/(2n+3)); 24 terms reach round-off for x < 0.1.
+const ANGLE_SERIES: [f64; 24] = {
+    let mut a = [0.0; 24];
+    a[0] = 1.0;
+    let mut n = 0;
+    while n < 23 {
+        a[n + 1] = a[n] * (n as f64 + 1.0) / (2.0 * n as f64 + 3.0);
+        n += 1;
+    }
+    a
+};
+
+/// f(c) = acos(c)/√(1 − c²) with f' and f'', smooth through c = 1 (zero rotation): there the
+/// power series [`ANGLE_SERIES`] in x = 1 − c, evaluated with its derivatives by Horner's rule.
 fn angle_over_sine(c: f64) -> (f64, f64, f64) {
     let x = 1.0 - c;
     if x < 0.1 {
-        let (mut f, mut df_dx, mut d2f_dx2) = (0.0, 0.0, 0.0);
-        let mut a = 1.0; // a_n
-        let mut xn = 1.0; // xⁿ
-        let (mut xn1, mut xn2) = (0.0, 0.0); // xⁿ⁻¹, xⁿ⁻²
-        for n in 0..24 {
-            let nf = n as f64;
-            f += a * xn;
-            df_dx += a * nf * xn1;
-            d2f_dx2 += a * nf * (nf - 1.0) * xn2;
-            xn2 = xn1;
-            xn1 = xn;
-            xn *= x;
-            a *= 2.0 * (nf + 1.0) * (nf + 1.0) / ((2.0 * nf + 2.0) * (2.0 * nf + 3.0));
+        // p, p′ and p″/2 by Horner's rule
+        let (mut f, mut df_dx, mut half_d2f_dx2) = (0.0, 0.0, 0.0);
+        for &a in ANGLE_SERIES.iter().rev() {
+            half_d2f_dx2 = half_d2f_dx2 * x + df_dx;
+            df_dx = df_dx * x + f;
+            f = f * x + a;
         }
-        (f, -df_dx, d2f_dx2)
+        (f, -df_dx, 2.0 * half_d2f_dx2)
     } else {
         let s2 = 1.0 - c * c;
         let f = c.acos() / s2.sqrt();
