@@ -87,6 +87,17 @@ pub struct ElementEval {
     pub hess: [[f64; 11]; 11],
 }
 
+impl ElementEval {
+    /// No element yet (a buffer that the element kernels fill).
+    pub const EMPTY: ElementEval = ElementEval {
+        energy: 0.0,
+        dofs: [usize::MAX; 11],
+        len: 0,
+        grad: [0.0; 11],
+        hess: [[0.0; 11]; 11],
+    };
+}
+
 impl BeamModel {
     /// Builds the model; `fibers` are (points, material, section, initial twist in rad over the
     /// fiber).
@@ -409,23 +420,12 @@ impl BeamModel {
         mut visit: impl FnMut(&ElementEval),
     ) {
         let block = &self.fibers[f];
-        let mut element = ElementEval {
-            energy: 0.0,
-            dofs: [usize::MAX; 11],
-            len: 0,
-            grad: [0.0; 11],
-            hess: [[0.0; 11]; 11],
-        };
+        let mut element = ElementEval::EMPTY;
         for s in block.segments.clone() {
             self.stretch_element(state, s, block, &mut element);
             visit(&element);
         }
-        let mut frames = FrameCache {
-            segments: [FrameJet::ZERO; 2],
-            held: [usize::MAX; 2],
-            clamp: FrameJet::ZERO,
-            second: tangent,
-        };
+        let mut frames = FrameCache::new(tangent);
         for joint in &block.joints {
             self.joint_element(state, f, joint, &mut frames, tangent, &mut element);
             visit(&element);
@@ -459,6 +459,16 @@ struct FrameCache {
 }
 
 impl FrameCache {
+    /// An empty cache; `second`: the jets carry second derivatives.
+    fn new(second: bool) -> FrameCache {
+        FrameCache {
+            segments: [FrameJet::ZERO; 2],
+            held: [usize::MAX; 2],
+            clamp: FrameJet::ZERO,
+            second,
+        }
+    }
+
     /// Slot of segment s's frame, computed into the slot not holding segment `keep` if absent.
     fn fetch(&mut self, model: &BeamModel, state: &BeamState, s: usize, keep: usize) -> usize {
         if let Some(i) = self.held.iter().position(|&h| h == s) {
@@ -598,13 +608,7 @@ mod tests {
                 gradient: w.g,
                 hessian: w.hessian(),
             };
-            let mut out = ElementEval {
-                energy: 0.0,
-                dofs: [usize::MAX; 11],
-                len: 0,
-                grad: [0.0; 11],
-                hess: [[0.0; 11]; 11],
-            };
+            let mut out = ElementEval::EMPTY;
             self.joint_dofs(f, joint).to_element(&jet, true, &mut out);
             out
         }
@@ -665,12 +669,7 @@ mod tests {
                 *k = rng.gen_range(0.3..1.0);
             }
             for f in 0..model.fibers.len() {
-                let mut frames = FrameCache {
-                    segments: [FrameJet::ZERO; 2],
-                    held: [usize::MAX; 2],
-                    clamp: FrameJet::ZERO,
-                    second: true,
-                };
+                let mut frames = FrameCache::new(true);
                 for joint in &model.fibers[f].joints {
                     let angle = norm(model.joint_angle(&state, f, joint));
                     largest_angle = largest_angle.max(angle);
