@@ -40,8 +40,9 @@ pub enum Factorization {
     BiCgStab(usize),
 }
 
-/// Relative residual ‖K x − b‖/‖b‖ at which BiCGSTAB stops.
-const BICGSTAB_TOLERANCE: f64 = 1e-10;
+/// Relative residual ‖K x − b‖/‖b‖ at which BiCGSTAB stops, unless a looser one is set for the
+/// next solve ([`SparseTangent::set_iterative_tolerance`]).
+pub const BICGSTAB_TOLERANCE: f64 = 1e-10;
 /// BiCGSTAB iterations before the solve falls back to sparse LU.
 const BICGSTAB_MAX_ITERATIONS: usize = 100;
 /// BiCGSTAB iterations with the block-diagonal preconditioner before the whole companion is
@@ -90,6 +91,8 @@ pub struct SparseTangent {
     block_part: Option<BlockPart>,
     llt: Option<SymbolicLlt<usize>>,
     lu: Option<SymbolicLu<usize>>,
+    /// Relative residual at which the iterative solves stop.
+    iterative_tolerance: f64,
     pub times: PhaseTimes,
 }
 
@@ -122,8 +125,16 @@ impl SparseTangent {
             block_part: None,
             llt: None,
             lu: None,
+            iterative_tolerance: BICGSTAB_TOLERANCE,
             times: PhaseTimes::default(),
         }
+    }
+
+    /// The relative residual ‖K x − b‖/‖b‖ at which the iterative (BiCGSTAB) solves stop, at least
+    /// [`BICGSTAB_TOLERANCE`] (an inexact Newton method loosens it while far from the solution);
+    /// the direct solves are exact anyway.
+    pub fn set_iterative_tolerance(&mut self, tolerance: f64) {
+        self.iterative_tolerance = tolerance.max(BICGSTAB_TOLERANCE);
     }
 
     pub fn dim(&self) -> usize {
@@ -215,7 +226,7 @@ impl SparseTangent {
         let factor = Llt::try_new_with_symbolic(part.symbolic.clone(), block_matrix, Side::Lower);
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let result = bicgstab_solve(self.matrix(), &factor.ok()?, b, BLOCK_MAX_ITERATIONS);
+        let result = bicgstab_solve(self.matrix(), &factor.ok()?, b, self.iterative_tolerance, BLOCK_MAX_ITERATIONS);
         self.times.solve += t.elapsed().as_secs_f64();
         result
     }
@@ -231,7 +242,7 @@ impl SparseTangent {
         let factor = Llt::try_new_with_symbolic(symbolic, companion, Side::Lower).ok();
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let result = bicgstab_solve(self.matrix(), &factor?, b, BICGSTAB_MAX_ITERATIONS);
+        let result = bicgstab_solve(self.matrix(), &factor?, b, self.iterative_tolerance, BICGSTAB_MAX_ITERATIONS);
         self.times.solve += t.elapsed().as_secs_f64();
         result
     }
@@ -347,12 +358,13 @@ impl BlockPart {
     }
 }
 
-/// x with ‖K x − b‖ ≤ `BICGSTAB_TOLERANCE` ‖b‖ by BiCGSTAB right-preconditioned with the
+/// x with ‖K x − b‖ ≤ `tolerance` ‖b‖ by BiCGSTAB right-preconditioned with the
 /// factor, and the iteration count; `None` without convergence in `max_iterations`.
 fn bicgstab_solve(
     matrix: SparseColMatRef<'_, usize, f64>,
     factor: &Llt<usize, f64>,
     b: &Col<f64>,
+    tolerance: f64,
     max_iterations: usize,
 ) -> Option<(Col<f64>, usize)> {
     let n = b.nrows();
@@ -375,7 +387,7 @@ fn bicgstab_solve(
         b.as_mat(),
         BicgParams {
             initial_guess: InitialGuessStatus::MaybeNonZero,
-            rel_tolerance: BICGSTAB_TOLERANCE,
+            rel_tolerance: tolerance,
             max_iters: max_iterations,
             ..Default::default()
         },

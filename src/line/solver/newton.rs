@@ -6,7 +6,11 @@ use super::newmark::DynamicStep;
 use super::settings::{SolveError, StepError, StepReport};
 use super::system::Solver;
 use crate::line::assembly::Evaluation;
-use crate::line::sparse::Factorization;
+use crate::line::sparse::{Factorization, BICGSTAB_TOLERANCE};
+
+/// The loosest relative tolerance of an iterative linear solve in a Newton iteration
+/// ([`forcing_term`]).
+const LOOSEST_FORCING: f64 = 1e-3;
 
 /// Converged-iteration outcome.
 pub(super) enum Newton {
@@ -104,6 +108,7 @@ impl Solver {
             .iter()
             .map(|v| -v)
             .collect();
+        self.tangent.set_iterative_tolerance(BICGSTAB_TOLERANCE);
         let (delta, _) = self.tangent.solve(&neg).map_err(StepError::LinearSolve)?;
         let cons = &self.assembler.constraints;
         for d in 0..self.model.dofs {
@@ -203,6 +208,7 @@ impl Solver {
             Ok(x) => x,
             Err(e) => return Newton::Failed(e.to_string()),
         };
+        let mut previous_residual: Option<f64> = None;
         for it in 1..=self.settings.max_iterations {
             let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
             if let Some(d) = dynamic {
@@ -213,6 +219,10 @@ impl Solver {
                 return Newton::Failed("non-finite residual".into());
             }
             let neg: Vec<f64> = r.iter().map(|v| -v).collect();
+            let r0 = self.scaled_norm(&r);
+            self.tangent
+                .set_iterative_tolerance(forcing_term(r0, previous_residual));
+            previous_residual = Some(r0);
             let (delta, k) = match self.tangent.solve(&neg) {
                 Ok(x) => x,
                 Err(e) => return Newton::Failed(e.to_string()),
@@ -221,7 +231,6 @@ impl Solver {
             let energy_norm = delta.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>().abs();
             let first = *first_energy_norm.get_or_insert(energy_norm.max(f64::MIN_POSITIVE));
             // Line search: halve α until the residual or the potential decreases.
-            let r0 = self.scaled_norm(&r);
             let pot0 = eval.energy - dot_full(&external, &self.state.q)
                 + dynamic.map_or(0.0, |d| {
                     d.kinetic_potential(&self.state.q, &self.lumped_mass)
@@ -311,4 +320,16 @@ impl Solver {
 
 fn dot_full(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The inexact-Newton forcing term η (Eisenstat & Walker 1996, choice 2 with γ = 0.9, α = 2):
+/// the iterative linear solve of an iteration stops at ‖K δ + r‖ ≤ η ‖r‖ with
+/// η = 0.9 (‖r_k‖/‖r_{k−1}‖)², at most `LOOSEST_FORCING` (the first iteration of a solve uses it)
+/// and at least the solver's own tolerance; Newton then still converges superlinearly, and the
+/// solve spends no iterations on digits the next residual discards.
+fn forcing_term(residual: f64, previous: Option<f64>) -> f64 {
+    match previous {
+        Some(p) if p > 0.0 => (0.9 * (residual / p).powi(2)).min(LOOSEST_FORCING),
+        _ => LOOSEST_FORCING,
+    }
 }
