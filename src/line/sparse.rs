@@ -226,7 +226,13 @@ impl SparseTangent {
         let factor = Llt::try_new_with_symbolic(part.symbolic.clone(), block_matrix, Side::Lower);
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let result = bicgstab_solve(self.matrix(), &factor.ok()?, b, self.iterative_tolerance, BLOCK_MAX_ITERATIONS);
+        let result = bicgstab_solve(
+            self.matrix(),
+            &factor.ok()?,
+            b,
+            self.iterative_tolerance,
+            BLOCK_MAX_ITERATIONS,
+        );
         self.times.solve += t.elapsed().as_secs_f64();
         result
     }
@@ -242,7 +248,13 @@ impl SparseTangent {
         let factor = Llt::try_new_with_symbolic(symbolic, companion, Side::Lower).ok();
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let result = bicgstab_solve(self.matrix(), &factor?, b, self.iterative_tolerance, BICGSTAB_MAX_ITERATIONS);
+        let result = bicgstab_solve(
+            self.matrix(),
+            &factor?,
+            b,
+            self.iterative_tolerance,
+            BICGSTAB_MAX_ITERATIONS,
+        );
         self.times.solve += t.elapsed().as_secs_f64();
         result
     }
