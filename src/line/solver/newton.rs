@@ -333,3 +333,18 @@ fn forcing_term(residual: f64, previous: Option<f64>) -> f64 {
         _ => LOOSEST_FORCING,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{forcing_term, LOOSEST_FORCING};
+
+    /// η = 0.9 (‖r_k‖/‖r_{k−1}‖)², capped at the loosest tolerance (first iteration, or a residual
+    /// that did not fall).
+    #[test]
+    fn forcing_term_follows_the_residual_decrease() {
+        assert_eq!(forcing_term(1.0, None), LOOSEST_FORCING);
+        assert_eq!(forcing_term(2.0, Some(1.0)), LOOSEST_FORCING);
+        assert!((forcing_term(1e-3, Some(1e-1)) - 0.9e-4).abs() < 1e-18);
+        assert!((forcing_term(1e-9, Some(1e-3)) - 0.9e-12).abs() < 1e-26);
+    }
+}
