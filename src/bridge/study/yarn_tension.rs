@@ -96,9 +96,12 @@ impl Study for YarnTension {
     }
 }
 
-/// The yarn's initial tangent stiffness dF/dε (N): a probe to 10⁻⁴ of the test strain from the
-/// unloaded (or compacted) state, read with `measure` (the grip force is entry 2) and undone, so
-/// the yarn modulus does not depend on how the test is stepped.
+/// The yarn's initial tangent stiffness dF/dε (N): the linear response
+/// ([`Solver::linear_response`], one solve with the tangent of the unloaded or compacted state,
+/// friction sticking) to 10⁻⁴ of the test strain, read with `measure` (the grip force is entry 2)
+/// and undone, so the yarn modulus does not depend on how the test is stepped. (A Newton solve to
+/// the probe costs as many iterations as a load step with friction: stick/slip switching at tiny
+/// slips.)
 fn initial_tangent_stiffness(
     solver: &mut Solver,
     test: &YarnTension,
@@ -107,7 +110,7 @@ fn initial_tangent_stiffness(
     let probe = 1e-4;
     let saved = solver.checkpoint();
     let unloaded = measure(solver)[2];
-    solver.solve_to(probe).map_err(|e| {
+    solver.linear_response(probe).map_err(|e| {
         StudyError::Solver(format!("yarn_tension: the modulus probe (strain {:e}): {e}", probe * test.strain))
     })?;
     let probed = measure(solver)[2];

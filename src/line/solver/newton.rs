@@ -91,6 +91,19 @@ impl Solver {
         })
     }
 
+    /// Moves to load factor λ along the tangent of the current converged state, without Newton
+    /// iterations: the first-order response q(λ) = q − K⁻¹ r(λ) of [`Solver::tangent_predictor`]
+    /// (exact for a linear structure; friction as the stick tangent of the committed state). For
+    /// probes of an initial stiffness: restore a checkpoint afterwards.
+    pub fn linear_response(&mut self, lambda: f64) -> Result<(), SolveError> {
+        self.tangent_predictor(lambda).map_err(|e| SolveError {
+            lambda,
+            message: format!("the linear response: {e}"),
+        })?;
+        self.lambda = lambda;
+        Ok(())
+    }
+
     /// Predictor for a step without a secant history: with the tangent K at the converged state
     /// and the residual r once the constrained DOFs have moved to load factor λ,
     /// q_free ← q_free − K⁻¹ r. For a linear structure this is the solution (the prescribed
