@@ -6,9 +6,6 @@ use crate::line::model::{BeamModel, BeamState};
 
 /// Integrity 1 − D kept by a broken segment so that loose pieces stay determinate.
 pub const RESIDUAL_INTEGRITY: f64 = 1e-8;
-/// A staggered damage iteration (at fixed load, or within a release time step) stops when no D
-/// changes by more than this.
-pub(crate) const DAMAGE_TOLERANCE: f64 = 1e-9;
 /// A step may overshoot the onset (ε_eq/ε₀ or B) by this relative amount before it is cut.
 pub const ONSET_TOLERANCE: f64 = 1e-4;
 /// A softening fixed point whose excess ε_eq − κ grows by more than this fraction per staggered

@@ -2,9 +2,11 @@
 //! and re-equilibration at fixed load, gradual stiffness changes, and the dynamic fallback.
 
 use super::release::{release, ReleaseRow, ReleaseSettings};
-use super::state::{Damage, DAMAGE_TOLERANCE, ONSET_TOLERANCE};
+use super::state::{Damage, ONSET_TOLERANCE};
 use crate::line::solver::{Checkpoint, SolveError, Solver};
 
+/// The staggered damage iteration at fixed load stops when no D changes by more than this.
+const DAMAGE_TOLERANCE: f64 = 1e-9;
 /// A quasi-static load step's books may miss by this fraction of the work so far before the
 /// step is cut back ([`settle_at_target`]).
 const BOOKS_TOLERANCE: f64 = 1e-4;
