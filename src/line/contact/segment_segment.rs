@@ -251,19 +251,29 @@ pub fn blend_half_width(radius_sum: f64) -> f64 {
     0.5 * radius_sum
 }
 
-/// C²-smooth step from 0 (u ≤ −δ) to 1 (u ≥ δ): quintic smoothstep of x = (u + δ) / 2δ.
-fn smooth_step<T: Real>(u: T, delta: f64) -> T {
-    let x = (u.val() + delta) / (2.0 * delta);
+/// C²-smooth step S(u) from 0 (u ≤ −δ) to 1 (u ≥ δ), quintic smoothstep of x = (u + δ) / 2δ:
+/// S = x³(6x² − 15x + 10), with S′(u) and S″(u).
+fn smooth_step_derivatives(u: f64, delta: f64) -> (f64, f64, f64) {
+    let x = (u + delta) / (2.0 * delta);
     if x <= 0.0 {
-        return T::cst(0.0);
+        return (0.0, 0.0, 0.0);
     }
     if x >= 1.0 {
-        return T::cst(1.0);
+        return (1.0, 0.0, 0.0);
     }
     let c = 1.0 / (2.0 * delta);
     let f = x * x * x * (x * (6.0 * x - 15.0) + 10.0);
     let df = 30.0 * x * x * (x - 1.0) * (x - 1.0) * c;
     let d2f = 60.0 * x * (x - 1.0) * (2.0 * x - 1.0) * c * c;
+    (f, df, d2f)
+}
+
+/// [`smooth_step_derivatives`] for any [`Real`] argument.
+fn smooth_step<T: Real>(u: T, delta: f64) -> T {
+    let (f, df, d2f) = smooth_step_derivatives(u.val(), delta);
+    if df == 0.0 && d2f == 0.0 {
+        return T::cst(f);
+    }
     u.apply(f, df, d2f)
 }
 
@@ -271,22 +281,6 @@ fn smooth_step<T: Real>(u: T, delta: f64) -> T {
 fn blend_weight<T: Real>(t: T, len: T, delta: f64) -> T {
     let u = t * len;
     smooth_step(u, delta) - smooth_step(u - len, delta)
-}
-
-fn min_by_value<T: Real>(a: T, b: T) -> T {
-    if b.val() < a.val() {
-        b
-    } else {
-        a
-    }
-}
-
-fn max_by_value<T: Real>(a: T, b: T) -> T {
-    if b.val() > a.val() {
-        b
-    } else {
-        a
-    }
 }
 
 /// Roots of A s² + B s + C (stable form), sorted by value; `None` if there is no real pair.
@@ -392,68 +386,100 @@ pub(crate) struct GaussPoint<T> {
     pub weight: T,
 }
 
-/// The Gauss points of one side (module doc: active interval, break points, blending), handed to
-/// `visit` in order; `share` is the weight factor of this side (½ for the two-sided pair
-/// average, 1 for a rigid obstacle), `blended` whether the other line has partition-of-unity
-/// ramps at its ends (a segment) or is infinite.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn side_quadrature<T: Real>(
+/// Where a break point of a side's quadrature comes from (its formula in the side geometry).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Break {
+    /// A fixed parameter (the segment ends 0 and 1).
+    Fixed(f64),
+    /// Root `k` (0 lower, 1 upper) of |d(s)|² = (R + ḡ)²: the ends of the law's reach.
+    Reach(usize),
+    /// Root `k` of |d(s)|² = R²: the law's branch change at g = 0.
+    Touch(usize),
+    /// The parameter where the projection reaches t = t_b: s = (t_b − t0) / t1 (blend ramps).
+    Ramp(f64),
+}
+
+impl Break {
+    /// The break point's parameter s in any [`Real`] scalar (differentiated through the
+    /// geometry); the roots of A s² + B s + C by [`quadratic_roots`].
+    fn at<T: Real>(self, g: &SideGeometry<T>, radius_sum: f64, law: &PenaltyLaw) -> T {
+        let root = |c: f64, k: usize| {
+            let (r1, r2) = quadratic_roots(g.qa, g.qb, g.qc - c * c)
+                .expect("a root that existed in plain values");
+            if k == 0 {
+                r1
+            } else {
+                r2
+            }
+        };
+        match self {
+            Break::Fixed(v) => T::cst(v),
+            Break::Reach(k) => root(radius_sum + law.regularisation_gap, k),
+            Break::Touch(k) => root(radius_sum, k),
+            Break::Ramp(tb) => (-g.t0 + tb) / g.t1,
+        }
+    }
+}
+
+/// The pieces of one side's quadrature (module doc: active interval, break points, blending):
+/// `m` ordered break points, the ends of `m − 1` pieces, each with its value and its formula;
+/// `None` if the side has no active interval. `blended` says whether the other line has
+/// partition-of-unity ramps at its ends (a segment) or is infinite.
+#[allow(clippy::type_complexity)]
+pub(crate) fn side_breaks<T: Real>(
     geometry: &SideGeometry<T>,
     blended: bool,
     radius_sum: f64,
-    share: f64,
     law: &PenaltyLaw,
-    rule: &[(f64, f64)],
-    mut visit: impl FnMut(&GaussPoint<T>),
-) {
+) -> Option<([(T, Break); 8], usize)> {
     let SideGeometry {
-        lx,
         ly,
         t0,
         t1,
         qa,
         qb,
         qc,
+        ..
     } = *geometry;
     let reach = radius_sum + law.regularisation_gap;
     let delta = blend_half_width(radius_sum);
+    let later = |a: (T, Break), b: (T, Break)| if b.0.val() > a.0.val() { b } else { a };
+    let earlier = |a: (T, Break), b: (T, Break)| if b.0.val() < a.0.val() { b } else { a };
 
     // Active interval: |d(s)| < reach and the blend weight of y is nonzero.
-    let mut lo = T::cst(0.0);
-    let mut hi = T::cst(1.0);
+    let mut lo = (T::cst(0.0), Break::Fixed(0.0));
+    let mut hi = (T::cst(1.0), Break::Fixed(1.0));
     let c_reach = qc - reach * reach;
     if qa.val() == 0.0 && qb.val() == 0.0 {
         if c_reach.val() >= 0.0 {
-            return;
+            return None;
         }
     } else {
-        let Some((r1, r2)) = quadratic_roots(qa, qb, c_reach) else {
-            return;
-        };
-        lo = max_by_value(lo, r1);
-        hi = min_by_value(hi, r2);
+        let (r1, r2) = quadratic_roots(qa, qb, c_reach)?;
+        lo = later(lo, (r1, Break::Reach(0)));
+        hi = earlier(hi, (r2, Break::Reach(1)));
     }
     let dt = delta / ly.val();
     if blended {
         // The blend weight of the other segment is nonzero for t ∈ (−δ/L, 1 + δ/L).
         if t1.val() == 0.0 {
             if t0.val() <= -dt || t0.val() >= 1.0 + dt {
-                return;
+                return None;
             }
         } else {
-            let b1 = (-t0 - dt) / t1;
-            let b2 = (-t0 + (1.0 + dt)) / t1;
-            let (b1, b2) = if b1.val() <= b2.val() {
+            let b1 = ((-t0 - dt) / t1, Break::Ramp(-dt));
+            let b2 = ((-t0 + (1.0 + dt)) / t1, Break::Ramp(1.0 + dt));
+            let (b1, b2) = if b1.0.val() <= b2.0.val() {
                 (b1, b2)
             } else {
                 (b2, b1)
             };
-            lo = max_by_value(lo, b1);
-            hi = min_by_value(hi, b2);
+            lo = later(lo, b1);
+            hi = earlier(hi, b2);
         }
     }
-    if hi.val() <= lo.val() {
-        return;
+    if hi.0.val() <= lo.0.val() {
+        return None;
     }
 
     // Break points inside the interval: law branch change g = 0 and the blend ramp ends. A break
@@ -464,41 +490,74 @@ pub(crate) fn side_quadrature<T: Real>(
     // first of equal values is kept).
     let mut breaks = [lo; 8];
     let mut n = 1;
-    let mut push = |b: T| {
-        if b.val() >= lo.val() && b.val() <= hi.val() {
+    let mut push = |b: (T, Break)| {
+        if b.0.val() >= lo.0.val() && b.0.val() <= hi.0.val() {
             breaks[n] = b;
             n += 1;
         }
     };
     if let Some((r1, r2)) = quadratic_roots(qa, qb, qc - radius_sum * radius_sum) {
         if r2.val() - r1.val() > 1e-6 {
-            push(r1);
-            push(r2);
+            push((r1, Break::Touch(0)));
+            push((r2, Break::Touch(1)));
         }
     }
     if blended && t1.val().abs() > dt / 50.0 {
         for tb in [-dt, dt, 1.0 - dt, 1.0 + dt] {
-            push((-t0 + tb) / t1);
+            push(((-t0 + tb) / t1, Break::Ramp(tb)));
         }
     }
     push(hi);
     for i in 1..n {
         let mut j = i;
-        while j > 0 && breaks[j - 1].val().total_cmp(&breaks[j].val()).is_gt() {
+        while j > 0 && breaks[j - 1].0.val().total_cmp(&breaks[j].0.val()).is_gt() {
             breaks.swap(j - 1, j);
             j -= 1;
         }
     }
     let mut m = 1;
     for i in 1..n {
-        if breaks[i].val() != breaks[m - 1].val() {
+        if breaks[i].0.val() != breaks[m - 1].0.val() {
             breaks[m] = breaks[i];
             m += 1;
         }
     }
+    Some((breaks, m))
+}
 
-    // A tiny floor on |d| keeps the normal defined if the two axes intersect.
-    let floor = (1e-9 * radius_sum).powi(2);
+/// Squared-distance floor: a tiny floor on |d| keeps the normal defined if the two axes intersect.
+fn distance_floor(radius_sum: f64) -> f64 {
+    (1e-9 * radius_sum).powi(2)
+}
+
+/// The Gauss points of one side (pieces from [`side_breaks`]), handed to `visit` in order;
+/// `share` is the weight factor of this side (½ for the two-sided pair average, 1 for a rigid
+/// obstacle), `blended` whether the other line has partition-of-unity ramps at its ends.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn side_quadrature<T: Real>(
+    geometry: &SideGeometry<T>,
+    blended: bool,
+    radius_sum: f64,
+    share: f64,
+    law: &PenaltyLaw,
+    rule: &[(f64, f64)],
+    mut visit: impl FnMut(&GaussPoint<T>),
+) {
+    let Some((breaks, m)) = side_breaks(geometry, blended, radius_sum, law) else {
+        return;
+    };
+    let breaks = breaks.map(|b| b.0);
+    let SideGeometry {
+        lx,
+        ly,
+        t0,
+        t1,
+        qa,
+        qb,
+        qc,
+    } = *geometry;
+    let delta = blend_half_width(radius_sum);
+    let floor = distance_floor(radius_sum);
     for piece in breaks[..m].windows(2) {
         let span = piece[1] - piece[0];
         let length = lx * span;
@@ -521,6 +580,240 @@ pub(crate) fn side_quadrature<T: Real>(
                 gap,
                 weight,
             });
+        }
+    }
+}
+
+/// Variables of one piece's integrand in [`side_energy`]: z = (lx, ly, t0, t1, qa, qb, qc, b0, b1).
+const PIECE_VARS: usize = 9;
+
+/// Energy of one blended side over the pieces between the break points `found` (from
+/// [`side_breaks`] in plain values), E = share Σ_pieces Σ_q ω_q lx (b1 − b0) B(t_q) ψ(g_q), with its
+/// gradient and (for M = 6) Hessian over the six invariants of `geometry`, and the number of
+/// Gauss points; each term's value is also added to `total` (in the order of [`side_quadrature`],
+/// whose `law.energy_of(gap) * weight` it reproduces bit for bit).
+///
+/// Hand-derived per Gauss point over the 9 piece variables z = (lx, ly, t0, t1, qa, qb, qc, b0,
+/// b1), with s = b0 + (b1 − b0) ξ, t = t0 + t1 s, u = ly t, v = u − ly, D = qa s² + qb s + qc:
+/// ```text
+/// T = K B Ψ,   K = share ω lx (b1 − b0),   B = S(u) − S(v),   Ψ = ψ(√D − R)
+/// Ψ_D = −p / (2√D),   Ψ_DD = −p′ / (4D) + p / (4D√D)
+/// ∇T = BΨ ∇K + KΨ (S′(u) ∇u − S′(v) ∇v) + KB Ψ_D ∇D
+/// ∇²T = Σ_ab M_ab ∇w_a ∇w_bᵀ + BΨ ∇²K + KΨ (S′(u) − S′(v)) ∇²u + KB Ψ_D ∇²D,
+///       w = (K, u, v, D),  M = [[0, ΨS′u, −ΨS′v, BΨ_D], [·, KΨS″u, 0, KS′uΨ_D],
+///                              [·, ·, −KΨS″v, −KS′vΨ_D], [·, ·, ·, KBΨ_DD]]
+/// ```
+/// (∇²v = ∇²u; ∇²K, ∇²u, ∇²D have the few bilinear entries written out below). Each piece's
+/// sums over z are then mapped to the invariants by the chain rule through z's own derivatives
+/// (the piece ends b0, b1 are the break points of [`side_breaks`], found in plain values and
+/// differentiated through their formula).
+fn side_energy<const M: usize>(
+    found: &[(Plain, Break)],
+    geometry: &SideGeometry<Dual<6, M>>,
+    radius_sum: f64,
+    share: f64,
+    law: &PenaltyLaw,
+    rule: &[(f64, f64)],
+    total: &mut f64,
+) -> (Dual<6, M>, usize) {
+    let mut energy = Dual::<6, M>::cst(0.0);
+    let g = geometry;
+    let (lx, ly, t0, t1, qa, qb, qc) = (g.lx.v, g.ly.v, g.t0.v, g.t1.v, g.qa.v, g.qb.v, g.qc.v);
+    let delta = blend_half_width(radius_sum);
+    let floor = distance_floor(radius_sum);
+    let second = M > 0;
+    let mut count = 0;
+    // The shared variables z_0..7 = (lx, ly, t0, t1, qa, qb, qc) are chained once per side; the
+    // piece ends z_7, z_8 = (b0, b1) per piece.
+    let shared = [&g.lx, &g.ly, &g.t0, &g.t1, &g.qa, &g.qb, &g.qc];
+    let mut shared_grad = [0.0; 7];
+    let mut shared_hess = [[0.0; 7]; 7];
+    let mut start = found[0].1.at(geometry, radius_sum, law);
+    for (_, formula) in &found[1..] {
+        let end = formula.at(geometry, radius_sum, law);
+        let (b0, b1) = (start.v, end.v);
+        let span = b1 - b0;
+        let length = lx * span;
+        let mut grad = [0.0; PIECE_VARS];
+        let mut hess = [[0.0; PIECE_VARS]; PIECE_VARS];
+        for &(xi, omega) in rule {
+            let s = b0 + span * xi;
+            let t = t0 + t1 * s;
+            let d2 = (qa * s + qb) * s + qc + floor;
+            let dist = d2.sqrt();
+            let gap = dist - radius_sum;
+            let u = t * ly;
+            let (su, dsu, d2su) = smooth_step_derivatives(u, delta);
+            let (sv, dsv, d2sv) = smooth_step_derivatives(u - ly, delta);
+            let blend = su - sv;
+            let c = share * omega;
+            let weight = length * blend * c;
+            let psi = law.energy(gap);
+            energy.v += psi * weight;
+            *total += psi * weight;
+            count += 1;
+            let (p, dp, _) = law.traction(gap);
+            let psi_d = -p / (2.0 * dist);
+            let k = c * length;
+            // Gradients of the intermediate variables w = (K, u, v, D) over z.
+            let (a0, a1) = (1.0 - xi, xi);
+            let dd = 2.0 * qa * s + qb;
+            let grad_k = [c * span, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -c * lx, c * lx];
+            let grad_u = [
+                0.0,
+                t,
+                ly,
+                ly * s,
+                0.0,
+                0.0,
+                0.0,
+                ly * t1 * a0,
+                ly * t1 * a1,
+            ];
+            let grad_d = [0.0, 0.0, 0.0, 0.0, s * s, s, 1.0, dd * a0, dd * a1];
+            let (bp, kp, kb) = (blend * psi, k * psi, k * blend);
+            for i in 0..PIECE_VARS {
+                grad[i] += bp * grad_k[i]
+                    + kp * (dsu * grad_u[i] - dsv * (grad_u[i] - if i == 1 { 1.0 } else { 0.0 }))
+                    + kb * psi_d * grad_d[i];
+            }
+            if !second {
+                continue;
+            }
+            let psi_dd = (-dp / d2 + p / (d2 * dist)) * 0.25;
+            // With ∇v = ∇u − e_ly the form over w = (K, u, v, D) is one over (K, u, D),
+            // M′ = [[0, M_Ku + M_Kv, M_KD], [·, M_uu + M_vv, M_uD + M_vD], [·, ·, M_DD]], less
+            // c e_lyᵀ + e_ly cᵀ − M_vv e_ly e_lyᵀ with c = M_Kv ∇K + M_vv ∇u + M_vD ∇D.
+            let (m_kv, m_vv, m_vd) = (-psi * dsv, -kp * d2sv, -k * dsv * psi_d);
+            let m_ku = psi * dsu + m_kv;
+            let m_kd = blend * psi_d;
+            let m_uu = kp * d2su + m_vv;
+            let m_ud = k * dsu * psi_d + m_vd;
+            let m = [
+                [0.0, m_ku, m_kd],
+                [m_ku, m_uu, m_ud],
+                [m_kd, m_ud, kb * psi_dd],
+            ];
+            // Nonzeros: ∇K at lx, b0, b1; ∇u at ly, t0, t1, b0, b1; ∇D at qa, qb, qc, b0, b1.
+            let w = [&grad_k, &grad_u, &grad_d];
+            let row = |i: usize| -> [f64; 3] {
+                match i {
+                    0 => m[0].map(|x| x * w[0][0]),
+                    1..=3 => m[1].map(|x| x * w[1][i]),
+                    4..=6 => m[2].map(|x| x * w[2][i]),
+                    _ => std::array::from_fn(|b| {
+                        m[0][b] * w[0][i] + m[1][b] * w[1][i] + m[2][b] * w[2][i]
+                    }),
+                }
+            };
+            for i in 0..PIECE_VARS {
+                let r = row(i);
+                for j in i..PIECE_VARS {
+                    hess[i][j] += match j {
+                        0 => r[0] * w[0][0],
+                        1..=3 => r[1] * w[1][j],
+                        4..=6 => r[2] * w[2][j],
+                        _ => r[0] * w[0][j] + r[1] * w[1][j] + r[2] * w[2][j],
+                    };
+                }
+            }
+            let cv: [f64; PIECE_VARS] =
+                std::array::from_fn(|i| m_kv * grad_k[i] + m_vv * grad_u[i] + m_vd * grad_d[i]);
+            hess[0][1] -= cv[0];
+            hess[1][1] -= 2.0 * cv[1] - m_vv;
+            for j in 2..PIECE_VARS {
+                hess[1][j] -= cv[j];
+            }
+            // Bilinear parts: ∇²K (lx, b0/b1), ∇²u (ly with t0, t1, b; t1 with b), ∇²D (qa, qb
+            // with b; b with b).
+            let hu = kp * (dsu - dsv);
+            let hd = kb * psi_d;
+            hess[0][7] -= bp * c;
+            hess[0][8] += bp * c;
+            hess[1][2] += hu;
+            hess[1][3] += hu * s;
+            hess[1][7] += hu * t1 * a0;
+            hess[1][8] += hu * t1 * a1;
+            hess[3][7] += hu * ly * a0;
+            hess[3][8] += hu * ly * a1;
+            hess[4][7] += hd * 2.0 * s * a0;
+            hess[4][8] += hd * 2.0 * s * a1;
+            hess[5][7] += hd * a0;
+            hess[5][8] += hd * a1;
+            hess[7][7] += hd * 2.0 * qa * a0 * a0;
+            hess[7][8] += hd * 2.0 * qa * a0 * a1;
+            hess[8][8] += hd * 2.0 * qa * a1 * a1;
+        }
+        // Chain rule z → invariants: E_p = Σ_i E_i z_i,p ; E_pq = Σ_ij E_ij z_i,p z_j,q +
+        // Σ_i E_i z_i,pq. The end rows here, with y_k = Σ_{i shared} E_ik z_i + ½ Σ_{l end}
+        // E_kl z_l so that Σ_k (z_k y_kᵀ + y_k z_kᵀ) holds the shared–end and end–end terms.
+        for i in 0..7 {
+            shared_grad[i] += grad[i];
+            for j in i..7 {
+                shared_hess[i][j] += hess[i][j];
+            }
+        }
+        let ends = [&start, &end];
+        for (z, &gk) in ends.iter().zip(&grad[7..]) {
+            add_chained_gradient(&mut energy, gk, z);
+        }
+        if second {
+            let mut y = [[0.0; 6]; 2];
+            for (e, ye) in y.iter_mut().enumerate() {
+                let k = 7 + e;
+                for (i, zi) in shared.iter().enumerate() {
+                    for a in 0..6 {
+                        ye[a] += hess[i][k] * zi.g[a];
+                    }
+                }
+                for (l, zl) in ends.iter().enumerate() {
+                    let h = 0.5 * hess[k.min(7 + l)][k.max(7 + l)];
+                    for a in 0..6 {
+                        ye[a] += h * zl.g[a];
+                    }
+                }
+            }
+            for a in 0..M {
+                for b in a..M {
+                    for (z, ye) in ends.iter().zip(&y) {
+                        energy.h[a][b] += z.g[a] * ye[b] + ye[a] * z.g[b];
+                    }
+                }
+            }
+        }
+        start = end;
+    }
+    for (z, &gi) in shared.iter().zip(&shared_grad) {
+        add_chained_gradient(&mut energy, gi, z);
+    }
+    if second {
+        // hj[i][a] = Σ_j E_ij z_j,a over the shared variables.
+        let mut hj = [[0.0; 6]; 7];
+        for (i, row) in hj.iter_mut().enumerate() {
+            for (j, zj) in shared.iter().enumerate() {
+                let hij = shared_hess[i.min(j)][i.max(j)];
+                for a in 0..6 {
+                    row[a] += hij * zj.g[a];
+                }
+            }
+        }
+        for a in 0..M {
+            for b in a..M {
+                energy.h[a][b] += (0..7).map(|i| shared[i].g[a] * hj[i][b]).sum::<f64>();
+            }
+        }
+    }
+    (energy, count)
+}
+
+/// energy += e ∇z (value untouched): the first-order chain-rule term of one variable z.
+fn add_chained_gradient<const M: usize>(energy: &mut Dual<6, M>, e: f64, z: &Dual<6, M>) {
+    for a in 0..6 {
+        energy.g[a] += e * z.g[a];
+    }
+    for a in 0..M {
+        for b in a..M {
+            energy.h[a][b] += e * z.h[a][b];
         }
     }
 }
@@ -866,14 +1159,11 @@ fn pair_gram_energy<const M: usize>(
     let mut count = 0;
     let parts = sides.each_ref().map(|side| {
         let side = side.as_ref()?;
+        // Found in plain values first: most candidate pairs have no active interval.
+        let (breaks, m) = side_breaks(&side.plain, true, r, &law)?;
         let geometry = gram_geometry::<M>(&side.plain, side.chain.invariants());
-        let mut e = Dual::<6, M>::cst(0.0);
-        side_quadrature(&geometry, true, r, 0.5, &law, &rule, |p| {
-            let term = law.energy_of(p.gap) * p.weight;
-            energy += term.v;
-            e = e + term;
-            count += 1;
-        });
+        let (e, n) = side_energy(&breaks[..m], &geometry, r, 0.5, &law, &rule, &mut energy);
+        count += n;
         Some(e)
     });
     (energy, parts, count)
