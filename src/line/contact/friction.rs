@@ -15,7 +15,7 @@
 //! with the linear shape functions. Its tangent −∂f/∂X (non-symmetric in slip, and coupled to the
 //! normal traction through p) is exact at fixed committed state: the quadrature points' first
 //! derivatives (s, t, W, p, n, including the motion of the quadrature interval) come in closed
-//! form from [`crate::line::contact::segment_segment::first_order_points`], the return mapping
+//! form from [`crate::line::contact::segment_segment::friction_points`], the return mapping
 //! is differentiated by gradient-only forward AD over the 12 node coordinates. The former
 //! all-AD evaluation is kept as the test oracle.
 //!
@@ -30,9 +30,10 @@
 
 use crate::line::contact::broad_phase::ContactSegment;
 use crate::line::contact::segment_segment::{
-    first_order_points, quadrature_points, ContactSettings, Need, Plain, QuadraturePoint, Side,
+    friction_points, quadrature_points, ContactSettings, Need, Plain, PointDerivatives,
+    QuadraturePoint, Side, SideJacobian,
 };
-use crate::math::ad::{constant_nodes, Dual1, Real};
+use crate::math::ad::{constant_nodes, Real};
 use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use std::collections::BTreeMap;
 
@@ -189,49 +190,51 @@ pub fn pair_friction(
         return None;
     }
     let radii = [segments[0].radius, segments[1].radius];
-    let points = first_order_points(x, radii, settings);
+    let (points, derivatives, jacobians) = friction_points(x, radii, settings);
     if points.is_empty() {
         return None;
     }
-    // Values on plain numbers (bit-identical to the AD oracle), the Jacobian by hand per point.
-    let plain: Vec<QuadraturePoint<Plain>> = points.iter().map(plain_point).collect();
+    // Values on plain numbers (bit-identical to the AD oracle), the Jacobian by hand per point,
+    // its part through the invariants gathered per side and spread once.
     let mut tangent = [[0.0; 12]; 12];
+    let mut gathered = [SideTangent::ZERO; 2];
     let (force, stick_energy, trial) = friction_terms(
-        &plain,
+        &points,
         &constant_nodes::<Plain>(x),
         x_n,
         segments,
         history,
         settings,
         |k, committed, du, e, sliding| {
-            let point = &points[k];
+            let (point, derivative) = (&points[k], &derivatives[k]);
             let n = values(point.normal);
             let jacobian =
                 return_mapping_jacobian(committed, n, du, point.traction.v, sliding, settings);
-            point_friction_tangent(point, x, x_n, e, jacobian, settings, &mut tangent)
+            if let Some(side) = &jacobians[derivative.side] {
+                point_friction_tangent(
+                    point,
+                    derivative,
+                    side.nodes,
+                    [x, x_n],
+                    e,
+                    jacobian,
+                    settings,
+                    &mut gathered[derivative.side],
+                );
+            }
         },
     );
+    for (side, gathered) in jacobians.iter().zip(&gathered) {
+        if let Some(side) = side {
+            gathered.spread(side, &mut tangent);
+        }
+    }
     Some(PairFriction {
         force: force.map(|f| f.v),
         tangent,
         stick_energy,
         trial,
     })
-}
-
-/// The values of a quadrature point.
-fn plain_point(q: &QuadraturePoint<Dual1<12>>) -> QuadraturePoint<Plain> {
-    let p = |d: Dual1<12>| Plain::cst(d.v);
-    QuadraturePoint {
-        side: q.side,
-        s_a: p(q.s_a),
-        s_b: p(q.s_b),
-        gap: p(q.gap),
-        normal: q.normal.map(p),
-        weight: p(q.weight),
-        traction: p(q.traction),
-        energy_density: p(q.energy_density),
-    }
 }
 
 /// Partial derivatives of the return mapping e(n, Δu, p) ([`return_mapping`]) at fixed committed
@@ -319,67 +322,131 @@ pub fn return_mapping_jacobian(
     (a_n, a_du, a_p)
 }
 
-/// Adds −∂F/∂X of one quadrature point's friction force to `tangent` (pair DOF order). With the
-/// integration segment i at s, the other o at t, f = −k_t W e and F = (1−s, s, −(1−t), −t) f on
-/// the nodes (i0, i1, o0, o1):
+/// Gathers −∂F/∂X of one quadrature point's friction force into its side's [`SideTangent`]: the
+/// part through the side's invariants p (row (j, c), column m; times ∂p_m/∂X when spread) and the
+/// node-linear part. With the integration segment i at s, the other o at t, f = −k_t W e
+/// and F = c_j f, c = (1−s, s, −(1−t), −t) on the side nodes j = (i0, i1, o0, o1):
 /// ```text
 /// ∂Δu = [(1−s) I, s I, −(1−t) I, −t I] + (e_i − eⁿ_i) ∂sᵀ − (e_o − eⁿ_o) ∂tᵀ   (e = segment vectors)
 /// ∂e  = ∂e/∂n ∂n + ∂e/∂Δu ∂Δu + ∂e/∂p ∂pᵀ           ([`return_mapping_jacobian`])
 /// ∂f  = −k_t (e ∂Wᵀ + W ∂e),    ∂F_j = c_j ∂f + f ∂c_jᵀ,   ∂c = (−∂s, ∂s, ∂t, −∂t)
 /// ```
-/// ∂s, ∂t, ∂W, ∂p and ∂n come from [`first_order_points`].
-#[allow(clippy::needless_range_loop)]
+/// ∂s, ∂t, ∂W, ∂p and ∂n come from [`friction_points`] (over the invariants; ∂n and ∂Δu also have
+/// node-linear parts, `normal_node` and c).
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn point_friction_tangent(
-    q: &QuadraturePoint<Dual1<12>>,
-    x: &[[f64; 3]; 4],
-    x_n: &[[f64; 3]; 4],
+    q: &QuadraturePoint<Plain>,
+    dq: &PointDerivatives,
+    nodes: [usize; 4],
+    [x, x_n]: [&[[f64; 3]; 4]; 2],
     e: Vec3,
     (a_n, a_du, a_p): ([[f64; 3]; 3], [[f64; 3]; 3], Vec3),
     settings: &ContactSettings,
-    tangent: &mut [[f64; 12]; 12],
+    side: &mut SideTangent,
 ) {
     let kt = settings.stick_stiffness;
-    let (ni, no, s, t) = match q.side {
-        Side::AOnB => (0, 2, &q.s_a, &q.s_b),
-        Side::BOnA => (2, 0, &q.s_b, &q.s_a),
+    let (s, t) = match q.side {
+        Side::AOnB => (q.s_a.v, q.s_b.v),
+        Side::BOnA => (q.s_b.v, q.s_a.v),
     };
+    let (ni, no) = (nodes[0], nodes[2]);
     let seg = |x: &[[f64; 3]; 4], k: usize| sub(x[k + 1], x[k]);
     let (ei, eo) = (sub(seg(x, ni), seg(x_n, ni)), sub(seg(x, no), seg(x_n, no)));
-    // ∂Δu (3 × 12).
-    let mut ddu = [[0.0; 12]; 3];
-    for c in 0..3 {
-        for k in 0..12 {
-            ddu[c][k] = ei[c] * s.g[k] - eo[c] * t.g[k];
-        }
-        ddu[c][3 * ni + c] += 1.0 - s.v;
-        ddu[c][3 * (ni + 1) + c] += s.v;
-        ddu[c][3 * no + c] -= 1.0 - t.v;
-        ddu[c][3 * (no + 1) + c] -= t.v;
-    }
-    // ∂f (3 × 12).
     let w = q.weight.v;
-    let mut df = [[0.0; 12]; 3];
+    let coef = [1.0 - s, s, t - 1.0, -t];
+    // ∂f through the invariants: α[c][m].
+    let (ai, ao) = (mat_vec(&a_du, ei), mat_vec(&a_du, eo));
+    let mut alpha = [[0.0; 6]; 3];
     for c in 0..3 {
-        for k in 0..12 {
-            let mut de = a_p[c] * q.traction.g[k];
-            for d in 0..3 {
-                de += a_n[c][d] * q.normal[d].g[k] + a_du[c][d] * ddu[d][k];
+        let row = &mut alpha[c];
+        for d in 0..3 {
+            let a = a_n[c][d];
+            for m in 0..6 {
+                row[m] += a * dq.normal[d][m];
             }
-            df[c][k] = -kt * (e[c] * q.weight.g[k] + w * de);
+        }
+        let (e_c, ai_c, ao_c, ap_c) = (e[c], ai[c], ao[c], a_p[c]);
+        for m in 0..6 {
+            row[m] = -kt
+                * (e_c * dq.weight[m]
+                    + w * (row[m] + ai_c * dq.s[m] - ao_c * dq.t[m] + ap_c * dq.traction[m]));
         }
     }
     let f = scale(e, -kt * w);
-    let coef = [1.0 - s.v, s.v, t.v - 1.0, -t.v];
-    let dcoef = [(-1.0, &s.g), (1.0, &s.g), (1.0, &t.g), (-1.0, &t.g)];
-    for (j, node) in [ni, ni + 1, no, no + 1].into_iter().enumerate() {
-        let (sign, dc) = dcoef[j];
-        for c in 0..3 {
-            let row = &mut tangent[3 * node + c];
-            for k in 0..12 {
-                row[k] -= coef[j] * df[c][k] + f[c] * sign * dc[k];
+    // Row (j, c) over m: c_j α[c] + f_c ∂c_j, as flat rows of 18 (c, m) for the inner loops.
+    let alpha_flat: [f64; 18] = std::array::from_fn(|i| alpha[i / 6][i % 6]);
+    let f_ds: [f64; 18] = std::array::from_fn(|i| f[i / 6] * dq.s[i % 6]);
+    let f_dt: [f64; 18] = std::array::from_fn(|i| f[i / 6] * dq.t[i % 6]);
+    let dcoef = [(-1.0, &f_ds), (1.0, &f_ds), (1.0, &f_dt), (-1.0, &f_dt)];
+    for (j, gathered) in side.through_invariants.iter_mut().enumerate() {
+        let (sign, f_dc) = dcoef[j];
+        let cj = coef[j];
+        for i in 0..18 {
+            gathered[i] += cj * alpha_flat[i] + sign * f_dc[i];
+        }
+    }
+    // Node-linear part: ∂f_c/∂(x_k)_d = −k_t W (a_n[c][d] normal_node[k] + a_du[c][d] c_k), in
+    // side-node order: the rows of c over (k, d), then c_j times them for each j.
+    let mut rows = [[0.0; 12]; 3];
+    for (c, row) in rows.iter_mut().enumerate() {
+        for k in 0..4 {
+            let (nk, ck) = (-kt * w * dq.normal_node[k], -kt * w * coef[k]);
+            for d in 0..3 {
+                row[3 * k + d] = a_n[c][d] * nk + a_du[c][d] * ck;
             }
         }
     }
+    for j in 0..4 {
+        let cj = coef[j];
+        for (c, row) in rows.iter().enumerate() {
+            let out = &mut side.node_linear[3 * j + c];
+            for i in 0..12 {
+                out[i] += cj * row[i];
+            }
+        }
+    }
+}
+
+/// The friction Jacobian of one side being gathered ([`point_friction_tangent`]): rows (side
+/// node j, component c) by invariant m, and the node-linear part in side-node order.
+#[derive(Debug, Clone, Copy)]
+struct SideTangent {
+    /// Row (j, c), column m, flat as 6 c + m per side node j.
+    through_invariants: [[f64; 18]; 4],
+    node_linear: [[f64; 12]; 12],
+}
+
+impl SideTangent {
+    const ZERO: SideTangent = SideTangent {
+        through_invariants: [[0.0; 18]; 4],
+        node_linear: [[0.0; 12]; 12],
+    };
+
+    /// tangent −= the gathered −∂F/∂X, mapped to the pair nodes of the side.
+    fn spread(&self, side: &SideJacobian, tangent: &mut [[f64; 12]; 12]) {
+        for j in 0..4 {
+            for c in 0..3 {
+                let row = &mut tangent[3 * side.nodes[j] + c];
+                for (m, dp) in side.dp.iter().enumerate() {
+                    let a = self.through_invariants[j][6 * c + m];
+                    for k in 0..12 {
+                        row[k] -= a * dp[k];
+                    }
+                }
+                let local = &self.node_linear[3 * j + c];
+                for k in 0..4 {
+                    for d in 0..3 {
+                        row[3 * side.nodes[k] + d] -= local[3 * k + d];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A v for a 3×3 matrix A.
+fn mat_vec(a: &[[f64; 3]; 3], v: Vec3) -> Vec3 {
+    std::array::from_fn(|i| dot(a[i], v))
 }
 
 /// Friction force, stick energy and trial states of a pair, without the tangent (plain values,

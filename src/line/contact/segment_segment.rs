@@ -42,7 +42,7 @@
 //! rule in plain f64. Every value (energy, gap, weights) follows the operations of the
 //! 12-coordinate AD evaluation, which is kept as the test oracle (`oracle`, tests only).
 
-use crate::math::ad::{constant_nodes, Dual, Dual1, Real};
+use crate::math::ad::{constant_nodes, Dual, Real};
 use crate::math::quadrature::gauss_rule;
 use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
 use serde::{Deserialize, Serialize};
@@ -1229,71 +1229,119 @@ pub fn pair_contact_force(
     Some((energy, force))
 }
 
-/// The pair's quadrature points with their first derivatives with respect to the 12 node
-/// coordinates `x` (absolute, as the friction oracle seeds them), for the friction Jacobian:
-/// s, t, gap, weight and traction by the [`GramChain`] of each side, and the normal
-/// n = ±d/|d| with, by hand,
+/// First derivatives of one quadrature point over the six Gram invariants p of its side
+/// ([`GramChain`]), for the friction Jacobian: ∂X = Σ_m (·)_m ∂p_m/∂X (the side's
+/// [`SideJacobian`]), plus the node-linear part of the normal.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PointDerivatives {
+    /// Side of the point (0: along a, 1: along b).
+    pub side: usize,
+    /// ∂s/∂p (integration parameter), ∂t/∂p (projection), ∂W/∂p, ∂p(g)/∂p.
+    pub s: [f64; 6],
+    pub t: [f64; 6],
+    pub weight: [f64; 6],
+    pub traction: [f64; 6],
+    /// ∂n_c/∂p_m (through the invariants).
+    pub normal: [[f64; 6]; 3],
+    /// The node-linear part of the normal: ∂n_c/∂(x_k)_c = `normal_node[k]` for the side nodes
+    /// k = (x0, x1, y0, y1), beside the invariant part.
+    pub normal_node: [f64; 4],
+}
+
+/// ∂p_m/∂X of one side (pair DOF order) and the pair nodes of its side nodes (x0, x1, y0, y1).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SideJacobian {
+    pub nodes: [usize; 4],
+    pub dp: [[f64; 12]; 6],
+}
+
+/// The pair's quadrature points (plain values, bit-identical to the AD evaluation
+/// [`quadrature_points`] on seeded nodes `x`, absolute as the friction oracle seeds them) with
+/// their first derivatives over their side's invariants ([`PointDerivatives`]) and the sides'
+/// Jacobians. The normal n = ±d/|d| is differentiated by hand:
 /// ```text
 /// ∂d = ∂r − t0 ∂e_y − e_y ∂t0 + s (∂e_x − t1 ∂e_y − e_y ∂t1) + d1 ∂s,   d = d0 + d1 s
+/// ∂n = ρ ∂d − d (±1/|d|²) ∂|d|,   ρ = ±1/|d|
 /// ```
-/// Values are bit-identical to the AD evaluation ([`quadrature_points`] on seeded nodes).
-pub(crate) fn first_order_points(
+/// whose ∂r, ∂e terms are node-linear (`normal_node`) and the rest goes through the invariants.
+#[allow(clippy::type_complexity)]
+pub(crate) fn friction_points(
     x: &[[f64; 3]; 4],
     radii: [f64; 2],
     settings: &ContactSettings,
-) -> Vec<QuadraturePoint<Dual1<12>>> {
+) -> (
+    Vec<QuadraturePoint<Plain>>,
+    Vec<PointDerivatives>,
+    [Option<SideJacobian>; 2],
+) {
     let law = settings.law();
     let rule = gauss_rule(settings.gauss_points);
     let r = radii[0] + radii[1];
     // Room for 3 pieces per side without growing.
-    let mut out = Vec::with_capacity(6 * rule.len());
-    for side in pair_sides(x).iter().flatten() {
+    let mut points = Vec::with_capacity(6 * rule.len());
+    let mut derivatives = Vec::with_capacity(6 * rule.len());
+    let mut jacobians = [None, None];
+    for (index, side) in pair_sides(x).iter().enumerate() {
+        let Some(side) = side else { continue };
         let geometry = gram_geometry::<0>(&side.plain, side.chain.invariants());
         let chain = &side.chain;
-        let lift = |d: &Dual<6, 0>| Dual1::<12> {
-            v: d.v,
-            g: chain.gradient(&d.g),
-            h: [],
-        };
-        let (gt0, gt1) = (
-            chain.gradient(&geometry.t0.g),
-            chain.gradient(&geometry.t1.g),
-        );
         let (t0, t1) = (side.plain.t0.v, side.plain.t1.v);
         let ey = chain.v[2];
         let sign = if side.side == Side::AOnB { 1.0 } else { -1.0 };
+        let before = points.len();
         side_quadrature(&geometry, true, r, 0.5, &law, &rule, |p| {
-            let (s, t, dist) = (lift(&p.s), lift(&p.t), lift(&p.dist));
-            // gap = dist − (r_a + r_b): the same gradient.
-            let gap = Dual1::<12> { v: p.gap.v, ..dist };
-            let d: Vec3<Dual1<12>> = std::array::from_fn(|c| {
-                let mut dc = Dual1::<12>::cst(side.d0[c] + side.d1[c] * s.v);
-                for (n, inc) in INCIDENCE.iter().enumerate() {
-                    dc.g[3 * chain.nodes[n] + c] +=
-                        inc[0] - t0 * inc[2] + s.v * (inc[1] - t1 * inc[2]);
-                }
-                for k in 0..12 {
-                    dc.g[k] += side.d1[c] * s.g[k] - ey[c] * (gt0[k] + s.v * gt1[k]);
-                }
-                dc
+            let (s, t, dist) = (p.s.v, p.t.v, p.dist.v);
+            let (traction, dtraction, _) = law.traction(p.gap.v);
+            let rho = dist.recip() * sign;
+            let d: Vec3 = std::array::from_fn(|c| side.d0[c] + side.d1[c] * s);
+            let ddist = -sign / (dist * dist);
+            let normal = std::array::from_fn(|c| {
+                std::array::from_fn(|m| {
+                    let dd =
+                        side.d1[c] * p.s.g[m] - ey[c] * (geometry.t0.g[m] + s * geometry.t1.g[m]);
+                    rho * dd + d[c] * ddist * p.dist.g[m]
+                })
             });
+            let normal_node =
+                INCIDENCE.map(|inc| rho * (inc[0] - t0 * inc[2] + s * (inc[1] - t1 * inc[2])));
             let (s_a, s_b) = match side.side {
                 Side::AOnB => (s, t),
                 Side::BOnA => (t, s),
             };
-            out.push(QuadraturePoint {
+            points.push(QuadraturePoint {
                 side: side.side,
-                s_a,
-                s_b,
-                gap,
-                normal: scale(d, dist.recip() * sign),
-                weight: lift(&p.weight),
-                traction: law.traction_of(gap),
-                energy_density: law.energy_of(gap),
+                s_a: Plain::cst(s_a),
+                s_b: Plain::cst(s_b),
+                gap: Plain::cst(p.gap.v),
+                normal: d.map(|dc| Plain::cst(dc * rho)),
+                weight: Plain::cst(p.weight.v),
+                traction: Plain::cst(traction),
+                energy_density: Plain::cst(law.energy(p.gap.v)),
+            });
+            derivatives.push(PointDerivatives {
+                side: index,
+                s: p.s.g,
+                t: p.t.g,
+                weight: p.weight.g,
+                traction: p.dist.g.map(|g| dtraction * g),
+                normal,
+                normal_node,
             });
         });
+        if points.len() > before {
+            let mut dp = [[0.0; 12]; 6];
+            for (m, row) in dp.iter_mut().enumerate() {
+                let mut unit = [0.0; 6];
+                unit[m] = 1.0;
+                *row = chain.gradient(&unit);
+            }
+            jacobians[index] = Some(SideJacobian {
+                nodes: chain.nodes,
+                dp,
+            });
+        }
     }
-    out
+    (points, derivatives, jacobians)
 }
 
 /// The 12-variable AD evaluation of the pair (the test oracle of the closed-form kernels).
