@@ -168,6 +168,44 @@ pub fn contact(
     }
 }
 
+/// Quasi-static contact (load steps read at static equilibrium, no velocities): `law` without
+/// its dashpots, the tangential history advanced by the relative tangential displacement of the
+/// contact points since the last converged state instead of by v Δt — the backward-Euler return
+/// mapping of the Coulomb slider (Simo & Hughes, *Computational Inelasticity*, 1998, §1.2;
+/// Wriggers, *Computational Contact Mechanics*, 2006, §5.2), with the spring and cap of `law`:
+/// - Δs = Δx_i − Δx_j − (R_i Δθ_i + R_j Δθ_j) × n̂ (its tangential part), Δx, Δθ the
+///   displacements and rotation vectors since the converged state, given as the spheres' `v`
+///   and `omega` (the "velocity" over a unit pseudo-time step);
+/// - ξ_trial = ξ_c (turned into the current tangent plane) + Δs, F_t = −k ξ_trial;
+/// - slip when |F_t| > μ F_n: F_t ← μ F_n F_t/|F_t|, ξ = −F_t/k.
+///
+/// `committed` is ξ_c; returns the loads (`None` when the spheres do not touch) and the history
+/// to commit if this state converges (ξ_trial, or the slipped ξ).
+pub fn static_contact(
+    law: &ContactLaw,
+    increment_i: &Sphere,
+    increment_j: &Sphere,
+    del: Vec3,
+    committed: Vec3,
+) -> (Option<ContactLoads>, Vec3) {
+    let undamped = ContactLaw {
+        normal_damping: 0.0,
+        tangential_damping: 0.0,
+        ..*law
+    };
+    let mut shear = committed;
+    let loads = contact(
+        &undamped,
+        increment_i,
+        increment_j,
+        del,
+        &mut shear,
+        1.0,
+        true,
+    );
+    (loads, shear)
+}
+
 /// LAMMPS `pair_style granular` (22 Jul 2025; <https://docs.lammps.org/pair_granular.html>,
 /// `GranularModel::calculate_forces`) for normal `hooke`/`hertz`, any damping model but
 /// Silbert's, tangential `linear_history` (Hooke) or `mindlin` (Hertz), no rolling/twisting:
@@ -475,6 +513,67 @@ mod tests {
                 let l = contact(&clipped, &away, &j, del, &mut [0.0; 3], 1e-3, true).unwrap();
                 assert_eq!(l.force_i, [0.0; 3]);
             }
+        }
+    }
+
+    /// Quasi-static friction: two pressed spheres, the first moved tangentially by Δ since the
+    /// converged state: F_t = −k_t Δ while k_t Δ < μ F_n (stick), then F_t = μ F_n with the
+    /// history left on the cone, ξ = μ F_n / k_t (slip); a rotation of sphere i by Δθ moves its
+    /// contact point by −R_i Δθ × n̂.
+    #[test]
+    fn static_friction_sticks_then_slides() {
+        for damping in [Damping::Silbert, Damping::Velocity] {
+            let law = ContactLaw {
+                spring: NormalSpring::Hooke,
+                normal_stiffness: 1e3,
+                tangential_stiffness: 400.0,
+                normal_damping: 5.0,
+                tangential_damping: 5.0,
+                friction: 0.5,
+                rolling_friction: 0.0,
+                cohesion: 0.0,
+                damping,
+                limit_damping: true,
+            };
+            let (r, overlap) = (0.5, 0.01);
+            let f_n = 1e3 * overlap;
+            let del = [2.0 * r - overlap, 0.0, 0.0];
+            let at_rest = Sphere {
+                v: [0.0; 3],
+                omega: [0.0; 3],
+                radius: r,
+                mass: 1.0,
+            };
+            let moved = |d: f64| Sphere {
+                v: [0.0, d, 0.0],
+                ..at_rest
+            };
+            let stick = 1e-3; // k_t Δ = 0.4 < μ F_n = 5
+            let (l, xi) = static_contact(&law, &moved(stick), &at_rest, del, [0.0; 3]);
+            let l = l.unwrap();
+            assert!(
+                (l.force_i[0] - f_n).abs() < 1e-12 * f_n,
+                "{damping:?}: no dashpot"
+            );
+            assert!(
+                (l.force_i[1] + 400.0 * stick).abs() < 1e-12,
+                "{:?}",
+                l.force_i
+            );
+            assert!((xi[1] - stick).abs() < 1e-15);
+            let (l, xi) = static_contact(&law, &moved(1.0), &at_rest, del, [0.0; 3]);
+            assert!((l.unwrap().force_i[1] + 0.5 * f_n).abs() < 1e-12);
+            assert!((xi[1] - 0.5 * f_n / 400.0).abs() < 1e-12, "{xi:?}");
+            // The committed history is kept: no further motion, the same force.
+            let (l, _) = static_contact(&law, &at_rest, &at_rest, del, xi);
+            assert!((l.unwrap().force_i[1] + 0.5 * f_n).abs() < 1e-12);
+            // A rotation of i by Δθ about z: slip −R Δθ ẑ × x̂ = −R Δθ ŷ, so F_t = +k_t R Δθ ŷ.
+            let turned = Sphere {
+                omega: [0.0, 0.0, stick / r],
+                ..at_rest
+            };
+            let (l, _) = static_contact(&law, &turned, &at_rest, del, [0.0; 3]);
+            assert!((l.unwrap().force_i[1] - 400.0 * stick).abs() < 1e-12);
         }
     }
 }

@@ -7,9 +7,10 @@
 use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
-use super::granular::{contact, ContactLaw, ContactLoads};
+use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
+use super::state::Kinematics;
 use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
 use crate::math::vector::*;
 use rayon::prelude::*;
@@ -50,6 +51,48 @@ pub struct Contacts {
     pub chain_exclusion: usize,
 }
 
+/// The last converged state of a quasi-static run (positions and orientations). While it is set,
+/// contact histories are not advanced by velocities: each evaluation slides the committed
+/// history by the contact points' relative displacement since this state
+/// ([`static_contact`]), and [`ParticleSystem::commit_friction`] keeps the result when a load
+/// step has converged — friction in a static solve, independent of the relaxation's path.
+#[derive(Debug, Clone)]
+pub struct FrictionReference {
+    pub position: Vec<Vec3>,
+    pub orientation: Vec<Quat>,
+}
+
+impl FrictionReference {
+    /// Particle i's displacement and rotation vector since the reference, as the `v` and `omega`
+    /// of a sphere (over a unit pseudo-time step).
+    #[inline]
+    fn increment(&self, kin: &Kinematics, i: usize) -> Sphere {
+        let rotation = qmul(kin.orientation[i], qconj(self.orientation[i]));
+        Sphere {
+            v: sub(kin.position[i], self.position[i]),
+            omega: to_rotation_vector(rotation),
+            radius: kin.radius[i],
+            mass: kin.mass[i],
+        }
+    }
+
+    /// The quasi-static loads of pair (i, j) and the history to commit.
+    #[inline]
+    fn pair(
+        &self,
+        law: &ContactLaw,
+        kin: &Kinematics,
+        domain: &Domain,
+        [i, j]: [u32; 2],
+        committed: Vec3,
+    ) -> (Option<ContactLoads>, Vec3) {
+        let (i, j) = (i as usize, j as usize);
+        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
+        let (si, sj) = (self.increment(kin, i), self.increment(kin, j));
+        static_contact(law, &si, &sj, del, committed)
+    }
+}
+
 /// A bond that broke: when, which pair, which load dominated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BrokenBond {
@@ -78,6 +121,8 @@ pub struct ParticleSystem {
     pub broken_log: Vec<BrokenBond>,
     /// Σ bond elastic energy at the last force evaluation (J).
     pub bond_energy: f64,
+    /// Quasi-static friction: the last converged state (see [`FrictionReference`]).
+    pub friction_reference: Option<FrictionReference>,
     bond_offsets: Vec<usize>,
     bond_incidence: Vec<u32>,
     bond_loads: Vec<BondLoads>,
@@ -102,6 +147,7 @@ impl ParticleSystem {
             step: 0,
             broken_log: Vec::new(),
             bond_energy: 0.0,
+            friction_reference: None,
             bond_offsets: Vec::new(),
             bond_incidence: Vec::new(),
             bond_loads: Vec::new(),
@@ -275,6 +321,7 @@ impl ParticleSystem {
                 c.list.build(&p.position, &p.radius, &self.domain, excluded);
             }
             let (law, dt, domain) = (c.law, self.dt, self.domain);
+            let reference = self.friction_reference.as_ref();
             let pairs = &c.list.pairs;
             self.contact_loads
                 .resize(pairs.len(), ContactLoads::default());
@@ -285,6 +332,13 @@ impl ParticleSystem {
                 .for_each(|((outs, shears), pairs)| {
                     let kin = p.kinematics();
                     for ((out, shear), pair) in outs.iter_mut().zip(shears).zip(pairs) {
+                        if let Some(r) = reference {
+                            *out = r
+                                .pair(&law, &kin, &domain, *pair, *shear)
+                                .0
+                                .unwrap_or_default();
+                            continue;
+                        }
                         let (i, j) = (pair[0] as usize, pair[1] as usize);
                         let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
                         let (si, sj) = (kin.sphere(i), kin.sphere(j));
@@ -371,6 +425,34 @@ impl ParticleSystem {
                     }
                 }
             });
+    }
+
+    /// Starts quasi-static friction from the current state ([`FrictionReference`]).
+    pub fn hold_friction_reference(&mut self) {
+        self.friction_reference = Some(FrictionReference {
+            position: self.particles.position.clone(),
+            orientation: self.particles.orientation.clone(),
+        });
+    }
+
+    /// After a converged load step: every contact keeps the history it has in the current
+    /// state (stuck or slipped), and the current state becomes the reference.
+    pub fn commit_friction(&mut self) {
+        let (Some(reference), Some(c)) = (self.friction_reference.as_ref(), self.contacts.as_mut())
+        else {
+            return;
+        };
+        let kin = self.particles.kinematics();
+        let (law, domain) = (c.law, self.domain);
+        c.list
+            .shear
+            .par_iter_mut()
+            .zip(c.list.pairs.par_iter())
+            .with_min_len(MIN_CHUNK)
+            .for_each(|(shear, pair)| {
+                *shear = reference.pair(&law, &kin, &domain, *pair, *shear).1;
+            });
+        self.hold_friction_reference();
     }
 
     /// The constraint of particle i, if any.
