@@ -75,6 +75,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a case as lines and as particles and print every shared summary quantity side by
+    /// side with the relative difference, the run time, unknowns and memory of each; writes
+    /// OUT/compare.json and each run's summary and history (OUT/line/, OUT/particle/).
+    Compare {
+        case: PathBuf,
+        #[arg(long, default_value = "compare")]
+        out: PathBuf,
+        /// Print the comparison as JSON (the content of compare.json).
+        #[arg(long)]
+        json: bool,
+    },
     /// Plot a run's curves: PNG and SVG of history.csv in DIR (and the per-fiber tension of a
     /// yarn run), written into DIR.
     Plot { dir: PathBuf },
@@ -229,6 +240,7 @@ pub fn main() -> ExitCode {
                     json,
                 },
         } => bench_yarn(fibers, segments, packing, strain, json),
+        Command::Compare { case, out, json } => compare(&case, &out, json),
         Command::Generate { case, out } => generate(&case, &out),
         Command::Plot { dir } => plot(&dir),
         Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
@@ -752,6 +764,38 @@ fn write_plots(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
         )?);
     }
     Ok(written)
+}
+
+/// `fibermech compare CASE`: both representations, the table (or JSON) on stdout, the folder
+/// `out` (compare.json, line/, particle/) replaced only when both runs succeed.
+fn compare(case_path: &Path, out: &Path, json: bool) -> Result<ExitCode, CliError> {
+    use crate::bridge::compare::{compare, load_both};
+    use crate::bridge::output::files::write_result_folder;
+    let cases = load_both(case_path).map_err(CliError::Command)?;
+    let folder = ResultFolder::create(out)?;
+    let mut run = |case: &LoadedCase| {
+        run_with_progress(case, case_path, None).map_err(|e| match e {
+            CliError::Study { source, .. } => source.to_string(),
+            e => e.to_string(),
+        })
+    };
+    let comparison = compare(&cases, &mut run)
+        .map_err(|e| CliError::Command(format!("{}: {e}", case_path.display())))?;
+    let table = comparison.to_json();
+    let text = serde_json::to_string_pretty(&table).expect("plain numbers encode");
+    folder.commit_with(|dir| {
+        for r in &comparison.runs {
+            write_result_folder(&r.output, &dir.join(r.representation.name()))?;
+        }
+        let path = dir.join("compare.json");
+        std::fs::write(&path, &text).map_err(|e| OutputError::io(&path, e))
+    })?;
+    if json {
+        println!("{text}");
+    } else {
+        print!("{}", comparison.table());
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, CliError> {

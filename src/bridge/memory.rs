@@ -24,6 +24,21 @@ pub fn particle_bytes(particles: f64) -> f64 {
     1.0e3 * particles
 }
 
+/// Resets the peak resident memory of this process to its current resident memory (Linux ≥ 4.0:
+/// writing `5` to /proc/self/clear_refs); `false` where that is not possible.
+pub fn reset_peak_resident() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// Peak resident memory of this process since the start or the last [`reset_peak_resident`]
+/// (bytes): `VmHWM` of /proc/self/status; `None` where it cannot be read.
+pub fn peak_resident_bytes() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
 /// Memory this machine has available (bytes): `MemAvailable` of /proc/meminfo, else `MemTotal`;
 /// `None` where neither can be read (then nothing is refused).
 pub fn available_bytes() -> Option<f64> {

@@ -8,10 +8,12 @@
 //! 3. [`case`]: the case file's shared tables (the `[test]` table is read by its study);
 //! 4. [`convert`]: fibers + materials → beam model, particle model, LAMMPS deck;
 //! 5. [`study`]: one file per test kind and the registry;
-//! 6. [`bench`]: the benchmark drivers.
+//! 6. [`bench`]: the benchmark drivers;
+//! 7. [`compare`]: one case run as lines and as particles, side by side.
 
 pub mod bench;
 pub mod case;
+pub mod compare;
 pub mod convert;
 pub mod geometry;
 pub mod memory;

@@ -51,8 +51,17 @@ impl ResultFolder {
 
     /// Writes summary.json, history.csv and the extra files of `out`, then replaces the target
     /// folder with the fresh one.
-    pub fn commit(mut self, out: &StudyOutput) -> Result<(), OutputError> {
-        write_files(out, &self.fresh)?;
+    pub fn commit(self, out: &StudyOutput) -> Result<(), OutputError> {
+        self.commit_with(|dir| write_files(out, dir))
+    }
+
+    /// Writes the folder's files with `write` (given the fresh folder), then replaces the target
+    /// folder with the fresh one.
+    pub fn commit_with(
+        mut self,
+        write: impl FnOnce(&Path) -> Result<(), OutputError>,
+    ) -> Result<(), OutputError> {
+        write(&self.fresh)?;
         let dir = &self.target;
         let parent = self.fresh.parent().expect("the fresh folder has a parent");
         let name = dir

@@ -197,11 +197,7 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
         } else {
             format!("read by {}", readers.join(", "))
         };
-        let needs = if matches!(table, "particle" | "heat") {
-            Representation::Particle
-        } else {
-            Representation::Line
-        };
+        let needs = table_representation(table);
         if case.representation != needs {
             return Err(CaseError::new(
                 path,
@@ -225,6 +221,16 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
         }
     }
     Ok(())
+}
+
+/// The representation that reads the optional table `table`: `[particle]` and `[heat]` are read
+/// with particles, the rest (`[line]`, `[contact]`, `[damage]`, `[[obstacle]]`) with lines.
+pub fn table_representation(table: &str) -> Representation {
+    if matches!(table, "particle" | "heat") {
+        Representation::Particle
+    } else {
+        Representation::Line
+    }
 }
 
 /// Refuses a particle model of `particles` spheres that does not fit in memory, naming `field`
