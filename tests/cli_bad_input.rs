@@ -93,6 +93,8 @@ enum Input {
     Case(String),
     /// A case file with extra files beside it (name, contents).
     CaseWith(String, Vec<(&'static str, String)>),
+    /// `fibermech compare case.toml --out out` on this case file text.
+    Compare(String),
     /// Command-line arguments; `{case}` is BASE written as case.toml, `{dir}` the scratch folder,
     /// `{out}` the output folder.
     Args(Vec<&'static str>),
@@ -127,6 +129,10 @@ fn bad(class: &'static str, name: &'static str, input: Input, words: &[&'static 
 
 fn case(text: String) -> Input {
     Input::Case(text)
+}
+
+fn compare(text: String) -> Input {
+    Input::Compare(text)
 }
 
 fn args(a: &[&'static str]) -> Input {
@@ -263,6 +269,16 @@ fn inputs() -> Vec<Bad> {
         bad("cli", "bench_line_negative", args(&["bench", "line", "--segments=-5"]), &["--segments"]),
         bad("cli", "bench_yarn_packing", args(&["bench", "yarn", "--fibers", "7", "--packing", "0.95"]), &["packing"]),
         bad("cli", "bench_yarn_strain_nan", args(&["bench", "yarn", "--fibers", "7", "--segments", "10", "--strain", "NaN"]), &["strain"]),
+        // compare: a case that cannot run as one representation says which and why.
+        bad("compare", "compare_damage", compare(test("kind = \"tension\"\nstrain = 0.01") + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "no particle counterpart", "remove it"]),
+        bad("compare", "compare_capstan", compare(capstan("steps = 4", "steps = 4")), &["cannot run as representation = \"particle\"", "capstan"]),
+        bad("compare", "compare_yarn_lateral_load", compare(yarn("").replacen("steps = 1", "steps = 1\nlateral_load = 1.0", 1)), &["cannot run as representation = \"particle\"", "test.lateral_load", "representation = \"line\" only"]),
+        bad("compare", "compare_yarn_broken", compare(yarn("").replacen("segment_length", "breaks_per_fiber = 2\nbreak_count = \"fixed\"\nsegment_length", 1)), &["cannot run as representation = \"particle\"", "reach neither end"]),
+        bad("compare", "compare_yarn_spring_bonds", compare(yarn("[particle]\nbond_model = \"spring\"\n")), &["cannot run as representation = \"particle\"", "bond_model"]),
+        bad("compare", "compare_malformed", compare(base("[test]", "[test")), &["malformed"]),
+        bad("compare", "compare_unknown_key", compare(base("steps = 4", "steps = 4\ntip_forse = 2.0")), &["representation = \"line\"", "test.tip_forse"]),
+        bad("missing file", "compare_case", args(&["compare", "{dir}/nosuch.toml", "--out", "{out}"]), &["nosuch.toml", "cannot read"]),
+        bad("missing file", "compare_out_unwritable", args(&["compare", "{case}", "--out", "{case}/out"]), &["cannot"]),
         Bad {
             expect: Expect::Warning,
             ..bad("cli", "bench_particle_threads", args(&["bench", "particle", "--particles", "200", "--steps", "2", "--threads", "100000"]), &["--threads", "available"])
@@ -293,6 +309,16 @@ fn check(bad: &Bad, root: &Path) -> Vec<String> {
             .replace("{out}", &out.display().to_string())
     };
     let (arguments, names_case): (Vec<String>, bool) = match &bad.input {
+        Input::Compare(text) => {
+            std::fs::write(&case_path, text).unwrap();
+            (
+                fill("compare {case} --out {out}")
+                    .split(' ')
+                    .map(String::from)
+                    .collect(),
+                true,
+            )
+        }
         Input::Case(text) | Input::CaseWith(text, _) => {
             std::fs::write(&case_path, text).unwrap();
             if let Input::CaseWith(_, files) = &bad.input {
