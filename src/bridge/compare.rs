@@ -94,6 +94,8 @@ pub struct Row {
     pub particle: f64,
     /// (particle − line)/|line|; `None` when the line value is 0 and the particle value is not.
     pub relative_difference: Option<f64>,
+    /// Whether both values are counts (JSON integers), printed as integers.
+    pub count: bool,
 }
 
 /// A case run as lines and as particles.
@@ -171,13 +173,14 @@ fn unknowns(case: &LoadedCase, output: &StudyOutput) -> usize {
 fn shared_rows(line: &Map<String, Value>, particle: &Map<String, Value>) -> Vec<Row> {
     line.iter()
         .filter_map(|(key, value)| {
-            let l = value.as_f64()?;
-            let p = particle.get(key)?.as_f64()?;
+            let other = particle.get(key)?;
+            let (l, p) = (value.as_f64()?, other.as_f64()?);
             Some(Row {
                 quantity: key.clone(),
                 line: l,
                 particle: p,
                 relative_difference: relative_difference(l, p),
+                count: value.is_u64() && other.is_u64(),
             })
         })
         .collect()
@@ -229,10 +232,17 @@ impl Comparison {
         };
         let diff = |d: Option<f64>| d.map_or("-".to_string(), |d| format!("{d:.2e}"));
         for r in &self.rows {
+            let show = |x: f64| {
+                if r.count {
+                    format!("{x}")
+                } else {
+                    format!("{x:.6e}")
+                }
+            };
             row(
                 &r.quantity,
-                format!("{:.6e}", r.line),
-                format!("{:.6e}", r.particle),
+                show(r.line),
+                show(r.particle),
                 diff(r.relative_difference),
             );
         }
