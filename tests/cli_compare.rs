@@ -108,7 +108,7 @@ fn three_point_bending_within_the_line_discretisation() {
         "validation/line_three_point_bending_im7.toml",
         &["bending_stiffness_n_per_m", "reaction_force_n"],
     );
-    // 40 beam segments: measured 5.4e-3, the line model's O(h²) discretisation error (README:
+    // 20 beam segments: measured 5.4e-3, the line model's O(h²) discretisation error (README:
     // the bending stiffness converges at second order in the segment length).
     assert!(difference(&d, "bending_stiffness_n_per_m") < 1e-2, "{d}");
 }
