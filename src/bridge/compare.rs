@@ -7,7 +7,8 @@
 //! `[[obstacle]]`) are refused: the two runs would not be the same physics. Both cases are read
 //! and checked before either runs; a run that fails names its representation and why.
 //!
-//! The comparison: every numeric summary key both runs report, with the relative difference
+//! The comparison: every number both summaries report (nested ones by path, e.g.
+//! `fibers[2].tension_n`), with the relative difference
 //! (particle − line)/|line|, and per run its wall time, unknowns (degrees of freedom of the model,
 //! supports included: 3 per node + 1 twist per segment for beams, 6 per sphere for particles;
 //! conductivity: one temperature per node or sphere) and peak resident memory (VmHWM of the
@@ -168,22 +169,48 @@ fn unknowns(case: &LoadedCase, output: &StudyOutput) -> usize {
     }
 }
 
-/// Every numeric key of both summaries (in the line summary's order) with its relative
-/// difference.
+/// Every number both summaries hold at the same place (in the line summary's order), with its
+/// relative difference. Nested values are named by their path: `fibers[2].tension_n`.
 fn shared_rows(line: &Map<String, Value>, particle: &Map<String, Value>) -> Vec<Row> {
-    line.iter()
-        .filter_map(|(key, value)| {
-            let other = particle.get(key)?;
-            let (l, p) = (value.as_f64()?, other.as_f64()?);
-            Some(Row {
-                quantity: key.clone(),
+    let mut rows = Vec::new();
+    for (key, value) in line {
+        if let Some(other) = particle.get(key) {
+            shared_values(key.clone(), value, other, &mut rows);
+        }
+    }
+    rows
+}
+
+/// The rows of two values at the path `name`: numbers compared, objects by key, arrays by index.
+fn shared_values(name: String, line: &Value, particle: &Value, rows: &mut Vec<Row>) {
+    match (line, particle) {
+        (Value::Number(a), Value::Number(b)) => {
+            let (l, p) = (
+                a.as_f64().unwrap_or(f64::NAN),
+                b.as_f64().unwrap_or(f64::NAN),
+            );
+            rows.push(Row {
+                quantity: name,
                 line: l,
                 particle: p,
                 relative_difference: relative_difference(l, p),
-                count: value.is_u64() && other.is_u64(),
-            })
-        })
-        .collect()
+                count: a.is_u64() && b.is_u64(),
+            });
+        }
+        (Value::Object(a), Value::Object(b)) => {
+            for (key, value) in a {
+                if let Some(other) = b.get(key) {
+                    shared_values(format!("{name}.{key}"), value, other, rows);
+                }
+            }
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
+            for (k, (x, y)) in a.iter().zip(b).enumerate() {
+                shared_values(format!("{name}[{k}]"), x, y, rows);
+            }
+        }
+        _ => {}
+    }
 }
 
 /// (particle − line)/|line|: 0 when both are 0, `None` when only the line value is.
@@ -268,5 +295,52 @@ impl Comparison {
         let (a, b, d) = pair(&|r| r.peak_memory_bytes.map(|m| m / 1e6));
         row("peak memory (MB)", a, b, d);
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_differences_and_shared_rows() {
+        assert_eq!(relative_difference(2.0, 3.0), Some(0.5));
+        assert_eq!(relative_difference(-2.0, -3.0), Some(-0.5));
+        assert_eq!(relative_difference(0.0, 0.0), Some(0.0));
+        assert_eq!(relative_difference(0.0, 1.0), None);
+        let line = json!({"case": "c", "f": 1.0, "n": 3, "only_line": 2.0,
+                          "fibers": [{"t": 1.0, "s": "x"}, {"t": 2.0}]});
+        let particle = json!({"case": "c", "n": 4, "f": 1.5, "only_particle": 1.0,
+                              "fibers": [{"t": 1.1}, {"t": 1.8}]});
+        let rows = shared_rows(line.as_object().unwrap(), particle.as_object().unwrap());
+        let names: Vec<&str> = rows.iter().map(|r| r.quantity.as_str()).collect();
+        assert_eq!(names, ["f", "n", "fibers[0].t", "fibers[1].t"]);
+        assert!(!rows[0].count && rows[1].count);
+        assert!((rows[3].relative_difference.unwrap() + 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn each_run_reads_its_own_tables() {
+        let dir =
+            std::env::temp_dir().join(format!("fibermech_compare_unit_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("case.toml");
+        let base = "name = \"c\"\nrepresentation = \"line\"\n[[material]]\nname = \"M\"\n\
+                    youngs_modulus = 1e9\nshear_modulus = 4e8\ndensity = 1e3\n[geometry]\n\
+                    kind = \"straight_fiber\"\nlength = 1e-3\nradius = 1e-5\nsegments = 4\n\
+                    material = \"M\"\n[test]\nkind = \"tension\"\nstrain = 0.01\nsteps = 1\n";
+        std::fs::write(
+            &path,
+            format!("{base}[line]\nmax_iterations = 20\n[particle]\nsphere_spacing = 5e-4\n"),
+        )
+        .unwrap();
+        let [line, particle] = load_both(&path).unwrap();
+        assert_eq!(line.representation, Representation::Line);
+        assert_eq!(particle.representation, Representation::Particle);
+        assert_eq!(particle.particle.sphere_spacing, Some(5e-4));
+        std::fs::write(&path, format!("{base}[damage]\nlaw = \"critical_force\"\n")).unwrap();
+        let e = load_both(&path).unwrap_err();
+        assert!(e.contains("[damage]") && e.contains("remove it"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
