@@ -142,3 +142,30 @@ fn particle_frictional_yarn_approaches_the_helix_estimate() {
     );
     assert!((fp / fl - 1.0).abs() < 1e-2, "{fp} vs {fl}");
 }
+
+/// The particle yarn's results do not depend on the thread count: 19 twisted fibers with
+/// frictional contact (589 spheres, beyond the 512 items of one parallel chunk) give the same
+/// summary and history on 1 and 2 threads.
+#[test]
+fn particle_yarn_is_identical_on_one_and_two_threads() {
+    let text = "name = \"y\"\nrepresentation = \"particle\"\n[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\n\
+         [geometry]\nkind = \"yarn\"\nlength = 3e-4\nfibers = 19\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = 0.7\ntwist = 8000.0\nsegment_length = 1e-5\n\
+         [particle.contact]\nmodel = \"hooke\"\nfriction = 0.3\n[test]\nkind = \"yarn_tension\"\nstrain = 0.01\nsteps = 1\n";
+    let case = parse_case(text, Path::new("yarn.toml")).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| run_case(&case, &mut Recorder::silent()).unwrap())
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.get("particles").unwrap() > 512.0);
+    assert!(
+        one.get("active_contacts").unwrap() > 0.0,
+        "{:?}",
+        one.summary
+    );
+    assert_eq!(one.summary, two.summary);
+    assert_eq!(one.history.to_csv(), two.history.to_csv());
+}
