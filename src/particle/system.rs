@@ -10,8 +10,7 @@ use super::bond_spring::spring_elastic;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
-use super::state::Kinematics;
-use super::state::{Bonds, Constraint, Particles, NO_CONSTRAINT};
+use super::state::{Bonds, Constraint, Kinematics, Particles, NO_CONSTRAINT};
 use crate::math::vector::*;
 use rayon::prelude::*;
 

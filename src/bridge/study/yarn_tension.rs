@@ -8,7 +8,7 @@
 //!   displacement since the last converged step, `particle::granular::static_contact`); each
 //!   load step is solved to static equilibrium (`ParticleSystem::solve_static`).
 //!
-//! Outputs per fiber: radial position ρ (mean distance of its centerline from the yarn axis),
+//! Outputs per fiber (both representations): radial position ρ (mean distance of its centerline from the yarn axis),
 //! fiber/yarn length ratio (arc length over axial extent, 1/cos α for a helix) and axial tension
 //! N = E A ε (mean over its segments). The yarn modulus is the slope of the grip force over the
 //! fiber area crossing the mid-plane against the yarn strain; it is compared with the ideal
@@ -22,17 +22,16 @@ use super::{check_steps, check_strain, Study, TestKeys};
 use crate::bridge::case::{non_negative, positive, Case, CaseError, Representation};
 use crate::bridge::convert::particle_model::build_chain_model;
 use crate::bridge::convert::to_line::{beam_model, failure_laws};
-use crate::bridge::output::report::{History, HISTORY_COLUMNS};
-use crate::math::vector::{add, norm, sub};
-use crate::particle::relax::RelaxOptions;
-use crate::particle::state::Constraint;
-use crate::particle::system::{BondLaw, ParticleSystem};
 use crate::bridge::geometry::FiberSet;
-use crate::bridge::output::report::{StudyError, StudyOutput};
+use crate::bridge::output::report::{History, StudyError, StudyOutput, HISTORY_COLUMNS};
 use crate::line::contact::interaction::Contact;
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::solver::{AxisPull, Loading, Solver};
 use crate::line::sparse::PhaseTimes;
+use crate::math::vector::{add, norm, sub};
+use crate::particle::relax::RelaxOptions;
+use crate::particle::state::Constraint;
+use crate::particle::system::{BondLaw, ParticleSystem};
 use serde::Deserialize;
 use serde_json::json;
 use std::path::Path;
