@@ -460,6 +460,10 @@ fn particle_yarn_tension(
     }
     let mut out = StudyOutput::default();
     yarn.summarize(&mut out, modulus, &strains, &forces, e_f, test.lateral_load);
+    // The line keys that are zero here by construction: no holding springs, no compaction, every
+    // fiber gripped.
+    out.set("holding_force_n", 0.0);
+    out.count("compaction_iterations", 0);
     out.count("floating_pieces", 0);
     let p = &sys.particles;
     let (pairs, overlap) = sys.contacts.as_ref().map_or((0, None), |c| {
