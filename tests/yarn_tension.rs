@@ -9,6 +9,12 @@ use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::run_case;
 use std::path::Path;
 
+/// Runs a yarn case file's text.
+fn run(text: &str) -> StudyOutput {
+    let case = parse_case(text, Path::new("yarn.toml")).unwrap();
+    run_case(&case, &mut Recorder::silent()).unwrap()
+}
+
 fn yarn(twist: f64, contact: bool) -> StudyOutput {
     let contact = if contact {
         "[contact]\npenalty_stiffness = 1e9\nmu_static = 0.2\nmu_kinetic = 0.2\n"
@@ -20,8 +26,7 @@ fn yarn(twist: f64, contact: bool) -> StudyOutput {
          [geometry]\nkind = \"yarn\"\nlength = 4e-4\nfibers = 7\nradius = 7e-6\nmaterial = \"kynol\"\npacking_fraction = 0.6\ntwist = {twist}\nsegment_length = 1e-5\n\
          {contact}[test]\nkind = \"yarn_tension\"\nstrain = 0.01\nsteps = 2\n"
     );
-    let case = parse_case(&text, Path::new("yarn.toml")).unwrap();
-    run_case(&case, &mut Recorder::silent()).unwrap()
+    run(&text)
 }
 
 #[test]
@@ -64,8 +69,7 @@ fn im7_yarn(representation: &str, twist: f64, contact: bool) -> StudyOutput {
          [geometry]\nkind = \"yarn\"\nlength = 2e-4\nfibers = 7\nradius = 2.6e-6\nmaterial = \"IM7\"\npacking_fraction = 0.75\ntwist = {twist}\nsegment_length = 1e-5\n\
          {contact}[test]\nkind = \"yarn_tension\"\nstrain = 0.01\nsteps = 1\n"
     );
-    let case = parse_case(&text, Path::new("yarn.toml")).unwrap();
-    run_case(&case, &mut Recorder::silent()).unwrap()
+    run(&text)
 }
 
 /// Particles, no contact, no twist: seven straight chains of springs k_r = E A / l₀ in series
