@@ -607,6 +607,7 @@ const PIECE_VARS: usize = 9;
 /// sums over z are then mapped to the invariants by the chain rule through z's own derivatives
 /// (the piece ends b0, b1 are the break points of [`side_breaks`], found in plain values and
 /// differentiated through their formula).
+#[allow(clippy::needless_range_loop)] // (variable, invariant) index arithmetic
 fn side_energy<const M: usize>(
     found: &[(Plain, Break)],
     geometry: &SideGeometry<Dual<6, M>>,
