@@ -243,12 +243,20 @@ impl Solver {
             self.iterations += 1;
             let energy_norm = delta.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>().abs();
             let first = *first_energy_norm.get_or_insert(energy_norm.max(f64::MIN_POSITIVE));
-            // Line search: halve α until the residual or the potential decreases.
+            // Line search: halve α until the residual or the potential decreases. With friction
+            // the forces have no potential (the stick energy is path-dependent): a lower "energy"
+            // says nothing about progress, and accepting it let stick/slip switching cycle at
+            // |r| ≈ 1e-6 N for tens of iterations (issue 11 item 4); there the residual alone
+            // decides (the merit function ½|r|², Dennis & Schnabel 1996, §6.5). A release step
+            // (implicit dynamics) keeps the energy test: its inertia dominates the iteration, and
+            // without it the IM7 damage + contact yarn's release fails to converge at λ = 0.846.
             let pot0 = eval.energy - dot_full(&external, &self.state.q)
                 + dynamic.map_or(0.0, |d| {
                     d.kinetic_potential(&self.state.q, &self.lumped_mass)
                 });
             let base = self.state.q.clone();
+            let conservative =
+                dynamic.is_some() || !self.contact.as_ref().is_some_and(|c| c.has_friction());
             let mut alpha = 1.0;
             let mut accepted = None;
             for _ in 0..8 {
@@ -266,7 +274,8 @@ impl Solver {
                         d.kinetic_potential(&self.state.q, &self.lumped_mass)
                     });
                 let rn = self.scaled_norm(&rt);
-                if rn.is_finite() && pot.is_finite() && (rn <= r0 || pot <= pot0) {
+                if rn.is_finite() && pot.is_finite() && (rn <= r0 || (conservative && pot <= pot0))
+                {
                     accepted = Some((trial, rn, trial_history));
                     break;
                 }
