@@ -7,9 +7,12 @@
 //! - [`math`]: the numerical vocabulary of every layer (automatic differentiation, small
 //!   vectors and quaternions, quadrature).
 //! - [`material`]: materials and fiber sections.
+//! - [`conduction`]: the heat-conduction network (conductance Laplacian, explicit and implicit
+//!   steps, direct steady state) that both representations build.
 
 pub mod bridge;
 pub mod cli;
+pub mod conduction;
 pub mod line;
 pub mod material;
 pub mod math;
