@@ -4,6 +4,7 @@ pub mod assembly;
 pub mod beam;
 pub mod damage;
 pub mod elastica;
+pub mod heat;
 pub mod model;
 pub mod solver;
 pub mod sparse;

@@ -1,7 +1,7 @@
 //! `fibermech bench heat`: steady-state heat on straight chains, direct sparse solve against
 //! explicit stepping.
 
-use crate::bridge::case::{HeatSettings, Material};
+use crate::bridge::case::{HeatSettings, Material, Representation};
 use crate::bridge::geometry::{straight_fiber, FiberSet};
 use crate::bridge::output::report::StudyError;
 use crate::bridge::study::conductivity::{Conductivity, HeatMethod, ThermalModel};
@@ -61,6 +61,9 @@ pub fn bench_heat(
         axis: None,
         end_length: None,
         reference_area: None,
+        timestep: None,
+        strain_rate: None,
+        duration: None,
     };
     let settings = HeatSettings {
         max_steps: max_explicit_steps,
@@ -86,7 +89,14 @@ pub fn bench_heat(
                 "IM7",
             )],
         };
-        let model = ThermalModel::build(&test, &settings, std::slice::from_ref(&im7), &fibers)?;
+        let model = ThermalModel::build(
+            &test,
+            Representation::Particle,
+            &settings,
+            None,
+            std::slice::from_ref(&im7),
+            &fibers,
+        )?;
         test.method = HeatMethod::Direct;
         // Best of three: the first call also pays for faer's and rayon's start-up.
         let mut direct = model.solve(&test, &settings, &Recorder::silent())?;

@@ -21,10 +21,16 @@ use crate::bridge::case::{
 use crate::bridge::convert::to_particle::fibers_to_chains;
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{History, StudyError, StudyOutput};
-use crate::particle::heat::{
-    contact_radius, rod_conductance, run_to_steady_state, ConductanceNetwork, ContactLaw,
-    ExplicitRun, HeatError, Link,
+use crate::bridge::convert::to_line::beam_model;
+use crate::line::contact::assembly::{contact_segments, node_positions};
+use crate::line::contact::interaction::arc_neighbours;
+use crate::line::contact::segment_segment::ContactSettings;
+use crate::line::heat::contact_conduction;
+use crate::conduction::{
+    end_fluxes, rod_conductance, run_implicit_to_steady_state, run_to_steady_state,
+    ConductanceNetwork, ContactLaw, ExplicitRun, HeatError, ImplicitRun, Link,
 };
+use crate::particle::heat::contact_radius;
 use rayon::prelude::*;
 use serde::Deserialize;
 use serde_json::Value;
@@ -49,11 +55,23 @@ pub struct Conductivity {
     /// centroid) before solving; default 0. Turns straight fibers into helices whose bonds stretch.
     #[serde(default)]
     pub applied_twist: f64,
-    /// `"direct"` (sparse Cholesky of the conductance Laplacian, default) or `"explicit"`
-    /// (time stepping until the end fluxes balance).
+    /// `"direct"` (sparse Cholesky of the conductance Laplacian, default), `"explicit"`
+    /// (forward Euler until the end fluxes balance) or `"implicit"` (backward Euler until the
+    /// end fluxes balance).
     #[serde(default)]
     pub method: HeatMethod,
-    /// Explicit runs stop when |Q_hot − Q_cold| ≤ flux_tolerance · |Q_hot|; default 1e-6.
+    /// Time step (s) of implicit (backward Euler) runs and of the heat steps of a strained run
+    /// on lines; default τ / 50 with τ = max(ρ c_p / k) L₀² / π², the slowest diffusion time.
+    #[serde(default)]
+    pub timestep: Option<f64>,
+    /// Thermomechanical run: the fibers are stretched along the axis at this engineering
+    /// strain rate (1/s) for `duration` while the ends are held at t_hot / t_cold.
+    #[serde(default)]
+    pub strain_rate: Option<f64>,
+    /// Length (s) of a thermomechanical run (needs `strain_rate`).
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Transient runs stop when |Q_hot − Q_cold| ≤ flux_tolerance · |Q_hot|; default 1e-6.
     #[serde(default = "default_flux_tolerance")]
     pub flux_tolerance: f64,
     /// Fiber–fiber contact conductance h (W/(m²·K)), Q = h π a² ΔT; default 0 (no contact heat).
@@ -83,6 +101,17 @@ pub enum HeatMethod {
     #[default]
     Direct,
     Explicit,
+    Implicit,
+}
+
+impl HeatMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            HeatMethod::Direct => "direct",
+            HeatMethod::Explicit => "explicit",
+            HeatMethod::Implicit => "implicit",
+        }
+    }
 }
 
 /// A coordinate axis.
@@ -106,13 +135,34 @@ fn default_flux_tolerance() -> f64 {
 
 impl TestKeys for Conductivity {
     const KIND: &'static str = "conductivity";
-    const TABLES: &'static [&'static str] = &["heat"];
+    const TABLES: &'static [&'static str] = &["heat", "contact", "particle"];
     const LOAD: &'static str = "test.applied_strain";
 }
 
 impl Study for Conductivity {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_conductivity(path, self, &case.heat)?;
+        if self.strain_rate.is_none() && case.given.contains(&"particle") {
+            return Err(CaseError::new(
+                path,
+                "particle",
+                "[particle] is read by the conductivity test only in a strained run \
+                 (test.strain_rate, the bond mechanics); remove it"
+                    .into(),
+            ));
+        }
+        if self.strain_rate.is_some()
+            && case.heat.spacing.is_some()
+            && case.particle.sphere_spacing.is_some()
+        {
+            return Err(CaseError::new(
+                path,
+                "heat.spacing",
+                "a strained particle run uses one set of spheres for heat and mechanics: give \
+                 heat.spacing or particle.sphere_spacing, not both"
+                    .into(),
+            ));
+        }
         // Spheres at `heat.spacing` (default 2r) along every fiber.
         let particles: f64 = case
             .fibers()
@@ -134,14 +184,17 @@ impl Study for Conductivity {
         fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
-        if case.representation != Representation::Particle {
-            return Err(StudyError::Input(
-                "representation: the conductivity study runs on particle chains; set \
-                 representation = \"particle\""
-                    .into(),
-            ));
+        if self.strain_rate.is_some() {
+            return super::conductivity_strain::run(self, case, fibers, recorder);
         }
-        let model = ThermalModel::build(self, &case.heat, &case.material, fibers)?;
+        let model = ThermalModel::build(
+            self,
+            case.representation,
+            &case.heat,
+            case.contact,
+            &case.material,
+            fibers,
+        )?;
         let solution = model.solve(self, &case.heat, recorder)?;
         recorder.heat(&HeatFrame {
             positions: &model.positions,
@@ -151,7 +204,7 @@ impl Study for Conductivity {
             links: &model.links,
             conductance: &model.conductance,
         })?;
-        Ok(report(self, &model, &solution))
+        Ok(report(self, case.representation, &model, &solution))
     }
 }
 
@@ -179,6 +232,82 @@ fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result
             "test.applied_twist",
             format!("must be finite (rad/m), got {}", c.applied_twist),
         ));
+    }
+    match (c.strain_rate, c.duration) {
+        (Some(rate), Some(duration)) => {
+            if !(rate.is_finite() && rate != 0.0) {
+                return Err(CaseError::new(
+                    path,
+                    "test.strain_rate",
+                    format!("must be a finite, non-zero strain rate (1/s), got {rate}"),
+                ));
+            }
+            positive(path, "test.duration", duration)?;
+            if rate * duration <= -1.0 {
+                return Err(CaseError::new(
+                    path,
+                    "test.duration",
+                    format!(
+                        "strain_rate x duration = {} compresses the fibers to zero length; \
+                         shorten the run or lower |strain_rate|",
+                        rate * duration
+                    ),
+                ));
+            }
+            if c.applied_strain != 0.0 || c.applied_twist != 0.0 {
+                return Err(CaseError::new(
+                    path,
+                    "test.strain_rate",
+                    "a strained run starts from the undeformed fibers: remove applied_strain \
+                     and applied_twist"
+                        .into(),
+                ));
+            }
+            if c.method != HeatMethod::Direct {
+                return Err(CaseError::new(
+                    path,
+                    "test.method",
+                    "a strained run steps the heat itself (explicit on particles, implicit on \
+                     lines); remove method"
+                        .into(),
+                ));
+            }
+        }
+        (Some(_), None) => {
+            return Err(CaseError::new(
+                path,
+                "test.duration",
+                "test.strain_rate needs test.duration (s), the length of the strained run".into(),
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(CaseError::new(
+                path,
+                "test.strain_rate",
+                "test.duration is the length of a strained run: give test.strain_rate (1/s) too, \
+                 or remove duration"
+                    .into(),
+            ))
+        }
+        (None, None) => {}
+    }
+    if let Some(dt) = c.timestep {
+        positive(path, "test.timestep", dt)?;
+        if c.method == HeatMethod::Explicit {
+            return Err(CaseError::new(
+                path,
+                "test.timestep",
+                "is the implicit time step; explicit runs take heat.timestep".into(),
+            ));
+        }
+        if c.method == HeatMethod::Direct && c.strain_rate.is_none() {
+            return Err(CaseError::new(
+                path,
+                "test.timestep",
+                "the direct solve has no time step: set method = \"implicit\" or remove it"
+                    .into(),
+            ));
+        }
     }
     if !(c.flux_tolerance > 0.0 && c.flux_tolerance < 1.0) {
         return Err(CaseError::new(
@@ -225,43 +354,55 @@ fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result
 
 /// The particle chains of a study as a thermal network, with its held end regions.
 pub(crate) struct ThermalModel {
-    network: ConductanceNetwork,
+    pub(crate) network: ConductanceNetwork,
     /// Heat capacity C_i = c_p m_i per particle (J/K).
-    capacity: Vec<f64>,
+    pub(crate) capacity: Vec<f64>,
     /// Initial temperatures: T_hot in the hot region, T_cold elsewhere (K).
-    temperature: Vec<f64>,
-    fixed: Vec<bool>,
-    hot: Vec<usize>,
-    cold: Vec<usize>,
+    pub(crate) temperature: Vec<f64>,
+    pub(crate) fixed: Vec<bool>,
+    pub(crate) hot: Vec<usize>,
+    pub(crate) cold: Vec<usize>,
     /// Reference distance L₀ between the held regions along the axis (m).
-    length: f64,
-    reference_area: f64,
-    bonds: usize,
-    contacts: usize,
-    axis: usize,
-    /// Sphere centres in the deformed configuration (m), radii (m) and fibers, for output.
-    positions: Vec<[f64; 3]>,
-    radius: Vec<f64>,
-    fiber: Vec<usize>,
+    pub(crate) length: f64,
+    pub(crate) reference_area: f64,
+    pub(crate) bonds: usize,
+    pub(crate) contacts: usize,
+    /// Total area (m²) and conductance (W/K) of the conducting contacts.
+    pub(crate) contact_area: f64,
+    pub(crate) contact_conductance: f64,
+    /// Slowest diffusion time estimate τ = max(ρ c_p / k) L₀² / π² (s): the default implicit
+    /// time step is τ / 50.
+    pub(crate) diffusion_time: f64,
+    pub(crate) axis: usize,
+    /// Undeformed positions, and per rod (bond or segment): rest length, k̂ and end nodes.
+    pub(crate) reference: Vec<[f64; 3]>,
+    pub(crate) rest_length: Vec<f64>,
+    pub(crate) rod_khat: Vec<f64>,
+    pub(crate) rod_pairs: Vec<[usize; 2]>,
+    /// Nodes (sphere centres or line nodes) in the deformed configuration (m), radii (m) and
+    /// fibers, for output.
+    pub(crate) positions: Vec<[f64; 3]>,
+    pub(crate) radius: Vec<f64>,
+    pub(crate) fiber: Vec<usize>,
     /// The conducting links (bonds, then contacts) and their conductances (W/K).
-    links: Vec<[usize; 2]>,
-    conductance: Vec<f64>,
+    pub(crate) links: Vec<[usize; 2]>,
+    pub(crate) conductance: Vec<f64>,
 }
 
 /// How the steady state was reached.
 pub(crate) struct Solution {
-    temperature: Vec<f64>,
-    heat_out_of_hot: f64,
-    heat_into_cold: f64,
+    pub(crate) temperature: Vec<f64>,
+    pub(crate) heat_out_of_hot: f64,
+    pub(crate) heat_into_cold: f64,
     /// Explicit steps taken (0 for the direct solve).
     pub(crate) steps: usize,
     /// Explicit time step (s), 0 for the direct solve.
-    timestep: f64,
-    floating: usize,
+    pub(crate) timestep: f64,
+    pub(crate) floating: usize,
     pub(crate) seconds: f64,
     /// (step, heat out of hot, heat into cold) on the way to steady state; the direct solve has
     /// its one final state.
-    history: Vec<(usize, f64, f64)>,
+    pub(crate) history: Vec<(usize, f64, f64)>,
 }
 
 impl Solution {
@@ -271,14 +412,74 @@ impl Solution {
 }
 
 impl ThermalModel {
+    /// The thermal network of the case's representation: particle chains or line nodes.
     pub(crate) fn build(
         test: &Conductivity,
-        settings: &HeatSettings,
+        representation: Representation,
+        heat: &HeatSettings,
+        contact: Option<ContactSettings>,
         materials: &[Material],
         fibers: &FiberSet,
     ) -> Result<ThermalModel, StudyError> {
-        let chains = fibers_to_chains(fibers, settings.spacing, settings.sphere_diameter);
-        let n = chains.positions.len();
+        match representation {
+            Representation::Particle => {
+                let chains = fibers_to_chains(fibers, heat.spacing, heat.sphere_diameter);
+                let rods = Rods {
+                    reference: chains.positions,
+                    pairs: chains.bonds,
+                    fiber: chains.fiber,
+                    radius: chains.radii,
+                };
+                Self::assemble(test, materials, fibers, rods, &mut |positions, radius, fiber| {
+                    Ok(sphere_contacts(test, positions, radius, fiber))
+                })
+            }
+            Representation::Line => {
+                let (model, state) = beam_model(materials, fibers)?;
+                let segments = contact_segments(&model);
+                let mut settings = contact.unwrap_or_default();
+                settings.excluded_neighbours =
+                    settings.excluded_neighbours.max(arc_neighbours(&model));
+                let rods = Rods {
+                    reference: node_positions(&model, &state),
+                    pairs: model.segments.iter().map(|s| s.nodes).collect(),
+                    fiber: (0..model.node_dof.len())
+                        .map(|n| model.fibers.iter().position(|b| b.nodes.contains(&n)).unwrap_or(0))
+                        .collect(),
+                    radius: (0..model.node_dof.len())
+                        .map(|n| {
+                            model
+                                .fibers
+                                .iter()
+                                .find(|b| b.nodes.contains(&n))
+                                .map_or(0.0, |b| b.section.radius)
+                        })
+                        .collect(),
+                };
+                Self::assemble(test, materials, fibers, rods, &mut |positions, _, _| {
+                    let c = contact_conduction(positions, &segments, &settings, contact_law(test));
+                    Ok(Contacts {
+                        links: c.links,
+                        count: c.zone_area.len(),
+                        area: c.zone_area.iter().sum(),
+                        conductance: c.zone_conductance.iter().sum(),
+                    })
+                })
+            }
+        }
+    }
+
+    /// The network of `rods` (particles and bonds, or line nodes and segments): end regions,
+    /// the applied deformation, rod conductances G = k̂ l₀ / l², the contacts that `contacts`
+    /// finds in the deformed configuration (positions, node radius, node fiber), capacities.
+    fn assemble(
+        test: &Conductivity,
+        materials: &[Material],
+        fibers: &FiberSet,
+        rods: Rods,
+        contacts: &mut dyn FnMut(&[[f64; 3]], &[f64], &[usize]) -> Result<Contacts, StudyError>,
+    ) -> Result<ThermalModel, StudyError> {
+        let n = rods.reference.len();
         // Per-fiber k and (ρ, c_p).
         let mut khat = Vec::with_capacity(fibers.fibers.len());
         let mut heat_per_length = Vec::with_capacity(fibers.fibers.len());
@@ -299,25 +500,30 @@ impl ThermalModel {
                     m.name
                 ))
             })?;
-            let cp = match (m.heat_capacity, test.method) {
-                (Some(cp), _) => cp,
-                (None, HeatMethod::Explicit) => {
-                    return Err(StudyError::Input(format!(
-                        "material `{}`: method = \"explicit\" needs `heat_capacity` (J/(kg·K)) \
-                         in its [[material]] table",
-                        m.name
-                    )))
-                }
+            let cp = match (m.heat_capacity, test.method, test.strain_rate) {
+                (Some(cp), _, _) => cp,
+                (None, HeatMethod::Direct, None) => 1.0,
                 // The direct solve uses capacities only to weight floating pieces, whose
                 // initial temperatures are all T_cold: any positive weight gives T_cold.
-                (None, HeatMethod::Direct) => 1.0,
+                (None, method, _) => {
+                    return Err(StudyError::Input(format!(
+                        "material `{}`: {} needs `heat_capacity` (J/(kg·K)) in its \
+                         [[material]] table",
+                        m.name,
+                        if test.strain_rate.is_some() {
+                            "a run with strain_rate (a transient)".to_string()
+                        } else {
+                            format!("method = \"{}\"", method.name())
+                        }
+                    )))
+                }
             };
             let area = PI * fiber.radius * fiber.radius;
             khat.push(k * area);
             heat_per_length.push(cp * m.density * area);
         }
 
-        let reference = &chains.positions;
+        let reference = &rods.reference;
         let axis = test
             .axis
             .map_or_else(|| longest_side(reference), |a| a.index());
@@ -327,8 +533,8 @@ impl ThermalModel {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
                 (lo.min(v), hi.max(v))
             });
-        let rest_length: Vec<f64> = chains
-            .bonds
+        let rest_length: Vec<f64> = rods
+            .pairs
             .iter()
             .map(|&[i, j]| distance(&reference[i], &reference[j]))
             .collect();
@@ -362,48 +568,16 @@ impl ThermalModel {
                 )
             })
             .collect();
-
-        let mut links: Vec<Link> = chains
-            .bonds
-            .iter()
-            .zip(&rest_length)
-            .map(|(&[i, j], &l0)| Link {
-                i,
-                j,
-                g: rod_conductance(
-                    khat[chains.fiber[i]],
-                    l0,
-                    distance(&positions[i], &positions[j]),
-                ),
-            })
-            .collect();
-        let law = if test.contact_conductance > 0.0 {
-            ContactLaw::Area {
-                h: test.contact_conductance,
-            }
-        } else if test.contact_conductivity > 0.0 {
-            ContactLaw::Radius {
-                k: test.contact_conductivity,
-            }
-        } else {
-            ContactLaw::Insulating
-        };
-        let mut contacts = 0;
-        if law != ContactLaw::Insulating {
-            for (i, j, overlap) in overlapping_pairs(&positions, &chains.radii, &chains.fiber) {
-                let g = law.conductance(contact_radius(chains.radii[i], chains.radii[j], overlap));
-                if g > 0.0 {
-                    links.push(Link { i, j, g });
-                    contacts += 1;
-                }
-            }
-        }
+        let rod_khat: Vec<f64> = rods.pairs.iter().map(|&[i, _]| khat[rods.fiber[i]]).collect();
+        let mut links = rod_links(&rods.pairs, &rest_length, &rod_khat, &positions);
+        let found = contacts(&positions, &rods.radius, &rods.fiber)?;
+        links.extend_from_slice(&found.links);
         let network = ConductanceNetwork::new(n, &links).map_err(heat_error)?;
 
-        // Lumped fiber heat capacity: each bond gives half its rest length to each end.
+        // Lumped fiber heat capacity: each rod gives half its rest length to each end.
         let mut capacity = vec![0.0; n];
-        for (&[i, j], &l0) in chains.bonds.iter().zip(&rest_length) {
-            let c = 0.5 * heat_per_length[chains.fiber[i]] * l0;
+        for (&[i, j], &l0) in rods.pairs.iter().zip(&rest_length) {
+            let c = 0.5 * heat_per_length[rods.fiber[i]] * l0;
             capacity[i] += c;
             capacity[j] += c;
         }
@@ -419,6 +593,14 @@ impl ThermalModel {
         let reference_area = test
             .reference_area
             .unwrap_or_else(|| fibers.fibers.iter().map(|f| PI * f.radius * f.radius).sum());
+        let diffusion_time = khat
+            .iter()
+            .zip(&heat_per_length)
+            .map(|(k, c)| c / k)
+            .fold(0.0, f64::max)
+            * length
+            * length
+            / (PI * PI);
         Ok(ThermalModel {
             network,
             capacity,
@@ -428,14 +610,21 @@ impl ThermalModel {
             cold,
             length,
             reference_area,
-            bonds: chains.bonds.len(),
-            contacts,
+            bonds: rods.pairs.len(),
+            contacts: found.count,
+            contact_area: found.area,
+            contact_conductance: found.conductance,
+            diffusion_time,
             axis,
             links: links.iter().map(|l| [l.i, l.j]).collect(),
             conductance: links.iter().map(|l| l.g).collect(),
+            reference: rods.reference.clone(),
+            rest_length,
+            rod_khat,
+            rod_pairs: rods.pairs,
             positions,
-            radius: chains.radii,
-            fiber: chains.fiber,
+            radius: rods.radius,
+            fiber: rods.fiber,
         })
     }
 
@@ -467,6 +656,7 @@ impl ThermalModel {
                     history: vec![(0, heat_out_of_hot, heat_into_cold)],
                 }
             }
+            HeatMethod::Implicit => self.solve_implicit(test, settings, recorder, &mut temperature)?,
             HeatMethod::Explicit => {
                 let limit = self.network.stable_timestep(&self.capacity, &self.fixed);
                 let dt = settings.timestep.unwrap_or(0.5 * limit);
@@ -523,6 +713,52 @@ impl ThermalModel {
         Ok(solution)
     }
 
+    /// The implicit time step: `test.timestep` or τ / 50.
+    pub(crate) fn implicit_timestep(&self, test: &Conductivity) -> f64 {
+        test.timestep.unwrap_or(self.diffusion_time / 50.0)
+    }
+
+    /// Backward-Euler steps from the initial temperatures until the end fluxes balance.
+    fn solve_implicit(
+        &self,
+        test: &Conductivity,
+        settings: &HeatSettings,
+        recorder: &Recorder,
+        temperature: &mut [f64],
+    ) -> Result<Solution, StudyError> {
+        let dt = self.implicit_timestep(test);
+        let run = ImplicitRun {
+            dt,
+            tolerance: test.flux_tolerance,
+            max_steps: settings.max_steps,
+        };
+        let mut history = Vec::new();
+        let r = run_implicit_to_steady_state(
+            &self.network,
+            temperature,
+            &self.capacity,
+            &self.fixed,
+            &self.hot,
+            &self.cold,
+            &run,
+            &mut |step, out_of_hot, into_cold| {
+                history.push((step, out_of_hot, into_cold));
+                recorder.progress(Phase::HeatStep, step, settings.max_steps);
+            },
+        )
+        .map_err(heat_error)?;
+        Ok(Solution {
+            temperature: temperature.to_vec(),
+            heat_out_of_hot: r.heat_out_of_hot,
+            heat_into_cold: r.heat_into_cold,
+            steps: r.steps,
+            timestep: dt,
+            floating: 0,
+            seconds: 0.0,
+            history,
+        })
+    }
+
     /// Heat leaving the hot region and entering the cold region (W) at `temperature`.
     /// Wall time per explicit step (s), from `steps` steps at half the stable time step.
     pub(crate) fn seconds_per_explicit_step(&self, steps: usize) -> f64 {
@@ -537,18 +773,91 @@ impl ThermalModel {
         start.elapsed().as_secs_f64() / steps.max(1) as f64
     }
 
-    fn end_fluxes(&self, temperature: &[f64]) -> (f64, f64) {
-        let into = |group: &[usize]| -> f64 {
-            group
-                .iter()
-                .map(|&i| self.network.heat_flow_into(i, temperature))
-                .sum()
-        };
-        (-into(&self.hot), into(&self.cold))
+    pub(crate) fn end_fluxes(&self, temperature: &[f64]) -> (f64, f64) {
+        end_fluxes(&self.network, temperature, &self.hot, &self.cold)
     }
 }
 
-fn report(test: &Conductivity, model: &ThermalModel, solution: &Solution) -> StudyOutput {
+/// The rods of a network (bonds of particle chains, or segments of lines) on their nodes.
+struct Rods {
+    reference: Vec<[f64; 3]>,
+    pairs: Vec<[usize; 2]>,
+    fiber: Vec<usize>,
+    radius: Vec<f64>,
+}
+
+/// The conducting contacts found in a deformed configuration.
+struct Contacts {
+    links: Vec<Link>,
+    count: usize,
+    area: f64,
+    conductance: f64,
+}
+
+/// Rod links G = k̂ l₀ / l² at the node `positions`.
+fn rod_links(pairs: &[[usize; 2]], rest: &[f64], khat: &[f64], positions: &[[f64; 3]]) -> Vec<Link> {
+    pairs
+        .iter()
+        .zip(rest.iter().zip(khat))
+        .map(|(&[i, j], (&l0, &k))| Link {
+            i,
+            j,
+            g: rod_conductance(k, l0, distance(&positions[i], &positions[j])),
+        })
+        .collect()
+}
+
+/// The contact law of the test's keys.
+fn contact_law(test: &Conductivity) -> ContactLaw {
+    if test.contact_conductance > 0.0 {
+        ContactLaw::Area {
+            h: test.contact_conductance,
+        }
+    } else if test.contact_conductivity > 0.0 {
+        ContactLaw::Radius {
+            k: test.contact_conductivity,
+        }
+    } else {
+        ContactLaw::Insulating
+    }
+}
+
+/// Contacts of overlapping spheres of different fibers, G = h π a² or 2 k_c a, a = √(R* δ).
+fn sphere_contacts(
+    test: &Conductivity,
+    positions: &[[f64; 3]],
+    radius: &[f64],
+    fiber: &[usize],
+) -> Contacts {
+    let law = contact_law(test);
+    let mut found = Contacts {
+        links: Vec::new(),
+        count: 0,
+        area: 0.0,
+        conductance: 0.0,
+    };
+    if law == ContactLaw::Insulating {
+        return found;
+    }
+    for (i, j, overlap) in overlapping_pairs(positions, radius, fiber) {
+        let a = contact_radius(radius[i], radius[j], overlap);
+        let g = law.conductance(a);
+        if g > 0.0 {
+            found.links.push(Link { i, j, g });
+            found.count += 1;
+            found.area += PI * a * a;
+            found.conductance += g;
+        }
+    }
+    found
+}
+
+pub(crate) fn report(
+    test: &Conductivity,
+    representation: Representation,
+    model: &ThermalModel,
+    solution: &Solution,
+) -> StudyOutput {
     let dt = test.t_hot - test.t_cold;
     let q = solution.heat_flow();
     let mut out = StudyOutput::default();
@@ -575,13 +884,16 @@ fn report(test: &Conductivity, model: &ThermalModel, solution: &Solution) -> Stu
     out.count("particles", model.network.len());
     out.count("bonds", model.bonds);
     out.count("contacts", model.contacts);
+    out.set("contact_area_m2", model.contact_area);
+    out.set("contact_conductance_w_per_k", model.contact_conductance);
+    if representation == Representation::Line {
+        out.count("nodes", model.network.len());
+        out.count("segments", model.bonds);
+    }
     out.count("floating_particles", solution.floating);
     out.summary.insert(
         "method".into(),
-        Value::from(match test.method {
-            HeatMethod::Direct => "direct",
-            HeatMethod::Explicit => "explicit",
-        }),
+        Value::from(test.method.name()),
     );
     out.summary.insert(
         "axis".into(),
@@ -605,7 +917,10 @@ fn report(test: &Conductivity, model: &ThermalModel, solution: &Solution) -> Stu
             into_cold * to_conductivity,
         ]);
     }
-    let mut csv = String::from("particle,temperature_k\n");
+    let mut csv = String::from(match representation {
+        Representation::Particle => "particle,temperature_k\n",
+        Representation::Line => "node,temperature_k\n",
+    });
     for (i, t) in solution.temperature.iter().enumerate() {
         csv.push_str(&format!("{i},{t:e}\n"));
     }
