@@ -159,7 +159,8 @@ fn validation_fiber_files_match_generator() {
     }
 }
 
-/// Every `validation/conductivity_*.toml` case meets its `[[expected]]` values.
+/// Every `validation/conductivity_*.toml` and `validation/line_conductivity_*.toml` case meets
+/// its `[[expected]]` values.
 #[test]
 fn validation_cases_pass() {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(validation_dir())
@@ -167,11 +168,12 @@ fn validation_cases_pass() {
         .map(|e| e.unwrap().path())
         .filter(|p| {
             let name = p.file_name().unwrap().to_string_lossy();
-            name.starts_with("conductivity_") && name.ends_with(".toml")
+            (name.starts_with("conductivity_") || name.starts_with("line_conductivity_"))
+                && name.ends_with(".toml")
         })
         .collect();
     paths.sort();
-    assert!(paths.len() >= 5, "{paths:?}");
+    assert!(paths.len() >= 11, "{paths:?}");
     for path in paths {
         let case = load_case(&path).unwrap_or_else(|e| panic!("{e}"));
         let out = run(&case, &case.fibers().clone());
@@ -674,5 +676,249 @@ t_cold = 300.0
             ((1.0 - ratio) / (1.0 - mean_cos) - 1.0).abs() < 0.01,
             "{ratio} vs {mean_cos}"
         );
+    }
+}
+
+/// The same case on the other representation (`representation = "line"`).
+fn on_lines(case: &LoadedCase) -> LoadedCase {
+    let mut line = case.clone();
+    line.case.representation = fibermech::bridge::case::Representation::Line;
+    line
+}
+
+/// Item 2 of issue 12: on contact-free fibers the line network (nodes, segment rods) and the
+/// particle chain (spheres at 2r, bond rods) are the same constant-volume rod law, so they agree
+/// with each other and with the analytic answers to 1e-6 (both discretize the helices by
+/// chords; at τ = 1000 rad/m the chord error sinc²(τ l₀/2) is below 1e-8):
+/// - one fiber: k; stretched by ε: k (1 + ε)⁻²;
+/// - a straight 1 + 6 bundle twisted by τ (constant volume): k (1 + 6 cos²α)/7;
+/// - the 1 + 6 yarn built as stress-free helices: k (1 + 6 cos α)/7, tan α = ρτ, ρ = 2r.
+///
+/// Derivation (README, "Line conductivity"): a fiber whose rods are at rest along a helix of
+/// angle α has length L / cos α, so G_i = k̂ cos α_i / L; twisting a straight fiber stretches
+/// each rod by λ = 1/cos α at constant volume, G = k̂ l₀ / l² per rod gives G_i = k̂ cos²α_i / L.
+/// Summed over the fibers and normalised by A_ref = Σ π r²: k_eff = k Σ cos^m α_i / N (m = 1
+/// helices, m = 2 twisted), for equal radii.
+#[test]
+fn line_and_particle_agree_without_contact() {
+    let radius = 7e-6;
+    let (tau, rho) = (1000.0f64, 2.0 * radius);
+    let cos_alpha = 1.0 / (1.0 + (rho * tau).powi(2)).sqrt();
+    let kynol = 0.2;
+    let single = case(IM7, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", "", "");
+    let strained = case(
+        IM7,
+        "IM7",
+        2.6e-6,
+        "[1.0, 0.0, 0.0]",
+        "applied_strain = 0.02",
+        "",
+    );
+    let twisted = case(
+        KYNOL,
+        "kynol",
+        radius,
+        "[1.0, 0.0, 0.0]",
+        &format!("applied_twist = {tau}"),
+        "",
+    );
+    let plain = case(KYNOL, "kynol", radius, "[1.0, 0.0, 0.0]", "", "");
+    let line_fiber = |r: f64, m: &str| FiberSet {
+        fibers: vec![straight_fiber(1e-3, r, [1.0, 0.0, 0.0], [0.0; 3], 40, m)],
+    };
+    let cases: Vec<(&str, &LoadedCase, FiberSet, f64)> = vec![
+        ("single fiber", &single, line_fiber(2.6e-6, "IM7"), 5.4),
+        (
+            "strained 2 %",
+            &strained,
+            line_fiber(2.6e-6, "IM7"),
+            5.4 / 1.02f64.powi(2),
+        ),
+        (
+            "straight bundle twisted",
+            &twisted,
+            seven_fiber_yarn(radius, 1e-3, 0.0, 100, "kynol"),
+            kynol * (1.0 + 6.0 * cos_alpha * cos_alpha) / 7.0,
+        ),
+        (
+            "helical yarn",
+            &plain,
+            seven_fiber_yarn(radius, 1e-3, tau, 100, "kynol"),
+            kynol * (1.0 + 6.0 * cos_alpha) / 7.0,
+        ),
+    ];
+    for (name, particle_case, fibers, exact) in cases {
+        let k_particle = k(&run(particle_case, &fibers));
+        let k_line = k(&run(&on_lines(particle_case), &fibers));
+        let both = (k_line / k_particle - 1.0).abs();
+        let line_err = (k_line / exact - 1.0).abs();
+        let particle_err = (k_particle / exact - 1.0).abs();
+        println!(
+            "{name}: line {k_line:.15e}, particle {k_particle:.15e}, exact {exact:.15e}; \
+             line-particle {both:.2e}, line {line_err:.2e}, particle {particle_err:.2e}"
+        );
+        assert!(
+            both < 1e-6 && line_err < 1e-6 && particle_err < 1e-6,
+            "{name}"
+        );
+    }
+}
+
+/// Implicit (backward Euler) steps on the line network reach the direct steady state, and the
+/// time to steady state agrees with the particle chain's explicit run and with the continuum
+/// t = ln(4/tol) L² / (π² α) (τ/50 steps: backward Euler's decay rate ln(1 + λΔt)/Δt is 1 %
+/// slow at λΔt = 1/50).
+#[test]
+fn line_implicit_transient_matches_explicit_particles() {
+    let tol = 1e-6f64;
+    let particle = case(
+        IM7,
+        "IM7",
+        2.6e-6,
+        "[1.0, 0.0, 0.0]",
+        &format!("method = \"explicit\"\nflux_tolerance = {tol}"),
+        "",
+    );
+    let line = case(
+        IM7,
+        "IM7",
+        2.6e-6,
+        "[1.0, 0.0, 0.0]",
+        &format!("method = \"implicit\"\nflux_tolerance = {tol}"),
+        "",
+    );
+    let fibers = FiberSet {
+        fibers: vec![straight_fiber(
+            1e-3,
+            2.6e-6,
+            [1.0, 0.0, 0.0],
+            [0.0; 3],
+            100,
+            "IM7",
+        )],
+    };
+    let implicit = run(&on_lines(&line), &fibers);
+    let explicit = run_own(&particle);
+    let alpha = 5.4 / (1780.0 * 710.0);
+    let t_continuum = (4.0f64 / tol).ln() * 1e-6 / (PI * PI * alpha);
+    let (t_line, t_particle) = (
+        implicit.get("time_to_steady_state_s").unwrap(),
+        explicit.get("time_to_steady_state_s").unwrap(),
+    );
+    println!(
+        "implicit line: k {:.12e} in {} steps of {:.3e} s, t = {t_line:.6e} s; explicit \
+         particle t = {t_particle:.6e} s; continuum {t_continuum:.6e} s",
+        k(&implicit),
+        implicit.get("steps_to_steady_state").unwrap(),
+        implicit.get("timestep_s").unwrap()
+    );
+    assert!((k(&implicit) / 5.4 - 1.0).abs() < 2.0 * tol);
+    assert!((t_line / t_continuum - 1.0).abs() < 0.03, "{t_line}");
+    assert!(
+        (t_line / t_particle - 1.0).abs() < 0.03,
+        "{t_line} vs {t_particle}"
+    );
+    let k_t = implicit.history.column("conductivity_w_per_mk").unwrap();
+    assert!(k_t.windows(2).all(|w| w[1] >= w[0]));
+}
+
+/// With contacts the representations differ: a line finds the contact of two crossing fibers
+/// anywhere along their axes (the Hertz point of `validation/line_conductivity_crossed_im7.toml`),
+/// while sphere chains touch only where two sphere centres come within 2R: at this crossing the
+/// nearest spheres of the two chains miss each other and the particle network has no path.
+#[test]
+fn crossing_contact_is_found_by_lines_not_by_sphere_chains() {
+    let path = validation_dir().join("line_conductivity_crossed_im7.toml");
+    let line = load_case(&path).unwrap();
+    let mut particle = line.clone();
+    particle.case.representation = fibermech::bridge::case::Representation::Particle;
+    let (l, p) = (run_own(&line), run_own(&particle));
+    println!(
+        "crossed pair: line k {:.6e} ({} contact), particle k {:.6e} ({} contacts)",
+        k(&l),
+        l.get("contacts").unwrap(),
+        k(&p),
+        p.get("contacts").unwrap()
+    );
+    assert_eq!(l.get("contacts"), Some(1.0));
+    assert_eq!(p.get("contacts"), Some(0.0));
+    assert!(k(&p) < 1e-9 * k(&l));
+}
+
+/// A soft, conductive fiber 100 µm long (τ = L²/(π²α) = 10 µs) for strained runs.
+const SOFT: &str = r#"
+[[material]]
+name = "soft"
+youngs_modulus = 1.0e6
+shear_modulus = 4.0e5
+density = 1000.0
+conductivity = 100.0
+heat_capacity = 1000.0
+"#;
+
+fn strained_case(representation: &str, rate: f64, duration: f64) -> LoadedCase {
+    let text = format!(
+        r#"
+name = "strained"
+representation = "{representation}"
+{SOFT}
+[geometry]
+kind = "straight_fiber"
+length = 1.0e-4
+radius = 5.0e-6
+segments = 10
+material = "soft"
+[test]
+kind = "conductivity"
+t_hot = 400.0
+t_cold = 300.0
+strain_rate = {rate:e}
+duration = {duration:e}
+flux_tolerance = 0.05
+"#
+    );
+    parse_case(&text, Path::new("strained.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Item 4 of issue 12, the seed's trend: straining while the heat flows slows the approach to
+/// steady state and lowers the final conductivity as (1 + ε)⁻² (single fiber). Both
+/// representations: particles (explicit dynamics and heat in one loop) and lines (quasi-static
+/// steps, implicit heat). A run at a negligible rate (ε = 1.5e-7 at the end) is the reference.
+#[test]
+fn straining_slows_the_approach_and_lowers_k() {
+    let duration = 1.5e-4; // 15 τ
+    let rate = 0.1 / duration; // ε = 0.1 at the end
+    for representation in ["particle", "line"] {
+        let still = run_own(&strained_case(representation, 1e-3, duration));
+        let pulled = run_own(&strained_case(representation, rate, duration));
+        let eps = pulled.get("final_strain").unwrap();
+        let k0 = still.get("steady_conductivity_w_per_mk").unwrap();
+        let steady = pulled.get("steady_conductivity_w_per_mk").unwrap();
+        let (k_still, k_pulled) = (k(&still), k(&pulled));
+        let (t_still, t_pulled) = (
+            still.get("time_to_steady_state_s").unwrap(),
+            pulled.get("time_to_steady_state_s").unwrap(),
+        );
+        let law = (1.0 + eps).powi(-2);
+        println!(
+            "{representation}: eps {eps:.12}; steady k / k {:.12} vs (1+eps)^-2 {law:.12}; final \
+             transient k ratio {:.6}; time to steady state {t_still:.4e} -> {t_pulled:.4e} s",
+            steady / 100.0,
+            k_pulled / k_still
+        );
+        assert!((eps - 0.1).abs() < 1e-12, "{eps}");
+        assert!((k0 / 100.0 - 1.0).abs() < 1e-6, "{k0}");
+        // The material's k = 100 W/(m K), not the reference run's (its strain is 1.5e-7).
+        assert!(
+            (steady / 100.0 / law - 1.0).abs() < 1e-9,
+            "{}",
+            steady / 100.0
+        );
+        assert!((k_pulled / k_still / law - 1.0).abs() < 0.02);
+        assert!(t_pulled > 1.02 * t_still, "{t_pulled} vs {t_still}");
+        let strain = pulled.history.column("strain").unwrap();
+        assert!(strain.windows(2).all(|w| w[1] > w[0]));
+        let k_t = pulled.history.column("conductivity_w_per_mk").unwrap();
+        assert!((k_t.last().unwrap() / k_pulled - 1.0).abs() < 0.05);
     }
 }

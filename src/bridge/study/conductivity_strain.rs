@@ -9,10 +9,11 @@
 //!   with the homogeneous velocity field ε̇ (s − s_hot) so the stretch is uniform from the first
 //!   step (no elastic wave). Each step is one velocity-Verlet step of the bonds and one forward-
 //!   Euler heat step on the current bond lengths, with Δt the smaller of the two stability
-//!   limits (`particle.timestep`, `heat.timestep` or half of each estimate).
+//!   limits (`particle.timestep`, `heat.timestep` or half of each estimate), shortened to
+//!   divide `duration` evenly.
 //! - Lines: quasi-static strain steps with implicit heat steps. The hot-end nodes are held, the
 //!   cold-end nodes moved along the axis by ε̇ t L₀ (transverse held, end twists held); each heat
-//!   step Δt (`test.timestep`, default τ/50) solves the beams to equilibrium at ε̇ t and then
+//!   step Δt (at most `test.timestep`, default τ/50, shortened to divide `duration` evenly) solves the beams to equilibrium at ε̇ t and then
 //!   takes one backward-Euler step of the network at the new segment lengths.
 //!
 //! Contact links (with a contact law) keep the conductance of the undeformed configuration;
@@ -167,7 +168,7 @@ impl ThermalModel {
         ConductanceNetwork::new(self.network.len(), &links)
     }
 
-    /// Steps to cover `duration` at `dt` (at least one).
+    /// Equal steps to cover `duration` with steps no longer than `dt` (at least one).
     fn steps_for(duration: f64, dt: f64) -> usize {
         ((duration / dt).ceil() as usize).max(1)
     }
@@ -251,15 +252,17 @@ fn particle_loop(
              smaller step or leave it out"
         )));
     }
-    let dt = mechanical.min(thermal);
-    if !(dt.is_finite() && dt > 0.0) {
+    let limit = mechanical.min(thermal);
+    if !(limit.is_finite() && limit > 0.0) {
         return Err(StudyError::Input(
             "the strained particle run has no finite time step: the network has no bond".into(),
         ));
     }
+    // Equal steps that end at `duration`, none above the limit.
+    let steps = ThermalModel::steps_for(duration, limit);
+    let dt = duration / steps as f64;
     sys.dt = dt;
     sys.setup();
-    let steps = ThermalModel::steps_for(duration, dt);
     if steps > heat.max_steps {
         return Err(StudyError::Input(format!(
             "test.duration: {steps} steps of {dt:e} s exceed heat.max_steps = {}; shorten the \
@@ -347,8 +350,8 @@ fn line_loop(
         loading.fixed.push(beams.twist_dof[block.segments.end - 1]);
     }
     let mut solver = Solver::new(beams, state, loading, newton_settings(case));
-    let dt = model.implicit_timestep(test);
-    let steps = ThermalModel::steps_for(duration, dt);
+    let steps = ThermalModel::steps_for(duration, model.implicit_timestep(test));
+    let dt = duration / steps as f64;
     if steps > case.heat.max_steps {
         return Err(StudyError::Input(format!(
             "test.timestep: {steps} steps of {dt:e} s exceed the step limit {}; use a larger \
@@ -359,8 +362,10 @@ fn line_loop(
     let mut temperature = model.temperature.clone();
     let mut positions = model.reference.clone();
     for step in 1..=steps {
-        let time = (step as f64 * dt).min(duration);
-        solver.solve_to(time / duration).map_err(solver_error)?;
+        let time = step as f64 * dt;
+        solver
+            .solve_to(step as f64 / steps as f64)
+            .map_err(solver_error)?;
         positions = crate::line::contact::assembly::node_positions(&solver.model, &solver.state);
         let network = model.network_at(&positions).map_err(heat_error)?;
         ImplicitStepper::new(&network, &temperature, &model.capacity, &model.fixed, dt)
