@@ -87,6 +87,11 @@ fn conductivity(extra: &str) -> String {
         + extra
 }
 
+/// The conductivity case on lines (nodes and segments) with `extra` appended.
+fn line_conductivity(extra: &str) -> String {
+    conductivity(extra).replacen("\"particle\"", "\"line\"", 1)
+}
+
 /// How a bad input is fed to the CLI.
 enum Input {
     /// `fibermech run case.toml --out out` on this case file text.
@@ -201,6 +206,24 @@ fn inputs() -> Vec<Bad> {
         bad("value", "odd_segments_bending", case(test("kind = \"three_point_bending\"\ndeflection = 1e-5").replacen("segments = 20", "segments = 21", 1)), &["geometry.segments", "even"]),
         bad("value", "capstan_wrap_nan", capstan_input("wrap_angle = 3.141592653589793", "wrap_angle = nan"), &["test.wrap_angle"]),
         bad("value", "t_hot_below_t_cold", case(conductivity("").replacen("t_hot = 400.0", "t_hot = 200.0", 1)), &["test.t_hot"]),
+        bad("value", "line_t_hot_equals_t_cold", case(line_conductivity("").replacen("t_hot = 400.0", "t_hot = 300.0", 1)), &["test.t_hot", "t_cold"]),
+        bad("value", "strain_rate_without_duration", case(conductivity("strain_rate = 10.0\n")), &["test.duration", "strain_rate"]),
+        bad("value", "line_strain_rate_without_duration", case(line_conductivity("strain_rate = 10.0\n")), &["test.duration", "strain_rate"]),
+        bad("value", "duration_without_strain_rate", case(line_conductivity("duration = 1e-3\n")), &["test.strain_rate", "duration"]),
+        bad("value", "strain_rate_nan", case(line_conductivity("strain_rate = nan\nduration = 1e-3\n")), &["test.strain_rate", "finite"]),
+        bad("value", "strain_rate_zero", case(conductivity("strain_rate = 0.0\nduration = 1e-3\n")), &["test.strain_rate", "non-zero"]),
+        bad("value", "duration_negative", case(line_conductivity("strain_rate = 10.0\nduration = -1e-3\n")), &["test.duration"]),
+        bad("value", "strain_rate_compresses_to_zero", case(line_conductivity("strain_rate = -2000.0\nduration = 1e-3\n")), &["test.duration", "zero length"]),
+        bad("value", "strain_rate_with_applied_strain", case(line_conductivity("strain_rate = 10.0\nduration = 1e-3\napplied_strain = 0.01\n")), &["test.strain_rate", "applied_strain"]),
+        bad("value", "strain_rate_with_method", case(conductivity("strain_rate = 10.0\nduration = 1e-3\nmethod = \"explicit\"\n")), &["test.method", "remove method"]),
+        bad("value", "implicit_timestep_negative", case(line_conductivity("method = \"implicit\"\ntimestep = -1.0\n")), &["test.timestep"]),
+        bad("value", "implicit_timestep_nan", case(line_conductivity("method = \"implicit\"\ntimestep = nan\n")), &["test.timestep"]),
+        bad("value", "timestep_with_direct", case(line_conductivity("timestep = 1e-3\n")), &["test.timestep", "implicit"]),
+        bad("value", "timestep_with_explicit", case(conductivity("method = \"explicit\"\ntimestep = 1e-3\n")), &["test.timestep", "heat.timestep"]),
+        bad("value", "line_contact_conductance_negative", case(line_conductivity("contact_conductance = -1.0\n")), &["test.contact_conductance"]),
+        bad("value", "line_unknown_key", case(line_conductivity("strain_rat = 10.0\n")), &["test.strain_rat"]),
+        bad("value", "line_unknown_method", case(line_conductivity("method = \"implict\"\n")), &["test.method"]),
+        bad("value", "strained_heat_capacity_missing", case(line_conductivity("strain_rate = 10.0\nduration = 1e-3\n")), &["heat_capacity", "strain_rate"]),
         bad("value", "material_missing", case(base("material = \"IM7\"", "material = \"T300\"")), &["geometry.material", "T300"]),
         // Memory: refused before anything is allocated.
         bad("memory", "segments", case(base("segments = 20", "segments = 1000000000")), &["geometry.segments", "GB", "available"]),
@@ -232,6 +255,9 @@ fn inputs() -> Vec<Bad> {
         bad("unused table", "damage_torsion", case(test("kind = \"torsion\"\ntwist = 0.1") + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "torsion"]),
         bad("unused table", "damage_cantilever", case(BASE.to_string() + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "cantilever"]),
         bad("unused table", "particle_conductivity", case(conductivity("[particle]\nsphere_spacing = 1e-5\n")), &["[particle]", "conductivity"]),
+        bad("unused table", "heat_line_conductivity", case(line_conductivity("[heat]\nspacing = 1e-5\n")), &["[heat]", "representation = \"particle\""]),
+        bad("unused table", "contact_particle_conductivity", case(conductivity("[contact]\n")), &["[contact]", "representation = \"line\""]),
+        bad("unused table", "particle_line_conductivity", case(line_conductivity("[particle]\nsphere_spacing = 1e-5\n")), &["[particle]", "representation = \"particle\""]),
         bad("unused table", "obstacle_yarn", case(yarn("[[obstacle]]\n[obstacle.shape]\nkind = \"plane\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n")), &["[[obstacle]]", "yarn_tension"]),
         // Absurd inputs and converged states that are not physical.
         bad("absurd", "cantilever_huge_force", case(base("tip_force = 1e-6", huge_tip_force)), &["test.tip_force", "not physical", "axial strain"]),
@@ -442,6 +468,7 @@ fn the_base_cases_run() {
         ("yarn", yarn("")),
         ("capstan", capstan("steps = 4", "steps = 4")),
         ("conductivity", conductivity("")),
+        ("line_conductivity", line_conductivity("")),
     ] {
         let dir = root.join(name);
         std::fs::create_dir_all(&dir).unwrap();

@@ -142,7 +142,10 @@ impl TestKeys for Conductivity {
 impl Study for Conductivity {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_conductivity(path, self, &case.heat)?;
-        if self.strain_rate.is_none() && case.given.contains(&"particle") {
+        if self.strain_rate.is_none()
+            && case.representation == Representation::Particle
+            && case.given.contains(&"particle")
+        {
             return Err(CaseError::new(
                 path,
                 "particle",
