@@ -922,3 +922,41 @@ fn straining_slows_the_approach_and_lowers_k() {
         assert!((k_t.last().unwrap() / k_pulled - 1.0).abs() < 0.05);
     }
 }
+
+/// A 1 + 6 helical yarn whose outer helices sit δ = 5 nm into the core and into each other
+/// (12 line contact zones along the whole length, h = 1e5 W/(m² K)): every fiber has the same
+/// temperature profile along z, so the lumped zone links (nearest nodes, which the
+/// partition-of-unity blend may place on a neighbouring segment) carry no heat and the line
+/// yarn conducts the helix formula k (1 + 6 cos α)/7.
+#[test]
+fn touching_helical_yarn_contacts_carry_no_heat() {
+    let (radius, tau, delta) = (7e-6, 100.0, 5e-9);
+    let mut yarn = seven_fiber_yarn(radius, 1e-3, tau, 143, "kynol");
+    let rho = 2.0 * radius - delta;
+    for fiber in &mut yarn.fibers[1..] {
+        for p in &mut fiber.points {
+            let scale = rho / (2.0 * radius);
+            p[1] *= scale;
+            p[2] *= scale;
+        }
+    }
+    let c = case(
+        KYNOL,
+        "kynol",
+        radius,
+        "[1.0, 0.0, 0.0]",
+        "contact_conductance = 1e5",
+        "",
+    );
+    let out = run(&on_lines(&c), &yarn);
+    let cos_alpha = 1.0 / (1.0 + (rho * tau).powi(2)).sqrt();
+    let exact = 0.2 * (1.0 + 6.0 * cos_alpha) / 7.0;
+    println!(
+        "touching helix: k {:.15e}, exact {exact:.15e}, {} zones, A_c {:e} m^2",
+        k(&out),
+        out.get("contacts").unwrap(),
+        out.get("contact_area_m2").unwrap()
+    );
+    assert_eq!(out.get("contacts"), Some(12.0));
+    assert!((k(&out) / exact - 1.0).abs() < 1e-9);
+}

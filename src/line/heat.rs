@@ -19,8 +19,15 @@
 //!   exact for the circular contact at θ = 90°, the usual equivalent-radius approximation for
 //!   the ellipse); √(r_a r_b) replaces r for unequal radii.
 //!
-//! The zone area is A_c = min(A_p, A_l): a crossing contact is a point (A_p < A_l once
-//! θ ≳ 45°: at 90° A_p = π r δ, A_l = √2 π r δ), a near-parallel one a line (A_p → ∞ as θ → 0).
+//! For two straight cylinders crossing at any angle the strip integral is A_l = √2 A_p (equal or
+//! unequal radii), so ρ = A_l / (√2 A_p) measures how far a zone runs along the fibers beyond a
+//! straight crossing: ρ ≈ 1 for a crossing, ρ ≫ 1 for a contact along curved or parallel fibers
+//! (a helix around its core: A_p is finite but the zone runs the whole length), ρ → 0 for
+//! parallel fibers (A_p = ∞). The zone area is
+//! - A_c = min(A_p, A_l) for ρ ≤ 2: a crossing is a Hertz point; a short near-parallel zone,
+//!   cut by the fibers' ends, is the strip that is there;
+//! - A_c = A_l for ρ ≥ 4: a line contact;
+//! - linear in ρ between (from A_p at ρ = 2 to A_l at ρ = 4), so A_c is continuous.
 //! The zone conducts G = h A_c (`contact_conductance` h, W/(m²·K)) or G = 2 k_c a with the
 //! equivalent radius a = √(A_c/π) (`heat radius` law), shared among the node pairs (a_i, b_j)
 //! of its segments in proportion to ∫ 2 b ds over the part of the zone nearest to each node pair
@@ -49,13 +56,30 @@ pub fn crossing_contact_area(r_a: f64, r_b: f64, penetration: f64, sin_angle: f6
     PI * penetration.max(0.0) * (r_a * r_b).sqrt() / sin_angle
 }
 
+/// Area A_c (m²) of a zone with Hertz point area `point` (A_p) and strip area `line` (A_l), by
+/// the ratio ρ = A_l / (√2 A_p) (module doc): min(A_p, A_l) for ρ ≤ 2, A_l for ρ ≥ 4, linear
+/// between.
+pub fn zone_area(point: f64, line: f64) -> f64 {
+    let ratio = line / (std::f64::consts::SQRT_2 * point);
+    if ratio <= 2.0 {
+        point.min(line)
+    } else if ratio >= 4.0 {
+        line
+    } else {
+        point + (line - point) * (ratio - 2.0) / 2.0
+    }
+}
+
 /// The contact of one segment pair: its line area ∫ 2 b ds (m²), the shares of that area on
-/// the node pairs (a0 b0, a0 b1, a1 b0, a1 b1), its deepest penetration (m) and the sine of the
-/// angle between the axes.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// node pairs, its deepest penetration (m) and the sine of the angle between the axes. A share
+/// (o_a, o_b, A) belongs to the nodes nearest to where it lies: o = round(s), s the point's line
+/// parameter on each segment, an offset from the segment's first node along its fiber (the
+/// partition-of-unity blend lets a segment pair's quadrature reach up to δ = (r_a + r_b)/2 past
+/// the segment ends, onto the neighbouring segments' nodes).
+#[derive(Debug, Clone, PartialEq)]
 pub struct PairZone {
     pub line_area: f64,
-    pub shares: [f64; 4],
+    pub shares: Vec<(i64, i64, f64)>,
     pub penetration: f64,
     pub sin_angle: f64,
 }
@@ -67,20 +91,22 @@ pub fn pair_zone(
     radii: [f64; 2],
     settings: &ContactSettings,
 ) -> Option<PairZone> {
-    let mut shares = [0.0; 4];
+    let mut shares: Vec<(i64, i64, f64)> = Vec::new();
     for p in contact_points(x, radii, settings) {
         if p.gap >= 0.0 {
             continue;
         }
         let da = 2.0 * contact_half_width(radii[0], radii[1], -p.gap) * p.weight;
-        // Lumped onto the nearest node of each segment, as a sphere contact joins the
-        // nearest spheres: linear shares N_i(s_a) N_j(s_b) would join a node of one fiber to a
-        // node one segment away on the other, a bypass of the rods between them.
-        let ia = usize::from(p.s_a > 0.5);
-        let ib = usize::from(p.s_b > 0.5);
-        shares[2 * ia + ib] += da;
+        // Lumped onto the nearest node of each fiber, as a sphere contact joins the nearest
+        // spheres: linear shares N_i(s_a) N_j(s_b) would join a node of one fiber to a node one
+        // segment away on the other, a bypass of the rods between them.
+        let key = (p.s_a.round() as i64, p.s_b.round() as i64);
+        match shares.iter_mut().find(|s| (s.0, s.1) == key) {
+            Some(s) => s.2 += da,
+            None => shares.push((key.0, key.1, da)),
+        }
     }
-    let line_area: f64 = shares.iter().sum();
+    let line_area: f64 = shares.iter().map(|s| s.2).sum();
     if line_area <= 0.0 {
         return None;
     }
@@ -138,6 +164,14 @@ pub fn contact_conduction(
     let mut out = ContactConduction::default();
     if law == ContactLaw::Insulating {
         return out;
+    }
+    // The node range of each fiber (its nodes are consecutive along it).
+    let fibers = segments.iter().map(|s| s.fiber + 1).max().unwrap_or(0);
+    let mut node_range = vec![(usize::MAX, 0usize); fibers];
+    for s in segments {
+        let r = &mut node_range[s.fiber];
+        r.0 = r.0.min(s.nodes[0].min(s.nodes[1]));
+        r.1 = r.1.max(s.nodes[0].max(s.nodes[1]));
     }
     let reach = segments.iter().map(|s| s.radius).fold(0.0, f64::max);
     // Touching pairs of different fibers (same-fiber neighbours excluded as in the contact).
@@ -208,18 +242,18 @@ pub fn contact_conduction(
             z.penetration,
             z.sin_angle,
         );
-        let area = point_area.min(line_area);
+        let area = zone_area(point_area, line_area);
         let g = law.conductance((area / PI).sqrt());
         out.zone_area.push(area);
         out.zone_conductance.push(g);
-        out.zone_is_point.push(point_area < line_area);
+        out.zone_is_point.push(area == point_area);
         for &p in zone {
             let (i, j, z) = &touching[p];
             let (a, b) = (&segments[*i], &segments[*j]);
-            for (k, share) in z.shares.iter().enumerate() {
+            for &(oa, ob, share) in &z.shares {
                 let link = Link {
-                    i: a.nodes[k / 2],
-                    j: b.nodes[k % 2],
+                    i: node_at(a, oa, &node_range),
+                    j: node_at(b, ob, &node_range),
                     g: g * share / line_area,
                 };
                 if link.g > 0.0 {
@@ -229,6 +263,13 @@ pub fn contact_conduction(
         }
     }
     out
+}
+
+/// The node `offset` places from the first node of segment `s` along its fiber, within the
+/// fiber's nodes.
+fn node_at(s: &ContactSegment, offset: i64, node_range: &[(usize, usize)]) -> usize {
+    let (first, last) = node_range[s.fiber];
+    (s.nodes[0] as i64 + offset).clamp(first as i64, last as i64) as usize
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -353,6 +394,25 @@ mod tests {
         // either side of s = 1/2, and the links carry the whole zone.
         let total: f64 = c.links.iter().map(|l| l.g).sum();
         assert!((total / c.zone_conductance[0] - 1.0).abs() < 1e-12);
+    }
+
+    /// The zone area is continuous in the strip/point ratio and picks the point for a crossing
+    /// (ρ = 1), the strip along parallel fibers (A_p = ∞) and along long curved contacts.
+    #[test]
+    fn zone_area_switches_continuously_from_point_to_line() {
+        let p = 1.0;
+        let s2 = std::f64::consts::SQRT_2;
+        assert_eq!(zone_area(p, s2 * p), p);
+        assert_eq!(zone_area(f64::INFINITY, 3.0), 3.0);
+        assert_eq!(zone_area(p, 100.0), 100.0);
+        assert_eq!(zone_area(p, 0.5), 0.5);
+        for ratio in [2.0, 4.0] {
+            let (below, above) = (
+                zone_area(p, s2 * p * (ratio - 1e-12)),
+                zone_area(p, s2 * p * (ratio + 1e-12)),
+            );
+            assert!((below - above).abs() < 1e-9, "{ratio}: {below} vs {above}");
+        }
     }
 
     #[test]

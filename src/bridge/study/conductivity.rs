@@ -464,8 +464,8 @@ impl ThermalModel {
                     Ok(Contacts {
                         links: c.links,
                         count: c.zone_area.len(),
-                        area: c.zone_area.iter().sum(),
-                        conductance: c.zone_conductance.iter().sum(),
+                        area: c.zone_area.iter().fold(0.0, |a, b| a + b),
+                        conductance: c.zone_conductance.iter().fold(0.0, |a, b| a + b),
                     })
                 })
             }
