@@ -454,6 +454,22 @@ pub struct TransientResult {
 }
 
 impl TransientResult {
+    /// The result at `step` if the end fluxes balance: |Q_hot − Q_cold| ≤ tolerance · |Q_hot|.
+    pub fn balanced(
+        step: usize,
+        heat_out_of_hot: f64,
+        heat_into_cold: f64,
+        tolerance: f64,
+    ) -> Option<TransientResult> {
+        ((heat_out_of_hot - heat_into_cold).abs() <= tolerance * heat_out_of_hot.abs()).then_some(
+            TransientResult {
+                steps: step,
+                heat_out_of_hot,
+                heat_into_cold,
+            },
+        )
+    }
+
     /// Steady heat flow estimate (W): the mean of the two end fluxes.
     pub fn heat_flow(&self) -> f64 {
         0.5 * (self.heat_out_of_hot + self.heat_into_cold)
@@ -497,12 +513,8 @@ pub fn run_to_steady_state(
             )));
         }
         observe(step, out_of_hot, into_cold);
-        if (out_of_hot - into_cold).abs() <= run.tolerance * out_of_hot.abs() {
-            return Ok(TransientResult {
-                steps: step,
-                heat_out_of_hot: out_of_hot,
-                heat_into_cold: into_cold,
-            });
+        if let Some(done) = TransientResult::balanced(step, out_of_hot, into_cold, run.tolerance) {
+            return Ok(done);
         }
     }
     Err(HeatError::Solver(format!(
@@ -539,31 +551,24 @@ pub fn end_fluxes(
     (-into(hot), into(cold))
 }
 
-/// Steps `temperature` by backward Euler (one factorization, [`ImplicitStepper`]) until the heat
-/// leaving the `hot` nodes and entering the `cold` nodes balance; `observe(step, out_of_hot,
-/// into_cold)` is called after every step.
-#[allow(clippy::too_many_arguments)]
+/// Steps `temperature` by backward Euler with `stepper` (one factorization of `network`, see
+/// [`ImplicitStepper::new`]) until the heat leaving the `hot` nodes and entering the `cold` nodes
+/// (`ends` = (hot, cold)) balance; `observe(step, out_of_hot, into_cold)` is called after every
+/// step.
 pub fn run_implicit_to_steady_state(
+    stepper: &ImplicitStepper,
     network: &ConductanceNetwork,
     temperature: &mut [f64],
-    capacity: &[f64],
-    fixed: &[bool],
-    hot: &[usize],
-    cold: &[usize],
+    (hot, cold): (&[usize], &[usize]),
     run: &ImplicitRun,
     observe: &mut dyn FnMut(usize, f64, f64),
 ) -> Result<TransientResult, HeatError> {
-    let stepper = ImplicitStepper::new(network, temperature, capacity, fixed, run.dt)?;
     for step in 1..=run.max_steps {
         stepper.step(temperature)?;
         let (out_of_hot, into_cold) = end_fluxes(network, temperature, hot, cold);
         observe(step, out_of_hot, into_cold);
-        if (out_of_hot - into_cold).abs() <= run.tolerance * out_of_hot.abs() {
-            return Ok(TransientResult {
-                steps: step,
-                heat_out_of_hot: out_of_hot,
-                heat_into_cold: into_cold,
-            });
+        if let Some(done) = TransientResult::balanced(step, out_of_hot, into_cold, run.tolerance) {
+            return Ok(done);
         }
     }
     Err(HeatError::Solver(format!(
@@ -754,13 +759,12 @@ pub(crate) mod tests {
                 tolerance: 1e-8,
                 max_steps: 1_000_000,
             };
+            let stepper = ImplicitStepper::new(&net, &t, &capacity, &fixed, dt).unwrap();
             let r = run_implicit_to_steady_state(
+                &stepper,
                 &net,
                 &mut t,
-                &capacity,
-                &fixed,
-                &[0],
-                &[20],
+                (&[0], &[20]),
                 &run,
                 &mut |_, _, _| {},
             )

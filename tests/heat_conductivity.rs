@@ -500,9 +500,9 @@ fn bad_conductivity_input_is_named() {
     }
     for (test, extra, key) in [
         (
-            "t_hot = 400.0\nt_cold = 300.0\nmethod = \"implicit\"",
+            "t_hot = 400.0\nt_cold = 300.0\nmethod = \"implict\"",
             "",
-            "implicit",
+            "implict",
         ),
         ("t_hot = 400.0\nt_cold = 300.0\nthot = 1.0", "", "thot"),
         (
@@ -514,7 +514,7 @@ fn bad_conductivity_input_is_named() {
         let e = parse(test, extra).unwrap_err();
         assert!(e.to_string().contains(key), "{e}");
     }
-    // Study-level errors: missing conductivity, wrong representation, unstable time step.
+    // Study-level errors: missing conductivity, unstable time step (on either representation).
     let no_k = IM7.replace("conductivity = 5.4\n", "");
     let c = case(&no_k, "IM7", 2.6e-6, "[1.0, 0.0, 0.0]", "", "");
     match c.study.run(&c, c.fibers(), &mut Recorder::silent()) {
@@ -534,10 +534,11 @@ fn bad_conductivity_input_is_named() {
         Err(StudyError::Input(m)) => assert!(m.contains("heat.timestep"), "{m}"),
         other => panic!("{other:?}"),
     }
+    // On lines the fiber is one segment between its two held nodes: no free node, so no
+    // stability limit, and the run gives k.
     c.case.representation = fibermech::bridge::case::Representation::Line;
-    assert!(
-        matches!(c.study.run(&c, &fibers, &mut Recorder::silent()), Err(StudyError::Input(m)) if m.contains("representation"))
-    );
+    let out = run(&c, &fibers);
+    assert!((k(&out) / 5.4 - 1.0).abs() < 1e-12);
 }
 
 /// `cargo test --release --test heat_conductivity bench -- --ignored --nocapture`:

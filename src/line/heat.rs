@@ -28,12 +28,14 @@
 //!   cut by the fibers' ends, is the strip that is there;
 //! - A_c = A_l for ρ ≥ 4: a line contact;
 //! - linear in ρ between (from A_p at ρ = 2 to A_l at ρ = 4), so A_c is continuous.
+//!
 //! The zone conducts G = h A_c (`contact_conductance` h, W/(m²·K)) or G = 2 k_c a with the
-//! equivalent radius a = √(A_c/π) (`heat radius` law), shared among the node pairs (a_i, b_j)
-//! of its segments in proportion to ∫ 2 b ds over the part of the zone nearest to each node pair
-//! (lumped, as a sphere contact joins the nearest spheres; linear shares N_i(s_a) N_j(s_b) would
-//! join a node of one fiber to one a segment further along the other and let heat bypass the
-//! rods: two parallel single-segment fibers would conduct hot end to cold end).
+//! equivalent radius a = √(A_c/π) (`heat radius` law), shared among node pairs in proportion to
+//! ∫ 2 b ds over the part of the zone nearest to each node of either fiber (lumped, as a sphere
+//! contact joins the nearest spheres; the nearest node may belong to a neighbouring segment, since
+//! the contact's blend reaches past the segment ends). Linear shares N_i(s_a) N_j(s_b) would join
+//! a node of one fiber to one a segment further along the other and let heat bypass the rods:
+//! two parallel single-segment fibers would conduct hot end to cold end.
 
 use crate::conduction::{ContactLaw, Link};
 use crate::line::contact::broad_phase::{axis_distance, candidate_pairs, ContactSegment};

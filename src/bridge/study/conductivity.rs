@@ -28,7 +28,7 @@ use crate::line::contact::segment_segment::ContactSettings;
 use crate::line::heat::contact_conduction;
 use crate::conduction::{
     end_fluxes, rod_conductance, run_implicit_to_steady_state, run_to_steady_state,
-    ConductanceNetwork, ContactLaw, ExplicitRun, HeatError, ImplicitRun, Link,
+    ConductanceNetwork, ContactLaw, ExplicitRun, HeatError, ImplicitRun, ImplicitStepper, Link,
 };
 use crate::particle::heat::contact_radius;
 use rayon::prelude::*;
@@ -480,7 +480,7 @@ impl ThermalModel {
         materials: &[Material],
         fibers: &FiberSet,
         rods: Rods,
-        contacts: &mut dyn FnMut(&[[f64; 3]], &[f64], &[usize]) -> Result<Contacts, StudyError>,
+        contacts: &mut ContactFinder,
     ) -> Result<ThermalModel, StudyError> {
         let n = rods.reference.len();
         // Per-fiber k and (ρ, c_p).
@@ -736,13 +736,14 @@ impl ThermalModel {
             max_steps: settings.max_steps,
         };
         let mut history = Vec::new();
+        let stepper =
+            ImplicitStepper::new(&self.network, temperature, &self.capacity, &self.fixed, dt)
+                .map_err(heat_error)?;
         let r = run_implicit_to_steady_state(
+            &stepper,
             &self.network,
             temperature,
-            &self.capacity,
-            &self.fixed,
-            &self.hot,
-            &self.cold,
+            (&self.hot, &self.cold),
             &run,
             &mut |step, out_of_hot, into_cold| {
                 history.push((step, out_of_hot, into_cold));
@@ -781,6 +782,9 @@ impl ThermalModel {
     }
 }
 
+/// Finds the conducting contacts of a deformed configuration (node positions, radii, fibers).
+type ContactFinder<'a> = dyn FnMut(&[[f64; 3]], &[f64], &[usize]) -> Result<Contacts, StudyError> + 'a;
+
 /// The rods of a network (bonds of particle chains, or segments of lines) on their nodes.
 struct Rods {
     reference: Vec<[f64; 3]>,
@@ -798,7 +802,7 @@ struct Contacts {
 }
 
 /// Rod links G = k̂ l₀ / l² at the node `positions`.
-fn rod_links(pairs: &[[usize; 2]], rest: &[f64], khat: &[f64], positions: &[[f64; 3]]) -> Vec<Link> {
+pub(crate) fn rod_links(pairs: &[[usize; 2]], rest: &[f64], khat: &[f64], positions: &[[f64; 3]]) -> Vec<Link> {
     pairs
         .iter()
         .zip(rest.iter().zip(khat))
@@ -931,14 +935,14 @@ pub(crate) fn report(
     out
 }
 
-fn heat_error(e: HeatError) -> StudyError {
+pub(crate) fn heat_error(e: HeatError) -> StudyError {
     match e {
         HeatError::Input(m) => StudyError::Input(m),
         HeatError::Solver(m) => StudyError::Solver(m),
     }
 }
 
-fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+pub(crate) fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 

@@ -26,6 +26,8 @@
 //! for a single fiber), `duration_s` and `strain_rate_per_s`.
 
 use super::conductivity::{report, Conductivity, Solution, ThermalModel};
+
+use super::conductivity::{distance, heat_error, rod_links};
 use super::line_steps::{newton_settings, solver_error};
 use super::record::{Phase, Recorder};
 use crate::bridge::case::{Case, Representation};
@@ -33,7 +35,7 @@ use crate::bridge::convert::particle_model::build_chain_model;
 use crate::bridge::convert::to_line::beam_model;
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{History, StudyError, StudyOutput};
-use crate::conduction::{ConductanceNetwork, HeatError, ImplicitStepper, Link};
+use crate::conduction::{ConductanceNetwork, HeatError, ImplicitStepper, Link, TransientResult};
 use crate::line::solver::{Loading, Solver};
 use crate::particle::state::Constraint;
 use std::time::Instant;
@@ -76,7 +78,7 @@ pub(super) fn run(
         StudyError::Input("test.duration: shorter than one time step; lengthen the run".into())
     })?;
     let balanced = rows.iter().find(|r: &&Row| {
-        (r.out_of_hot - r.into_cold).abs() <= test.flux_tolerance * r.out_of_hot.abs()
+        TransientResult::balanced(r.step, r.out_of_hot, r.into_cold, test.flux_tolerance).is_some()
     });
     let solution = Solution {
         temperature,
@@ -143,22 +145,31 @@ struct Row {
     into_cold: f64,
 }
 
+impl Row {
+    /// The state after `step` at `time`, strain ε̇ t, end fluxes (out of hot, into cold).
+    fn new(step: usize, time: f64, rate: f64, (out_of_hot, into_cold): (f64, f64)) -> Row {
+        Row {
+            step,
+            time,
+            strain: rate * time,
+            out_of_hot,
+            into_cold,
+        }
+    }
+}
+
 impl ThermalModel {
     /// The network with every rod at its length in `positions` (contacts as built).
     pub(crate) fn network_at(
         &self,
         positions: &[[f64; 3]],
     ) -> Result<ConductanceNetwork, HeatError> {
-        let mut links: Vec<Link> = self
-            .rod_pairs
-            .iter()
-            .zip(self.rest_length.iter().zip(&self.rod_khat))
-            .map(|(&[i, j], (&l0, &k))| Link {
-                i,
-                j,
-                g: crate::conduction::rod_conductance(k, l0, dist(&positions[i], &positions[j])),
-            })
-            .collect();
+        let mut links = rod_links(
+            &self.rod_pairs,
+            &self.rest_length,
+            &self.rod_khat,
+            positions,
+        );
         links.extend(
             self.links[self.bonds..]
                 .iter()
@@ -171,17 +182,6 @@ impl ThermalModel {
     /// Equal steps to cover `duration` with steps no longer than `dt` (at least one).
     fn steps_for(duration: f64, dt: f64) -> usize {
         ((duration / dt).ceil() as usize).max(1)
-    }
-}
-
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-fn heat_error(e: HeatError) -> StudyError {
-    match e {
-        HeatError::Input(m) => StudyError::Input(m),
-        HeatError::Solver(m) => StudyError::Solver(m),
     }
 }
 
@@ -209,7 +209,7 @@ fn particle_loop(
             .position
             .iter()
             .zip(&model.reference)
-            .any(|(p, q)| dist(p, q) > 1e-9 * model.length)
+            .any(|(p, q)| distance(p, q) > 1e-9 * model.length)
     {
         return Err(StudyError::Input(
             "heat.spacing: the fibers' lengths do not divide into the same spheres for heat and \
@@ -286,13 +286,7 @@ fn particle_loop(
             )));
         }
         let time = step as f64 * dt;
-        rows.push(Row {
-            step,
-            time,
-            strain: rate * time,
-            out_of_hot,
-            into_cold,
-        });
+        rows.push(Row::new(step, time, rate, (out_of_hot, into_cold)));
         if step % heat.history_every.max(1) == 0 {
             recorder.progress(Phase::HeatStep, step, steps);
         }
@@ -373,13 +367,7 @@ fn line_loop(
             .map_err(heat_error)?;
         let (out_of_hot, into_cold) =
             crate::conduction::end_fluxes(&network, &temperature, &model.hot, &model.cold);
-        rows.push(Row {
-            step,
-            time,
-            strain: rate * time,
-            out_of_hot,
-            into_cold,
-        });
+        rows.push(Row::new(step, time, rate, (out_of_hot, into_cold)));
         recorder.progress(Phase::HeatStep, step, steps);
     }
     Ok((temperature, dt, positions))
