@@ -443,21 +443,19 @@ impl ThermalModel {
                 let mut settings = contact.unwrap_or_default();
                 settings.excluded_neighbours =
                     settings.excluded_neighbours.max(arc_neighbours(&model));
+                let nodes = model.node_dof.len();
+                let (mut fiber, mut radius) = (vec![0; nodes], vec![0.0; nodes]);
+                for (f, block) in model.fibers.iter().enumerate() {
+                    for n in block.nodes.clone() {
+                        fiber[n] = f;
+                        radius[n] = block.section.radius;
+                    }
+                }
                 let rods = Rods {
                     reference: node_positions(&model, &state),
                     pairs: model.segments.iter().map(|s| s.nodes).collect(),
-                    fiber: (0..model.node_dof.len())
-                        .map(|n| model.fibers.iter().position(|b| b.nodes.contains(&n)).unwrap_or(0))
-                        .collect(),
-                    radius: (0..model.node_dof.len())
-                        .map(|n| {
-                            model
-                                .fibers
-                                .iter()
-                                .find(|b| b.nodes.contains(&n))
-                                .map_or(0.0, |b| b.section.radius)
-                        })
-                        .collect(),
+                    fiber,
+                    radius,
                 };
                 Self::assemble(test, materials, fibers, rods, &mut |positions, _, _| {
                     let c = contact_conduction(positions, &segments, &settings, contact_law(test));
