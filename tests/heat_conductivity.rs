@@ -961,3 +961,48 @@ fn touching_helical_yarn_contacts_carry_no_heat() {
     assert_eq!(out.get("contacts"), Some(12.0));
     assert!((k(&out) / exact - 1.0).abs() < 1e-9);
 }
+
+/// Line conductivity with contact zones and a strained particle run give the same bits on one
+/// and two threads (the contact search, the zone grouping and the heat loops run in a fixed
+/// order).
+#[test]
+fn line_and_strained_results_do_not_depend_on_thread_count() {
+    let (radius, tau, delta) = (7e-6, 100.0, 5e-9);
+    let mut yarn = seven_fiber_yarn(radius, 1e-3, tau, 143, "kynol");
+    for fiber in &mut yarn.fibers[1..] {
+        for p in &mut fiber.points {
+            let scale = (2.0 * radius - delta) / (2.0 * radius);
+            p[1] *= scale;
+            p[2] *= scale;
+        }
+    }
+    let c = on_lines(&case(
+        KYNOL,
+        "kynol",
+        radius,
+        "[1.0, 0.0, 0.0]",
+        "contact_conductance = 1e5\nmethod = \"implicit\"",
+        "",
+    ));
+    let strained = strained_case("particle", 0.1 / 1.5e-4, 1.5e-4);
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let line = run(&c, &yarn);
+            let particle = run_own(&strained);
+            (
+                line.get("conductivity_w_per_mk").unwrap().to_bits(),
+                line.get("contact_area_m2").unwrap().to_bits(),
+                particle.get("conductivity_w_per_mk").unwrap().to_bits(),
+                particle
+                    .get("steady_conductivity_w_per_mk")
+                    .unwrap()
+                    .to_bits(),
+            )
+        })
+    };
+    assert_eq!(on(1), on(2));
+}
