@@ -1006,3 +1006,50 @@ fn line_and_strained_results_do_not_depend_on_thread_count() {
     };
     assert_eq!(on(1), on(2));
 }
+
+/// The seeds' yarn table (issue 12 item 5, `studies/yarn_table_*_dry.toml`): the area average is
+/// the hand count Σ k_i A_i / Σ A_i, continuous twisted fibers conduct it (less the helix
+/// factor), stretch-broken fibers a fraction set by the contacts, rising with the contact
+/// conductance and the compaction, zero without contacts; the order of the seeds' table.
+#[test]
+fn seed_yarn_table_keeps_the_seeds_order() {
+    let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let study = |name: &str, edit: &dyn Fn(String) -> String| {
+        let path = studies.join(format!("yarn_table_{name}_dry.toml"));
+        let text = edit(std::fs::read_to_string(&path).unwrap());
+        let out = run_own(&parse_case(&text, &path).unwrap_or_else(|e| panic!("{e}")));
+        (
+            out.get("conductivity_ratio_to_area_average").unwrap(),
+            out.get("area_average_conductivity_w_per_mk").unwrap(),
+        )
+    };
+    let same = |t: String| t;
+    let (continuous, area_average) = study("continuous", &same);
+    // 4 plies of 19 fibers, round(0.5 · 19) = 10 Kynol (r = 7 µm, A = 4 A_c) and 9 carbon each.
+    let hand = (36.0 * 6.83 + 40.0 * 0.00019 * 4.0) / (36.0 + 40.0 * 4.0);
+    assert!(
+        ((area_average - hand) / hand).abs() < 1e-12,
+        "{area_average} vs {hand}"
+    );
+    assert!(continuous > 0.999 && continuous <= 1.0, "{continuous}");
+    let broken_with = |h: f64, compaction: f64| {
+        study("stretch_broken", &|t: String| {
+            t.replace(
+                "contact_conductance = 1.0e5",
+                &format!("contact_conductance = {h:e}"),
+            )
+            .replace(
+                "applied_compaction = 0.05",
+                &format!("applied_compaction = {compaction}"),
+            )
+        })
+        .0
+    };
+    let broken = broken_with(1e5, 0.05);
+    assert!(broken > 0.0 && broken < 0.5 * continuous, "{broken}");
+    let (low_h, high_h) = (broken_with(1e4, 0.05), broken_with(1e6, 0.05));
+    assert!(low_h < broken && broken < high_h, "{low_h} {broken} {high_h}");
+    let (looser, tighter) = (broken_with(1e5, 0.02), broken_with(1e5, 0.1));
+    assert!(looser < broken && broken < tighter, "{looser} {broken} {tighter}");
+    assert!(broken_with(1e5, 0.0) < 1e-9 * broken);
+}

@@ -54,6 +54,7 @@ pub fn bench_heat(
         t_cold: 300.0,
         applied_strain: 0.0,
         applied_twist: 0.0,
+        applied_compaction: 0.0,
         method: HeatMethod::Direct,
         flux_tolerance: 1e-6,
         contact_conductance: 0.0,

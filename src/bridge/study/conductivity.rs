@@ -4,7 +4,10 @@
 //!   k_eff = Q L₀ / (A_ref ΔT),
 //!
 //! with L₀ the reference (undeformed) distance between the held regions along the axis and A_ref
-//! the reference area (the sum of the fiber cross-sections Σ π r² by default: "area averaging").
+//! the reference area (by default the fiber cross-section averaged along the axis, Σ π r_i² ℓ_i/ℓ:
+//! "area averaging"; Σ π r² for fibers that span the network, ℓ_i/ℓ the part of the axial extent
+//! fiber i covers). The summary's `conductivity_ratio_to_area_average` is k_eff over the area
+//! average Σ k_i π r_i² ℓ_i/ℓ / A_ref, the seeds' normalisation (A_ref cancels in it).
 //! Both are taken before the applied stretch, so k_eff is a nominal conductivity: for a uniform
 //! stretch ε of a chain, k_eff / k = G / G₀ = (1 + ε)⁻² by the constant-volume rod law.
 //!
@@ -55,6 +58,13 @@ pub struct Conductivity {
     /// centroid) before solving; default 0. Turns straight fibers into helices whose bonds stretch.
     #[serde(default)]
     pub applied_twist: f64,
+    /// Lateral compaction c (−, 0 ≤ c < 1) applied before solving, with the twist: every point
+    /// moves toward the axis line through the centroid, x_⊥ ↦ centre + (1 − c)(x_⊥ − centre);
+    /// default 0. A kinematic stand-in for the lateral pressure of a twisted yarn under tension:
+    /// it makes neighbouring fibers overlap, and the overlaps set the contact areas through
+    /// which heat crosses between fibers (and between the pieces of stretch-broken fibers).
+    #[serde(default)]
+    pub applied_compaction: f64,
     /// `"direct"` (sparse Cholesky of the conductance Laplacian, default), `"explicit"`
     /// (forward Euler until the end fluxes balance) or `"implicit"` (backward Euler until the
     /// end fluxes balance).
@@ -88,8 +98,9 @@ pub struct Conductivity {
     /// smallest bond rest length (the end spheres of fibers that reach the end planes).
     #[serde(default)]
     pub end_length: Option<f64>,
-    /// Reference area A_ref (m²); default the sum of the fiber cross-sections Σ π r² ("area
-    /// averaging").
+    /// Reference area A_ref (m²); default the fiber cross-section averaged along the axis,
+    /// Σ π r_i² ℓ_i / ℓ ("area averaging"; ℓ_i / ℓ the fraction of the network's axial extent
+    /// that fiber i covers: 1 for continuous fibers, so Σ π r²).
     #[serde(default)]
     pub reference_area: Option<f64>,
 }
@@ -236,6 +247,16 @@ fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result
             format!("must be finite (rad/m), got {}", c.applied_twist),
         ));
     }
+    if !(0.0..1.0).contains(&c.applied_compaction) {
+        return Err(CaseError::new(
+            path,
+            "test.applied_compaction",
+            format!(
+                "must be a fraction in [0, 1) (the relative move toward the axis), got {}",
+                c.applied_compaction
+            ),
+        ));
+    }
     match (c.strain_rate, c.duration) {
         (Some(rate), Some(duration)) => {
             if !(rate.is_finite() && rate != 0.0) {
@@ -257,12 +278,12 @@ fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result
                     ),
                 ));
             }
-            if c.applied_strain != 0.0 || c.applied_twist != 0.0 {
+            if c.applied_strain != 0.0 || c.applied_twist != 0.0 || c.applied_compaction != 0.0 {
                 return Err(CaseError::new(
                     path,
                     "test.strain_rate",
-                    "a strained run starts from the undeformed fibers: remove applied_strain \
-                     and applied_twist"
+                    "a strained run starts from the undeformed fibers: remove applied_strain, \
+                     applied_twist and applied_compaction"
                         .into(),
                 ));
             }
@@ -368,6 +389,9 @@ pub(crate) struct ThermalModel {
     /// Reference distance L₀ between the held regions along the axis (m).
     pub(crate) length: f64,
     pub(crate) reference_area: f64,
+    /// Σ k_i π r_i² ℓ_i / ℓ (W·m/K): the fibers' axial conductance per unit length if each
+    /// conducted alone and straight, ℓ_i / ℓ the fraction of the axial extent fiber i covers.
+    pub(crate) area_conductance: f64,
     pub(crate) bonds: usize,
     pub(crate) contacts: usize,
     /// Total area (m²) and conductance (W/K) of the conducting contacts.
@@ -554,20 +578,17 @@ impl ThermalModel {
             )));
         }
 
-        // Deformed configuration: twist about the axis, then uniform axial stretch.
+        // Deformed configuration: compaction toward and twist about the axis, then uniform
+        // axial stretch.
         let centre = transverse_centroid(reference, axis);
+        let deformation = Deformation {
+            strain: test.applied_strain,
+            twist: test.applied_twist,
+            compaction: test.applied_compaction,
+        };
         let positions: Vec<[f64; 3]> = reference
             .iter()
-            .map(|p| {
-                deform(
-                    *p,
-                    axis,
-                    s_min,
-                    centre,
-                    test.applied_strain,
-                    test.applied_twist,
-                )
-            })
+            .map(|p| deformation.apply(*p, axis, s_min, centre))
             .collect();
         let rod_khat: Vec<f64> = rods.pairs.iter().map(|&[i, _]| khat[rods.fiber[i]]).collect();
         let mut links = rod_links(&rods.pairs, &rest_length, &rod_khat, &positions);
@@ -591,9 +612,28 @@ impl ThermalModel {
         for &i in &cold {
             fixed[i] = true;
         }
-        let reference_area = test
-            .reference_area
-            .unwrap_or_else(|| fibers.fibers.iter().map(|f| PI * f.radius * f.radius).sum());
+        // Area averaging: fiber cross-sections (and Σ k_i A_i) over a cross-section, averaged
+        // along the axis, i.e. each fiber weighted by the fraction of the network's axial
+        // extent it covers (1 for a continuous fiber; the pieces of a stretch-broken fiber add
+        // up to 1 less its gaps).
+        let mut extent = vec![(f64::INFINITY, f64::NEG_INFINITY); fibers.fibers.len()];
+        for (&f, &si) in rods.fiber.iter().zip(&s) {
+            extent[f] = (extent[f].0.min(si), extent[f].1.max(si));
+        }
+        let span = (s_max - s_min).max(f64::MIN_POSITIVE);
+        let covered: Vec<f64> = extent
+            .iter()
+            .map(|&(lo, hi)| (hi - lo).max(0.0) / span)
+            .collect();
+        let reference_area = test.reference_area.unwrap_or_else(|| {
+            fibers
+                .fibers
+                .iter()
+                .zip(&covered)
+                .map(|(f, c)| PI * f.radius * f.radius * c)
+                .sum()
+        });
+        let area_conductance = khat.iter().zip(&covered).map(|(k, c)| k * c).sum();
         let diffusion_time = khat
             .iter()
             .zip(&heat_per_length)
@@ -611,6 +651,7 @@ impl ThermalModel {
             cold,
             length,
             reference_area,
+            area_conductance,
             bonds: rods.pairs.len(),
             contacts: found.count,
             contact_area: found.area,
@@ -870,6 +911,14 @@ pub(crate) fn report(
         "conductivity_w_per_mk",
         q * model.length / (model.reference_area * dt),
     );
+    // The seeds' normalisation: k_eff over the area average Σ k_i A_i / A_ref; A_ref cancels,
+    // so the ratio is G L₀ / Σ k_i A_i whatever reference area is chosen.
+    let area_average = model.area_conductance / model.reference_area;
+    out.set("area_average_conductivity_w_per_mk", area_average);
+    out.set(
+        "conductivity_ratio_to_area_average",
+        q * model.length / (model.area_conductance * dt),
+    );
     out.set("heat_flow_w", q);
     out.set("conductance_w_per_k", q / dt);
     out.set("reference_area_m2", model.reference_area);
@@ -969,25 +1018,30 @@ fn transverse_centroid(points: &[[f64; 3]], axis: usize) -> [f64; 2] {
     ]
 }
 
-/// Twist by τ s about the axis line through `centre`, then stretch along the axis by (1 + ε):
-/// s = x_axis − s_min, x_⊥ ↦ centre + R(τ s)(x_⊥ − centre), s ↦ (1 + ε) s.
-fn deform(
-    p: [f64; 3],
-    axis: usize,
-    s_min: f64,
-    centre: [f64; 2],
+/// The kinematic deformation applied before solving: lateral compaction c, twist τ, strain ε.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Deformation {
     strain: f64,
     twist: f64,
-) -> [f64; 3] {
-    let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
-    let s = p[axis] - s_min;
-    let (sin, cos) = (twist * s).sin_cos();
-    let (u, v) = (p[b] - centre[0], p[c] - centre[1]);
-    let mut q = [0.0; 3];
-    q[axis] = s_min + (1.0 + strain) * s;
-    q[b] = centre[0] + cos * u - sin * v;
-    q[c] = centre[1] + sin * u + cos * v;
-    q
+    compaction: f64,
+}
+
+impl Deformation {
+    /// Compact toward and twist by τ s about the axis line through `centre`, then stretch along
+    /// the axis by (1 + ε): s = x_axis − s_min, x_⊥ ↦ centre + (1 − c) R(τ s)(x_⊥ − centre),
+    /// s ↦ (1 + ε) s.
+    fn apply(&self, p: [f64; 3], axis: usize, s_min: f64, centre: [f64; 2]) -> [f64; 3] {
+        let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
+        let s = p[axis] - s_min;
+        let (sin, cos) = (self.twist * s).sin_cos();
+        let keep = 1.0 - self.compaction;
+        let (u, v) = (keep * (p[b] - centre[0]), keep * (p[c] - centre[1]));
+        let mut q = [0.0; 3];
+        q[axis] = s_min + (1.0 + self.strain) * s;
+        q[b] = centre[0] + cos * u - sin * v;
+        q[c] = centre[1] + sin * u + cos * v;
+        q
+    }
 }
 
 /// Overlaps below this fraction of R_i + R_j are round-off (touching spheres), not contacts.
@@ -1077,9 +1131,21 @@ mod tests {
 
     #[test]
     fn deformation_stretches_and_twists_about_the_axis() {
-        let p = deform([2.0, 1.0, 0.0], 0, 1.0, [0.0, 0.0], 0.1, PI / 2.0);
+        let deformation = Deformation {
+            strain: 0.1,
+            twist: PI / 2.0,
+            compaction: 0.0,
+        };
+        let p = deformation.apply([2.0, 1.0, 0.0], 0, 1.0, [0.0, 0.0]);
         // s = 1: axial 1 + 1.1, transverse (1, 0) turned by 90°.
         assert!((p[0] - 2.1).abs() < 1e-15);
         assert!(p[1].abs() < 1e-15 && (p[2] - 1.0).abs() < 1e-15);
+        // Compaction 0.25 moves the transverse offset to 3/4 of itself, then turns it.
+        let compacted = Deformation {
+            compaction: 0.25,
+            ..deformation
+        };
+        let p = compacted.apply([2.0, 1.0, 0.0], 0, 1.0, [0.0, 0.0]);
+        assert!(p[1].abs() < 1e-15 && (p[2] - 0.75).abs() < 1e-15);
     }
 }
