@@ -149,24 +149,15 @@ fn yarn_tension_with_contact_and_friction_agrees() {
     assert!(difference(&d, "yarn_modulus_pa") < 1e-2, "{d}");
 }
 
-/// Conductivity: compared where the registry runs it on both representations; until the line
-/// conductivity study is merged, compare must refuse it naming the line representation and why,
-/// with a non-zero exit and nothing written.
+/// Conductivity of a contact-free fiber: rods with the same constant-volume law on both
+/// representations, so lines and particles agree to round-off (and give k).
 #[test]
-fn conductivity_compares_or_says_which_representation_is_missing() {
-    let case = "validation/conductivity_single_chain_im7.toml";
-    let out = out_dir("conductivity");
-    let run = compare(&root().join(case), &out, false);
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    if run.status.success() {
-        compare_ok(case, &["conductivity_w_per_mk"]);
-    } else {
-        assert!(
-            stderr.contains("cannot run as representation = \"line\"")
-                && stderr.contains("conductivity"),
-            "{stderr}"
-        );
-        assert!(!out.exists(), "a failed compare wrote {}", out.display());
+fn conductivity_compares_and_agrees_without_contacts() {
+    let differences = compare_ok(
+        "validation/conductivity_single_chain_im7.toml",
+        &["conductivity_w_per_mk", "conductivity_ratio_to_area_average"],
+    );
+    for key in ["conductivity_w_per_mk", "conductivity_ratio_to_area_average"] {
+        assert!(difference(&differences, key) < 1e-9, "{key}: {differences}");
     }
 }
