@@ -155,9 +155,15 @@ fn yarn_tension_with_contact_and_friction_agrees() {
 fn conductivity_compares_and_agrees_without_contacts() {
     let differences = compare_ok(
         "validation/conductivity_single_chain_im7.toml",
-        &["conductivity_w_per_mk", "conductivity_ratio_to_area_average"],
+        &[
+            "conductivity_w_per_mk",
+            "conductivity_ratio_to_area_average",
+        ],
     );
-    for key in ["conductivity_w_per_mk", "conductivity_ratio_to_area_average"] {
+    for key in [
+        "conductivity_w_per_mk",
+        "conductivity_ratio_to_area_average",
+    ] {
         assert!(difference(&differences, key) < 1e-9, "{key}: {differences}");
     }
 }

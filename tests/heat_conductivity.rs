@@ -1048,8 +1048,14 @@ fn seed_yarn_table_keeps_the_seeds_order() {
     let broken = broken_with(1e5, 0.05);
     assert!(broken > 0.0 && broken < 0.5 * continuous, "{broken}");
     let (low_h, high_h) = (broken_with(1e4, 0.05), broken_with(1e6, 0.05));
-    assert!(low_h < broken && broken < high_h, "{low_h} {broken} {high_h}");
+    assert!(
+        low_h < broken && broken < high_h,
+        "{low_h} {broken} {high_h}"
+    );
     let (looser, tighter) = (broken_with(1e5, 0.02), broken_with(1e5, 0.1));
-    assert!(looser < broken && broken < tighter, "{looser} {broken} {tighter}");
+    assert!(
+        looser < broken && broken < tighter,
+        "{looser} {broken} {tighter}"
+    );
     assert!(broken_with(1e5, 0.0) < 1e-9 * broken);
 }
