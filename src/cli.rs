@@ -89,11 +89,16 @@ enum Command {
     /// Plot a run's curves: PNG and SVG of history.csv in DIR (and the per-fiber tension of a
     /// yarn run), written into DIR.
     Plot { dir: PathBuf },
-    /// Write the fiber geometry of a case (generated or read) as a JSON fiber file.
+    /// Write the fiber geometry of a case (generated or read) as a JSON fiber file; a weave also
+    /// prints its summary (JSON) on stdout.
     Generate {
         case: PathBuf,
         #[arg(long, default_value = "fibers.json")]
         out: PathBuf,
+        /// Also write the fibers as a VTK PolyData file (one polyline per fiber; cell data
+        /// fiber_id, radius_m and, for a weave, yarn_id).
+        #[arg(long)]
+        vtk: Option<PathBuf>,
     },
     /// Write a LAMMPS data file and input script that run the case's bonded particle model.
     ExportLammps { case: PathBuf, dir: PathBuf },
@@ -241,7 +246,7 @@ pub fn main() -> ExitCode {
                 },
         } => bench_yarn(fibers, segments, packing, strain, json),
         Command::Compare { case, out, json } => compare(&case, &out, json),
-        Command::Generate { case, out } => generate(&case, &out),
+        Command::Generate { case, out, vtk } => generate(&case, &out, vtk.as_deref()),
         Command::Plot { dir } => plot(&dir),
         Command::ExportLammps { case, dir } => export_lammps(&case, &dir),
     };
@@ -798,11 +803,29 @@ fn compare(case_path: &Path, out: &Path, json: bool) -> Result<ExitCode, CliErro
     Ok(ExitCode::SUCCESS)
 }
 
-fn generate(case_path: &Path, out: &Path) -> Result<ExitCode, CliError> {
+fn generate(case_path: &Path, out: &Path, vtk: Option<&Path>) -> Result<ExitCode, CliError> {
     let case = Case::load(case_path)?;
     let fibers = case.fibers();
     crate::bridge::geometry::write_fibers_json(fibers, out)
         .map_err(|e| CliError::Command(e.to_string()))?;
+    if let Some(path) = vtk {
+        let yarns = case.weave().map(|w| w.yarn_of_fiber.as_slice());
+        crate::bridge::output::frames::geometry_frame(fibers, yarns)
+            .and_then(|data| {
+                crate::bridge::output::vtk::write_vtp(
+                    path,
+                    &data,
+                    crate::bridge::output::vtk::Encoding::Binary,
+                )
+            })
+            .map_err(|e| CliError::Command(e.to_string()))?;
+    }
+    if let Some(summary) = case.weave_summary() {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).expect("plain numbers encode")
+        );
+    }
     eprintln!(
         "{} fibers, {} points written to {}",
         fibers.fibers.len(),

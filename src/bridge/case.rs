@@ -29,6 +29,7 @@
 //! ```
 
 use super::geometry::spec::GeometrySpec;
+use super::geometry::weave::{WeaveLayout, WeaveSummary};
 use super::geometry::FiberSet;
 use super::memory;
 use crate::line::contact::segment_obstacle::Obstacle;
@@ -264,6 +265,8 @@ pub struct Case {
     pub given: Vec<&'static str>,
     /// The fiber set built and checked when the case was parsed.
     fibers: FiberSet,
+    /// A weave's layout (yarn of each fiber, yarn paths), built with the fibers.
+    weave: Option<WeaveLayout>,
 }
 
 impl Case {
@@ -334,7 +337,9 @@ impl Case {
                 points,
             )?;
         }
-        let fibers = geometry.build(case_dir, &names).map_err(geometry_error)?;
+        let (fibers, weave) = geometry
+            .build_with_layout(case_dir, &names)
+            .map_err(geometry_error)?;
         if let GeometrySpec::File { .. } = geometry {
             let points = fibers.point_count() as f64;
             check_geometry_memory(
@@ -371,6 +376,7 @@ impl Case {
             expected: file.expected,
             damage: file.damage,
             fibers,
+            weave,
         };
         Ok(case)
     }
@@ -384,6 +390,22 @@ impl Case {
     /// finite points, radii and materials, and no two fibers overlapping.
     pub fn fibers(&self) -> &FiberSet {
         &self.fibers
+    }
+
+    /// The layout of a generated weave (`[geometry] kind = "weave"`), `None` otherwise.
+    pub fn weave(&self) -> Option<&WeaveLayout> {
+        self.weave.as_ref()
+    }
+
+    /// The summary of a generated weave (crimp, volume fraction, areal density, …), `None`
+    /// for other geometry; an unknown material counts with density 0 (cannot happen after
+    /// parsing).
+    pub fn weave_summary(&self) -> Option<WeaveSummary> {
+        self.weave.as_ref().map(|w| {
+            w.summary(&self.fibers, |m| {
+                self.material(m).map_or(0.0, |m| m.density)
+            })
+        })
     }
 }
 
@@ -478,7 +500,7 @@ fn read_geometry(table: &toml::Table) -> Result<GeometrySpec, (String, String)> 
         None => {
             return Err((
                 "geometry.kind".into(),
-                "missing: set the geometry kind (straight_fiber, file or yarn)".into(),
+                "missing: set the geometry kind (straight_fiber, file, yarn or weave)".into(),
             ))
         }
     };

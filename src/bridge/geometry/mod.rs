@@ -7,6 +7,8 @@
 pub mod overlap;
 pub mod packing;
 pub mod spec;
+pub mod weave;
+pub mod weave_defects;
 pub mod yarn;
 
 use crate::math::vector::{norm, sub, unit};

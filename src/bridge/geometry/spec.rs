@@ -2,6 +2,7 @@
 //! [`FiberSet`] from it (finite points, radii, known materials, no overlapping fibers).
 
 use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use super::weave::{generate_weave, WeaveLayout, WeaveSpec};
 use super::yarn::{generate_yarn, YarnSpec};
 use super::{straight_fiber, FiberSet};
 use serde::{Deserialize, Serialize};
@@ -32,6 +33,9 @@ pub enum GeometrySpec {
     File { path: PathBuf },
     /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
     Yarn(YarnSpec),
+    /// A 2-D woven fabric: warp and weft yarns of fibers along crimped paths (keys:
+    /// [`WeaveSpec`]).
+    Weave(WeaveSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -97,6 +101,7 @@ impl GeometrySpec {
             }
             GeometrySpec::File { .. } => None,
             GeometrySpec::Yarn(spec) => Some(spec.size()),
+            GeometrySpec::Weave(spec) => Some(spec.size()),
         }
     }
 
@@ -107,6 +112,18 @@ impl GeometrySpec {
         case_dir: &Path,
         materials: &[&str],
     ) -> Result<FiberSet, GeometrySpecError> {
+        self.build_with_layout(case_dir, materials)
+            .map(|(set, _)| set)
+    }
+
+    /// [`GeometrySpec::build`], with the weave's layout (yarn of each fiber, yarn paths) for a
+    /// weave.
+    pub fn build_with_layout(
+        &self,
+        case_dir: &Path,
+        materials: &[&str],
+    ) -> Result<(FiberSet, Option<WeaveLayout>), GeometrySpecError> {
+        let mut layout = None;
         let set = match self {
             GeometrySpec::StraightFiber {
                 length,
@@ -125,6 +142,11 @@ impl GeometrySpec {
             }
             GeometrySpec::Yarn(spec) => {
                 generate_yarn(spec).map_err(|e| error(e.field, e.message))?
+            }
+            GeometrySpec::Weave(spec) => {
+                let (set, l) = generate_weave(spec).map_err(|e| error(&e.field, e.message))?;
+                layout = Some(l);
+                set
             }
         };
         set.validate(materials).map_err(|e| match self {
@@ -152,7 +174,7 @@ impl GeometrySpec {
                 ),
             });
         }
-        Ok(set)
+        Ok((set, layout))
     }
 }
 

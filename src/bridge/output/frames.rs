@@ -204,6 +204,40 @@ fn flags(values: &[bool]) -> Vec<i32> {
 }
 
 /// Indices as Int32 (what ParaView colours by most readily); refuses ones that do not fit.
+/// The fiber geometry as PolyData: one polyline cell per fiber, cell data `fiber_id`, `radius_m`
+/// and, when given (a weave), `yarn_id` (Int32).
+pub fn geometry_frame(
+    set: &crate::bridge::geometry::FiberSet,
+    yarn_of_fiber: Option<&[usize]>,
+) -> Result<PolyData, OutputError> {
+    let mut points = Vec::with_capacity(set.point_count());
+    let mut lines = Vec::with_capacity(set.fibers.len());
+    for f in &set.fibers {
+        let start = points.len();
+        points.extend_from_slice(&f.points);
+        lines.push((start..points.len()).collect());
+    }
+    let ids: Vec<usize> = (0..set.fibers.len()).collect();
+    let radii: Vec<f64> = set.fibers.iter().map(|f| f.radius).collect();
+    let mut cell_data = vec![
+        DataArray::int32("fiber_id", small_ints("fiber_id", &ids)?),
+        DataArray::scalar("radius_m", &radii),
+    ];
+    if let Some(yarns) = yarn_of_fiber {
+        check_length("yarn_id", yarns.len(), set.fibers.len(), "fiber")?;
+        cell_data.push(DataArray::int32("yarn_id", small_ints("yarn_id", yarns)?));
+    }
+    let data = PolyData {
+        points,
+        vertices: Vec::new(),
+        lines,
+        point_data: Vec::new(),
+        cell_data,
+    };
+    data.validate()?;
+    Ok(data)
+}
+
 fn small_ints(array: &str, values: &[usize]) -> Result<Vec<i32>, OutputError> {
     values
         .iter()

@@ -1,0 +1,352 @@
+//! Weave defects (`[[geometry.defect]]`): yarns removed, cut, or displaced, each placed by yarn
+//! index or position (m) and sized in metres.
+//!
+//! Every defect acts on a yarn's path (see [`super::weave`]) in one of three ways:
+//! - removal: `missing_pick` removes weft yarn `weft` (all its fibers); the warps keep the
+//!   pattern's path, as if the pick had been there when the fabric set.
+//! - cutting, in the yarn's projected coordinate t (x of a warp, y of a weft): `broken_warp` /
+//!   `broken_fill` remove t ∈ (position − gap/2, position + gap/2) from yarn `warp` / `weft`;
+//!   `pulled_in_filling` removes the last `pull_length` of weft `weft` (t > L_y − pull_length:
+//!   the pick was pulled in from the selvedge at y = L_y).
+//! - displacement of the centreline (the section moves rigidly with it):
+//!   - `waviness`: in-plane, across the yarn (along e_w), d(t) = amplitude · sin(2π t / wavelength),
+//!     for yarn `yarn` of `direction` (all yarns of that direction when `yarn` is not given);
+//!   - `wrinkle` (crease): out of plane, Δz = amplitude · b(c − position), c the centreline's
+//!     coordinate along `axis` (x or y), b the raised-cosine bump
+//!     b(d) = ½ (1 + cos(2π d / width)) for |d| ≤ width/2, 0 beyond: the crease line lies across
+//!     `axis` at `position`, is `width` wide at its foot and `amplitude` high;
+//!   - `separation`: a gap opens between yarn `yarn` and yarn `yarn` + 1 of `direction`: every
+//!     point on the far side of the line midway between them (all later yarns of that
+//!     direction, and the part of each crossing yarn beyond the line) moves away by
+//!     gap · b(t − position) with b the bump above along the separated yarns' axis (`position`,
+//!     `width` along it), the full `gap` at `position`.
+
+use super::weave::{error, Direction, WeaveError, WeaveSpec, YarnPath};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Coordinate axis in the fabric plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    X,
+    Y,
+}
+
+/// One `[[geometry.defect]]` table; `kind` selects it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Defect {
+    MissingPick {
+        weft: usize,
+    },
+    BrokenWarp {
+        warp: usize,
+        /// m, along x.
+        position: f64,
+        /// m.
+        gap: f64,
+    },
+    BrokenFill {
+        weft: usize,
+        /// m, along y.
+        position: f64,
+        /// m.
+        gap: f64,
+    },
+    Waviness {
+        direction: Direction,
+        #[serde(default)]
+        yarn: Option<usize>,
+        /// m.
+        amplitude: f64,
+        /// m.
+        wavelength: f64,
+    },
+    Wrinkle {
+        axis: Axis,
+        /// m.
+        position: f64,
+        /// m.
+        width: f64,
+        /// m (either sign).
+        amplitude: f64,
+    },
+    PulledInFilling {
+        weft: usize,
+        /// m.
+        pull_length: f64,
+    },
+    Separation {
+        direction: Direction,
+        yarn: usize,
+        /// m.
+        gap: f64,
+        /// m, along the separated yarns.
+        position: f64,
+        /// m.
+        width: f64,
+    },
+}
+
+/// The raised-cosine bump b(d) = ½ (1 + cos(2π d / width)) on |d| ≤ width/2, else 0.
+pub fn bump(d: f64, width: f64) -> f64 {
+    if d.abs() <= 0.5 * width {
+        0.5 * (1.0 + (2.0 * PI * d / width).cos())
+    } else {
+        0.0
+    }
+}
+
+/// Checks indices, sizes and positions against the weave (`domain` = [L_x, L_y], m).
+pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(), WeaveError> {
+    for (k, d) in defects.iter().enumerate() {
+        let key = |name: &str| format!("defect[{k}].{name}");
+        let index = |name: &str, i: usize, n: usize, what: &str| {
+            if i < n {
+                Ok(())
+            } else {
+                Err(error(
+                    &key(name),
+                    format!(
+                        "{what} {i} is out of range: the weave has {n} {what} yarns (0..={})",
+                        n.saturating_sub(1)
+                    ),
+                ))
+            }
+        };
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(error(
+                    &key(name),
+                    format!("must be a finite number > 0 (m), got {v}"),
+                ))
+            }
+        };
+        let finite = |name: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(error(&key(name), format!("must be finite (m), got {v}")))
+            }
+        };
+        let cut_inside = |position: f64, gap: f64, length: f64| {
+            finite("position", position)?;
+            positive("gap", gap)?;
+            if position - 0.5 * gap <= 0.0 || position + 0.5 * gap >= length {
+                return Err(error(
+                    &key("position"),
+                    format!(
+                        "the gap [{:.4e}, {:.4e}] m must lie inside the yarn (0, {length:e}) m: \
+                         move position or shorten gap",
+                        position - 0.5 * gap,
+                        position + 0.5 * gap
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        let count = |dir: Direction| match dir {
+            Direction::Warp => spec.warp_yarns,
+            Direction::Weft => spec.weft_yarns,
+        };
+        match d {
+            Defect::MissingPick { weft } => index("weft", *weft, spec.weft_yarns, "weft")?,
+            Defect::BrokenWarp {
+                warp,
+                position,
+                gap,
+            } => {
+                index("warp", *warp, spec.warp_yarns, "warp")?;
+                cut_inside(*position, *gap, domain[0])?;
+            }
+            Defect::BrokenFill {
+                weft,
+                position,
+                gap,
+            } => {
+                index("weft", *weft, spec.weft_yarns, "weft")?;
+                cut_inside(*position, *gap, domain[1])?;
+            }
+            Defect::Waviness {
+                direction,
+                yarn,
+                amplitude,
+                wavelength,
+            } => {
+                if let Some(y) = yarn {
+                    index("yarn", *y, count(*direction), "such")?;
+                }
+                positive("amplitude", *amplitude)?;
+                positive("wavelength", *wavelength)?;
+            }
+            Defect::Wrinkle {
+                position,
+                width,
+                amplitude,
+                ..
+            } => {
+                finite("position", *position)?;
+                positive("width", *width)?;
+                finite("amplitude", *amplitude)?;
+                if *amplitude == 0.0 {
+                    return Err(error(&key("amplitude"), "must not be 0 (m)".into()));
+                }
+            }
+            Defect::PulledInFilling { weft, pull_length } => {
+                index("weft", *weft, spec.weft_yarns, "weft")?;
+                positive("pull_length", *pull_length)?;
+                if *pull_length >= domain[1] {
+                    return Err(error(
+                        &key("pull_length"),
+                        format!(
+                            "{pull_length} m is not shorter than the weft ({} m): use \
+                             missing_pick to remove the whole pick",
+                            domain[1]
+                        ),
+                    ));
+                }
+            }
+            Defect::Separation {
+                direction,
+                yarn,
+                gap,
+                position,
+                width,
+            } => {
+                let n = count(*direction);
+                if *yarn + 1 >= n {
+                    return Err(error(
+                        &key("yarn"),
+                        format!(
+                            "the gap opens between yarn {yarn} and the next: yarn must be in \
+                             0..={} for {n} yarns",
+                            n.saturating_sub(2)
+                        ),
+                    ));
+                }
+                positive("gap", *gap)?;
+                finite("position", *position)?;
+                positive("width", *width)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Does a defect remove this yarn entirely?
+pub fn removes(defects: &[Defect], path: &YarnPath) -> bool {
+    defects.iter().any(|d| {
+        matches!(d, Defect::MissingPick { weft } if path.direction == Direction::Weft && path.index == *weft)
+    })
+}
+
+/// The intervals of t ∈ [0, length] where the yarn's fibers remain after the cuts.
+pub fn kept_intervals(defects: &[Defect], path: &YarnPath, length: f64) -> Vec<(f64, f64)> {
+    let mut kept: Vec<(f64, f64)> = vec![(0.0, length)];
+    for d in defects {
+        let cut = match *d {
+            Defect::BrokenWarp {
+                warp,
+                position,
+                gap,
+            } if path.direction == Direction::Warp && path.index == warp => {
+                (position - 0.5 * gap, position + 0.5 * gap)
+            }
+            Defect::BrokenFill {
+                weft,
+                position,
+                gap,
+            } if path.direction == Direction::Weft && path.index == weft => {
+                (position - 0.5 * gap, position + 0.5 * gap)
+            }
+            Defect::PulledInFilling { weft, pull_length }
+                if path.direction == Direction::Weft && path.index == weft =>
+            {
+                (length - pull_length, f64::INFINITY)
+            }
+            _ => continue,
+        };
+        kept = kept
+            .into_iter()
+            .flat_map(|(a, b)| {
+                [(a, b.min(cut.0)), (a.max(cut.1), b)]
+                    .into_iter()
+                    .filter(|(lo, hi)| hi > lo)
+            })
+            .collect();
+    }
+    kept
+}
+
+/// Displacement of yarn `path`'s centreline at t by the displacing defects (module doc);
+/// `paths` are all yarns (for the separation line).
+pub fn centreline_offset(
+    defects: &[Defect],
+    path: &YarnPath,
+    paths: &[YarnPath],
+    t: f64,
+) -> [f64; 3] {
+    let mut offset = [0.0; 3];
+    let centre = path.centre(t);
+    let (_, e_w) = path.axes();
+    for d in defects {
+        match *d {
+            Defect::Waviness {
+                direction,
+                yarn,
+                amplitude,
+                wavelength,
+            } if direction == path.direction && yarn.is_none_or(|y| y == path.index) => {
+                let s = amplitude * (2.0 * PI * t / wavelength).sin();
+                for c in 0..3 {
+                    offset[c] += s * e_w[c];
+                }
+            }
+            Defect::Wrinkle {
+                axis,
+                position,
+                width,
+                amplitude,
+            } => {
+                let c = match axis {
+                    Axis::X => centre[0],
+                    Axis::Y => centre[1],
+                };
+                offset[2] += amplitude * bump(c - position, width);
+            }
+            Defect::Separation {
+                direction,
+                yarn,
+                gap,
+                position,
+                width,
+            } => {
+                // The line midway between yarn and yarn + 1 of `direction`.
+                let of = |i: usize| {
+                    paths
+                        .iter()
+                        .find(|p| p.direction == direction && p.index == i)
+                        .map_or(0.0, |p| p.position)
+                };
+                let line = 0.5 * (of(yarn) + of(yarn + 1));
+                // (across-coordinate of the point, coordinate along the separated yarns, the
+                // in-plane unit vector across them).
+                let (across, along, normal) = match direction {
+                    Direction::Warp => (centre[1], centre[0], [0.0, 1.0, 0.0]),
+                    Direction::Weft => (centre[0], centre[1], [1.0, 0.0, 0.0]),
+                };
+                if across > line {
+                    let s = gap * bump(along - position, width);
+                    for c in 0..3 {
+                        offset[c] += s * normal[c];
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    offset
+}
