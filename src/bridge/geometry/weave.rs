@@ -15,9 +15,10 @@
 //! so the two sections just touch at the crossing. Between two crossings k, k+1 of a yarn
 //! (levels z_k, z_{k+1}, the crossing yarns s apart) the centreline is the cosine path
 //!
-//!   z(t) = (z_k + z_{k+1})/2 + (z_k − z_{k+1})/2 · cos(π (t − t_k)/s),
+//!   z(t) = (z_k + z_{k+1})/2 + (z_k − z_{k+1})/2 · cos(π (t − t_k)/(t_{k+1} − t_k)),
 //!
-//! i.e. z = ±a cos(π t/s) (t from a crossing) where the yarn changes sides and flat where it
+//! (t_k = (k + ½) s, so t_{k+1} − t_k = s unless a defect moved a crossing yarn), i.e.
+//! z = ±a cos(π t/s) (t from a crossing) where the yarn changes sides and flat where it
 //! stays on one side (twill floats, satin). The path is periodic: the interval before the first
 //! crossing joins the last crossing's level to the first's.
 //!
@@ -47,9 +48,10 @@
 //! (mean over the yarns of a direction), fiber volume fraction = Σ π r² ℓ / (L_x L_y t), t the
 //! thickness max(z + r) − min(z − r) over the fiber points, areal density Σ ρ π r² ℓ / (L_x L_y).
 
+use super::overlap::OVERLAP_TOLERANCE;
 use super::packing::Section;
 use super::weave_defects::{self, Defect};
-use super::yarn::{generate_yarn, Blend, BreakCount, Packing, YarnSpec, SAGITTA_FRACTION};
+use super::yarn::{generate_yarn, Blend, BreakCount, Packing, YarnSpec};
 use super::{Fiber, FiberSet};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -136,8 +138,9 @@ pub struct WeaveSpec {
     /// Axial gap at each break (m).
     #[serde(default)]
     pub break_gap: Option<f64>,
-    /// Spacing of the centerline points along a yarn (m); default: the chord stays within 1 %
-    /// of the smallest fiber radius of the crimped path, at least 8 points per spacing.
+    /// Spacing of the centerline points along a yarn (m); default: the chord stays within
+    /// [`SAGITTA_FRACTION`] of the smallest fiber radius of the crimped path, at least 8 points
+    /// per spacing.
     #[serde(default)]
     pub segment_length: Option<f64>,
     /// Seed of the random streams (random packing, blends, breaks; yarn k uses seed + k).
@@ -180,8 +183,10 @@ pub struct YarnPath {
     pub position: f64,
     /// Distance between the crossing yarns, m.
     pub spacing: f64,
-    /// z of the centreline at crossing k, at t_k = (k + ½) spacing, m.
+    /// z of the centreline at crossing k, m.
     pub levels: Vec<f64>,
+    /// t of crossing k, increasing: (k + ½) spacing unless a defect moved the crossing yarn, m.
+    pub crossings: Vec<f64>,
 }
 
 impl YarnPath {
@@ -190,17 +195,26 @@ impl YarnPath {
         self.levels.len() as f64 * self.spacing
     }
 
-    /// Centreline height z(t) and slope z'(t) of the cosine path (module doc), t ∈ [0, length].
+    /// Centreline height z(t) and slope z'(t) of the cosine path (module doc) between the
+    /// crossings around t, t ∈ [0, length]; periodic across the ends.
     pub fn height(&self, t: f64) -> (f64, f64) {
         let n = self.levels.len();
-        let s = self.spacing;
-        let k = ((t / s - 0.5).floor() as i64).rem_euclid(n as i64) as usize;
-        let t_k = (t / s - 0.5).floor() * s + 0.5 * s;
+        let length = self.length();
+        // Crossing k at or before t (k = n − 1 shifted by −length before the first).
+        let after = self.crossings.partition_point(|c| *c <= t);
+        let (k, t_k, t_next) = if after == 0 {
+            (n - 1, self.crossings[n - 1] - length, self.crossings[0])
+        } else if after == n {
+            (n - 1, self.crossings[n - 1], self.crossings[0] + length)
+        } else {
+            (after - 1, self.crossings[after - 1], self.crossings[after])
+        };
         let (z0, z1) = (self.levels[k], self.levels[(k + 1) % n]);
-        let phase = PI * (t - t_k) / s;
+        let span = t_next - t_k;
+        let phase = PI * (t - t_k) / span;
         let mean = 0.5 * (z0 + z1);
         let half = 0.5 * (z0 - z1);
-        (mean + half * phase.cos(), -half * PI / s * phase.sin())
+        (mean + half * phase.cos(), -half * PI / span * phase.sin())
     }
 
     /// Axis e_t and in-plane across-direction e_w (e_w × e_t = e_z).
@@ -233,15 +247,6 @@ impl YarnPath {
             c[1] + offset[1] + u * e_w[1] + v * n[1],
             c[2] + offset[2] + u * e_w[2] + v * n[2],
         ]
-    }
-
-    /// Largest centreline curvature a π²/s² · (largest |z_k − z_{k+1}|/2a) (m⁻¹).
-    pub fn max_curvature(&self) -> f64 {
-        let n = self.levels.len();
-        (0..n)
-            .map(|k| 0.5 * (self.levels[k] - self.levels[(k + 1) % n]).abs())
-            .fold(0.0, f64::max)
-            * (PI / self.spacing).powi(2)
     }
 }
 
@@ -412,6 +417,9 @@ pub fn yarn_paths(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Vec<YarnPath> {
         levels: (0..spec.weft_yarns)
             .map(|i| if cell[j % rows][i % cols] == 1 { a } else { -a })
             .collect(),
+        crossings: (0..spec.weft_yarns)
+            .map(|i| (i as f64 + 0.5) * spec.weft_spacing)
+            .collect(),
     });
     let wefts = (0..spec.weft_yarns).map(|i| YarnPath {
         direction: Direction::Weft,
@@ -420,6 +428,9 @@ pub fn yarn_paths(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Vec<YarnPath> {
         spacing: spec.warp_spacing,
         levels: (0..spec.warp_yarns)
             .map(|j| if cell[j % rows][i % cols] == 1 { -a } else { a })
+            .collect(),
+        crossings: (0..spec.warp_yarns)
+            .map(|j| (j as f64 + 0.5) * spec.warp_spacing)
             .collect(),
     });
     warps.chain(wefts).collect()
@@ -600,8 +611,13 @@ fn lumps(spec: &WeaveSpec) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Largest chord deviation from a fiber's crimped path, as a fraction of the smallest radius.
+/// Crossing yarns touch at the crossings (a = (h_warp + h_weft)/4) and the chords of both sag
+/// toward each other there, so each may deviate by a quarter of the overlap tolerance only.
+pub const SAGITTA_FRACTION: f64 = 0.25 * OVERLAP_TOLERANCE;
+
 /// Spacing of the points along a yarn: s/m with m even (crossings are points), ≥ 8, the chord
-/// within `SAGITTA_FRACTION` of the smallest radius on the fibers' curvature
+/// within [`SAGITTA_FRACTION`] of the smallest radius on the fibers' curvature
 /// κ/(1 − h/2 κ) (chord deviation Δ² κ/8).
 fn point_spacing(spec: &WeaveSpec, s: f64) -> Result<f64, WeaveError> {
     let kappa = amplitude(spec) * (PI / s).powi(2);
@@ -645,12 +661,13 @@ pub struct WeaveLayout {
 pub fn generate_weave(spec: &WeaveSpec) -> Result<(FiberSet, WeaveLayout), WeaveError> {
     let cell = pattern_cell(spec)?;
     check(spec, &cell)?;
-    let paths = yarn_paths(spec, &cell);
+    let mut paths = yarn_paths(spec, &cell);
     let domain = [
         spec.weft_yarns as f64 * spec.weft_spacing,
         spec.warp_yarns as f64 * spec.warp_spacing,
     ];
     weave_defects::check(&spec.defect, spec, domain)?;
+    weave_defects::move_crossings(&spec.defect, &mut paths)?;
     let built: Vec<(Vec<Fiber>, Vec<[f64; 3]>, bool)> = paths
         .par_iter()
         .enumerate()
@@ -692,7 +709,7 @@ fn build_yarn(
     let centreline: Vec<[f64; 3]> = (0..=n)
         .map(|m| {
             let t = length * m as f64 / n as f64;
-            path.place(0.0, 0.0, t, offset(t))
+            weave_defects::fabric_map(&spec.defect, path.place(0.0, 0.0, t, offset(t)))
         })
         .collect();
     if weave_defects::removes(&spec.defect, path) {
@@ -708,7 +725,12 @@ fn build_yarn(
             };
             let points: Vec<[f64; 3]> = local
                 .iter()
-                .map(|p| path.place(p[0], p[1], p[2], offset(p[2])))
+                .map(|p| {
+                    weave_defects::fabric_map(
+                        &spec.defect,
+                        path.place(p[0], p[1], p[2], offset(p[2])),
+                    )
+                })
                 .collect();
             let piece = Fiber {
                 points,

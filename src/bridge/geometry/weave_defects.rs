@@ -1,7 +1,7 @@
 //! Weave defects (`[[geometry.defect]]`): yarns removed, cut, or displaced, each placed by yarn
 //! index or position (m) and sized in metres.
 //!
-//! Every defect acts on a yarn's path (see [`super::weave`]) in one of three ways:
+//! Every defect acts on a yarn's path (see [`super::weave`]) in one of four ways:
 //! - removal: `missing_pick` removes weft yarn `weft` (all its fibers); the warps keep the
 //!   pattern's path, as if the pick had been there when the fabric set.
 //! - cutting, in the yarn's projected coordinate t (x of a warp, y of a weft): `broken_warp` /
@@ -11,15 +11,20 @@
 //! - displacement of the centreline (the section moves rigidly with it):
 //!   - `waviness`: in-plane, across the yarn (along e_w), d(t) = amplitude · sin(2π t / wavelength),
 //!     for yarn `yarn` of `direction` (all yarns of that direction when `yarn` is not given);
-//!   - `wrinkle` (crease): out of plane, Δz = amplitude · b(c − position), c the centreline's
-//!     coordinate along `axis` (x or y), b the raised-cosine bump
-//!     b(d) = ½ (1 + cos(2π d / width)) for |d| ≤ width/2, 0 beyond: the crease line lies across
-//!     `axis` at `position`, is `width` wide at its foot and `amplitude` high;
+//!     the crossing yarns' crossings with it move with it (crossing k of a yarn at in-plane
+//!     position p moves by d(p) along that yarn), so their paths still pass over or under it;
 //!   - `separation`: a gap opens between yarn `yarn` and yarn `yarn` + 1 of `direction`: every
 //!     point on the far side of the line midway between them (all later yarns of that
 //!     direction, and the part of each crossing yarn beyond the line) moves away by
-//!     gap · b(t − position) with b the bump above along the separated yarns' axis (`position`,
+//!     gap · b(t − position), b the raised-cosine bump of `wrinkle` (below), along the separated yarns' axis (`position`,
 //!     `width` along it), the full `gap` at `position`.
+//! - bending of the whole fabric: `wrinkle` (crease) lays the flat fabric onto the surface
+//!   z = f(c) = amplitude · b(c − position), c the coordinate along `axis` (x or y), b the
+//!   raised-cosine bump b(d) = ½ (1 + cos(2π d / width)) for |d| ≤ width/2, 0 beyond: a point at
+//!   height z above the mid-plane goes to the point z along the surface's unit normal,
+//!   (c, z) ↦ (c − z f'/√(1 + f'²), f + z/√(1 + f'²)), so the yarns' sections turn with the
+//!   fabric and their touching crossings stay touching; the mid-plane rises by exactly
+//!   `amplitude` at `position`, and nothing moves beyond width/2 from it.
 
 use super::weave::{error, Direction, WeaveError, WeaveSpec, YarnPath};
 use serde::{Deserialize, Serialize};
@@ -236,6 +241,82 @@ pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(
     Ok(())
 }
 
+/// Moves the crossings of the yarns that cross a wavy yarn (module doc); refuses a waviness
+/// that would reorder a yarn's crossings.
+pub fn move_crossings(defects: &[Defect], paths: &mut [YarnPath]) -> Result<(), WeaveError> {
+    let original = paths.to_vec();
+    for (k, d) in defects.iter().enumerate() {
+        let Defect::Waviness {
+            direction,
+            yarn,
+            amplitude,
+            wavelength,
+        } = *d
+        else {
+            continue;
+        };
+        for wavy in original
+            .iter()
+            .filter(|p| p.direction == direction && yarn.is_none_or(|y| y == p.index))
+        {
+            let (_, e_w) = wavy.axes();
+            for other in paths.iter_mut().filter(|p| p.direction != direction) {
+                let (e_t, _) = other.axes();
+                let along: f64 = (0..3).map(|c| e_t[c] * e_w[c]).sum();
+                let shift = along * amplitude * (2.0 * PI * other.position / wavelength).sin();
+                other.crossings[wavy.index] += shift;
+            }
+        }
+        for p in paths.iter() {
+            let length = p.length();
+            let ordered = p.crossings.windows(2).all(|w| w[1] > w[0])
+                && p.crossings[0] > 0.0
+                && p.crossings[p.crossings.len() - 1] < length;
+            if !ordered {
+                return Err(error(
+                    &format!("defect[{k}].amplitude"),
+                    format!(
+                        "{amplitude} m moves a wavy yarn past its neighbour's crossing (spacing                          {} m): lower the amplitude below half the spacing",
+                        p.spacing
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The wrinkles' bending of the fabric applied to a point (module doc).
+pub fn fabric_map(defects: &[Defect], p: [f64; 3]) -> [f64; 3] {
+    let mut p = p;
+    for d in defects {
+        let Defect::Wrinkle {
+            axis,
+            position,
+            width,
+            amplitude,
+        } = *d
+        else {
+            continue;
+        };
+        let c = match axis {
+            Axis::X => 0,
+            Axis::Y => 1,
+        };
+        let offset = p[c] - position;
+        if offset.abs() > 0.5 * width {
+            continue;
+        }
+        let f = amplitude * bump(offset, width);
+        let slope = -amplitude * PI / width * (2.0 * PI * offset / width).sin();
+        let norm = (1.0 + slope * slope).sqrt();
+        let z = p[2];
+        p[c] -= z * slope / norm;
+        p[2] = f + z / norm;
+    }
+    p
+}
+
 /// Does a defect remove this yarn entirely?
 pub fn removes(defects: &[Defect], path: &YarnPath) -> bool {
     defects.iter().any(|d| {
@@ -304,18 +385,6 @@ pub fn centreline_offset(
                 for c in 0..3 {
                     offset[c] += s * e_w[c];
                 }
-            }
-            Defect::Wrinkle {
-                axis,
-                position,
-                width,
-                amplitude,
-            } => {
-                let c = match axis {
-                    Axis::X => centre[0],
-                    Axis::Y => centre[1],
-                };
-                offset[2] += amplitude * bump(c - position, width);
             }
             Defect::Separation {
                 direction,

@@ -1,0 +1,365 @@
+//! The 2-D weave generator (`[geometry] kind = "weave"`) and its defects: crimp against the
+//! cosine path's arc length (an elliptic integral, computed here by quadrature), no overlapping
+//! fibers, the volume fraction against a hand count, and each defect's placement and size.
+
+use fibermech::bridge::geometry::overlap::worst_overlap;
+use fibermech::bridge::geometry::weave::{generate_weave, pattern_cell, WeaveLayout, WeaveSpec};
+use fibermech::bridge::geometry::FiberSet;
+use std::f64::consts::PI;
+
+/// Spacing s, yarn width and height of the test weaves (m).
+const S: f64 = 1.0e-4;
+const W: f64 = 6.0e-5;
+const H: f64 = 2.0e-5;
+
+/// A 4 × 4 weave of `pattern` with `extra` keys (TOML lines).
+fn spec(pattern: &str, yarn: &str, extra: &str) -> WeaveSpec {
+    let text = format!(
+        "pattern = {pattern}\nwarp_yarns = 4\nweft_yarns = 4\nwarp_spacing = {S:e}\n\
+         weft_spacing = {S:e}\nyarn_width = {W:e}\nyarn_height = {H:e}\nmaterial = \"IM7\"\n\
+         {yarn}\n{extra}"
+    );
+    toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+const EXPLICIT: &str = "fibers_per_yarn = 19\nradius = 2.6e-6";
+const LUMPED_ONE: &str = "lumped_fibers = 1";
+
+fn build(s: &WeaveSpec) -> (FiberSet, WeaveLayout) {
+    let built = generate_weave(s).unwrap_or_else(|e| panic!("{}: {}", e.field, e.message));
+    assert!(
+        worst_overlap(&built.0).is_none(),
+        "overlap: {:?}",
+        worst_overlap(&built.0)
+    );
+    built
+}
+
+/// Crimp of z = a cos(π x / s) over a half-wave: (1/s) ∫₀ˢ √(1 + (aπ/s)² sin²(πx/s)) dx − 1
+/// (a complete elliptic integral of the second kind), by the trapezoidal rule on the periodic
+/// integrand (spectrally accurate) with `n` points.
+fn cosine_crimp(a: f64, s: f64, n: usize) -> f64 {
+    let k = a * PI / s;
+    (0..n)
+        .map(|i| {
+            let x = s * i as f64 / n as f64;
+            (1.0 + (k * (PI * x / s).sin()).powi(2)).sqrt()
+        })
+        .sum::<f64>()
+        / n as f64
+        - 1.0
+}
+
+/// The same by composite Simpson (an independent check of the quadrature).
+fn cosine_crimp_simpson(a: f64, s: f64, n: usize) -> f64 {
+    let k = a * PI / s;
+    let f = |x: f64| (1.0 + (k * (PI * x / s).sin()).powi(2)).sqrt();
+    let h = s / n as f64;
+    let inner: f64 = (1..n)
+        .map(|i| f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 })
+        .sum();
+    (f(0.0) + f(s) + inner) * h / 3.0 / s - 1.0
+}
+
+/// Largest relative shortfall of a polyline with chords of projected length dt on the cosine
+/// path: arc − chord ≤ ℓ³κ²/24 per chord of arc ℓ ≤ dt √(1 + (aπ/s)²), κ ≤ aπ²/s².
+fn chord_bound(a: f64, s: f64, dt: f64) -> f64 {
+    let l = dt * (1.0 + (a * PI / s).powi(2)).sqrt();
+    let kappa = a * (PI / s).powi(2);
+    (1.0 + (a * PI / s).powi(2)).sqrt() * l * l * kappa * kappa / 24.0
+}
+
+#[test]
+fn plain_weave_crimp_is_the_cosine_paths_arc_length() {
+    let exact = cosine_crimp(H / 2.0, S, 4096);
+    assert!((exact - cosine_crimp_simpson(H / 2.0, S, 4096)).abs() < 1e-13);
+    // Series check: c ≈ (aπ/s)²/4 − 3 (aπ/s)⁴/64 for small aπ/s.
+    let k = H / 2.0 * PI / S;
+    assert!((exact - (k * k / 4.0 - 3.0 * k.powi(4) / 64.0)).abs() < k.powi(6) / 10.0);
+    for yarn in [EXPLICIT, LUMPED_ONE] {
+        let (set, layout) = build(&spec("\"plain\"", yarn, ""));
+        let summary = layout.summary(&set, |_| 1780.0);
+        let c = &layout.centrelines[0];
+        let dt = c[1][0] - c[0][0];
+        let bound = chord_bound(H / 2.0, S, dt);
+        for crimp in [summary.crimp_warp, summary.crimp_weft] {
+            // The polyline is shorter than the arc, by at most the chord bound.
+            assert!(crimp <= exact + 1e-14, "{crimp} > {exact}");
+            assert!(
+                exact - crimp <= bound,
+                "{crimp} vs {exact} (bound {bound:e})"
+            );
+        }
+        assert!(
+            exact - summary.crimp_warp > 0.0,
+            "the chords must shorten the path"
+        );
+    }
+}
+
+#[test]
+fn volume_fraction_matches_a_hand_count() {
+    // One lumped fiber per yarn, on the centreline, radius h/2 (the clearance of the section's
+    // centre); thickness 2a + h = 2h; 8 yarns of length 4s(1 + c) in a 4s × 4s cell.
+    let (set, layout) = build(&spec("\"plain\"", LUMPED_ONE, ""));
+    assert_eq!(set.fibers.len(), 8);
+    assert!(set.fibers.iter().all(|f| f.radius == H / 2.0));
+    let summary = layout.summary(&set, |_| 1780.0);
+    assert!((summary.thickness_m - 2.0 * H).abs() < 1e-12 * H);
+    let exact = cosine_crimp(H / 2.0, S, 4096);
+    let hand = 8.0 * PI * (H / 2.0).powi(2) * 4.0 * S * (1.0 + exact) / (16.0 * S * S * 2.0 * H);
+    let dt = layout.centrelines[0][1][0] - layout.centrelines[0][0][0];
+    let bound = chord_bound(H / 2.0, S, dt);
+    let vf = summary.fiber_volume_fraction;
+    assert!(
+        vf <= hand * (1.0 + 1e-14) && hand - vf <= hand * bound,
+        "{vf} vs {hand}"
+    );
+    let areal = 1780.0 * vf * summary.thickness_m;
+    assert!((summary.areal_density_kg_m2 - areal).abs() < 1e-12 * areal);
+    assert_eq!((summary.yarns, summary.fibers), (8, 8));
+    assert_eq!(summary.segments, set.point_count() - 8);
+
+    // Explicit untwisted fibers: each is an offset curve of the centreline over whole periods,
+    // so each is as long as the centreline (to the chords' shortfall at its own curvature).
+    let (set, layout) = build(&spec("\"plain\"", EXPLICIT, ""));
+    assert_eq!(set.fibers.len(), 8 * 19);
+    let centre = layout.crimp(fibermech::bridge::geometry::weave::Direction::Warp);
+    for f in &set.fibers {
+        let ratio = f.length() / (4.0 * S) - 1.0;
+        assert!(
+            (ratio - centre).abs() < 4.0 * chord_bound(H / 2.0, S, S / 20.0),
+            "{ratio} vs {centre}"
+        );
+    }
+}
+
+#[test]
+fn every_pattern_builds_without_overlap() {
+    for (pattern, extra, cell) in [
+        ("\"plain\"", "", vec![vec![1, 0], vec![0, 1]]),
+        ("\"twill\"", "twill = [1, 1]", vec![vec![1, 0], vec![0, 1]]),
+        (
+            "\"basket\"",
+            "",
+            vec![
+                vec![1, 1, 0, 0],
+                vec![1, 1, 0, 0],
+                vec![0, 0, 1, 1],
+                vec![0, 0, 1, 1],
+            ],
+        ),
+        ("[[1, 0], [0, 1]]", "", vec![vec![1, 0], vec![0, 1]]),
+        (
+            "[[1, 1, 0, 0], [0, 0, 1, 1]]",
+            "",
+            vec![vec![1, 1, 0, 0], vec![0, 0, 1, 1]],
+        ),
+    ] {
+        let s = spec(pattern, EXPLICIT, extra);
+        assert_eq!(pattern_cell(&s).unwrap(), cell, "{pattern}");
+        build(&s);
+    }
+    // A 2/1 twill: each warp over 2, under 1, shifted by one weft per warp.
+    let s = spec("\"twill\"", LUMPED_ONE, "twill = [2, 1]").clone();
+    let cell = pattern_cell(&s).unwrap();
+    assert_eq!(cell, vec![vec![1, 1, 0], vec![0, 1, 1], vec![1, 0, 1]]);
+    // 5-harness satin, step 2: one interlacing per warp and per weft.
+    let mut s = spec("\"satin\"", LUMPED_ONE, "satin_step = 2");
+    s.warp_yarns = 5;
+    s.weft_yarns = 10;
+    let cell = pattern_cell(&s).unwrap();
+    for j in 0..5 {
+        assert_eq!(cell[j].iter().filter(|v| **v == 0).count(), 1);
+        assert_eq!(cell.iter().filter(|r| r[j] == 0).count(), 1);
+    }
+    let (_, layout) = build(&s);
+    // Long floats are flat: the satin's crimp is below the plain weave's.
+    let plain = cosine_crimp(H / 2.0, S, 4096);
+    assert!(layout.crimp(fibermech::bridge::geometry::weave::Direction::Warp) < plain / 2.0);
+}
+
+#[test]
+fn generation_is_reproducible_and_thread_independent() {
+    let s = spec("\"plain\"", EXPLICIT, "packing = \"random\"\nseed = 7");
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| generate_weave(&s).unwrap());
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| generate_weave(&s).unwrap());
+    assert_eq!(one, two);
+    let mut other = s.clone();
+    other.seed = 8;
+    assert_ne!(generate_weave(&other).unwrap().0, one.0);
+}
+
+/// Fibers of yarn `id`.
+fn of_yarn<'a>(
+    set: &'a FiberSet,
+    layout: &'a WeaveLayout,
+    id: usize,
+) -> Vec<&'a fibermech::bridge::geometry::Fiber> {
+    set.fibers
+        .iter()
+        .zip(&layout.yarn_of_fiber)
+        .filter(|(_, y)| **y == id)
+        .map(|(f, _)| f)
+        .collect()
+}
+
+#[test]
+fn missing_pick_removes_exactly_one_weft() {
+    let (base, base_layout) = build(&spec("\"plain\"", EXPLICIT, ""));
+    let (set, layout) = build(&spec(
+        "\"plain\"",
+        EXPLICIT,
+        "[[defect]]\nkind = \"missing_pick\"\nweft = 2",
+    ));
+    // Weft 2 is yarn 4 + 2 = 6.
+    assert_eq!(set.fibers.len(), base.fibers.len() - 19);
+    assert!(of_yarn(&set, &layout, 6).is_empty());
+    assert_eq!(of_yarn(&base, &base_layout, 6).len(), 19);
+    for id in (0..8).filter(|i| *i != 6) {
+        assert_eq!(of_yarn(&set, &layout, id), of_yarn(&base, &base_layout, id));
+    }
+    assert_eq!(layout.summary(&set, |_| 1.0).yarns, 7);
+}
+
+#[test]
+fn broken_yarns_leave_a_gap_of_the_given_size() {
+    for (kind, key, index, id, axis) in [
+        ("broken_warp", "warp", 1, 1, 0),
+        ("broken_fill", "weft", 3, 7, 1),
+    ] {
+        let extra = format!(
+            "[[defect]]\nkind = \"{kind}\"\n{key} = {index}\nposition = 1.3e-4\ngap = 5.0e-5"
+        );
+        let (set, layout) = build(&spec("\"plain\"", "lumped_fibers = 3", &extra));
+        let pieces = of_yarn(&set, &layout, id);
+        assert_eq!(pieces.len(), 6, "{kind}: 3 lumps in two pieces each");
+        // Lumps lie on the mid-plane of the section (v = 0): their axial coordinate is t.
+        for pair in pieces.chunks(2) {
+            let end = pair[0].points.last().unwrap()[axis];
+            let start = pair[1].points[0][axis];
+            assert!((end - (1.3e-4 - 2.5e-5)).abs() < 1e-15, "{end}");
+            assert!(
+                (start - end - 5.0e-5).abs() < 1e-15,
+                "{kind} gap {}",
+                start - end
+            );
+        }
+        // Explicit fibers: every fiber cut once.
+        let (set, layout) = build(&spec("\"plain\"", EXPLICIT, &extra));
+        assert_eq!(of_yarn(&set, &layout, id).len(), 38);
+    }
+}
+
+#[test]
+fn pulled_in_filling_ends_short_of_the_selvedge() {
+    let (set, layout) = build(&spec(
+        "\"plain\"",
+        LUMPED_ONE,
+        "[[defect]]\nkind = \"pulled_in_filling\"\nweft = 0\npull_length = 1.5e-4",
+    ));
+    let f = of_yarn(&set, &layout, 4);
+    assert_eq!(f.len(), 1);
+    let end = f[0].points.last().unwrap()[1];
+    assert!((end - (4.0 * S - 1.5e-4)).abs() < 1e-15, "{end}");
+}
+
+#[test]
+fn waviness_and_wrinkle_displace_the_centreline_by_the_amplitude() {
+    let (base, base_layout) = build(&spec("\"plain\"", LUMPED_ONE, ""));
+    // In-plane waviness of warp 1 (yarn 1), wavelength 2s: a crest at t = s/2, a sample point.
+    let (set, layout) = build(&spec(
+        "\"plain\"",
+        LUMPED_ONE,
+        "[[defect]]\nkind = \"waviness\"\ndirection = \"warp\"\nyarn = 1\namplitude = 1.0e-5\nwavelength = 2.0e-4",
+    ));
+    let moved: Vec<f64> = set.fibers[1]
+        .points
+        .iter()
+        .zip(&base.fibers[1].points)
+        .map(|(p, q)| p[1] - q[1])
+        .collect();
+    let largest = moved.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    assert!((largest - 1.0e-5).abs() < 1e-18, "{largest}");
+    // Along e_w = −y for a warp (e_w × e_t = e_z).
+    for (p, d) in set.fibers[1].points.iter().zip(&moved) {
+        assert!((d + 1.0e-5 * (2.0 * PI * p[0] / 2.0e-4).sin()).abs() < 1e-18);
+    }
+    // The wefts' crossings with warp 1 moved with it: weft i crosses it at y₁ + d(x_i).
+    for weft in &layout.paths[4..] {
+        let d = -1.0e-5 * (2.0 * PI * weft.position / 2.0e-4).sin();
+        assert!((weft.crossings[1] - (1.5 * S + d)).abs() < 1e-18);
+    }
+    assert_eq!(set.fibers[0], base.fibers[0]);
+    // Crease across x at x = 2s, 1.5s wide at its foot, 8 µm high.
+    let (set, layout2) = build(&spec(
+        "\"plain\"",
+        LUMPED_ONE,
+        "[[defect]]\nkind = \"wrinkle\"\naxis = \"x\"\nposition = 2.0e-4\nwidth = 1.5e-4\namplitude = 8.0e-6",
+    ));
+    for (id, (c, c0)) in layout2
+        .centrelines
+        .iter()
+        .zip(&base_layout.centrelines)
+        .enumerate()
+    {
+        for (p, q) in c.iter().zip(c0) {
+            let lift = p[2] - q[2];
+            assert!(lift <= 8.0e-6 * (1.0 + 1e-12));
+            if (q[0] - 2.0e-4).abs() >= 0.75e-4 {
+                assert_eq!(p, q);
+            }
+            // At the crease line the surface is level: the centreline rises by the amplitude.
+            if id < 4 && q[0] == 2.0e-4 {
+                assert!((lift - 8.0e-6).abs() < 1e-18, "warp {id}: {lift}");
+            }
+        }
+    }
+    let _ = (layout, set);
+}
+
+#[test]
+fn separation_opens_a_gap_between_two_yarns() {
+    let (base, base_layout) = build(&spec("\"plain\"", LUMPED_ONE, ""));
+    let (set, layout) = build(&spec(
+        "\"plain\"",
+        LUMPED_ONE,
+        "[[defect]]\nkind = \"separation\"\ndirection = \"warp\"\nyarn = 1\ngap = 2.0e-5\nposition = 2.0e-4\nwidth = 2.0e-4",
+    ));
+    // Warps 0 and 1 stay; 2 and 3 move along +y, by the full gap at x = 2s.
+    for id in 0..4 {
+        let (c, c0) = (&layout.centrelines[id], &base_layout.centrelines[id]);
+        let shift = c
+            .iter()
+            .zip(c0)
+            .map(|(p, q)| p[1] - q[1])
+            .fold(0.0f64, f64::max);
+        let expected = if id >= 2 { 2.0e-5 } else { 0.0 };
+        assert!((shift - expected).abs() < 1e-18, "warp {id}: {shift}");
+    }
+    let _ = (base, set);
+}
+
+#[test]
+fn every_defect_builds_with_explicit_fibers_without_overlap() {
+    for defect in [
+        "kind = \"missing_pick\"\nweft = 1",
+        "kind = \"broken_warp\"\nwarp = 0\nposition = 2.0e-4\ngap = 3.0e-5",
+        "kind = \"broken_fill\"\nweft = 2\nposition = 1.0e-4\ngap = 3.0e-5",
+        "kind = \"waviness\"\ndirection = \"weft\"\namplitude = 5.0e-6\nwavelength = 4.0e-4",
+        "kind = \"wrinkle\"\naxis = \"y\"\nposition = 2.0e-4\nwidth = 2.0e-4\namplitude = -1.0e-5",
+        "kind = \"pulled_in_filling\"\nweft = 3\npull_length = 1.0e-4",
+        "kind = \"separation\"\ndirection = \"weft\"\nyarn = 2\ngap = 1.0e-5\nposition = 2.0e-4\nwidth = 2.0e-4",
+    ] {
+        let s = spec("\"plain\"", EXPLICIT, &format!("[[defect]]\n{defect}"));
+        build(&s);
+    }
+}
