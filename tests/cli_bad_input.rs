@@ -66,6 +66,14 @@ fn yarn(extra: &str) -> String {
         + extra
 }
 
+/// BASE as a 2 × 2 plain weave of lumped fibers, `from` replaced by `to` in the geometry body
+/// (the geometry is refused before the test is read).
+fn weave(from: &str, to: &str) -> String {
+    let body = "kind = \"weave\"\npattern = \"plain\"\nwarp_yarns = 2\nweft_yarns = 2\nwarp_spacing = 1.0e-4\nweft_spacing = 1.0e-4\nyarn_width = 6.0e-5\nyarn_height = 2.0e-5\nmaterial = \"IM7\"\nlumped_fibers = 3";
+    assert!(body.contains(from), "`{from}` is not in the weave body");
+    geometry(&body.replacen(from, to, 1))
+}
+
 /// A capstan case (the validation case, smaller) with `[test]` keys replaced.
 fn capstan(from: &str, to: &str) -> String {
     let text = test(
@@ -269,6 +277,27 @@ fn inputs() -> Vec<Bad> {
         bad("cli", "bench_line_negative", args(&["bench", "line", "--segments=-5"]), &["--segments"]),
         bad("cli", "bench_yarn_packing", args(&["bench", "yarn", "--fibers", "7", "--packing", "0.95"]), &["packing"]),
         bad("cli", "bench_yarn_strain_nan", args(&["bench", "yarn", "--fibers", "7", "--segments", "10", "--strain", "NaN"]), &["strain"]),
+        // Weaves (`[geometry] kind = "weave"`).
+        bad("weave", "weave_unknown_key", case(weave("lumped_fibers = 3", "lumped_fibers = 3\nwarp_yarn = 2")), &["geometry", "warp_yarn"]),
+        bad("weave", "weave_spacing_nan", case(weave("warp_spacing = 1.0e-4", "warp_spacing = nan")), &["geometry.warp_spacing", "finite"]),
+        bad("weave", "weave_spacing_negative", case(weave("weft_spacing = 1.0e-4", "weft_spacing = -1.0e-4")), &["geometry.weft_spacing", "> 0"]),
+        bad("weave", "weave_yarn_too_wide", case(weave("yarn_width = 6.0e-5", "yarn_width = 1.2e-4")), &["geometry.yarn_width", "wider than", "≤"]),
+        bad("weave", "weave_yarn_too_thick", case(weave("yarn_height = 2.0e-5", "yarn_height = 7.0e-5")), &["geometry.yarn_height", "yarn_width"]),
+        bad("weave", "weave_pattern_ragged", case(weave("pattern = \"plain\"", "pattern = [[1, 0], [0]]")), &["geometry.pattern", "not rectangular", "same length"]),
+        bad("weave", "weave_pattern_not_binary", case(weave("pattern = \"plain\"", "pattern = [[1, 2], [0, 1]]")), &["geometry.pattern", "holds 2", "0 (weft over warp)"]),
+        bad("weave", "weave_pattern_unknown", case(weave("pattern = \"plain\"", "pattern = \"hopsack\"")), &["geometry.pattern", "hopsack", "plain"]),
+        bad("weave", "weave_twill_on_plain", case(weave("pattern = \"plain\"", "pattern = \"plain\"\ntwill = [2, 1]")), &["geometry.twill", "pattern = \"twill\""]),
+        bad("weave", "weave_satin_step", case(weave("pattern = \"plain\"", "pattern = \"satin\"\nsatin_step = 5")), &["geometry.satin_step", "coprime"]),
+        bad("weave", "weave_repeats", case(weave("weft_yarns = 2", "weft_yarns = 3")), &["geometry.weft_yarns", "multiple"]),
+        bad("weave", "weave_both_yarn_models", case(weave("lumped_fibers = 3", "lumped_fibers = 3\nfibers_per_yarn = 7\nradius = 2.6e-6")), &["geometry.lumped_fibers", "not both"]),
+        bad("weave", "weave_no_yarn_model", case(weave("lumped_fibers = 3", "")), &["geometry.fibers_per_yarn", "lumped_fibers"]),
+        bad("weave", "weave_lenticular_explicit", case(weave("lumped_fibers = 3", "fibers_per_yarn = 7\nradius = 2.6e-6\nsection = \"lenticular\"")), &["geometry.section", "lumped_fibers"]),
+        bad("weave", "weave_too_many_fibers", case(weave("lumped_fibers = 3", "fibers_per_yarn = 200\nradius = 2.6e-6")), &["geometry.fibers_per_yarn", "packing fraction"]),
+        bad("weave", "weave_defect_index", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"missing_pick\"\nweft = 2")), &["geometry.defect[0].weft", "out of range", "0..=1"]),
+        bad("weave", "weave_defect_kind", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"hole\"")), &["geometry", "hole", "missing_pick"]),
+        bad("weave", "weave_defect_gap_outside", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"broken_warp\"\nwarp = 0\nposition = 1.0e-5\ngap = 5.0e-5")), &["geometry.defect[0].position", "inside the yarn"]),
+        bad("weave", "weave_defect_negative", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"wrinkle\"\naxis = \"x\"\nposition = 1.0e-4\nwidth = -1.0e-4\namplitude = 1.0e-6")), &["geometry.defect[0].width", "> 0"]),
+        bad("weave", "weave_waviness_too_large", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"waviness\"\ndirection = \"warp\"\namplitude = 8.0e-5\nwavelength = 2.0e-4")), &["geometry.defect[0].amplitude", "half the spacing"]),
         // compare: a case that cannot run as one representation says which and why.
         bad("compare", "compare_damage", compare(test("kind = \"tension\"\nstrain = 0.01") + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "no particle counterpart", "remove it"]),
         bad("compare", "compare_capstan", compare(capstan("steps = 4", "steps = 4")), &["cannot run as representation = \"particle\"", "capstan"]),

@@ -54,6 +54,9 @@ pub struct GeometrySpecError {
 impl GeometrySpec {
     /// The key checks that need no building: positive sizes, a usable direction.
     pub fn check(&self) -> Result<(), GeometrySpecError> {
+        if let GeometrySpec::Weave(spec) = self {
+            return spec.check().map_err(|e| error(&e.field, e.message));
+        }
         let GeometrySpec::StraightFiber {
             length,
             radius,

@@ -373,6 +373,17 @@ fn gcd(a: usize, b: usize) -> usize {
 }
 
 impl WeaveSpec {
+    /// The key checks that need no building (pattern cell, sizes, yarn model, defects).
+    pub fn check(&self) -> Result<(), WeaveError> {
+        let cell = pattern_cell(self)?;
+        check(self, &cell)?;
+        let domain = [
+            self.weft_yarns as f64 * self.weft_spacing,
+            self.warp_yarns as f64 * self.warp_spacing,
+        ];
+        weave_defects::check(&self.defect, self, domain)
+    }
+
     /// (fibers, centerline points, the key that sets the size) before generating: a lower
     /// bound (breaks add points); `fibers_per_yarn` or `lumped_fibers` when fibers outnumber
     /// the points per fiber, else `segment_length`.
