@@ -363,3 +363,33 @@ fn every_defect_builds_with_explicit_fibers_without_overlap() {
         build(&s);
     }
 }
+
+/// Generation and overlap-check times of the benchmark weaves (BENCHMARKS.md): the 4 × 4 plain
+/// cell with 19 fibers per yarn and the 16 × 10 cell (10× its segments).
+/// `cargo test --release --test weave_geometry bench_weave -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn bench_weave_generation() {
+    for (warps, wefts) in [(4, 4), (16, 10)] {
+        let mut s = spec("\"plain\"", EXPLICIT, "");
+        s.warp_yarns = warps;
+        s.weft_yarns = wefts;
+        let mut best = [f64::INFINITY; 2];
+        let mut segments = 0;
+        for _ in 0..5 {
+            let t = std::time::Instant::now();
+            let (set, _) = generate_weave(&s).unwrap();
+            let generate = t.elapsed().as_secs_f64();
+            let t = std::time::Instant::now();
+            assert!(worst_overlap(&set).is_none());
+            let check = t.elapsed().as_secs_f64();
+            best = [best[0].min(generate), best[1].min(check)];
+            segments = set.point_count() - set.fibers.len();
+        }
+        eprintln!(
+            "{warps} x {wefts} plain, 19 fibers/yarn: {segments} segments; generate_weave {:.4} s, \
+             worst_overlap {:.4} s (best of 5)",
+            best[0], best[1]
+        );
+    }
+}
