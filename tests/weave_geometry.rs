@@ -198,6 +198,15 @@ fn generation_is_reproducible_and_thread_independent() {
     assert_ne!(generate_weave(&other).unwrap().0, one.0);
 }
 
+/// The 4 × 4 plain weave of one lumped fiber per yarn with one defect (its TOML keys).
+fn lumped_with(defect: &str) -> (FiberSet, WeaveLayout) {
+    build(&spec(
+        "\"plain\"",
+        LUMPED_ONE,
+        &format!("[[defect]]\n{defect}"),
+    ))
+}
+
 /// Fibers of yarn `id`.
 fn of_yarn<'a>(
     set: &'a FiberSet,
@@ -261,11 +270,7 @@ fn broken_yarns_leave_a_gap_of_the_given_size() {
 
 #[test]
 fn pulled_in_filling_ends_short_of_the_selvedge() {
-    let (set, layout) = build(&spec(
-        "\"plain\"",
-        LUMPED_ONE,
-        "[[defect]]\nkind = \"pulled_in_filling\"\nweft = 0\npull_length = 1.5e-4",
-    ));
+    let (set, layout) = lumped_with("kind = \"pulled_in_filling\"\nweft = 0\npull_length = 1.5e-4");
     let f = of_yarn(&set, &layout, 4);
     assert_eq!(f.len(), 1);
     let end = f[0].points.last().unwrap()[1];
@@ -276,11 +281,9 @@ fn pulled_in_filling_ends_short_of_the_selvedge() {
 fn waviness_and_wrinkle_displace_the_centreline_by_the_amplitude() {
     let (base, base_layout) = build(&spec("\"plain\"", LUMPED_ONE, ""));
     // In-plane waviness of warp 1 (yarn 1), wavelength 2s: a crest at t = s/2, a sample point.
-    let (set, layout) = build(&spec(
-        "\"plain\"",
-        LUMPED_ONE,
-        "[[defect]]\nkind = \"waviness\"\ndirection = \"warp\"\nyarn = 1\namplitude = 1.0e-5\nwavelength = 2.0e-4",
-    ));
+    let (set, layout) = lumped_with(
+        "kind = \"waviness\"\ndirection = \"warp\"\nyarn = 1\namplitude = 1.0e-5\nwavelength = 2.0e-4",
+    );
     let moved: Vec<f64> = set.fibers[1]
         .points
         .iter()
@@ -300,11 +303,9 @@ fn waviness_and_wrinkle_displace_the_centreline_by_the_amplitude() {
     }
     assert_eq!(set.fibers[0], base.fibers[0]);
     // Crease across x at x = 2s, 1.5s wide at its foot, 8 µm high.
-    let (set, layout2) = build(&spec(
-        "\"plain\"",
-        LUMPED_ONE,
-        "[[defect]]\nkind = \"wrinkle\"\naxis = \"x\"\nposition = 2.0e-4\nwidth = 1.5e-4\namplitude = 8.0e-6",
-    ));
+    let (_, layout2) = lumped_with(
+        "kind = \"wrinkle\"\naxis = \"x\"\nposition = 2.0e-4\nwidth = 1.5e-4\namplitude = 8.0e-6",
+    );
     for (id, (c, c0)) in layout2
         .centrelines
         .iter()
@@ -323,17 +324,14 @@ fn waviness_and_wrinkle_displace_the_centreline_by_the_amplitude() {
             }
         }
     }
-    let _ = (layout, set);
 }
 
 #[test]
 fn separation_opens_a_gap_between_two_yarns() {
-    let (base, base_layout) = build(&spec("\"plain\"", LUMPED_ONE, ""));
-    let (set, layout) = build(&spec(
-        "\"plain\"",
-        LUMPED_ONE,
-        "[[defect]]\nkind = \"separation\"\ndirection = \"warp\"\nyarn = 1\ngap = 2.0e-5\nposition = 2.0e-4\nwidth = 2.0e-4",
-    ));
+    let (_, base_layout) = build(&spec("\"plain\"", LUMPED_ONE, ""));
+    let (_, layout) = lumped_with(
+        "kind = \"separation\"\ndirection = \"warp\"\nyarn = 1\ngap = 2.0e-5\nposition = 2.0e-4\nwidth = 2.0e-4",
+    );
     // Warps 0 and 1 stay; 2 and 3 move along +y, by the full gap at x = 2s.
     for id in 0..4 {
         let (c, c0) = (&layout.centrelines[id], &base_layout.centrelines[id]);
@@ -345,7 +343,6 @@ fn separation_opens_a_gap_between_two_yarns() {
         let expected = if id >= 2 { 2.0e-5 } else { 0.0 };
         assert!((shift - expected).abs() < 1e-18, "warp {id}: {shift}");
     }
-    let _ = (base, set);
 }
 
 #[test]

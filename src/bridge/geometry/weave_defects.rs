@@ -94,6 +94,25 @@ pub enum Defect {
     },
 }
 
+impl Defect {
+    /// A broken yarn's (direction, index, position, gap); `None` for other defects.
+    pub fn broken(&self) -> Option<(Direction, usize, f64, f64)> {
+        match *self {
+            Defect::BrokenWarp {
+                warp,
+                position,
+                gap,
+            } => Some((Direction::Warp, warp, position, gap)),
+            Defect::BrokenFill {
+                weft,
+                position,
+                gap,
+            } => Some((Direction::Weft, weft, position, gap)),
+            _ => None,
+        }
+    }
+}
+
 /// The raised-cosine bump b(d) = ½ (1 + cos(2π d / width)) on |d| ≤ width/2, else 0.
 pub fn bump(d: f64, width: f64) -> f64 {
     if d.abs() <= 0.5 * width {
@@ -159,21 +178,14 @@ pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(
         };
         match d {
             Defect::MissingPick { weft } => index("weft", *weft, spec.weft_yarns, "weft")?,
-            Defect::BrokenWarp {
-                warp,
-                position,
-                gap,
-            } => {
-                index("warp", *warp, spec.warp_yarns, "warp")?;
-                cut_inside(*position, *gap, domain[0])?;
-            }
-            Defect::BrokenFill {
-                weft,
-                position,
-                gap,
-            } => {
-                index("weft", *weft, spec.weft_yarns, "weft")?;
-                cut_inside(*position, *gap, domain[1])?;
+            Defect::BrokenWarp { .. } | Defect::BrokenFill { .. } => {
+                let (direction, yarn, position, gap) = d.broken().expect("a broken yarn");
+                let (name, axis) = match direction {
+                    Direction::Warp => ("warp", 0),
+                    Direction::Weft => ("weft", 1),
+                };
+                index(name, yarn, count(direction), name)?;
+                cut_inside(position, gap, domain[axis])?;
             }
             Defect::Waviness {
                 direction,
@@ -329,20 +341,14 @@ pub fn kept_intervals(defects: &[Defect], path: &YarnPath, length: f64) -> Vec<(
     let mut kept: Vec<(f64, f64)> = vec![(0.0, length)];
     for d in defects {
         let cut = match *d {
-            Defect::BrokenWarp {
-                warp,
-                position,
-                gap,
-            } if path.direction == Direction::Warp && path.index == warp => {
-                (position - 0.5 * gap, position + 0.5 * gap)
-            }
-            Defect::BrokenFill {
-                weft,
-                position,
-                gap,
-            } if path.direction == Direction::Weft && path.index == weft => {
-                (position - 0.5 * gap, position + 0.5 * gap)
-            }
+            Defect::BrokenWarp { .. } | Defect::BrokenFill { .. } => match d.broken() {
+                Some((direction, yarn, position, gap))
+                    if path.direction == direction && path.index == yarn =>
+                {
+                    (position - 0.5 * gap, position + 0.5 * gap)
+                }
+                _ => continue,
+            },
             Defect::PulledInFilling { weft, pull_length }
                 if path.direction == Direction::Weft && path.index == weft =>
             {
