@@ -390,3 +390,86 @@ fn bench_weave_generation() {
         );
     }
 }
+
+#[test]
+fn generate_prints_the_summary_and_writes_yarn_ids() {
+    let dir = std::env::temp_dir().join(format!("fibermech_weave_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (json, vtp) = (dir.join("weave.json"), dir.join("weave.vtp"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args(["generate", "studies/weave_plain_4x4_im7.toml", "--out"])
+        .arg(&json)
+        .arg("--vtk")
+        .arg(&vtp)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "crimp_warp",
+        "crimp_weft",
+        "fiber_volume_fraction",
+        "areal_density_kg_m2",
+        "thickness_m",
+        "yarns",
+        "fibers",
+        "segments",
+    ] {
+        assert!(summary[key].is_number(), "{key} missing: {summary}");
+    }
+    assert_eq!(summary["yarns"], 8);
+    assert_eq!(summary["fibers"], 8 * 19);
+    let exact = cosine_crimp(H / 2.0, S, 4096);
+    let crimp = summary["crimp_warp"].as_f64().unwrap();
+    assert!(crimp <= exact && exact - crimp < chord_bound(H / 2.0, S, S / 24.0));
+    let text = std::fs::read_to_string(&vtp).unwrap();
+    for array in ["Name=\"fiber_id\"", "Name=\"yarn_id\"", "Name=\"radius_m\""] {
+        assert!(text.contains(array), "{array} missing in the VTK file");
+    }
+    // The JSON reads back as the same fibers.
+    let set = fibermech::bridge::geometry::spec::load_fiber_set(&json).unwrap();
+    assert_eq!(set.fibers.len(), 152);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn yarn_generator_options_and_lenticular_lumps_build() {
+    // Randomly packed, blended, stretch-broken explicit fibers along the crimped path.
+    let s = spec(
+        "\"plain\"",
+        "fibers_per_yarn = 12\nradius = 2.6e-6",
+        "packing = \"random\"\nbreaks_per_fiber = 1.0\nbreak_count = \"fixed\"\nseed = 3\n\
+         [blend]\nradius = 2.0e-6\nmaterial = \"Kynol\"\nnumber_fraction = 0.25",
+    );
+    let (set, layout) = build(&s);
+    // 8 yarns × 12 fibers, each broken once: 192 pieces, 3 blend fibers per yarn.
+    assert_eq!(set.fibers.len(), 192);
+    assert_eq!(
+        set.fibers.iter().filter(|f| f.material == "Kynol").count(),
+        8 * 3 * 2
+    );
+    assert_eq!(layout.summary(&set, |_| 1.0).yarns, 8);
+    // Twisted fibers circle the yarn axis and leave the flat section: refused, naming twist.
+    let mut twisted = s.clone();
+    twisted.twist = 200.0;
+    let e = generate_weave(&twisted).unwrap_err();
+    assert_eq!(e.field, "twist");
+    assert!(e.message.contains("out of the"), "{}", e.message);
+    // Two lumps across a lenticular section (arcs of radius R = (w² + h²)/(4h)): at u = ±w/4
+    // the clearance R − √(u² + (R − h/2)²) is below w/4.
+    let mut s = spec("\"plain\"", "lumped_fibers = 2", "section = \"lenticular\"");
+    s.section = fibermech::bridge::geometry::weave::SectionShape::Lenticular;
+    let (set, _) = build(&s);
+    let r = (W * W + H * H) / (4.0 * H);
+    let clearance = r - (W / 4.0).hypot(r - H / 2.0);
+    assert!(clearance < W / 4.0);
+    assert_eq!(set.fibers.len(), 16);
+    assert!(set
+        .fibers
+        .iter()
+        .all(|f| (f.radius - clearance).abs() < 1e-18));
+}

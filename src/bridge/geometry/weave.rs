@@ -727,6 +727,10 @@ fn build_yarn(
         return Ok((Vec::new(), centreline, true));
     }
     let straight = straight_yarn(spec, id, length, length / n as f64)?;
+    if spec.twist != 0.0 {
+        check_twist_stays_in_section(spec, &straight)?;
+    }
+
     let kept = weave_defects::kept_intervals(&spec.defect, path, length);
     let mut fibers = Vec::new();
     for f in straight {
@@ -820,6 +824,34 @@ fn straight_yarn(
             twist: 0.0,
         })
         .collect())
+}
+
+/// A twisted fiber circles the yarn axis (the yarn generator's helix), so in a flat section it
+/// leaves the section as it turns: every point's disc must stay inside the w × h ellipse.
+fn check_twist_stays_in_section(spec: &WeaveSpec, fibers: &[Fiber]) -> Result<(), WeaveError> {
+    let section = Section {
+        a: 0.5 * spec.yarn_width,
+        b: 0.5 * spec.yarn_height,
+    };
+    for f in fibers {
+        let outside = f
+            .points
+            .iter()
+            .find(|p| !section.holds_disc([p[0], p[1]], f.radius * (1.0 - 1e-9)));
+        if let Some(p) = outside {
+            return Err(error(
+                "twist",
+                format!(
+                    "{} rad/m turns a fiber out of the {} m × {} m yarn section ({:.4e} m along \
+                     the yarn, at ({:.4e}, {:.4e}) m in the section): twisted fibers circle the \
+                     yarn axis and the packing fills the flat section to its edge; lower twist \
+                     (0 for untwisted yarns)",
+                    spec.twist, spec.yarn_width, spec.yarn_height, p[2], p[0], p[1]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The part of a polyline (increasing in its third coordinate t) with t ∈ [t0, t1], ends
