@@ -297,6 +297,7 @@ fn inputs() -> Vec<Bad> {
         bad("weave", "weave_defect_kind", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"hole\"")), &["geometry", "hole", "missing_pick"]),
         bad("weave", "weave_defect_gap_outside", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"broken_warp\"\nwarp = 0\nposition = 1.0e-5\ngap = 5.0e-5")), &["geometry.defect[0].position", "inside the yarn"]),
         bad("weave", "weave_defect_negative", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"wrinkle\"\naxis = \"x\"\nposition = 1.0e-4\nwidth = -1.0e-4\namplitude = 1.0e-6")), &["geometry.defect[0].width", "> 0"]),
+        bad("weave", "weave_wide_yarns_interpenetrate", case(weave("yarn_width = 6.0e-5", "yarn_width = 9.0e-5").replacen("lumped_fibers = 3", "fibers_per_yarn = 19\nradius = 2.6e-6", 1)), &["geometry", "overlap", "2s/π", "yarn_width"]),
         bad("weave", "weave_waviness_too_large", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"waviness\"\ndirection = \"warp\"\namplitude = 8.0e-5\nwavelength = 2.0e-4")), &["geometry.defect[0].amplitude", "half the spacing"]),
         // compare: a case that cannot run as one representation says which and why.
         bad("compare", "compare_damage", compare(test("kind = \"tension\"\nstrain = 0.01") + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "no particle counterpart", "remove it"]),

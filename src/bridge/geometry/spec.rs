@@ -159,12 +159,21 @@ impl GeometrySpec {
             _ => error(e.field, e.message),
         })?;
         if let Some(o) = worst_overlap(&set) {
+            let hint = match self {
+                GeometrySpec::Weave(w) => format!(
+                    "; in a weave, yarn sections wider than about 2s/π = {:.4e} m (s the smaller \
+                     spacing) dig into the crossing yarn near a crossing on the cosine path: lower \
+                     yarn_width or raise the spacings",
+                    2.0 * w.warp_spacing.min(w.weft_spacing) / std::f64::consts::PI
+                ),
+                _ => String::new(),
+            };
             return Err(GeometrySpecError {
                 field: String::new(),
                 message: format!(
                     "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
                      ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
-                     smaller radius count as contact)",
+                     smaller radius count as contact){hint}",
                     o.fiber_a,
                     o.segment_a,
                     o.fiber_b,
