@@ -237,6 +237,7 @@ fn missing_pick_removes_exactly_one_weft() {
         assert_eq!(of_yarn(&set, &layout, id), of_yarn(&base, &base_layout, id));
     }
     assert_eq!(layout.summary(&set, |_| 1.0).yarns, 7);
+    assert_eq!(layout.removed, (0..8).map(|i| i == 6).collect::<Vec<_>>());
 }
 
 #[test]
