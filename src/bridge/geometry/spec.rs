@@ -2,6 +2,7 @@
 //! [`FiberSet`] from it (finite points, radii, known materials, no overlapping fibers).
 
 use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use super::weave::{generate_weave, WeaveLayout, WeaveSpec};
 use super::yarn::{generate_yarn, YarnSpec};
 use super::{straight_fiber, FiberSet};
 use serde::{Deserialize, Serialize};
@@ -32,6 +33,9 @@ pub enum GeometrySpec {
     File { path: PathBuf },
     /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
     Yarn(YarnSpec),
+    /// A 2-D woven fabric: warp and weft yarns of fibers along crimped paths (keys:
+    /// [`WeaveSpec`]).
+    Weave(WeaveSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -50,6 +54,9 @@ pub struct GeometrySpecError {
 impl GeometrySpec {
     /// The key checks that need no building: positive sizes, a usable direction.
     pub fn check(&self) -> Result<(), GeometrySpecError> {
+        if let GeometrySpec::Weave(spec) = self {
+            return spec.check().map_err(|e| error(&e.field, e.message));
+        }
         let GeometrySpec::StraightFiber {
             length,
             radius,
@@ -97,6 +104,7 @@ impl GeometrySpec {
             }
             GeometrySpec::File { .. } => None,
             GeometrySpec::Yarn(spec) => Some(spec.size()),
+            GeometrySpec::Weave(spec) => Some(spec.size()),
         }
     }
 
@@ -107,6 +115,18 @@ impl GeometrySpec {
         case_dir: &Path,
         materials: &[&str],
     ) -> Result<FiberSet, GeometrySpecError> {
+        self.build_with_layout(case_dir, materials)
+            .map(|(set, _)| set)
+    }
+
+    /// [`GeometrySpec::build`], with the weave's layout (yarn of each fiber, yarn paths) for a
+    /// weave.
+    pub fn build_with_layout(
+        &self,
+        case_dir: &Path,
+        materials: &[&str],
+    ) -> Result<(FiberSet, Option<WeaveLayout>), GeometrySpecError> {
+        let mut layout = None;
         let set = match self {
             GeometrySpec::StraightFiber {
                 length,
@@ -126,6 +146,11 @@ impl GeometrySpec {
             GeometrySpec::Yarn(spec) => {
                 generate_yarn(spec).map_err(|e| error(e.field, e.message))?
             }
+            GeometrySpec::Weave(spec) => {
+                let (set, l) = generate_weave(spec).map_err(|e| error(&e.field, e.message))?;
+                layout = Some(l);
+                set
+            }
         };
         set.validate(materials).map_err(|e| match self {
             GeometrySpec::File { .. } => {
@@ -134,12 +159,21 @@ impl GeometrySpec {
             _ => error(e.field, e.message),
         })?;
         if let Some(o) = worst_overlap(&set) {
+            let hint = match self {
+                GeometrySpec::Weave(w) => format!(
+                    "; in a weave, yarn sections wider than about 2s/π = {:.4e} m (s the smaller \
+                     spacing) dig into the crossing yarn near a crossing on the cosine path: lower \
+                     yarn_width or raise the spacings",
+                    2.0 * w.warp_spacing.min(w.weft_spacing) / std::f64::consts::PI
+                ),
+                _ => String::new(),
+            };
             return Err(GeometrySpecError {
                 field: String::new(),
                 message: format!(
                     "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
                      ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
-                     smaller radius count as contact)",
+                     smaller radius count as contact){hint}",
                     o.fiber_a,
                     o.segment_a,
                     o.fiber_b,
@@ -152,7 +186,7 @@ impl GeometrySpec {
                 ),
             });
         }
-        Ok(set)
+        Ok((set, layout))
     }
 }
 
