@@ -173,3 +173,20 @@ fn particle_yarn_is_identical_on_one_and_two_threads() {
     assert_eq!(one.summary, two.summary);
     assert_eq!(one.history.to_csv(), two.history.to_csv());
 }
+
+/// Issue 11 item 4: a 0.5 % frictional load step on the touching 19-fiber bench yarn converges
+/// without step cuts (before the residual line search: 94 Newton iterations in 2 cuts, the
+/// iteration cycling at |r| ≈ 5e-7 N through stick/slip switches; now 14).
+#[test]
+fn a_large_frictional_step_converges_without_cuts() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args(["bench", "yarn", "--fibers", "19", "--segments", "50"])
+        .args(["--strain", "0.005", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bench: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let iterations = bench["newton_iterations"].as_u64().unwrap();
+    assert!(iterations <= 20, "{iterations} Newton iterations");
+    assert!(bench["active_contacts"].as_u64().unwrap() > 5000, "{bench}");
+}
