@@ -175,8 +175,9 @@ fn particle_yarn_is_identical_on_one_and_two_threads() {
 }
 
 /// Issue 11 item 4: a 0.5 % frictional load step on the touching 19-fiber bench yarn converges
-/// without step cuts (before the residual line search: 94 Newton iterations in 2 cuts, the
-/// iteration cycling at |r| ≈ 5e-7 N through stick/slip switches; now 14).
+/// without step cuts (before: 94 Newton iterations in 2 cuts, the iteration cycling at
+/// |r| ≈ 5e-7 N through stick/slip switches; now the failed first attempt, 30 iterations, is
+/// retried with the residual line search, which converges in 14: 44).
 #[test]
 fn a_large_frictional_step_converges_without_cuts() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
@@ -184,9 +185,13 @@ fn a_large_frictional_step_converges_without_cuts() {
         .args(["--strain", "0.005", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let bench: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let iterations = bench["newton_iterations"].as_u64().unwrap();
-    assert!(iterations <= 20, "{iterations} Newton iterations");
+    assert!(iterations <= 50, "{iterations} Newton iterations");
     assert!(bench["active_contacts"].as_u64().unwrap() > 5000, "{bench}");
 }

@@ -2,7 +2,7 @@
 //! coefficients in [`super::newmark`]) on the same Newton iteration as the static steps.
 
 use super::newmark::{DynamicStep, Dynamics};
-use super::newton::Newton;
+use super::newton::{LineSearch, Newton};
 use super::settings::{SolveError, StepReport};
 use super::system::Solver;
 
@@ -28,7 +28,7 @@ impl Solver {
             * 64.0
             * f64::EPSILON;
         self.force_floor = static_floor.max(inertial_roundoff);
-        let outcome = self.newton(lambda, Some(&step));
+        let outcome = self.newton(lambda, Some(&step), LineSearch::ResidualOrPotential);
         self.force_floor = static_floor;
         match outcome {
             Newton::Converged(it, kind) => {

@@ -12,6 +12,16 @@ use crate::line::sparse::{Factorization, BICGSTAB_TOLERANCE};
 /// ([`forcing_term`]).
 const LOOSEST_FORCING: f64 = 1e-3;
 
+/// What a Newton line search accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum LineSearch {
+    /// A step that lowers the residual or the potential.
+    ResidualOrPotential,
+    /// A step that lowers the residual (frictional solves whose first attempt failed, see
+    /// [`Solver::solve_to`]).
+    Residual,
+}
+
 /// Converged-iteration outcome.
 pub(super) enum Newton {
     Converged(usize, Factorization),
@@ -28,6 +38,8 @@ impl Solver {
         let mut cuts = 0;
         let mut iterations = 0;
         let mut factorization = Factorization::Cholesky;
+        let frictional = self.contact.as_ref().is_some_and(|c| c.has_friction());
+        let mut search = LineSearch::ResidualOrPotential;
         while (target - self.lambda).abs() > 1e-14 * target.abs().max(1.0) {
             let step = if increment.abs() > (target - self.lambda).abs() {
                 target - self.lambda
@@ -45,8 +57,9 @@ impl Solver {
                 // no predictor: Newton starts from the prescribed motion alone
                 self.state = saved.clone();
             }
-            match self.newton(lambda, None) {
+            match self.newton(lambda, None, search) {
                 Newton::Converged(it, kind) => {
+                    search = LineSearch::ResidualOrPotential;
                     iterations += it;
                     factorization = kind;
                     let dq: Vec<f64> = self
@@ -65,8 +78,20 @@ impl Solver {
                         .min((target - self.lambda).abs().max(step.abs()))
                         * step.signum();
                 }
+                // With friction the forces have no potential, so a lower "energy" is no sign
+                // of progress: steps accepted on it can let stick/slip switching cycle at
+                // |r| ≈ 1e-6 N until the iteration limit (issue 11 item 4). Such a step is
+                // tried once more with the residual alone deciding (the merit function ½|r|²,
+                // Dennis & Schnabel 1996, §6.5) before it is cut. The potential stays first: far
+                // from equilibrium it is the better guide (a twisted yarn pulled 1 % in one step
+                // crawls at α ≤ 1/8 on the residual alone).
+                Newton::Failed(_) if frictional && search == LineSearch::ResidualOrPotential => {
+                    self.state = saved;
+                    search = LineSearch::Residual;
+                }
                 Newton::Failed(why) => {
                     self.state = saved;
+                    search = LineSearch::ResidualOrPotential;
                     cuts += 1;
                     if cuts > self.settings.max_step_cuts {
                         return Err(SolveError {
@@ -137,7 +162,7 @@ impl Solver {
     /// the state is left as it was.
     pub fn equilibrate(&mut self) -> Result<StepReport, SolveError> {
         let saved = self.state.clone();
-        match self.newton(self.lambda, None) {
+        match self.newton(self.lambda, None, LineSearch::ResidualOrPotential) {
             Newton::Converged(iterations, factorization) => {
                 self.commit_contact(self.lambda);
                 self.update_references();
@@ -208,7 +233,12 @@ impl Solver {
 
     /// Newton iterations at load factor λ. `dynamic`: (Newmark coefficients, predictor) for a
     /// dynamic step, whose residual adds M a + C v.
-    pub(super) fn newton(&mut self, lambda: f64, dynamic: Option<&DynamicStep>) -> Newton {
+    pub(super) fn newton(
+        &mut self,
+        lambda: f64,
+        dynamic: Option<&DynamicStep>,
+        search: LineSearch,
+    ) -> Newton {
         self.apply_constraints(lambda);
         let external = self.external(lambda);
         let cons = self.assembler.constraints.clone();
@@ -243,20 +273,13 @@ impl Solver {
             self.iterations += 1;
             let energy_norm = delta.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>().abs();
             let first = *first_energy_norm.get_or_insert(energy_norm.max(f64::MIN_POSITIVE));
-            // Line search: halve α until the residual or the potential decreases. With friction
-            // the forces have no potential (the stick energy is path-dependent): a lower "energy"
-            // says nothing about progress, and accepting it let stick/slip switching cycle at
-            // |r| ≈ 1e-6 N for tens of iterations (issue 11 item 4); there the residual alone
-            // decides (the merit function ½|r|², Dennis & Schnabel 1996, §6.5). A release step
-            // (implicit dynamics) keeps the energy test: its inertia dominates the iteration, and
-            // without it the IM7 damage + contact yarn's release fails to converge at λ = 0.846.
+            // Line search: halve α until the residual (or, unless `search` says otherwise, the
+            // potential) decreases.
             let pot0 = eval.energy - dot_full(&external, &self.state.q)
                 + dynamic.map_or(0.0, |d| {
                     d.kinetic_potential(&self.state.q, &self.lumped_mass)
                 });
             let base = self.state.q.clone();
-            let conservative =
-                dynamic.is_some() || !self.contact.as_ref().is_some_and(|c| c.has_friction());
             let mut alpha = 1.0;
             let mut accepted = None;
             for _ in 0..8 {
@@ -274,8 +297,8 @@ impl Solver {
                         d.kinetic_potential(&self.state.q, &self.lumped_mass)
                     });
                 let rn = self.scaled_norm(&rt);
-                if rn.is_finite() && pot.is_finite() && (rn <= r0 || (conservative && pot <= pot0))
-                {
+                let lower = rn <= r0 || (search == LineSearch::ResidualOrPotential && pot <= pot0);
+                if rn.is_finite() && pot.is_finite() && lower {
                     accepted = Some((trial, rn, trial_history));
                     break;
                 }
