@@ -74,6 +74,14 @@ fn weave(from: &str, to: &str) -> String {
     geometry(&body.replacen(from, to, 1))
 }
 
+/// BASE as a 2-layer orthogonal 3-D weave of lumped fibers, `from` replaced by `to` in the
+/// geometry body (the geometry is refused before the test is read).
+fn weave3d(from: &str, to: &str) -> String {
+    let body = "kind = \"weave3d\"\narchitecture = \"orthogonal\"\nlayers = 2\nwarp_yarns = 2\nweft_yarns = 2\nwarp_spacing = 1.0e-4\nweft_spacing = 1.6e-4\nyarn_width = 6.0e-5\nyarn_height = 2.0e-5\nmaterial = \"IM7\"\nlumped_fibers = 3";
+    assert!(body.contains(from), "`{from}` is not in the weave3d body");
+    geometry(&body.replacen(from, to, 1))
+}
+
 /// A capstan case (the validation case, smaller) with `[test]` keys replaced.
 fn capstan(from: &str, to: &str) -> String {
     let text = test(
@@ -328,6 +336,13 @@ fn inputs() -> Vec<Bad> {
         bad("weave", "weave_defect_gap_outside", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"broken_warp\"\nwarp = 0\nposition = 1.0e-5\ngap = 5.0e-5")), &["geometry.defect[0].position", "inside the yarn"]),
         bad("weave", "weave_defect_negative", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"wrinkle\"\naxis = \"x\"\nposition = 1.0e-4\nwidth = -1.0e-4\namplitude = 1.0e-6")), &["geometry.defect[0].width", "> 0"]),
         bad("weave", "weave_wide_yarns_interpenetrate", case(weave("yarn_width = 6.0e-5", "yarn_width = 9.0e-5").replacen("lumped_fibers = 3", "fibers_per_yarn = 19\nradius = 2.6e-6", 1)), &["geometry", "overlap", "2s/π", "yarn_width"]),
+        // 3-D weaves (`[geometry] kind = "weave3d"`).
+        bad("weave", "weave3d_no_layers", case(weave3d("layers = 2", "layers = 0")), &["geometry.layers", "at least 2", "kind = \"weave\""]),
+        bad("weave", "weave3d_unknown_architecture", case(weave3d("\"orthogonal\"", "\"triaxial\"")), &["geometry", "triaxial", "orthogonal", "layer_to_layer", "angle_interlock"]),
+        bad("weave", "weave3d_binder_cannot_fit", case(weave3d("weft_spacing = 1.6e-4", "weft_spacing = 1.0e-4")), &["geometry.weft_spacing", "binder cannot fit", "raise weft_spacing above"]),
+        bad("weave", "weave3d_pattern_key", case(weave3d("layers = 2", "layers = 2\npattern = \"plain\"")), &["geometry.pattern", "architecture", "remove it"]),
+        bad("weave", "weave3d_period", case(weave3d("weft_yarns = 2", "weft_yarns = 3")), &["geometry.weft_yarns", "multiple of 2"]),
+        bad("weave", "weave3d_unknown_key", case(weave3d("layers = 2", "layers = 2\nlayer = 3")), &["geometry", "layer"]),
         bad("weave", "weave_waviness_too_large", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"waviness\"\ndirection = \"warp\"\namplitude = 8.0e-5\nwavelength = 2.0e-4")), &["geometry.defect[0].amplitude", "half the spacing"]),
         // compare: a case that cannot run as one representation says which and why.
         bad("compare", "compare_damage", compare(test("kind = \"tension\"\nstrain = 0.01") + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "no particle counterpart", "remove it"]),

@@ -474,3 +474,176 @@ fn yarn_generator_options_and_lenticular_lumps_build() {
         .iter()
         .all(|f| (f.radius - clearance).abs() < 1e-18));
 }
+
+// ---- 3-D weaves (`[geometry] kind = "weave3d"`) ----
+
+use fibermech::bridge::geometry::weave3d::{generate_weave3d, Weave3dSpec};
+
+/// Spacing between weft columns of the 3-D test weaves (m): the binders' transit is S3 − W.
+const S3: f64 = 1.6e-4;
+
+/// A 3-D weave of `architecture` with `layers` weft layers, 2 stuffer columns and `wefts` weft
+/// columns, `yarn` keys (TOML lines).
+fn spec3d(architecture: &str, layers: usize, wefts: usize, yarn: &str) -> Weave3dSpec {
+    let text = format!(
+        "architecture = \"{architecture}\"\nlayers = {layers}\nwarp_yarns = 2\nweft_yarns = \
+         {wefts}\nwarp_spacing = {S:e}\nweft_spacing = {S3:e}\nyarn_width = {W:e}\nyarn_height \
+         = {H:e}\nmaterial = \"IM7\"\n{yarn}"
+    );
+    toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+fn build3d(s: &Weave3dSpec) -> (FiberSet, WeaveLayout) {
+    let built = generate_weave3d(s).unwrap_or_else(|e| panic!("{}: {}", e.field, e.message));
+    assert!(
+        worst_overlap(&built.0).is_none(),
+        "overlap: {:?}",
+        worst_overlap(&built.0)
+    );
+    built
+}
+
+/// The binder's exact crimp, by hand: per weft column a flat run of the yarn width w over the
+/// column, and a cosine transit of projected length g = S3 − w through a level change Δ (a
+/// half-wave of amplitude Δ/2): (w + g (1 + c(Δ/2, g))) / S3 − 1.
+fn binder_crimp(step: f64) -> f64 {
+    let g = S3 - W;
+    (W + g * (1.0 + cosine_crimp(step / 2.0, g, 4096))) / S3 - 1.0
+}
+
+/// The level change of a binder between neighbouring columns (m): orthogonal 2 n h (over the
+/// top, under the bottom), layer-to-layer 4 h (over weft b, under weft b + 1), angle interlock
+/// 2 h (one layer a column).
+fn binder_step(architecture: &str, layers: usize) -> f64 {
+    match architecture {
+        "orthogonal" => 2.0 * layers as f64 * H,
+        "layer_to_layer" => 4.0 * H,
+        _ => 2.0 * H,
+    }
+}
+
+const ARCHITECTURES: [&str; 3] = ["orthogonal", "layer_to_layer", "angle_interlock"];
+
+#[test]
+fn weave3d_thickness_is_the_stack_formula_and_binder_crimp_the_paths_arc_length() {
+    for architecture in ARCHITECTURES {
+        for layers in [2, 3] {
+            let wefts = if architecture == "angle_interlock" {
+                2 * layers
+            } else {
+                4
+            };
+            let (set, layout) = build3d(&spec3d(architecture, layers, wefts, LUMPED_ONE));
+            let summary = layout.summary(&set, |_| 1780.0);
+            // 2n − 1 touching layers of height h, a binder of height h above and below.
+            let stack = (2 * layers + 1) as f64 * H;
+            assert!(
+                (summary.thickness_m - stack).abs() < 1e-12 * H,
+                "{architecture} {layers}: {} vs {stack}",
+                summary.thickness_m
+            );
+            assert_eq!(summary.layers, Some(layers));
+            // Stuffers and wefts are straight (to the polyline's rounding).
+            assert!(summary.crimp_warp.abs() < 1e-14 && summary.crimp_weft.abs() < 1e-14);
+            let exact = binder_crimp(binder_step(architecture, layers));
+            let binder = layout.paths.iter().position(|p| p.binder).unwrap();
+            let c = &layout.centrelines[binder];
+            let dt = c[1][0] - c[0][0];
+            let g = S3 - W;
+            let a = binder_step(architecture, layers) / 2.0;
+            let bound = chord_bound(a, g, dt) * g / S3;
+            let crimp = summary.crimp_binder.unwrap();
+            assert!(
+                crimp <= exact + 1e-14 && exact - crimp <= bound,
+                "{architecture} {layers}: {crimp} vs {exact} (bound {bound:e})"
+            );
+            assert!(exact > 0.05, "the binders must be crimped: {exact}");
+        }
+    }
+}
+
+#[test]
+fn weave3d_volume_fraction_matches_a_hand_count() {
+    // Orthogonal, 2 layers, 2 stuffer columns, 4 weft columns, one lumped fiber of radius h/2
+    // per yarn on its centreline: 2 stuffers and 2 binders of projected length 4 S3, 8 wefts of
+    // length 4 S (2 stuffer + 2 binder columns), in a 4 S3 × 4 S cell 5 h thick.
+    let (set, layout) = build3d(&spec3d("orthogonal", 2, 4, LUMPED_ONE));
+    assert_eq!(set.fibers.len(), 12);
+    assert!(set.fibers.iter().all(|f| f.radius == H / 2.0));
+    let summary = layout.summary(&set, |_| 1780.0);
+    let (lx, ly) = (4.0 * S3, 4.0 * S);
+    let c = binder_crimp(4.0 * H);
+    let length = 2.0 * lx + 2.0 * lx * (1.0 + c) + 8.0 * ly;
+    let hand = PI * (H / 2.0).powi(2) * length / (lx * ly * 5.0 * H);
+    let binder = layout.paths.iter().position(|p| p.binder).unwrap();
+    let dt = layout.centrelines[binder][1][0] - layout.centrelines[binder][0][0];
+    let bound = chord_bound(2.0 * H, S3 - W, dt);
+    let vf = summary.fiber_volume_fraction;
+    assert!(
+        vf <= hand * (1.0 + 1e-14) && hand - vf <= hand * bound,
+        "{vf} vs {hand}"
+    );
+    let areal = 1780.0 * vf * summary.thickness_m;
+    assert!((summary.areal_density_kg_m2 - areal).abs() < 1e-12 * areal);
+    assert_eq!((summary.yarns, summary.fibers), (12, 12));
+}
+
+#[test]
+fn weave3d_explicit_fibers_do_not_overlap_in_any_architecture() {
+    for architecture in ARCHITECTURES {
+        for layers in [2, 3] {
+            let wefts = if architecture == "angle_interlock" {
+                2 * layers
+            } else {
+                2
+            };
+            // build3d checks the overlaps.
+            let (set, layout) = build3d(&spec3d(architecture, layers, wefts, EXPLICIT));
+            let binders = layout.paths.iter().filter(|p| p.binder).count();
+            let expected = match architecture {
+                "layer_to_layer" => 2 * (layers - 1),
+                _ => 2,
+            };
+            assert_eq!(binders, expected, "{architecture} {layers}");
+            let yarns = 2 * (layers - 1) + binders + wefts * layers;
+            assert_eq!(set.fibers.len(), 19 * yarns, "{architecture} {layers}");
+        }
+    }
+}
+
+#[test]
+fn weave3d_study_generates() {
+    let dir = std::env::temp_dir().join(format!("fibermech_weave3d_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("w3d.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args(["generate", "studies/weave3d_orthogonal_im7.toml", "--out"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "crimp_warp",
+        "crimp_weft",
+        "crimp_binder",
+        "fiber_volume_fraction",
+        "areal_density_kg_m2",
+        "thickness_m",
+        "yarns",
+        "fibers",
+        "segments",
+        "layers",
+    ] {
+        assert!(summary[key].is_number(), "{key} missing: {summary}");
+    }
+    // 2 stuffers, 2 binders, 8 wefts of 19 fibers.
+    assert_eq!(summary["yarns"], 12);
+    assert_eq!(summary["fibers"], 12 * 19);
+    assert_eq!(summary["layers"], 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}

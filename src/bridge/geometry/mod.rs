@@ -8,6 +8,7 @@ pub mod overlap;
 pub mod packing;
 pub mod spec;
 pub mod weave;
+pub mod weave3d;
 pub mod weave_defects;
 pub mod yarn;
 

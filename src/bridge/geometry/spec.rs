@@ -3,6 +3,7 @@
 
 use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
 use super::weave::{generate_weave, WeaveLayout, WeaveSpec};
+use super::weave3d::{generate_weave3d, Weave3dSpec};
 use super::yarn::{generate_yarn, YarnSpec};
 use super::{straight_fiber, FiberSet};
 use serde::{Deserialize, Serialize};
@@ -36,6 +37,8 @@ pub enum GeometrySpec {
     /// A 2-D woven fabric: warp and weft yarns of fibers along crimped paths (keys:
     /// [`WeaveSpec`]).
     Weave(WeaveSpec),
+    /// A 3-D woven fabric: warp and weft layers bound by binder yarns (keys: [`Weave3dSpec`]).
+    Weave3d(Weave3dSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -55,6 +58,9 @@ impl GeometrySpec {
     /// The key checks that need no building: positive sizes, a usable direction.
     pub fn check(&self) -> Result<(), GeometrySpecError> {
         if let GeometrySpec::Weave(spec) = self {
+            return spec.check().map_err(|e| error(&e.field, e.message));
+        }
+        if let GeometrySpec::Weave3d(spec) = self {
             return spec.check().map_err(|e| error(&e.field, e.message));
         }
         let GeometrySpec::StraightFiber {
@@ -105,6 +111,7 @@ impl GeometrySpec {
             GeometrySpec::File { .. } => None,
             GeometrySpec::Yarn(spec) => Some(spec.size()),
             GeometrySpec::Weave(spec) => Some(spec.size()),
+            GeometrySpec::Weave3d(spec) => Some(spec.size()),
         }
     }
 
@@ -151,6 +158,11 @@ impl GeometrySpec {
                 layout = Some(l);
                 set
             }
+            GeometrySpec::Weave3d(spec) => {
+                let (set, l) = generate_weave3d(spec).map_err(|e| error(&e.field, e.message))?;
+                layout = Some(l);
+                set
+            }
         };
         set.validate(materials).map_err(|e| match self {
             GeometrySpec::File { .. } => {
@@ -160,12 +172,14 @@ impl GeometrySpec {
         })?;
         if let Some(o) = worst_overlap(&set) {
             let hint = match self {
-                GeometrySpec::Weave(w) => format!(
+                GeometrySpec::Weave(w) | GeometrySpec::Weave3d(Weave3dSpec { yarns: w, .. }) => {
+                    format!(
                     "; in a weave, yarn sections wider than about 2s/π = {:.4e} m (s the smaller \
                      spacing) dig into the crossing yarn near a crossing on the cosine path: lower \
                      yarn_width or raise the spacings",
                     2.0 * w.warp_spacing.min(w.weft_spacing) / std::f64::consts::PI
-                ),
+                )
+                }
                 _ => String::new(),
             };
             return Err(GeometrySpecError {

@@ -187,6 +187,9 @@ pub struct YarnPath {
     pub levels: Vec<f64>,
     /// t of crossing k, increasing: (k + ½) spacing unless a defect moved the crossing yarn, m.
     pub crossings: Vec<f64>,
+    /// A binder (z-yarn) of a 3-D weave ([`super::weave3d`]): counted in `crimp_binder`, not in
+    /// `crimp_warp`.
+    pub binder: bool,
 }
 
 impl YarnPath {
@@ -215,6 +218,22 @@ impl YarnPath {
         let mean = 0.5 * (z0 + z1);
         let half = 0.5 * (z0 - z1);
         (mean + half * phase.cos(), -half * PI / span * phase.sin())
+    }
+
+    /// Largest curvature of the undisplaced centreline, |z_k − z_{k+1}|/2 · π²/(t_{k+1} − t_k)²
+    /// over the intervals (the cosine's, at its ends; exact where the slope is small) (1/m).
+    pub fn max_curvature(&self) -> f64 {
+        let n = self.levels.len();
+        (0..n)
+            .map(|k| {
+                let span = if k + 1 < n {
+                    self.crossings[k + 1] - self.crossings[k]
+                } else {
+                    self.crossings[0] + self.length() - self.crossings[k]
+                };
+                0.5 * (self.levels[k] - self.levels[(k + 1) % n]).abs() * (PI / span).powi(2)
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Axis e_t and in-plane across-direction e_w (e_w × e_t = e_z).
@@ -390,7 +409,7 @@ impl WeaveSpec {
     pub fn size(&self) -> (f64, f64, &'static str) {
         let per_yarn = self.fibers_per_yarn.or(self.lumped_fibers).unwrap_or(1) as f64;
         let points = |s: f64, length: f64| {
-            let dt = point_spacing(self, s).unwrap_or(s / 8.0);
+            let dt = point_spacing(self, s, amplitude(self) * (PI / s).powi(2)).unwrap_or(s / 8.0);
             (length / dt).round() + 1.0
         };
         let lx = self.weft_yarns as f64 * self.weft_spacing;
@@ -431,6 +450,7 @@ pub fn yarn_paths(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Vec<YarnPath> {
         crossings: (0..spec.weft_yarns)
             .map(|i| (i as f64 + 0.5) * spec.weft_spacing)
             .collect(),
+        binder: false,
     });
     let wefts = (0..spec.weft_yarns).map(|i| YarnPath {
         direction: Direction::Weft,
@@ -443,6 +463,7 @@ pub fn yarn_paths(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Vec<YarnPath> {
         crossings: (0..spec.warp_yarns)
             .map(|j| (j as f64 + 0.5) * spec.warp_spacing)
             .collect(),
+        binder: false,
     });
     warps.chain(wefts).collect()
 }
@@ -460,7 +481,7 @@ fn smallest_radius(spec: &WeaveSpec) -> f64 {
 }
 
 /// Checks the keys that need no building; `cell` from [`pattern_cell`].
-fn check(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Result<(), WeaveError> {
+pub(crate) fn check(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Result<(), WeaveError> {
     let positive = |field: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(())
@@ -629,9 +650,8 @@ pub const SAGITTA_FRACTION: f64 = 0.25 * OVERLAP_TOLERANCE;
 
 /// Spacing of the points along a yarn: s/m with m even (crossings are points), ≥ 8, the chord
 /// within [`SAGITTA_FRACTION`] of the smallest radius on the fibers' curvature
-/// κ/(1 − h/2 κ) (chord deviation Δ² κ/8).
-fn point_spacing(spec: &WeaveSpec, s: f64) -> Result<f64, WeaveError> {
-    let kappa = amplitude(spec) * (PI / s).powi(2);
+/// κ/(1 − h/2 κ) (chord deviation Δ² κ/8), κ the centreline's largest curvature (1/m).
+pub(crate) fn point_spacing(spec: &WeaveSpec, s: f64, kappa: f64) -> Result<f64, WeaveError> {
     let fiber_kappa = kappa / (1.0 - 0.5 * spec.yarn_height * kappa);
     let finest = (8.0 * SAGITTA_FRACTION * smallest_radius(spec) / fiber_kappa).sqrt();
     let target = match spec.segment_length {
@@ -666,6 +686,8 @@ pub struct WeaveLayout {
     pub removed: Vec<bool>,
     /// Domain size L_x, L_y (m).
     pub domain: [f64; 2],
+    /// Weft layers of a 3-D weave (`None`: a 2-D weave).
+    pub layers: Option<usize>,
 }
 
 /// Builds the weave (deterministic for a spec, seed included, on any thread count).
@@ -679,6 +701,16 @@ pub fn generate_weave(spec: &WeaveSpec) -> Result<(FiberSet, WeaveLayout), Weave
     ];
     weave_defects::check(&spec.defect, spec, domain)?;
     weave_defects::move_crossings(&spec.defect, &mut paths)?;
+    build_paths(spec, paths, domain, None)
+}
+
+/// The fibers of every path (the yarn options and defects of `spec`) and the layout.
+pub(crate) fn build_paths(
+    spec: &WeaveSpec,
+    paths: Vec<YarnPath>,
+    domain: [f64; 2],
+    layers: Option<usize>,
+) -> Result<(FiberSet, WeaveLayout), WeaveError> {
     let built: Vec<(Vec<Fiber>, Vec<[f64; 3]>, bool)> = paths
         .par_iter()
         .enumerate()
@@ -702,6 +734,7 @@ pub fn generate_weave(spec: &WeaveSpec) -> Result<(FiberSet, WeaveLayout), Weave
             centrelines,
             removed,
             domain,
+            layers,
         },
     ))
 }
@@ -713,7 +746,7 @@ fn build_yarn(
     path: &YarnPath,
     paths: &[YarnPath],
 ) -> Result<(Vec<Fiber>, Vec<[f64; 3]>, bool), WeaveError> {
-    let dt = point_spacing(spec, path.spacing)?;
+    let dt = point_spacing(spec, path.spacing, path.max_curvature())?;
     let length = path.length();
     let n = (length / dt).round() as usize;
     let offset = |t: f64| weave_defects::centreline_offset(&spec.defect, path, paths, t);
@@ -880,23 +913,39 @@ pub fn clip(points: &[[f64; 3]], t0: f64, t1: f64) -> Option<Vec<[f64; 3]>> {
 pub struct WeaveSummary {
     pub crimp_warp: f64,
     pub crimp_weft: f64,
+    /// 3-D weaves: the binders' crimp.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crimp_binder: Option<f64>,
     pub fiber_volume_fraction: f64,
     pub areal_density_kg_m2: f64,
     pub thickness_m: f64,
     pub yarns: usize,
     pub fibers: usize,
     pub segments: usize,
+    /// 3-D weaves: weft layers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layers: Option<usize>,
 }
 
 impl WeaveLayout {
     /// Crimp of a direction: mean over its yarns (removed ones included: their path is the
-    /// pattern's) of centreline polyline length / projected length − 1; 0 without yarns.
+    /// pattern's), binders excepted, of centreline polyline length / projected length − 1; 0
+    /// without yarns.
     pub fn crimp(&self, direction: Direction) -> f64 {
+        self.mean_crimp(|p| p.direction == direction && !p.binder)
+    }
+
+    /// Crimp of the binders of a 3-D weave, as [`WeaveLayout::crimp`]; 0 without binders.
+    pub fn crimp_binder(&self) -> f64 {
+        self.mean_crimp(|p| p.binder)
+    }
+
+    fn mean_crimp(&self, of: impl Fn(&YarnPath) -> bool) -> f64 {
         let crimps: Vec<f64> = self
             .paths
             .iter()
             .zip(&self.centrelines)
-            .filter(|(p, _)| p.direction == direction)
+            .filter(|(p, _)| of(p))
             .map(|(p, c)| polyline_length(c) / p.length() - 1.0)
             .collect();
         if crimps.is_empty() {
@@ -926,6 +975,7 @@ impl WeaveLayout {
         WeaveSummary {
             crimp_warp: self.crimp(Direction::Warp),
             crimp_weft: self.crimp(Direction::Weft),
+            crimp_binder: self.layers.map(|_| self.crimp_binder()),
             fiber_volume_fraction: if thickness > 0.0 {
                 volume / (area * thickness)
             } else {
@@ -936,6 +986,7 @@ impl WeaveLayout {
             yarns: yarns.len(),
             fibers: fibers.fibers.len(),
             segments: fibers.point_count() - fibers.fibers.len(),
+            layers: self.layers,
         }
     }
 }
