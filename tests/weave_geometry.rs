@@ -26,7 +26,14 @@ const EXPLICIT: &str = "fibers_per_yarn = 19\nradius = 2.6e-6";
 const LUMPED_ONE: &str = "lumped_fibers = 1";
 
 fn build(s: &WeaveSpec) -> (FiberSet, WeaveLayout) {
-    let built = generate_weave(s).unwrap_or_else(|e| panic!("{}: {}", e.field, e.message));
+    checked(generate_weave(s))
+}
+
+/// A built weave, checked for overlapping fibers.
+fn checked(
+    built: Result<(FiberSet, WeaveLayout), fibermech::bridge::geometry::weave::WeaveError>,
+) -> (FiberSet, WeaveLayout) {
+    let built = built.unwrap_or_else(|e| panic!("{}: {}", e.field, e.message));
     assert!(
         worst_overlap(&built.0).is_none(),
         "overlap: {:?}",
@@ -97,6 +104,22 @@ fn plain_weave_crimp_is_the_cosine_paths_arc_length() {
     }
 }
 
+/// The summary's volume fraction is the hand count `hand` less the chords' shortfall (at most
+/// the relative `bound`), and its areal density ρ v_f t (ρ = 1780 kg/m³).
+fn assert_hand_count(
+    summary: &fibermech::bridge::geometry::weave::WeaveSummary,
+    hand: f64,
+    bound: f64,
+) {
+    let vf = summary.fiber_volume_fraction;
+    assert!(
+        vf <= hand * (1.0 + 1e-14) && hand - vf <= hand * bound,
+        "{vf} vs {hand}"
+    );
+    let areal = 1780.0 * vf * summary.thickness_m;
+    assert!((summary.areal_density_kg_m2 - areal).abs() < 1e-12 * areal);
+}
+
 #[test]
 fn volume_fraction_matches_a_hand_count() {
     // One lumped fiber per yarn, on the centreline, radius h/2 (the clearance of the section's
@@ -110,13 +133,7 @@ fn volume_fraction_matches_a_hand_count() {
     let hand = 8.0 * PI * (H / 2.0).powi(2) * 4.0 * S * (1.0 + exact) / (16.0 * S * S * 2.0 * H);
     let dt = layout.centrelines[0][1][0] - layout.centrelines[0][0][0];
     let bound = chord_bound(H / 2.0, S, dt);
-    let vf = summary.fiber_volume_fraction;
-    assert!(
-        vf <= hand * (1.0 + 1e-14) && hand - vf <= hand * bound,
-        "{vf} vs {hand}"
-    );
-    let areal = 1780.0 * vf * summary.thickness_m;
-    assert!((summary.areal_density_kg_m2 - areal).abs() < 1e-12 * areal);
+    assert_hand_count(&summary, hand, bound);
     assert_eq!((summary.yarns, summary.fibers), (8, 8));
     assert_eq!(summary.segments, set.point_count() - 8);
 
@@ -392,16 +409,31 @@ fn bench_weave_generation() {
     }
 }
 
-#[test]
-fn generate_prints_the_summary_and_writes_yarn_ids() {
-    let dir = std::env::temp_dir().join(format!("fibermech_weave_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (json, vtp) = (dir.join("weave.json"), dir.join("weave.vtp"));
+/// The summary keys of every weave.
+const SUMMARY_KEYS: [&str; 8] = [
+    "crimp_warp",
+    "crimp_weft",
+    "fiber_volume_fraction",
+    "areal_density_kg_m2",
+    "thickness_m",
+    "yarns",
+    "fibers",
+    "segments",
+];
+
+/// Runs `fibermech generate STUDY --out JSON --vtk VTP`, checks that the summary it prints holds
+/// `keys` as numbers, and returns it.
+fn generate(
+    study: &str,
+    json: &std::path::Path,
+    vtp: &std::path::Path,
+    keys: &[&str],
+) -> serde_json::Value {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
-        .args(["generate", "studies/weave_plain_4x4_im7.toml", "--out"])
-        .arg(&json)
+        .args(["generate", study, "--out"])
+        .arg(json)
         .arg("--vtk")
-        .arg(&vtp)
+        .arg(vtp)
         .output()
         .unwrap();
     assert!(
@@ -410,18 +442,23 @@ fn generate_prints_the_summary_and_writes_yarn_ids() {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in [
-        "crimp_warp",
-        "crimp_weft",
-        "fiber_volume_fraction",
-        "areal_density_kg_m2",
-        "thickness_m",
-        "yarns",
-        "fibers",
-        "segments",
-    ] {
+    for key in keys {
         assert!(summary[key].is_number(), "{key} missing: {summary}");
     }
+    summary
+}
+
+#[test]
+fn generate_prints_the_summary_and_writes_yarn_ids() {
+    let dir = std::env::temp_dir().join(format!("fibermech_weave_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (json, vtp) = (dir.join("weave.json"), dir.join("weave.vtp"));
+    let summary = generate(
+        "studies/weave_plain_4x4_im7.toml",
+        &json,
+        &vtp,
+        &SUMMARY_KEYS,
+    );
     assert_eq!(summary["yarns"], 8);
     assert_eq!(summary["fibers"], 8 * 19);
     let exact = cosine_crimp(H / 2.0, S, 4096);
@@ -494,13 +531,7 @@ fn spec3d(architecture: &str, layers: usize, wefts: usize, yarn: &str) -> Weave3
 }
 
 fn build3d(s: &Weave3dSpec) -> (FiberSet, WeaveLayout) {
-    let built = generate_weave3d(s).unwrap_or_else(|e| panic!("{}: {}", e.field, e.message));
-    assert!(
-        worst_overlap(&built.0).is_none(),
-        "overlap: {:?}",
-        worst_overlap(&built.0)
-    );
-    built
+    checked(generate_weave3d(s))
 }
 
 /// The binder's exact crimp, by hand: per weft column a flat run of the yarn width w over the
@@ -522,44 +553,55 @@ fn binder_step(architecture: &str, layers: usize) -> f64 {
     }
 }
 
-const ARCHITECTURES: [&str; 3] = ["orthogonal", "layer_to_layer", "angle_interlock"];
-
-#[test]
-fn weave3d_thickness_is_the_stack_formula_and_binder_crimp_the_paths_arc_length() {
-    for architecture in ARCHITECTURES {
+/// Builds every architecture with 2 and 3 layers (`wefts` weft columns, 2 n for the angle
+/// interlock's period) and `yarn` keys, and hands each to `f(architecture, layers, fibers,
+/// layout)`.
+fn each_architecture(
+    wefts: usize,
+    yarn: &str,
+    mut f: impl FnMut(&str, usize, FiberSet, WeaveLayout),
+) {
+    for architecture in ["orthogonal", "layer_to_layer", "angle_interlock"] {
         for layers in [2, 3] {
             let wefts = if architecture == "angle_interlock" {
                 2 * layers
             } else {
-                4
+                wefts
             };
-            let (set, layout) = build3d(&spec3d(architecture, layers, wefts, LUMPED_ONE));
-            let summary = layout.summary(&set, |_| 1780.0);
-            // 2n − 1 touching layers of height h, a binder of height h above and below.
-            let stack = (2 * layers + 1) as f64 * H;
-            assert!(
-                (summary.thickness_m - stack).abs() < 1e-12 * H,
-                "{architecture} {layers}: {} vs {stack}",
-                summary.thickness_m
-            );
-            assert_eq!(summary.layers, Some(layers));
-            // Stuffers and wefts are straight (to the polyline's rounding).
-            assert!(summary.crimp_warp.abs() < 1e-14 && summary.crimp_weft.abs() < 1e-14);
-            let exact = binder_crimp(binder_step(architecture, layers));
-            let binder = layout.paths.iter().position(|p| p.binder).unwrap();
-            let c = &layout.centrelines[binder];
-            let dt = c[1][0] - c[0][0];
-            let g = S3 - W;
-            let a = binder_step(architecture, layers) / 2.0;
-            let bound = chord_bound(a, g, dt) * g / S3;
-            let crimp = summary.crimp_binder.unwrap();
-            assert!(
-                crimp <= exact + 1e-14 && exact - crimp <= bound,
-                "{architecture} {layers}: {crimp} vs {exact} (bound {bound:e})"
-            );
-            assert!(exact > 0.05, "the binders must be crimped: {exact}");
+            let (set, layout) = build3d(&spec3d(architecture, layers, wefts, yarn));
+            f(architecture, layers, set, layout);
         }
     }
+}
+
+#[test]
+fn weave3d_thickness_is_the_stack_formula_and_binder_crimp_the_paths_arc_length() {
+    each_architecture(4, LUMPED_ONE, |architecture, layers, set, layout| {
+        let summary = layout.summary(&set, |_| 1780.0);
+        // 2n − 1 touching layers of height h, a binder of height h above and below.
+        let stack = (2 * layers + 1) as f64 * H;
+        assert!(
+            (summary.thickness_m - stack).abs() < 1e-12 * H,
+            "{architecture} {layers}: {} vs {stack}",
+            summary.thickness_m
+        );
+        assert_eq!(summary.layers, Some(layers));
+        // Stuffers and wefts are straight (to the polyline's rounding).
+        assert!(summary.crimp_warp.abs() < 1e-14 && summary.crimp_weft.abs() < 1e-14);
+        let exact = binder_crimp(binder_step(architecture, layers));
+        let binder = layout.paths.iter().position(|p| p.binder).unwrap();
+        let c = &layout.centrelines[binder];
+        let dt = c[1][0] - c[0][0];
+        let g = S3 - W;
+        let a = binder_step(architecture, layers) / 2.0;
+        let bound = chord_bound(a, g, dt) * g / S3;
+        let crimp = summary.crimp_binder.unwrap();
+        assert!(
+            crimp <= exact + 1e-14 && exact - crimp <= bound,
+            "{architecture} {layers}: {crimp} vs {exact} (bound {bound:e})"
+        );
+        assert!(exact > 0.05, "the binders must be crimped: {exact}");
+    });
 }
 
 #[test]
@@ -578,69 +620,40 @@ fn weave3d_volume_fraction_matches_a_hand_count() {
     let binder = layout.paths.iter().position(|p| p.binder).unwrap();
     let dt = layout.centrelines[binder][1][0] - layout.centrelines[binder][0][0];
     let bound = chord_bound(2.0 * H, S3 - W, dt);
-    let vf = summary.fiber_volume_fraction;
-    assert!(
-        vf <= hand * (1.0 + 1e-14) && hand - vf <= hand * bound,
-        "{vf} vs {hand}"
-    );
-    let areal = 1780.0 * vf * summary.thickness_m;
-    assert!((summary.areal_density_kg_m2 - areal).abs() < 1e-12 * areal);
+    assert_hand_count(&summary, hand, bound);
     assert_eq!((summary.yarns, summary.fibers), (12, 12));
 }
 
 #[test]
 fn weave3d_explicit_fibers_do_not_overlap_in_any_architecture() {
-    for architecture in ARCHITECTURES {
-        for layers in [2, 3] {
-            let wefts = if architecture == "angle_interlock" {
-                2 * layers
-            } else {
-                2
-            };
-            // build3d checks the overlaps.
-            let (set, layout) = build3d(&spec3d(architecture, layers, wefts, EXPLICIT));
-            let binders = layout.paths.iter().filter(|p| p.binder).count();
-            let expected = match architecture {
-                "layer_to_layer" => 2 * (layers - 1),
-                _ => 2,
-            };
-            assert_eq!(binders, expected, "{architecture} {layers}");
-            let yarns = 2 * (layers - 1) + binders + wefts * layers;
-            assert_eq!(set.fibers.len(), 19 * yarns, "{architecture} {layers}");
-        }
-    }
+    // build3d checks the overlaps.
+    each_architecture(2, EXPLICIT, |architecture, layers, set, layout| {
+        let wefts = if architecture == "angle_interlock" {
+            2 * layers
+        } else {
+            2
+        };
+        let binders = layout.paths.iter().filter(|p| p.binder).count();
+        let expected = match architecture {
+            "layer_to_layer" => 2 * (layers - 1),
+            _ => 2,
+        };
+        assert_eq!(binders, expected, "{architecture} {layers}");
+        let yarns = 2 * (layers - 1) + binders + wefts * layers;
+        assert_eq!(set.fibers.len(), 19 * yarns, "{architecture} {layers}");
+    });
 }
 
 #[test]
 fn weave3d_study_generates() {
     let dir = std::env::temp_dir().join(format!("fibermech_weave3d_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let json = dir.join("w3d.json");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
-        .args(["generate", "studies/weave3d_orthogonal_im7.toml", "--out"])
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in [
-        "crimp_warp",
-        "crimp_weft",
-        "crimp_binder",
-        "fiber_volume_fraction",
-        "areal_density_kg_m2",
-        "thickness_m",
-        "yarns",
-        "fibers",
-        "segments",
-        "layers",
-    ] {
-        assert!(summary[key].is_number(), "{key} missing: {summary}");
-    }
+    let (json, vtp) = (dir.join("w3d.json"), dir.join("w3d.vtp"));
+    let keys: Vec<&str> = SUMMARY_KEYS
+        .into_iter()
+        .chain(["crimp_binder", "layers"])
+        .collect();
+    let summary = generate("studies/weave3d_orthogonal_im7.toml", &json, &vtp, &keys);
     // 2 stuffers, 2 binders, 8 wefts of 19 fibers.
     assert_eq!(summary["yarns"], 12);
     assert_eq!(summary["fibers"], 12 * 19);

@@ -417,16 +417,23 @@ impl WeaveSpec {
         let warp = self.warp_yarns as f64 * per_yarn;
         let weft = self.weft_yarns as f64 * per_yarn;
         let (pw, pf) = (points(self.weft_spacing, lx), points(self.warp_spacing, ly));
-        let key = if per_yarn >= pw.max(pf) {
-            if self.lumped_fibers.is_some() {
-                "lumped_fibers"
-            } else {
-                "fibers_per_yarn"
-            }
-        } else {
+        (
+            warp + weft,
+            warp * pw + weft * pf,
+            self.size_key(per_yarn, pw.max(pf)),
+        )
+    }
+
+    /// The key that sets a weave's size: `fibers_per_yarn` or `lumped_fibers` when a yarn's
+    /// fibers outnumber the points per fiber, else `segment_length`.
+    pub(crate) fn size_key(&self, per_yarn: f64, points: f64) -> &'static str {
+        if per_yarn < points {
             "segment_length"
-        };
-        (warp + weft, warp * pw + weft * pf, key)
+        } else if self.lumped_fibers.is_some() {
+            "lumped_fibers"
+        } else {
+            "fibers_per_yarn"
+        }
     }
 }
 

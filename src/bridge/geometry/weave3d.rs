@@ -288,19 +288,10 @@ impl Weave3dSpec {
             8.0 * s.weft_yarns as f64 + 1.0,
             16.0 * s.warp_yarns as f64 + 1.0,
         );
-        let key = if per_yarn >= px.max(py) {
-            if s.lumped_fibers.is_some() {
-                "lumped_fibers"
-            } else {
-                "fibers_per_yarn"
-            }
-        } else {
-            "segment_length"
-        };
         (
             (along_x + along_y) * per_yarn,
             per_yarn * (along_x * px + along_y * py),
-            key,
+            s.size_key(per_yarn, px.max(py)),
         )
     }
 }
