@@ -51,15 +51,32 @@ pub enum Architecture {
 /// The keys of `[geometry] kind = "weave3d"`: `architecture`, `layers` and the 2-D weave's keys
 /// (`yarns`) except its pattern keys and defects.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "Weave3dKeys")]
+#[serde(try_from = "Weave3dKeys", into = "toml::Table")]
 pub struct Weave3dSpec {
     pub architecture: Architecture,
     /// Weft layers n (n − 1 warp layers between them), ≥ 2.
     pub layers: usize,
     /// The yarn keys (`warp_yarns` = stuffer columns, `weft_yarns` = weft columns, …); the
     /// pattern is unused.
-    #[serde(flatten)]
     pub yarns: WeaveSpec,
+}
+
+/// The keys as written: the yarn keys without the unused pattern, and the 3-D keys (reads back
+/// as the same spec).
+impl From<Weave3dSpec> for toml::Table {
+    fn from(spec: Weave3dSpec) -> toml::Table {
+        let mut table = toml::Table::try_from(&spec.yarns).unwrap_or_default();
+        table.remove("pattern");
+        table.remove("defect");
+        let architecture = match spec.architecture {
+            Architecture::Orthogonal => "orthogonal",
+            Architecture::LayerToLayer => "layer_to_layer",
+            Architecture::AngleInterlock => "angle_interlock",
+        };
+        table.insert("architecture".into(), architecture.into());
+        table.insert("layers".into(), (spec.layers as i64).into());
+        table
+    }
 }
 
 /// The table as read: the 3-D keys, the rest read as a 2-D weave's keys.
@@ -305,4 +322,23 @@ pub fn generate_weave3d(spec: &Weave3dSpec) -> Result<(FiberSet, WeaveLayout), W
         (2 * s.warp_yarns) as f64 * s.warp_spacing,
     ];
     build_paths(s, spec.yarn_paths(), domain, Some(spec.layers))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_written_read_back_as_the_same_spec() {
+        let text = "architecture = \"layer_to_layer\"\nlayers = 3\nwarp_yarns = 2\n\
+                    weft_yarns = 2\nwarp_spacing = 1.0e-4\nweft_spacing = 1.6e-4\n\
+                    yarn_width = 6.0e-5\nyarn_height = 2.0e-5\nmaterial = \"IM7\"\n\
+                    lumped_fibers = 2";
+        let spec: Weave3dSpec = toml::from_str(text).unwrap();
+        assert_eq!(spec.architecture, Architecture::LayerToLayer);
+        let written = toml::to_string(&spec).unwrap();
+        assert!(!written.contains("pattern"), "{written}");
+        let again: Weave3dSpec = toml::from_str(&written).unwrap();
+        assert_eq!(again, spec);
+    }
 }
