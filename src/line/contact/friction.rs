@@ -34,7 +34,7 @@ use crate::line::contact::segment_segment::{
     QuadraturePoint, Side, SideJacobian,
 };
 use crate::math::ad::{constant_nodes, Real};
-use crate::math::vector::{dot, lerp, scale, sub, values, Vec3};
+use crate::math::vector::{dot, lerp, mat_vec, scale, sub, values, Vec3};
 use std::collections::BTreeMap;
 
 /// Committed (or trial) friction state at one contact quadrature point.
@@ -442,11 +442,6 @@ impl SideTangent {
             }
         }
     }
-}
-
-/// A v for a 3×3 matrix A.
-fn mat_vec(a: &[[f64; 3]; 3], v: Vec3) -> Vec3 {
-    std::array::from_fn(|i| dot(a[i], v))
 }
 
 /// Friction force, stick energy and trial states of a pair, without the tangent (plain values,

@@ -37,9 +37,10 @@
 //! points and the blending weights); the tangent is the derivative of the force actually
 //! returned. **Closed form** ([`pair_contact`], [`GramChain`]): a side's energy depends on its
 //! nodes only through the six Gram invariants of r = x0 − y0, e_x, e_y, so it is differentiated
-//! over those 6 scalars (second-order [`crate::math::ad::Dual`] over 6 variables, through the
-//! interval ends, break points, blend and law) and mapped to the nodes by the hand-written chain
-//! rule in plain f64. Every value (energy, gap, weights) follows the operations of the
+//! over those 6 scalars and mapped to the nodes by the hand-written chain rule in plain f64: the
+//! break points are found in plain values and only the kept ones are differentiated
+//! ([`Break`], second-order [`crate::math::ad::Dual`] over the 6 invariants), each Gauss point
+//! by hand over its piece's variables ([`side_energy`]). Every value (energy, gap, weights) follows the operations of the
 //! 12-coordinate AD evaluation, which is kept as the test oracle (`oracle`, tests only).
 
 use crate::math::ad::{constant_nodes, Dual, Real};
@@ -1173,8 +1174,8 @@ fn pair_gram_energy<const M: usize>(
 /// Energy, force and consistent tangent of a segment pair; `None` if the pair is not in contact.
 ///
 /// Closed form: each side's energy is differentiated with respect to its six Gram invariants
-/// ([`GramChain`]; second-order forward differentiation over those 6 scalars, through the
-/// quadrature interval, its break points, the blending weights and the law), then mapped to the
+/// ([`GramChain`]; by hand per Gauss point in [`side_energy`], through the quadrature interval,
+/// its break points, the blending weights and the law), then mapped to the
 /// 12 node coordinates by the chain rule of [`GramChain`] in plain f64 on stack arrays. The
 /// 12-variable AD evaluation of the same energy is kept as the test oracle.
 pub fn pair_contact(
