@@ -15,9 +15,10 @@
 //! with the linear shape functions. Its tangent −∂f/∂X (non-symmetric in slip, and coupled to the
 //! normal traction through p) is exact at fixed committed state: the quadrature points' first
 //! derivatives (s, t, W, p, n, including the motion of the quadrature interval) come in closed
-//! form from [`crate::line::contact::segment_segment::friction_points`], the return mapping
-//! is differentiated by gradient-only forward AD over the 12 node coordinates. The former
-//! all-AD evaluation is kept as the test oracle.
+//! form over the six invariants of their side from
+//! [`crate::line::contact::segment_segment::friction_points`], the return mapping is
+//! differentiated by hand ([`return_mapping_jacobian`]). The former all-AD evaluation is kept
+//! as the test oracle.
 //!
 //! **History.** A [`FrictionHistory`] stores, per quadrature point of the last converged step,
 //! the integration fiber, the other fiber, the position along the integration fiber
@@ -177,8 +178,9 @@ pub fn return_mapping<T: Real>(
 /// (both `[xa0, xa1, xb0, xb1]`); `None` if not in contact or friction is off (μ_s = 0).
 ///
 /// Values on plain numbers; the Jacobian in closed form: the quadrature points' first derivatives
-/// from the chain rule of [`first_order_points`], the return mapping's partial derivatives
-/// ([`return_mapping_jacobian`]) and the spreading to the nodes ([`point_friction_tangent`]).
+/// over the side's invariants ([`friction_points`]), the return mapping's partial derivatives
+/// ([`return_mapping_jacobian`]), gathered per side ([`point_friction_tangent`]) and spread to
+/// the nodes once.
 pub fn pair_friction(
     x: &[[f64; 3]; 4],
     x_n: &[[f64; 3]; 4],
