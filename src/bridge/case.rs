@@ -238,6 +238,21 @@ struct CaseFile {
     expected: Vec<Expected>,
     #[serde(default)]
     damage: Option<DamageSettings>,
+    #[serde(default)]
+    ablation: Option<AblationSettings>,
+}
+
+/// What holds a body together while it ablates (`[ablation]`, read by the ablation test on
+/// either representation): bonds and segment chains always; fiber–fiber contacts only when
+/// `contacts_connect`, and then only those that carry at least `min_contact_force`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AblationSettings {
+    #[serde(default)]
+    pub contacts_connect: bool,
+    /// N, ≥ 0.
+    #[serde(default)]
+    pub min_contact_force: f64,
 }
 
 /// A parsed and checked case.
@@ -260,8 +275,10 @@ pub struct Case {
     pub expected: Vec<Expected>,
     /// Damage and failure of the fibers (`[damage]`); none: the fibers stay elastic.
     pub damage: Option<DamageSettings>,
+    /// What holds the body together while it ablates (`[ablation]`); defaults without it.
+    pub ablation: AblationSettings,
     /// The optional tables the file gives (`line`, `particle`, `heat`, `contact`, `obstacle`,
-    /// `damage`): the study refuses those it does not read (`bridge::study::load_case`).
+    /// `damage`, `ablation`): the study refuses those it does not read (`bridge::study::load_case`).
     pub given: Vec<&'static str>,
     /// The fiber set built and checked when the case was parsed.
     fibers: FiberSet,
@@ -357,6 +374,7 @@ impl Case {
             ("contact", file.contact.is_some()),
             ("obstacle", !file.obstacle.is_empty()),
             ("damage", file.damage.is_some()),
+            ("ablation", file.ablation.is_some()),
         ]
         .into_iter()
         .filter_map(|(table, given)| given.then_some(table))
@@ -375,6 +393,7 @@ impl Case {
             obstacle: file.obstacle,
             expected: file.expected,
             damage: file.damage,
+            ablation: file.ablation.unwrap_or_default(),
             fibers,
             weave,
         };
@@ -562,6 +581,18 @@ pub fn material_named<'a>(materials: &'a [Material], name: &str) -> Option<&'a M
 
 /// The shared tables: materials, `[contact]`, `[[obstacle]]`, `[damage]`, `[line]`.
 fn check_tables(file: &CaseFile, path: &Path) -> Result<(), CaseError> {
+    if let Some(a) = &file.ablation {
+        if !(a.min_contact_force.is_finite() && a.min_contact_force >= 0.0) {
+            return Err(CaseError::new(
+                path,
+                "ablation.min_contact_force",
+                format!(
+                    "must be a finite force >= 0 (N), got {}",
+                    a.min_contact_force
+                ),
+            ));
+        }
+    }
     if let Some(contact) = &file.contact {
         contact
             .validate()

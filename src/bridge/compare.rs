@@ -54,7 +54,10 @@ pub fn load_both(path: &Path) -> Result<[LoadedCase; 2], String> {
     }
     let load = |representation: Representation| {
         let mut own = table.clone();
-        own.retain(|key, _| !is_optional_table(key) || table_representation(key) == representation);
+        own.retain(|key, _| {
+            !is_optional_table(key)
+                || table_representation(key).is_none_or(|r| r == representation)
+        });
         own.insert("representation".into(), representation.name().into());
         let text = toml::to_string(&own).expect("a parsed table writes back");
         parse_case(&text, path).map_err(|e| {

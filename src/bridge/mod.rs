@@ -3,6 +3,7 @@
 //! ones before it:
 //!
 //! 0. [`memory`]: memory estimates per representation and the machine's available memory;
+//!    [`connectivity`]: which pieces of a body a recession front cuts off (plain graphs);
 //! 1. [`output`]: what a study hands back (summary, history) and the writers of result files;
 //! 2. [`geometry`]: fiber sets, their generators (straight fibers, yarns) and checks;
 //! 3. [`case`]: the case file's shared tables (the `[test]` table is read by its study);
@@ -14,6 +15,7 @@
 pub mod bench;
 pub mod case;
 pub mod compare;
+pub mod connectivity;
 pub mod convert;
 pub mod geometry;
 pub mod memory;

@@ -468,6 +468,26 @@ impl ParticleSystem {
             .count()
     }
 
+    /// The contacts with positive overlap at the last evaluation: the pair and its normal force
+    /// F·n̂ (N, positive in compression; n̂ from j to i).
+    pub fn touching_contacts(&self) -> Vec<([usize; 2], f64)> {
+        let Some(c) = self.contacts.as_ref() else {
+            return Vec::new();
+        };
+        let x = &self.particles.position;
+        c.list
+            .pairs
+            .iter()
+            .zip(&self.contact_loads)
+            .filter(|(_, l)| **l != ContactLoads::default())
+            .map(|(&[i, j], l)| {
+                let (i, j) = (i as usize, j as usize);
+                let n = unit(self.domain.minimum_image(sub(x[i], x[j])));
+                ([i, j], dot(l.force_i, n))
+            })
+            .collect()
+    }
+
     /// Bytes held by the system's arrays (their capacity).
     pub fn memory_bytes(&self) -> usize {
         fn bytes<T>(v: &Vec<T>) -> usize {

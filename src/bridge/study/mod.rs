@@ -47,6 +47,7 @@ registry! {
     yarn_tension::YarnTension,
     capstan::Capstan,
     contact_press::ContactPress,
+    ablation::Ablation,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
@@ -198,8 +199,7 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
         } else {
             format!("read by {}", readers.join(", "))
         };
-        let needs = table_representation(table);
-        if case.representation != needs {
+        if let Some(needs) = table_representation(table).filter(|&r| r != case.representation) {
             return Err(CaseError::new(
                 path,
                 table,
@@ -225,12 +225,13 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
 }
 
 /// The representation that reads the optional table `table`: `[particle]` and `[heat]` are read
-/// with particles, the rest (`[line]`, `[contact]`, `[damage]`, `[[obstacle]]`) with lines.
-pub fn table_representation(table: &str) -> Representation {
-    if matches!(table, "particle" | "heat") {
-        Representation::Particle
-    } else {
-        Representation::Line
+/// with particles, `[ablation]` with either (`None`), the rest (`[line]`, `[contact]`,
+/// `[damage]`, `[[obstacle]]`) with lines.
+pub fn table_representation(table: &str) -> Option<Representation> {
+    match table {
+        "particle" | "heat" => Some(Representation::Particle),
+        "ablation" => None,
+        _ => Some(Representation::Line),
     }
 }
 

@@ -119,6 +119,14 @@ impl<'a> Recorder<'a> {
         frames.particles(system).map_err(output_error)
     }
 
+    /// A frame of a body being taken apart (ablation): its pieces, those leaving flagged.
+    pub fn pieces(&mut self, frame: &PieceFrame) -> Result<(), StudyError> {
+        let Some(frames) = self.frames.as_mut() else {
+            return Ok(());
+        };
+        frames.pieces(frame).map_err(output_error)
+    }
+
     /// A frame of a thermal network: sphere temperatures and the links' heat flows.
     pub fn heat(&mut self, network: &HeatFrame) -> Result<(), StudyError> {
         let Some(frames) = self.frames.as_mut() else {
@@ -145,6 +153,66 @@ pub struct HeatFrame<'a> {
     pub links: &'a [[usize; 2]],
     /// W/K.
     pub conductance: &'a [f64],
+}
+
+/// The pieces of a body being taken apart, for `ablation.pvd`: spheres as vertex cells (point
+/// data `radius_m`) and segments as two-point line cells, cell data `fiber_id` and `ejected`
+/// (1: the piece leaves in this frame).
+#[derive(Debug, Clone, Default)]
+pub struct PieceFrame {
+    points: Vec<Vec3>,
+    radius: Vec<f64>,
+    vertices: Vec<usize>,
+    lines: Vec<Vec<usize>>,
+    vertex_cells: (Vec<usize>, Vec<bool>),
+    line_cells: (Vec<usize>, Vec<bool>),
+}
+
+impl PieceFrame {
+    /// A sphere of fiber `fiber`.
+    pub fn vertex(&mut self, centre: Vec3, radius: f64, fiber: usize, ejected: bool) {
+        self.vertices.push(self.points.len());
+        self.points.push(centre);
+        self.radius.push(radius);
+        self.vertex_cells.0.push(fiber);
+        self.vertex_cells.1.push(ejected);
+    }
+
+    /// A segment (or what is left of it) of fiber `fiber` of radius `radius`.
+    pub fn segment(&mut self, [a, b]: [Vec3; 2], radius: f64, fiber: usize, ejected: bool) {
+        let k = self.points.len();
+        self.points.extend([a, b]);
+        self.radius.extend([radius, radius]);
+        self.lines.push(vec![k, k + 1]);
+        self.line_cells.0.push(fiber);
+        self.line_cells.1.push(ejected);
+    }
+
+    fn poly_data(&self) -> Result<PolyData, OutputError> {
+        // VTK orders cells vertices first, then lines.
+        let fiber: Vec<usize> = [&self.vertex_cells.0[..], &self.line_cells.0[..]].concat();
+        let ejected: Vec<bool> = [&self.vertex_cells.1[..], &self.line_cells.1[..]].concat();
+        let fiber_id = fiber
+            .iter()
+            .map(|&f| {
+                i32::try_from(f).map_err(|_| {
+                    OutputError::invalid("fiber_id", format!("{f} does not fit an Int32"))
+                })
+            })
+            .collect::<Result<Vec<i32>, _>>()?;
+        let data = PolyData {
+            points: self.points.clone(),
+            vertices: self.vertices.clone(),
+            lines: self.lines.clone(),
+            point_data: vec![DataArray::scalar("radius_m", &self.radius)],
+            cell_data: vec![
+                DataArray::int32("fiber_id", fiber_id),
+                DataArray::int32("ejected", ejected.iter().map(|&e| i32::from(e)).collect()),
+            ],
+        };
+        data.validate()?;
+        Ok(data)
+    }
 }
 
 /// The open series and dumps of a run.
@@ -299,6 +367,10 @@ impl Frames {
             broken: &system.bonds.broken,
             extra: &[],
         })
+    }
+
+    fn pieces(&mut self, frame: &PieceFrame) -> Result<(), OutputError> {
+        self.write("ablation", &frame.poly_data()?)
     }
 
     fn heat(&mut self, network: &HeatFrame) -> Result<(), OutputError> {
