@@ -194,6 +194,14 @@ pub fn default_plots(columns: &[String], rows: &[Vec<f64>]) -> Vec<PlotSpec> {
                 "heat flow (W)",
             ));
         }
+        if shows("mass_loss_kg") {
+            plots.push(spec(
+                "mass_loss",
+                "time_s",
+                &["recession_mass_kg", "mass_loss_kg", "ejected_mass_kg"],
+                "mass (kg)",
+            ));
+        }
     }
     if shows("broken") && varies("step") {
         plots.push(spec(
@@ -534,6 +542,28 @@ mod tests {
 
     fn plot_names(specs: &[PlotSpec]) -> Vec<&str> {
         specs.iter().map(|s| s.name.as_str()).collect()
+    }
+
+    #[test]
+    fn an_ablation_history_plots_its_mass_curves() {
+        let columns = names(&[
+            "time_s",
+            "front_position_m",
+            "recession_mass_kg",
+            "ejected_mass_kg",
+            "mass_loss_kg",
+            "pieces_ejected",
+        ]);
+        let rows: Vec<Vec<f64>> = (0..3)
+            .map(|k| {
+                let t = k as f64;
+                vec![t, 1e-5 * t, 1e-9 * t, 0.0, 2e-9 * t, t]
+            })
+            .collect();
+        let plots = default_plots(&columns, &rows);
+        assert_eq!(plot_names(&plots), ["mass_loss"]);
+        assert_eq!(plots[0].x_label, "time (s)");
+        assert_eq!(plots[0].ys.len(), 3);
     }
 
     #[test]

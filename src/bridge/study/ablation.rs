@@ -492,19 +492,24 @@ fn run_ablation(
     }
     out.set("augmentation_area_kg_s", area);
     out.count("pieces_ejected", pieces_so_far);
+    match body.shape {
+        Shape::Spheres { .. } => out.count("particles", body.mass.len()),
+        Shape::Segments { .. } => out.count("segments", body.mass.len()),
+    }
     if let Some(weave) = case.weave() {
-        yarn_summary(body, &fate, &times, weave, &mut out);
+        yarn_summary(body, &fate, &times, &fronts, weave, &mut out);
     }
     out.history = history;
     Ok(out)
 }
 
-/// Per kind of yarn (warp, weft, binder): ejected and receded mass and the time its first piece
-/// left — which yarns go first.
+/// Per kind of yarn (warp, weft, binder): the mass ejected and the time its first piece left —
+/// which yarns go first.
 fn yarn_summary(
     body: &AblatingBody,
     fate: &[Fate],
     times: &[f64],
+    fronts: &[f64],
     weave: &crate::bridge::geometry::weave::WeaveLayout,
     out: &mut StudyOutput,
 ) {
@@ -522,7 +527,7 @@ fn yarn_summary(
     for (e, f) in fate.iter().enumerate() {
         if let Fate::Ejected(k) = f {
             let kind = kind_of(body.fiber[e]);
-            ejected[kind] += body.mass[e];
+            ejected[kind] += body.mass[e] * (1.0 - body.cut(e, fronts[*k]));
             first[kind] = Some(first[kind].map_or(times[*k], |t: f64| t.min(times[*k])));
         }
     }
