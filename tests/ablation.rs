@@ -40,14 +40,21 @@ fn fiber(a: [f64; 3], b: [f64; 3], segments: usize) -> Fiber {
 
 /// A scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fibermech-ablation-{name}-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("fibermech-ablation-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
 
 /// Runs an ablation of `fibers` on `representation` with the `[test]` lines `test` and the
 /// extra tables `extra`.
-fn ablate(name: &str, fibers: Vec<Fiber>, representation: &str, test: &str, extra: &str) -> StudyOutput {
+fn ablate(
+    name: &str,
+    fibers: Vec<Fiber>,
+    representation: &str,
+    test: &str,
+    extra: &str,
+) -> StudyOutput {
     let dir = scratch(name);
     let file = dir.join("fibers.json");
     write_fibers_json(&FiberSet { fibers }, &file).unwrap();
@@ -82,8 +89,7 @@ fn normal_fibers() -> Vec<Fiber> {
         .collect()
 }
 
-const NORMAL_TEST: &str =
-    "speed = 1.0e-3\nduration = 0.6\nsteps = 12\nanchor_depth = 1.0e-4";
+const NORMAL_TEST: &str = "speed = 1.0e-3\nduration = 0.6\nsteps = 12\nanchor_depth = 1.0e-4";
 
 #[test]
 fn fibers_normal_to_the_surface_recede_without_ejection() {
@@ -100,8 +106,14 @@ fn fibers_normal_to_the_surface_recede_without_ejection() {
         assert_eq!(out.get("augmentation"), Some(0.0), "{representation}");
         assert_eq!(out.get("ejected_mass_kg"), Some(0.0));
         assert_eq!(out.summary["pieces_ejected"], 0);
-        assert_eq!(column(&out, "mass_loss_kg"), column(&out, "recession_mass_kg"));
-        let (front, loss) = (column(&out, "front_position_m"), column(&out, "mass_loss_kg"));
+        assert_eq!(
+            column(&out, "mass_loss_kg"),
+            column(&out, "recession_mass_kg")
+        );
+        let (front, loss) = (
+            column(&out, "front_position_m"),
+            column(&out, "mass_loss_kg"),
+        );
         for (p, m) in front.iter().zip(&loss) {
             // Lines: the front cuts the segments, ρ A p per fiber. Spheres: a sphere goes when
             // the front passes its centre (spacing l₀ = 50 µm; the end spheres carry half).
@@ -115,7 +127,10 @@ fn fibers_normal_to_the_surface_recede_without_ejection() {
                 let passed = ((p - R) / l0 + 1e-9).floor() + 1.0;
                 4.0 * fiber_mass(l0) * (passed - 0.5)
             };
-            assert!(close(*m, expected, total), "{representation}: p = {p}: {m} vs {expected}");
+            assert!(
+                close(*m, expected, total),
+                "{representation}: p = {p}: {m} vs {expected}"
+            );
         }
     }
 }
@@ -141,14 +156,20 @@ fn fibers_parallel_to_the_surface_leave_as_a_staircase() {
             "",
         );
         let m = fiber_mass(1.0e-3);
-        let (front, loss) = (column(&out, "front_position_m"), column(&out, "mass_loss_kg"));
+        let (front, loss) = (
+            column(&out, "front_position_m"),
+            column(&out, "mass_loss_kg"),
+        );
         for (p, l) in front.iter().zip(&loss) {
             // The front starts at the top fiber's surface, R above its axis; fiber k's axis is
             // passed at p = R + 30 µm k.
             let passed = (0..5)
                 .filter(|&k| p + 1e-15 >= R + k as f64 * 3.0e-5)
                 .count();
-            assert!(close(*l, passed as f64 * m, 5.0 * m), "{representation}: p = {p}");
+            assert!(
+                close(*l, passed as f64 * m, 5.0 * m),
+                "{representation}: p = {p}"
+            );
         }
         assert_eq!(out.get("augmentation"), Some(0.0));
         assert!(close(*loss.last().unwrap(), 4.0 * m, m));
@@ -214,7 +235,10 @@ fn a_fiber_held_by_a_contact_goes_when_the_front_passes_the_contact() {
     assert!(held.summary["contact_links"].as_u64().unwrap() >= 1);
     let loose = ablate("loose", vec![a, b], "line", test, "");
     assert_eq!(loose.summary["contact_links"], 0);
-    let (held_loss, loose_loss) = (column(&held, "mass_loss_kg"), column(&loose, "mass_loss_kg"));
+    let (held_loss, loose_loss) = (
+        column(&held, "mass_loss_kg"),
+        column(&loose, "mass_loss_kg"),
+    );
     let mb = fiber_mass(((4.0e-4f64).powi(2) + (1.0e-4f64).powi(2)).sqrt());
     let front = column(&held, "front_position_m");
     // Loose: B leaves whole at the first step (its high end is the body's top).
@@ -227,7 +251,10 @@ fn a_fiber_held_by_a_contact_goes_when_the_front_passes_the_contact() {
             assert!(held_loss[k] < loose_loss[k]);
         }
     }
-    assert!(*ejected.last().unwrap() > 0.3 * mb, "the rest of B left: {ejected:?}");
+    assert!(
+        *ejected.last().unwrap() > 0.3 * mb,
+        "the rest of B left: {ejected:?}"
+    );
     assert_eq!(held.summary["pieces_ejected"], 1);
 }
 
@@ -248,7 +275,10 @@ fn a_layer_to_layer_weave_loses_more_than_its_recession() {
         let out = run_case(&case, &mut Recorder::silent()).unwrap();
         let loss = column(&out, "mass_loss_kg");
         let recession = column(&out, "recession_mass_kg");
-        assert!(loss.windows(2).all(|w| w[1] >= w[0]), "mass loss never falls");
+        assert!(
+            loss.windows(2).all(|w| w[1] >= w[0]),
+            "mass loss never falls"
+        );
         assert!(loss.iter().zip(&recession).all(|(l, r)| l >= &(r - 1e-18)));
         assert!(out.get("augmentation").unwrap() > 0.0, "{representation}");
         assert!(out.summary["yarns"]["weft"].is_object());
@@ -258,14 +288,22 @@ fn a_layer_to_layer_weave_loses_more_than_its_recession() {
 #[test]
 fn bad_ablation_keys_are_refused_by_name() {
     let dir = scratch("bad");
-    write_fibers_json(&FiberSet { fibers: normal_fibers() }, &dir.join("fibers.json")).unwrap();
+    write_fibers_json(
+        &FiberSet {
+            fibers: normal_fibers(),
+        },
+        &dir.join("fibers.json"),
+    )
+    .unwrap();
     let case = |test: &str, extra: &str| {
         let text = format!(
             "name = \"bad\"\nrepresentation = \"line\"\n{}\n[geometry]\nkind = \"file\"\npath = \
              \"fibers.json\"\n\n[test]\nkind = \"ablation\"\n{test}\n\n{extra}",
             material()
         );
-        parse_case(&text, &dir.join("case.toml")).err().map(|e| e.field)
+        parse_case(&text, &dir.join("case.toml"))
+            .err()
+            .map(|e| e.field)
     };
     let field = |test: &str| case(test, "");
     assert_eq!(

@@ -55,8 +55,7 @@ pub fn load_both(path: &Path) -> Result<[LoadedCase; 2], String> {
     let load = |representation: Representation| {
         let mut own = table.clone();
         own.retain(|key, _| {
-            !is_optional_table(key)
-                || table_representation(key).is_none_or(|r| r == representation)
+            !is_optional_table(key) || table_representation(key).is_none_or(|r| r == representation)
         });
         own.insert("representation".into(), representation.name().into());
         let text = toml::to_string(&own).expect("a parsed table writes back");

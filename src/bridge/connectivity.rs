@@ -210,7 +210,13 @@ mod tests {
         let n = body.depth.len();
         let neighbours = |e: usize, f: f64| {
             body.links.iter().filter_map(move |l| {
-                let other = if l.a == e { l.b } else if l.b == e { l.a } else { return None };
+                let other = if l.a == e {
+                    l.b
+                } else if l.b == e {
+                    l.a
+                } else {
+                    return None;
+                };
                 (l.depth > f).then_some(other)
             })
         };
