@@ -953,7 +953,7 @@ impl WeaveLayout {
             .iter()
             .zip(&self.centrelines)
             .filter(|(p, _)| of(p))
-            .map(|(p, c)| polyline_length(c) / p.length() - 1.0)
+            .map(|(p, c)| path_crimp(c, p.length()))
             .collect();
         if crimps.is_empty() {
             0.0
@@ -996,6 +996,12 @@ impl WeaveLayout {
             layers: self.layers,
         }
     }
+}
+
+/// Crimp of a yarn path: its polyline length over its projected length, less 1 (the summary's
+/// definition; `weave_tighten` applies it to the deformed yarn paths).
+pub fn path_crimp(points: &[[f64; 3]], projected: f64) -> f64 {
+    polyline_length(points) / projected - 1.0
 }
 
 fn polyline_length(points: &[[f64; 3]]) -> f64 {
