@@ -486,28 +486,41 @@ fn run_line(
             };
             loading.fixed.push(model.twist_dof[seg]);
             let sign = if high { 1.0 } else { -1.0 };
-            match (pulled, test.displacement, test.force) {
-                (true, Some(u), _) => loading.prescribed.push((d + axial, sign * u)),
-                (true, None, Some(force)) => {
-                    loading
-                        .forces
-                        .push((d + axial, sign * force * cell.area_share(fibers, f)));
-                    loading.springs.push((d + axial, hold));
+            // The end's DOF, and for an end not moved: its applied force and holding spring.
+            let end = match (pulled, test.displacement, test.force) {
+                (true, Some(u), _) => {
+                    loading.prescribed.push((d + axial, sign * u));
+                    None
                 }
-                _ => loading.springs.push((d + axial, hold)),
+                (true, None, Some(force)) => {
+                    let applied = sign * force * cell.area_share(fibers, f);
+                    loading.forces.push((d + axial, applied));
+                    Some((applied, hold))
+                }
+                _ => Some((0.0, hold)),
+            };
+            if let Some((_, k)) = end {
+                loading.springs.push((d + axial, k));
             }
-            ends.push((f, high, d + axial, sign));
+            ends.push((f, high, d + axial, sign, end));
         }
     }
     let settings = case.contact.clone().expect("checked: [contact] given");
+    let q0 = state.q.clone();
     let mut solver = Solver::new(model, state, loading, newton_settings(case));
     let contact = Contact::new(&solver.model, &solver.state, settings, Vec::new());
     solver = solver.with_contact(contact);
     let read = |s: &Solver, iterations: usize| {
+        // A moved end: the grip's reaction ∇E; an end held by its spring: the force the yarn
+        // carries there at equilibrium, the applied λF less the spring's k (q − q₀).
         let g = s.internal_forces().gradient;
         let mut end_force = vec![[0.0; 2]; s.model.fibers.len()];
-        for &(f, high, d, sign) in &ends {
-            end_force[f][high as usize] = sign * g[d];
+        for &(f, high, d, sign, end) in &ends {
+            end_force[f][high as usize] = sign
+                * match end {
+                    None => g[d],
+                    Some((applied, k)) => s.lambda * applied - k * (s.state.q[d] - q0[d]),
+                };
         }
         let points = s
             .model
