@@ -52,6 +52,12 @@ struct Capsule {
 /// [`OVERLAP_TOLERANCE`] of the smaller radius. The result does not depend on the thread count.
 /// For a set that passed [`FiberSet::validate`] (radii > 0, finite points); `None` otherwise.
 pub fn worst_overlap(set: &FiberSet) -> Option<Overlap> {
+    worst_overlap_beyond(set, OVERLAP_TOLERANCE)
+}
+
+/// [`worst_overlap`] with depths up to `tolerance` × the smaller radius accepted as contact (a
+/// deformed state read back, with the contact penetrations of its solve).
+pub fn worst_overlap_beyond(set: &FiberSet, tolerance: f64) -> Option<Overlap> {
     let scale = set
         .fibers
         .iter()
@@ -94,7 +100,8 @@ pub fn worst_overlap(set: &FiberSet) -> Option<Overlap> {
     let (depth, i, j, midpoint) = pairs
         .par_iter()
         .filter_map(|&(i, j)| {
-            capsule_overlap(&capsules[i], &capsules[j]).map(|(depth, mid)| (depth, i, j, mid))
+            capsule_overlap(&capsules[i], &capsules[j], tolerance)
+                .map(|(depth, mid)| (depth, i, j, mid))
         })
         // Deepest first; equal depths resolve to the lowest pair, on any thread count.
         .max_by(|x, y| x.0.total_cmp(&y.0).then((y.1, y.2).cmp(&(x.1, x.2))))?;
@@ -111,7 +118,7 @@ pub fn worst_overlap(set: &FiberSet) -> Option<Overlap> {
 }
 
 /// Depth and midpoint of the closest points of two capsules that overlap deeper than the tolerance.
-fn capsule_overlap(a: &Capsule, b: &Capsule) -> Option<(f64, Vector)> {
+fn capsule_overlap(a: &Capsule, b: &Capsule, tolerance: f64) -> Option<(f64, Vector)> {
     let reach = a.radius + b.radius;
     if a.fiber == b.fiber {
         let gap = (b.arc[0] - a.arc[1]).max(a.arc[0] - b.arc[1]);
@@ -123,7 +130,7 @@ fn capsule_overlap(a: &Capsule, b: &Capsule) -> Option<(f64, Vector)> {
     let pa = Segment::new(a.a, a.b).point_at(&la);
     let pb = Segment::new(b.a, b.b).point_at(&lb);
     let depth = reach - (pa - pb).length();
-    (depth > OVERLAP_TOLERANCE * a.radius.min(b.radius)).then_some((depth, (pa + pb) * 0.5))
+    (depth > tolerance * a.radius.min(b.radius)).then_some((depth, (pa + pb) * 0.5))
 }
 
 #[cfg(test)]

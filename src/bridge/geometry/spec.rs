@@ -1,7 +1,7 @@
 //! The `[geometry]` table: how the fibers of a case are made, and building the checked
 //! [`FiberSet`] from it (finite points, radii, known materials, no overlapping fibers).
 
-use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use super::overlap::{worst_overlap_beyond, OVERLAP_TOLERANCE};
 use super::weave::{generate_weave, WeaveLayout, WeaveSpec};
 use super::weave3d::{generate_weave3d, Weave3dSpec};
 use super::yarn::{generate_yarn, YarnSpec};
@@ -31,7 +31,14 @@ pub enum GeometrySpec {
     },
     /// Fibers read from a JSON or TOML file holding a `FiberSet` (`fibers = [{points, radius,
     /// material, twist}]`), the path relative to the case file.
-    File { path: PathBuf },
+    File {
+        path: PathBuf,
+        /// Overlap depths up to this fraction of the smaller radius count as contact (default
+        /// [`OVERLAP_TOLERANCE`]): a deformed state (`weave_tighten`'s `deformed_fibers.json`)
+        /// carries the contact penetrations of its solve.
+        #[serde(default)]
+        overlap_tolerance: Option<f64>,
+    },
     /// A twisted, multi-ply, blended or stretch-broken yarn along z (keys: [`YarnSpec`]).
     Yarn(YarnSpec),
     /// A 2-D woven fabric: warp and weft yarns of fibers along crimped paths (keys:
@@ -62,6 +69,21 @@ impl GeometrySpec {
         }
         if let GeometrySpec::Weave3d(spec) = self {
             return spec.check().map_err(|e| error(&e.field, e.message));
+        }
+        if let GeometrySpec::File {
+            overlap_tolerance: Some(t),
+            ..
+        } = self
+        {
+            if !(t.is_finite() && (0.0..1.0).contains(t)) {
+                return Err(error(
+                    "overlap_tolerance",
+                    format!(
+                        "must be a fraction of the smaller radius in [0, 1) (the contact \
+                         penetration accepted), got {t}"
+                    ),
+                ));
+            }
         }
         let GeometrySpec::StraightFiber {
             length,
@@ -147,7 +169,7 @@ impl GeometrySpec {
                     *length, *radius, *direction, *origin, *segments, material,
                 )],
             },
-            GeometrySpec::File { path } => {
+            GeometrySpec::File { path, .. } => {
                 load_fiber_set(&case_dir.join(path)).map_err(|e| error("path", e.to_string()))?
             }
             GeometrySpec::Yarn(spec) => {
@@ -170,7 +192,14 @@ impl GeometrySpec {
             }
             _ => error(e.field, e.message),
         })?;
-        if let Some(o) = worst_overlap(&set) {
+        let tolerance = match self {
+            GeometrySpec::File {
+                overlap_tolerance: Some(t),
+                ..
+            } => *t,
+            _ => OVERLAP_TOLERANCE,
+        };
+        if let Some(o) = worst_overlap_beyond(&set, tolerance) {
             let hint = match self {
                 GeometrySpec::Weave(w) | GeometrySpec::Weave3d(Weave3dSpec { yarns: w, .. }) => {
                     format!(
@@ -187,7 +216,8 @@ impl GeometrySpec {
                 message: format!(
                     "fibers {} (segment {}) and {} (segment {}) overlap by {:.3e} m at \
                      ({:.4e}, {:.4e}, {:.4e}) m; move them apart (overlaps up to {} of the \
-                     smaller radius count as contact){hint}",
+                     smaller radius count as contact; a deformed state read back may set \
+                     geometry.overlap_tolerance){hint}",
                     o.fiber_a,
                     o.segment_a,
                     o.fiber_b,
@@ -196,7 +226,7 @@ impl GeometrySpec {
                     o.point[0],
                     o.point[1],
                     o.point[2],
-                    OVERLAP_TOLERANCE
+                    tolerance
                 ),
             });
         }

@@ -94,10 +94,20 @@ pub struct Conductivity {
     /// Conductivity axis `"x"`, `"y"` or `"z"`; default the longest side of the bounding box.
     #[serde(default)]
     pub axis: Option<Axis>,
+    /// Weave conductivity ([`WeaveDirection`]): the axis of a woven cell, `"warp"` (x),
+    /// `"weft"` (y) or `"through_thickness"` (z), with the cell's own end depth and section.
+    #[serde(default)]
+    pub direction: Option<WeaveDirection>,
     /// Particles within `end_length` (m) of either end plane are held; default half the
-    /// smallest bond rest length (the end spheres of fibers that reach the end planes).
+    /// smallest bond rest length (the end spheres of fibers that reach the end planes); with
+    /// `direction` the largest fiber diameter in the plane, half the largest radius through the
+    /// thickness.
     #[serde(default)]
     pub end_length: Option<f64>,
+    /// k_ref (W/(m·K)), e.g. the as-generated weave's conductivity: the summary adds
+    /// `normalized_conductivity` = k_eff / k_ref.
+    #[serde(default)]
+    pub reference_conductivity: Option<f64>,
     /// Reference area A_ref (m²); default the fiber cross-section averaged along the axis,
     /// Σ π r_i² ℓ_i / ℓ ("area averaging"; ℓ_i / ℓ the fraction of the network's axial extent
     /// that fiber i covers: 1 for continuous fibers, so Σ π r²).
@@ -138,6 +148,53 @@ impl Axis {
     pub fn index(self) -> usize {
         self as usize
     }
+}
+
+/// The conductivity direction of a woven cell (warps along x, wefts along y, the thickness
+/// along z, as the weave generators build it). The hot and cold end planes are the two bounding
+/// planes of the cell normal to it — the extreme node (sphere centre) coordinates along it, so
+/// the yarn ends' faces in the plane and the outermost fiber axes through the thickness — and
+/// the nodes within `end_length` of each plane are held: by default the largest fiber diameter
+/// in the plane (the ends of every fiber of a crimped yarn, whose end faces the slope spreads by
+/// up to h/2 sin θ along the axis), half the largest radius through the thickness (the crowns of
+/// the outermost fibers).
+/// The reference area is the cell's section normal to it: the in-plane node extents, and the
+/// thickness max(z + r) − min(z − r). Heat that enters the yarns reaching the hot plane passes
+/// to the others only through contacts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WeaveDirection {
+    Warp,
+    Weft,
+    ThroughThickness,
+}
+
+impl WeaveDirection {
+    pub fn axis(self) -> usize {
+        self as usize
+    }
+
+    pub fn name(self) -> &'static str {
+        ["warp", "weft", "through_thickness"][self as usize]
+    }
+}
+
+/// The section of a woven cell normal to `axis` (m²): the node extents across it in the plane
+/// (x, y), and the thickness max(z + r) − min(z − r) (see [`WeaveDirection`]).
+fn cell_section(points: &[[f64; 3]], radius: &[f64], axis: usize) -> f64 {
+    (0..3)
+        .filter(|&k| k != axis)
+        .map(|k| {
+            let pad = |i: usize| if k == 2 { radius[i] } else { 0.0 };
+            let lo = (0..points.len())
+                .map(|i| points[i][k] - pad(i))
+                .fold(f64::INFINITY, f64::min);
+            let hi = (0..points.len())
+                .map(|i| points[i][k] + pad(i))
+                .fold(f64::NEG_INFINITY, f64::max);
+            hi - lo
+        })
+        .product()
 }
 
 fn default_flux_tolerance() -> f64 {
@@ -315,6 +372,24 @@ fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result
         }
         (None, None) => {}
     }
+    if c.direction.is_some() && c.axis.is_some() {
+        return Err(CaseError::new(
+            path,
+            "test.axis",
+            "give either axis or direction (a weave's axis with its cell's end planes and \
+             section), not both"
+                .into(),
+        ));
+    }
+    if c.direction.is_some() && c.strain_rate.is_some() {
+        return Err(CaseError::new(
+            path,
+            "test.direction",
+            "a strained run stretches along axis; direction (a weave cell's steady \
+             conductivity) is not built for it: remove one"
+                .into(),
+        ));
+    }
     if let Some(dt) = c.timestep {
         positive(path, "test.timestep", dt)?;
         if c.method == HeatMethod::Explicit {
@@ -357,6 +432,7 @@ fn check_conductivity(path: &Path, c: &Conductivity, h: &HeatSettings) -> Result
     for (key, v) in [
         ("test.end_length", c.end_length),
         ("test.reference_area", c.reference_area),
+        ("test.reference_conductivity", c.reference_conductivity),
         ("heat.spacing", h.spacing),
         ("heat.sphere_diameter", h.sphere_diameter),
         ("heat.timestep", h.timestep),
@@ -549,9 +625,11 @@ impl ThermalModel {
         }
 
         let reference = &rods.reference;
-        let axis = test
-            .axis
-            .map_or_else(|| longest_side(reference), |a| a.index());
+        let axis = match (test.direction, test.axis) {
+            (Some(d), _) => d.axis(),
+            (None, Some(a)) => a.index(),
+            (None, None) => longest_side(reference),
+        };
         let s: Vec<f64> = reference.iter().map(|p| p[axis]).collect();
         let (s_min, s_max) = s
             .iter()
@@ -564,7 +642,12 @@ impl ThermalModel {
             .map(|&[i, j]| distance(&reference[i], &reference[j]))
             .collect();
         let min_rest = rest_length.iter().copied().fold(f64::INFINITY, f64::min);
-        let end_length = test.end_length.unwrap_or(0.5 * min_rest);
+        let largest_radius = rods.radius.iter().copied().fold(0.0, f64::max);
+        let end_length = test.end_length.unwrap_or(match test.direction {
+            Some(WeaveDirection::ThroughThickness) => 0.5 * largest_radius,
+            Some(_) => 2.0 * largest_radius,
+            None => 0.5 * min_rest,
+        });
         let hot: Vec<usize> = (0..n).filter(|&i| s[i] <= s_min + end_length).collect();
         let cold: Vec<usize> = (0..n).filter(|&i| s[i] >= s_max - end_length).collect();
         let hot_face = hot.iter().map(|&i| s[i]).fold(f64::NEG_INFINITY, f64::max);
@@ -626,6 +709,9 @@ impl ThermalModel {
             .map(|&(lo, hi)| (hi - lo).max(0.0) / span)
             .collect();
         let reference_area = test.reference_area.unwrap_or_else(|| {
+            if test.direction.is_some() {
+                return cell_section(reference, &rods.radius, axis);
+            }
             fibers
                 .fibers
                 .iter()
@@ -953,6 +1039,15 @@ pub(crate) fn report(
         "axis".into(),
         Value::from(["x", "y", "z"][model.axis].to_string()),
     );
+    if let Some(d) = test.direction {
+        out.summary.insert("direction".into(), Value::from(d.name()));
+    }
+    if let Some(k_ref) = test.reference_conductivity {
+        out.set(
+            "normalized_conductivity",
+            q * model.length / (model.reference_area * dt) / k_ref,
+        );
+    }
     // k(t) from the heat reaching the cold end: it rises to k_eff (the seeds' conductivity vs time).
     out.history = History::new(&[
         "step",
