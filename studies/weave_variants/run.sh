@@ -1,0 +1,29 @@
+#!/bin/sh
+# The seeds' four plain-weave variants (issue 13 item 5): as-generated, tightened, through-thickness
+# compressed and in-plane compressed, each one's in-plane (warp) conductivity normalised to the
+# as-generated cell's. Deforms the cell (weave_tighten, weave_compression), writing
+# out/<variant>/deformed_fibers.json, then runs each conductivity case on it.
+# Usage: studies/weave_variants/run.sh [path/to/fibermech]   (from the repository root)
+# The compressed variants need [test] kind = "weave_compression" (branch press): until it is
+# merged their rows say so.
+set -e
+bin=${1:-target/release/fibermech}
+dir=$(dirname "$0")
+k_of() { sed -n 's/.*"conductivity_w_per_mk": *\([-0-9.eE+]*\).*/\1/p' "$1/summary.json"; }
+"$bin" run "$dir/conductivity_as_generated.toml" --out "$dir/out/as_generated_k" > /dev/null 2>&1
+k_ref=$(k_of "$dir/out/as_generated_k")
+printf '| variant | k warp (W/(m K)) | normalised |\n|---|---|---|\n'
+printf '| as-generated | %s | 1 |\n' "$k_ref"
+for variant in tightened compressed_through_thickness compressed_in_plane; do
+    case $variant in
+        tightened) deform=tighten_plain_2x2_carbon ;;
+        *) deform=compress_${variant#compressed_}_2x2_carbon ;;
+    esac
+    if ! "$bin" run "$dir/$deform.toml" --out "$dir/out/$variant" > "$dir/out/$variant.log" 2>&1; then
+        printf '| %s | not run: %s | |\n' "$variant" "$(tail -1 "$dir/out/$variant.log" | cut -c1-120)"
+        continue
+    fi
+    "$bin" sweep "$dir/conductivity_$variant.toml" --set "test.reference_conductivity=$k_ref" \
+        --quantity conductivity_w_per_mk,normalized_conductivity |
+        awk -v v=$variant 'NR > 1 { printf "| %s | %s | %s |\n", v, $2, $3 }'
+done
