@@ -26,7 +26,9 @@
 //! Readings per step, on the deformed yarn paths: a yarn's path is the mean of its fibers at
 //! `stations` axial positions spread over the span its fibers share; crimp = path length /
 //! projected length (the span) − 1 ([`path_crimp`], the generator's definition), averaged over
-//! the yarns of a direction (yarns a defect removed have no path and are left out); the cell
+//! the yarns of a direction (yarns a defect removed have no path and are left out; the binders
+//! of a 3-D weave are pulled with the warps but, as in the generator's summary, read in neither
+//! direction); the cell
 //! sides L_x, L_y are the generated domain plus the mean span change of the warps (x) and the
 //! wefts (y), and the areal density is the fiber mass over L_x L_y; the tension of a yarn is its
 //! end force along the outward axis, summed over its fibers' ends and averaged over its two
@@ -208,6 +210,9 @@ struct Cell {
     fibers: Vec<Vec<usize>>,
     /// Per yarn: index of its axial coordinate (0 = x for warps and binders, 1 = y for wefts).
     axis: Vec<usize>,
+    /// Per yarn: a binder of a 3-D weave (pulled with the warps, read in neither direction, as
+    /// in the generator's summary).
+    binder: Vec<bool>,
     /// Points per deformed yarn path (the generated centreline's).
     stations: Vec<usize>,
     /// Generated domain L_x, L_y (m).
@@ -226,6 +231,7 @@ impl Cell {
                 .iter()
                 .map(|p| (p.direction == Direction::Weft) as usize)
                 .collect(),
+            binder: paths.iter().map(|p| p.binder).collect(),
             stations: layout.centrelines.iter().map(|c| c.len().max(2)).collect(),
             domain: layout.domain,
         };
@@ -252,6 +258,11 @@ impl Cell {
     /// The yarns with fibers.
     fn yarns(&self) -> impl Iterator<Item = usize> + '_ {
         (0..self.fibers.len()).filter(|&y| !self.fibers[y].is_empty())
+    }
+
+    /// The warps and wefts with fibers (binders left out): the yarns the readings average.
+    fn read_yarns(&self) -> impl Iterator<Item = usize> + '_ {
+        self.yarns().filter(|&y| !self.binder[y])
     }
 
     /// Unit outward axial direction of the end of fiber `f` (`high`: its last point).
@@ -294,7 +305,7 @@ impl Cell {
     fn measure(&self, points: &[Vec<[f64; 3]>], radius: &[f64], initial_span: &[f64]) -> Shape {
         let mut crimp = [(0.0, 0usize); 2];
         let mut growth = [(0.0, 0usize); 2];
-        for y in self.yarns() {
+        for y in self.read_yarns() {
             let (path, span) = self.path(y, points);
             let k = self.axis[y];
             crimp[k].0 += path_crimp(&path, span);
@@ -338,7 +349,7 @@ impl Cell {
     /// its two ends.
     fn tensions(&self, end_force: &[[f64; 2]]) -> [f64; 2] {
         let mut sum = [(0.0, 0usize); 2];
-        for y in self.yarns() {
+        for y in self.read_yarns() {
             let t: f64 = self.fibers[y]
                 .iter()
                 .map(|&f| 0.5 * (end_force[f][0] + end_force[f][1]))
