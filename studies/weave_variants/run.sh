@@ -27,3 +27,11 @@ for variant in tightened compressed_through_thickness compressed_in_plane; do
         --quantity conductivity_w_per_mk,normalized_conductivity |
         awk -v v=$variant 'NR > 1 { printf "| %s | %s | %s |\n", v, $2, $3 }'
 done
+# The same chain as particles (as-generated and tightened).
+"$bin" run "$dir/conductivity_as_generated_particle.toml" --out "$dir/out/as_generated_particle_k" > /dev/null 2>&1
+k_ref=$(k_of "$dir/out/as_generated_particle_k")
+printf '| as-generated, particles | %s | 1 |\n' "$k_ref"
+"$bin" run "$dir/tighten_plain_2x2_carbon_particle.toml" --out "$dir/out/tightened_particle" > /dev/null 2>&1
+"$bin" sweep "$dir/conductivity_tightened_particle.toml" --set "test.reference_conductivity=$k_ref" \
+    --quantity conductivity_w_per_mk,normalized_conductivity |
+    awk 'NR > 1 { printf "| tightened, particles | %s | %s |\n", $2, $3 }'
