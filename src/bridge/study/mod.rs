@@ -48,6 +48,7 @@ registry! {
     capstan::Capstan,
     contact_press::ContactPress,
     ablation::Ablation,
+    weave_tighten::WeaveTighten,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
