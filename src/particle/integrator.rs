@@ -212,6 +212,15 @@ impl ParticleSystem {
                 }
             }
         }
+        // Walls: the normal stiffness at an overlap of 0.05 R (as for sphere pairs above), on
+        // every sphere (a wall moves between solves, so any sphere may meet it).
+        for wall in &self.walls {
+            let p = &self.particles;
+            for (i, t) in trans.iter_mut().enumerate() {
+                let r = p.radius[i];
+                *t += super::wall::wall_stiffness(&wall.law, r, 0.05 * r);
+            }
+        }
         (trans, rot)
     }
 }

@@ -15,3 +15,4 @@ pub mod settings;
 pub mod state;
 pub mod static_solve;
 pub mod system;
+pub mod wall;

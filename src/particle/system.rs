@@ -11,6 +11,7 @@ use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere}
 use super::neighbor::{Domain, NeighborList};
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Kinematics, Particles, NO_CONSTRAINT};
+use super::wall::Wall;
 use crate::math::vector::*;
 use rayon::prelude::*;
 
@@ -108,6 +109,8 @@ pub struct ParticleSystem {
     pub bond_law: BondLaw,
     pub rupture: RuptureOptions,
     pub contacts: Option<Contacts>,
+    /// Rigid plane walls (platens) pushing on every sphere ([`Wall`]).
+    pub walls: Vec<Wall>,
     pub domain: Domain,
     pub constraints: Vec<Constraint>,
     /// External forces (particle, F in N), constant until changed.
@@ -138,6 +141,7 @@ impl ParticleSystem {
             bond_law,
             rupture: RuptureOptions::default(),
             contacts: None,
+            walls: Vec::new(),
             domain: Domain::default(),
             constraints: Vec::new(),
             external_forces: Vec::new(),
@@ -361,11 +365,13 @@ impl ParticleSystem {
             .as_ref()
             .map(|c| (&c.list.offsets, &c.list.incidence, &self.contact_loads));
         let external = &self.external;
+        let walls = &self.walls;
         let p = &mut self.particles;
         let damping = self.damping;
         let h = 0.5 * self.dt;
         let constraints = &self.constraints;
         let (mass, inertia, constraint) = (&p.mass, &p.inertia, &p.constraint);
+        let (position, radius) = (&p.position, &p.radius);
         p.force
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.torque.par_chunks_mut(MIN_CHUNK))
@@ -403,6 +409,12 @@ impl ParticleSystem {
                                 add_to(&mut ti, l.torque_j);
                             }
                         }
+                    }
+                    for wall in walls {
+                        add_to(
+                            &mut fi,
+                            wall.force(position[i], *vel, radius[i], mass[i], true),
+                        );
                     }
                     if damping > 0.0 {
                         add_to(&mut fi, scale(*vel, -damping * mass[i]));
@@ -458,6 +470,24 @@ impl ParticleSystem {
     pub fn constraint_of(&self, i: usize) -> Option<&Constraint> {
         let c = self.particles.constraint[i];
         (c != NO_CONSTRAINT).then(|| &self.constraints[c as usize])
+    }
+
+    /// Per wall: the elastic normal force the spheres exert on it (N, Σ F_n, no dashpot) and the
+    /// number of spheres touching it, at the current positions.
+    pub fn wall_reactions(&self) -> Vec<(f64, usize)> {
+        let p = &self.particles;
+        self.walls
+            .iter()
+            .map(|wall| {
+                (0..p.len())
+                    .filter_map(|i| {
+                        let f = wall.force(p.position[i], [0.0; 3], p.radius[i], p.mass[i], false);
+                        let magnitude = dot(f, wall.normal);
+                        (magnitude > 0.0).then_some(magnitude)
+                    })
+                    .fold((0.0, 0), |(sum, n), f| (sum + f, n + 1))
+            })
+            .collect()
     }
 
     /// Number of contacts with positive overlap at the last evaluation.

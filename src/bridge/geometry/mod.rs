@@ -187,11 +187,16 @@ impl FiberSet {
 /// Writes a `FiberSet` as JSON (`{"fibers": [{points, radius, material, twist}]}`), the format
 /// that `[geometry] kind = "file"` reads back.
 pub fn write_fibers_json(set: &FiberSet, path: &std::path::Path) -> Result<(), WriteFibersError> {
-    let text = serde_json::to_string(set).map_err(|e| WriteFibersError::Encode(e.to_string()))?;
+    let text = fibers_json(set)?;
     std::fs::write(path, text).map_err(|e| WriteFibersError::Write {
         path: path.display().to_string(),
         message: e.to_string(),
     })
+}
+
+/// A `FiberSet` as the JSON text of [`write_fibers_json`] (for a study's output files).
+pub fn fibers_json(set: &FiberSet) -> Result<String, WriteFibersError> {
+    serde_json::to_string(set).map_err(|e| WriteFibersError::Encode(e.to_string()))
 }
 
 /// Why a fiber file could not be written.

@@ -47,6 +47,7 @@ registry! {
     yarn_tension::YarnTension,
     capstan::Capstan,
     contact_press::ContactPress,
+    weave_compression::WeaveCompression,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.

@@ -23,6 +23,16 @@ pub struct ContactReading {
     pub normal_force: f64,
     /// Whether the committed friction state of the point slides (false without friction).
     pub sliding: bool,
+    /// What touches: two contact segments, or a segment and an obstacle.
+    pub between: Touching,
+}
+
+/// The two partners of a contact reading (indices into [`Contact::segments`] and
+/// [`Contact::obstacles`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Touching {
+    Segments(usize, usize),
+    Obstacle { segment: usize, obstacle: usize },
 }
 
 /// [`assemble_contact`] or [`assemble_contact_forces`].
@@ -126,9 +136,10 @@ impl Contact {
         self.pairs.clear();
     }
 
-    /// Takes the committed friction history and positions of `from` (a copy saved earlier), so
-    /// that a solver returned to a saved state slides from there.
+    /// Takes the committed friction history, positions and obstacle placements of `from` (a copy
+    /// saved earlier), so that a solver returned to a saved state slides from there.
     pub fn restore_commit(&mut self, from: &Contact) {
+        self.obstacles = from.obstacles.clone();
         self.history = from.history.clone();
         self.active_contacts = from.active_contacts;
         self.committed_positions = from.committed_positions.clone();
@@ -241,6 +252,19 @@ impl Contact {
         self.committed_lambda = 0.0;
     }
 
+    /// Sets the translation (m, at λ = 1) of each obstacle for the stage just started with
+    /// [`Contact::start_stage`] (which left them at rest where the last stage put them).
+    pub fn set_obstacle_motion(&mut self, motion: &[[f64; 3]]) {
+        for ((_, d), m) in self.obstacles.iter_mut().zip(motion) {
+            *d = *m;
+        }
+    }
+
+    /// The obstacles in the committed state (placed at the committed load factor).
+    pub fn committed_obstacles(&self) -> Vec<Obstacle> {
+        self.obstacles_at(self.committed_lambda)
+    }
+
     /// The touching quadrature points of the committed state (call after a converged step):
     /// fiber pairs, then segment–obstacle points, with the slip state of the friction history.
     pub fn readings(&self, model: &BeamModel, state: &BeamState) -> Vec<ContactReading> {
@@ -273,11 +297,12 @@ impl Contact {
                     position: scale(add(q.on_a, q.on_b), 0.5),
                     normal_force: q.traction * q.weight,
                     sliding: sliding(key, sigma, at, reach),
+                    between: Touching::Segments(i, j),
                 });
             }
         }
         for (o, obstacle) in self.obstacles_at(self.committed_lambda).iter().enumerate() {
-            for s in &self.segments {
+            for (k, s) in self.segments.iter().enumerate() {
                 let [x0, x1] = s.nodes.map(|n| x[n]);
                 let reach = friction_reach(s, obstacle);
                 for q in obstacle_points(x0, x1, s.radius, obstacle, &self.settings, Need::All) {
@@ -291,6 +316,10 @@ impl Contact {
                             at,
                             reach,
                         ),
+                        between: Touching::Obstacle {
+                            segment: k,
+                            obstacle: o,
+                        },
                     });
                 }
             }

@@ -423,6 +423,20 @@ impl Solver {
         Ok(())
     }
 
+    /// [`Solver::start_stage`], with the obstacles moving by `motion` (m, one translation per
+    /// obstacle, ramped with λ) over the new stage.
+    pub fn start_stage_moving_obstacles(
+        &mut self,
+        loading: Loading,
+        motion: &[[f64; 3]],
+    ) -> Result<(), StepError> {
+        self.start_stage(loading)?;
+        if let Some(contact) = self.contact.as_mut() {
+            contact.set_obstacle_motion(motion);
+        }
+        Ok(())
+    }
+
     /// Carries the reference directors forward to the current tangents (the frames do not change).
     pub(super) fn update_references(&mut self) {
         for s in 0..self.model.segments.len() {

@@ -1,0 +1,787 @@
+//! `[test] kind = "weave_compression"`: a weave (or any fiber set) pressed between two rigid
+//! planes (platens), through the thickness or in plane, to a final platen separation or to a
+//! platen pressure, on either representation: lines (implicit quasi-static Newton, fiber–fiber
+//! contact and friction of `[contact]`, the platens as rigid `Obstacle::Plane`s) or particles
+//! (static equilibrium of the bonded spheres with granular contacts and plane walls,
+//! [`crate::particle::wall`]). The compaction curve — thickness, pressure, fiber volume fraction
+//! and the contacts per step — and the deformed fibers as a fiber file.
+
+use super::line_steps::{contact_settings, newton_settings, solver_error};
+use super::record::{Phase, Recorder};
+use super::{check_steps, require_contact, Study, TestKeys};
+use crate::bridge::case::{positive, Case, CaseError, Representation};
+use crate::bridge::convert::particle_model::build_chain_model;
+use crate::bridge::convert::to_line::beam_model;
+use crate::bridge::geometry::{fibers_json, Fiber, FiberSet};
+use crate::bridge::output::report::{History, StudyError, StudyOutput};
+use crate::line::contact::interaction::{Contact, Touching};
+use crate::line::contact::segment_obstacle::Obstacle;
+use crate::line::solver::{Checkpoint, Loading, Solver};
+use crate::particle::relax::RelaxOptions;
+use crate::particle::settings::ContactModel;
+use crate::particle::state::Constraint;
+use crate::particle::system::ParticleSystem;
+use crate::particle::wall::{wall_normal_force, Wall};
+use serde::Deserialize;
+use std::collections::HashSet;
+use std::path::Path;
+
+/// Which way the platens press.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressDirection {
+    /// Platens normal to z (the fabric's thickness).
+    #[default]
+    ThroughThickness,
+    /// Platens normal to x (along the warp yarns).
+    InPlane,
+}
+
+impl PressDirection {
+    /// The axis of the platen normal: z (2) or x (0).
+    pub fn axis(self) -> usize {
+        match self {
+            PressDirection::ThroughThickness => 2,
+            PressDirection::InPlane => 0,
+        }
+    }
+
+    /// The in-plane axes (of x, y) parallel to the platens: the directions in which the fiber
+    /// ends are held.
+    fn held_axes(self) -> &'static [usize] {
+        match self {
+            PressDirection::ThroughThickness => &[0, 1],
+            PressDirection::InPlane => &[1],
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            PressDirection::ThroughThickness => "through_thickness",
+            PressDirection::InPlane => "in_plane",
+        }
+    }
+}
+
+/// `[test] kind = "weave_compression"`: exactly one of `final_thickness` (the platen separation
+/// at the last step, m) and `pressure` (the mean normal stress on the platen's projected area of
+/// the cell at the last step, Pa), reached in `steps` equal increments of separation or of
+/// pressure.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeaveCompression {
+    #[serde(default)]
+    pub direction: PressDirection,
+    #[serde(default)]
+    pub final_thickness: Option<f64>,
+    #[serde(default)]
+    pub pressure: Option<f64>,
+    pub steps: usize,
+    /// Lines: stiffness (N/m) of the weak springs that hold every node over each load step
+    /// against the rigid-body motions no support removes; default 1e-6 E A / L (L the longest
+    /// fiber). Their force is reported as `holding_force_n`.
+    #[serde(default)]
+    pub holding_stiffness: Option<f64>,
+}
+
+impl TestKeys for WeaveCompression {
+    const KIND: &'static str = "weave_compression";
+    const TABLES: &'static [&'static str] = &["line", "contact", "particle"];
+    const LOAD: &'static str = "test.pressure";
+}
+
+impl Study for WeaveCompression {
+    fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
+        check_steps(path, self.steps)?;
+        match (self.final_thickness, self.pressure) {
+            (Some(h), None) => positive(path, "test.final_thickness", h)?,
+            (None, Some(p)) => positive(path, "test.pressure", p)?,
+            _ => {
+                return Err(CaseError::new(
+                    path,
+                    "test.final_thickness",
+                    "give exactly one of test.final_thickness (m, the final platen separation) \
+                     and test.pressure (Pa, the final platen pressure)"
+                        .into(),
+                ))
+            }
+        }
+        if let Some(k) = self.holding_stiffness {
+            positive(path, "test.holding_stiffness", k)?;
+        }
+        match case.representation {
+            Representation::Line => require_contact(case, path),
+            Representation::Particle => {
+                if self.holding_stiffness.is_some() {
+                    return Err(CaseError::new(
+                        path,
+                        "test.holding_stiffness",
+                        "is used by the line representation only (the particle relaxation needs \
+                         no holding springs): remove it"
+                            .into(),
+                    ));
+                }
+                if case.particle.contact.model == ContactModel::None {
+                    return Err(CaseError::new(
+                        path,
+                        "particle.contact.model",
+                        "the weave_compression test needs granular contacts between the spheres \
+                         and with the platens: set particle.contact.model = \"hertz\" or \"hooke\""
+                            .into(),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn run(
+        &self,
+        case: &Case,
+        fibers: &FiberSet,
+        recorder: &mut Recorder,
+    ) -> Result<StudyOutput, StudyError> {
+        let cell = Cell::of(case, fibers, self.direction)?;
+        let mut out = match case.representation {
+            Representation::Line => {
+                let mut press = LinePress::new(case, fibers, self, &cell)?;
+                let mut out = compress(&mut press, self, &cell, recorder)?;
+                out.count("segments", press.solver.model.segments.len());
+                out.count("unknowns", press.solver.free_dofs());
+                out.count("newton_iterations", press.solver.iterations);
+                out.set("holding_force_n", press.solver.spring_force());
+                out
+            }
+            Representation::Particle => {
+                let mut press = ParticlePress::new(case, fibers, self, &cell)?;
+                let mut out = compress(&mut press, self, &cell, recorder)?;
+                out.count("particles", press.system.particles.len());
+                out.count("unknowns", 6 * press.system.particles.len());
+                out.count("bonds", press.system.bonds.len());
+                out.count("relaxation_steps", press.relaxation_steps);
+                out
+            }
+        };
+        out.set("initial_thickness_m", cell.thickness);
+        out.set("platen_area_m2", cell.area);
+        out.set("fiber_volume_m3", cell.fiber_volume);
+        out.summary
+            .insert("direction".into(), self.direction.name().into());
+        Ok(out)
+    }
+}
+
+/// What the platens press: the fibers' extent along the platen normal (their surfaces, not the
+/// centrelines), the platen's projected area of the cell and the fiber volume.
+#[derive(Debug, Clone)]
+pub struct Cell {
+    pub axis: usize,
+    /// Lowest and highest fiber surface along the axis (m).
+    pub lower: f64,
+    pub upper: f64,
+    /// upper − lower (m).
+    pub thickness: f64,
+    /// Projected area of the cell on a platen (m²): L_x L_y through the thickness, L_y × the
+    /// initial thickness t_z in plane; L_x, L_y the weave's domain (else the fibers' centreline
+    /// extent), t_z the fibers' surface extent along z.
+    pub area: f64,
+    /// Σ π r² × arc length of the fibers (m³).
+    pub fiber_volume: f64,
+    /// Yarn of each fiber, for a generated weave.
+    pub yarn_of_fiber: Option<Vec<usize>>,
+}
+
+impl Cell {
+    pub fn of(case: &Case, fibers: &FiberSet, direction: PressDirection) -> Result<Cell, StudyError> {
+        if fibers.fibers.is_empty() {
+            return Err(StudyError::Input(
+                "the weave_compression test needs fibers in [geometry]".into(),
+            ));
+        }
+        let axis = direction.axis();
+        let surface = |c: usize| {
+            let lo = fibers
+                .fibers
+                .iter()
+                .flat_map(|f| f.points.iter().map(move |p| p[c] - f.radius))
+                .fold(f64::INFINITY, f64::min);
+            let hi = fibers
+                .fibers
+                .iter()
+                .flat_map(|f| f.points.iter().map(move |p| p[c] + f.radius))
+                .fold(f64::NEG_INFINITY, f64::max);
+            (lo, hi)
+        };
+        let centreline_extent = |c: usize| {
+            let (lo, hi) = fibers
+                .fibers
+                .iter()
+                .flat_map(|f| f.points.iter().map(move |p| p[c]))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(x), b.max(x))
+                });
+            hi - lo
+        };
+        let layout = case.weave();
+        let in_plane = |c: usize| match layout {
+            Some(l) => l.domain[c],
+            None => centreline_extent(c),
+        };
+        let (lower, upper) = surface(axis);
+        let (z_lo, z_hi) = surface(2);
+        let area = match direction {
+            PressDirection::ThroughThickness => in_plane(0) * in_plane(1),
+            PressDirection::InPlane => in_plane(1) * (z_hi - z_lo),
+        };
+        if !(area > 0.0) {
+            return Err(StudyError::Input(format!(
+                "the fibers span no area parallel to the platens ({area:e} m²): the \
+                 weave_compression test presses a layer of fibers ({} direction)",
+                direction.name()
+            )));
+        }
+        let fiber_volume = fibers
+            .fibers
+            .iter()
+            .map(|f| std::f64::consts::PI * f.radius * f.radius * f.length())
+            .sum();
+        Ok(Cell {
+            axis,
+            lower,
+            upper,
+            thickness: upper - lower,
+            area,
+            fiber_volume,
+            yarn_of_fiber: layout.map(|l| l.yarn_of_fiber.clone()),
+        })
+    }
+
+    /// Fiber volume / (area × separation).
+    pub fn volume_fraction(&self, separation: f64) -> f64 {
+        self.fiber_volume / (self.area * separation)
+    }
+}
+
+/// The state of one representation between the platens.
+struct Reading {
+    /// Mean normal force of the two platens on the fibers (N).
+    platen_force: f64,
+    fiber_contacts: usize,
+    platen_contacts: usize,
+    /// Newton iterations or relaxation steps of the step.
+    iterations: usize,
+}
+
+/// A representation pressed by two platens: it solves a closure increment from its saved
+/// state and reads the platen forces.
+trait Press {
+    type Saved;
+    /// The platen separation before any closure (m).
+    fn initial_separation(&self) -> f64;
+    fn save(&self) -> Self::Saved;
+    fn restore(&mut self, saved: &Self::Saved);
+    /// Moves each platen by `closure`/2 toward the other and solves static equilibrium.
+    fn press(&mut self, closure: f64) -> Result<Reading, StudyError>;
+    fn frame(&self, recorder: &mut Recorder) -> Result<(), StudyError>;
+    /// The current fibers (centrelines, radii, materials) as a fiber set.
+    fn deformed(&self) -> FiberSet;
+}
+
+/// Largest relative miss of the platen pressure of a pressure-controlled step.
+pub const PRESSURE_TOLERANCE: f64 = 1e-3;
+
+/// Most closure trials of one pressure-controlled step.
+const MAX_TRIALS: usize = 40;
+
+/// Steps the press: in `steps` equal separation increments to `final_thickness`, or in equal
+/// pressure increments to `pressure` — each step's closure found from the last converged state
+/// by regula falsi (Illinois) on the platen pressure, bracketed by doubling, to
+/// [`PRESSURE_TOLERANCE`]. Records the history rows, frames and the summary.
+fn compress<P: Press>(
+    press: &mut P,
+    t: &WeaveCompression,
+    cell: &Cell,
+    recorder: &mut Recorder,
+) -> Result<StudyOutput, StudyError> {
+    let h0 = press.initial_separation();
+    if let Some(h) = t.final_thickness {
+        if h >= h0 {
+            return Err(StudyError::Input(format!(
+                "test.final_thickness = {h:e} m does not compress the fibers: the platens start \
+                 {h0:e} m apart (the fibers' surfaces): give a smaller value"
+            )));
+        }
+    }
+    let columns = [
+        "step",
+        "closure_m",
+        "thickness_m",
+        "pressure_pa",
+        "fiber_volume_fraction",
+        "fiber_contacts",
+        "platen_contacts",
+        "platen_force_n",
+        "iterations",
+    ];
+    let mut history = History::new(&columns);
+    history.push(vec![0.0, 0.0, h0, 0.0, cell.volume_fraction(h0), 0.0, 0.0, 0.0, 0.0]);
+    press.frame(recorder)?;
+    let mut closure = 0.0;
+    let mut last = None;
+    let mut previous_increment: Option<f64> = None;
+    for k in 1..=t.steps {
+        let reading = match (t.final_thickness, t.pressure) {
+            (Some(h), _) => {
+                let next = (h0 - h) * k as f64 / t.steps as f64;
+                let r = press.press(next - closure)?;
+                closure = next;
+                r
+            }
+            (None, Some(p)) => {
+                let target = p * k as f64 / t.steps as f64;
+                let (increment, r) = press_to_pressure(
+                    press,
+                    target,
+                    cell.area,
+                    h0 - closure,
+                    previous_increment.unwrap_or(0.02 * h0),
+                    k,
+                )?;
+                closure += increment;
+                previous_increment = Some(increment);
+                r
+            }
+            (None, None) => unreachable!("checked: one of final_thickness and pressure"),
+        };
+        let h = h0 - closure;
+        let pressure = reading.platen_force / cell.area;
+        if !(pressure.is_finite() && h > 0.0) {
+            return Err(StudyError::Solver(format!(
+                "non-finite platen pressure at step {k}"
+            )));
+        }
+        history.push(vec![
+            k as f64,
+            closure,
+            h,
+            pressure,
+            cell.volume_fraction(h),
+            reading.fiber_contacts as f64,
+            reading.platen_contacts as f64,
+            reading.platen_force,
+            reading.iterations as f64,
+        ]);
+        press.frame(recorder)?;
+        recorder.progress(Phase::LoadStep, k, t.steps);
+        last = Some((h, pressure, reading));
+    }
+    let (h, pressure, reading) = last.expect("at least one step");
+    let mut out = StudyOutput::default();
+    out.set("final_thickness_m", h);
+    out.set("final_pressure_pa", pressure);
+    out.set("final_fiber_volume_fraction", cell.volume_fraction(h));
+    out.set("initial_fiber_volume_fraction", cell.volume_fraction(h0));
+    out.set("platen_force_n", reading.platen_force);
+    out.count("fiber_contacts", reading.fiber_contacts);
+    out.count("platen_contacts", reading.platen_contacts);
+    out.history = history;
+    let deformed = press.deformed();
+    out.files.push((
+        "deformed_fibers.json".into(),
+        fibers_json(&deformed).map_err(|e| StudyError::Output(e.to_string()))?,
+    ));
+    if let Some(yarns) = &cell.yarn_of_fiber {
+        let mut text = String::from("fiber,yarn\n");
+        for (f, y) in yarns.iter().enumerate() {
+            text.push_str(&format!("{f},{y}\n"));
+        }
+        out.files.push(("deformed_yarns.csv".into(), text));
+    }
+    Ok(out)
+}
+
+/// One pressure-controlled step: the closure increment Δ from the saved state at which the
+/// platen pressure is `target` (to [`PRESSURE_TOLERANCE`]). A first guess `guess`, doubled until
+/// the pressure passes the target (a solve that fails counts as passing it), then regula falsi
+/// with the Illinois modification (Dowell & Jarratt, BIT 11, 168 (1971)) on the bracket.
+fn press_to_pressure<P: Press>(
+    press: &mut P,
+    target: f64,
+    area: f64,
+    separation: f64,
+    guess: f64,
+    step: usize,
+) -> Result<(f64, Reading), StudyError> {
+    let saved = press.save();
+    let miss = |r: &Reading| r.platen_force / area - target;
+    // Bracket: (increment, pressure miss); the lower end is the saved state (below the target).
+    let mut lo = (0.0, -target);
+    let mut hi: Option<(f64, Option<f64>)> = None;
+    let mut trial = guess.min(0.5 * separation);
+    let mut side = 0i8;
+    for _ in 0..MAX_TRIALS {
+        press.restore(&saved);
+        match press.press(trial) {
+            Ok(r) => {
+                let m = miss(&r);
+                if m.abs() <= PRESSURE_TOLERANCE * target {
+                    return Ok((trial, r));
+                }
+                if m < 0.0 {
+                    lo = (trial, m);
+                    if side == -1 {
+                        if let Some((_, Some(fh))) = hi.as_mut() {
+                            *fh *= 0.5;
+                        }
+                    }
+                    side = -1;
+                } else {
+                    if side == 1 {
+                        lo.1 *= 0.5;
+                    }
+                    hi = Some((trial, Some(m)));
+                    side = 1;
+                }
+            }
+            Err(e) => {
+                if trial <= lo.0 * (1.0 + 1e-9) || trial < 1e-12 * separation {
+                    return Err(e);
+                }
+                hi = Some((trial, None));
+                side = 0;
+            }
+        }
+        trial = match hi {
+            None => {
+                let next = 2.0 * trial;
+                if next >= separation {
+                    // The fibers' volume would exceed the cell: the pressure is out of reach.
+                    0.5 * (trial + separation)
+                } else {
+                    next
+                }
+            }
+            Some((x_hi, Some(f_hi))) => lo.0 - lo.1 * (x_hi - lo.0) / (f_hi - lo.1),
+            Some((x_hi, None)) => 0.5 * (lo.0 + x_hi),
+        };
+        if separation - trial <= 1e-6 * separation {
+            break;
+        }
+    }
+    press.restore(&saved);
+    Err(StudyError::Input(format!(
+        "load step {step}: the platen pressure {target:.4e} Pa was not reached within \
+         {MAX_TRIALS} closure trials (last bracket {:.4e} … {:?} m of closure): lower \
+         test.pressure or raise test.steps",
+        lo.0,
+        hi.map(|h| h.0)
+    )))
+}
+
+/// The line representation between two rigid planes.
+struct LinePress {
+    solver: Solver,
+    loading: Loading,
+    axis: usize,
+    separation: f64,
+    /// The platen normals (into the fibers): +axis for the lower, −axis for the upper.
+    fibers: FiberSet,
+}
+
+impl LinePress {
+    /// The beam model of the fibers with contact, and the platens at the fibers' surfaces plus
+    /// the regularisation gap ḡ of the penalty law (so they start exactly unloaded). Supports:
+    /// every fiber's end nodes held in the in-plane directions parallel to the platens (x, y
+    /// through the thickness; y in plane), the twist of its first segment held, and weak springs
+    /// on the other position DOFs of every node over each load step (the rigid-body motions of a
+    /// fiber not yet touching anything).
+    fn new(
+        case: &Case,
+        fibers: &FiberSet,
+        t: &WeaveCompression,
+        cell: &Cell,
+    ) -> Result<LinePress, StudyError> {
+        let settings = contact_settings(case)?;
+        let (model, state) = beam_model(&case.material, fibers)?;
+        let longest = model
+            .fibers
+            .iter()
+            .map(|b| {
+                let l: f64 = b.segments.clone().map(|s| model.segments[s].rest_length).sum();
+                (l, b.material.youngs_modulus * b.section.area())
+            })
+            .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+        let hold = t.holding_stiffness.unwrap_or(1e-6 * longest.1 / longest.0);
+        let held = t.direction.held_axes();
+        let mut loading = Loading::default();
+        for block in &model.fibers {
+            let (first, last) = (block.nodes.start, block.nodes.end - 1);
+            for n in block.nodes.clone() {
+                let d = model.node_dof[n];
+                for c in 0..3 {
+                    if !held.contains(&c) {
+                        loading.springs.push((d + c, hold));
+                    } else if n == first || n == last {
+                        loading.fixed.push(d + c);
+                    }
+                }
+            }
+            loading.fixed.push(model.twist_dof[block.segments.start]);
+        }
+        let gap = settings.regularisation_gap;
+        let (lower, upper) = (cell.lower - gap, cell.upper + gap);
+        let unit = |s: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { s } else { 0.0 });
+        let at = |x: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { x } else { 0.0 });
+        let platens = vec![
+            (
+                Obstacle::Plane {
+                    point: at(lower),
+                    normal: unit(1.0),
+                },
+                [0.0; 3],
+            ),
+            (
+                Obstacle::Plane {
+                    point: at(upper),
+                    normal: unit(-1.0),
+                },
+                [0.0; 3],
+            ),
+        ];
+        let contact = Contact::new(&model, &state, settings, platens);
+        let solver = Solver::new(model, state, loading.clone(), newton_settings(case))
+            .with_contact(contact);
+        Ok(LinePress {
+            solver,
+            loading,
+            axis: cell.axis,
+            separation: upper - lower,
+            fibers: fibers.clone(),
+        })
+    }
+}
+
+impl Press for LinePress {
+    type Saved = Checkpoint;
+
+    fn initial_separation(&self) -> f64 {
+        self.separation
+    }
+
+    fn save(&self) -> Checkpoint {
+        self.solver.checkpoint()
+    }
+
+    fn restore(&mut self, saved: &Checkpoint) {
+        self.solver.restore(saved);
+    }
+
+    fn press(&mut self, closure: f64) -> Result<Reading, StudyError> {
+        let half = |s: f64| {
+            std::array::from_fn::<f64, 3, _>(|c| if c == self.axis { s * 0.5 * closure } else { 0.0 })
+        };
+        let before = self.solver.iterations;
+        self.solver
+            .start_stage_moving_obstacles(self.loading.clone(), &[half(1.0), half(-1.0)])
+            .map_err(|e| StudyError::Solver(e.to_string()))?;
+        self.solver.solve_to(1.0).map_err(solver_error)?;
+        let contact = self.solver.contact().expect("built with contact");
+        let readings = contact.readings(&self.solver.model, &self.solver.state);
+        let mut force = [0.0; 2];
+        let mut pairs = HashSet::new();
+        let mut platen = HashSet::new();
+        for r in &readings {
+            match r.between {
+                Touching::Segments(a, b) => {
+                    pairs.insert((a, b));
+                }
+                Touching::Obstacle { segment, obstacle } => {
+                    force[obstacle] += r.normal_force;
+                    platen.insert((segment, obstacle));
+                }
+            }
+        }
+        Ok(Reading {
+            platen_force: 0.5 * (force[0] + force[1]),
+            fiber_contacts: pairs.len(),
+            platen_contacts: platen.len(),
+            iterations: self.solver.iterations - before,
+        })
+    }
+
+    fn frame(&self, recorder: &mut Recorder) -> Result<(), StudyError> {
+        recorder.line(&self.solver)
+    }
+
+    fn deformed(&self) -> FiberSet {
+        let (model, state) = (&self.solver.model, &self.solver.state);
+        FiberSet {
+            fibers: model
+                .fibers
+                .iter()
+                .zip(&self.fibers.fibers)
+                .map(|(block, f)| Fiber {
+                    points: block.nodes.clone().map(|n| model.position(state, n)).collect(),
+                    ..f.clone()
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The particle representation between two plane walls.
+struct ParticlePress {
+    system: ParticleSystem,
+    ranges: Vec<std::ops::Range<usize>>,
+    fibers: FiberSet,
+    axis: usize,
+    separation: f64,
+    spacing: f64,
+    tolerance: f64,
+    max_steps: usize,
+    relaxation_steps: usize,
+}
+
+impl ParticlePress {
+    /// The bonded-sphere model of the fibers with its granular contacts, and two walls with the
+    /// same normal law at the fibers' surfaces (touching, unloaded). Supports: every fiber's end
+    /// spheres held in the in-plane directions parallel to the walls (as for lines); a sphere
+    /// touching nothing stays where it is (the relaxation moves only loaded spheres).
+    fn new(
+        case: &Case,
+        fibers: &FiberSet,
+        t: &WeaveCompression,
+        cell: &Cell,
+    ) -> Result<ParticlePress, StudyError> {
+        let model = build_chain_model(&case.material, &case.particle, fibers, false)?;
+        let mut system = model.system;
+        let law = system
+            .contacts
+            .as_ref()
+            .map(|c| c.law)
+            .ok_or_else(|| StudyError::Input("set particle.contact.model".into()))?;
+        let held: Vec<[f64; 3]> = t
+            .direction
+            .held_axes()
+            .iter()
+            .map(|&c| Constraint::AXES[c])
+            .collect();
+        let ends: Vec<usize> = model
+            .fiber_ranges
+            .iter()
+            .flat_map(|r| [r.start, r.end - 1])
+            .collect();
+        system.constrain(
+            &ends,
+            Constraint {
+                fixed_translation: held,
+                ..Constraint::default()
+            },
+        );
+        // The spheres' own extent along the axis (sphere_diameter may differ from the fiber's).
+        let p = &system.particles;
+        let (lower, upper) = (0..p.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), i| {
+            (
+                a.min(p.position[i][cell.axis] - p.radius[i]),
+                b.max(p.position[i][cell.axis] + p.radius[i]),
+            )
+        });
+        let unit = |s: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { s } else { 0.0 });
+        let at = |x: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { x } else { 0.0 });
+        system.walls = vec![
+            Wall {
+                point: at(lower),
+                normal: unit(1.0),
+                law,
+            },
+            Wall {
+                point: at(upper),
+                normal: unit(-1.0),
+                law,
+            },
+        ];
+        system.hold_friction_reference();
+        Ok(ParticlePress {
+            system,
+            ranges: model.fiber_ranges,
+            fibers: fibers.clone(),
+            axis: cell.axis,
+            separation: upper - lower,
+            spacing: model.spacing.iter().cloned().fold(f64::INFINITY, f64::min),
+            tolerance: case.particle.equilibrium_tolerance,
+            max_steps: case.particle.max_relaxation_steps,
+            relaxation_steps: 0,
+        })
+    }
+}
+
+impl Press for ParticlePress {
+    type Saved = ParticleSystem;
+
+    fn initial_separation(&self) -> f64 {
+        self.separation
+    }
+
+    fn save(&self) -> ParticleSystem {
+        self.system.clone()
+    }
+
+    fn restore(&mut self, saved: &ParticleSystem) {
+        self.system.clone_from(saved);
+    }
+
+    /// Moves the walls and relaxes to static equilibrium; the load scale of the stopping rule
+    /// is the wall force on one sphere at the overlap of half the closure.
+    fn press(&mut self, closure: f64) -> Result<Reading, StudyError> {
+        let axis = self.axis;
+        self.system.walls[0].point[axis] += 0.5 * closure;
+        self.system.walls[1].point[axis] -= 0.5 * closure;
+        let p = &self.system.particles;
+        let radius = p.radius.iter().cloned().fold(0.0, f64::max);
+        let wall = &self.system.walls[0];
+        let force_scale = wall_normal_force(&wall.law, radius, 0.0, 0.5 * closure, 0.0);
+        let opts = RelaxOptions {
+            tolerance: self.tolerance,
+            force_scale,
+            length_scale: self.spacing,
+            max_steps: self.max_steps,
+        };
+        let report = self
+            .system
+            .solve_static(&opts)
+            .map_err(|e| StudyError::Solver(format!("platen closure {closure:.4e} m: {e}")))?;
+        self.system.commit_friction();
+        self.relaxation_steps += report.steps;
+        let walls = self.system.wall_reactions();
+        Ok(Reading {
+            platen_force: 0.5 * (walls[0].0 + walls[1].0),
+            fiber_contacts: self.system.active_contacts(),
+            platen_contacts: walls[0].1 + walls[1].1,
+            iterations: report.steps,
+        })
+    }
+
+    fn frame(&self, recorder: &mut Recorder) -> Result<(), StudyError> {
+        recorder.particles(&self.system)
+    }
+
+    /// The sphere centres of each fiber as its centreline.
+    fn deformed(&self) -> FiberSet {
+        let x = &self.system.particles.position;
+        FiberSet {
+            fibers: self
+                .ranges
+                .iter()
+                .zip(&self.fibers.fibers)
+                .map(|(r, f)| Fiber {
+                    points: x[r.clone()].to_vec(),
+                    ..f.clone()
+                })
+                .collect(),
+        }
+    }
+}
