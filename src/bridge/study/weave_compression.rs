@@ -186,8 +186,8 @@ pub struct Cell {
     /// upper − lower (m).
     pub thickness: f64,
     /// Projected area of the cell on a platen (m²): L_x L_y through the thickness, L_y × the
-    /// initial thickness t_z in plane; L_x, L_y the weave's domain (else the fibers' centreline
-    /// extent), t_z the fibers' surface extent along z.
+    /// initial thickness t_z in plane; L_x, L_y the weave's domain (else the extent of the
+    /// fibers' surfaces), t_z the fibers' surface extent along z.
     pub area: f64,
     /// Σ π r² × arc length of the fibers (m³).
     pub fiber_volume: f64,
@@ -216,20 +216,13 @@ impl Cell {
                 .fold(f64::NEG_INFINITY, f64::max);
             (lo, hi)
         };
-        let centreline_extent = |c: usize| {
-            let (lo, hi) = fibers
-                .fibers
-                .iter()
-                .flat_map(|f| f.points.iter().map(move |p| p[c]))
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                    (a.min(x), b.max(x))
-                });
-            hi - lo
-        };
         let layout = case.weave();
         let in_plane = |c: usize| match layout {
             Some(l) => l.domain[c],
-            None => centreline_extent(c),
+            None => {
+                let (lo, hi) = surface(c);
+                hi - lo
+            }
         };
         let (lower, upper) = surface(axis);
         let (z_lo, z_hi) = surface(2);

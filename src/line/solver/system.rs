@@ -62,8 +62,10 @@ pub struct Solver {
 /// Coordinates carry a round-off of ε|x|, which a segment of length l turns into a strain error
 /// ε|x|/l and a force error E A ε|x|/l per node; the residual norm over n nodes then cannot fall
 /// below ≈ E A ε (|x|/l_min) √n. The floors are 10⁻¹³ l_mean and 10⁻¹² E A, raised to these
-/// round-off levels (×4 and ×8 for the sums) when a model is fine or far from the origin (1000
-/// segments of 1 µm at 1 mm from it: 1.3 × 10⁻¹⁰ E A).
+/// round-off levels (×4 and ×32 for the sums) when a model is fine or far from the origin (1000
+/// segments of 1 µm at 1 mm from it: 5 × 10⁻¹⁰ E A). The ×32 (it was ×8) is measured: a 2 × 2
+/// plain-weave cell of thick lumped fibers pressed by platens stalls at 1.0–1.9 × the ×8 level
+/// whatever the contact stiffness (10⁸–10¹⁰ N/m²), with Newton corrections of 10⁻¹⁹ m.
 fn roundoff_floors(model: &BeamModel, state: &BeamState, mean_length: f64) -> (f64, f64) {
     let extent = model
         .node_dof
@@ -83,7 +85,7 @@ fn roundoff_floors(model: &BeamModel, state: &BeamState, mean_length: f64) -> (f
     let nodes = model.node_dof.len() as f64;
     let position = (1e-13 * mean_length).max(4.0 * f64::EPSILON * extent);
     let force =
-        (1e-12 * stiffest).max(8.0 * f64::EPSILON * stiffest * (extent / shortest) * nodes.sqrt());
+        (1e-12 * stiffest).max(32.0 * f64::EPSILON * stiffest * (extent / shortest) * nodes.sqrt());
     (position, force)
 }
 
