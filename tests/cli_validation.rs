@@ -91,6 +91,8 @@ validation_cases!(
     particle_cantilever_im7,
     particle_tension_im7,
     particle_torsion_im7,
+    weave_compression_fiber_line_im7,
+    weave_compression_fiber_particle_im7,
     yarn_pullout_friction_im7,
     yarn_tension_twisted_im7,
 );

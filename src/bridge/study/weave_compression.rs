@@ -166,7 +166,6 @@ impl Study for WeaveCompression {
                 out
             }
         };
-        out.set("initial_thickness_m", cell.thickness);
         out.set("platen_area_m2", cell.area);
         out.set("fiber_volume_m3", cell.fiber_volume);
         out.summary
@@ -374,6 +373,7 @@ fn compress<P: Press>(
     }
     let (h, pressure, reading) = last.expect("at least one step");
     let mut out = StudyOutput::default();
+    out.set("initial_thickness_m", h0);
     out.set("final_thickness_m", h);
     out.set("final_pressure_pa", pressure);
     out.set("final_fiber_volume_fraction", cell.volume_fraction(h));
