@@ -1,0 +1,210 @@
+//! `[test] kind = "weave_compression"` on both representations: a plain-weave unit cell pressed
+//! through its thickness compacts (thickness falls as the pressure rises, the fiber volume
+//! fraction rises, contacts grow), the pressure-controlled press meets the analytic laws of a
+//! straight fiber between platens (the penalty law on lines, Hertz sphere–plane on particles) at
+//! other sizes and stiffnesses than the validation cases, the deformed fibers come back as a fiber
+//! file, and bad keys name the field.
+
+use fibermech::bridge::geometry::spec::load_fiber_set;
+use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::record::Recorder;
+use fibermech::bridge::study::{parse_case, run_case};
+use std::path::Path;
+
+const IM7: &str = "[[material]]\nname = \"IM7\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\ndensity = 1780.0\n";
+const KYNOL: &str = "[[material]]\nname = \"kynol\"\nyoungs_modulus = 3.8e9\nshear_modulus = 1.4e9\ndensity = 1270.0\n";
+
+/// A 2 × 2 plain-weave cell of IM7 yarns, one lumped fiber per yarn.
+const WEAVE: &str =
+    "[geometry]\nkind = \"weave\"\npattern = \"plain\"\nwarp_yarns = 2\nweft_yarns = 2\n\
+    warp_spacing = 1.0e-4\nweft_spacing = 1.0e-4\nyarn_width = 6.0e-5\nyarn_height = 2.0e-5\n\
+    material = \"IM7\"\nlumped_fibers = 1\n";
+
+fn run(text: &str) -> StudyOutput {
+    let case = parse_case(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    run_case(&case, &mut Recorder::silent()).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+/// The compaction curve of a history: strictly thinner, strictly higher pressure and volume
+/// fraction at every step, platen contacts never fewer, and more fiber–fiber contacts at the end
+/// than at the first loaded step.
+fn assert_compacts(out: &StudyOutput) {
+    let col = |name: &str| out.history.column(name).unwrap();
+    let (h, p, vf) = (
+        col("thickness_m"),
+        col("pressure_pa"),
+        col("fiber_volume_fraction"),
+    );
+    let (fibers, platens) = (col("fiber_contacts"), col("platen_contacts"));
+    eprintln!("thickness {h:?}\npressure {p:?}\nfiber contacts {fibers:?}\nplaten {platens:?}");
+    for k in 1..h.len() {
+        assert!(h[k] < h[k - 1], "thickness falls: {h:?}");
+        assert!(p[k] > p[k - 1], "pressure rises: {p:?}");
+        assert!(vf[k] > vf[k - 1], "volume fraction rises: {vf:?}");
+        assert!(platens[k] >= platens[k - 1], "platen contacts: {platens:?}");
+    }
+    let n = h.len() - 1;
+    assert!(fibers[n] > fibers[1], "fiber contacts grow: {fibers:?}");
+    assert!(platens[n] > platens[1], "platen contacts grow: {platens:?}");
+    // The volume fraction is the fiber volume over the platen area times the separation.
+    let v = out.get("fiber_volume_m3").unwrap() / out.get("platen_area_m2").unwrap();
+    assert!((vf[n] * h[n] / v - 1.0).abs() < 1e-12);
+    assert_eq!(out.get("final_thickness_m").unwrap(), h[n]);
+}
+
+/// The deformed fibers of a run as a fiber file, read back as `[geometry] kind = "file"` reads it.
+fn deformed(out: &StudyOutput) -> fibermech::bridge::geometry::FiberSet {
+    let (_, text) = out
+        .files
+        .iter()
+        .find(|(name, _)| name == "deformed_fibers.json")
+        .expect("deformed_fibers.json");
+    let dir = std::env::temp_dir().join(format!("fibermech-press-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("deformed_fibers.json");
+    std::fs::write(&path, text).unwrap();
+    load_fiber_set(&path).unwrap()
+}
+
+/// Lines with friction: the cell pressed from touching to 3.5e-5 m compacts, the deformed
+/// fibers are thinner than the initial cell (and penetrate the platens, a penalty law), keep
+/// their count and yarns, and the holding springs carry a negligible force.
+#[test]
+fn plain_weave_cell_compacts_as_lines() {
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"line\"\n{IM7}{WEAVE}\
+         [contact]\nmu_static = 0.2\nmu_kinetic = 0.2\n\
+         [test]\nkind = \"weave_compression\"\nfinal_thickness = 3.5e-5\nsteps = 4\n"
+    );
+    let out = run(&text);
+    assert_compacts(&out);
+    let force = out.get("platen_force_n").unwrap();
+    assert!(out.get("holding_force_n").unwrap() < 1e-3 * force);
+    let set = deformed(&out);
+    assert_eq!(set.fibers.len(), 4);
+    let top = set
+        .fibers
+        .iter()
+        .flat_map(|f| f.points.iter().map(move |p| p[2] + f.radius))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let bottom = set
+        .fibers
+        .iter()
+        .flat_map(|f| f.points.iter().map(move |p| p[2] - f.radius))
+        .fold(f64::INFINITY, f64::min);
+    // The platens end 3.5e-5 m apart and the penalty law lets the surfaces into them (by
+    // p/k − ḡ/2 at a line load p): the deformed extent lies between that and the initial one.
+    let thickness = top - bottom;
+    let initial = out.get("initial_thickness_m").unwrap();
+    assert!(thickness > 3.5e-5 && thickness < initial, "{thickness}");
+    let (_, yarns) = out
+        .files
+        .iter()
+        .find(|(name, _)| name == "deformed_yarns.csv")
+        .unwrap();
+    assert_eq!(yarns, "fiber,yarn\n0,0\n1,1\n2,2\n3,3\n");
+}
+
+/// Particles (Hertz contacts with friction, Hertz walls): the same cell compacts.
+#[test]
+fn plain_weave_cell_compacts_as_particles() {
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"particle\"\n{IM7}{WEAVE}\
+         [particle]\nsphere_spacing = 5.0e-6\n\
+         [particle.contact]\nmodel = \"hertz\"\nfriction = 0.3\n\
+         [test]\nkind = \"weave_compression\"\nfinal_thickness = 3.6e-5\nsteps = 4\n"
+    );
+    let out = run(&text);
+    assert_compacts(&out);
+    let set = deformed(&out);
+    assert_eq!(set.fibers.len(), 4);
+}
+
+/// Pressure control on lines: a Kynol fiber pressed to P has the separation of the penalty law
+/// at p = P A / L (A = (L + 2r) 2r, the fibers' projected surface): h = 2r + 2 (ḡ/2 − p/k), to
+/// the pressure tolerance 1e-3.
+#[test]
+fn pressure_control_meets_the_penalty_law() {
+    let (r, length, k, gap) = (5e-6, 5e-4, 5e8, 2e-7);
+    let area = (length + 2.0 * r) * 2.0 * r;
+    let line_load = k * 1.7e-7; // g = ḡ/2 − p/k = −7e-8 m: past g = 0
+    let pressure = line_load * length / area;
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"line\"\n{KYNOL}\
+         [geometry]\nkind = \"straight_fiber\"\nlength = {length:e}\nradius = {r:e}\nsegments = 10\nmaterial = \"kynol\"\n\
+         [contact]\npenalty_stiffness = {k:e}\nregularisation_gap = {gap:e}\nmu_static = 0.0\nmu_kinetic = 0.0\n\
+         [test]\nkind = \"weave_compression\"\npressure = {pressure:e}\nsteps = 3\n"
+    );
+    let out = run(&text);
+    let got = out.get("final_pressure_pa").unwrap();
+    assert!((got / pressure - 1.0).abs() <= 1e-3, "{got} vs {pressure}");
+    let expected = 2.0 * r + 2.0 * (0.5 * gap - line_load / k);
+    let h = out.get("final_thickness_m").unwrap();
+    let slack = 2.0 * 1e-3 * line_load / k;
+    assert!((h - expected).abs() <= slack, "{h} vs {expected}");
+    // Every step meets its share of the pressure.
+    let p = out.history.column("pressure_pa").unwrap();
+    for (step, value) in p.iter().enumerate().skip(1) {
+        let target = pressure * step as f64 / 3.0;
+        assert!((value / target - 1.0).abs() <= 1e-3, "step {step}: {value}");
+    }
+}
+
+/// Pressure control on particles: 11 spheres of a Kynol fiber between Hertz walls, each carrying
+/// F = P A / 11 at the overlap δ = (F / (k_n √R))^{2/3}: h = 2r − 2δ.
+#[test]
+fn pressure_control_meets_the_hertz_wall_law() {
+    let (r, length, k): (f64, f64, f64) = (5e-6, 5e-4, 2e10);
+    let area = (length + 2.0 * r) * 2.0 * r;
+    let delta: f64 = 5e-8;
+    let per_sphere = k * r.sqrt() * delta.powf(1.5);
+    let pressure = 11.0 * per_sphere / area;
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"particle\"\n{KYNOL}\
+         [geometry]\nkind = \"straight_fiber\"\nlength = {length:e}\nradius = {r:e}\nsegments = 10\nmaterial = \"kynol\"\n\
+         [particle.contact]\nmodel = \"hertz\"\nnormal_stiffness = {k:e}\n\
+         [test]\nkind = \"weave_compression\"\npressure = {pressure:e}\nsteps = 2\n"
+    );
+    let out = run(&text);
+    let got = out.get("final_pressure_pa").unwrap();
+    assert!((got / pressure - 1.0).abs() <= 1e-3, "{got} vs {pressure}");
+    let h = out.get("final_thickness_m").unwrap();
+    let expected = 2.0 * r - 2.0 * delta;
+    assert!(
+        (h - expected).abs() <= 2.0 * delta * 1e-3,
+        "{h} vs {expected}"
+    );
+    assert_eq!(out.get("platen_contacts").unwrap(), 22.0);
+}
+
+/// Bad keys name the field: neither or both loads, a negative thickness, a particle case without
+/// granular contacts, line-only keys with particles, and a thickness that does not compress.
+#[test]
+fn bad_weave_compression_input_names_the_field() {
+    let base = format!(
+        "name = \"press\"\nrepresentation = \"line\"\n{IM7}{WEAVE}[contact]\n\
+         [test]\nkind = \"weave_compression\"\nfinal_thickness = 3.5e-5\nsteps = 2\n"
+    );
+    let parse = |text: &str| parse_case(text, Path::new("test.toml"));
+    let e = parse(&base.replace("final_thickness = 3.5e-5\n", "")).unwrap_err();
+    assert_eq!(e.field, "test.final_thickness", "{e}");
+    let e = parse(&base.replace("steps = 2", "steps = 2\npressure = 1e5")).unwrap_err();
+    assert_eq!(e.field, "test.final_thickness", "{e}");
+    let e = parse(&base.replace("3.5e-5", "-1.0")).unwrap_err();
+    assert_eq!(e.field, "test.final_thickness", "{e}");
+    let e = parse(&base.replace("steps = 2", "steps = 2\ndirection = \"sideways\"")).unwrap_err();
+    assert!(e.field.starts_with("test"), "{e}");
+    let e = parse(&base.replace("[contact]\n", "")).unwrap_err();
+    assert_eq!(e.field, "contact", "{e}");
+    let particle = base
+        .replace("\"line\"", "\"particle\"")
+        .replace("[contact]\n", "");
+    let e = parse(&particle).unwrap_err();
+    assert_eq!(e.field, "particle.contact.model", "{e}");
+    let e =
+        parse(&particle.replace("steps = 2", "steps = 2\nholding_stiffness = 1.0")).unwrap_err();
+    assert_eq!(e.field, "test.holding_stiffness", "{e}");
+    let case = parse(&base.replace("3.5e-5", "1.0e-3")).unwrap();
+    let e = run_case(&case, &mut Recorder::silent()).unwrap_err();
+    assert!(e.to_string().contains("test.final_thickness"), "{e}");
+}
