@@ -208,3 +208,25 @@ fn bad_weave_compression_input_names_the_field() {
     let e = run_case(&case, &mut Recorder::silent()).unwrap_err();
     assert!(e.to_string().contains("test.final_thickness"), "{e}");
 }
+
+/// Through the CLI with `--vtk`: the validation fiber's run writes the line frames and the
+/// platens' outlines (one frame per step and the initial one) beside the fiber file.
+#[test]
+fn cli_run_writes_platen_frames_and_the_fiber_file() {
+    let dir = std::env::temp_dir().join(format!("fibermech-press-cli-{}", std::process::id()));
+    let case = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("validation/weave_compression_fiber_line_im7.toml");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args(["run", "--vtk", "ascii", "--out"])
+        .arg(&dir)
+        .arg(&case)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let series = std::fs::read_to_string(dir.join("vtk/platens.pvd")).unwrap();
+    assert_eq!(series.matches("<DataSet").count(), 5, "{series}");
+    assert!(dir.join("vtk/line.pvd").exists());
+    let set = load_fiber_set(&dir.join("deformed_fibers.json")).unwrap();
+    assert_eq!(set.fibers.len(), 1);
+    assert_eq!(set.fibers[0].points.len(), 21);
+}

@@ -119,6 +119,30 @@ impl<'a> Recorder<'a> {
         frames.particles(system).map_err(output_error)
     }
 
+    /// A frame of rigid planes (the platens of a press): each drawn as the closed outline of the
+    /// rectangle `corners` (m, in order around it), cell data `platen_id`; series `platens`.
+    pub fn platens(&mut self, corners: &[[Vec3; 4]]) -> Result<(), StudyError> {
+        let Some(frames) = self.frames.as_mut() else {
+            return Ok(());
+        };
+        let outlines = PolyData {
+            points: corners.iter().flatten().copied().collect(),
+            vertices: Vec::new(),
+            lines: (0..corners.len())
+                .map(|k| vec![4 * k, 4 * k + 1, 4 * k + 2, 4 * k + 3, 4 * k])
+                .collect(),
+            point_data: Vec::new(),
+            cell_data: vec![DataArray::int32(
+                "platen_id",
+                (0..corners.len() as i32).collect(),
+            )],
+        };
+        outlines
+            .validate()
+            .and_then(|_| frames.write("platens", &outlines))
+            .map_err(output_error)
+    }
+
     /// A frame of a thermal network: sphere temperatures and the links' heat flows.
     pub fn heat(&mut self, network: &HeatFrame) -> Result<(), StudyError> {
         let Some(frames) = self.frames.as_mut() else {

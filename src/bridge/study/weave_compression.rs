@@ -77,9 +77,10 @@ pub struct WeaveCompression {
     #[serde(default)]
     pub pressure: Option<f64>,
     pub steps: usize,
-    /// Lines: stiffness (N/m) of the weak springs that hold every node over each load step
-    /// against the rigid-body motions no support removes; default 1e-6 E A / L (L the longest
-    /// fiber). Their force is reported as `holding_force_n`.
+    /// Lines: stiffness (N/m) of the weak spring on each free position DOF of every node, holding
+    /// it over each load step against the rigid-body motions no support removes; default
+    /// 1e-6 E A / (L n) (L the longest fiber, n its node count: 1e-6 E A / L over a whole fiber,
+    /// whatever its discretisation). Their force is reported as `holding_force_n`.
     #[serde(default)]
     pub holding_stiffness: Option<f64>,
 }
@@ -190,6 +191,8 @@ pub struct Cell {
     pub area: f64,
     /// Σ π r² × arc length of the fibers (m³).
     pub fiber_volume: f64,
+    /// The fibers' surface extent (lowest, highest) along x, y, z (m): the platens' outline.
+    pub extent: [(f64, f64); 3],
     /// Yarn of each fiber, for a generated weave.
     pub yarn_of_fiber: Option<Vec<usize>>,
 }
@@ -242,6 +245,7 @@ impl Cell {
             .map(|f| std::f64::consts::PI * f.radius * f.radius * f.length())
             .sum();
         Ok(Cell {
+            extent: [surface(0), surface(1), surface(2)],
             axis,
             lower,
             upper,
@@ -250,6 +254,21 @@ impl Cell {
             fiber_volume,
             yarn_of_fiber: layout.map(|l| l.yarn_of_fiber.clone()),
         })
+    }
+
+    /// The outline of a platen whose plane passes through `at` along the axis: the rectangle of
+    /// the cell's extent in the two other directions.
+    fn platen_outline(&self, at: f64) -> [[f64; 3]; 4] {
+        let (b, c) = ((self.axis + 1) % 3, (self.axis + 2) % 3);
+        let corner = |u: f64, v: f64| {
+            let mut p = [0.0; 3];
+            p[self.axis] = at;
+            p[b] = u;
+            p[c] = v;
+            p
+        };
+        let ((b0, b1), (c0, c1)) = (self.extent[b], self.extent[c]);
+        [corner(b0, c0), corner(b1, c0), corner(b1, c1), corner(b0, c1)]
     }
 
     /// Fiber volume / (area × separation).
@@ -278,7 +297,8 @@ trait Press {
     fn restore(&mut self, saved: &Self::Saved);
     /// Moves each platen by `closure`/2 toward the other and solves static equilibrium.
     fn press(&mut self, closure: f64) -> Result<Reading, StudyError>;
-    fn frame(&self, recorder: &mut Recorder) -> Result<(), StudyError>;
+    /// The frames of the current state: the fibers and the platens' outlines.
+    fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError>;
     /// The current fibers (centrelines, radii, materials) as a fiber set.
     fn deformed(&self) -> FiberSet;
 }
@@ -321,7 +341,7 @@ fn compress<P: Press>(
     ];
     let mut history = History::new(&columns);
     history.push(vec![0.0, 0.0, h0, 0.0, cell.volume_fraction(h0), 0.0, 0.0, 0.0, 0.0]);
-    press.frame(recorder)?;
+    press.frame(recorder, cell)?;
     let mut closure = 0.0;
     let mut last = None;
     let mut previous_increment: Option<f64> = None;
@@ -367,7 +387,7 @@ fn compress<P: Press>(
             reading.platen_force,
             reading.iterations as f64,
         ]);
-        press.frame(recorder)?;
+        press.frame(recorder, cell)?;
         recorder.progress(Phase::LoadStep, k, t.steps);
         last = Some((h, pressure, reading));
     }
@@ -500,15 +520,18 @@ impl LinePress {
     ) -> Result<LinePress, StudyError> {
         let settings = contact_settings(case)?;
         let (model, state) = beam_model(&case.material, fibers)?;
+        // (length, E A, nodes) of the longest fiber.
         let longest = model
             .fibers
             .iter()
             .map(|b| {
                 let l: f64 = b.segments.clone().map(|s| model.segments[s].rest_length).sum();
-                (l, b.material.youngs_modulus * b.section.area())
+                (l, b.material.youngs_modulus * b.section.area(), b.nodes.len())
             })
-            .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
-        let hold = t.holding_stiffness.unwrap_or(1e-6 * longest.1 / longest.0);
+            .fold((0.0, 0.0, 1), |a, b| if b.0 > a.0 { b } else { a });
+        let hold = t
+            .holding_stiffness
+            .unwrap_or(1e-6 * longest.1 / (longest.0 * longest.2 as f64));
         let held = t.direction.held_axes();
         let mut loading = Loading::default();
         for block in &model.fibers {
@@ -606,8 +629,15 @@ impl Press for LinePress {
         })
     }
 
-    fn frame(&self, recorder: &mut Recorder) -> Result<(), StudyError> {
-        recorder.line(&self.solver)
+    fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError> {
+        recorder.line(&self.solver)?;
+        let contact = self.solver.contact().expect("built with contact");
+        let outlines: Vec<_> = contact
+            .committed_obstacles()
+            .iter()
+            .map(|o| cell.platen_outline(o.point()[self.axis]))
+            .collect();
+        recorder.platens(&outlines)
     }
 
     fn deformed(&self) -> FiberSet {
@@ -758,8 +788,15 @@ impl Press for ParticlePress {
         })
     }
 
-    fn frame(&self, recorder: &mut Recorder) -> Result<(), StudyError> {
-        recorder.particles(&self.system)
+    fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError> {
+        recorder.particles(&self.system)?;
+        let outlines: Vec<_> = self
+            .system
+            .walls
+            .iter()
+            .map(|w| cell.platen_outline(w.point[self.axis]))
+            .collect();
+        recorder.platens(&outlines)
     }
 
     /// The sphere centres of each fiber as its centreline.
