@@ -174,13 +174,13 @@ mod tests {
     fn hertz_wall_force_by_hand() {
         let mut l = law(NormalSpring::Hertz);
         l.normal_damping = 3e5;
-        let (r, m, delta) = (2.6e-6, 4e-14, 4e-8);
+        let (r, m, delta): (f64, f64, f64) = (2.6e-6, 4e-14, 4e-8);
         let h = (delta * r).sqrt();
         let elastic = 1.2e11 * delta * h;
         assert!((wall_normal_force(&l, r, m, delta, 0.0) / elastic - 1.0).abs() < 1e-14);
         let v = -0.02; // approaching: v·n̂ < 0
         let damped = elastic - h * m * 3e5 * v;
         assert!((wall_normal_force(&l, r, m, delta, v) / damped - 1.0).abs() < 1e-14);
-        assert_eq!(wall_normal_force(&l, r, m, delta, 1e9), 0.0);
+        assert_eq!(wall_normal_force(&l, r, m, delta, 1e12), 0.0);
     }
 }

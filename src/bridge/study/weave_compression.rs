@@ -183,8 +183,6 @@ pub struct Cell {
     /// Lowest and highest fiber surface along the axis (m).
     pub lower: f64,
     pub upper: f64,
-    /// upper − lower (m).
-    pub thickness: f64,
     /// Projected area of the cell on a platen (m²): L_x L_y through the thickness, L_y × the
     /// initial thickness t_z in plane; L_x, L_y the weave's domain (else the extent of the
     /// fibers' surfaces), t_z the fibers' surface extent along z.
@@ -249,7 +247,6 @@ impl Cell {
             axis,
             lower,
             upper,
-            thickness: upper - lower,
             area,
             fiber_volume,
             yarn_of_fiber: layout.map(|l| l.yarn_of_fiber.clone()),
