@@ -433,13 +433,22 @@ fn press_to_pressure<P: Press>(
     let mut hi: Option<(f64, Option<f64>)> = None;
     let mut trial = guess.min(0.5 * separation);
     let mut side = 0i8;
+    // Newton iterations or relaxation steps of every trial.
+    let mut work = 0;
     for _ in 0..MAX_TRIALS {
         press.restore(&saved);
         match press.press(trial) {
             Ok(r) => {
+                work += r.iterations;
                 let m = miss(&r);
                 if m.abs() <= PRESSURE_TOLERANCE * target {
-                    return Ok((trial, r));
+                    return Ok((
+                        trial,
+                        Reading {
+                            iterations: work,
+                            ..r
+                        },
+                    ));
                 }
                 if m < 0.0 {
                     lo = (trial, m);
