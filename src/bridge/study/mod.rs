@@ -49,6 +49,7 @@ registry! {
     contact_press::ContactPress,
     ablation::Ablation,
     weave_tighten::WeaveTighten,
+    weave_compression::WeaveCompression,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
