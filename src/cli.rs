@@ -364,7 +364,8 @@ fn run_into(
     vtk: Option<VtkEncoding>,
 ) -> Result<StudyOutput, CliError> {
     let folder = ResultFolder::create(out_dir)?;
-    let frames = vtk.map(|e| frame_settings(folder.path(), e == VtkEncoding::Ascii));
+    let yarns = case.weave().map(|w| w.yarn_of_fiber.as_slice());
+    let frames = vtk.map(|e| frame_settings(folder.path(), e == VtkEncoding::Ascii, yarns));
     let out = run_with_progress(case, path, frames)?;
     folder.commit(&out)?;
     Ok(out)

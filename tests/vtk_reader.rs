@@ -62,6 +62,7 @@ fn vtk_reads_line_and_particle_frames_and_the_collection() {
         damage: &[0.0, 0.0, 0.25, 1.0],
         broken: &[false, false, false, true],
         fiber_id: &[0, 0, 0, 1],
+        yarn_id: None,
     };
     let line = line_frame(&frame).unwrap();
     write_vtp(&dir.join("line_0000.vtp"), &line, Encoding::Ascii).unwrap();
@@ -73,6 +74,7 @@ fn vtk_reads_line_and_particle_frames_and_the_collection() {
         positions: &spheres,
         radius: &[5e-4; 3],
         fiber_id: &[0, 0, 0],
+        yarn_id: None,
         velocity: Some(&velocity),
         angular_velocity: Some(&[[0.0; 3]; 3]),
         temperature: None,

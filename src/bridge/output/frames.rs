@@ -32,11 +32,13 @@ pub struct LineFrame<'a> {
     pub broken: &'a [bool],
     /// Per segment: index of its fiber.
     pub fiber_id: &'a [usize],
+    /// Per segment: index of its yarn (a weave), `None` otherwise.
+    pub yarn_id: Option<&'a [usize]>,
 }
 
 /// The PolyData of a line frame: point data `displacement`, `nodal_force`; cell data
 /// `axial_strain`, `tension_n`, `bending_moment_nm`, `twist_moment_nm`, `damage`, `broken`
-/// (Int32 0/1), `fiber_id` (Int32).
+/// (Int32 0/1), `fiber_id` (Int32) and, for a weave, `yarn_id` (Int32).
 pub fn line_frame(frame: &LineFrame) -> Result<PolyData, OutputError> {
     let nodes = frame.positions.len();
     check_length("displacement", frame.displacement.len(), nodes, "node")?;
@@ -63,6 +65,10 @@ pub fn line_frame(frame: &LineFrame) -> Result<PolyData, OutputError> {
         "fiber_id",
         small_ints("fiber_id", frame.fiber_id)?,
     ));
+    if let Some(yarns) = frame.yarn_id {
+        check_length("yarn_id", yarns.len(), segments, "segment")?;
+        cell_data.push(DataArray::int32("yarn_id", small_ints("yarn_id", yarns)?));
+    }
     let data = PolyData {
         points: frame.positions.to_vec(),
         vertices: Vec::new(),
@@ -115,6 +121,8 @@ pub struct ParticleFrame<'a> {
     pub radius: &'a [f64],
     /// Per sphere: index of its fiber.
     pub fiber_id: &'a [usize],
+    /// Per sphere: index of its yarn (a weave), `None` otherwise.
+    pub yarn_id: Option<&'a [usize]>,
     /// Velocities, m/s.
     pub velocity: Option<&'a [[f64; 3]]>,
     /// Angular velocities, rad/s.
@@ -131,7 +139,7 @@ pub struct ParticleFrame<'a> {
 
 /// A particle frame as two PolyData on the same points: `spheres` (one vertex cell per sphere;
 /// point data `radius`, `fiber_id`, `bond_count` = intact bonds of the sphere, and
-/// `velocity`, `angular_velocity`, `temperature` when given) and `bonds` (one line cell per
+/// `yarn_id`, `velocity`, `angular_velocity`, `temperature` when given) and `bonds` (one line cell per
 /// bond; cell data `bond_force_n`, `broken`). They are two files because VTK wants every cell
 /// array defined on every cell, and bond values mean nothing on a sphere.
 #[derive(Debug, Clone, PartialEq)]
@@ -168,6 +176,10 @@ pub fn particle_frame(frame: &ParticleFrame) -> Result<ParticleFrameData, Output
         DataArray::int32("fiber_id", small_ints("fiber_id", frame.fiber_id)?),
         DataArray::int32("bond_count", bond_count),
     ];
+    if let Some(yarns) = frame.yarn_id {
+        check_length("yarn_id", yarns.len(), n, "sphere")?;
+        point_data.push(DataArray::int32("yarn_id", small_ints("yarn_id", yarns)?));
+    }
     if let Some(v) = frame.velocity {
         point_data.push(DataArray::vector("velocity", v));
     }
@@ -284,6 +296,7 @@ mod tests {
             damage: &[0.0, 0.5, 1.0],
             broken: &[false, false, true],
             fiber_id: &[0, 0, 1],
+            yarn_id: Some(&[4, 4, 7]),
         };
         let data = line_frame(&frame).unwrap();
         assert_eq!(data.lines, vec![vec![0, 1], vec![1, 2], vec![3, 4]]);
@@ -297,11 +310,22 @@ mod tests {
                 "twist_moment_nm",
                 "damage",
                 "broken",
-                "fiber_id"
+                "fiber_id",
+                "yarn_id"
             ]
         );
         assert_eq!(data.cell_data[5].values, Values::Int32(vec![0, 0, 1]));
         assert_eq!(data.cell_data[6].values, Values::Int32(vec![0, 0, 1]));
+        assert_eq!(data.cell_data[7].values, Values::Int32(vec![4, 4, 7]));
+        let err = line_frame(&LineFrame {
+            yarn_id: Some(&[4, 4]),
+            ..frame
+        })
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "yarn_id has 2 entries, expected 3 (one per segment)"
+        );
         assert_eq!(data.point_data[0].name, "displacement");
 
         let short = LineFrame {
@@ -346,6 +370,7 @@ mod tests {
             positions: &positions,
             radius: &[5e-4; 3],
             fiber_id: &[0, 0, 0],
+            yarn_id: None,
             velocity: None,
             angular_velocity: None,
             temperature: Some(&[300.0, 310.0, 320.0]),

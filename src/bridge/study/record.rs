@@ -13,6 +13,9 @@
 //!   point: `normal_force_n`, `slip_state` 0 stick / 1 slip);
 //! - particle runs: `spheres.pvd` and `bonds.pvd`, plus `atoms.dump` and `bonds.dump` (LAMMPS
 //!   `dump custom` / `dump local` layouts) in the result folder for OVITO;
+//! - a weave's frames also carry `yarn_id` (Int32: cell data of the line segments, point data of
+//!   the spheres) and its `atoms.dump` a `yarn_id` column, the yarn of
+//!   [`crate::bridge::geometry::weave::WeaveLayout::yarn_of_fiber`];
 //! - conductivity runs: `spheres.pvd` with `temperature` (K) and `links.pvd` (bonds and contacts
 //!   as lines: `conductance_w_per_k`, `heat_flow_w` from the first to the second sphere).
 //!
@@ -70,6 +73,8 @@ pub struct FrameSettings {
     /// The run's result folder; VTK series go to `dir/vtk/`, dumps to `dir/`.
     pub dir: PathBuf,
     pub encoding: Encoding,
+    /// The yarn of each fiber of a weave (`yarn_id` in the frames and dumps), `None` otherwise.
+    pub yarn_of_fiber: Option<Vec<usize>>,
 }
 
 /// Progress and frames of one run (module doc).
@@ -168,6 +173,28 @@ impl Frames {
         }
     }
 
+    /// The yarn of each entry of `fiber_id` (segments or spheres), for a weave.
+    fn yarns_of(&self, fiber_id: &[usize]) -> Result<Option<Vec<usize>>, OutputError> {
+        let Some(yarn) = &self.settings.yarn_of_fiber else {
+            return Ok(None);
+        };
+        fiber_id
+            .iter()
+            .map(|&f| {
+                yarn.get(f).copied().ok_or_else(|| {
+                    OutputError::invalid(
+                        "yarn_id",
+                        format!(
+                            "fiber {f} has no yarn (the weave has {} fibers)",
+                            yarn.len()
+                        ),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(Some)
+    }
+
     /// Writes `data` as the next frame of the series `stem` (created on first use).
     fn write(&mut self, stem: &'static str, data: &PolyData) -> Result<(), OutputError> {
         let dir = self.settings.dir.join("vtk");
@@ -222,6 +249,7 @@ impl Frames {
             .collect();
         let segments: Vec<[usize; 2]> = model.segments.iter().map(|s| s.nodes).collect();
         let fiber_id: Vec<usize> = model.segments.iter().map(|s| s.fiber).collect();
+        let yarn_id = self.yarns_of(&fiber_id)?;
         let frame = line_frame(&LineFrame {
             positions: &positions,
             displacement: &displacement,
@@ -234,6 +262,7 @@ impl Frames {
             damage: &damage,
             broken: &broken,
             fiber_id: &fiber_id,
+            yarn_id: yarn_id.as_deref(),
         })?;
         self.write("line", &frame)?;
         if let Some(contact) = solver.contact() {
@@ -251,10 +280,12 @@ impl Frames {
         let tension: Vec<f64> = (0..system.bonds.len())
             .map(|k| system.bond_tension(k))
             .collect();
+        let yarn_id = self.yarns_of(&p.fiber)?;
         let frame = particle_frame(&ParticleFrame {
             positions: &p.position,
             radius: &p.radius,
             fiber_id: &p.fiber,
+            yarn_id: yarn_id.as_deref(),
             velocity: Some(&p.velocity),
             angular_velocity: Some(&p.angular_velocity),
             temperature: None,
@@ -268,6 +299,15 @@ impl Frames {
         let box_bounds = bounding_box(&p.position, &p.radius);
         let types: Vec<u32> = p.fiber.iter().map(|&f| f as u32 + 1).collect();
         let tags = atom_tags(system);
+        // A weave's atoms dump has a `yarn_id` column after the fixed ones.
+        let yarn_values: Option<Vec<f64>> = yarn_id
+            .as_ref()
+            .map(|y| y.iter().map(|&v| v as f64).collect());
+        let yarn_column: Vec<(&str, &[f64])> = yarn_values
+            .as_deref()
+            .map(|v| ("yarn_id", v))
+            .into_iter()
+            .collect();
         let dir = &self.settings.dir;
         let atoms = open(&mut self.atoms, || {
             AtomDump::create(&dir.join("atoms.dump"))
@@ -280,7 +320,7 @@ impl Frames {
             positions: &p.position,
             radius: &p.radius,
             velocity: &p.velocity,
-            extra: &[],
+            extra: &yarn_column,
         })?;
         let ends: Vec<[u64; 2]> = system
             .bonds
@@ -302,10 +342,12 @@ impl Frames {
     }
 
     fn heat(&mut self, network: &HeatFrame) -> Result<(), OutputError> {
+        let yarn_id = self.yarns_of(network.fiber_id)?;
         let frame = particle_frame(&ParticleFrame {
             positions: network.positions,
             radius: network.radius,
             fiber_id: network.fiber_id,
+            yarn_id: yarn_id.as_deref(),
             velocity: None,
             angular_velocity: None,
             temperature: Some(network.temperature),
@@ -347,8 +389,9 @@ fn open<T>(
     Ok(slot.as_mut().expect("just created"))
 }
 
-/// The frames of a run into `dir` (its result folder while it runs), binary unless `ascii`.
-pub fn frame_settings(dir: &Path, ascii: bool) -> FrameSettings {
+/// The frames of a run into `dir` (its result folder while it runs), binary unless `ascii`,
+/// with `yarn_id` from `yarn_of_fiber` (a weave's [`crate::bridge::geometry::weave::WeaveLayout`]).
+pub fn frame_settings(dir: &Path, ascii: bool, yarn_of_fiber: Option<&[usize]>) -> FrameSettings {
     FrameSettings {
         dir: dir.to_path_buf(),
         encoding: if ascii {
@@ -356,5 +399,6 @@ pub fn frame_settings(dir: &Path, ascii: bool) -> FrameSettings {
         } else {
             Encoding::Binary
         },
+        yarn_of_fiber: yarn_of_fiber.map(<[usize]>::to_vec),
     }
 }
