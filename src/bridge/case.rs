@@ -340,7 +340,7 @@ impl Case {
         let (fibers, weave) = geometry
             .build_with_layout(case_dir, &names)
             .map_err(geometry_error)?;
-        if let GeometrySpec::File { .. } = geometry {
+        if let GeometrySpec::File { .. } | GeometrySpec::Texgen(_) = geometry {
             let points = fibers.point_count() as f64;
             check_geometry_memory(
                 path,

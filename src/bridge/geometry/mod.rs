@@ -7,6 +7,7 @@
 pub mod overlap;
 pub mod packing;
 pub mod spec;
+pub mod texgen;
 pub mod weave;
 pub mod weave3d;
 pub mod weave_defects;

@@ -2,6 +2,7 @@
 //! [`FiberSet`] from it (finite points, radii, known materials, no overlapping fibers).
 
 use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use super::texgen::{generate_texgen, ImportError, TexgenSpec};
 use super::weave::{generate_weave, WeaveLayout, WeaveSpec};
 use super::weave3d::{generate_weave3d, Weave3dSpec};
 use super::yarn::{generate_yarn, YarnSpec};
@@ -39,6 +40,9 @@ pub enum GeometrySpec {
     Weave(WeaveSpec),
     /// A 3-D woven fabric: warp and weft layers bound by binder yarns (keys: [`Weave3dSpec`]).
     Weave3d(Weave3dSpec),
+    /// A textile read from a TexGen `.tg3` file: a 2-D weave's pattern cell or explicit yarns
+    /// (keys: [`TexgenSpec`]).
+    Texgen(TexgenSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -108,7 +112,7 @@ impl GeometrySpec {
             GeometrySpec::StraightFiber { segments, .. } => {
                 Some((1.0, *segments as f64 + 1.0, "segments"))
             }
-            GeometrySpec::File { .. } => None,
+            GeometrySpec::File { .. } | GeometrySpec::Texgen(_) => None,
             GeometrySpec::Yarn(spec) => Some(spec.size()),
             GeometrySpec::Weave(spec) => Some(spec.size()),
             GeometrySpec::Weave3d(spec) => Some(spec.size()),
@@ -160,6 +164,14 @@ impl GeometrySpec {
             }
             GeometrySpec::Weave3d(spec) => {
                 let (set, l) = generate_weave3d(spec).map_err(|e| error(&e.field, e.message))?;
+                layout = Some(l);
+                set
+            }
+            GeometrySpec::Texgen(spec) => {
+                let (set, l) = generate_texgen(spec, case_dir).map_err(|e| match e {
+                    ImportError::File(e) => error("path", e.to_string()),
+                    ImportError::Key(e) => error(&e.field, e.message),
+                })?;
                 layout = Some(l);
                 set
             }

@@ -560,6 +560,22 @@ pub(crate) fn check(spec: &WeaveSpec, cell: &[Vec<u8>]) -> Result<(), WeaveError
             ),
         ));
     }
+    check_yarn_model(spec)
+}
+
+/// Checks the yarn model keys (explicit or lumped fibers, their options, `segment_length`),
+/// which need no path.
+pub(crate) fn check_yarn_model(spec: &WeaveSpec) -> Result<(), WeaveError> {
+    let positive = |field: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(error(
+                field,
+                format!("must be a finite number > 0 (m), got {v}"),
+            ))
+        }
+    };
     match (spec.fibers_per_yarn, spec.lumped_fibers) {
         (Some(_), Some(_)) => {
             return Err(error(
@@ -804,7 +820,7 @@ fn build_yarn(
 
 /// The straight yarn along z (x across the width, y through the thickness) whose points are
 /// carried onto the path: the yarn generator for explicit fibers, the lumps otherwise.
-fn straight_yarn(
+pub(crate) fn straight_yarn(
     spec: &WeaveSpec,
     id: usize,
     length: f64,
@@ -868,7 +884,10 @@ fn straight_yarn(
 
 /// A twisted fiber circles the yarn axis (the yarn generator's helix), so in a flat section it
 /// leaves the section as it turns: every point's disc must stay inside the w × h ellipse.
-fn check_twist_stays_in_section(spec: &WeaveSpec, fibers: &[Fiber]) -> Result<(), WeaveError> {
+pub(crate) fn check_twist_stays_in_section(
+    spec: &WeaveSpec,
+    fibers: &[Fiber],
+) -> Result<(), WeaveError> {
     let section = Section {
         a: 0.5 * spec.yarn_width,
         b: 0.5 * spec.yarn_height,
