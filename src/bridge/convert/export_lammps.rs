@@ -1,11 +1,13 @@
 //! Export of the bonded particle model to LAMMPS (22 Jul 2025): a data file (`atom_style
-//! bpm/sphere`) and an input script with the same `bpm/rotational` bonds, so a model can be run
-//! in both codes. For a tension case the script also pulls the chain by damped dynamics (fix
+//! bpm/sphere`) and an input script with the same `bpm/rotational` bonds and, with
+//! `[particle.contact]`, the same granular contact ([`granular_pair`]), so a model — a weave's
+//! yarns touching each other included — can be run in both codes (and on many cores with MPI). For a tension case the script also pulls the chain by damped dynamics (fix
 //! viscous, fix nve/bpm/sphere, both ends held by `fix setforce`) and prints the modulus.
 //!
-//! Conventions: SI units; one bond type per fiber; tags follow the particle order, reversed
-//! within a fiber whose bonds were flipped to keep the rest vector off −z (LAMMPS evaluates a
-//! bond in the frame of the larger tag, our end b); the density of each atom is set so that
+//! Conventions: SI units; one bond type per distinct set of bond coefficients; tags follow the particle order, reversed
+//! within a fiber whose bonds were flipped to keep the rest vector off −z, in the bonds'
+//! topological order within a fiber whose bonds turn ([`atom_tags`]: LAMMPS evaluates a bond
+//! in the frame of the larger tag, our end b); the density of each atom is set so that
 //! LAMMPS's mass ρ π d³/6 is our lumped mass.
 
 use super::particle_model::build_chain_model;
@@ -13,8 +15,9 @@ use crate::bridge::case::{material_named, Material};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::StudyError;
 use crate::math::vector::*;
+use crate::particle::granular::{Damping, NormalSpring};
 use crate::particle::settings::ParticleSettings;
-use crate::particle::system::{BondLaw, ParticleSystem};
+use crate::particle::system::{BondLaw, Contacts, ParticleSystem};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -36,30 +39,47 @@ pub struct LammpsModel<'a> {
     pub fibers: &'a FiberSet,
 }
 
-/// LAMMPS atom tags of the particles (1-based): in order along each fiber (a run of equal
-/// `particles.fiber`), reversed inside a fiber whose bonds run from higher to lower index, so
-/// that each bond's first atom has the smaller tag as in LAMMPS's bond list. The exported data
-/// file and the run's `atoms.dump` use the same tags.
+/// LAMMPS atom tags of the particles (1-based), fiber after fiber, such that every bond's end
+/// a has the smaller tag: LAMMPS evaluates a bond in the frame of its larger tag, our end b.
+/// Within a fiber (a run of equal `particles.fiber`) the tags are a topological order of the
+/// bonds a → b, the smallest ready index first: along the fiber where every bond runs forward,
+/// against it where every bond was flipped (rest vector off −z), and for a fiber whose bonds
+/// turn (a crimped weave yarn, whose rest vectors go up and down) the order that keeps each
+/// bond's frame. The exported data file and the run's `atoms.dump` use the same tags.
 pub fn atom_tags(sys: &ParticleSystem) -> Vec<u64> {
     let fiber = &sys.particles.fiber;
-    let mut tag = vec![0u64; fiber.len()];
+    let n = fiber.len();
+    // Bonds into and out of each particle, within its fiber.
+    let mut incoming = vec![0usize; n];
+    let mut outgoing: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for &[a, b] in &sys.bonds.pair {
+        if fiber[a] == fiber[b] {
+            incoming[b] += 1;
+            outgoing[a].push(b);
+        }
+    }
+    let mut tag = vec![0u64; n];
+    let mut next = 1u64;
     let mut start = 0;
-    while start < fiber.len() {
+    while start < n {
         let end = start
             + fiber[start..]
                 .iter()
                 .take_while(|&&f| f == fiber[start])
                 .count();
-        let range = start..end;
-        let flipped = sys
-            .bonds
-            .pair
-            .iter()
-            .filter(|b| range.contains(&b[0]) && b[0] > b[1])
-            .count();
-        let reverse = 2 * flipped > range.len().saturating_sub(1);
-        for (k, i) in range.clone().enumerate() {
-            tag[i] = (if reverse { end - k } else { start + k + 1 }) as u64;
+        let mut ready: std::collections::BinaryHeap<std::cmp::Reverse<usize>> = (start..end)
+            .filter(|&i| incoming[i] == 0)
+            .map(std::cmp::Reverse)
+            .collect();
+        while let Some(std::cmp::Reverse(i)) = ready.pop() {
+            tag[i] = next;
+            next += 1;
+            for &j in &outgoing[i] {
+                incoming[j] -= 1;
+                if incoming[j] == 0 {
+                    ready.push(std::cmp::Reverse(j));
+                }
+            }
         }
         start = end;
     }
@@ -103,10 +123,11 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         .collect::<Vec<_>>();
     let margin = 2.0 * p.radius.iter().cloned().fold(0.0, f64::max)
         + 0.01 * (0..3).map(|c| hi[c] - lo[c]).fold(0.0, f64::max);
+    let (bond_types, bond_type) = bond_types(sys);
     let mut data = String::new();
     let _ = writeln!(data, "# fibermech case `{}`: bonded particle model\n", name);
     let _ = writeln!(data, "{n} atoms\n{} bonds\n1 atom types", sys.bonds.len());
-    let _ = writeln!(data, "{} bond types\n", model.fiber_ranges.len());
+    let _ = writeln!(data, "{} bond types\n", bond_types.len());
     for (c, axis) in ["x", "y", "z"].iter().enumerate() {
         let _ = writeln!(
             data,
@@ -140,22 +161,28 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
             tag[pair[0]].min(tag[pair[1]]),
             tag[pair[0]].max(tag[pair[1]]),
         );
-        let _ = writeln!(data, "{} {} {a} {b}", k + 1, p.fiber[pair[0]] + 1);
+        let _ = writeln!(data, "{} {} {a} {b}", k + 1, bond_type[k] + 1);
     }
 
     let longest_bond = sys.bonds.rest_length.iter().cloned().fold(0.0, f64::max);
+    let pair = match &sys.contacts {
+        None => format!(
+            "special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *\n\
+             neighbor {:.6e} nsq",
+            2.0 * margin,
+            0.1 * longest_bond
+        ),
+        Some(contacts) => granular_pair(contacts, 0.1 * longest_bond)?,
+    };
     let mut script = String::new();
     let _ = writeln!(
         script,
         "# fibermech case `{}` exported for LAMMPS 22 Jul 2025 (bond_style bpm/rotational)\n\
          units si\ndimension 3\nboundary s s s\nnewton on off\natom_style bpm/sphere\n\
          atom_modify map array\ncomm_modify vel yes cutoff {:.6e}\nread_data fibermech.data\n\
-         special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *\n\
-         neighbor {:.6e} nsq",
+         {pair}",
         name,
         3.0 * longest_bond,
-        2.0 * margin,
-        0.1 * longest_bond
     );
     let rupture = sys.rupture.enabled;
     let _ = writeln!(
@@ -164,31 +191,8 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         if sys.rupture.smoothing { "yes" } else { "no" },
         if rupture { "yes" } else { "no" }
     );
-    for (f, range) in model.fiber_ranges.iter().enumerate() {
-        let Some(k) = sys.bonds.pair.iter().position(|b| range.contains(&b[0])) else {
-            continue;
-        };
-        let s = &sys.bonds.stiffness[k];
-        let g = &sys.bonds.damping[k];
-        let c = &sys.bonds.critical[k];
-        let big = |v: f64| if v.is_finite() { v } else { 1e300 };
-        let _ = writeln!(
-            script,
-            "bond_coeff {} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e}",
-            f + 1,
-            s.normal,
-            s.shear,
-            s.twisting,
-            s.bending,
-            big(c.normal_force),
-            big(c.shear_force),
-            big(c.twisting_torque),
-            big(c.bending_torque),
-            g.normal,
-            g.sliding,
-            g.rolling,
-            g.twisting
-        );
+    for (t, coefficients) in bond_types.iter().enumerate() {
+        let _ = writeln!(script, "bond_coeff {} {coefficients}", t + 1);
     }
     if let LammpsRun::Tension { strain } = run {
         let fiber = &fibers.fibers[0];
@@ -243,6 +247,103 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         })?;
     }
     Ok(())
+}
+
+/// The bond types: one per distinct set of `bond_coeff` values (stiffnesses k_r k_s k_t k_b,
+/// critical loads, damping; each bond's own, as its stiffness follows its rest length — the
+/// chords of a crimped yarn differ), in order of first use; and each bond's type (0-based).
+fn bond_types(sys: &ParticleSystem) -> (Vec<String>, Vec<usize>) {
+    let big = |v: f64| if v.is_finite() { v } else { 1e300 };
+    let mut types: Vec<String> = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    let of_bond = (0..sys.bonds.len())
+        .map(|k| {
+            let (s, g, c) = (
+                &sys.bonds.stiffness[k],
+                &sys.bonds.damping[k],
+                &sys.bonds.critical[k],
+            );
+            let coefficients = format!(
+                "{:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e}",
+                s.normal,
+                s.shear,
+                s.twisting,
+                s.bending,
+                big(c.normal_force),
+                big(c.shear_force),
+                big(c.twisting_torque),
+                big(c.bending_torque),
+                g.normal,
+                g.sliding,
+                g.rolling,
+                g.twisting
+            );
+            *index.entry(coefficients.clone()).or_insert_with(|| {
+                types.push(coefficients);
+                types.len() - 1
+            })
+        })
+        .collect();
+    (types, of_bond)
+}
+
+/// The granular contact of `[particle.contact]` as LAMMPS commands: `pair_style
+/// gran/hooke/history` or `gran/hertz/history` k_n k_t γ_n γ_t μ 1 (Silbert et al. 2001, the
+/// law of [`crate::particle::granular::contact`]; `limit_damping` when set), and the chain
+/// neighbours without contact as special-bond weights: `excluded_neighbours` = 1, 2, 3 →
+/// `special_bonds lj 0 1 1`, `lj 0 0 1`, `lj 0 0 0` (1-2, 1-3, 1-4 pairs along a chain are its
+/// index neighbours; `coul 1 1 1` keeps them in the neighbour list, as BPM wants). Binned
+/// neighbour lists with `skin` (m), so the deck scales out with MPI.
+fn granular_pair(contacts: &Contacts, skin: f64) -> Result<String, StudyError> {
+    let law = &contacts.law;
+    let refuse = |what: &str| {
+        Err(StudyError::Input(format!(
+            "export-lammps writes the Silbert contact (gran/hooke/history, gran/hertz/history) \
+             only: {what}"
+        )))
+    };
+    if law.damping != Damping::Silbert {
+        return refuse(&format!(
+            "particle.contact.damping = \"{}\" is not exported; use \"silbert\"",
+            law.damping.name()
+        ));
+    }
+    if law.rolling_friction != 0.0 {
+        return refuse("particle.contact.rolling_friction has no gran/*/history term; set it to 0");
+    }
+    if law.cohesion != 0.0 {
+        return refuse("particle.contact.cohesion has no gran/*/history term; set it to 0");
+    }
+    let weights = match contacts.chain_exclusion {
+        0 | 1 => "0 1 1",
+        2 => "0 0 1",
+        3 => "0 0 0",
+        n => {
+            return Err(StudyError::Input(format!(
+                "export-lammps maps particle.contact.excluded_neighbours to LAMMPS special \
+                 bonds (1-2, 1-3, 1-4 only): {n} is beyond 3; use at most 3"
+            )))
+        }
+    };
+    let style = match law.spring {
+        NormalSpring::Hooke => "gran/hooke/history",
+        NormalSpring::Hertz => "gran/hertz/history",
+    };
+    Ok(format!(
+        "special_bonds lj {weights} coul 1 1 1\n\
+         pair_style {style} {:e} {:e} {:e} {:e} {:e} 1{}\npair_coeff * *\n\
+         neighbor {skin:.6e} bin\nneigh_modify every 1 delay 0 check yes",
+        law.normal_stiffness,
+        law.tangential_stiffness,
+        law.normal_damping,
+        law.tangential_damping,
+        law.friction,
+        if law.limit_damping {
+            " limit_damping"
+        } else {
+            ""
+        }
+    ))
 }
 
 /// The dump commands of a deck: every `every` steps an atoms dump in the layout of the
