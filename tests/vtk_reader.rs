@@ -272,3 +272,125 @@ fn vtk_reads_the_frames_of_runs() {
         ]}),
     );
 }
+
+/// A weave's frames carry `yarn_id`: a particle frame of a 2 × 2 plain weave written by the
+/// run recorder (spheres: point data; atoms.dump: a column) and a line frame with the yarn of
+/// each segment (cell data), read back by VTK. Warps are yarns 0–1, wefts 2–3.
+#[test]
+fn vtk_reads_the_yarn_ids_of_a_weave() {
+    use fibermech::bridge::convert::particle_model::build_chain_model;
+    use fibermech::bridge::study::parse_case;
+    use fibermech::bridge::study::record::{frame_settings, Recorder};
+    let Some(python) = python() else { return };
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("vtk_weave");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let case = parse_case(
+        r#"name = "weave_frames"
+representation = "particle"
+[[material]]
+name = "IM7"
+youngs_modulus = 276e9
+shear_modulus = 16e9
+density = 1780.0
+conductivity = 5.4
+heat_capacity = 700.0
+[geometry]
+kind = "weave"
+pattern = "plain"
+warp_yarns = 2
+weft_yarns = 2
+warp_spacing = 1.0e-4
+weft_spacing = 1.0e-4
+yarn_width = 6.0e-5
+yarn_height = 2.0e-5
+material = "IM7"
+lumped_fibers = 2
+[particle]
+sphere_spacing = 1.0e-5
+[test]
+kind = "conductivity"
+t_hot = 400.0
+t_cold = 300.0
+contact_conductance = 1.0e5
+strain_rate = 1.0
+duration = 1.0e-6
+"#,
+        &dir.join("case.toml"),
+    )
+    .unwrap();
+    let yarns = case.weave().unwrap().yarn_of_fiber.clone();
+    assert_eq!(yarns, [0, 0, 1, 1, 2, 2, 3, 3]);
+    let model = build_chain_model(&case.material, &case.particle, case.fibers(), false).unwrap();
+    fn quiet(_: fibermech::bridge::study::record::Phase, _: usize, _: usize) {}
+    let mut recorder = Recorder::new(&quiet, Some(frame_settings(&dir, false, Some(&yarns))));
+    recorder.particles(&model.system).unwrap();
+    let n = model.system.particles.len();
+    // The last sphere is on the last weft (yarn 3), the first on the first warp (yarn 0).
+    run_reader(
+        &python,
+        &dir,
+        "weave_spheres",
+        json!({"pvd": dir.join("vtk/spheres.pvd"), "frames": [
+            {"file": "spheres_0000.vtp", "time": 0.0, "points": n, "verts": n, "lines": 0, "values": [
+                {"data": "point", "name": "yarn_id", "tuple": 0, "value": [0.0]},
+                {"data": "point", "name": "yarn_id", "tuple": n - 1, "value": [3.0]},
+                {"data": "point", "name": "yarn_id", "reduce": "max", "value": [3.0]},
+            ]},
+        ]}),
+    );
+    let dump = std::fs::read_to_string(dir.join("atoms.dump")).unwrap();
+    assert!(
+        dump.contains("ITEM: ATOMS id type x y z radius vx vy vz yarn_id\n"),
+        "{}",
+        &dump[..400.min(dump.len())]
+    );
+
+    // A line frame of the same fibers: one cell per segment, its fiber's yarn.
+    let fibers = &case.fibers().fibers;
+    let mut positions = Vec::new();
+    let mut segments = Vec::new();
+    let mut yarn_id = Vec::new();
+    let mut fiber_id = Vec::new();
+    for (f, fiber) in fibers.iter().enumerate() {
+        let start = positions.len();
+        positions.extend_from_slice(&fiber.points);
+        for k in 0..fiber.points.len() - 1 {
+            segments.push([start + k, start + k + 1]);
+            yarn_id.push(yarns[f]);
+            fiber_id.push(f);
+        }
+    }
+    let (nodes, cells) = (positions.len(), segments.len());
+    let zeros3 = vec![[0.0; 3]; nodes];
+    let zeros = vec![0.0; cells];
+    let frame = line_frame(&LineFrame {
+        positions: &positions,
+        displacement: &zeros3,
+        nodal_force: &zeros3,
+        segments: &segments,
+        axial_strain: &zeros,
+        tension_n: &zeros,
+        bending_moment_nm: &zeros,
+        twist_moment_nm: &zeros,
+        damage: &zeros,
+        broken: &vec![false; cells],
+        fiber_id: &fiber_id,
+        yarn_id: Some(&yarn_id),
+    })
+    .unwrap();
+    write_vtp(&dir.join("line_0000.vtp"), &frame, Encoding::Binary).unwrap();
+    write_pvd(&dir.join("line.pvd"), &[(0.0, "line_0000.vtp")]).unwrap();
+    run_reader(
+        &python,
+        &dir,
+        "weave_line",
+        json!({"pvd": dir.join("line.pvd"), "frames": [
+            {"file": "line_0000.vtp", "time": 0.0, "points": nodes, "verts": 0, "lines": cells, "values": [
+                {"data": "cell", "name": "yarn_id", "tuple": 0, "value": [0.0]},
+                {"data": "cell", "name": "yarn_id", "tuple": cells - 1, "value": [3.0]},
+                {"data": "cell", "name": "yarn_id", "reduce": "sum", "value": [yarn_id.iter().sum::<usize>() as f64]},
+            ]},
+        ]}),
+    );
+}
