@@ -246,3 +246,70 @@ fn exported_weave_deck_runs_the_same_first_steps_in_lammps() {
         "without contacts: |Δx| {nx:e} m, |ΔF| {nf:e} N"
     );
 }
+
+/// BENCHMARKS: `export-lammps` of the 4 × 4 plain weave (`studies/weave_plain_4x4_im7.toml`'s
+/// cell, 3 lumped fibers per yarn, Hooke contact), and steps per second of the same dynamics in
+/// LAMMPS (1 MPI task) and in our particle backend. Run with
+/// `cargo test --release --test weave_export_lammps bench -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn bench_weave_steps_lammps_and_particle_backend() {
+    let lmp = std::env::var("FIBERMECH_LMP").expect("FIBERMECH_LMP");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("weave_bench_lammps");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = CASE
+        .replace("warp_yarns = 2", "warp_yarns = 4")
+        .replace("weft_yarns = 2", "weft_yarns = 4")
+        .replace("lumped_fibers = 1", "lumped_fibers = 3");
+    let case_path = dir.join("case.toml");
+    std::fs::write(&case_path, &text).unwrap();
+    let deck = dir.join("deck");
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args(["export-lammps", case_path.to_str().unwrap(), deck.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let export = start.elapsed().as_secs_f64();
+    let steps = 20_000;
+    let case = parse_case(&text, &case_path).unwrap();
+    let mut sys = build_chain_model(&case.material, &case.particle, case.fibers(), false)
+        .unwrap()
+        .system;
+    let positions = sys.particles.position.clone();
+    for (v, x) in sys.particles.velocity.iter_mut().zip(&positions) {
+        *v = velocity(*x);
+    }
+    let script = std::fs::read_to_string(deck.join("in.fibermech.lmp")).unwrap();
+    let dynamics = format!(
+        "\nundump atoms\nundump bonds\nvariable vx atom 2.5e4*(y-1.0e-4)\n\
+         variable vy atom -2.5e4*(x-1.0e-4)\nvariable vz atom -1.25e5*z\n\
+         velocity all set v_vx v_vy v_vz\nfix integrate all nve/bpm/sphere\ntimestep {:e}\n\
+         thermo {steps}\nrun {steps}\n",
+        sys.dt
+    );
+    std::fs::write(deck.join("in.bench.lmp"), script + &dynamics).unwrap();
+    let start = std::time::Instant::now();
+    let out = Command::new(&lmp)
+        .args(["-in", "in.bench.lmp", "-log", "none"])
+        .current_dir(&deck)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let lammps = start.elapsed().as_secs_f64();
+    sys.setup();
+    let start = std::time::Instant::now();
+    sys.run(steps);
+    let ours = start.elapsed().as_secs_f64();
+    println!(
+        "{} spheres, {} bonds, {} contacts at the end: export {export:.3} s; {steps} steps: \
+         LAMMPS {lammps:.2} s ({:.0} steps/s, incl. start-up), fibermech {ours:.2} s ({:.0} steps/s)",
+        sys.particles.len(),
+        sys.bonds.len(),
+        sys.active_contacts(),
+        steps as f64 / lammps,
+        steps as f64 / ours
+    );
+}
