@@ -90,7 +90,9 @@ enum Command {
     /// yarn run), written into DIR.
     Plot { dir: PathBuf },
     /// Write the fiber geometry of a case (generated or read) as a JSON fiber file; a weave also
-    /// prints its summary (JSON) on stdout.
+    /// prints its summary (JSON) on stdout. A resin network is written as its particles, box
+    /// and bonds (JSON), its summary (packing fraction, contacts and bonds per particle,
+    /// porosity) on stdout.
     Generate {
         case: PathBuf,
         #[arg(long, default_value = "fibers.json")]
@@ -805,6 +807,27 @@ fn compare(case_path: &Path, out: &Path, json: bool) -> Result<ExitCode, CliErro
 
 fn generate(case_path: &Path, out: &Path, vtk: Option<&Path>) -> Result<ExitCode, CliError> {
     let case = Case::load(case_path)?;
+    if let Some((set, summary)) = case.particle_set() {
+        if vtk.is_some() {
+            return Err(CliError::Command(
+                "--vtk writes fibers; a resin network is written as particles (JSON) only".into(),
+            ));
+        }
+        let text = serde_json::to_string(set).expect("plain numbers encode");
+        std::fs::write(out, text)
+            .map_err(|e| CliError::Command(format!("cannot write {}: {e}", out.display())))?;
+        println!(
+            "{}",
+            serde_json::to_string_pretty(summary).expect("plain numbers encode")
+        );
+        eprintln!(
+            "{} particles, {} bonds written to {}",
+            set.positions.len(),
+            set.bonds.len(),
+            out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let fibers = case.fibers();
     crate::bridge::geometry::write_fibers_json(fibers, out)
         .map_err(|e| CliError::Command(e.to_string()))?;

@@ -28,9 +28,10 @@
 //! steps = 10
 //! ```
 
+use super::geometry::resin_network::ResinNetworkSummary;
 use super::geometry::spec::GeometrySpec;
 use super::geometry::weave::{WeaveLayout, WeaveSummary};
-use super::geometry::FiberSet;
+use super::geometry::{FiberSet, ParticleSet};
 use super::memory;
 use crate::line::contact::segment_obstacle::Obstacle;
 use crate::line::contact::segment_segment::ContactSettings;
@@ -267,6 +268,9 @@ pub struct Case {
     fibers: FiberSet,
     /// A weave's layout (yarn of each fiber, yarn paths), built with the fibers.
     weave: Option<WeaveLayout>,
+    /// A particle geometry (`[geometry] kind = "resin_network"`) and its summary; the fiber set
+    /// is then empty.
+    particles: Option<(ParticleSet, ResinNetworkSummary)>,
 }
 
 impl Case {
@@ -337,8 +341,29 @@ impl Case {
                 points,
             )?;
         }
+        if geometry.is_particles() && representation != Representation::Particle {
+            return Err(CaseError::new(
+                path,
+                "representation",
+                "`[geometry] kind = \"resin_network\"` is made of particles, not fibers: it runs \
+                 only with representation = \"particle\""
+                    .into(),
+            ));
+        }
+        if let GeometrySpec::ResinNetwork(spec) = &geometry {
+            let (particles, key) = spec.size();
+            check_memory(
+                path,
+                &format!("geometry.{key}"),
+                memory::particle_bytes(particles),
+                &format!("{particles:.2e} particles"),
+            )?;
+        }
         let (fibers, weave) = geometry
             .build_with_layout(case_dir, &names)
+            .map_err(geometry_error)?;
+        let particles = geometry
+            .build_particles(&file.material)
             .map_err(geometry_error)?;
         if let GeometrySpec::File { .. } = geometry {
             let points = fibers.point_count() as f64;
@@ -377,6 +402,7 @@ impl Case {
             damage: file.damage,
             fibers,
             weave,
+            particles,
         };
         Ok(case)
     }
@@ -390,6 +416,12 @@ impl Case {
     /// finite points, radii and materials, and no two fibers overlapping.
     pub fn fibers(&self) -> &FiberSet {
         &self.fibers
+    }
+
+    /// The particle geometry of the case (a resin network) and its summary, built when the case
+    /// was parsed; `None` for fibers.
+    pub fn particle_set(&self) -> Option<&(ParticleSet, ResinNetworkSummary)> {
+        self.particles.as_ref()
     }
 
     /// The layout of a generated weave (`[geometry] kind = "weave"`), `None` otherwise.
@@ -489,21 +521,22 @@ fn key_holding(table: &toml::Table, value: &str) -> Option<String> {
 /// key named (`geometry.segments`, `geometry.blend.radius`, `geometry.kind` for an unknown kind).
 fn read_geometry(table: &toml::Table) -> Result<GeometrySpec, (String, String)> {
     let mut keys = table.clone();
-    let kind = match keys.remove("kind") {
-        Some(toml::Value::String(kind)) => kind,
-        Some(other) => {
-            return Err((
+    let kind =
+        match keys.remove("kind") {
+            Some(toml::Value::String(kind)) => kind,
+            Some(other) => {
+                return Err((
+                    "geometry.kind".into(),
+                    format!("must be a string (the geometry kind), got {other}"),
+                ))
+            }
+            None => return Err((
                 "geometry.kind".into(),
-                format!("must be a string (the geometry kind), got {other}"),
-            ))
-        }
-        None => {
-            return Err((
-                "geometry.kind".into(),
-                "missing: set the geometry kind (straight_fiber, file, yarn or weave)".into(),
-            ))
-        }
-    };
+                "missing: set the geometry kind (straight_fiber, file, yarn, weave, weave3d or \
+                 resin_network)"
+                    .into(),
+            )),
+        };
     // Read as the externally tagged variant `[kind] keys…`; its path below `geometry.kind`.
     let variant = format!("geometry.{kind}");
     let kind_name = kind.clone();

@@ -9,6 +9,7 @@ pub mod granular;
 pub mod heat;
 pub mod integrator;
 pub mod neighbor;
+pub mod periodic;
 pub mod relax;
 pub mod rupture;
 pub mod settings;

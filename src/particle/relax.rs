@@ -109,25 +109,41 @@ impl ParticleSystem {
     /// Relaxes to static equilibrium with the constrained components held fixed (velocities
     /// of constrained components are zero during relaxation). Velocities are zero on return.
     pub fn relax(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
-        // Run the whole loop on a pool thread, so the many small parallel loops inside do not
-        // each pay the cost of entering the pool.
-        rayon::scope(|_| self.fire(opts))
+        let (trans, rot) = self.stiffness_row_sums();
+        let mass: Vec<f64> = trans
+            .iter()
+            .map(|&k| if k > 0.0 { k } else { 1.0 })
+            .collect();
+        self.relax_with_masses(opts, &mass, &rot)
     }
 
-    fn fire(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
+    /// [`ParticleSystem::relax`] on the given fictitious masses m̃ (N/m) and inertias Ĩ
+    /// (N·m/rad; 0: the particle does not rotate), e.g. the stiffness row sums at the current
+    /// contact overlaps instead of the fixed Hertz estimate of `stiffness_row_sums`.
+    pub fn relax_with_masses(
+        &mut self,
+        opts: &RelaxOptions,
+        mass: &[f64],
+        inertia: &[f64],
+    ) -> Result<RelaxReport, RelaxError> {
+        // Run the whole loop on a pool thread, so the many small parallel loops inside do not
+        // each pay the cost of entering the pool.
+        rayon::scope(|_| self.fire(opts, mass, inertia))
+    }
+
+    fn fire(
+        &mut self,
+        opts: &RelaxOptions,
+        mass: &[f64],
+        inertia: &[f64],
+    ) -> Result<RelaxReport, RelaxError> {
         const N_MIN: usize = 5;
         const F_INC: f64 = 1.1;
         const F_DEC: f64 = 0.5;
         const ALPHA0: f64 = 0.1;
         const F_ALPHA: f64 = 0.99;
         const DT_MAX: f64 = 1.0;
-        let (trans, rot) = self.stiffness_row_sums();
         let n = self.particles.len();
-        let mass: Vec<f64> = trans
-            .iter()
-            .map(|&k| if k > 0.0 { k } else { 1.0 })
-            .collect();
-        let inertia: Vec<f64> = rot.clone();
         let lc = opts.length_scale;
         let mut v = vec![[0.0; 3]; n];
         let mut w = vec![[0.0; 3]; n];

@@ -154,6 +154,19 @@ impl Bonds {
         critical: CriticalLoads,
     ) {
         let rest = crate::math::vector::sub(positions[pair[0]], positions[pair[1]]);
+        self.push_rest(pair, rest, stiffness, damping, critical);
+    }
+
+    /// Adds an intact bond between a and b at rest with the bond vector `rest` = x_a − x_b (m),
+    /// e.g. its minimum image in a periodic box.
+    pub fn push_rest(
+        &mut self,
+        pair: [usize; 2],
+        rest: Vec3,
+        stiffness: RotationalStiffness,
+        damping: RotationalDamping,
+        critical: CriticalLoads,
+    ) {
         self.pair.push(pair);
         self.rest_length.push(crate::math::vector::norm(rest));
         self.rest_vector.push(rest);

@@ -129,7 +129,8 @@ impl ParticleSystem {
                     return out;
                 }
                 let pair = self.bonds.pair[k];
-                let ends = [self.end(pair[0]), self.end(pair[1])];
+                let (a, b) = self.bond_ends(k);
+                let ends = [a, b];
                 for (side_c, &pc) in pair.iter().enumerate() {
                     for col in start[pc]..start[pc + 1] {
                         let dof = &dofs[col];

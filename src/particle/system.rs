@@ -9,6 +9,7 @@ use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::neighbor::{Domain, NeighborList};
+use super::periodic::bond_ends;
 use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
 use super::state::{Bonds, Constraint, Kinematics, Particles, NO_CONSTRAINT};
 use crate::math::vector::*;
@@ -240,9 +241,9 @@ impl ParticleSystem {
     /// smoothing as in the force evaluation; 0 for a broken bond. For output: the bond does not
     /// break here.
     pub fn bond_tension(&self, k: usize) -> f64 {
-        let [a, b] = self.bonds.pair[k];
-        let (loads, _, _) = self.bond_loads_at(k, &self.end(a), &self.end(b), false);
-        let towards_a = unit_or_zero(sub(self.particles.position[a], self.particles.position[b]));
+        let (a, b) = self.bond_ends(k);
+        let (loads, _, _) = self.bond_loads_at(k, &a, &b, false);
+        let towards_a = unit_or_zero(sub(a.x, b.x));
         dot(loads.force_b, towards_a)
     }
 
@@ -250,6 +251,29 @@ impl ParticleSystem {
     #[inline]
     pub fn end(&self, i: usize) -> BondEnd {
         self.particles.kinematics().end(i)
+    }
+
+    /// The two ends of bond k, the second at the periodic image nearest the first
+    /// ([`bond_ends`]).
+    #[inline]
+    pub fn bond_ends(&self, k: usize) -> (BondEnd, BondEnd) {
+        bond_ends(
+            &self.particles.kinematics(),
+            &self.domain,
+            self.bonds.pair[k],
+        )
+    }
+
+    /// The force of bond k on its first particle at the last force evaluation (N); zero for a
+    /// broken bond or before the first evaluation.
+    pub fn bond_force_on_first(&self, k: usize) -> Vec3 {
+        self.bond_loads.get(k).map_or([0.0; 3], |l| l.force_a)
+    }
+
+    /// The force of each contact pair of the neighbour list on its first particle at the last
+    /// force evaluation (N), in pair order.
+    pub fn contact_forces(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.contact_loads.iter().map(|l| l.force_i)
     }
 
     /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
@@ -278,9 +302,8 @@ impl ParticleSystem {
                 let kin = self.particles.kinematics();
                 for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
                     let k = first + o;
-                    let [ia, ib] = self.bonds.pair[k];
-                    let (loads, energy, broke) =
-                        self.bond_loads_at(k, &kin.end(ia), &kin.end(ib), regular);
+                    let (a, b) = bond_ends(&kin, &self.domain, self.bonds.pair[k]);
+                    let (loads, energy, broke) = self.bond_loads_at(k, &a, &b, regular);
                     *l = loads;
                     *st = (energy, broke);
                 }

@@ -3,9 +3,14 @@
 //! A [`FiberSet`] holds fibers as centerline polylines (SI units, metres) with a radius, a material
 //! name and an optional initial twist of the material frame. Generators (straight fibers, yarns,
 //! weaves) write `FiberSet`s; `bridge` converts them into a line (beam) model or a particle model.
+//!
+//! A [`ParticleSet`] is the other kind of geometry: spheres in a periodic box with the pairs
+//! bonded between them (the resin network, [`resin_network`]). It has no fibers and only a
+//! particle model: `bridge::convert::to_network` turns it into one.
 
 pub mod overlap;
 pub mod packing;
+pub mod resin_network;
 pub mod spec;
 pub mod weave;
 pub mod weave3d;
@@ -45,6 +50,48 @@ pub const MAX_SLENDERNESS: f64 = 1e9;
 #[serde(deny_unknown_fields)]
 pub struct FiberSet {
     pub fibers: Vec<Fiber>,
+}
+
+/// An orthogonal periodic box: the corner `lo` and the edge lengths (m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Box3 {
+    pub lo: [f64; 3],
+    pub length: [f64; 3],
+}
+
+/// Spheres in a periodic box and the bonded pairs: a geometry made of particles, not fibers.
+/// Positions are not wrapped into the box; every pair vector is meant in its minimum image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSet {
+    /// Sphere centres (m).
+    pub positions: Vec<[f64; 3]>,
+    /// Sphere radii (m).
+    pub radii: Vec<f64>,
+    /// Material name of every sphere and bond, one of the case file's `[[material]]` entries.
+    pub material: String,
+    /// The periodic box.
+    pub periodic_box: Box3,
+    /// Bonded pairs (i < j).
+    pub bonds: Vec<[usize; 2]>,
+}
+
+impl ParticleSet {
+    /// The periodic domain of the set, as the particle model uses it.
+    pub fn domain(&self) -> crate::particle::neighbor::Domain {
+        crate::particle::neighbor::Domain::periodic(self.periodic_box.lo, self.periodic_box.length)
+    }
+
+    /// Number of bonds of each particle.
+    pub fn bonds_per_particle(&self) -> Vec<usize> {
+        let mut count = vec![0usize; self.positions.len()];
+        for &[a, b] in &self.bonds {
+            count[a] += 1;
+            count[b] += 1;
+        }
+        count
+    }
 }
 
 /// A geometry that fails validation: which fiber, which field, what is wrong.

@@ -2,10 +2,12 @@
 //! [`FiberSet`] from it (finite points, radii, known materials, no overlapping fibers).
 
 use super::overlap::{worst_overlap, OVERLAP_TOLERANCE};
+use super::resin_network::{ResinNetworkSpec, ResinNetworkSummary};
 use super::weave::{generate_weave, WeaveLayout, WeaveSpec};
 use super::weave3d::{generate_weave3d, Weave3dSpec};
 use super::yarn::{generate_yarn, YarnSpec};
-use super::{straight_fiber, FiberSet};
+use super::{straight_fiber, FiberSet, ParticleSet};
+use crate::material::Material;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -39,6 +41,9 @@ pub enum GeometrySpec {
     Weave(WeaveSpec),
     /// A 3-D woven fabric: warp and weft layers bound by binder yarns (keys: [`Weave3dSpec`]).
     Weave3d(Weave3dSpec),
+    /// Phenolic resin as a random bonded particle network in a periodic box (keys:
+    /// [`ResinNetworkSpec`]): particles, not fibers ([`GeometrySpec::build_particles`]).
+    ResinNetwork(ResinNetworkSpec),
 }
 
 fn default_direction() -> [f64; 3] {
@@ -62,6 +67,9 @@ impl GeometrySpec {
         }
         if let GeometrySpec::Weave3d(spec) = self {
             return spec.check().map_err(|e| error(&e.field, e.message));
+        }
+        if let GeometrySpec::ResinNetwork(spec) = self {
+            return spec.check().map_err(|e| error(e.field, e.message));
         }
         let GeometrySpec::StraightFiber {
             length,
@@ -112,7 +120,41 @@ impl GeometrySpec {
             GeometrySpec::Yarn(spec) => Some(spec.size()),
             GeometrySpec::Weave(spec) => Some(spec.size()),
             GeometrySpec::Weave3d(spec) => Some(spec.size()),
+            GeometrySpec::ResinNetwork(_) => None,
         }
+    }
+
+    /// Whether the geometry is made of particles (a [`ParticleSet`]) rather than fibers.
+    pub fn is_particles(&self) -> bool {
+        matches!(self, GeometrySpec::ResinNetwork(_))
+    }
+
+    /// Builds a particle geometry (a resin network) of `materials`, with its summary; `None`
+    /// for a fiber geometry.
+    pub fn build_particles(
+        &self,
+        materials: &[Material],
+    ) -> Result<Option<(ParticleSet, ResinNetworkSummary)>, GeometrySpecError> {
+        let GeometrySpec::ResinNetwork(spec) = self else {
+            return Ok(None);
+        };
+        let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+        let resin = materials
+            .iter()
+            .find(|m| m.name == spec.material)
+            .ok_or_else(|| {
+                error(
+                    "material",
+                    format!(
+                        "unknown material `{}`; define it in a [[material]] table (known: {})",
+                        spec.material,
+                        known.join(", ")
+                    ),
+                )
+            })?;
+        spec.build(resin)
+            .map(Some)
+            .map_err(|e| error(e.field, e.message))
     }
 
     /// Builds and validates the fibers: finite points, radii and materials (one of `materials`),
@@ -127,7 +169,8 @@ impl GeometrySpec {
     }
 
     /// [`GeometrySpec::build`], with the weave's layout (yarn of each fiber, yarn paths) for a
-    /// weave.
+    /// weave; a particle geometry has no fibers (the empty set, see
+    /// [`GeometrySpec::build_particles`]).
     pub fn build_with_layout(
         &self,
         case_dir: &Path,
@@ -163,6 +206,7 @@ impl GeometrySpec {
                 layout = Some(l);
                 set
             }
+            GeometrySpec::ResinNetwork(_) => return Ok((FiberSet::default(), None)),
         };
         set.validate(materials).map_err(|e| match self {
             GeometrySpec::File { .. } => {

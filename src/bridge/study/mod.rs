@@ -79,13 +79,17 @@ pub trait TestKeys: Study + DeserializeOwned + 'static {
     const KIND: &'static str;
     const TABLES: &'static [&'static str];
     const LOAD: &'static str;
+    /// Whether the study runs on a particle geometry (a resin network) instead of fibers.
+    const PARTICLE_SET: bool = false;
 }
 
-/// A registry entry: a kind, the tables it reads, its load key and the parser of its keys.
+/// A registry entry: a kind, the tables it reads, its load key, whether it runs on a particle
+/// geometry, and the parser of its keys.
 pub struct StudyKind {
     pub kind: &'static str,
     pub tables: &'static [&'static str],
     pub load: &'static str,
+    pub particle_set: bool,
     parse: fn(&toml::Table) -> Result<Arc<dyn Study>, (String, String)>,
 }
 
@@ -95,6 +99,7 @@ pub const fn study<T: TestKeys>() -> StudyKind {
         kind: T::KIND,
         tables: T::TABLES,
         load: T::LOAD,
+        particle_set: T::PARTICLE_SET,
         parse: parse_keys::<T>,
     }
 }
@@ -153,6 +158,27 @@ fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
             format!("unknown test kind `{}`: one of {}", case.test.kind, known()),
         )
     })?;
+    if case.particle_set().is_some() && !entry.particle_set {
+        let network: Vec<&str> = REGISTRY
+            .iter()
+            .filter(|s| s.particle_set)
+            .map(|s| s.kind)
+            .collect();
+        let runs = if network.is_empty() {
+            "no test runs on one yet".to_string()
+        } else {
+            format!("it runs {}", network.join(", "))
+        };
+        return Err(CaseError::new(
+            path,
+            "test.kind",
+            format!(
+                "the {} test runs on fibers, and `[geometry] kind = \"resin_network\"` is a \
+                 particle network: {runs}",
+                entry.kind
+            ),
+        ));
+    }
     let study = (entry.parse)(&case.test.keys)
         .map_err(|(field, message)| CaseError::new(path, &field, message))?;
     study.check(&case, path)?;

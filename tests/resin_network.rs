@@ -1,0 +1,146 @@
+//! The resin-network generator (`[geometry] kind = "resin_network"`): a jammed frictionless
+//! packing (packing fraction and contacts per particle in the jamming range), seed
+//! reproducibility, bonds within the bonding radius (recomputed here by brute force, ⟨N⟩
+//! growing with R_b) and the achieved porosity.
+
+use fibermech::bridge::geometry::resin_network::{pairs_within, ResinNetworkSpec};
+use fibermech::bridge::geometry::ParticleSet;
+use fibermech::material::Material;
+use fibermech::math::vector::{norm, sub};
+
+/// Sphere diameter of the test networks (m).
+const D: f64 = 5e-6;
+
+fn phenolic() -> Material {
+    Material::elastic("phenolic", 4.0e9, 1.5e9, 1250.0)
+}
+
+/// A 300-sphere network with `extra` keys (TOML lines).
+fn spec(extra: &str) -> ResinNetworkSpec {
+    let text = format!(
+        "particles = 300\ndiameter = {D:e}\nmaterial = \"phenolic\"\npressure = 1e5\n\
+         bonding_radius = {:e}\n{extra}",
+        1.5 * D
+    );
+    toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+#[test]
+fn the_packing_is_jammed_at_the_target_pressure_and_reproducible() {
+    let s = spec("seed = 3");
+    let (set, summary) = s.build(&phenolic()).unwrap();
+    // Frictionless monodisperse spheres jam at random close packing, φ_J ≈ 0.64 (O'Hern et
+    // al. 2003; finite N spreads it by about ±0.01), with the isostatic contact number 2d = 6
+    // on the backbone, a little above at a finite pressure (Z − 6 ∝ (P/E*)^{1/3} for Hertz).
+    assert!(
+        (0.62..0.66).contains(&summary.packing_fraction),
+        "{summary:?}"
+    );
+    assert!(
+        (6.0..6.8).contains(&summary.contacts_per_backbone_particle),
+        "{summary:?}"
+    );
+    assert!(summary.rattler_fraction < 0.05, "{summary:?}");
+    assert!((0.5e5..=1e5).contains(&summary.pressure_pa), "{summary:?}");
+    // Isotropic compression of a random packing: the diagonal of the pressure tensor is the
+    // pressure to within the sampling noise of 300 spheres.
+    for p in summary.pressure_tensor_diagonal_pa {
+        assert!((p / summary.pressure_pa - 1.0).abs() < 0.25, "{summary:?}");
+    }
+    // The box holds the spheres at the reported packing fraction.
+    let v = summary.box_length_m.iter().product::<f64>();
+    let solid = 300.0 * std::f64::consts::PI * D.powi(3) / 6.0;
+    assert!((solid / v - summary.packing_fraction).abs() < 1e-12);
+    let (again, _) = s.build(&phenolic()).unwrap();
+    assert_eq!(set, again, "the same seed gives the same network");
+    let (other, _) = spec("seed = 4").build(&phenolic()).unwrap();
+    assert_ne!(set.positions, other.positions);
+}
+
+/// Every pair (i < j) of `set` within `reach` by brute force over all pairs, minimum image.
+fn brute_force_pairs(set: &ParticleSet, reach: f64) -> Vec<[usize; 2]> {
+    let domain = set.domain();
+    let n = set.positions.len();
+    let mut pairs = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            let r = domain.minimum_image(sub(set.positions[i], set.positions[j]));
+            if norm(r) <= reach {
+                pairs.push([i, j]);
+            }
+        }
+    }
+    pairs
+}
+
+#[test]
+fn bonds_are_the_pairs_within_the_bonding_radius_and_grow_with_it() {
+    let (set, summary) = spec("seed = 5").build(&phenolic()).unwrap();
+    assert_eq!(set.bonds, brute_force_pairs(&set, 1.5 * D));
+    let counts = set.bonds_per_particle();
+    assert_eq!(summary.bond_histogram.iter().sum::<usize>(), 300);
+    for (k, &n) in summary.bond_histogram.iter().enumerate() {
+        assert_eq!(n, counts.iter().filter(|&&c| c == k).count());
+    }
+    assert!((summary.mean_bonds_per_particle - 2.0 * set.bonds.len() as f64 / 300.0).abs() < 1e-12);
+    // Every touching pair is bonded: at least the contact number; seeds: 10–17 at R_b ≈ 1.5 D.
+    assert!(
+        (10.0..17.0).contains(&summary.mean_bonds_per_particle),
+        "{summary:?}"
+    );
+    let mut last = 0.0;
+    for ratio in [1.05, 1.2, 1.35, 1.5, 1.65] {
+        let bonds = pairs_within(&set.positions, &set.domain(), ratio * D);
+        assert_eq!(bonds, brute_force_pairs(&set, ratio * D));
+        let mean = 2.0 * bonds.len() as f64 / 300.0;
+        assert!(mean > last, "R_b = {ratio} D: ⟨N⟩ = {mean} after {last}");
+        last = mean;
+    }
+}
+
+#[test]
+fn pores_reach_the_porosity_within_one_percent() {
+    let mut pores = Vec::new();
+    for (porosity, pore) in [(0.01, 0.5), (0.1, 0.5), (0.1, 1.5)] {
+        let extra = format!(
+            "seed = 6\nporosity = {porosity}\npore_radius = {:e}",
+            pore * D
+        );
+        let (set, summary) = spec(&extra).build(&phenolic()).unwrap();
+        assert!(
+            (summary.porosity - porosity).abs() <= 0.01 * porosity,
+            "{porosity}: {summary:?}"
+        );
+        assert_eq!(set.positions.len(), summary.particles);
+        assert_eq!(
+            summary.particles,
+            300 - (porosity * 300.0_f64).round() as usize
+        );
+        assert!(summary.pores >= 1);
+        pores.push(summary.pores);
+        assert_eq!(set.bonds, brute_force_pairs(&set, 1.5 * D));
+    }
+    // A pore of radius 1.5 D holds about 0.64 (3)³ ≈ 17 spheres, one of 0.5 D at most one
+    // or two: the same porosity takes far fewer large pores.
+    assert!(3 * pores[2] < pores[1], "{pores:?}");
+}
+
+#[test]
+fn bad_keys_are_named() {
+    let e = spec("porosity = 0.1").check().unwrap_err();
+    assert_eq!(e.field, "pore_radius");
+    let e = spec("porosity = 1.2\npore_radius = 1e-6")
+        .check()
+        .unwrap_err();
+    assert_eq!(e.field, "porosity");
+    let e = spec("start_packing_fraction = 0.7").check().unwrap_err();
+    assert_eq!(e.field, "start_packing_fraction");
+    let mut s = spec("");
+    s.bonding_radius = 0.5 * D;
+    assert_eq!(s.check().unwrap_err().field, "bonding_radius");
+    s.bonding_radius = f64::NAN;
+    assert_eq!(s.check().unwrap_err().field, "bonding_radius");
+    let mut s = spec("");
+    s.particles = 10;
+    assert_eq!(s.check().unwrap_err().field, "particles");
+}
