@@ -82,6 +82,17 @@ fn weave3d(from: &str, to: &str) -> String {
     geometry(&body.replacen(from, to, 1))
 }
 
+/// BASE as a 60-sphere resin network (particle representation) with `from` replaced by `to`.
+fn resin(from: &str, to: &str) -> String {
+    let body = "kind = \"resin_network\"\nparticles = 60\ndiameter = 5.0e-6\nmaterial = \"phenolic\"\npressure = 1.0e5\nbonding_radius = 7.5e-6";
+    let phenolic = "[[material]]\nname = \"phenolic\"\nyoungs_modulus = 4.0e9\nshear_modulus = 1.5e9\ndensity = 1250.0\n[geometry]";
+    let text = geometry(body)
+        .replacen("\"line\"", "\"particle\"", 1)
+        .replacen("[geometry]", phenolic, 1);
+    assert!(text.contains(from), "`{from}` is not in the resin case");
+    text.replacen(from, to, 1)
+}
+
 /// A capstan case (the validation case, smaller) with `[test]` keys replaced.
 fn capstan(from: &str, to: &str) -> String {
     let text = test(
@@ -344,6 +355,17 @@ fn inputs() -> Vec<Bad> {
         bad("weave", "weave3d_period", case(weave3d("weft_yarns = 2", "weft_yarns = 3")), &["geometry.weft_yarns", "multiple of 2"]),
         bad("weave", "weave3d_unknown_key", case(weave3d("layers = 2", "layers = 2\nlayer = 3")), &["geometry", "layer"]),
         bad("weave", "weave_waviness_too_large", case(weave("lumped_fibers = 3", "lumped_fibers = 3\n[[geometry.defect]]\nkind = \"waviness\"\ndirection = \"warp\"\namplitude = 8.0e-5\nwavelength = 2.0e-4")), &["geometry.defect[0].amplitude", "half the spacing"]),
+        // Resin networks (`[geometry] kind = "resin_network"`): particles, not fibers.
+        bad("resin", "resin_line_representation", case(resin("\"particle\"", "\"line\"")), &["representation", "resin_network", "representation = \"particle\""]),
+        bad("resin", "resin_fiber_test", case(resin("", "")), &["test.kind", "cantilever", "runs on fibers", "particle network"]),
+        bad("resin", "resin_porosity_without_pore_radius", case(resin("bonding_radius = 7.5e-6", "bonding_radius = 7.5e-6\nporosity = 0.1")), &["geometry.pore_radius", "porosity"]),
+        bad("resin", "resin_bonding_radius_below_diameter", case(resin("bonding_radius = 7.5e-6", "bonding_radius = 2.0e-6")), &["geometry.bonding_radius", "diameter"]),
+        bad("resin", "resin_negative_pressure", case(resin("pressure = 1.0e5", "pressure = -1.0e5")), &["geometry.pressure", "> 0"]),
+        bad("resin", "resin_few_particles", case(resin("particles = 60", "particles = 10")), &["geometry.particles", "at least 50"]),
+        bad("resin", "resin_unknown_material", case(resin("material = \"phenolic\"\npressure", "material = \"epoxy\"\npressure")), &["geometry.material", "epoxy", "[[material]]"]),
+        bad("resin", "resin_poisson_ratio", case(resin("material = \"phenolic\"\npressure", "material = \"IM7\"\npressure")), &["geometry.material", "Poisson ratio", "shear_modulus"]),
+        bad("resin", "resin_box_too_small", case(resin("bonding_radius = 7.5e-6", "bonding_radius = 1.2e-5")), &["geometry.particles", "too small", "bonding_radius"]),
+        bad("resin", "resin_unknown_key", case(resin("particles = 60", "particles = 60\nbond_radius = 1e-6")), &["geometry", "bond_radius"]),
         // compare: a case that cannot run as one representation says which and why.
         bad("compare", "compare_damage", compare(test("kind = \"tension\"\nstrain = 0.01") + "[damage]\nlaw = \"critical_force\"\n"), &["[damage]", "no particle counterpart", "remove it"]),
         bad("compare", "compare_capstan", compare(capstan("steps = 4", "steps = 4")), &["cannot run as representation = \"particle\"", "capstan"]),
