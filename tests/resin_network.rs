@@ -42,11 +42,20 @@ fn the_packing_is_jammed_at_the_target_pressure_and_reproducible() {
     );
     assert!(summary.rattler_fraction < 0.05, "{summary:?}");
     assert!((0.5e5..=1e5).contains(&summary.pressure_pa), "{summary:?}");
-    // Isotropic compression of a random packing: the diagonal of the pressure tensor is the
-    // pressure to within the sampling noise of 300 spheres.
-    for p in summary.pressure_tensor_diagonal_pa {
-        assert!((p / summary.pressure_pa - 1.0).abs() < 0.25, "{summary:?}");
+    // Isotropic compression of a random packing: the pressure tensor is P times the identity
+    // to within the sampling noise of 300 spheres.
+    let tensor = summary.pressure_tensor_pa;
+    for (a, row) in tensor.iter().enumerate() {
+        for (b, p) in row.iter().enumerate() {
+            let identity = if a == b { 1.0 } else { 0.0 };
+            assert!(
+                (p / summary.pressure_pa - identity).abs() < 0.25,
+                "{summary:?}"
+            );
+        }
     }
+    let trace = tensor[0][0] + tensor[1][1] + tensor[2][2];
+    assert!((trace / 3.0 - summary.pressure_pa).abs() < 1e-9 * summary.pressure_pa);
     // The box holds the spheres at the reported packing fraction.
     let v = summary.box_length_m.iter().product::<f64>();
     let solid = 300.0 * std::f64::consts::PI * D.powi(3) / 6.0;
@@ -143,4 +152,21 @@ fn bad_keys_are_named() {
     let mut s = spec("");
     s.particles = 10;
     assert_eq!(s.check().unwrap_err().field, "particles");
+}
+
+#[test]
+fn the_network_does_not_depend_on_the_thread_count() {
+    // 600 spheres: more than one chunk of the parallel loops (512).
+    let s = ResinNetworkSpec {
+        particles: 600,
+        ..spec("seed = 7")
+    };
+    let build = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| s.build(&phenolic()).unwrap())
+    };
+    assert_eq!(build(1), build(2));
 }

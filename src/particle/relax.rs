@@ -183,19 +183,24 @@ impl ParticleSystem {
                 }
             };
             // Power P = F·v + T·ω, and the norms used by the FIRE mixing (torques in force
-            // units T/l_c, rates in velocity units ω l_c).
-            let (power, vv, ff) = (0..n)
+            // units T/l_c, rates in velocity units ω l_c), summed over fixed chunks of
+            // particles and the chunks added in order: the same bits on any number of threads.
+            let partial: Vec<(f64, f64, f64)> = (0..n.div_ceil(MIN_CHUNK))
                 .into_par_iter()
-                .with_min_len(MIN_CHUNK)
-                .map(|i| {
-                    let (f, t) = free_loads(i);
-                    (
-                        dot(f, v[i]) + dot(t, w[i]),
-                        dot(v[i], v[i]) + lc * lc * dot(w[i], w[i]),
-                        dot(f, f) + dot(t, t) / (lc * lc),
-                    )
+                .map(|c| {
+                    (c * MIN_CHUNK..((c + 1) * MIN_CHUNK).min(n)).fold((0.0, 0.0, 0.0), |acc, i| {
+                        let (f, t) = free_loads(i);
+                        (
+                            acc.0 + dot(f, v[i]) + dot(t, w[i]),
+                            acc.1 + dot(v[i], v[i]) + lc * lc * dot(w[i], w[i]),
+                            acc.2 + dot(f, f) + dot(t, t) / (lc * lc),
+                        )
+                    })
                 })
-                .reduce(|| (0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+                .collect();
+            let (power, vv, ff) = partial
+                .iter()
+                .fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
             if power >= 0.0 {
                 let mix = if ff > 0.0 {
                     alpha * (vv / ff).sqrt()

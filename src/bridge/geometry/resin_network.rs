@@ -10,7 +10,7 @@
 //!    below the target `pressure`, then bisected between the last state below and the first
 //!    above until ½ P_target ≤ P ≤ P_target: a jammed random packing just above the jamming
 //!    point (O'Hern et al., Phys. Rev. E 68, 011306, 2003). The box is orthogonal and stays
-//!    cubic (isotropic compression); the summary reports the diagonal of the pressure tensor.
+//!    cubic (isotropic compression); the summary reports the whole pressure tensor.
 //! 2. **Pores.** With `porosity` φ_p > 0, pore centres are drawn uniformly in the box and every
 //!    particle whose centre lies within `pore_radius` R_p of one (minimum image) is deleted,
 //!    until the deleted fraction of particles reaches φ_p; the last pore deletes only the
@@ -114,10 +114,9 @@ pub struct ResinNetworkSummary {
     pub contacts_per_backbone_particle: f64,
     /// Fraction of the packed spheres that are rattlers.
     pub rattler_fraction: f64,
-    /// Virial pressure of the jammed packing (Pa) and the diagonal of its pressure tensor
-    /// (−σ_xx, −σ_yy, −σ_zz).
+    /// Virial pressure P = −tr σ/3 of the jammed packing (Pa) and its pressure tensor −σ.
     pub pressure_pa: f64,
-    pub pressure_tensor_diagonal_pa: [f64; 3],
+    pub pressure_tensor_pa: [Vec3; 3],
     /// Relaxed states of the compression and their FIRE steps in all.
     pub compressions: usize,
     pub relaxation_steps: usize,
@@ -272,7 +271,7 @@ impl ResinNetworkSpec {
             contacts_per_backbone_particle: packing.contacts_per_backbone_particle,
             rattler_fraction: packing.rattler_fraction,
             pressure_pa: packing.pressure,
-            pressure_tensor_diagonal_pa: packing.pressure_diagonal,
+            pressure_tensor_pa: packing.pressure_tensor,
             compressions: packing.compressions,
             relaxation_steps: packing.relaxation_steps,
             porosity: 1.0 - n as f64 / self.particles as f64,
@@ -292,7 +291,7 @@ struct Packing {
     domain: Domain,
     packing_fraction: f64,
     pressure: f64,
-    pressure_diagonal: Vec3,
+    pressure_tensor: [Vec3; 3],
     contacts_per_particle: f64,
     contacts_per_backbone_particle: f64,
     rattler_fraction: f64,
@@ -370,7 +369,7 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
                 domain: sys.domain,
                 packing_fraction: phi,
                 pressure,
-                pressure_diagonal: [-stress[0][0], -stress[1][1], -stress[2][2]],
+                pressure_tensor: stress.map(|row| row.map(|s| -s)),
                 contacts_per_particle: z,
                 contacts_per_backbone_particle: z_backbone,
                 rattler_fraction: rattlers,
