@@ -6,7 +6,8 @@
 //!
 //! A [`ParticleSet`] is the other kind of geometry: spheres in a periodic box with the pairs
 //! bonded between them (the resin network, [`resin_network`]). It has no fibers and only a
-//! particle model: `bridge::convert::to_network` turns it into one.
+//! particle model; its conversion into one, with the bond constants calibrated on the dense
+//! network (issue 14 item 4), is not written yet.
 
 pub mod overlap;
 pub mod packing;
