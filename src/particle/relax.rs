@@ -109,25 +109,41 @@ impl ParticleSystem {
     /// Relaxes to static equilibrium with the constrained components held fixed (velocities
     /// of constrained components are zero during relaxation). Velocities are zero on return.
     pub fn relax(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
-        // Run the whole loop on a pool thread, so the many small parallel loops inside do not
-        // each pay the cost of entering the pool.
-        rayon::scope(|_| self.fire(opts))
+        let (trans, rot) = self.stiffness_row_sums();
+        let mass: Vec<f64> = trans
+            .iter()
+            .map(|&k| if k > 0.0 { k } else { 1.0 })
+            .collect();
+        self.relax_with_masses(opts, &mass, &rot)
     }
 
-    fn fire(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
+    /// [`ParticleSystem::relax`] on the given fictitious masses m̃ (N/m) and inertias Ĩ
+    /// (N·m/rad; 0: the particle does not rotate), e.g. the stiffness row sums at the current
+    /// contact overlaps instead of the fixed Hertz estimate of `stiffness_row_sums`.
+    pub fn relax_with_masses(
+        &mut self,
+        opts: &RelaxOptions,
+        mass: &[f64],
+        inertia: &[f64],
+    ) -> Result<RelaxReport, RelaxError> {
+        // Run the whole loop on a pool thread, so the many small parallel loops inside do not
+        // each pay the cost of entering the pool.
+        rayon::scope(|_| self.fire(opts, mass, inertia))
+    }
+
+    fn fire(
+        &mut self,
+        opts: &RelaxOptions,
+        mass: &[f64],
+        inertia: &[f64],
+    ) -> Result<RelaxReport, RelaxError> {
         const N_MIN: usize = 5;
         const F_INC: f64 = 1.1;
         const F_DEC: f64 = 0.5;
         const ALPHA0: f64 = 0.1;
         const F_ALPHA: f64 = 0.99;
         const DT_MAX: f64 = 1.0;
-        let (trans, rot) = self.stiffness_row_sums();
         let n = self.particles.len();
-        let mass: Vec<f64> = trans
-            .iter()
-            .map(|&k| if k > 0.0 { k } else { 1.0 })
-            .collect();
-        let inertia: Vec<f64> = rot.clone();
         let lc = opts.length_scale;
         let mut v = vec![[0.0; 3]; n];
         let mut w = vec![[0.0; 3]; n];
@@ -167,19 +183,24 @@ impl ParticleSystem {
                 }
             };
             // Power P = F·v + T·ω, and the norms used by the FIRE mixing (torques in force
-            // units T/l_c, rates in velocity units ω l_c).
-            let (power, vv, ff) = (0..n)
+            // units T/l_c, rates in velocity units ω l_c), summed over fixed chunks of
+            // particles and the chunks added in order: the same bits on any number of threads.
+            let partial: Vec<(f64, f64, f64)> = (0..n.div_ceil(MIN_CHUNK))
                 .into_par_iter()
-                .with_min_len(MIN_CHUNK)
-                .map(|i| {
-                    let (f, t) = free_loads(i);
-                    (
-                        dot(f, v[i]) + dot(t, w[i]),
-                        dot(v[i], v[i]) + lc * lc * dot(w[i], w[i]),
-                        dot(f, f) + dot(t, t) / (lc * lc),
-                    )
+                .map(|c| {
+                    (c * MIN_CHUNK..((c + 1) * MIN_CHUNK).min(n)).fold((0.0, 0.0, 0.0), |acc, i| {
+                        let (f, t) = free_loads(i);
+                        (
+                            acc.0 + dot(f, v[i]) + dot(t, w[i]),
+                            acc.1 + dot(v[i], v[i]) + lc * lc * dot(w[i], w[i]),
+                            acc.2 + dot(f, f) + dot(t, t) / (lc * lc),
+                        )
+                    })
                 })
-                .reduce(|| (0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+                .collect();
+            let (power, vv, ff) = partial
+                .iter()
+                .fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
             if power >= 0.0 {
                 let mix = if ff > 0.0 {
                     alpha * (vv / ff).sqrt()
