@@ -267,7 +267,11 @@ fn bench_weave_steps_lammps_and_particle_backend() {
     let deck = dir.join("deck");
     let start = std::time::Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_fibermech"))
-        .args(["export-lammps", case_path.to_str().unwrap(), deck.to_str().unwrap()])
+        .args([
+            "export-lammps",
+            case_path.to_str().unwrap(),
+            deck.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(out.status.success());
