@@ -62,6 +62,9 @@ macro_rules! validation_cases {
 }
 
 validation_cases!(
+    ablation_normal_fibers_im7,
+    ablation_parallel_fibers_im7,
+    ablation_tilted_fiber_im7,
     capstan_2pi_mu01_im7,
     capstan_pi_mu03_im7,
     conductivity_chain_tension_im7,

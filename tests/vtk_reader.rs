@@ -394,3 +394,31 @@ duration = 1.0e-6
         ]}),
     );
 }
+
+/// The frames of an ablation, read back by VTK: the loose tilted fiber of
+/// `validation/ablation_tilted_fiber_im7.toml` leaves whole at step 4 (its 10 segments flagged
+/// `ejected`, beside the anchored fiber's 10) and is gone from step 5 on.
+#[test]
+fn vtk_reads_the_frames_of_an_ablation() {
+    let Some(python) = python() else { return };
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("vtk_ablation");
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = dir.join("run");
+    let summary = run_with_frames("ablation_tilted_fiber_im7.toml", &run, "binary");
+    assert_eq!(summary["pieces_ejected"], 1);
+    let frame = |step: usize, lines: usize, ejected: f64| {
+        json!({"file": format!("ablation_{step:04}.vtp"), "time": step as f64,
+               "points": 2 * lines, "verts": 0, "lines": lines, "values": [
+            {"data": "cell", "name": "ejected", "reduce": "sum", "value": [ejected]},
+            {"data": "point", "name": "radius_m", "reduce": "max", "value": [2.6e-6]},
+        ]})
+    };
+    run_reader(
+        &python,
+        &dir,
+        "ablation_run",
+        json!({"pvd": run.join("vtk/ablation.pvd"), "pvd_frames": 11, "frames": [
+            frame(3, 20, 0.0), frame(4, 20, 10.0), frame(5, 10, 0.0),
+        ]}),
+    );
+}
