@@ -344,6 +344,27 @@ pub fn check_steps(path: &Path, steps: usize) -> Result<(), CaseError> {
     Ok(())
 }
 
+/// The value of the one key given of two alternatives `a` and `b` (`test.<key>`), checked by
+/// `check`; an error naming `test.<a>` when neither or both are given, `meaning` saying what each
+/// is.
+pub fn exactly_one(
+    path: &Path,
+    (a, value_a): (&str, Option<f64>),
+    (b, value_b): (&str, Option<f64>),
+    meaning: &str,
+    check: impl Fn(&str, f64) -> Result<(), CaseError>,
+) -> Result<(), CaseError> {
+    match (value_a, value_b) {
+        (Some(v), None) => check(&format!("test.{a}"), v),
+        (None, Some(v)) => check(&format!("test.{b}"), v),
+        _ => Err(CaseError::new(
+            path,
+            &format!("test.{a}"),
+            format!("give exactly one of {a} and {b} ({meaning})"),
+        )),
+    }
+}
+
 /// A load `value` finite and non-zero (a zero load has no response to measure: its stiffness
 /// would be 0/0), else an error naming `field`.
 pub fn check_load(path: &Path, field: &str, value: f64) -> Result<(), CaseError> {

@@ -8,7 +8,7 @@
 
 use super::line_steps::{contact_settings, newton_settings, solver_error};
 use super::record::{Phase, Recorder};
-use super::{check_steps, require_contact, Study, TestKeys};
+use super::{check_steps, exactly_one, require_contact, Study, TestKeys};
 use crate::bridge::case::{positive, Case, CaseError, Representation};
 use crate::bridge::convert::particle_model::build_chain_model;
 use crate::bridge::convert::to_line::beam_model;
@@ -94,19 +94,13 @@ impl TestKeys for WeaveCompression {
 impl Study for WeaveCompression {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
-        match (self.final_thickness, self.pressure) {
-            (Some(h), None) => positive(path, "test.final_thickness", h)?,
-            (None, Some(p)) => positive(path, "test.pressure", p)?,
-            _ => {
-                return Err(CaseError::new(
-                    path,
-                    "test.final_thickness",
-                    "give exactly one of test.final_thickness (m, the final platen separation) \
-                     and test.pressure (Pa, the final platen pressure)"
-                        .into(),
-                ))
-            }
-        }
+        exactly_one(
+            path,
+            ("final_thickness", self.final_thickness),
+            ("pressure", self.pressure),
+            "m, the final platen separation; Pa, the final platen pressure",
+            |key, v| positive(path, key, v),
+        )?;
         if let Some(k) = self.holding_stiffness {
             positive(path, "test.holding_stiffness", k)?;
         }

@@ -37,7 +37,7 @@
 
 use super::line_steps::{check_physical, newton_settings};
 use super::record::{Phase, Recorder};
-use super::{check_load, check_steps, require_contact, Study, TestKeys};
+use super::{check_load, check_steps, exactly_one, require_contact, Study, TestKeys};
 use crate::bridge::case::{positive, Case, CaseError, Representation};
 use crate::bridge::convert::particle_model::build_chain_model;
 use crate::bridge::convert::to_line::beam_model;
@@ -118,19 +118,13 @@ impl TestKeys for WeaveTighten {
 impl Study for WeaveTighten {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
-        match (self.displacement, self.force) {
-            (Some(u), None) => check_load(path, "test.displacement", u)?,
-            (None, Some(f)) => check_load(path, "test.force", f)?,
-            _ => {
-                return Err(CaseError::new(
-                    path,
-                    "test.displacement",
-                    "give exactly one of displacement (m, each yarn end outward) and force \
-                     (N per yarn)"
-                        .into(),
-                ))
-            }
-        }
+        exactly_one(
+            path,
+            ("displacement", self.displacement),
+            ("force", self.force),
+            "m, each yarn end outward; N per yarn",
+            |key, v| check_load(path, key, v),
+        )?;
         if let Some(k) = self.holding_stiffness {
             positive(path, "test.holding_stiffness", k)?;
         }
