@@ -7,6 +7,9 @@ use fibermech::bridge::study::parse_case;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::last_dump_frame;
+
 #[test]
 fn exported_tension_case_is_the_same_model() {
     let path = Path::new("validation/particle_tension_im7.toml");
@@ -61,25 +64,6 @@ fn exported_tension_case_is_the_same_model() {
     }
 }
 
-/// The last frame of a LAMMPS text dump: its column names and rows.
-fn last_frame(path: &Path, section: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    let frame = text.rsplit(section).next().unwrap();
-    let mut lines = frame.lines();
-    let columns = lines
-        .next()
-        .unwrap()
-        .split_whitespace()
-        .map(String::from)
-        .collect();
-    let rows = lines
-        .take_while(|l| !l.starts_with("ITEM:"))
-        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (columns, rows)
-}
-
 fn column(columns: &[String], name: &str) -> usize {
     columns
         .iter()
@@ -92,17 +76,7 @@ fn column(columns: &[String], name: &str) -> usize {
 /// the tension test. Needs LAMMPS (`FIBERMECH_LMP`, set by .ci/run); fails without it under CI.
 #[test]
 fn lammps_and_fibermech_dump_the_same_final_frame() {
-    let lmp = match std::env::var("FIBERMECH_LMP") {
-        Ok(p) if !p.is_empty() => p,
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "FIBERMECH_LMP is not set: .ci/run sets it to the lmp of a venv with PyPI lammps"
-            );
-            println!("skipped: FIBERMECH_LMP not set");
-            return;
-        }
-    };
+    let Some(lmp) = common::lammps() else { return };
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("lammps_dumps");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -150,8 +124,8 @@ fn lammps_and_fibermech_dump_the_same_final_frame() {
         String::from_utf8_lossy(&out.stdout)
     );
 
-    let (our_cols, our_atoms) = last_frame(&ours.join("atoms.dump"), "ITEM: ATOMS");
-    let (their_cols, their_atoms) = last_frame(&dir.join("deck/atoms.dump"), "ITEM: ATOMS");
+    let (our_cols, our_atoms) = last_dump_frame(&ours.join("atoms.dump"), "ITEM: ATOMS");
+    let (their_cols, their_atoms) = last_dump_frame(&dir.join("deck/atoms.dump"), "ITEM: ATOMS");
     assert_eq!(our_cols, their_cols, "the atom columns");
     assert_eq!(our_atoms.len(), 11);
     let by_id = |rows: &[Vec<f64>]| {
@@ -175,8 +149,8 @@ fn lammps_and_fibermech_dump_the_same_final_frame() {
     }
 
     // Bonds: ours lists bond_force_n (tension positive); LAMMPS's deck F·r and r.
-    let (our_cols, our_bonds) = last_frame(&ours.join("bonds.dump"), "ITEM: ENTRIES");
-    let (their_cols, their_bonds) = last_frame(&dir.join("deck/bonds.dump"), "ITEM: ENTRIES");
+    let (our_cols, our_bonds) = last_dump_frame(&ours.join("bonds.dump"), "ITEM: ENTRIES");
+    let (their_cols, their_bonds) = last_dump_frame(&dir.join("deck/bonds.dump"), "ITEM: ENTRIES");
     let key = |cols: &[String], row: &[f64]| {
         let (i, j) = (row[column(cols, "batom1")], row[column(cols, "batom2")]);
         (i.min(j) as u64, i.max(j) as u64)

@@ -14,6 +14,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 const CASE: &str = r#"name = "weave_export"
 representation = "particle"
 [[material]]
@@ -62,41 +64,16 @@ fn velocity(x: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// The last frame of a LAMMPS text dump: column names and rows keyed by atom id.
+/// The last frame of a LAMMPS atom dump: column names and rows keyed by atom id.
 fn last_frame(path: &Path) -> (Vec<String>, BTreeMap<u64, Vec<f64>>) {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    let frame = text.rsplit("ITEM: ATOMS").next().unwrap();
-    let mut lines = frame.lines();
-    let columns: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split_whitespace()
-        .map(String::from)
-        .collect();
-    let rows = lines
-        .take_while(|l| !l.starts_with("ITEM:"))
-        .map(|l| {
-            let row: Vec<f64> = l.split_whitespace().map(|v| v.parse().unwrap()).collect();
-            (row[0] as u64, row)
-        })
-        .collect();
+    let (columns, rows) = common::last_dump_frame(path, "ITEM: ATOMS");
+    let rows = rows.into_iter().map(|row| (row[0] as u64, row)).collect();
     (columns, rows)
 }
 
 #[test]
 fn exported_weave_deck_runs_the_same_first_steps_in_lammps() {
-    let lmp = match std::env::var("FIBERMECH_LMP") {
-        Ok(p) if !p.is_empty() => p,
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "FIBERMECH_LMP is not set: .ci/run sets it to the lmp of a venv with PyPI lammps"
-            );
-            println!("skipped: FIBERMECH_LMP not set");
-            return;
-        }
-    };
+    let Some(lmp) = common::lammps() else { return };
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("weave_export_lammps");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();

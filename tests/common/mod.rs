@@ -43,3 +43,39 @@ pub fn bar_in_tension(
     };
     Solver::new(model, state, loading, settings)
 }
+
+/// The `lmp` of the LAMMPS install (`FIBERMECH_LMP`, set by .ci/run), or `None` with a note when
+/// it is not set outside CI (under CI its absence fails the test).
+pub fn lammps() -> Option<String> {
+    match std::env::var("FIBERMECH_LMP") {
+        Ok(p) if !p.is_empty() => Some(p),
+        _ => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "FIBERMECH_LMP is not set: .ci/run sets it to the lmp of a venv with PyPI lammps"
+            );
+            println!("skipped: FIBERMECH_LMP not set");
+            None
+        }
+    }
+}
+
+/// The last frame of a LAMMPS text dump after its `section` header (`ITEM: ATOMS`,
+/// `ITEM: ENTRIES`): its column names and rows.
+pub fn last_dump_frame(path: &std::path::Path, section: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let frame = text.rsplit(section).next().unwrap();
+    let mut lines = frame.lines();
+    let columns = lines
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .take_while(|l| !l.starts_with("ITEM:"))
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (columns, rows)
+}
