@@ -13,7 +13,7 @@ use faer::matrix_free::{IdentityPrecond, InitialGuessStatus};
 use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Col, Par, Side};
-use fibermech::line::contact::assembly::{assemble_contact, ContactState};
+use fibermech::line::contact::assembly::{assemble_contact, ContactState, Triplets};
 use fibermech::line::contact::broad_phase::{candidate_pairs, cell_list_pairs, ContactSegment};
 use fibermech::line::contact::friction::FrictionHistory;
 use fibermech::line::contact::segment_segment::{pair_contact, ContactSettings};
@@ -255,13 +255,15 @@ fn solve() {
                 history: &history,
                 settings: s,
             };
-            assemble_contact(&state, &|k| 3 * k, n).unwrap()
+            let mut blocks = Triplets::default();
+            let assembly = assemble_contact(&state, &|k| 3 * k, n, &mut |b| blocks.add(b)).unwrap();
+            (assembly, blocks)
         };
         let t = Instant::now();
-        let frictional = assemble(&settings);
+        let (frictional_assembly, frictional) = assemble(&settings);
         let t_assembly = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        let frictionless = assemble(&ContactSettings {
+        let (_, frictionless) = assemble(&ContactSettings {
             mu_static: 0.0,
             mu_kinetic: 0.0,
             ..settings
@@ -273,8 +275,8 @@ fn solve() {
             t.extend(contact.iter().map(|&(r, c, v)| Triplet::new(r, c, v)));
             SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t).unwrap()
         };
-        let k = to_matrix(&frictional.triplets);
-        let k0 = to_matrix(&frictionless.triplets);
+        let k = to_matrix(&frictional.stiffness);
+        let k0 = to_matrix(&frictionless.stiffness);
         let rhs = Col::<f64>::from_fn(n, |i| ((i * 7919) % 13) as f64 - 6.0);
         let residual = |sol: &Col<f64>| {
             let mut r = Col::<f64>::zeros(n);
@@ -338,9 +340,9 @@ fn solve() {
         .expect("BiCGSTAB must converge");
         let t_bicg = ms(t);
 
-        // Variant: precondition with the Cholesky factor of `preconditioner_triplets` (normal
+        // Variant: precondition with the Cholesky factor of the blocks' `preconditioner` (normal
         // tangent + symmetric part of the friction tangent of sticking contacts).
-        let ks = to_matrix(&frictional.preconditioner_triplets);
+        let ks = to_matrix(&frictional.preconditioner);
         let sym_variant = match Llt::try_new_with_symbolic(
             SymbolicLlt::try_new(ks.symbolic(), Side::Lower).unwrap(),
             ks.as_ref(),
@@ -389,7 +391,7 @@ fn solve() {
         eprintln!("assembly of {} candidate pairs: {t_assembly:.1} ms with friction, {t_normal:.1} ms without", pairs.len());
         println!(
             "| 37 x {segments} | {n} | {} | {} | {t_lu_sym:.1} | {t_lu_num:.1} | {t_lu_solve:.1} | {t_llt_sym:.1} | {t_llt_num:.1} | {t_bicg:.1} | {} | {:.1e} / {:.1e} |",
-            frictional.active_contacts,
+            frictional_assembly.active_contacts,
             k.compute_nnz(),
             info.iter_count,
             residual(&x_lu),

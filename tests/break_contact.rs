@@ -46,7 +46,7 @@ fn contact_acts_across_a_cut_and_not_before() {
     // y force on the nodes of segment 0 (nodes 0, 1) and of segment 2 (nodes 2, 3).
     let forces = |contact: &mut Contact| {
         contact.update_pairs(&model, &state);
-        let c = contact.evaluate(&model, &state, 0.0).unwrap();
+        let c = contact.evaluate_forces(&model, &state, 0.0).unwrap();
         let fy = |n: usize| c.force[model.node_dof[n] + 1];
         (fy(0) + fy(1), fy(2) + fy(3), contact.pair_count())
     };

@@ -185,6 +185,45 @@ impl SparseTangent {
         }
     }
 
+    /// Adds a dense block over the free indices `free` (`None`: a constrained DOF, skipped):
+    /// `values` (row-major, `free.len()`²) to the matrix and `symmetric_values` to its companion,
+    /// if split. Rows of a node come in runs (x, y, z), so most entries are found by stepping
+    /// from the one before instead of a search. Returns false if an entry is outside the pattern.
+    pub fn add_dense_block(
+        &mut self,
+        free: &[Option<usize>],
+        values: &[f64],
+        symmetric_values: &[f64],
+    ) -> bool {
+        let m = free.len();
+        let split = !self.companion.is_empty();
+        for (c, &col) in free.iter().enumerate() {
+            let Some(col) = col else { continue };
+            let (start, end) = (self.col_ptr[col], self.col_ptr[col + 1]);
+            let mut next = end;
+            for (r, &row) in free.iter().enumerate() {
+                let Some(row) = row else {
+                    next = end;
+                    continue;
+                };
+                let k = if next < end && self.row_idx[next] == row {
+                    next
+                } else {
+                    match self.row_idx[start..end].binary_search(&row) {
+                        Ok(p) => start + p,
+                        Err(_) => return false,
+                    }
+                };
+                self.values[k] += values[m * r + c];
+                if split {
+                    self.companion[k] += symmetric_values[m * r + c];
+                }
+                next = k + 1;
+            }
+        }
+        true
+    }
+
     /// The symbolic Cholesky analysis of the pattern (computed once).
     fn symbolic_llt(&mut self) -> Result<SymbolicLlt<usize>, LinearSolveError> {
         if self.llt.is_none() {

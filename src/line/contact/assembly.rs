@@ -4,18 +4,18 @@
 //! [`crate::line::contact::broad_phase::candidate_pairs`], typically found once per load step with a
 //! margin so the sparsity pattern stays fixed), rigid obstacles, the committed friction history
 //! and the [`ContactSettings`], [`assemble_contact`] returns the contact energy, the global force
-//! vector, the tangent as (row, col, value) triplets of the stiffness −∂f/∂x, and the trial
-//! friction history that the solver commits when the step converges.
+//! vector and the trial friction states that the solver commits when the step converges, and
+//! hands each touching pair's dense block of the stiffness −∂f/∂x ([`LocalTangent`]) to the
+//! caller, who adds it into its sparse tangent (no triplet lists, no allocation per pair entry).
 //!
 //! DOF layout: a closure `dof(n)` gives the global index of node n's x-component (y and z follow
 //! at +1, +2), so any layout (e.g. 3 positions per node interleaved with twist angles) fits.
-//! Pairs run in parallel (rayon); each pair's contribution is collected and then summed in pair
-//! order, so the result does not depend on the number of threads.
+//! Pairs run in parallel (rayon), a chunk at a time; each pair's contribution is then added in
+//! pair order, so the result does not depend on the number of threads.
 
 use crate::line::contact::broad_phase::ContactSegment;
 use crate::line::contact::friction::{
-    history_from_trial, pair_friction, pair_friction_force, FrictionHistory, FrictionKey,
-    FrictionPoint,
+    pair_friction, pair_friction_force, FrictionHistory, FrictionKey, FrictionPoint, TrialFriction,
 };
 use crate::line::contact::segment_obstacle::{
     segment_obstacle_contact, segment_obstacle_contact_force, segment_obstacle_friction, Obstacle,
@@ -55,15 +55,8 @@ pub struct ContactAssembly {
     pub stick_energy: f64,
     /// Contact + friction force on every DOF (length `n_dofs`), N.
     pub force: Vec<f64>,
-    /// Stiffness −∂force/∂x as (row, col, value); duplicates are to be summed.
-    pub triplets: Vec<(usize, usize, f64)>,
-    /// A symmetric approximation of `triplets` for a Cholesky preconditioner (BiCGSTAB on the
-    /// non-symmetric tangent): the normal-contact tangent, plus the symmetric part of the friction
-    /// tangent of contacts whose points all stick (≈ the stick springs). Sliding contacts
-    /// contribute only their normal part. Same pattern as `triplets`.
-    pub preconditioner_triplets: Vec<(usize, usize, f64)>,
-    /// Trial friction history (commit it when the step converges).
-    pub trial_history: FrictionHistory,
+    /// Trial friction states (commit them when the step converges).
+    pub trial: TrialFriction,
     /// Segment pairs and segment–obstacle pairs with at least one active quadrature point.
     pub active_contacts: usize,
     /// Of these, the segment pairs.
@@ -172,37 +165,87 @@ impl ContactState<'_> {
     }
 }
 
-/// One pair's (or one segment–obstacle pair's) local result: nodes, force, stiffness.
+/// One pair's (or one segment–obstacle pair's) dense block of the contact stiffness −∂f/∂x,
+/// handed to the caller's tangent in pair order: `stiffness` and `preconditioner` are row-major
+/// m × m over the global DOFs `dofs` (m = 12 for a segment pair, 6 for a segment and an obstacle).
+#[derive(Debug, Clone, Copy)]
+pub struct LocalTangent<'a> {
+    pub dofs: &'a [usize],
+    pub stiffness: &'a [f64],
+    /// A symmetric approximation of `stiffness` for a Cholesky preconditioner (BiCGSTAB on the
+    /// non-symmetric tangent): the normal-contact tangent, plus the symmetric part of the
+    /// friction tangent if all the pair's points stick (≈ the stick springs); a sliding pair
+    /// gives only its normal part.
+    pub preconditioner: &'a [f64],
+}
+
+/// The tangent blocks of an assembly as (row, col, value) triplets, duplicates to be summed
+/// (tests, examples; the solver writes the blocks straight into its sparse tangent).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Triplets {
+    pub stiffness: Vec<(usize, usize, f64)>,
+    pub preconditioner: Vec<(usize, usize, f64)>,
+}
+
+impl Triplets {
+    pub fn add(&mut self, block: LocalTangent) {
+        let m = block.dofs.len();
+        for (r, &i) in block.dofs.iter().enumerate() {
+            for (c, &j) in block.dofs.iter().enumerate() {
+                self.stiffness.push((i, j, block.stiffness[m * r + c]));
+                self.preconditioner
+                    .push((i, j, block.preconditioner[m * r + c]));
+            }
+        }
+    }
+}
+
+/// Largest number of local coordinates (a segment pair: 4 nodes × 3).
+const LOCAL_MAX: usize = 12;
+
+/// One pair's (or one segment–obstacle pair's) local result, in fixed-size arrays: `m` = 3 ×
+/// nodes coordinates, the stiffness and its preconditioner part row-major m × m.
 struct Local {
-    nodes: Vec<usize>,
+    m: usize,
+    nodes: [usize; 4],
     energy: f64,
     stick_energy: f64,
-    force: Vec<f64>,
-    /// Row-major (3 nodes.len())² stiffness.
-    stiffness: Vec<f64>,
-    /// Its symmetric preconditioner part (see [`ContactAssembly::preconditioner_triplets`]).
-    preconditioner: Vec<f64>,
+    force: [f64; LOCAL_MAX],
+    stiffness: [f64; LOCAL_MAX * LOCAL_MAX],
+    preconditioner: [f64; LOCAL_MAX * LOCAL_MAX],
     trial: Vec<(FrictionKey, FrictionPoint)>,
 }
 
 impl Local {
+    fn new<const M: usize>(nodes: &[usize], energy: f64, force: &[f64; M]) -> Local {
+        let mut local = Local {
+            m: M,
+            nodes: [0; 4],
+            energy,
+            stick_energy: 0.0,
+            force: [0.0; LOCAL_MAX],
+            stiffness: [0.0; LOCAL_MAX * LOCAL_MAX],
+            preconditioner: [0.0; LOCAL_MAX * LOCAL_MAX],
+            trial: Vec::new(),
+        };
+        local.nodes[..nodes.len()].copy_from_slice(nodes);
+        local.force[..M].copy_from_slice(force);
+        local
+    }
+
     /// The normal-contact part (symmetric: it is also its own preconditioner part).
     fn normal<const M: usize>(
-        nodes: Vec<usize>,
+        nodes: &[usize],
         energy: f64,
         force: &[f64; M],
         tangent: &[[f64; M]; M],
     ) -> Local {
-        let stiffness: Vec<f64> = tangent.iter().flatten().copied().collect();
-        Local {
-            nodes,
-            energy,
-            stick_energy: 0.0,
-            force: force.to_vec(),
-            preconditioner: stiffness.clone(),
-            stiffness,
-            trial: Vec::new(),
+        let mut local = Local::new(nodes, energy, force);
+        for (r, row) in tangent.iter().enumerate() {
+            local.stiffness[M * r..M * (r + 1)].copy_from_slice(row);
         }
+        local.preconditioner = local.stiffness;
+        local
     }
 
     /// Adds friction; its symmetric part enters the preconditioner only if every point sticks.
@@ -227,31 +270,6 @@ impl Local {
         self.stick_energy = stick_energy;
         self.trial = trial;
     }
-}
-
-/// Whether an assembly also builds the tangent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Order {
-    /// Force, energy and tangent (Newton iterations).
-    Tangent,
-    /// Force and energy only (predictor, outputs): the closed-form kernels skip all second
-    /// derivatives and the friction Jacobian.
-    Force,
-}
-
-impl Local {
-    /// Force-only contribution (empty stiffness).
-    fn force_only<const M: usize>(nodes: Vec<usize>, energy: f64, force: &[f64; M]) -> Local {
-        Local {
-            nodes,
-            energy,
-            stick_energy: 0.0,
-            force: force.to_vec(),
-            stiffness: Vec::new(),
-            preconditioner: Vec::new(),
-            trial: Vec::new(),
-        }
-    }
 
     fn add_friction_force<const M: usize>(
         &mut self,
@@ -267,35 +285,46 @@ impl Local {
     }
 }
 
-fn pair_local(state: &ContactState, i: usize, j: usize, order: Order) -> Option<Local> {
+/// Whether an assembly also builds the tangent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Order {
+    /// Force, energy and tangent (Newton iterations).
+    Tangent,
+    /// Force and energy only (predictor, outputs): the closed-form kernels skip all second
+    /// derivatives and the friction Jacobian.
+    Force,
+}
+
+fn pair_local(state: &ContactState, i: usize, j: usize, order: Order) -> Option<Box<Local>> {
     let (a, b) = (&state.segments[i], &state.segments[j]);
-    let nodes = vec![a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
+    let nodes = [a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
     let x: [[f64; 3]; 4] = std::array::from_fn(|k| state.positions[nodes[k]]);
     let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[nodes[k]]);
     let radii = [a.radius, b.radius];
-    match order {
+    let local = match order {
         Order::Tangent => {
             let normal = pair_contact(&x, radii, state.settings)?;
-            let mut local = Local::normal(nodes, normal.energy, &normal.force, &normal.tangent);
+            let mut local = Local::normal(&nodes, normal.energy, &normal.force, &normal.tangent);
             if let Some(fr) = pair_friction(&x, &x_n, [a, b], state.history, state.settings) {
                 local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
             }
-            Some(local)
+            local
         }
         Order::Force => {
             let (energy, force) = pair_contact_force(&x, radii, state.settings)?;
-            let mut local = Local::force_only(nodes, energy, &force);
+            let mut local = Local::new(&nodes, energy, &force);
             if let Some(fr) = pair_friction_force(&x, &x_n, [a, b], state.history, state.settings) {
                 local.add_friction_force(&fr.force, fr.stick_energy, fr.trial);
             }
-            Some(local)
+            local
         }
-    }
+    };
+    Some(Box::new(local))
 }
 
-fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> Option<Local> {
+fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> Option<Box<Local>> {
     let s = &state.segments[seg];
-    let nodes = vec![s.nodes[0], s.nodes[1]];
+    let nodes = s.nodes;
     let x = [state.positions[nodes[0]], state.positions[nodes[1]]];
     let obstacle = &state.obstacles[ob];
     let x_n = [
@@ -305,12 +334,12 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> 
     let mut local = match order {
         Order::Tangent => {
             let normal = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)?;
-            Local::normal(nodes, normal.energy, &normal.force, &normal.tangent)
+            Local::normal(&nodes, normal.energy, &normal.force, &normal.tangent)
         }
         Order::Force => {
             let (energy, force) =
                 segment_obstacle_contact_force(&x, s.radius, obstacle, state.settings)?;
-            Local::force_only(nodes, energy, &force)
+            Local::new(&nodes, energy, &force)
         }
     };
     let obstacle_n = &state.committed_obstacles[ob];
@@ -331,7 +360,7 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> 
             Order::Force => local.add_friction_force(&fr.force, fr.stick_energy, fr.trial),
         }
     }
-    Some(local)
+    Some(Box::new(local))
 }
 
 /// Touching segment pairs evaluated so far in this process, with tangent and force-only
@@ -346,81 +375,100 @@ pub fn touching_pair_evaluations() -> (usize, usize) {
     )
 }
 
-/// Contact energy, forces, tangent triplets and trial friction history (module doc).
+/// Contact energy, forces and trial friction history (module doc); every touching pair's
+/// tangent block goes to `tangent`, in pair order (obstacles after the pairs).
 ///
 /// `dof(n)` is the global DOF of node n's x-component; `n_dofs` the length of the force vector.
 pub fn assemble_contact(
     state: &ContactState,
     dof: &(dyn Fn(usize) -> usize + Sync),
     n_dofs: usize,
+    tangent: &mut dyn FnMut(LocalTangent),
 ) -> Result<ContactAssembly, ContactError> {
-    assemble(state, dof, n_dofs, Order::Tangent)
+    assemble(state, dof, n_dofs, Some(tangent))
 }
 
-/// As [`assemble_contact`] without the tangent (`triplets` and `preconditioner_triplets` stay
-/// empty): the same energy, force and trial history, at a fraction of the cost.
+/// As [`assemble_contact`] without the tangent: the same energy, force and trial history, at a
+/// fraction of the cost.
 pub fn assemble_contact_forces(
     state: &ContactState,
     dof: &(dyn Fn(usize) -> usize + Sync),
     n_dofs: usize,
 ) -> Result<ContactAssembly, ContactError> {
-    assemble(state, dof, n_dofs, Order::Force)
+    assemble(state, dof, n_dofs, None)
 }
+
+/// Pairs evaluated in parallel at a time; their results are then added in pair order, so
+/// the sums do not depend on the number of threads, and the buffer of one chunk is reused.
+const CHUNK: usize = 4096;
 
 fn assemble(
     state: &ContactState,
     dof: &(dyn Fn(usize) -> usize + Sync),
     n_dofs: usize,
-    order: Order,
+    mut tangent: Option<&mut dyn FnMut(LocalTangent)>,
 ) -> Result<ContactAssembly, ContactError> {
     state.validate()?;
-    let pair_results: Vec<Option<Local>> = state
-        .pairs
-        .par_iter()
-        .map(|&(i, j)| pair_local(state, i, j, order))
-        .collect();
-    let obstacle_jobs: Vec<(usize, usize)> = (0..state.obstacles.len())
-        .flat_map(|o| (0..state.segments.len()).map(move |s| (s, o)))
-        .collect();
-    let obstacle_results: Vec<Option<Local>> = obstacle_jobs
-        .par_iter()
-        .map(|&(s, o)| obstacle_local(state, s, o, order))
-        .collect();
-    let touching = pair_results.iter().flatten().count();
-    TOUCHING_PAIRS[(order == Order::Force) as usize].fetch_add(touching, Ordering::Relaxed);
-
+    let order = if tangent.is_some() {
+        Order::Tangent
+    } else {
+        Order::Force
+    };
     let mut out = ContactAssembly {
         force: vec![0.0; n_dofs],
-        touching_pairs: touching,
         ..Default::default()
     };
-    let points = pair_results
-        .iter()
-        .chain(&obstacle_results)
-        .flatten()
-        .map(|l| l.trial.len())
-        .sum();
-    let mut trial = Vec::with_capacity(points);
-    for local in pair_results.into_iter().chain(obstacle_results).flatten() {
-        let m = 3 * local.nodes.len();
-        let global = |k: usize| dof(local.nodes[k / 3]) + k % 3;
-        for r in 0..m {
-            out.force[global(r)] += local.force[r];
-            if order == Order::Tangent {
-                for c in 0..m {
-                    let (i, j) = (global(r), global(c));
-                    out.triplets.push((i, j, local.stiffness[m * r + c]));
-                    out.preconditioner_triplets
-                        .push((i, j, local.preconditioner[m * r + c]));
-                }
+    let mut trial = Vec::new();
+    let mut add = |local: &Local| {
+        let m = local.m;
+        let dofs: [usize; LOCAL_MAX] = std::array::from_fn(|k| {
+            if k < m {
+                dof(local.nodes[k / 3]) + k % 3
+            } else {
+                0
             }
+        });
+        for (&i, f) in dofs[..m].iter().zip(&local.force) {
+            out.force[i] += f;
+        }
+        if let Some(sink) = tangent.as_mut() {
+            sink(LocalTangent {
+                dofs: &dofs[..m],
+                stiffness: &local.stiffness[..m * m],
+                preconditioner: &local.preconditioner[..m * m],
+            });
         }
         out.energy += local.energy;
         out.stick_energy += local.stick_energy;
         out.active_contacts += 1;
-        trial.extend(local.trial);
+        trial.extend_from_slice(&local.trial);
+    };
+    let mut results: Vec<Option<Box<Local>>> = Vec::new();
+    for chunk in state.pairs.chunks(CHUNK) {
+        chunk
+            .par_iter()
+            .map(|&(i, j)| pair_local(state, i, j, order))
+            .collect_into_vec(&mut results);
+        for local in results.iter().flatten() {
+            out.touching_pairs += 1;
+            add(local);
+        }
     }
-    out.trial_history = history_from_trial(trial);
+    let obstacle_jobs: Vec<(usize, usize)> = (0..state.obstacles.len())
+        .flat_map(|o| (0..state.segments.len()).map(move |s| (s, o)))
+        .collect();
+    for chunk in obstacle_jobs.chunks(CHUNK) {
+        chunk
+            .par_iter()
+            .map(|&(s, o)| obstacle_local(state, s, o, order))
+            .collect_into_vec(&mut results);
+        for local in results.iter().flatten() {
+            add(local);
+        }
+    }
+    TOUCHING_PAIRS[(order == Order::Force) as usize]
+        .fetch_add(out.touching_pairs, Ordering::Relaxed);
+    out.trial = TrialFriction::new(trial);
     Ok(out)
 }
 
@@ -546,9 +594,11 @@ mod tests {
                 history: &history,
                 settings: &s,
             };
-            assemble_contact(&state, &dof, n_dofs).unwrap()
+            let mut blocks = Triplets::default();
+            let assembly = assemble_contact(&state, &dof, n_dofs, &mut |b| blocks.add(b)).unwrap();
+            (assembly, blocks)
         };
-        let a = eval(&x);
+        let (a, a_blocks) = eval(&x);
         assert!(a.active_contacts >= 2 + 6, "{}", a.active_contacts);
 
         // Same result on one thread.
@@ -556,13 +606,13 @@ mod tests {
             .num_threads(1)
             .build()
             .unwrap();
-        let b = pool.install(|| eval(&x));
+        let (b, b_blocks) = pool.install(|| eval(&x));
         assert_eq!(a.force, b.force);
-        assert_eq!(a.triplets, b.triplets);
+        assert_eq!(a_blocks, b_blocks);
 
         // Dense stiffness from triplets vs central differences of the force.
         let mut k = vec![vec![0.0; n_dofs]; n_dofs];
-        for &(r, c, v) in &a.triplets {
+        for &(r, c, v) in &a_blocks.stiffness {
             k[r][c] += v;
         }
         let kmax = k.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -572,7 +622,7 @@ mod tests {
                 let (mut xp, mut xm) = (x.clone(), x.clone());
                 xp[node][comp] += h;
                 xm[node][comp] -= h;
-                let (fp, fm) = (eval(&xp).force, eval(&xm).force);
+                let (fp, fm) = (eval(&xp).0.force, eval(&xm).0.force);
                 let col = dof(node) + comp;
                 for row in 0..n_dofs {
                     let fd = -(fp[row] - fm[row]) / (2.0 * h);
@@ -587,7 +637,7 @@ mod tests {
         }
         // The preconditioner tangent is symmetric, and equals the tangent without friction.
         let mut p = vec![vec![0.0; n_dofs]; n_dofs];
-        for &(r, c, v) in &a.preconditioner_triplets {
+        for &(r, c, v) in &a_blocks.preconditioner {
             p[r][c] += v;
         }
         for (r, row) in p.iter().enumerate() {
@@ -610,11 +660,15 @@ mod tests {
             history: &history,
             settings: &frictionless,
         };
-        let a0 = assemble_contact(&state0, &dof, n_dofs).unwrap();
-        assert_eq!(a0.triplets, a0.preconditioner_triplets);
+        let mut a0_blocks = Triplets::default();
+        assemble_contact(&state0, &dof, n_dofs, &mut |b| a0_blocks.add(b)).unwrap();
+        assert_eq!(a0_blocks.stiffness, a0_blocks.preconditioner);
         // Twist DOFs are untouched.
-        assert!(a.triplets.iter().all(|&(r, c, _)| r % 4 != 3 && c % 4 != 3));
-        assert!(!a.trial_history.is_empty());
+        assert!(a_blocks
+            .stiffness
+            .iter()
+            .all(|&(r, c, _)| r % 4 != 3 && c % 4 != 3));
+        assert!(!a.trial.is_empty());
         // The force-only assembly: same energy, force and trial history, no tangent.
         let state = ContactState {
             positions: &x,
@@ -629,10 +683,10 @@ mod tests {
         let f = assemble_contact_forces(&state, &dof, n_dofs).unwrap();
         assert_eq!(f.force, a.force);
         assert_eq!((f.energy, f.stick_energy), (a.energy, a.stick_energy));
-        assert_eq!(f.trial_history, a.trial_history);
+        assert_eq!(f.trial, a.trial);
         assert_eq!(f.active_contacts, a.active_contacts);
         assert_eq!(f.touching_pairs, a.touching_pairs);
-        assert!(f.touching_pairs >= 2 && f.triplets.is_empty());
+        assert!(f.touching_pairs >= 2);
     }
 
     #[test]
@@ -665,7 +719,7 @@ mod tests {
             settings: &s,
         };
         let dof = |n: usize| model.node_dof[n];
-        let out = assemble_contact(&state_c, &dof, model.dofs).unwrap();
+        let out = assemble_contact_forces(&state_c, &dof, model.dofs).unwrap();
         // Fiber b is pushed up (+z), fiber a down, equal and opposite; twist DOFs untouched.
         let fz = |f: usize| -> f64 {
             model.fibers[f]
@@ -693,7 +747,7 @@ mod tests {
             history: &FrictionHistory::default(),
             settings: &s,
         };
-        let e = assemble_contact(&state, &|n| 3 * n, 3 * x.len()).unwrap_err();
+        let e = assemble_contact_forces(&state, &|n| 3 * n, 3 * x.len()).unwrap_err();
         assert_eq!(e, ContactError::NonFinitePosition { node: 5 });
         let x2 = setup().0;
         let bad_pairs = [(0, 99)];
@@ -704,7 +758,7 @@ mod tests {
             ..state
         };
         assert_eq!(
-            assemble_contact(&state, &|n| 3 * n, 3 * x2.len()).unwrap_err(),
+            assemble_contact_forces(&state, &|n| 3 * n, 3 * x2.len()).unwrap_err(),
             ContactError::BadPair { pair: 0 }
         );
     }

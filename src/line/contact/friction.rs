@@ -582,6 +582,25 @@ pub(crate) fn pair_friction_ad(
     })
 }
 
+/// The trial friction states of one contact assembly, in pair order: the history to commit when
+/// the step converges (sorted for look-up only then, [`TrialFriction::into_history`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrialFriction(Vec<(FrictionKey, FrictionPoint)>);
+
+impl TrialFriction {
+    pub fn new(points: Vec<(FrictionKey, FrictionPoint)>) -> TrialFriction {
+        TrialFriction(points)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    pub fn into_history(self) -> FrictionHistory {
+        history_from_trial(self.0)
+    }
+}
+
 /// Collects trial points into a history ready for look-up.
 pub fn history_from_trial(
     trial: impl IntoIterator<Item = (FrictionKey, FrictionPoint)>,

@@ -5,9 +5,10 @@
 use super::assembly::{
     assemble_contact, assemble_contact_forces, contact_pattern, contact_segments,
     contact_segments_with_cuts, node_positions, ContactAssembly, ContactError, ContactState,
+    LocalTangent,
 };
 use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
-use super::friction::{FrictionHistory, FrictionKey, Partner};
+use super::friction::{FrictionHistory, FrictionKey, Partner, TrialFriction};
 use super::segment_obstacle::{friction_reach, obstacle_points, Obstacle};
 use super::segment_segment::{contact_points, ContactSettings, Need, Side};
 use crate::line::model::{BeamModel, BeamState};
@@ -34,13 +35,6 @@ pub enum Touching {
     Segments(usize, usize),
     Obstacle { segment: usize, obstacle: usize },
 }
-
-/// [`assemble_contact`] or [`assemble_contact_forces`].
-type AssembleFn = fn(
-    &ContactState,
-    &(dyn Fn(usize) -> usize + Sync),
-    usize,
-) -> Result<ContactAssembly, ContactError>;
 
 /// Contact between the fibers of a beam model and with rigid obstacles.
 #[derive(Clone, Debug)]
@@ -166,35 +160,42 @@ impl Contact {
         entries
     }
 
-    /// Contact and friction at the state and load factor λ (obstacles moved by λ); the trial
-    /// friction history in the result is committed with `commit` once the step converges.
+    /// Contact and friction at the state and load factor λ (obstacles moved by λ), each touching
+    /// pair's tangent block handed to `tangent` in pair order; the trial friction states in the
+    /// result are committed with `commit` once the step converges.
     pub fn evaluate(
         &self,
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
+        tangent: &mut dyn FnMut(LocalTangent),
     ) -> Result<ContactAssembly, ContactError> {
-        self.assemble(model, state, lambda, assemble_contact)
+        self.with_state(model, state, lambda, |contact_state, dof| {
+            assemble_contact(contact_state, dof, model.dofs, tangent)
+        })
     }
 
-    /// As [`Contact::evaluate`] without the tangent (no triplets): energy, force and trial
-    /// history only, for predictors and outputs.
+    /// As [`Contact::evaluate`] without the tangent: energy, force and trial friction states
+    /// only, for predictors and outputs.
     pub fn evaluate_forces(
         &self,
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
     ) -> Result<ContactAssembly, ContactError> {
-        self.assemble(model, state, lambda, assemble_contact_forces)
+        self.with_state(model, state, lambda, |contact_state, dof| {
+            assemble_contact_forces(contact_state, dof, model.dofs)
+        })
     }
 
-    fn assemble(
+    /// Runs `assemble` on the contact state at the model state and load factor λ.
+    fn with_state<R>(
         &self,
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
-        assemble: AssembleFn,
-    ) -> Result<ContactAssembly, ContactError> {
+        assemble: impl FnOnce(&ContactState, &(dyn Fn(usize) -> usize + Sync)) -> R,
+    ) -> R {
         let x = node_positions(model, state);
         let obstacles = self.obstacles_at(lambda);
         let committed_obstacles = self.obstacles_at(self.committed_lambda);
@@ -209,7 +210,7 @@ impl Contact {
             settings: &self.settings,
         };
         let dof = |n: usize| model.node_dof[n];
-        assemble(&contact_state, &dof, model.dofs)
+        assemble(&contact_state, &dof)
     }
 
     /// Commits the friction history, positions and touching-pair count of a converged step at
@@ -219,9 +220,9 @@ impl Contact {
         model: &BeamModel,
         state: &BeamState,
         lambda: f64,
-        (history, active_contacts): (FrictionHistory, usize),
+        (trial, active_contacts): (TrialFriction, usize),
     ) {
-        self.history = history;
+        self.history = trial.into_history();
         self.active_contacts = active_contacts;
         self.committed_positions = node_positions(model, state);
         self.committed_lambda = lambda;

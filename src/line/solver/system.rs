@@ -7,7 +7,8 @@ use super::newmark::lumped_mass;
 use super::settings::{NewtonSettings, StepError};
 use crate::line::assembly::{BeamAssembler, Constraints, Evaluation};
 use crate::line::beam::{self, Reference};
-use crate::line::contact::friction::FrictionHistory;
+use crate::line::contact::assembly::LocalTangent;
+use crate::line::contact::friction::TrialFriction;
 use crate::line::contact::interaction::Contact;
 use crate::line::model::{BeamModel, BeamState};
 use crate::line::sparse::{PhaseTimes, SparseTangent};
@@ -48,7 +49,7 @@ pub struct Solver {
     pub(super) contact: Option<Contact>,
     /// Friction history and touching-pair count of the last accepted evaluation (committed when
     /// the step converges).
-    pub(super) trial_history: Option<(FrictionHistory, usize)>,
+    pub(super) trial_history: Option<(TrialFriction, usize)>,
     /// Last converged increment (Δq, Δλ), for the secant predictor.
     pub(super) last_increment: Option<(Vec<f64>, f64)>,
     /// Velocity and acceleration for dynamic steps.
@@ -226,7 +227,7 @@ impl Solver {
     pub(super) fn evaluate_all(
         &mut self,
         lambda: f64,
-    ) -> Result<(Evaluation, Option<(FrictionHistory, usize)>), StepError> {
+    ) -> Result<(Evaluation, Option<(TrialFriction, usize)>), StepError> {
         let t = std::time::Instant::now();
         let mut eval = self
             .assembler
@@ -235,33 +236,34 @@ impl Solver {
         self.add_axis_pulls(&mut eval, lambda, true)?;
         let mut history = None;
         if let Some(contact) = &self.contact {
+            // With friction the symmetric part (normal contact + stick springs) also goes to the
+            // companion that preconditions the non-symmetric solve.
+            if contact.has_friction() {
+                self.tangent.split_companion();
+            }
             let tc = std::time::Instant::now();
+            let (cons, tangent) = (&self.assembler.constraints, &mut self.tangent);
+            let mut outside_pattern = false;
+            let mut add_block = |block: LocalTangent| {
+                let free: [Option<usize>; 12] =
+                    std::array::from_fn(|k| block.dofs.get(k).and_then(|&d| cons.free(d)));
+                let free = &free[..block.dofs.len()];
+                outside_pattern |=
+                    !tangent.add_dense_block(free, block.stiffness, block.preconditioner);
+            };
             let c = contact
-                .evaluate(&self.model, &self.state, lambda)
+                .evaluate(&self.model, &self.state, lambda, &mut add_block)
                 .map_err(StepError::Contact)?;
+            if outside_pattern {
+                return Err(StepError::ContactOutsidePattern);
+            }
             self.tangent.times.contact += tc.elapsed().as_secs_f64();
             eval.energy += c.energy + c.stick_energy;
             eval.gradient
                 .iter_mut()
                 .zip(&c.force)
                 .for_each(|(g, f)| *g -= f);
-            // With friction the symmetric part (normal contact + stick springs) also goes to the
-            // companion that preconditions the non-symmetric solve.
-            if contact.has_friction() {
-                self.tangent.split_companion();
-            }
-            let cons = &self.assembler.constraints;
-            for (&(r, col, v), &(_, _, v_sym)) in c.triplets.iter().zip(&c.preconditioner_triplets)
-            {
-                if let (Some(i), Some(j)) = (cons.free(r), cons.free(col)) {
-                    let k = self
-                        .tangent
-                        .position(i, j)
-                        .ok_or(StepError::ContactOutsidePattern)?;
-                    self.tangent.add_split(k, v, v_sym);
-                }
-            }
-            history = Some((c.trial_history, c.active_contacts));
+            history = Some((c.trial, c.active_contacts));
         }
         self.tangent.times.assembly += t.elapsed().as_secs_f64();
         self.tangent.times.tangent_assemblies += 1;
