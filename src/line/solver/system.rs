@@ -7,7 +7,7 @@ use super::newmark::lumped_mass;
 use super::settings::{NewtonSettings, StepError};
 use crate::line::assembly::{BeamAssembler, Constraints, Evaluation};
 use crate::line::beam::{self, Reference};
-use crate::line::contact::assembly::LocalTangent;
+use crate::line::contact::assembly::{ContactAssembly, LocalTangent};
 use crate::line::contact::friction::TrialFriction;
 use crate::line::contact::interaction::Contact;
 use crate::line::model::{BeamModel, BeamState};
@@ -258,11 +258,7 @@ impl Solver {
                 return Err(StepError::ContactOutsidePattern);
             }
             self.tangent.times.contact += tc.elapsed().as_secs_f64();
-            eval.energy += c.energy + c.stick_energy;
-            eval.gradient
-                .iter_mut()
-                .zip(&c.force)
-                .for_each(|(g, f)| *g -= f);
+            add_contact(&mut eval, &c);
             history = Some((c.trial, c.active_contacts));
         }
         self.tangent.times.assembly += t.elapsed().as_secs_f64();
@@ -360,23 +356,25 @@ impl Solver {
     /// Internal generalised forces ∇E at the current state (all DOFs; at constrained DOFs these
     /// are the reactions).
     pub fn internal_forces(&self) -> Evaluation {
+        let mut eval = self.beam_forces(self.lambda);
+        if let Some(contact) = &self.contact {
+            if let Ok(c) = contact.evaluate_forces(&self.model, &self.state, self.lambda) {
+                add_contact(&mut eval, &c);
+            }
+        }
+        eval
+    }
+
+    /// Beam, holding-spring and axis-pull energy and force at load factor λ (no tangent).
+    fn beam_forces(&self, lambda: f64) -> Evaluation {
         let mut eval = self.assembler.evaluate(&self.model, &self.state, None);
         let (energy, _) = self.spring_terms(&mut eval.gradient);
         eval.energy += energy;
         for pull in &self.loading.axis_pulls {
-            let (energy, gradient, _) = pull.terms(&self.state.q, self.lambda);
+            let (energy, gradient, _) = pull.terms(&self.state.q, lambda);
             eval.energy += energy;
             for (&d, g) in pull.dofs.iter().zip(gradient) {
                 eval.gradient[d] += g;
-            }
-        }
-        if let Some(contact) = &self.contact {
-            if let Ok(c) = contact.evaluate_forces(&self.model, &self.state, self.lambda) {
-                eval.energy += c.energy + c.stick_energy;
-                eval.gradient
-                    .iter_mut()
-                    .zip(&c.force)
-                    .for_each(|(g, f)| *g -= f);
             }
         }
         eval
@@ -455,4 +453,14 @@ impl Solver {
             self.state.refs[s] = Reference { t, u };
         }
     }
+}
+
+/// Adds a contact assembly to an evaluation: its energies, and its forces, which act on the
+/// nodes like loads (minus sign in ∇E).
+fn add_contact(eval: &mut Evaluation, c: &ContactAssembly) {
+    eval.energy += c.energy + c.stick_energy;
+    eval.gradient
+        .iter_mut()
+        .zip(&c.force)
+        .for_each(|(g, f)| *g -= f);
 }
