@@ -130,8 +130,7 @@ fn a_tightened_weave_conducts_from_yarn_to_yarn_through_its_contacts() {
         std::fs::create_dir_all(&dir).unwrap();
         // Tighten: every yarn end pulled outward by 1 µm.
         let tables = if rep == "line" {
-            "[contact]\npenalty_stiffness = 1e9\nmu_static = 0.2\nmu_kinetic = 0.2\n\
-             [line]\nforce_tolerance = 1e-6\n"
+            "[contact]\npenalty_stiffness = 1e9\nmu_static = 0.2\nmu_kinetic = 0.2\n"
         } else {
             "[particle]\nsphere_spacing = 1.0e-5\n[particle.contact]\nmodel = \"hooke\"\nfriction = 0.2\n"
         };

@@ -18,10 +18,7 @@ const S: f64 = 1.0e-4;
 /// the `[test]` keys `test`.
 fn case(representation: &str, cell: &str, test: &str) -> String {
     let contact = if representation == "line" {
-        // The default force tolerance (1e-9 of the load) is below the round-off floor of these
-        // stiff, finely sampled crimped fibers (|r| stalls near 1e-9 N): 1e-6 of the load.
-        "[contact]\npenalty_stiffness = 1e9\nmu_static = 0.2\nmu_kinetic = 0.2\n\
-         [line]\nforce_tolerance = 1e-6\n"
+        "[contact]\npenalty_stiffness = 1e9\nmu_static = 0.2\nmu_kinetic = 0.2\n"
     } else {
         "[particle]\nsphere_spacing = 1.0e-5\n[particle.contact]\nmodel = \"hooke\"\nfriction = 0.2\n"
     };
