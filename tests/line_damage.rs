@@ -136,10 +136,9 @@ fn strength_and_mesh_objective_dissipation_from_the_energy_balance() {
 /// The summary's energy books close: W_ext (trapezoid over the settled states of every step,
 /// onset cut-backs and staggered re-equilibrations included) = U + dissipated + damping, within
 /// 0.5 %, for both cohesive laws and critical_force in stable softening (three materials,
-/// 20–80 segments, coarse and fine load steps), and for the IM7 snap-back released dynamically.
-/// (Not yet: short snap-backs, e.g. kynol L = 0.2 mm, G_f = 500 J/m², miss by 12 %: the damage,
-/// updated after each release time step, lets the softening segment ride its old secant above
-/// the envelope through the step.)
+/// 20–80 segments, coarse and fine load steps), and for snap-backs released dynamically: the IM7
+/// bar and the short snap-backs (kynol L = 0.2 mm with G_f = 500 J/m², phenolic 0.5 mm with
+/// 100 J/m²), which missed by 6–14 % while the damage of a release step was updated after it.
 #[test]
 fn energy_books_of_damage_runs_close() {
     const PHENOLIC: &str = "[[material]]\nname = \"phenolic\"\nyoungs_modulus = 4.0e9\nshear_modulus = 1.5e9\ndensity = 1250.0\ntensile_strength = 50e6";
@@ -154,6 +153,9 @@ fn energy_books_of_damage_runs_close() {
         ("phenolic 5e-4 1e-5 40 exponential 2000 0.3 60", false),
         ("kynol 1e-4 7e-6 60 critical_force - 0.5 100", false),
         ("IM7 2e-4 2.6e-6 20 bilinear 1000 0.03 30", true),
+        ("kynol 2e-4 5e-6 50 bilinear 500 0.4 30", true),
+        ("kynol 2e-4 5e-6 50 exponential 500 0.4 30", true),
+        ("phenolic 5e-4 1e-5 40 exponential 100 0.3 60", true),
     ];
     for (run_case, released) in runs {
         let [name, length, radius, n, law, fracture_energy, strain, steps] = run_case

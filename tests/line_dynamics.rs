@@ -38,6 +38,7 @@ fn released_cantilever(mass_damping: f64) -> (Vec<f64>, Vec<f64>, f64) {
         beta: 0.25,
         gamma: 0.5,
         mass_damping,
+        axial_damping: 0.0,
     };
     let (mut tip, mut energy) = (Vec::new(), Vec::new());
     for _ in 0..1200 {

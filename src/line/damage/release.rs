@@ -5,14 +5,25 @@
 //! pieces so far that Newton cannot reach the new static equilibrium. The quasi-static path then
 //! has no solution to follow. Instead the structure is released dynamically at the fixed grip
 //! displacement (load factor λ held): Newmark steps (average acceleration, β = ¼, γ = ½, no
-//! numerical dissipation) on the lumped mass with mass-proportional damping C = α_M M, the damage
-//! updated after every converged time step (κ ← max(κ, ε_eq), plain, so D follows the motion).
-//! A step whose cohesive damage grows by more than `max_damage_increment` is repeated with half
-//! the time step (the softening is resolved in time; the step grows back afterwards). Once the
+//! numerical dissipation) on the lumped mass with Rayleigh damping C = α_M M + β_K K_axial (the
+//! segments' axial dashpots, [`crate::line::solver::AxialDashpot`]). The damage is implicit in
+//! each time step: the step is repeated with the damage its end state gives (the staggered fixed
+//! point κ = ε_eq(κ) of that state) until D is stationary, so a softening segment never rides its
+//! old, stiffer secant through a step (with the damage updated after each step, the books of
+//! short snap-backs missed by 6–14 %). A step whose cohesive damage grows by more than
+//! `max_damage_increment`, or whose fixed point does not settle, is repeated with half the time
+//! step (the softening is resolved in time; the step grows back afterwards). Once the
 //! kinetic energy has fallen below `settle_fraction` of its peak and the damage stopped growing,
 //! each step starts from rest and the time step doubles after every step (the mass term fades:
 //! pseudo-transient continuation toward the static solution), and static equilibrium is tried
 //! every 4 steps until it converges.
+//!
+//! Why the axial dashpots: average acceleration disperses the unloading wave of a crack, and its
+//! ringing front lifts the stress ahead of it above the level it came from; in a uniform bar,
+//! every segment at the onset when the crack opens, that overshoot (0.03 %) damaged the grip
+//! segment too (+0.67 % dissipation at 20 segments). β_K = l/c (the shortest segment's axial
+//! transit time) damps a segment's highest axial mode (ω ≈ 2c/l) critically and the slowest
+//! (ω₁ = πc/(2L)) by ζ₁ = π l/(4L) only, and its work is booked like the rest of the damping.
 //!
 //! Energy: with the grips held the external work is zero, and per time step
 //! Δ(K + U) = −Δt v̄ᵀ C v̄ + (the stiffness drop of the damage update), v̄ = (vₙ + vₙ₊₁)/2 (exact for
@@ -29,15 +40,23 @@
 
 use super::state::Damage;
 use crate::line::model::BeamModel;
-use crate::line::solver::{Dynamics, SolveError, Solver};
+use crate::line::solver::{axial_damping_power, Dynamics, SolveError, Solver};
+
+/// A release step's damage counts as stationary when one more update changes no D by more.
+const STATIONARY_DAMAGE: f64 = 1e-9;
+/// Repetitions of a release step with updated damage before the step is halved.
+const MAX_IMPLICIT_REPEATS: usize = 30;
 
 /// Settings of a dynamic release.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReleaseSettings {
     /// Nominal (largest) time step Δt (s).
     pub time_step: f64,
-    /// α_M (1/s): damping C = α_M M.
+    /// α_M (1/s): damping C = α_M M + β_K K_axial.
     pub mass_damping: f64,
+    /// β_K (s): the axial dashpots' share of the damping (see
+    /// [`crate::line::solver::AxialDashpot`]).
+    pub axial_damping: f64,
     /// Largest growth of a cohesive D in one time step; larger steps are halved.
     pub max_damage_increment: f64,
     /// The static solve is tried once the kinetic energy is below this fraction of its peak.
@@ -62,9 +81,23 @@ impl ReleaseSettings {
                 4.0 * length / speed
             })
             .fold(0.0, f64::max);
+        // The shortest axial transit time l/c of a segment: β_K = l/c damps a segment's highest
+        // axial mode (ω ≈ 2c/l) critically.
+        let transit = model
+            .fibers
+            .iter()
+            .flat_map(|block| {
+                let speed = (block.material.youngs_modulus / block.material.density).sqrt();
+                block
+                    .segments
+                    .clone()
+                    .map(move |s| model.segments[s].rest_length / speed)
+            })
+            .fold(f64::INFINITY, f64::min);
         ReleaseSettings {
             time_step: period / 40.0,
             mass_damping: 4.0 * std::f64::consts::PI / period,
+            axial_damping: transit,
             max_damage_increment: 0.02,
             settle_fraction: 1e-3,
             max_steps: 20_000,
@@ -128,9 +161,10 @@ pub fn release(
     // static steps whose mass term fades (pseudo-transient continuation), and the static solve
     // converges from where they lead. Their energy drop counts as damping.
     let mut settling = false;
-    while report.steps < settings.max_steps {
+    'steps: while report.steps < settings.max_steps {
         let saved = solver.checkpoint();
         let saved_damage = damage.clone();
+        let saved_integrity = solver.model.integrity.clone();
         let v_old = solver.velocity().to_vec();
         let moving_before = solver.internal_forces().energy + solver.kinetic_energy();
         let dynamics = Dynamics {
@@ -138,26 +172,53 @@ pub fn release(
             beta: 0.25,
             gamma: 0.5,
             mass_damping: settings.mass_damping,
+            axial_damping: settings.axial_damping,
         };
-        let step = match solver.dynamic_step(lambda, &dynamics) {
-            Ok(step) => step,
-            Err(_) if dt > smallest_step => {
-                dt *= 0.5;
-                continue;
-            }
-            Err(e) => {
-                return Err(SolveError {
-                    lambda,
-                    message: format!("dynamic release after a break: {}", e.message),
-                })
-            }
-        };
-        // The damage follows the motion.
+        let dashpots = solver.axial_dashpots();
+        // The damage is implicit in the step: the step is repeated with the damage its end
+        // state gives until that damage is stationary (the staggered fixed point ε_eq(κ) = κ at
+        // the end of the step), so a softening segment never rides its old, stiffer secant
+        // through the step.
         damage.commit_history();
-        let (change, new_integrity) = damage.update(&solver.model, &solver.state);
-        if change.largest_change > settings.max_damage_increment && dt > smallest_step {
+        let mut repeats = 0;
+        let (step, change, new_integrity) = loop {
+            let step = match solver.dynamic_step_with(lambda, &dynamics, dashpots.clone()) {
+                Ok(step) => step,
+                Err(_) if dt > smallest_step => {
+                    solver.restore(&saved);
+                    *damage = saved_damage;
+                    solver.model.integrity = saved_integrity;
+                    dt *= 0.5;
+                    continue 'steps;
+                }
+                Err(e) => {
+                    return Err(SolveError {
+                        lambda,
+                        message: format!("dynamic release after a break: {}", e.message),
+                    })
+                }
+            };
+            let (change, new_integrity) = damage.update(&solver.model, &solver.state);
+            repeats += 1;
+            if change.largest_change <= STATIONARY_DAMAGE
+                || change.breaks > 0
+                || repeats == MAX_IMPLICIT_REPEATS
+            {
+                break (step, change, new_integrity);
+            }
+            solver.restore(&saved);
+            solver.model.integrity = new_integrity;
+        };
+        let step_change = damage
+            .damage
+            .iter()
+            .zip(&saved_damage.damage)
+            .fold(0.0f64, |m, (d, d0)| m.max((d - d0).abs()));
+        let unsettled = change.largest_change > STATIONARY_DAMAGE && change.breaks == 0;
+        if (step_change > settings.max_damage_increment || unsettled) && dt > smallest_step {
             solver.restore(&saved);
             *damage = saved_damage;
+            solver.model.integrity = saved_integrity;
             dt *= 0.5;
             continue;
         }
@@ -168,14 +229,19 @@ pub fn release(
             moving_before - solver.internal_forces().energy
         } else {
             // Δt v̄ᵀ C v̄, v̄ the mean velocity of the step.
-            dt * settings.mass_damping
-                * solver
-                    .velocity()
+            let mean: Vec<f64> = solver
+                .velocity()
+                .iter()
+                .zip(&v_old)
+                .map(|(v, w)| 0.5 * (v + w))
+                .collect();
+            dt * (settings.mass_damping
+                * mean
                     .iter()
-                    .zip(&v_old)
                     .zip(solver.lumped_mass())
-                    .map(|((v, w), m)| 0.25 * m * (v + w) * (v + w))
+                    .map(|(v, m)| m * v * v)
                     .sum::<f64>()
+                + axial_damping_power(&dashpots, settings.axial_damping, &mean))
         };
         report.damping_energy += damped;
         damage.damped += damped;
@@ -212,7 +278,7 @@ pub fn release(
                 report.steps, report.duration, report.peak_kinetic_energy, damage.breaks()
             );
         }
-        let growing = change.largest_change > 0.0 || change.breaks > 0;
+        let growing = step_change > 0.0 || change.breaks > 0;
         settling = !growing
             && (settling || kinetic <= settings.settle_fraction * report.peak_kinetic_energy);
         if settling {
@@ -221,7 +287,7 @@ pub fn release(
             report.damping_energy += kinetic;
             damage.damped += kinetic;
             dt *= 2.0;
-        } else if change.largest_change < 0.5 * settings.max_damage_increment {
+        } else if step_change < 0.5 * settings.max_damage_increment {
             dt = (2.0 * dt).min(settings.time_step);
         }
         if settling && report.steps >= next_static_try {

@@ -1,19 +1,42 @@
 //! Implicit dynamic steps of the solver (Newmark, lumped mass, Rayleigh damping; the
 //! coefficients in [`super::newmark`]) on the same Newton iteration as the static steps.
 
-use super::newmark::{DynamicStep, Dynamics};
+use super::newmark::{AxialDashpot, DynamicStep, Dynamics};
 use super::newton::{LineSearch, Newton};
 use super::settings::{SolveError, StepReport};
 use super::system::Solver;
 
 impl Solver {
-    /// One implicit dynamic step of size `dyn.dt` to load factor λ (Newmark).
+    /// One implicit dynamic step of size `dyn.dt` to load factor λ (Newmark), the axial
+    /// dashpots (if β_K > 0) those of the current state.
     pub fn dynamic_step(
         &mut self,
         lambda: f64,
         dynamics: &Dynamics,
     ) -> Result<StepReport, SolveError> {
-        let step = DynamicStep::new(dynamics, &self.state.q, &self.velocity, &self.acceleration);
+        let dashpots = if dynamics.axial_damping > 0.0 {
+            self.axial_dashpots()
+        } else {
+            Vec::new()
+        };
+        self.dynamic_step_with(lambda, dynamics, dashpots)
+    }
+
+    /// [`Solver::dynamic_step`] with the given axial dashpots (held over a step that is
+    /// repeated, so that its damping work is booked with the C it ran with).
+    pub fn dynamic_step_with(
+        &mut self,
+        lambda: f64,
+        dynamics: &Dynamics,
+        dashpots: Vec<AxialDashpot>,
+    ) -> Result<StepReport, SolveError> {
+        let step = DynamicStep::new(
+            dynamics,
+            dashpots,
+            &self.state.q,
+            &self.velocity,
+            &self.acceleration,
+        );
         let saved = self.state.clone();
         // The inertial force M (q − q̃)/(β Δt²) carries the round-off of the positions amplified
         // by 1/Δt²: below that floor the residual cannot fall (short steps, e.g. through a
@@ -63,6 +86,37 @@ impl Solver {
                 })
             }
         }
+    }
+
+    /// The segments' axial dashpots at the current state (see [`AxialDashpot`]), of the elastic
+    /// stiffness E A / l of every segment, damaged or not: C then changes from step to step only
+    /// with the segments' directions, so the damping work Δt v̄ᵀ C v̄ books the release exactly.
+    /// (Scaled by the integrity, C falls with the softening from one step to the next, and the
+    /// books of short snap-backs missed by 0.5–1.8 %; a softening segment's dashpot slows the
+    /// crack's opening, and its work is damping.)
+    pub fn axial_dashpots(&self) -> Vec<AxialDashpot> {
+        let model = &self.model;
+        model
+            .fibers
+            .iter()
+            .flat_map(|block| block.segments.clone().map(move |s| (block, s)))
+            .map(|(block, s)| {
+                let seg = &model.segments[s];
+                let [a, b] = seg.nodes;
+                let (xa, xb) = (
+                    model.position(&self.state, a),
+                    model.position(&self.state, b),
+                );
+                let axis: [f64; 3] = std::array::from_fn(|c| xb[c] - xa[c]);
+                let length = axis.iter().map(|x| x * x).sum::<f64>().sqrt();
+                AxialDashpot {
+                    dofs: [model.node_dof[a], model.node_dof[b]],
+                    direction: axis.map(|x| x / length),
+                    stiffness: block.material.youngs_modulus * block.section.area()
+                        / seg.rest_length,
+                }
+            })
+            .collect()
     }
 
     /// Kinetic energy ½ vᵀ M v (J).

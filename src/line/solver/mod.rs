@@ -18,6 +18,6 @@ pub mod settings;
 pub mod system;
 
 pub use loading::{AxisPull, Loading};
-pub use newmark::Dynamics;
+pub use newmark::{axial_damping_power, AxialDashpot, Dynamics};
 pub use settings::{NewtonSettings, SolveError, StepError, StepReport};
 pub use system::{Checkpoint, Solver};
