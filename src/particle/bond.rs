@@ -26,7 +26,7 @@ pub struct BondAxis {
 }
 
 impl BondAxis {
-    #[inline]
+    #[inline(always)]
     pub fn between(a: &BondEnd, b: &BondEnd) -> BondAxis {
         let vector = sub(a.x, b.x);
         let length = norm(vector);

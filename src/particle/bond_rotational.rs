@@ -44,7 +44,7 @@ pub struct RotationalDamping {
 /// Taylor series atan t = t − t³/3 + t⁵/5 − t⁷/7 + t⁹/9 − t¹¹/11, t = y/x (truncation
 /// ≤ t¹²/13 < 1.4e-23 relative, far below the last bit; the result is within 2 ulp of libm's);
 /// libm's `atan2` otherwise. Same angle as LAMMPS's arccos forms (see below), ~10× cheaper.
-#[inline]
+#[inline(always)]
 pub fn atan2_small(y: f64, x: f64) -> f64 {
     if x > 0.0 && y.abs() <= x * (1.0 / 64.0) {
         let t = y / x;
@@ -75,7 +75,7 @@ pub fn atan2_small(y: f64, x: f64) -> f64 {
 ///   F_s += −½ k_s r θ e₁, T_s += ¼ k_s r² θ e₂, T_bend = −k_b θ e₂, T_twist = k_t ψ ê;
 /// - loads: F_b = F_r r̂ + F_s, F_a = −F_b, T_b = T_s + T_twist + T_bend, T_a = T_s − T_twist −
 ///   T_bend.
-#[inline]
+#[inline(always)]
 pub fn rotational_elastic(
     a: &BondEnd,
     b: &BondEnd,
@@ -178,7 +178,7 @@ pub fn rotational_elastic(
 /// There LAMMPS's m is a multiple of the identity, so ê = R(q_b) ẑ, when ρ̂_z > −1, and the zero
 /// quaternion when ρ̂_z ≤ −1 (`None`; quirk: a bond exactly along −ẑ of b has no twist or
 /// bending terms). ρ̂ is only formed (as LAMMPS does) when r̂ is within 10⁻⁹ of ±R(q_b) ẑ.
-#[inline]
+#[inline(always)]
 pub fn bond_frame_axis(q_b: Quat, axis: &BondAxis) -> Option<Vec3> {
     let [w, x, y, z] = q_b;
     let b_z = [
@@ -205,7 +205,7 @@ pub fn bond_frame_axis(q_b: Quat, axis: &BondAxis) -> Option<Vec3> {
 /// normal F = γ_n ((v_a − v_b)·r̂) r̂, sliding F = γ_s ((v_a − v_b)_t − ½(ω_a + ω_b) × r) with
 /// T = ½ r × F on each end, rolling T = ±½ γ_r r × ((ω_a − ω_b) × r̂), twisting
 /// T = ±½ γ_t ((ω_a − ω_b)·r̂) r̂; the force on b, −F on a.
-#[inline]
+#[inline(always)]
 pub fn rotational_damping(
     a: &BondEnd,
     b: &BondEnd,

@@ -151,7 +151,7 @@ pub struct ContactLoads {
 /// history ξ (m); it is advanced by `dt` only when `update_history` (not at setup). Returns
 /// `None` (and clears the history) when the spheres do not touch. Silbert damping follows
 /// LAMMPS's classic `gran/*/history`, the other models `pair granular` ([`granular_contact`]).
-#[inline]
+#[inline(always)]
 pub fn contact(
     law: &ContactLaw,
     i: &Sphere,
@@ -217,7 +217,7 @@ pub fn static_contact(
 /// - F_t = −k ξ − x_γt η_n v_tr with k = k_t (Hooke) or k_t a (Mindlin), capped at
 ///   F_crit = μ |F_n| (on sliding ξ = −(F_t − F_t,damp)/k);
 /// - torques −(R − δ/2) n̂ × F_t on both spheres.
-#[inline]
+#[inline(always)]
 pub fn granular_contact(
     law: &ContactLaw,
     i: &Sphere,
@@ -293,6 +293,7 @@ pub fn granular_contact(
 
 /// The classic spring–dashpot–slider (Silbert damping), LAMMPS `gran/hooke/history` and
 /// `gran/hertz/history` (`limit_damping` clips the normal force at ≥ 0).
+#[inline(always)]
 fn classic_contact(
     law: &ContactLaw,
     i: &Sphere,

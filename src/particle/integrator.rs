@@ -4,6 +4,7 @@
 //! x += Δt v, q ← exp(Δt ω) ⊗ q, new forces, second half kick. Constrained velocity components
 //! are held at their prescribed values (frozen and prescribed-velocity groups).
 
+use super::cpu::avx2_twin;
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
 use super::system::{BondLaw, ParticleSystem};
@@ -15,7 +16,7 @@ use rayon::prelude::*;
 /// series sin h = h(1 − h²/6 + h⁴/120 − h⁶/5040 + h⁸/362880), cos h = 1 − h²/2 + h⁴/24 −
 /// h⁶/720 + h⁸/40320 − h¹⁰/3628800 (truncation < h¹⁰/11! and h¹²/12! < 1e-43, within 2 ulp of
 /// libm's sin/cos), libm's sincos otherwise.
-#[inline]
+#[inline(always)]
 pub fn exp_rotation(phi: Vec3) -> Quat {
     let angle = norm(phi);
     let half = 0.5 * angle;
@@ -33,6 +34,47 @@ pub fn exp_rotation(phi: Vec3) -> Quat {
                 + h2 * (-1.0 / 720.0 + h2 * (1.0 / 40320.0 + h2 * (-1.0 / 3628800.0)))));
     let s = sin_h / angle;
     [cos_h, phi[0] * s, phi[1] * s, phi[2] * s]
+}
+
+/// What the first half kick and the drift read per particle.
+struct KickDrift<'a> {
+    dt: f64,
+    constraints: &'a [Constraint],
+    force: &'a [Vec3],
+    torque: &'a [Vec3],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    constraint: &'a [u32],
+}
+
+avx2_twin! {
+/// Particles `first..first + v.len()`: v += ½Δt F/m, ω += ½Δt T/I (constrained components
+/// prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q.
+fn kick_drift_chunk(
+    k: &KickDrift,
+    first: usize,
+    v: &mut [Vec3],
+    w: &mut [Vec3],
+    x: &mut [Vec3],
+    q: &mut [Quat],
+) {
+    let (h, dt) = (0.5 * k.dt, k.dt);
+    let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
+    for (o, ((v, w), (x, q))) in particles.enumerate() {
+        let i = first + o;
+        *v = add(*v, scale(k.force[i], h / k.mass[i]));
+        if k.inertia[i] > 0.0 {
+            *w = add(*w, scale(k.torque[i], h / k.inertia[i]));
+        }
+        if k.constraint[i] != NO_CONSTRAINT {
+            let c = &k.constraints[k.constraint[i] as usize];
+            *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
+            *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
+        }
+        *x = add(*x, scale(*v, dt));
+        *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
+    }
+}
 }
 
 impl ParticleSystem {
@@ -84,11 +126,16 @@ impl ParticleSystem {
     /// components prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q — per particle the same operations
     /// in the same order as `half_kick` then `drift`.
     fn kick_drift(&mut self) {
-        let (h, dt) = (0.5 * self.dt, self.dt);
-        let constraints = &self.constraints;
         let p = &mut self.particles;
-        let (force, torque, mass, inertia, constraint) =
-            (&p.force, &p.torque, &p.mass, &p.inertia, &p.constraint);
+        let kick = KickDrift {
+            dt: self.dt,
+            constraints: &self.constraints,
+            force: &p.force,
+            torque: &p.torque,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            constraint: &p.constraint,
+        };
         p.velocity
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK))
@@ -99,22 +146,7 @@ impl ParticleSystem {
             )
             .enumerate()
             .for_each(|(chunk, ((v, w), (x, q)))| {
-                let first = chunk * MIN_CHUNK;
-                let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
-                for (o, ((v, w), (x, q))) in particles.enumerate() {
-                    let i = first + o;
-                    *v = add(*v, scale(force[i], h / mass[i]));
-                    if inertia[i] > 0.0 {
-                        *w = add(*w, scale(torque[i], h / inertia[i]));
-                    }
-                    if constraint[i] != NO_CONSTRAINT {
-                        let c = &constraints[constraint[i] as usize];
-                        *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
-                        *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
-                    }
-                    *x = add(*x, scale(*v, dt));
-                    *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
-                }
+                kick_drift_chunk(&kick, chunk * MIN_CHUNK, v, w, x, q)
             });
     }
 

@@ -2,6 +2,7 @@
 //! R_i + R_j + skin are listed; the list is rebuilt when a particle has moved more than skin/2
 //! since the last build, and the tangential history of surviving pairs is carried over.
 
+use super::cpu::avx2_twin;
 use super::system::MIN_CHUNK;
 use crate::math::vector::*;
 use rayon::prelude::*;
@@ -18,7 +19,7 @@ impl Domain {
     /// Minimum-image form of a separation vector: d_k −= L round(d_k/L). `round` is only
     /// called when |d_k/L| ≥ ½ (it is ±0 below; without SSE4.1 it is a software routine, 3 % of
     /// a bundle step when called for every pair).
-    #[inline]
+    #[inline(always)]
     pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
         for k in 0..3 {
             if let Some(l) = self.length[k] {
@@ -30,6 +31,16 @@ impl Domain {
         }
         d
     }
+}
+
+avx2_twin! {
+/// Whether some particle moved from `x0` to `x` by more than √`limit`.
+fn moved_beyond(x: &[Vec3], x0: &[Vec3], domain: &Domain, limit: f64) -> bool {
+    x.iter().zip(x0).any(|(x, x0)| {
+        let d = domain.minimum_image(sub(*x, *x0));
+        dot(d, d) > limit
+    })
+}
 }
 
 /// Pairs of one neighbour list with their contact history, and for each particle the list of
@@ -73,12 +84,7 @@ impl NeighborList {
         positions
             .par_chunks(MIN_CHUNK)
             .zip(self.built_at.par_chunks(MIN_CHUNK))
-            .any(|(x, x0)| {
-                x.iter().zip(x0).any(|(x, x0)| {
-                    let d = domain.minimum_image(sub(*x, *x0));
-                    dot(d, d) > limit
-                })
-            })
+            .any(|(x, x0)| moved_beyond(x, x0, domain, limit))
     }
 
     /// Rebuilds the pair list; `excluded(i, j)` removes pairs that never interact by contact.

@@ -16,7 +16,7 @@ use crate::math::vector::*;
 
 /// The two ends of the bond `[a, b]`, end b at the periodic image of particle b nearest a
 /// (x_b ← x_a − minimum_image(x_a − x_b)); in an open domain the positions as they are.
-#[inline]
+#[inline(always)]
 pub fn bond_ends(kin: &Kinematics, domain: &Domain, [a, b]: [usize; 2]) -> (BondEnd, BondEnd) {
     let end_a = kin.end(a);
     let mut end_b = kin.end(b);

@@ -55,7 +55,7 @@ pub struct Kinematics<'a> {
 
 impl Kinematics<'_> {
     /// Particle i as a bond end.
-    #[inline]
+    #[inline(always)]
     pub fn end(&self, i: usize) -> BondEnd {
         BondEnd {
             x: self.position[i],
@@ -66,7 +66,7 @@ impl Kinematics<'_> {
     }
 
     /// Particle i as a contact sphere.
-    #[inline]
+    #[inline(always)]
     pub fn sphere(&self, i: usize) -> Sphere {
         Sphere {
             v: self.velocity[i],
@@ -87,7 +87,7 @@ impl Particles {
     }
 
     /// The kinematic arrays, cut to one length.
-    #[inline]
+    #[inline(always)]
     pub fn kinematics(&self) -> Kinematics<'_> {
         let n = self.len();
         Kinematics {

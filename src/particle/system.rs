@@ -7,6 +7,7 @@
 use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
+use super::cpu::avx2_twin;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::neighbor::{Domain, NeighborList};
 use super::periodic::bond_ends;
@@ -92,6 +93,147 @@ impl FrictionReference {
         let (si, sj) = (self.increment(kin, i), self.increment(kin, j));
         static_contact(law, &si, &sj, del, committed)
     }
+}
+
+avx2_twin! {
+/// Loads of the bonds `first..first + loads.len()` into `loads`, their elastic energy and the
+/// mode of those that broke into `status` (one task of the parallel bond loop).
+fn bond_chunk(
+    sys: &ParticleSystem,
+    first: usize,
+    loads: &mut [BondLoads],
+    status: &mut [(f64, Option<RuptureMode>)],
+    regular: bool,
+) {
+    let kin = sys.particles.kinematics();
+    for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
+        let k = first + o;
+        let (a, b) = bond_ends(&kin, &sys.domain, sys.bonds.pair[k]);
+        let (loads, energy, broke) = sys.bond_loads_at(k, &a, &b, regular);
+        *l = loads;
+        *st = (energy, broke);
+    }
+}
+}
+
+avx2_twin! {
+/// Loads of the contact pairs `pairs` into `outs`, advancing their shear histories `shears`
+/// (one task of the parallel contact loop): quasi-static against `reference` if it is set,
+/// else dynamic over `dt` ([`contact`]).
+#[allow(clippy::too_many_arguments)]
+fn contact_chunk(
+    law: &ContactLaw,
+    kin: &Kinematics,
+    domain: &Domain,
+    reference: Option<&FrictionReference>,
+    outs: &mut [ContactLoads],
+    shears: &mut [Vec3],
+    pairs: &[[u32; 2]],
+    dt: f64,
+    regular: bool,
+) {
+    let items = outs.iter_mut().zip(shears).zip(pairs);
+    if let Some(r) = reference {
+        for ((out, shear), pair) in items {
+            *out = r.pair(law, kin, domain, *pair, *shear).0.unwrap_or_default();
+        }
+        return;
+    }
+    for ((out, shear), &[i, j]) in items {
+        let (i, j) = (i as usize, j as usize);
+        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
+        let (si, sj) = (kin.sphere(i), kin.sphere(j));
+        *out = contact(law, &si, &sj, del, shear, dt, regular).unwrap_or_default();
+    }
+}
+}
+
+/// What the per-particle gather of a force evaluation reads: the per-bond and per-contact loads
+/// with their CSR incidence, external forces (dense, if any), walls, viscous damping, and for
+/// the fused second half kick ½Δt and the particles' inertia and constraints.
+struct Gather<'a> {
+    bond_loads: &'a [BondLoads],
+    bond_offsets: &'a [usize],
+    bond_incidence: &'a [u32],
+    contacts: Option<(&'a [usize], &'a [u32], &'a [ContactLoads])>,
+    external: Option<&'a [Vec3]>,
+    walls: &'a [Wall],
+    damping: f64,
+    half_step: Option<f64>,
+    constraints: &'a [Constraint],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    constraint: &'a [u32],
+    position: &'a [Vec3],
+    radius: &'a [f64],
+}
+
+avx2_twin! {
+/// Force and torque of particles `first..first + f.len()` summed in a fixed order (bonds,
+/// contacts, walls, damping), and with `half_step` = ½Δt the second half kick
+/// v += ½Δt F/m, ω += ½Δt T/I (constrained components prescribed).
+fn gather_chunk(
+    g: &Gather,
+    first: usize,
+    f: &mut [Vec3],
+    t: &mut [Vec3],
+    vel: &mut [Vec3],
+    omega: &mut [Vec3],
+) {
+    let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega));
+    for (o, ((f, t), (vel, omega))) in particles.enumerate() {
+        let i = first + o;
+        let mut fi = g.external.map_or([0.0; 3], |e| e[i]);
+        let mut ti = [0.0; 3];
+        let b_off = g.bond_offsets;
+        for &s in &g.bond_incidence[b_off[i]..b_off[i + 1]] {
+            let l = &g.bond_loads[(s / 2) as usize];
+            if s % 2 == 0 {
+                add_to(&mut fi, l.force_a);
+                add_to(&mut ti, l.torque_a);
+            } else {
+                add_to(&mut fi, l.force_b);
+                add_to(&mut ti, l.torque_b);
+            }
+        }
+        if let Some((off, inc, loads)) = g.contacts {
+            for &s in &inc[off[i]..off[i + 1]] {
+                let l = &loads[(s / 2) as usize];
+                if s % 2 == 0 {
+                    add_to(&mut fi, l.force_i);
+                    add_to(&mut ti, l.torque_i);
+                } else {
+                    add_to(&mut fi, neg(l.force_i));
+                    add_to(&mut ti, l.torque_j);
+                }
+            }
+        }
+        let (mass, inertia) = (g.mass[i], g.inertia[i]);
+        for wall in g.walls {
+            add_to(
+                &mut fi,
+                wall.force(g.position[i], *vel, g.radius[i], mass, true),
+            );
+        }
+        if g.damping > 0.0 {
+            add_to(&mut fi, scale(*vel, -g.damping * mass));
+            add_to(&mut ti, scale(*omega, -g.damping * inertia));
+        }
+        *f = fi;
+        *t = ti;
+        if let Some(h) = g.half_step {
+            *vel = add(*vel, scale(fi, h / mass));
+            if inertia > 0.0 {
+                *omega = add(*omega, scale(ti, h / inertia));
+            }
+            if g.constraint[i] != NO_CONSTRAINT {
+                let c = &g.constraints[g.constraint[i] as usize];
+                *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
+                *omega = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+            }
+        }
+    }
+}
 }
 
 /// A bond that broke: when, which pair, which load dominated.
@@ -198,7 +340,7 @@ impl ParticleSystem {
     /// Loads of bond k with ends in the given states: elastic + damping, smoothed; in a
     /// regular step a bond whose break value reaches 1 breaks (zero loads and its mode).
     /// Returns (loads, elastic energy, the mode if it broke).
-    #[inline]
+    #[inline(always)]
     pub fn bond_loads_at(
         &self,
         k: usize,
@@ -302,15 +444,7 @@ impl ParticleSystem {
             .zip(status.par_chunks_mut(MIN_CHUNK))
             .enumerate()
             .for_each(|(chunk, (loads, status))| {
-                let first = chunk * MIN_CHUNK;
-                let kin = self.particles.kinematics();
-                for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
-                    let k = first + o;
-                    let (a, b) = bond_ends(&kin, &self.domain, self.bonds.pair[k]);
-                    let (loads, energy, broke) = self.bond_loads_at(k, &a, &b, regular);
-                    *l = loads;
-                    *st = (energy, broke);
-                }
+                bond_chunk(self, chunk * MIN_CHUNK, loads, status, regular)
             });
         self.bond_energy = 0.0;
         for (k, &(energy, broke)) in status.iter().enumerate() {
@@ -357,44 +491,45 @@ impl ParticleSystem {
                 .zip(pairs.par_chunks(MIN_CHUNK))
                 .for_each(|((outs, shears), pairs)| {
                     let kin = p.kinematics();
-                    for ((out, shear), pair) in outs.iter_mut().zip(shears).zip(pairs) {
-                        if let Some(r) = reference {
-                            *out = r
-                                .pair(&law, &kin, &domain, *pair, *shear)
-                                .0
-                                .unwrap_or_default();
-                            continue;
-                        }
-                        let (i, j) = (pair[0] as usize, pair[1] as usize);
-                        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
-                        let (si, sj) = (kin.sphere(i), kin.sphere(j));
-                        *out = contact(&law, &si, &sj, del, shear, dt, regular).unwrap_or_default();
-                    }
+                    contact_chunk(
+                        &law, &kin, &domain, reference, outs, shears, pairs, dt, regular,
+                    )
                 });
         }
 
-        // External loads, as a dense array for the gather.
+        // External loads, as a dense array for the gather (none: no array).
         self.external.clear();
-        self.external.resize(n, [0.0; 3]);
-        for &(i, f) in &self.external_forces {
-            add_to(&mut self.external[i], f);
+        if !self.external_forces.is_empty() {
+            self.external.resize(n, [0.0; 3]);
+            for &(i, f) in &self.external_forces {
+                add_to(&mut self.external[i], f);
+            }
         }
 
         // Gather per particle, in a fixed order.
-        let bond_loads = &self.bond_loads;
-        let (b_off, b_inc) = (&self.bond_offsets, &self.bond_incidence);
-        let contact_part = self
-            .contacts
-            .as_ref()
-            .map(|c| (&c.list.offsets, &c.list.incidence, &self.contact_loads));
-        let external = &self.external;
-        let walls = &self.walls;
         let p = &mut self.particles;
-        let damping = self.damping;
-        let h = 0.5 * self.dt;
-        let constraints = &self.constraints;
-        let (mass, inertia, constraint) = (&p.mass, &p.inertia, &p.constraint);
-        let (position, radius) = (&p.position, &p.radius);
+        let gather = Gather {
+            bond_loads: &self.bond_loads,
+            bond_offsets: &self.bond_offsets,
+            bond_incidence: &self.bond_incidence,
+            contacts: self.contacts.as_ref().map(|c| {
+                (
+                    &c.list.offsets[..],
+                    &c.list.incidence[..],
+                    &self.contact_loads[..],
+                )
+            }),
+            external: (!self.external.is_empty()).then_some(&self.external[..]),
+            walls: &self.walls,
+            damping: self.damping,
+            half_step: kick.then_some(0.5 * self.dt),
+            constraints: &self.constraints,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            constraint: &p.constraint,
+            position: &p.position,
+            radius: &p.radius,
+        };
         p.force
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.torque.par_chunks_mut(MIN_CHUNK))
@@ -405,59 +540,7 @@ impl ParticleSystem {
             )
             .enumerate()
             .for_each(|(chunk, ((f, t), (vel, omega)))| {
-                let first = chunk * MIN_CHUNK;
-                let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega));
-                for (o, ((f, t), (vel, omega))) in particles.enumerate() {
-                    let i = first + o;
-                    let mut fi = external[i];
-                    let mut ti = [0.0; 3];
-                    for &s in &b_inc[b_off[i]..b_off[i + 1]] {
-                        let l = &bond_loads[(s / 2) as usize];
-                        if s % 2 == 0 {
-                            add_to(&mut fi, l.force_a);
-                            add_to(&mut ti, l.torque_a);
-                        } else {
-                            add_to(&mut fi, l.force_b);
-                            add_to(&mut ti, l.torque_b);
-                        }
-                    }
-                    if let Some((off, inc, loads)) = contact_part {
-                        for &s in &inc[off[i]..off[i + 1]] {
-                            let l = &loads[(s / 2) as usize];
-                            if s % 2 == 0 {
-                                add_to(&mut fi, l.force_i);
-                                add_to(&mut ti, l.torque_i);
-                            } else {
-                                add_to(&mut fi, neg(l.force_i));
-                                add_to(&mut ti, l.torque_j);
-                            }
-                        }
-                    }
-                    for wall in walls {
-                        add_to(
-                            &mut fi,
-                            wall.force(position[i], *vel, radius[i], mass[i], true),
-                        );
-                    }
-                    if damping > 0.0 {
-                        add_to(&mut fi, scale(*vel, -damping * mass[i]));
-                        add_to(&mut ti, scale(*omega, -damping * inertia[i]));
-                    }
-                    *f = fi;
-                    *t = ti;
-                    if kick {
-                        *vel = add(*vel, scale(fi, h / mass[i]));
-                        if inertia[i] > 0.0 {
-                            *omega = add(*omega, scale(ti, h / inertia[i]));
-                        }
-                        if constraint[i] != NO_CONSTRAINT {
-                            let c = &constraints[constraint[i] as usize];
-                            *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
-                            *omega =
-                                Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
-                        }
-                    }
-                }
+                gather_chunk(&gather, chunk * MIN_CHUNK, f, t, vel, omega)
             });
     }
 
