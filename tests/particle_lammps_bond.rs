@@ -71,7 +71,7 @@ fn bpm_rotational_matches_lammps_on_31_two_body_states() {
         let (elastic, measures) = rotational_elastic(&a, &b, &axis, rest, &k);
         let mut loads = elastic.plus(rotational_damping(&a, &b, &axis, &g));
         if smooth {
-            let (bv, _) = break_value(&measures, &critical, RuptureCriterion::Additive, 0.0);
+            let bv = break_value(&measures, &critical, RuptureCriterion::Additive, 0.0);
             loads = loads.scaled(smoothing_factor(bv));
         }
         let want = [

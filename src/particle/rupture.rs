@@ -58,35 +58,61 @@ pub enum RuptureMode {
     Temperature,
 }
 
-/// The break value B and the dominant mode.
-pub fn break_value(
-    m: &BondMeasures,
-    c: &CriticalLoads,
-    criterion: RuptureCriterion,
-    temperature: f64,
-) -> (f64, RuptureMode) {
-    let ratios = [
+/// The ratios F_r/F_rc, |F_s|/F_sc, |T_b|/T_bc, |T_t|/T_tc, T/T_c with their modes.
+#[inline(always)]
+fn ratios(m: &BondMeasures, c: &CriticalLoads, temperature: f64) -> [(f64, RuptureMode); 5] {
+    [
         (m.normal_force / c.normal_force, RuptureMode::Normal),
         (m.shear_force / c.shear_force, RuptureMode::Shear),
         (m.bending_torque / c.bending_torque, RuptureMode::Bending),
         (m.twisting_torque / c.twisting_torque, RuptureMode::Twisting),
         (temperature / c.temperature, RuptureMode::Temperature),
-    ];
+    ]
+}
+
+/// The break value B (≥ 0). `temperature` is the hotter end's T (K); only the `max`
+/// criterion reads it.
+#[inline(always)]
+pub fn break_value(
+    m: &BondMeasures,
+    c: &CriticalLoads,
+    criterion: RuptureCriterion,
+    temperature: f64,
+) -> f64 {
+    let b = match criterion {
+        RuptureCriterion::Max => {
+            ratios(m, c, temperature)
+                .iter()
+                .fold(
+                    f64::NEG_INFINITY,
+                    |largest, &(r, _)| if r > largest { r } else { largest },
+                )
+        }
+        RuptureCriterion::Additive => {
+            m.normal_force / c.normal_force
+                + m.shear_force / c.shear_force
+                + m.bending_torque / c.bending_torque
+                + m.twisting_torque / c.twisting_torque
+        }
+    };
+    b.max(0.0)
+}
+
+/// The mode of a breaking bond: the load (or temperature) with the largest ratio to its
+/// critical value (the first of normal, shear, bending, twisting, temperature on a tie).
+pub fn break_mode(m: &BondMeasures, c: &CriticalLoads, temperature: f64) -> RuptureMode {
     let (mut largest, mut mode) = (f64::NEG_INFINITY, RuptureMode::Normal);
-    for &(ratio, which) in &ratios {
+    for (ratio, which) in ratios(m, c, temperature) {
         if ratio > largest {
             largest = ratio;
             mode = which;
         }
     }
-    let b = match criterion {
-        RuptureCriterion::Max => largest,
-        RuptureCriterion::Additive => ratios[..4].iter().map(|r| r.0).sum(),
-    };
-    (b.max(0.0), mode)
+    mode
 }
 
 /// Whether a bond with break value `b` breaks under `criterion`.
+#[inline(always)]
 pub fn breaks(b: f64, criterion: RuptureCriterion) -> bool {
     match criterion {
         RuptureCriterion::Max => b > 1.0,
@@ -95,6 +121,7 @@ pub fn breaks(b: f64, criterion: RuptureCriterion) -> bool {
 }
 
 /// LAMMPS smoothing factor w = 1 − B⁴.
+#[inline(always)]
 pub fn smoothing_factor(b: f64) -> f64 {
     1.0 - b.powi(4)
 }
@@ -117,18 +144,19 @@ mod tests {
             shear_force: 4.0,
             ..CriticalLoads::UNBREAKABLE
         };
-        let (b, mode) = break_value(&m, &c, RuptureCriterion::Max, 300.0);
-        assert!((b - 0.75).abs() < 1e-15 && mode == RuptureMode::Shear);
+        let b = break_value(&m, &c, RuptureCriterion::Max, 300.0);
+        assert!((b - 0.75).abs() < 1e-15 && break_mode(&m, &c, 300.0) == RuptureMode::Shear);
         // Compression hides shear in the additive criterion.
-        let (b, _) = break_value(&m, &c, RuptureCriterion::Additive, 300.0);
+        let b = break_value(&m, &c, RuptureCriterion::Additive, 300.0);
         assert!((b - 0.25).abs() < 1e-15);
         // Temperature alone breaks a bond under the seed criterion.
         let hot = CriticalLoads {
             temperature: 250.0,
             ..c
         };
-        let (b, mode) = break_value(&m, &hot, RuptureCriterion::Max, 300.0);
-        assert!(breaks(b, RuptureCriterion::Max) && mode == RuptureMode::Temperature);
+        let b = break_value(&m, &hot, RuptureCriterion::Max, 300.0);
+        assert!(breaks(b, RuptureCriterion::Max));
+        assert_eq!(break_mode(&m, &hot, 300.0), RuptureMode::Temperature);
     }
 
     #[test]

@@ -11,7 +11,9 @@ use super::cpu::avx2_twin;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::neighbor::{Domain, NeighborList};
 use super::periodic::bond_ends;
-use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
+use super::rupture::{
+    break_mode, break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode,
+};
 use super::state::{Bonds, Constraint, Kinematics, Particles, NO_CONSTRAINT};
 use super::wall::Wall;
 use crate::math::vector::*;
@@ -369,11 +371,23 @@ impl ParticleSystem {
         }
         let mut loads = elastic.plus(rotational_damping(a, b, &axis, &damping));
         if rupture.enabled || rupture.smoothing {
-            let [ia, ib] = self.bonds.pair[k];
-            let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
-            let (bv, mode) = break_value(&measures, &self.bonds.critical[k], rupture.criterion, t);
+            let critical = &self.bonds.critical[k];
+            let hotter = || {
+                let [ia, ib] = self.bonds.pair[k];
+                self.particles.temperature[ia].max(self.particles.temperature[ib])
+            };
+            // The additive criterion has no temperature term.
+            let t = match rupture.criterion {
+                RuptureCriterion::Max => hotter(),
+                RuptureCriterion::Additive => 0.0,
+            };
+            let bv = break_value(&measures, critical, rupture.criterion, t);
             if rupture.enabled && regular && breaks(bv, rupture.criterion) {
-                return (BondLoads::default(), 0.0, Some(mode));
+                return (
+                    BondLoads::default(),
+                    0.0,
+                    Some(break_mode(&measures, critical, hotter())),
+                );
             }
             if rupture.smoothing {
                 loads = loads.scaled(smoothing_factor(bv));
