@@ -24,14 +24,18 @@ fn one_and_two_threads_give_the_same_trajectory() {
     assert_eq!(trajectory(1), trajectory(2));
 }
 
-/// The fused step (half kick + drift in one pass, second half kick inside the force gather)
-/// gives the same bits as the textbook sequence of separate passes.
+/// The fused step (half kick + drift in one pass with the neighbour-list check, bonds and
+/// contacts at the same time, second half kick inside the force gather) gives the same bits as
+/// the textbook sequence of separate passes — also across neighbour-list rebuilds (a skin of
+/// 10⁻⁴ d: the list is rebuilt within the run).
 #[test]
 fn fused_verlet_step_is_the_unfused_one() {
     let run = |fused: bool| {
         let mut sys = bundle(2000, 5);
         sys.damping = 0.3;
+        sys.contacts.as_mut().unwrap().list.skin = 1e-4;
         sys.setup();
+        let first_build = sys.particles.position.clone();
         for _ in 0..25 {
             if fused {
                 sys.verlet_step();
@@ -40,6 +44,8 @@ fn fused_verlet_step_is_the_unfused_one() {
             }
         }
         let p = &sys.particles;
+        let (built_at, _) = sys.contacts.as_ref().unwrap().list.built_at(p.len()).unwrap();
+        assert_ne!(built_at, &first_build[..], "the list was never rebuilt");
         (
             p.position.clone(),
             p.velocity.clone(),

@@ -5,6 +5,7 @@
 //! are held at their prescribed values (frozen and prescribed-velocity groups).
 
 use super::cpu::avx2_twin;
+use super::neighbor::{moved, Domain};
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
 use super::system::{BondLaw, ParticleSystem};
@@ -45,11 +46,15 @@ struct KickDrift<'a> {
     mass: &'a [f64],
     inertia: &'a [f64],
     constraint: &'a [u32],
+    /// The contact list's build positions and squared move limit, if it has a list.
+    built_at: Option<(&'a [Vec3], f64)>,
+    domain: &'a Domain,
 }
 
 avx2_twin! {
 /// Particles `first..first + v.len()`: v += ½Δt F/m, ω += ½Δt T/I (constrained components
-/// prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q.
+/// prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q. Returns whether one of them moved beyond the
+/// neighbour list's skin ([`moved`]; false without a list).
 fn kick_drift_chunk(
     k: &KickDrift,
     first: usize,
@@ -57,8 +62,9 @@ fn kick_drift_chunk(
     w: &mut [Vec3],
     x: &mut [Vec3],
     q: &mut [Quat],
-) {
+) -> bool {
     let (h, dt) = (0.5 * k.dt, k.dt);
+    let mut stale = false;
     let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
     for (o, ((v, w), (x, q))) in particles.enumerate() {
         let i = first + o;
@@ -73,7 +79,11 @@ fn kick_drift_chunk(
         }
         *x = add(*x, scale(*v, dt));
         *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
+        if let Some((x0, limit)) = k.built_at {
+            stale |= moved(*x, x0[i], k.domain, limit);
+        }
     }
+    stale
 }
 }
 
@@ -125,8 +135,11 @@ impl ParticleSystem {
     /// First half kick and drift in one pass: v += ½Δt F/m, ω += ½Δt T/I (constrained
     /// components prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q — per particle the same operations
     /// in the same order as `half_kick` then `drift`.
-    fn kick_drift(&mut self) {
+    /// Returns whether the contact list is stale after the drift (`None`: no contacts).
+    fn kick_drift(&mut self) -> Option<bool> {
         let p = &mut self.particles;
+        let n = p.position.len();
+        let list = self.contacts.as_ref().map(|c| &c.list);
         let kick = KickDrift {
             dt: self.dt,
             constraints: &self.constraints,
@@ -135,8 +148,11 @@ impl ParticleSystem {
             mass: &p.mass,
             inertia: &p.inertia,
             constraint: &p.constraint,
+            built_at: list.and_then(|l| l.built_at(n)),
+            domain: &self.domain,
         };
-        p.velocity
+        let stale = p
+            .velocity
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK))
             .zip(
@@ -145,17 +161,18 @@ impl ParticleSystem {
                     .zip(p.orientation.par_chunks_mut(MIN_CHUNK)),
             )
             .enumerate()
-            .for_each(|(chunk, ((v, w), (x, q)))| {
-                kick_drift_chunk(&kick, chunk * MIN_CHUNK, v, w, x, q)
-            });
+            .map(|(chunk, ((v, w), (x, q)))| kick_drift_chunk(&kick, chunk * MIN_CHUNK, v, w, x, q))
+            .reduce(|| false, |a, b| a || b);
+        list.map(|l| stale || l.built_at(n).is_none())
     }
 
     /// One velocity-Verlet step; forces must be current (call `setup` first). The second half
-    /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`).
+    /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`), the
+    /// neighbour-list check in the drift.
     pub fn verlet_step(&mut self) {
-        self.kick_drift();
+        let stale = self.kick_drift();
         self.step += 1;
-        self.compute_forces_kick(true, true);
+        self.compute_forces_kick(true, true, stale);
     }
 
     /// The unfused step (half kick, drift, forces, half kick), kept for the test that the fused

@@ -33,13 +33,17 @@ impl Domain {
     }
 }
 
+/// Whether a particle moved from `x0` to `x` by more than √`limit` (minimum image).
+#[inline(always)]
+pub fn moved(x: Vec3, x0: Vec3, domain: &Domain, limit: f64) -> bool {
+    let d = domain.minimum_image(sub(x, x0));
+    dot(d, d) > limit
+}
+
 avx2_twin! {
 /// Whether some particle moved from `x0` to `x` by more than √`limit`.
 fn moved_beyond(x: &[Vec3], x0: &[Vec3], domain: &Domain, limit: f64) -> bool {
-    x.iter().zip(x0).any(|(x, x0)| {
-        let d = domain.minimum_image(sub(*x, *x0));
-        dot(d, d) > limit
-    })
+    x.iter().zip(x0).any(|(x, x0)| moved(*x, *x0, domain, limit))
 }
 }
 
@@ -77,14 +81,20 @@ impl NeighborList {
 
     /// Whether any particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, positions: &[Vec3], domain: &Domain) -> bool {
-        if self.built_at.len() != positions.len() {
+        let Some((built_at, limit)) = self.built_at(positions.len()) else {
             return true;
-        }
-        let limit = 0.25 * self.skin * self.skin;
+        };
         positions
             .par_chunks(MIN_CHUNK)
-            .zip(self.built_at.par_chunks(MIN_CHUNK))
+            .zip(built_at.par_chunks(MIN_CHUNK))
             .any(|(x, x0)| moved_beyond(x, x0, domain, limit))
+    }
+
+    /// The positions of the last build and the squared distance (skin/2)² a particle may move
+    /// from them before the list is stale ([`moved`]); `None` if the list was not built for
+    /// `n` particles.
+    pub fn built_at(&self, n: usize) -> Option<(&[Vec3], f64)> {
+        (self.built_at.len() == n).then(|| (&self.built_at[..], 0.25 * self.skin * self.skin))
     }
 
     /// Rebuilds the pair list; `excluded(i, j)` removes pairs that never interact by contact.

@@ -436,21 +436,15 @@ impl ParticleSystem {
         self.contact_loads.iter().map(|l| l.force_i)
     }
 
-    /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
-    /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
-    pub fn compute_forces(&mut self, regular: bool) {
-        self.compute_forces_kick(regular, false);
-    }
-
-    /// `compute_forces`, and with `kick` the second velocity-Verlet half kick of each particle
-    /// right after its force is gathered (v += ½Δt F/m, ω += ½Δt T/I, constrained components
-    /// prescribed) — one pass over the particles instead of two.
-    pub(crate) fn compute_forces_kick(&mut self, regular: bool, kick: bool) {
-        let n = self.particles.len();
-        // Bonds, in parallel, into a per-bond buffer.
+    /// The loads of every bond into `loads`, the energy and break of each into `status`
+    /// (parallel over chunks of bonds).
+    fn bond_pass(
+        &self,
+        loads: &mut Vec<BondLoads>,
+        status: &mut Vec<(f64, Option<RuptureMode>)>,
+        regular: bool,
+    ) {
         let nb = self.bonds.len();
-        let mut loads = std::mem::take(&mut self.bond_loads);
-        let mut status = std::mem::take(&mut self.bond_status);
         loads.resize(nb, BondLoads::default());
         status.resize(nb, (0.0, None));
         loads
@@ -460,6 +454,10 @@ impl ParticleSystem {
             .for_each(|(chunk, (loads, status))| {
                 bond_chunk(self, chunk * MIN_CHUNK, loads, status, regular)
             });
+    }
+
+    /// Sums the bond energy and marks (and logs) the bonds that broke, in bond order.
+    fn record_bond_status(&mut self, status: &[(f64, Option<RuptureMode>)]) {
         self.bond_energy = 0.0;
         for (k, &(energy, broke)) in status.iter().enumerate() {
             self.bond_energy += energy;
@@ -472,44 +470,91 @@ impl ParticleSystem {
                 });
             }
         }
+    }
+
+    /// Rebuilds the contact candidates of `c` at the current positions, without the pairs of
+    /// one fiber within `chain_exclusion` and the pairs of intact bonds.
+    fn rebuild_contacts(&self, c: &mut Contacts) {
+        let p = &self.particles;
+        let bonds = &self.bonds;
+        let offsets = &self.bond_offsets;
+        let incidence = &self.bond_incidence;
+        let chain = c.chain_exclusion;
+        let excluded = |i: usize, j: usize| {
+            if p.fiber[i] == p.fiber[j] && j - i <= chain {
+                return true;
+            }
+            incidence[offsets[i]..offsets[i + 1]].iter().any(|&s| {
+                let k = (s / 2) as usize;
+                !bonds.broken[k] && bonds.pair[k].contains(&j)
+            })
+        };
+        c.list.build(&p.position, &p.radius, &self.domain, excluded);
+    }
+
+    /// The loads of every contact pair of `c` into `out`, advancing the shear histories
+    /// (parallel over chunks of pairs).
+    fn contact_pass(&self, c: &mut Contacts, out: &mut Vec<ContactLoads>, regular: bool) {
+        let (law, dt, domain) = (c.law, self.dt, self.domain);
+        let reference = self.friction_reference.as_ref();
+        let p = &self.particles;
+        let pairs = &c.list.pairs;
+        out.resize(pairs.len(), ContactLoads::default());
+        out.par_chunks_mut(MIN_CHUNK)
+            .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
+            .zip(pairs.par_chunks(MIN_CHUNK))
+            .for_each(|((outs, shears), pairs)| {
+                let kin = p.kinematics();
+                contact_chunk(
+                    &law, &kin, &domain, reference, outs, shears, pairs, dt, regular,
+                )
+            });
+    }
+
+    /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
+    /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
+    pub fn compute_forces(&mut self, regular: bool) {
+        self.compute_forces_kick(regular, false, None);
+    }
+
+    /// `compute_forces`, and with `kick` the second velocity-Verlet half kick of each particle
+    /// right after its force is gathered (v += ½Δt F/m, ω += ½Δt T/I, constrained components
+    /// prescribed) — one pass over the particles instead of two. `stale`: whether the contact
+    /// list must be rebuilt, if the caller knows (else it is checked here).
+    pub(crate) fn compute_forces_kick(&mut self, regular: bool, kick: bool, stale: Option<bool>) {
+        let n = self.particles.len();
+        // Bonds into a per-bond buffer, contacts into a per-pair buffer, both in parallel and
+        // at the same time — unless the neighbour list is rebuilt: that needs this step's
+        // broken bonds, so then bonds, rebuild and contacts run one after the other.
+        let mut loads = std::mem::take(&mut self.bond_loads);
+        let mut status = std::mem::take(&mut self.bond_status);
+        let mut contacts = self.contacts.take();
+        let mut contact_loads = std::mem::take(&mut self.contact_loads);
+        let stale = contacts.as_ref().is_some_and(|c| {
+            stale.unwrap_or_else(|| c.list.needs_rebuild(&self.particles.position, &self.domain))
+        });
+        if stale {
+            self.bond_pass(&mut loads, &mut status, regular);
+            self.record_bond_status(&status);
+            if let Some(c) = contacts.as_mut() {
+                self.rebuild_contacts(c);
+                self.contact_pass(c, &mut contact_loads, regular);
+            }
+        } else {
+            rayon::join(
+                || self.bond_pass(&mut loads, &mut status, regular),
+                || {
+                    if let Some(c) = contacts.as_mut() {
+                        self.contact_pass(c, &mut contact_loads, regular);
+                    }
+                },
+            );
+            self.record_bond_status(&status);
+        }
         self.bond_loads = loads;
         self.bond_status = status;
-
-        // Contacts.
-        if let Some(c) = self.contacts.as_mut() {
-            let p = &self.particles;
-            if c.list.needs_rebuild(&p.position, &self.domain) {
-                let bonds = &self.bonds;
-                let offsets = &self.bond_offsets;
-                let incidence = &self.bond_incidence;
-                let chain = c.chain_exclusion;
-                let excluded = |i: usize, j: usize| {
-                    if p.fiber[i] == p.fiber[j] && j - i <= chain {
-                        return true;
-                    }
-                    incidence[offsets[i]..offsets[i + 1]].iter().any(|&s| {
-                        let k = (s / 2) as usize;
-                        !bonds.broken[k] && bonds.pair[k].contains(&j)
-                    })
-                };
-                c.list.build(&p.position, &p.radius, &self.domain, excluded);
-            }
-            let (law, dt, domain) = (c.law, self.dt, self.domain);
-            let reference = self.friction_reference.as_ref();
-            let pairs = &c.list.pairs;
-            self.contact_loads
-                .resize(pairs.len(), ContactLoads::default());
-            self.contact_loads
-                .par_chunks_mut(MIN_CHUNK)
-                .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
-                .zip(pairs.par_chunks(MIN_CHUNK))
-                .for_each(|((outs, shears), pairs)| {
-                    let kin = p.kinematics();
-                    contact_chunk(
-                        &law, &kin, &domain, reference, outs, shears, pairs, dt, regular,
-                    )
-                });
-        }
+        self.contacts = contacts;
+        self.contact_loads = contact_loads;
 
         // External loads, as a dense array for the gather (none: no array).
         self.external.clear();
