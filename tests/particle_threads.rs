@@ -25,26 +25,38 @@ fn one_and_two_threads_give_the_same_trajectory() {
 }
 
 /// The fused step (half kick + drift in one pass with the neighbour-list check, bonds and
-/// contacts at the same time, second half kick inside the force gather) gives the same bits as
-/// the textbook sequence of separate passes — also across neighbour-list rebuilds (a skin of
+/// contacts at the same time, second half kick inside the force gather), and `run`'s steps
+/// (the next step's half kick and drift inside the gather too) give the same bits as the
+/// textbook sequence of separate passes — also across neighbour-list rebuilds (a skin of
 /// 10⁻⁴ d: the list is rebuilt within the run).
 #[test]
 fn fused_verlet_step_is_the_unfused_one() {
-    let run = |fused: bool| {
+    #[derive(Clone, Copy)]
+    enum Steps {
+        Run,
+        Fused,
+        Unfused,
+    }
+    let run = |steps: Steps| {
         let mut sys = bundle(2000, 5);
         sys.damping = 0.3;
         sys.contacts.as_mut().unwrap().list.skin = 1e-4;
         sys.setup();
         let first_build = sys.particles.position.clone();
-        for _ in 0..25 {
-            if fused {
-                sys.verlet_step();
-            } else {
-                sys.verlet_step_unfused();
-            }
+        match steps {
+            Steps::Run => sys.run(25),
+            Steps::Fused => (0..25).for_each(|_| sys.verlet_step()),
+            Steps::Unfused => (0..25).for_each(|_| sys.verlet_step_unfused()),
         }
+        assert_eq!(sys.step, 25);
         let p = &sys.particles;
-        let (built_at, _) = sys.contacts.as_ref().unwrap().list.built_at(p.len()).unwrap();
+        let (built_at, _) = sys
+            .contacts
+            .as_ref()
+            .unwrap()
+            .list
+            .built_at(p.len())
+            .unwrap();
         assert_ne!(built_at, &first_build[..], "the list was never rebuilt");
         (
             p.position.clone(),
@@ -53,5 +65,7 @@ fn fused_verlet_step_is_the_unfused_one() {
             p.orientation.clone(),
         )
     };
-    assert_eq!(run(true), run(false));
+    let unfused = run(Steps::Unfused);
+    assert_eq!(run(Steps::Fused), unfused);
+    assert_eq!(run(Steps::Run), unfused);
 }

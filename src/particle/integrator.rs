@@ -8,7 +8,7 @@ use super::cpu::avx2_twin;
 use super::neighbor::{moved, Domain};
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
-use super::system::{BondLaw, ParticleSystem};
+use super::system::{AfterGather, BondLaw, ParticleSystem};
 use crate::math::vector::*;
 use rayon::prelude::*;
 
@@ -51,6 +51,37 @@ struct KickDrift<'a> {
     domain: &'a Domain,
 }
 
+/// Half kick of one particle: v += h F/m, ω += h T/I (for I > 0), then the components held by
+/// its constraint, if any, set to their prescribed values.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn half_kick_particle(
+    v: &mut Vec3,
+    w: &mut Vec3,
+    force: Vec3,
+    torque: Vec3,
+    h: f64,
+    mass: f64,
+    inertia: f64,
+    constraint: Option<&Constraint>,
+) {
+    *v = add(*v, scale(force, h / mass));
+    if inertia > 0.0 {
+        *w = add(*w, scale(torque, h / inertia));
+    }
+    if let Some(c) = constraint {
+        *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
+        *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
+    }
+}
+
+/// Drift of one particle: x += Δt v, q ← exp(Δt ω) ⊗ q (normalized).
+#[inline(always)]
+pub(crate) fn drift_particle(x: &mut Vec3, q: &mut Quat, v: Vec3, w: Vec3, dt: f64) {
+    *x = add(*x, scale(v, dt));
+    *q = qnormalize(qmul(exp_rotation(scale(w, dt)), *q));
+}
+
 avx2_twin! {
 /// Particles `first..first + v.len()`: v += ½Δt F/m, ω += ½Δt T/I (constrained components
 /// prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q. Returns whether one of them moved beyond the
@@ -68,17 +99,10 @@ fn kick_drift_chunk(
     let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
     for (o, ((v, w), (x, q))) in particles.enumerate() {
         let i = first + o;
-        *v = add(*v, scale(k.force[i], h / k.mass[i]));
-        if k.inertia[i] > 0.0 {
-            *w = add(*w, scale(k.torque[i], h / k.inertia[i]));
-        }
-        if k.constraint[i] != NO_CONSTRAINT {
-            let c = &k.constraints[k.constraint[i] as usize];
-            *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
-            *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
-        }
-        *x = add(*x, scale(*v, dt));
-        *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
+        let constraint = (k.constraint[i] != NO_CONSTRAINT)
+            .then(|| &k.constraints[k.constraint[i] as usize]);
+        half_kick_particle(v, w, k.force[i], k.torque[i], h, k.mass[i], k.inertia[i], constraint);
+        drift_particle(x, q, *v, *w, dt);
         if let Some((x0, limit)) = k.built_at {
             stale |= moved(*x, x0[i], k.domain, limit);
         }
@@ -100,15 +124,9 @@ impl ParticleSystem {
             .enumerate()
             .with_min_len(MIN_CHUNK)
             .for_each(|(i, (v, w))| {
-                *v = add(*v, scale(force[i], h / mass[i]));
-                if inertia[i] > 0.0 {
-                    *w = add(*w, scale(torque[i], h / inertia[i]));
-                }
-                if constraint[i] != NO_CONSTRAINT {
-                    let c = &constraints[constraint[i] as usize];
-                    *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
-                    *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
-                }
+                let c =
+                    (constraint[i] != NO_CONSTRAINT).then(|| &constraints[constraint[i] as usize]);
+                half_kick_particle(v, w, force[i], torque[i], h, mass[i], inertia[i], c);
             });
     }
 
@@ -121,10 +139,7 @@ impl ParticleSystem {
             .zip(p.orientation.par_iter_mut())
             .enumerate()
             .with_min_len(MIN_CHUNK)
-            .for_each(|(i, (x, q))| {
-                *x = add(*x, scale(v[i], dt));
-                *q = qnormalize(qmul(exp_rotation(scale(w[i], dt)), *q));
-            });
+            .for_each(|(i, (x, q))| drift_particle(x, q, v[i], w[i], dt));
     }
 
     /// Evaluates the forces of the initial state (LAMMPS's setup: no breaking, no history).
@@ -172,7 +187,7 @@ impl ParticleSystem {
     pub fn verlet_step(&mut self) {
         let stale = self.kick_drift();
         self.step += 1;
-        self.compute_forces_kick(true, true, stale);
+        self.compute_forces_kick(true, AfterGather::SecondKick, stale);
     }
 
     /// The unfused step (half kick, drift, forces, half kick), kept for the test that the fused
@@ -186,12 +201,24 @@ impl ParticleSystem {
         self.half_kick();
     }
 
-    /// `steps` velocity-Verlet steps.
+    /// `steps` velocity-Verlet steps, the same bits as `steps` calls of [`Self::verlet_step`]:
+    /// between two steps the gather of one step also does the next step's first half kick and
+    /// drift (one pass over the particles per step).
     pub fn run(&mut self, steps: usize) {
+        if steps == 0 {
+            return;
+        }
         // On a pool thread: the parallel loops of each step then enter the pool cheaply.
         rayon::scope(|_| {
-            for _ in 0..steps {
-                self.verlet_step();
+            let mut stale = self.kick_drift();
+            for s in 1..=steps {
+                self.step += 1;
+                let after = if s == steps {
+                    AfterGather::SecondKick
+                } else {
+                    AfterGather::SecondKickAndNextDrift
+                };
+                stale = self.compute_forces_kick(true, after, stale);
             }
         });
     }

@@ -9,6 +9,8 @@ use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
 use super::cpu::avx2_twin;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
+use super::integrator::{drift_particle, half_kick_particle};
+use super::neighbor::moved;
 use super::neighbor::{Domain, NeighborList};
 use super::periodic::bond_ends;
 use super::rupture::{
@@ -161,19 +163,37 @@ struct Gather<'a> {
     external: Option<&'a [Vec3]>,
     walls: &'a [Wall],
     damping: f64,
-    half_step: Option<f64>,
+    after: AfterGather,
+    dt: f64,
     constraints: &'a [Constraint],
     mass: &'a [f64],
     inertia: &'a [f64],
     constraint: &'a [u32],
-    position: &'a [Vec3],
     radius: &'a [f64],
+    /// The contact list's build positions and squared move limit, if it has a list.
+    built_at: Option<(&'a [Vec3], f64)>,
+    domain: &'a Domain,
+}
+
+/// What the gather does with a particle after summing its loads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum AfterGather {
+    /// Nothing (a force evaluation only).
+    Nothing,
+    /// The second half kick of the step.
+    SecondKick,
+    /// The second half kick, then the next step's first half kick and drift
+    /// ([`half_kick_particle`], [`drift_particle`]): two steps' particle passes in one.
+    SecondKickAndNextDrift,
 }
 
 avx2_twin! {
 /// Force and torque of particles `first..first + f.len()` summed in a fixed order (bonds,
-/// contacts, walls, damping), and with `half_step` = ½Δt the second half kick
-/// v += ½Δt F/m, ω += ½Δt T/I (constrained components prescribed).
+/// contacts, walls, damping), then what `g.after` says: the second half kick v += ½Δt F/m,
+/// ω += ½Δt T/I (constrained components prescribed), and the next step's first half kick and
+/// drift. Returns whether one of them drifted beyond the neighbour list's skin ([`moved`];
+/// false without a drift or a list).
+#[allow(clippy::too_many_arguments)]
 fn gather_chunk(
     g: &Gather,
     first: usize,
@@ -181,9 +201,13 @@ fn gather_chunk(
     t: &mut [Vec3],
     vel: &mut [Vec3],
     omega: &mut [Vec3],
-) {
-    let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega));
-    for (o, ((f, t), (vel, omega))) in particles.enumerate() {
+    x: &mut [Vec3],
+    q: &mut [Quat],
+) -> bool {
+    let h = 0.5 * g.dt;
+    let mut stale = false;
+    let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega)).zip(x.iter_mut().zip(q));
+    for (o, (((f, t), (vel, omega)), (x, q))) in particles.enumerate() {
         let i = first + o;
         let mut fi = g.external.map_or([0.0; 3], |e| e[i]);
         let mut ti = [0.0; 3];
@@ -212,10 +236,7 @@ fn gather_chunk(
         }
         let (mass, inertia) = (g.mass[i], g.inertia[i]);
         for wall in g.walls {
-            add_to(
-                &mut fi,
-                wall.force(g.position[i], *vel, g.radius[i], mass, true),
-            );
+            add_to(&mut fi, wall.force(*x, *vel, g.radius[i], mass, true));
         }
         if g.damping > 0.0 {
             add_to(&mut fi, scale(*vel, -g.damping * mass));
@@ -223,18 +244,21 @@ fn gather_chunk(
         }
         *f = fi;
         *t = ti;
-        if let Some(h) = g.half_step {
-            *vel = add(*vel, scale(fi, h / mass));
-            if inertia > 0.0 {
-                *omega = add(*omega, scale(ti, h / inertia));
-            }
-            if g.constraint[i] != NO_CONSTRAINT {
-                let c = &g.constraints[g.constraint[i] as usize];
-                *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
-                *omega = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
+        if g.after == AfterGather::Nothing {
+            continue;
+        }
+        let constraint = (g.constraint[i] != NO_CONSTRAINT)
+            .then(|| &g.constraints[g.constraint[i] as usize]);
+        half_kick_particle(vel, omega, fi, ti, h, mass, inertia, constraint);
+        if g.after == AfterGather::SecondKickAndNextDrift {
+            half_kick_particle(vel, omega, fi, ti, h, mass, inertia, constraint);
+            drift_particle(x, q, *vel, *omega, g.dt);
+            if let Some((x0, limit)) = g.built_at {
+                stale |= moved(*x, x0[i], g.domain, limit);
             }
         }
     }
+    stale
 }
 }
 
@@ -514,14 +538,21 @@ impl ParticleSystem {
     /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
     /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
     pub fn compute_forces(&mut self, regular: bool) {
-        self.compute_forces_kick(regular, false, None);
+        self.compute_forces_kick(regular, AfterGather::Nothing, None);
     }
 
-    /// `compute_forces`, and with `kick` the second velocity-Verlet half kick of each particle
-    /// right after its force is gathered (v += ½Δt F/m, ω += ½Δt T/I, constrained components
-    /// prescribed) — one pass over the particles instead of two. `stale`: whether the contact
-    /// list must be rebuilt, if the caller knows (else it is checked here).
-    pub(crate) fn compute_forces_kick(&mut self, regular: bool, kick: bool, stale: Option<bool>) {
+    /// `compute_forces`, and what `after` says for each particle right after its loads are
+    /// gathered (the second velocity-Verlet half kick, and the next step's first half kick and
+    /// drift) — one pass over the particles instead of two. `stale`: whether the contact list
+    /// must be rebuilt, if the caller knows (else it is checked here). Returns whether the list
+    /// is stale after the next step's drift (`None` without contacts; only meaningful for
+    /// [`AfterGather::SecondKickAndNextDrift`]).
+    pub(crate) fn compute_forces_kick(
+        &mut self,
+        regular: bool,
+        after: AfterGather,
+        stale: Option<bool>,
+    ) -> Option<bool> {
         let n = self.particles.len();
         // Bonds into a per-bond buffer, contacts into a per-pair buffer, both in parallel and
         // at the same time — unless the neighbour list is rebuilt: that needs this step's
@@ -581,15 +612,18 @@ impl ParticleSystem {
             external: (!self.external.is_empty()).then_some(&self.external[..]),
             walls: &self.walls,
             damping: self.damping,
-            half_step: kick.then_some(0.5 * self.dt),
+            after,
+            dt: self.dt,
             constraints: &self.constraints,
             mass: &p.mass,
             inertia: &p.inertia,
             constraint: &p.constraint,
-            position: &p.position,
             radius: &p.radius,
+            built_at: self.contacts.as_ref().and_then(|c| c.list.built_at(n)),
+            domain: &self.domain,
         };
-        p.force
+        let stale = p
+            .force
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.torque.par_chunks_mut(MIN_CHUNK))
             .zip(
@@ -597,10 +631,19 @@ impl ParticleSystem {
                     .par_chunks_mut(MIN_CHUNK)
                     .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK)),
             )
+            .zip(
+                p.position
+                    .par_chunks_mut(MIN_CHUNK)
+                    .zip(p.orientation.par_chunks_mut(MIN_CHUNK)),
+            )
             .enumerate()
-            .for_each(|(chunk, ((f, t), (vel, omega)))| {
-                gather_chunk(&gather, chunk * MIN_CHUNK, f, t, vel, omega)
-            });
+            .map(|(chunk, (((f, t), (vel, omega)), (x, q)))| {
+                gather_chunk(&gather, chunk * MIN_CHUNK, f, t, vel, omega, x, q)
+            })
+            .reduce(|| false, |a, b| a || b);
+        self.contacts
+            .as_ref()
+            .map(|_| stale || gather.built_at.is_none())
     }
 
     /// Starts quasi-static friction from the current state ([`FrictionReference`]).
