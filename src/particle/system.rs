@@ -101,22 +101,26 @@ impl FrictionReference {
 
 avx2_twin! {
 /// Loads of the bonds `first..first + loads.len()` into `loads`, their elastic energy and the
-/// mode of those that broke into `status` (one task of the parallel bond loop).
+/// mode of those that broke into `status` (one task of the parallel bond loop). Returns whether
+/// one of them broke.
 fn bond_chunk(
     sys: &ParticleSystem,
     first: usize,
     loads: &mut [BondLoads],
     status: &mut [(f64, Option<RuptureMode>)],
     regular: bool,
-) {
+) -> bool {
     let kin = sys.particles.kinematics();
+    let mut any = false;
     for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
         let k = first + o;
         let (a, b) = bond_ends(&kin, &sys.domain, sys.bonds.pair[k]);
         let (loads, energy, broke) = sys.bond_loads_at(k, &a, &b, regular);
+        any |= broke.is_some();
         *l = loads;
         *st = (energy, broke);
     }
+    any
 }
 }
 
@@ -461,13 +465,13 @@ impl ParticleSystem {
     }
 
     /// The loads of every bond into `loads`, the energy and break of each into `status`
-    /// (parallel over chunks of bonds).
+    /// (parallel over chunks of bonds). Returns whether a bond broke.
     fn bond_pass(
         &self,
         loads: &mut Vec<BondLoads>,
         status: &mut Vec<(f64, Option<RuptureMode>)>,
         regular: bool,
-    ) {
+    ) -> bool {
         let nb = self.bonds.len();
         loads.resize(nb, BondLoads::default());
         status.resize(nb, (0.0, None));
@@ -475,16 +479,23 @@ impl ParticleSystem {
             .par_chunks_mut(MIN_CHUNK)
             .zip(status.par_chunks_mut(MIN_CHUNK))
             .enumerate()
-            .for_each(|(chunk, (loads, status))| {
+            .map(|(chunk, (loads, status))| {
                 bond_chunk(self, chunk * MIN_CHUNK, loads, status, regular)
-            });
+            })
+            .reduce(|| false, |a, b| a || b)
     }
 
-    /// Sums the bond energy and marks (and logs) the bonds that broke, in bond order.
-    fn record_bond_status(&mut self, status: &[(f64, Option<RuptureMode>)]) {
+    /// Sums the bond energy in bond order and, if `broke`, marks (and logs) the bonds that
+    /// broke.
+    fn record_bond_status(&mut self, status: &[(f64, Option<RuptureMode>)], broke: bool) {
         self.bond_energy = 0.0;
-        for (k, &(energy, broke)) in status.iter().enumerate() {
+        for &(energy, _) in status {
             self.bond_energy += energy;
+        }
+        if !broke {
+            return;
+        }
+        for (k, &(_, broke)) in status.iter().enumerate() {
             if let Some(mode) = broke {
                 self.bonds.broken[k] = true;
                 self.broken_log.push(BrokenBond {
@@ -564,15 +575,22 @@ impl ParticleSystem {
         let stale = contacts.as_ref().is_some_and(|c| {
             stale.unwrap_or_else(|| c.list.needs_rebuild(&self.particles.position, &self.domain))
         });
-        if stale {
-            self.bond_pass(&mut loads, &mut status, regular);
-            self.record_bond_status(&status);
+        // Below a chunk of work on either side, a join only costs a wake-up of the pool.
+        let small = self.bonds.len() < MIN_CHUNK
+            || contacts
+                .as_ref()
+                .is_none_or(|c| c.list.pairs.len() < MIN_CHUNK);
+        if stale || small {
+            let broke = self.bond_pass(&mut loads, &mut status, regular);
+            self.record_bond_status(&status, broke);
             if let Some(c) = contacts.as_mut() {
-                self.rebuild_contacts(c);
+                if stale {
+                    self.rebuild_contacts(c);
+                }
                 self.contact_pass(c, &mut contact_loads, regular);
             }
         } else {
-            rayon::join(
+            let (broke, ()) = rayon::join(
                 || self.bond_pass(&mut loads, &mut status, regular),
                 || {
                     if let Some(c) = contacts.as_mut() {
@@ -580,7 +598,7 @@ impl ParticleSystem {
                     }
                 },
             );
-            self.record_bond_status(&status);
+            self.record_bond_status(&status, broke);
         }
         self.bond_loads = loads;
         self.bond_status = status;
