@@ -10,8 +10,7 @@ use super::bond_spring::spring_elastic;
 use super::cpu::avx2_twin;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::integrator::{drift_particle, half_kick_particle};
-use super::neighbor::moved;
-use super::neighbor::{Domain, NeighborList};
+use super::neighbor::{moved, Domain, NeighborList};
 use super::periodic::bond_ends;
 use super::rupture::{
     break_mode, break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode,
