@@ -4,9 +4,11 @@
 //! x += Δt v, q ← exp(Δt ω) ⊗ q, new forces, second half kick. Constrained velocity components
 //! are held at their prescribed values (frozen and prescribed-velocity groups).
 
+use super::cpu::avx2_twin;
+use super::neighbor::{moved, Domain};
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
-use super::system::{BondLaw, ParticleSystem};
+use super::system::{AfterGather, BondLaw, ParticleSystem};
 use crate::math::vector::*;
 use rayon::prelude::*;
 
@@ -15,7 +17,7 @@ use rayon::prelude::*;
 /// series sin h = h(1 − h²/6 + h⁴/120 − h⁶/5040 + h⁸/362880), cos h = 1 − h²/2 + h⁴/24 −
 /// h⁶/720 + h⁸/40320 − h¹⁰/3628800 (truncation < h¹⁰/11! and h¹²/12! < 1e-43, within 2 ulp of
 /// libm's sin/cos), libm's sincos otherwise.
-#[inline]
+#[inline(always)]
 pub fn exp_rotation(phi: Vec3) -> Quat {
     let angle = norm(phi);
     let half = 0.5 * angle;
@@ -35,6 +37,80 @@ pub fn exp_rotation(phi: Vec3) -> Quat {
     [cos_h, phi[0] * s, phi[1] * s, phi[2] * s]
 }
 
+/// What the first half kick and the drift read per particle.
+struct KickDrift<'a> {
+    dt: f64,
+    constraints: &'a [Constraint],
+    force: &'a [Vec3],
+    torque: &'a [Vec3],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    constraint: &'a [u32],
+    /// The contact list's build positions and squared move limit, if it has a list.
+    built_at: Option<(&'a [Vec3], f64)>,
+    domain: &'a Domain,
+}
+
+/// Half kick of one particle: v += h F/m, ω += h T/I (for I > 0), then the components held by
+/// its constraint, if any, set to their prescribed values.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn half_kick_particle(
+    v: &mut Vec3,
+    w: &mut Vec3,
+    force: Vec3,
+    torque: Vec3,
+    h: f64,
+    mass: f64,
+    inertia: f64,
+    constraint: Option<&Constraint>,
+) {
+    *v = add(*v, scale(force, h / mass));
+    if inertia > 0.0 {
+        *w = add(*w, scale(torque, h / inertia));
+    }
+    if let Some(c) = constraint {
+        *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
+        *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
+    }
+}
+
+/// Drift of one particle: x += Δt v, q ← exp(Δt ω) ⊗ q (normalized).
+#[inline(always)]
+pub(crate) fn drift_particle(x: &mut Vec3, q: &mut Quat, v: Vec3, w: Vec3, dt: f64) {
+    *x = add(*x, scale(v, dt));
+    *q = qnormalize(qmul(exp_rotation(scale(w, dt)), *q));
+}
+
+avx2_twin! {
+/// Particles `first..first + v.len()`: v += ½Δt F/m, ω += ½Δt T/I (constrained components
+/// prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q. Returns whether one of them moved beyond the
+/// neighbour list's skin ([`moved`]; false without a list).
+fn kick_drift_chunk(
+    k: &KickDrift,
+    first: usize,
+    v: &mut [Vec3],
+    w: &mut [Vec3],
+    x: &mut [Vec3],
+    q: &mut [Quat],
+) -> bool {
+    let (h, dt) = (0.5 * k.dt, k.dt);
+    let mut stale = false;
+    let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
+    for (o, ((v, w), (x, q))) in particles.enumerate() {
+        let i = first + o;
+        let constraint = (k.constraint[i] != NO_CONSTRAINT)
+            .then(|| &k.constraints[k.constraint[i] as usize]);
+        half_kick_particle(v, w, k.force[i], k.torque[i], h, k.mass[i], k.inertia[i], constraint);
+        drift_particle(x, q, *v, *w, dt);
+        if let Some((x0, limit)) = k.built_at {
+            stale |= moved(*x, x0[i], k.domain, limit);
+        }
+    }
+    stale
+}
+}
+
 impl ParticleSystem {
     fn half_kick(&mut self) {
         let h = 0.5 * self.dt;
@@ -48,15 +124,9 @@ impl ParticleSystem {
             .enumerate()
             .with_min_len(MIN_CHUNK)
             .for_each(|(i, (v, w))| {
-                *v = add(*v, scale(force[i], h / mass[i]));
-                if inertia[i] > 0.0 {
-                    *w = add(*w, scale(torque[i], h / inertia[i]));
-                }
-                if constraint[i] != NO_CONSTRAINT {
-                    let c = &constraints[constraint[i] as usize];
-                    *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
-                    *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
-                }
+                let c =
+                    (constraint[i] != NO_CONSTRAINT).then(|| &constraints[constraint[i] as usize]);
+                half_kick_particle(v, w, force[i], torque[i], h, mass[i], inertia[i], c);
             });
     }
 
@@ -69,10 +139,7 @@ impl ParticleSystem {
             .zip(p.orientation.par_iter_mut())
             .enumerate()
             .with_min_len(MIN_CHUNK)
-            .for_each(|(i, (x, q))| {
-                *x = add(*x, scale(v[i], dt));
-                *q = qnormalize(qmul(exp_rotation(scale(w[i], dt)), *q));
-            });
+            .for_each(|(i, (x, q))| drift_particle(x, q, v[i], w[i], dt));
     }
 
     /// Evaluates the forces of the initial state (LAMMPS's setup: no breaking, no history).
@@ -83,13 +150,24 @@ impl ParticleSystem {
     /// First half kick and drift in one pass: v += ½Δt F/m, ω += ½Δt T/I (constrained
     /// components prescribed), x += Δt v, q ← exp(Δt ω) ⊗ q — per particle the same operations
     /// in the same order as `half_kick` then `drift`.
-    fn kick_drift(&mut self) {
-        let (h, dt) = (0.5 * self.dt, self.dt);
-        let constraints = &self.constraints;
+    /// Returns whether the contact list is stale after the drift (`None`: no contacts).
+    fn kick_drift(&mut self) -> Option<bool> {
         let p = &mut self.particles;
-        let (force, torque, mass, inertia, constraint) =
-            (&p.force, &p.torque, &p.mass, &p.inertia, &p.constraint);
-        p.velocity
+        let n = p.position.len();
+        let list = self.contacts.as_ref().map(|c| &c.list);
+        let kick = KickDrift {
+            dt: self.dt,
+            constraints: &self.constraints,
+            force: &p.force,
+            torque: &p.torque,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            constraint: &p.constraint,
+            built_at: list.and_then(|l| l.built_at(n)),
+            domain: &self.domain,
+        };
+        let stale = p
+            .velocity
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK))
             .zip(
@@ -98,32 +176,18 @@ impl ParticleSystem {
                     .zip(p.orientation.par_chunks_mut(MIN_CHUNK)),
             )
             .enumerate()
-            .for_each(|(chunk, ((v, w), (x, q)))| {
-                let first = chunk * MIN_CHUNK;
-                let particles = v.iter_mut().zip(w).zip(x.iter_mut().zip(q));
-                for (o, ((v, w), (x, q))) in particles.enumerate() {
-                    let i = first + o;
-                    *v = add(*v, scale(force[i], h / mass[i]));
-                    if inertia[i] > 0.0 {
-                        *w = add(*w, scale(torque[i], h / inertia[i]));
-                    }
-                    if constraint[i] != NO_CONSTRAINT {
-                        let c = &constraints[constraint[i] as usize];
-                        *v = Constraint::apply(&c.fixed_translation, c.velocity, *v);
-                        *w = Constraint::apply(&c.fixed_rotation, c.angular_velocity, *w);
-                    }
-                    *x = add(*x, scale(*v, dt));
-                    *q = qnormalize(qmul(exp_rotation(scale(*w, dt)), *q));
-                }
-            });
+            .map(|(chunk, ((v, w), (x, q)))| kick_drift_chunk(&kick, chunk * MIN_CHUNK, v, w, x, q))
+            .reduce(|| false, |a, b| a || b);
+        list.map(|l| stale || l.built_at(n).is_none())
     }
 
     /// One velocity-Verlet step; forces must be current (call `setup` first). The second half
-    /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`).
+    /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`), the
+    /// neighbour-list check in the drift.
     pub fn verlet_step(&mut self) {
-        self.kick_drift();
+        let stale = self.kick_drift();
         self.step += 1;
-        self.compute_forces_kick(true, true);
+        self.compute_forces_kick(true, AfterGather::SecondKick, stale);
     }
 
     /// The unfused step (half kick, drift, forces, half kick), kept for the test that the fused
@@ -137,12 +201,24 @@ impl ParticleSystem {
         self.half_kick();
     }
 
-    /// `steps` velocity-Verlet steps.
+    /// `steps` velocity-Verlet steps, the same bits as `steps` calls of [`Self::verlet_step`]:
+    /// between two steps the gather of one step also does the next step's first half kick and
+    /// drift (one pass over the particles per step).
     pub fn run(&mut self, steps: usize) {
+        if steps == 0 {
+            return;
+        }
         // On a pool thread: the parallel loops of each step then enter the pool cheaply.
         rayon::scope(|_| {
-            for _ in 0..steps {
-                self.verlet_step();
+            let mut stale = self.kick_drift();
+            for s in 1..=steps {
+                self.step += 1;
+                let after = if s == steps {
+                    AfterGather::SecondKick
+                } else {
+                    AfterGather::SecondKickAndNextDrift
+                };
+                stale = self.compute_forces_kick(true, after, stale);
             }
         });
     }

@@ -7,10 +7,14 @@
 use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
+use super::cpu::avx2_twin;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
-use super::neighbor::{Domain, NeighborList};
+use super::integrator::{drift_particle, half_kick_particle};
+use super::neighbor::{moved, Domain, NeighborList};
 use super::periodic::bond_ends;
-use super::rupture::{break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode};
+use super::rupture::{
+    break_mode, break_value, breaks, smoothing_factor, RuptureCriterion, RuptureMode,
+};
 use super::state::{Bonds, Constraint, Kinematics, Particles, NO_CONSTRAINT};
 use super::wall::Wall;
 use crate::math::vector::*;
@@ -92,6 +96,173 @@ impl FrictionReference {
         let (si, sj) = (self.increment(kin, i), self.increment(kin, j));
         static_contact(law, &si, &sj, del, committed)
     }
+}
+
+avx2_twin! {
+/// Loads of the bonds `first..first + loads.len()` into `loads`, their elastic energy and the
+/// mode of those that broke into `status` (one task of the parallel bond loop). Returns whether
+/// one of them broke.
+fn bond_chunk(
+    sys: &ParticleSystem,
+    first: usize,
+    loads: &mut [BondLoads],
+    status: &mut [(f64, Option<RuptureMode>)],
+    regular: bool,
+) -> bool {
+    let kin = sys.particles.kinematics();
+    let mut any = false;
+    for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
+        let k = first + o;
+        let (a, b) = bond_ends(&kin, &sys.domain, sys.bonds.pair[k]);
+        let (loads, energy, broke) = sys.bond_loads_at(k, &a, &b, regular);
+        any |= broke.is_some();
+        *l = loads;
+        *st = (energy, broke);
+    }
+    any
+}
+}
+
+avx2_twin! {
+/// Loads of the contact pairs `pairs` into `outs`, advancing their shear histories `shears`
+/// (one task of the parallel contact loop): quasi-static against `reference` if it is set,
+/// else dynamic over `dt` ([`contact`]).
+#[allow(clippy::too_many_arguments)]
+fn contact_chunk(
+    law: &ContactLaw,
+    kin: &Kinematics,
+    domain: &Domain,
+    reference: Option<&FrictionReference>,
+    outs: &mut [ContactLoads],
+    shears: &mut [Vec3],
+    pairs: &[[u32; 2]],
+    dt: f64,
+    regular: bool,
+) {
+    let items = outs.iter_mut().zip(shears).zip(pairs);
+    if let Some(r) = reference {
+        for ((out, shear), pair) in items {
+            *out = r.pair(law, kin, domain, *pair, *shear).0.unwrap_or_default();
+        }
+        return;
+    }
+    for ((out, shear), &[i, j]) in items {
+        let (i, j) = (i as usize, j as usize);
+        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
+        let (si, sj) = (kin.sphere(i), kin.sphere(j));
+        *out = contact(law, &si, &sj, del, shear, dt, regular).unwrap_or_default();
+    }
+}
+}
+
+/// What the per-particle gather of a force evaluation reads: the per-bond and per-contact loads
+/// with their CSR incidence, external forces (dense, if any), walls, viscous damping, and for
+/// the fused second half kick ½Δt and the particles' inertia and constraints.
+struct Gather<'a> {
+    bond_loads: &'a [BondLoads],
+    bond_offsets: &'a [usize],
+    bond_incidence: &'a [u32],
+    contacts: Option<(&'a [usize], &'a [u32], &'a [ContactLoads])>,
+    external: Option<&'a [Vec3]>,
+    walls: &'a [Wall],
+    damping: f64,
+    after: AfterGather,
+    dt: f64,
+    constraints: &'a [Constraint],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    constraint: &'a [u32],
+    radius: &'a [f64],
+    /// The contact list's build positions and squared move limit, if it has a list.
+    built_at: Option<(&'a [Vec3], f64)>,
+    domain: &'a Domain,
+}
+
+/// What the gather does with a particle after summing its loads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum AfterGather {
+    /// Nothing (a force evaluation only).
+    Nothing,
+    /// The second half kick of the step.
+    SecondKick,
+    /// The second half kick, then the next step's first half kick and drift
+    /// ([`half_kick_particle`], [`drift_particle`]): two steps' particle passes in one.
+    SecondKickAndNextDrift,
+}
+
+avx2_twin! {
+/// Force and torque of particles `first..first + f.len()` summed in a fixed order (bonds,
+/// contacts, walls, damping), then what `g.after` says: the second half kick v += ½Δt F/m,
+/// ω += ½Δt T/I (constrained components prescribed), and the next step's first half kick and
+/// drift. Returns whether one of them drifted beyond the neighbour list's skin ([`moved`];
+/// false without a drift or a list).
+#[allow(clippy::too_many_arguments)]
+fn gather_chunk(
+    g: &Gather,
+    first: usize,
+    f: &mut [Vec3],
+    t: &mut [Vec3],
+    vel: &mut [Vec3],
+    omega: &mut [Vec3],
+    x: &mut [Vec3],
+    q: &mut [Quat],
+) -> bool {
+    let h = 0.5 * g.dt;
+    let mut stale = false;
+    let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega)).zip(x.iter_mut().zip(q));
+    for (o, (((f, t), (vel, omega)), (x, q))) in particles.enumerate() {
+        let i = first + o;
+        let mut fi = g.external.map_or([0.0; 3], |e| e[i]);
+        let mut ti = [0.0; 3];
+        let b_off = g.bond_offsets;
+        for &s in &g.bond_incidence[b_off[i]..b_off[i + 1]] {
+            let l = &g.bond_loads[(s / 2) as usize];
+            if s % 2 == 0 {
+                add_to(&mut fi, l.force_a);
+                add_to(&mut ti, l.torque_a);
+            } else {
+                add_to(&mut fi, l.force_b);
+                add_to(&mut ti, l.torque_b);
+            }
+        }
+        if let Some((off, inc, loads)) = g.contacts {
+            for &s in &inc[off[i]..off[i + 1]] {
+                let l = &loads[(s / 2) as usize];
+                if s % 2 == 0 {
+                    add_to(&mut fi, l.force_i);
+                    add_to(&mut ti, l.torque_i);
+                } else {
+                    add_to(&mut fi, neg(l.force_i));
+                    add_to(&mut ti, l.torque_j);
+                }
+            }
+        }
+        let (mass, inertia) = (g.mass[i], g.inertia[i]);
+        for wall in g.walls {
+            add_to(&mut fi, wall.force(*x, *vel, g.radius[i], mass, true));
+        }
+        if g.damping > 0.0 {
+            add_to(&mut fi, scale(*vel, -g.damping * mass));
+            add_to(&mut ti, scale(*omega, -g.damping * inertia));
+        }
+        *f = fi;
+        *t = ti;
+        if g.after == AfterGather::Nothing {
+            continue;
+        }
+        let constraint = (g.constraint[i] != NO_CONSTRAINT)
+            .then(|| &g.constraints[g.constraint[i] as usize]);
+        half_kick_particle(vel, omega, fi, ti, h, mass, inertia, constraint);
+        if g.after == AfterGather::SecondKickAndNextDrift {
+            half_kick_particle(vel, omega, fi, ti, h, mass, inertia, constraint);
+            drift_particle(x, q, *vel, *omega, g.dt);
+            if let Some((x0, limit)) = g.built_at {
+                stale |= moved(*x, x0[i], g.domain, limit);
+            }
+        }
+    }
+    stale
+}
 }
 
 /// A bond that broke: when, which pair, which load dominated.
@@ -198,7 +369,7 @@ impl ParticleSystem {
     /// Loads of bond k with ends in the given states: elastic + damping, smoothed; in a
     /// regular step a bond whose break value reaches 1 breaks (zero loads and its mode).
     /// Returns (loads, elastic energy, the mode if it broke).
-    #[inline]
+    #[inline(always)]
     pub fn bond_loads_at(
         &self,
         k: usize,
@@ -227,11 +398,23 @@ impl ParticleSystem {
         }
         let mut loads = elastic.plus(rotational_damping(a, b, &axis, &damping));
         if rupture.enabled || rupture.smoothing {
-            let [ia, ib] = self.bonds.pair[k];
-            let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
-            let (bv, mode) = break_value(&measures, &self.bonds.critical[k], rupture.criterion, t);
+            let critical = &self.bonds.critical[k];
+            let hotter = || {
+                let [ia, ib] = self.bonds.pair[k];
+                self.particles.temperature[ia].max(self.particles.temperature[ib])
+            };
+            // The additive criterion has no temperature term.
+            let t = match rupture.criterion {
+                RuptureCriterion::Max => hotter(),
+                RuptureCriterion::Additive => 0.0,
+            };
+            let bv = break_value(&measures, critical, rupture.criterion, t);
             if rupture.enabled && regular && breaks(bv, rupture.criterion) {
-                return (BondLoads::default(), 0.0, Some(mode));
+                return (
+                    BondLoads::default(),
+                    0.0,
+                    Some(break_mode(&measures, critical, hotter())),
+                );
             }
             if rupture.smoothing {
                 loads = loads.scaled(smoothing_factor(bv));
@@ -280,41 +463,38 @@ impl ParticleSystem {
         self.contact_loads.iter().map(|l| l.force_i)
     }
 
-    /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
-    /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
-    pub fn compute_forces(&mut self, regular: bool) {
-        self.compute_forces_kick(regular, false);
-    }
-
-    /// `compute_forces`, and with `kick` the second velocity-Verlet half kick of each particle
-    /// right after its force is gathered (v += ½Δt F/m, ω += ½Δt T/I, constrained components
-    /// prescribed) — one pass over the particles instead of two.
-    pub(crate) fn compute_forces_kick(&mut self, regular: bool, kick: bool) {
-        let n = self.particles.len();
-        // Bonds, in parallel, into a per-bond buffer.
+    /// The loads of every bond into `loads`, the energy and break of each into `status`
+    /// (parallel over chunks of bonds). Returns whether a bond broke.
+    fn bond_pass(
+        &self,
+        loads: &mut Vec<BondLoads>,
+        status: &mut Vec<(f64, Option<RuptureMode>)>,
+        regular: bool,
+    ) -> bool {
         let nb = self.bonds.len();
-        let mut loads = std::mem::take(&mut self.bond_loads);
-        let mut status = std::mem::take(&mut self.bond_status);
         loads.resize(nb, BondLoads::default());
         status.resize(nb, (0.0, None));
         loads
             .par_chunks_mut(MIN_CHUNK)
             .zip(status.par_chunks_mut(MIN_CHUNK))
             .enumerate()
-            .for_each(|(chunk, (loads, status))| {
-                let first = chunk * MIN_CHUNK;
-                let kin = self.particles.kinematics();
-                for (o, (l, st)) in loads.iter_mut().zip(status).enumerate() {
-                    let k = first + o;
-                    let (a, b) = bond_ends(&kin, &self.domain, self.bonds.pair[k]);
-                    let (loads, energy, broke) = self.bond_loads_at(k, &a, &b, regular);
-                    *l = loads;
-                    *st = (energy, broke);
-                }
-            });
+            .map(|(chunk, (loads, status))| {
+                bond_chunk(self, chunk * MIN_CHUNK, loads, status, regular)
+            })
+            .reduce(|| false, |a, b| a || b)
+    }
+
+    /// Sums the bond energy in bond order and, if `broke`, marks (and logs) the bonds that
+    /// broke.
+    fn record_bond_status(&mut self, status: &[(f64, Option<RuptureMode>)], broke: bool) {
         self.bond_energy = 0.0;
-        for (k, &(energy, broke)) in status.iter().enumerate() {
+        for &(energy, _) in status {
             self.bond_energy += energy;
+        }
+        if !broke {
+            return;
+        }
+        for (k, &(_, broke)) in status.iter().enumerate() {
             if let Some(mode) = broke {
                 self.bonds.broken[k] = true;
                 self.broken_log.push(BrokenBond {
@@ -324,78 +504,143 @@ impl ParticleSystem {
                 });
             }
         }
+    }
+
+    /// Rebuilds the contact candidates of `c` at the current positions, without the pairs of
+    /// one fiber within `chain_exclusion` and the pairs of intact bonds.
+    fn rebuild_contacts(&self, c: &mut Contacts) {
+        let p = &self.particles;
+        let bonds = &self.bonds;
+        let offsets = &self.bond_offsets;
+        let incidence = &self.bond_incidence;
+        let chain = c.chain_exclusion;
+        let excluded = |i: usize, j: usize| {
+            if p.fiber[i] == p.fiber[j] && j - i <= chain {
+                return true;
+            }
+            incidence[offsets[i]..offsets[i + 1]].iter().any(|&s| {
+                let k = (s / 2) as usize;
+                !bonds.broken[k] && bonds.pair[k].contains(&j)
+            })
+        };
+        c.list.build(&p.position, &p.radius, &self.domain, excluded);
+    }
+
+    /// The loads of every contact pair of `c` into `out`, advancing the shear histories
+    /// (parallel over chunks of pairs).
+    fn contact_pass(&self, c: &mut Contacts, out: &mut Vec<ContactLoads>, regular: bool) {
+        let (law, dt, domain) = (c.law, self.dt, self.domain);
+        let reference = self.friction_reference.as_ref();
+        let p = &self.particles;
+        let pairs = &c.list.pairs;
+        out.resize(pairs.len(), ContactLoads::default());
+        out.par_chunks_mut(MIN_CHUNK)
+            .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
+            .zip(pairs.par_chunks(MIN_CHUNK))
+            .for_each(|((outs, shears), pairs)| {
+                let kin = p.kinematics();
+                contact_chunk(
+                    &law, &kin, &domain, reference, outs, shears, pairs, dt, regular,
+                )
+            });
+    }
+
+    /// Evaluates all forces and torques into `particles.force/torque`. In a regular step
+    /// (`regular = true`) bonds may break and contact histories advance; at setup they do not.
+    pub fn compute_forces(&mut self, regular: bool) {
+        self.compute_forces_kick(regular, AfterGather::Nothing, None);
+    }
+
+    /// `compute_forces`, and what `after` says for each particle right after its loads are
+    /// gathered (the second velocity-Verlet half kick, and the next step's first half kick and
+    /// drift) — one pass over the particles instead of two. `stale`: whether the contact list
+    /// must be rebuilt, if the caller knows (else it is checked here). Returns whether the list
+    /// is stale after the next step's drift (`None` without contacts; only meaningful for
+    /// [`AfterGather::SecondKickAndNextDrift`]).
+    pub(crate) fn compute_forces_kick(
+        &mut self,
+        regular: bool,
+        after: AfterGather,
+        stale: Option<bool>,
+    ) -> Option<bool> {
+        let n = self.particles.len();
+        // Bonds into a per-bond buffer, contacts into a per-pair buffer, both in parallel and
+        // at the same time — unless the neighbour list is rebuilt: that needs this step's
+        // broken bonds, so then bonds, rebuild and contacts run one after the other.
+        let mut loads = std::mem::take(&mut self.bond_loads);
+        let mut status = std::mem::take(&mut self.bond_status);
+        let mut contacts = self.contacts.take();
+        let mut contact_loads = std::mem::take(&mut self.contact_loads);
+        let stale = contacts.as_ref().is_some_and(|c| {
+            stale.unwrap_or_else(|| c.list.needs_rebuild(&self.particles.position, &self.domain))
+        });
+        // Below a chunk of work on either side, a join only costs a wake-up of the pool.
+        let small = self.bonds.len() < MIN_CHUNK
+            || contacts
+                .as_ref()
+                .is_none_or(|c| c.list.pairs.len() < MIN_CHUNK);
+        if stale || small {
+            let broke = self.bond_pass(&mut loads, &mut status, regular);
+            self.record_bond_status(&status, broke);
+            if let Some(c) = contacts.as_mut() {
+                if stale {
+                    self.rebuild_contacts(c);
+                }
+                self.contact_pass(c, &mut contact_loads, regular);
+            }
+        } else {
+            let (broke, ()) = rayon::join(
+                || self.bond_pass(&mut loads, &mut status, regular),
+                || {
+                    if let Some(c) = contacts.as_mut() {
+                        self.contact_pass(c, &mut contact_loads, regular);
+                    }
+                },
+            );
+            self.record_bond_status(&status, broke);
+        }
         self.bond_loads = loads;
         self.bond_status = status;
+        self.contacts = contacts;
+        self.contact_loads = contact_loads;
 
-        // Contacts.
-        if let Some(c) = self.contacts.as_mut() {
-            let p = &self.particles;
-            if c.list.needs_rebuild(&p.position, &self.domain) {
-                let bonds = &self.bonds;
-                let offsets = &self.bond_offsets;
-                let incidence = &self.bond_incidence;
-                let chain = c.chain_exclusion;
-                let excluded = |i: usize, j: usize| {
-                    if p.fiber[i] == p.fiber[j] && j - i <= chain {
-                        return true;
-                    }
-                    incidence[offsets[i]..offsets[i + 1]].iter().any(|&s| {
-                        let k = (s / 2) as usize;
-                        !bonds.broken[k] && bonds.pair[k].contains(&j)
-                    })
-                };
-                c.list.build(&p.position, &p.radius, &self.domain, excluded);
-            }
-            let (law, dt, domain) = (c.law, self.dt, self.domain);
-            let reference = self.friction_reference.as_ref();
-            let pairs = &c.list.pairs;
-            self.contact_loads
-                .resize(pairs.len(), ContactLoads::default());
-            self.contact_loads
-                .par_chunks_mut(MIN_CHUNK)
-                .zip(c.list.shear.par_chunks_mut(MIN_CHUNK))
-                .zip(pairs.par_chunks(MIN_CHUNK))
-                .for_each(|((outs, shears), pairs)| {
-                    let kin = p.kinematics();
-                    for ((out, shear), pair) in outs.iter_mut().zip(shears).zip(pairs) {
-                        if let Some(r) = reference {
-                            *out = r
-                                .pair(&law, &kin, &domain, *pair, *shear)
-                                .0
-                                .unwrap_or_default();
-                            continue;
-                        }
-                        let (i, j) = (pair[0] as usize, pair[1] as usize);
-                        let del = domain.minimum_image(sub(kin.position[i], kin.position[j]));
-                        let (si, sj) = (kin.sphere(i), kin.sphere(j));
-                        *out = contact(&law, &si, &sj, del, shear, dt, regular).unwrap_or_default();
-                    }
-                });
-        }
-
-        // External loads, as a dense array for the gather.
+        // External loads, as a dense array for the gather (none: no array).
         self.external.clear();
-        self.external.resize(n, [0.0; 3]);
-        for &(i, f) in &self.external_forces {
-            add_to(&mut self.external[i], f);
+        if !self.external_forces.is_empty() {
+            self.external.resize(n, [0.0; 3]);
+            for &(i, f) in &self.external_forces {
+                add_to(&mut self.external[i], f);
+            }
         }
 
         // Gather per particle, in a fixed order.
-        let bond_loads = &self.bond_loads;
-        let (b_off, b_inc) = (&self.bond_offsets, &self.bond_incidence);
-        let contact_part = self
-            .contacts
-            .as_ref()
-            .map(|c| (&c.list.offsets, &c.list.incidence, &self.contact_loads));
-        let external = &self.external;
-        let walls = &self.walls;
         let p = &mut self.particles;
-        let damping = self.damping;
-        let h = 0.5 * self.dt;
-        let constraints = &self.constraints;
-        let (mass, inertia, constraint) = (&p.mass, &p.inertia, &p.constraint);
-        let (position, radius) = (&p.position, &p.radius);
-        p.force
+        let gather = Gather {
+            bond_loads: &self.bond_loads,
+            bond_offsets: &self.bond_offsets,
+            bond_incidence: &self.bond_incidence,
+            contacts: self.contacts.as_ref().map(|c| {
+                (
+                    &c.list.offsets[..],
+                    &c.list.incidence[..],
+                    &self.contact_loads[..],
+                )
+            }),
+            external: (!self.external.is_empty()).then_some(&self.external[..]),
+            walls: &self.walls,
+            damping: self.damping,
+            after,
+            dt: self.dt,
+            constraints: &self.constraints,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            constraint: &p.constraint,
+            radius: &p.radius,
+            built_at: self.contacts.as_ref().and_then(|c| c.list.built_at(n)),
+            domain: &self.domain,
+        };
+        let stale = p
+            .force
             .par_chunks_mut(MIN_CHUNK)
             .zip(p.torque.par_chunks_mut(MIN_CHUNK))
             .zip(
@@ -403,62 +648,19 @@ impl ParticleSystem {
                     .par_chunks_mut(MIN_CHUNK)
                     .zip(p.angular_velocity.par_chunks_mut(MIN_CHUNK)),
             )
+            .zip(
+                p.position
+                    .par_chunks_mut(MIN_CHUNK)
+                    .zip(p.orientation.par_chunks_mut(MIN_CHUNK)),
+            )
             .enumerate()
-            .for_each(|(chunk, ((f, t), (vel, omega)))| {
-                let first = chunk * MIN_CHUNK;
-                let particles = f.iter_mut().zip(t).zip(vel.iter_mut().zip(omega));
-                for (o, ((f, t), (vel, omega))) in particles.enumerate() {
-                    let i = first + o;
-                    let mut fi = external[i];
-                    let mut ti = [0.0; 3];
-                    for &s in &b_inc[b_off[i]..b_off[i + 1]] {
-                        let l = &bond_loads[(s / 2) as usize];
-                        if s % 2 == 0 {
-                            add_to(&mut fi, l.force_a);
-                            add_to(&mut ti, l.torque_a);
-                        } else {
-                            add_to(&mut fi, l.force_b);
-                            add_to(&mut ti, l.torque_b);
-                        }
-                    }
-                    if let Some((off, inc, loads)) = contact_part {
-                        for &s in &inc[off[i]..off[i + 1]] {
-                            let l = &loads[(s / 2) as usize];
-                            if s % 2 == 0 {
-                                add_to(&mut fi, l.force_i);
-                                add_to(&mut ti, l.torque_i);
-                            } else {
-                                add_to(&mut fi, neg(l.force_i));
-                                add_to(&mut ti, l.torque_j);
-                            }
-                        }
-                    }
-                    for wall in walls {
-                        add_to(
-                            &mut fi,
-                            wall.force(position[i], *vel, radius[i], mass[i], true),
-                        );
-                    }
-                    if damping > 0.0 {
-                        add_to(&mut fi, scale(*vel, -damping * mass[i]));
-                        add_to(&mut ti, scale(*omega, -damping * inertia[i]));
-                    }
-                    *f = fi;
-                    *t = ti;
-                    if kick {
-                        *vel = add(*vel, scale(fi, h / mass[i]));
-                        if inertia[i] > 0.0 {
-                            *omega = add(*omega, scale(ti, h / inertia[i]));
-                        }
-                        if constraint[i] != NO_CONSTRAINT {
-                            let c = &constraints[constraint[i] as usize];
-                            *vel = Constraint::apply(&c.fixed_translation, c.velocity, *vel);
-                            *omega =
-                                Constraint::apply(&c.fixed_rotation, c.angular_velocity, *omega);
-                        }
-                    }
-                }
-            });
+            .map(|(chunk, (((f, t), (vel, omega)), (x, q)))| {
+                gather_chunk(&gather, chunk * MIN_CHUNK, f, t, vel, omega, x, q)
+            })
+            .reduce(|| false, |a, b| a || b);
+        self.contacts
+            .as_ref()
+            .map(|_| stale || gather.built_at.is_none())
     }
 
     /// Starts quasi-static friction from the current state ([`FrictionReference`]).
