@@ -28,6 +28,7 @@
 //! steps = 10
 //! ```
 
+use super::convert::network::ResinSettings;
 use super::geometry::resin_network::ResinNetworkSummary;
 use super::geometry::spec::GeometrySpec;
 use super::geometry::weave::{WeaveLayout, WeaveSummary};
@@ -241,6 +242,8 @@ struct CaseFile {
     damage: Option<DamageSettings>,
     #[serde(default)]
     ablation: Option<AblationSettings>,
+    #[serde(default)]
+    resin: Option<ResinSettings>,
 }
 
 /// What holds a body together while it ablates (`[ablation]`, read by the ablation test on
@@ -278,8 +281,10 @@ pub struct Case {
     pub damage: Option<DamageSettings>,
     /// What holds the body together while it ablates (`[ablation]`); defaults without it.
     pub ablation: AblationSettings,
+    /// The dense resin a network is calibrated to (`[resin]`); defaults to its material.
+    pub resin: ResinSettings,
     /// The optional tables the file gives (`line`, `particle`, `heat`, `contact`, `obstacle`,
-    /// `damage`, `ablation`): the study refuses those it does not read (`bridge::study::load_case`).
+    /// `damage`, `ablation`, `resin`): the study refuses those it does not read (`bridge::study::load_case`).
     pub given: Vec<&'static str>,
     /// The fiber set built and checked when the case was parsed.
     fibers: FiberSet,
@@ -288,6 +293,9 @@ pub struct Case {
     /// A particle geometry (`[geometry] kind = "resin_network"`) and its summary; the fiber set
     /// is then empty.
     particles: Option<(ParticleSet, ResinNetworkSummary)>,
+    /// The dense reference of a network: the same packing without pores, bonded within
+    /// `resin.calibration_bonding_radius` (the bond constants are calibrated on it).
+    reference_network: Option<ParticleSet>,
 }
 
 impl Case {
@@ -379,9 +387,29 @@ impl Case {
         let (fibers, weave) = geometry
             .build_with_layout(case_dir, &names)
             .map_err(geometry_error)?;
-        let particles = geometry
-            .build_particles(&file.material)
-            .map_err(geometry_error)?;
+        let resin = file.resin.clone().unwrap_or_default();
+        if let (GeometrySpec::ResinNetwork(spec), Some(rb)) =
+            (&geometry, resin.calibration_bonding_radius)
+        {
+            if rb < spec.diameter {
+                return Err(CaseError::new(
+                    path,
+                    "resin.calibration_bonding_radius",
+                    format!(
+                        "must be at least the diameter {:e} m (touching spheres are bonded), \
+                         got {rb:e} m",
+                        spec.diameter
+                    ),
+                ));
+            }
+        }
+        let (particles, reference_network) = match geometry
+            .build_particles(&file.material, resin.calibration_bonding_radius)
+            .map_err(geometry_error)?
+        {
+            Some((set, summary, reference)) => (Some((set, summary)), Some(reference)),
+            None => (None, None),
+        };
         if let GeometrySpec::File { .. } | GeometrySpec::Texgen(_) = geometry {
             let points = fibers.point_count() as f64;
             check_geometry_memory(
@@ -400,6 +428,7 @@ impl Case {
             ("obstacle", !file.obstacle.is_empty()),
             ("damage", file.damage.is_some()),
             ("ablation", file.ablation.is_some()),
+            ("resin", file.resin.is_some()),
         ]
         .into_iter()
         .filter_map(|(table, given)| given.then_some(table))
@@ -419,9 +448,11 @@ impl Case {
             expected: file.expected,
             damage: file.damage,
             ablation: file.ablation.unwrap_or_default(),
+            resin,
             fibers,
             weave,
             particles,
+            reference_network,
         };
         Ok(case)
     }
@@ -441,6 +472,12 @@ impl Case {
     /// was parsed; `None` for fibers.
     pub fn particle_set(&self) -> Option<&(ParticleSet, ResinNetworkSummary)> {
         self.particles.as_ref()
+    }
+
+    /// The dense reference network of a resin network (same packing, no pores, bonded within
+    /// `resin.calibration_bonding_radius`); `None` for fibers.
+    pub fn reference_network(&self) -> Option<&ParticleSet> {
+        self.reference_network.as_ref()
     }
 
     /// The layout of a generated weave (`[geometry] kind = "weave"`), `None` otherwise.
@@ -625,6 +662,9 @@ fn check_tables(file: &CaseFile, path: &Path) -> Result<(), CaseError> {
                 ),
             ));
         }
+    }
+    if let Some(r) = &file.resin {
+        r.check(path)?;
     }
     if let Some(contact) = &file.contact {
         contact

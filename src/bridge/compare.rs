@@ -73,7 +73,7 @@ pub fn load_both(path: &Path) -> Result<[LoadedCase; 2], String> {
 fn is_optional_table(key: &str) -> bool {
     matches!(
         key,
-        "line" | "particle" | "heat" | "contact" | "obstacle" | "damage"
+        "line" | "particle" | "heat" | "contact" | "obstacle" | "damage" | "resin"
     )
 }
 

@@ -46,6 +46,28 @@ pub fn beam_stiffness(m: &Material, radius: f64, l: f64) -> RotationalStiffness 
     }
 }
 
+/// Damping of a bond of stiffness `k` and length `l` between the particles `pair` at damping
+/// ratio ζ (`particle.bond_damping_ratio`): γ_n = 2ζ√(k_r m*), γ_s = 2ζ√(k_s m*),
+/// γ_r = 4ζ√(k_b I*)/l, γ_t = 4ζ√(k_t I*), m* and I* the reduced mass and inertia of the pair.
+pub fn bond_damping(
+    k: &RotationalStiffness,
+    particles: &Particles,
+    pair: [usize; 2],
+    l: f64,
+    zeta: f64,
+) -> RotationalDamping {
+    let (ma, mb) = (particles.mass[pair[0]], particles.mass[pair[1]]);
+    let (ia, ib) = (particles.inertia[pair[0]], particles.inertia[pair[1]]);
+    let m_eff = ma * mb / (ma + mb);
+    let i_eff = ia * ib / (ia + ib);
+    RotationalDamping {
+        normal: 2.0 * zeta * (k.normal * m_eff).sqrt(),
+        sliding: 2.0 * zeta * (k.shear * m_eff).sqrt(),
+        rolling: 4.0 * zeta * (k.bending * i_eff).sqrt() / l,
+        twisting: 4.0 * zeta * (k.twisting * i_eff).sqrt(),
+    }
+}
+
 /// Number of bonds a fiber gets: round(L / spacing) ≥ 1, made even when `even` (so a sphere
 /// sits at the centre). Default spacing: the centreline's own segment length.
 pub fn bond_count(fiber: &Fiber, settings: &ParticleSettings, even: bool) -> usize {
@@ -146,16 +168,7 @@ pub fn build_chain_model(
             let pair = if rest[2] < 0.0 { [j, i] } else { [i, j] };
             let l = crate::math::vector::norm(rest);
             let k = beam_stiffness(material, fiber.radius, l);
-            let (ma, mb) = (particles.mass[pair[0]], particles.mass[pair[1]]);
-            let (ia, ib) = (particles.inertia[pair[0]], particles.inertia[pair[1]]);
-            let m_eff = ma * mb / (ma + mb);
-            let i_eff = ia * ib / (ia + ib);
-            let damping = RotationalDamping {
-                normal: 2.0 * zeta * (k.normal * m_eff).sqrt(),
-                sliding: 2.0 * zeta * (k.shear * m_eff).sqrt(),
-                rolling: 4.0 * zeta * (k.bending * i_eff).sqrt() / l,
-                twisting: 4.0 * zeta * (k.twisting * i_eff).sqrt(),
-            };
+            let damping = bond_damping(&k, &particles, pair, l, zeta);
             bonds.push(pair, &particles.position, k, damping, critical);
         }
         ranges.push(start..particles.len());

@@ -206,6 +206,18 @@ impl ResinNetworkSpec {
         &self,
         resin: &Material,
     ) -> Result<(ParticleSet, ResinNetworkSummary), ResinNetworkError> {
+        self.build_with_reference(resin, self.bonding_radius)
+            .map(|(set, summary, _)| (set, summary))
+    }
+
+    /// [`ResinNetworkSpec::build`], and the dense reference network of the same packing: no
+    /// pores, every pair within `reference_bonding_radius` bonded (the network the bond
+    /// constants are calibrated on, `[resin] calibration_bonding_radius`).
+    pub fn build_with_reference(
+        &self,
+        resin: &Material,
+        reference_bonding_radius: f64,
+    ) -> Result<(ParticleSet, ResinNetworkSummary, ParticleSet), ResinNetworkError> {
         self.check()?;
         let nu = resin.youngs_modulus / (2.0 * resin.shear_modulus) - 1.0;
         if !(nu > -1.0 && nu < 0.5) {
@@ -241,20 +253,35 @@ impl ResinNetworkSpec {
             bonds: Vec::new(),
         };
         set.bonds = pairs_within(&set.positions, &packing.domain, self.bonding_radius);
-        if let Some(k) = set.bonds.iter().position(|&[a, b]| {
-            let r = packing
-                .domain
-                .minimum_image(sub(set.positions[a], set.positions[b]));
-            (0..3).any(|d| r[d].abs() >= 0.45 * box_length[d])
-        }) {
-            return Err(error(
-                "particles",
-                format!(
-                    "the box ({:.3e} m) is too small for the bonding radius: bond {k} reaches \
-                     0.45 of the box; raise `particles` or lower `bonding_radius`",
-                    box_length[0]
-                ),
-            ));
+        let reference = ParticleSet {
+            radii: vec![radius; packing.positions.len()],
+            bonds: pairs_within(
+                &packing.positions,
+                &packing.domain,
+                reference_bonding_radius,
+            ),
+            positions: packing.positions.clone(),
+            ..set.clone()
+        };
+        for (network, field) in [
+            (&set, "bonding_radius"),
+            (&reference, "calibration_bonding_radius"),
+        ] {
+            if let Some(k) = network.bonds.iter().position(|&[a, b]| {
+                let r = packing
+                    .domain
+                    .minimum_image(sub(network.positions[a], network.positions[b]));
+                (0..3).any(|d| r[d].abs() >= 0.45 * box_length[d])
+            }) {
+                return Err(error(
+                    "particles",
+                    format!(
+                        "the box ({:.3e} m) is too small for the {field}: bond {k} reaches \
+                         0.45 of the box; raise `particles` or lower `{field}`",
+                        box_length[0]
+                    ),
+                ));
+            }
         }
         let counts = set.bonds_per_particle();
         let max = counts.iter().copied().max().unwrap_or(0);
@@ -281,7 +308,7 @@ impl ResinNetworkSpec {
             bond_histogram: histogram,
             box_length_m: box_length,
         };
-        Ok((set, summary))
+        Ok((set, summary, reference))
     }
 }
 

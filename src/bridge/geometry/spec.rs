@@ -155,12 +155,14 @@ impl GeometrySpec {
         matches!(self, GeometrySpec::ResinNetwork(_))
     }
 
-    /// Builds a particle geometry (a resin network) of `materials`, with its summary; `None`
-    /// for a fiber geometry.
+    /// Builds a particle geometry (a resin network) of `materials`, with its summary and its
+    /// dense reference network bonded within `reference_bonding_radius` (default the
+    /// network's own bonding radius); `None` for a fiber geometry.
     pub fn build_particles(
         &self,
         materials: &[Material],
-    ) -> Result<Option<(ParticleSet, ResinNetworkSummary)>, GeometrySpecError> {
+        reference_bonding_radius: Option<f64>,
+    ) -> Result<Option<(ParticleSet, ResinNetworkSummary, ParticleSet)>, GeometrySpecError> {
         let GeometrySpec::ResinNetwork(spec) = self else {
             return Ok(None);
         };
@@ -178,9 +180,12 @@ impl GeometrySpec {
                     ),
                 )
             })?;
-        spec.build(resin)
-            .map(Some)
-            .map_err(|e| error(e.field, e.message))
+        spec.build_with_reference(
+            resin,
+            reference_bonding_radius.unwrap_or(spec.bonding_radius),
+        )
+        .map(Some)
+        .map_err(|e| error(e.field, e.message))
     }
 
     /// Builds and validates the fibers: finite points, radii and materials (one of `materials`),

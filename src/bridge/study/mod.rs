@@ -252,12 +252,12 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
     Ok(())
 }
 
-/// The representation that reads the optional table `table`: `[particle]` and `[heat]` are read
-/// with particles, `[ablation]` with either (`None`), the rest (`[line]`, `[contact]`,
+/// The representation that reads the optional table `table`: `[particle]`, `[heat]` and
+/// `[resin]` are read with particles, `[ablation]` with either (`None`), the rest (`[line]`, `[contact]`,
 /// `[damage]`, `[[obstacle]]`) with lines.
 pub fn table_representation(table: &str) -> Option<Representation> {
     match table {
-        "particle" | "heat" => Some(Representation::Particle),
+        "particle" | "heat" | "resin" => Some(Representation::Particle),
         "ablation" => None,
         _ => Some(Representation::Line),
     }
