@@ -344,6 +344,72 @@ impl ConductanceNetwork {
     }
 }
 
+/// One bond of a periodic conducting network: its particles, conductance g (W/K) and the bond
+/// vector r = x_i − x_j in minimum image (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodicLink {
+    pub i: usize,
+    pub j: usize,
+    pub g: f64,
+    pub r: [f64; 3],
+}
+
+/// Effective conductivity of a periodic network under a mean temperature gradient −γ e_axis:
+/// T_i = −γ x_i,axis + θ_i with θ periodic; the steady state Σ_j g_ij (T_j − T_i) = 0 gives
+/// L θ = γ s, s_i = Σ_j g_ij r_ij,axis (L the conductance Laplacian), solved by sparse
+/// Cholesky with one node of every connected piece held at θ = 0 (each piece's s sums to
+/// zero, so the choice does not change the fluxes). The mean heat flux q = (1/V) Σ_links
+/// g (T_j − T_i) r_ij gives the column κ_·,axis = q/γ (W/(m·K)); with θ = 0 (affine) it is
+/// (1/V) Σ g r r_axis, κ = S g/3 for an isotropic network of equal g (S = Σ l²/V).
+/// Returns the column and the fluctuation θ per unit gradient (m).
+pub fn periodic_conductivity(
+    n: usize,
+    links: &[PeriodicLink],
+    volume: f64,
+    axis: usize,
+) -> Result<([f64; 3], Vec<f64>), HeatError> {
+    let plain: Vec<Link> = links
+        .iter()
+        .map(|l| Link {
+            i: l.i,
+            j: l.j,
+            g: l.g,
+        })
+        .collect();
+    let network = ConductanceNetwork::new(n, &plain)?;
+    let none = vec![false; n];
+    let component = network.components(&none);
+    let fixed: Vec<bool> = (0..n).map(|i| component[i] == i).collect();
+    let mut unknown = vec![usize::MAX; n];
+    let mut free = Vec::new();
+    for i in (0..n).filter(|&i| !fixed[i]) {
+        unknown[i] = free.len();
+        free.push(i);
+    }
+    let mut source = vec![0.0; n];
+    for l in links {
+        source[l.i] += l.g * l.r[axis];
+        source[l.j] -= l.g * l.r[axis];
+    }
+    let mut theta = vec![0.0; n];
+    if !free.is_empty() {
+        let zeros = vec![0.0; free.len()];
+        let llt = network.factor_free_block(&free, &unknown, &fixed, &zeros)?;
+        let rhs = Col::<f64>::from_fn(free.len(), |row| source[free[row]]);
+        let solution = llt.solve(&rhs);
+        write_free(&free, &solution, &mut theta)?;
+    }
+    let mut kappa = [0.0; 3];
+    for l in links {
+        // T_j − T_i per unit gradient: γ r_axis + θ_j − θ_i.
+        let drop = l.r[axis] + theta[l.j] - theta[l.i];
+        for (k, value) in kappa.iter_mut().enumerate() {
+            *value += l.g * drop * l.r[k] / volume;
+        }
+    }
+    Ok((kappa, theta))
+}
+
 /// Writes the solved free temperatures back, refusing a non-finite one.
 fn write_free(
     free: &[usize],
@@ -581,6 +647,59 @@ pub fn run_implicit_to_steady_state(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn periodic_conductivity_of_a_cubic_lattice_and_a_series_ring() {
+        // A simple cubic lattice of spacing a, one bond of g along each axis per node: the
+        // fluctuation vanishes by symmetry and κ = g/a (one bond of length a per a² section).
+        let (m, a, g) = (3usize, 2.0, 5.0);
+        let index = |x: usize, y: usize, z: usize| (x % m) + m * ((y % m) + m * (z % m));
+        let mut links = Vec::new();
+        for x in 0..m {
+            for y in 0..m {
+                for z in 0..m {
+                    let next = [index(x + 1, y, z), index(x, y + 1, z), index(x, y, z + 1)];
+                    for (d, j) in next.into_iter().enumerate() {
+                        let mut r = [0.0; 3];
+                        r[d] = -a;
+                        links.push(PeriodicLink {
+                            i: index(x, y, z),
+                            j,
+                            g,
+                            r,
+                        });
+                    }
+                }
+            }
+        }
+        let volume = (m as f64 * a).powi(3);
+        let (kappa, _) = periodic_conductivity(m * m * m, &links, volume, 0).unwrap();
+        assert!((kappa[0] - g / a).abs() < 1e-12 * g / a, "{kappa:?}");
+        assert!(kappa[1].abs() < 1e-12 && kappa[2].abs() < 1e-12);
+        // A periodic ring of two conductances in series, g1 and g2 over a period 2a in a
+        // section A: κ = (2a/A) g1 g2/(g1 + g2); the fluctuation carries the difference.
+        let (g1, g2, section) = (1.0, 3.0, 4.0);
+        let ring = [
+            PeriodicLink {
+                i: 0,
+                j: 1,
+                g: g1,
+                r: [-a, 0.0, 0.0],
+            },
+            PeriodicLink {
+                i: 1,
+                j: 0,
+                g: g2,
+                r: [-a, 0.0, 0.0],
+            },
+        ];
+        let (kappa, _) = periodic_conductivity(2, &ring, 2.0 * a * section, 0).unwrap();
+        let exact = 2.0 * a / section * g1 * g2 / (g1 + g2);
+        assert!(
+            (kappa[0] - exact).abs() < 1e-12 * exact,
+            "{kappa:?} vs {exact}"
+        );
+    }
 
     /// A chain of `n` particles with equal links `g`, ends held at 1 and 0.
     pub(crate) fn chain(n: usize, g: f64) -> (ConductanceNetwork, Vec<f64>, Vec<bool>) {

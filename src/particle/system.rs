@@ -211,13 +211,8 @@ impl ParticleSystem {
         }
         let law = self.bond_law;
         let rupture = self.rupture;
-        let rest = self.bonds.rest_vector[k];
-        let stiffness = &self.bonds.stiffness[k];
         let axis = BondAxis::between(a, b);
-        let (elastic, measures) = match law {
-            BondLaw::Rotational => rotational_elastic(a, b, &axis, rest, stiffness),
-            BondLaw::Spring => spring_elastic(a, b, rest, stiffness.normal),
-        };
+        let (elastic, measures) = self.bond_elastic(k, a, b, &axis);
         let mut damping = self.bonds.damping[k];
         if law == BondLaw::Spring {
             // bpm/spring has only the normal damping term.
@@ -238,6 +233,43 @@ impl ParticleSystem {
             }
         }
         (loads, measures.energy, None)
+    }
+
+    /// Elastic loads and measures of bond k with ends `a`, `b` under the system's bond law.
+    #[inline]
+    fn bond_elastic(
+        &self,
+        k: usize,
+        a: &BondEnd,
+        b: &BondEnd,
+        axis: &BondAxis,
+    ) -> (BondLoads, super::bond::BondMeasures) {
+        let rest = self.bonds.rest_vector[k];
+        let stiffness = &self.bonds.stiffness[k];
+        match self.bond_law {
+            BondLaw::Rotational => rotational_elastic(a, b, axis, rest, stiffness),
+            BondLaw::Spring => spring_elastic(a, b, rest, stiffness.normal),
+        }
+    }
+
+    /// Break value B of bond k at the current positions (elastic loads, the system's rupture
+    /// criterion, [`break_value`]); 0 for a broken bond. The bond breaks in a regular step
+    /// when B exceeds 1 (`max`) or reaches it (`additive`).
+    pub fn bond_break_value(&self, k: usize) -> f64 {
+        if self.bonds.broken[k] {
+            return 0.0;
+        }
+        let (a, b) = self.bond_ends(k);
+        let (_, measures) = self.bond_elastic(k, &a, &b, &BondAxis::between(&a, &b));
+        let [ia, ib] = self.bonds.pair[k];
+        let t = self.particles.temperature[ia].max(self.particles.temperature[ib]);
+        break_value(
+            &measures,
+            &self.bonds.critical[k],
+            self.rupture.criterion,
+            t,
+        )
+        .0
     }
 
     /// Axial force of bond k (N, tension positive): the bond's force on its second particle

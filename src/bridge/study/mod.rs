@@ -16,6 +16,7 @@ pub mod conductivity_strain;
 pub mod line_steps;
 pub mod particle_steps;
 pub mod record;
+pub mod resin_steps;
 
 use super::case::{check_memory, read_table, Case, CaseError, Representation};
 use super::convert::export_lammps::{export_lammps, LammpsModel, LammpsRun};
@@ -50,6 +51,8 @@ registry! {
     ablation::Ablation,
     weave_tighten::WeaveTighten,
     weave_compression::WeaveCompression,
+    resin_tension::ResinTension,
+    resin_shear::ResinShear,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
@@ -82,8 +85,10 @@ pub trait TestKeys: Study + DeserializeOwned + 'static {
     const KIND: &'static str;
     const TABLES: &'static [&'static str];
     const LOAD: &'static str;
-    /// Whether the study runs on a particle geometry (a resin network) instead of fibers.
+    /// Whether the study runs on a particle geometry (a resin network).
     const PARTICLE_SET: bool = false;
+    /// Whether the study runs on fibers.
+    const FIBERS: bool = true;
 }
 
 /// A registry entry: a kind, the tables it reads, its load key, whether it runs on a particle
@@ -93,6 +98,7 @@ pub struct StudyKind {
     pub tables: &'static [&'static str],
     pub load: &'static str,
     pub particle_set: bool,
+    pub fibers: bool,
     parse: fn(&toml::Table) -> Result<Arc<dyn Study>, (String, String)>,
 }
 
@@ -103,6 +109,7 @@ pub const fn study<T: TestKeys>() -> StudyKind {
         tables: T::TABLES,
         load: T::LOAD,
         particle_set: T::PARTICLE_SET,
+        fibers: T::FIBERS,
         parse: parse_keys::<T>,
     }
 }
@@ -178,6 +185,17 @@ fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
             format!(
                 "the {} test runs on fibers, and `[geometry] kind = \"resin_network\"` is a \
                  particle network: {runs}",
+                entry.kind
+            ),
+        ));
+    }
+    if case.particle_set().is_none() && !entry.fibers {
+        return Err(CaseError::new(
+            path,
+            "test.kind",
+            format!(
+                "the {} test runs on a resin network (`[geometry] kind = \"resin_network\"`), \
+                 not on fibers",
                 entry.kind
             ),
         ));

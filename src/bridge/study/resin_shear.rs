@@ -1,0 +1,92 @@
+//! `[test] kind = "resin_shear"`: the shear modulus of a resin network by pure shear of its
+//! orthogonal periodic box (no grips; `resin_steps`): ε_a = γ/2, ε_b = −γ/2 in each coordinate
+//! plane (a, b), G_ab = (σ_aa − σ_bb)/(2γ) at static equilibrium, the shear modulus their
+//! mean (the random network is isotropic up to its sampling noise, reported as the spread).
+//! Simple shear would need a triclinic box. The bonds are calibrated on the dense reference
+//! network first (`calibration.*`).
+
+use super::record::{Phase, Recorder};
+use super::resin_steps::{calibrate, network_summary, NetworkModel, Needs};
+use super::{check_load, Study, TestKeys};
+use crate::bridge::case::{Case, CaseError};
+use crate::bridge::geometry::FiberSet;
+use crate::bridge::output::report::{History, StudyError, StudyOutput};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The resin_shear keys.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResinShear {
+    /// Engineering shear strain γ of the pure shear (−), small: the bonds stay intact.
+    #[serde(default = "default_shear_strain")]
+    pub shear_strain: f64,
+}
+
+fn default_shear_strain() -> f64 {
+    1e-4
+}
+
+impl TestKeys for ResinShear {
+    const KIND: &'static str = "resin_shear";
+    const TABLES: &'static [&'static str] = &["particle", "resin"];
+    const LOAD: &'static str = "test.shear_strain";
+    const PARTICLE_SET: bool = true;
+    const FIBERS: bool = false;
+}
+
+impl Study for ResinShear {
+    fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
+        check_load(path, "test.shear_strain", self.shear_strain)?;
+        if self.shear_strain.abs() >= 0.1 {
+            return Err(CaseError::new(
+                path,
+                "test.shear_strain",
+                format!(
+                    "the shear modulus is a small-strain figure: |γ| must be < 0.1, got {}",
+                    self.shear_strain
+                ),
+            ));
+        }
+        super::resin_steps::check_network_settings(case, path)
+    }
+
+    /// One solve per coordinate plane.
+    fn steps(&self) -> usize {
+        3
+    }
+
+    fn run(
+        &self,
+        case: &Case,
+        _fibers: &FiberSet,
+        recorder: &mut Recorder,
+    ) -> Result<StudyOutput, StudyError> {
+        let calibration = calibrate(case, Needs::default())?;
+        let (set, summary) = case.particle_set().expect("checked: a network");
+        let mut elastic = calibration.constants;
+        elastic.critical_force = f64::INFINITY;
+        let mut model = NetworkModel::new(case, set, &elastic, summary.packed_particles)?;
+        let mut history = History::new(&["step", "plane", "shear_strain", "shear_modulus_pa"]);
+        let mut moduli = Vec::new();
+        for (k, (a, b)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
+            let g = model.pure_shear_modulus(a, b, self.shear_strain)?;
+            history.push(vec![k as f64, k as f64, self.shear_strain, g]);
+            moduli.push(g);
+            recorder.progress(Phase::LoadStep, k + 1, 3);
+        }
+        let mean = moduli.iter().sum::<f64>() / 3.0;
+        let spread = moduli.iter().map(|g| (g - mean).abs()).fold(0.0, f64::max);
+        let mut out = StudyOutput::default();
+        network_summary(case, &mut out);
+        out.set("shear_modulus_pa", mean);
+        out.set("shear_modulus_spread_pa", spread);
+        out.set("shear_modulus_xy_pa", moduli[0]);
+        out.set("shear_modulus_yz_pa", moduli[1]);
+        out.set("shear_modulus_zx_pa", moduli[2]);
+        out.count("iterations", model.iterations);
+        calibration.report(&mut out);
+        out.history = history;
+        Ok(out)
+    }
+}
