@@ -203,13 +203,25 @@ fn default_flux_tolerance() -> f64 {
 
 impl TestKeys for Conductivity {
     const KIND: &'static str = "conductivity";
-    const TABLES: &'static [&'static str] = &["heat", "contact", "particle"];
+    const TABLES: &'static [&'static str] = &["heat", "contact", "particle", "resin"];
     const LOAD: &'static str = "test.applied_strain";
+    const PARTICLE_SET: bool = true;
 }
 
 impl Study for Conductivity {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_conductivity(path, self, &case.heat)?;
+        if case.particle_set().is_some() {
+            return super::conductivity_network::check(self, case, path);
+        }
+        if case.given.contains(&"resin") {
+            return Err(CaseError::new(
+                path,
+                "resin",
+                "[resin] is read by the conductivity test only on a resin network; remove it"
+                    .into(),
+            ));
+        }
         if self.strain_rate.is_none()
             && case.representation == Representation::Particle
             && case.given.contains(&"particle")
@@ -255,6 +267,9 @@ impl Study for Conductivity {
         fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
+        if case.particle_set().is_some() {
+            return super::conductivity_network::run(self, case, recorder);
+        }
         if self.strain_rate.is_some() {
             return super::conductivity_strain::run(self, case, fibers, recorder);
         }

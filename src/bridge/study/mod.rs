@@ -12,6 +12,7 @@
 //! ```
 //! and add the line `my_test::MyTest,` to `registry!` below (README: "Adding a study").
 
+pub mod conductivity_network;
 pub mod conductivity_strain;
 pub mod line_steps;
 pub mod particle_steps;

@@ -62,7 +62,13 @@ impl Study for ResinShear {
         _fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
-        let calibration = calibrate(case, Needs::default())?;
+        let calibration = calibrate(
+            case,
+            Needs {
+                mechanics: true,
+                ..Needs::default()
+            },
+        )?;
         let (set, summary) = case.particle_set().expect("checked: a network");
         let mut elastic = calibration.constants;
         elastic.critical_force = f64::INFINITY;

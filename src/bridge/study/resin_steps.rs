@@ -469,11 +469,27 @@ pub fn network_conductivity(set: &ParticleSet, g: f64, axis: usize) -> Result<Ve
         .map_err(|e| StudyError::Solver(format!("network conductivity: {e}")))
 }
 
-/// What a study needs calibrated besides the stiffnesses.
+/// What a study needs calibrated: the stiffnesses, the strength (with the stiffnesses), the
+/// conductance.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Needs {
+    pub mechanics: bool,
     pub strength: bool,
     pub conduction: bool,
+}
+
+/// The stiffness calibration and what the dense network reaches with it.
+#[derive(Debug, Clone, Copy)]
+pub struct Mechanics {
+    /// E_target / E of the dense network with the affine stiffnesses.
+    pub stiffness_factor: f64,
+    /// E, ν and G of the dense network with the calibrated stiffnesses (measured; G the mean
+    /// of the pure-shear moduli of the three coordinate planes).
+    pub dense_youngs_modulus: f64,
+    pub dense_poisson_ratio: f64,
+    pub dense_shear_modulus: f64,
+    /// Affine G of the calibrated stiffnesses.
+    pub affine_shear_modulus: f64,
 }
 
 /// The bond constants of a network, calibrated on its dense reference (module doc of
@@ -487,13 +503,7 @@ pub struct Calibration {
     pub shear_ratio: f64,
     pub clamped: bool,
     pub reference_bonds_per_particle: f64,
-    /// E, ν and G of the dense network with the calibrated stiffnesses (measured).
-    pub dense_youngs_modulus: f64,
-    pub dense_poisson_ratio: f64,
-    pub dense_shear_modulus: f64,
-    /// Affine G of the calibrated stiffnesses.
-    pub affine_shear_modulus: f64,
-    pub stiffness_factor: f64,
+    pub mechanics: Option<Mechanics>,
     pub strength_factor: Option<f64>,
     pub conductance_factor: Option<f64>,
 }
@@ -502,9 +512,10 @@ pub struct Calibration {
 pub const SHEAR_PROBE: f64 = 1e-5;
 
 /// Calibrates the bond constants on the case's dense reference network: the affine law, then
-/// one set of unit-strain solves rescales k_n, k_s to the target E; with `needs.strength` one
-/// tension run to failure (with the rescaled stiffnesses) rescales F_c to σ_c; with
-/// `needs.conduction` one conductivity solve rescales g to κ.
+/// with `needs.mechanics` one set of unit-strain solves rescales k_n, k_s to the target E;
+/// with `needs.strength` one tension run to failure (with the rescaled stiffnesses) rescales
+/// F_c to σ_c; with `needs.conduction` one conductivity solve rescales g to κ. What is not
+/// needed keeps its affine value (F_c: unbreakable).
 pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
     let (set, summary) = case
         .particle_set()
@@ -529,7 +540,8 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
         ));
     }
     let (r, clamped) = shear_ratio(targets.poisson_ratio);
-    if clamped {
+    let mechanical = needs.mechanics || needs.strength;
+    if clamped && mechanical {
         eprintln!(
             "warning: the resin's Poisson ratio {:.3} is above 1/4, the largest a network of \
              normal and shear bonds reaches affinely: k_s = 0 (ν = 1/4 affinely); the summary \
@@ -538,38 +550,44 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
         );
     }
     let affine = affine_constants(reference, &targets);
+    let s = bond_length_moment(reference);
     let packed = summary.packed_particles;
-    let elastic_only = BondConstants {
+    let elastic = |c: BondConstants| BondConstants {
         critical_force: f64::INFINITY,
-        ..affine
+        ..c
     };
-    let mut dense = NetworkModel::new(case, reference, &elastic_only, packed)?;
-    let measured = elastic_x(&dense.stiffness_columns()?);
-    let stiffness_factor = targets.youngs_modulus / measured.youngs_modulus;
-    let mut constants = BondConstants {
-        normal_stiffness: affine.normal_stiffness * stiffness_factor,
-        shear_stiffness: affine.shear_stiffness * stiffness_factor,
-        ..affine
+    let mut constants = elastic(affine);
+    let mechanics = if mechanical {
+        let mut dense = NetworkModel::new(case, reference, &elastic(affine), packed)?;
+        let measured = elastic_x(&dense.stiffness_columns()?);
+        let stiffness_factor = targets.youngs_modulus / measured.youngs_modulus;
+        constants.normal_stiffness *= stiffness_factor;
+        constants.shear_stiffness *= stiffness_factor;
+        let mut calibrated = NetworkModel::new(case, reference, &constants, packed)?;
+        let dense_elastic = elastic_x(&calibrated.stiffness_columns()?);
+        let mut g = 0.0;
+        for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+            g += calibrated.pure_shear_modulus(a, b, SHEAR_PROBE)? / 3.0;
+        }
+        let (_, affine_g, _) =
+            affine_moduli(s, constants.normal_stiffness, constants.shear_stiffness);
+        Some(Mechanics {
+            stiffness_factor,
+            dense_youngs_modulus: dense_elastic.youngs_modulus,
+            dense_poisson_ratio: dense_elastic.poisson_ratio,
+            dense_shear_modulus: g,
+            affine_shear_modulus: affine_g,
+        })
+    } else {
+        None
     };
-    // The calibrated dense network's own E, ν and G (the shear modulus averaged over the three
-    // coordinate planes of the random network).
-    let mut calibrated = NetworkModel::new(
-        case,
-        reference,
-        &BondConstants {
-            critical_force: f64::INFINITY,
-            ..constants
-        },
-        packed,
-    )?;
-    let dense_elastic = elastic_x(&calibrated.stiffness_columns()?);
-    let mut g = 0.0;
-    for (a, b) in [(0, 1), (1, 2), (2, 0)] {
-        g += calibrated.pure_shear_modulus(a, b, SHEAR_PROBE)? / 3.0;
-    }
     let strength_factor = if needs.strength {
         let sigma = targets.tensile_strength.expect("checked");
-        let mut run_model = NetworkModel::new(case, reference, &constants, packed)?;
+        let breaking = BondConstants {
+            critical_force: affine.critical_force,
+            ..constants
+        };
+        let mut run_model = NetworkModel::new(case, reference, &breaking, packed)?;
         let strain = 20.0 * sigma / targets.youngs_modulus;
         let run = tension_run(&mut run_model, strain, 20, |_, _| Ok(()))?;
         if !run.failed {
@@ -582,7 +600,6 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
         constants.critical_force = affine.critical_force * factor;
         Some(factor)
     } else {
-        constants.critical_force = f64::INFINITY;
         None
     };
     let conductance_factor = if needs.conduction {
@@ -594,7 +611,6 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
     } else {
         None
     };
-    let s = bond_length_moment(reference);
     Ok(Calibration {
         targets,
         affine,
@@ -604,16 +620,7 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
         clamped,
         reference_bonds_per_particle: 2.0 * reference.bonds.len() as f64
             / reference.positions.len() as f64,
-        dense_youngs_modulus: dense_elastic.youngs_modulus,
-        dense_poisson_ratio: dense_elastic.poisson_ratio,
-        dense_shear_modulus: g,
-        affine_shear_modulus: affine_moduli(
-            s,
-            constants.normal_stiffness,
-            constants.shear_stiffness,
-        )
-        .1,
-        stiffness_factor,
+        mechanics,
         strength_factor,
         conductance_factor,
     })
@@ -623,8 +630,7 @@ impl Calibration {
     /// The `calibration.*` summary keys.
     pub fn report(&self, out: &mut StudyOutput) {
         let t = &self.targets;
-        out.set("calibration.target_youngs_modulus_pa", t.youngs_modulus);
-        out.set("calibration.target_poisson_ratio", t.poisson_ratio);
+        let c = &self.constants;
         out.set(
             "calibration.reference_bonds_per_particle",
             self.reference_bonds_per_particle,
@@ -633,66 +639,49 @@ impl Calibration {
             "calibration.bond_length_moment_per_m",
             self.bond_length_moment,
         );
-        out.set("calibration.shear_stiffness_ratio", self.shear_ratio);
-        out.summary.insert(
-            "calibration.poisson_ratio_clamped".into(),
-            self.clamped.into(),
-        );
-        out.set(
-            "calibration.affine_normal_stiffness_n_per_m",
-            self.affine.normal_stiffness,
-        );
-        out.set("calibration.stiffness_factor", self.stiffness_factor);
-        out.set(
-            "calibration.normal_stiffness_n_per_m",
-            self.constants.normal_stiffness,
-        );
-        out.set(
-            "calibration.shear_stiffness_n_per_m",
-            self.constants.shear_stiffness,
-        );
-        out.set(
-            "calibration.dense_youngs_modulus_pa",
-            self.dense_youngs_modulus,
-        );
-        out.set("calibration.dense_poisson_ratio", self.dense_poisson_ratio);
-        out.set(
-            "calibration.dense_shear_modulus_pa",
-            self.dense_shear_modulus,
-        );
-        out.set(
-            "calibration.affine_shear_modulus_pa",
-            self.affine_shear_modulus,
-        );
-        if let Some(f) = self.strength_factor {
-            out.set(
-                "calibration.target_tensile_strength_pa",
-                t.tensile_strength.unwrap_or(0.0),
+        if let Some(m) = &self.mechanics {
+            out.set("calibration.target_youngs_modulus_pa", t.youngs_modulus);
+            out.set("calibration.target_poisson_ratio", t.poisson_ratio);
+            out.set("calibration.shear_stiffness_ratio", self.shear_ratio);
+            out.summary.insert(
+                "calibration.poisson_ratio_clamped".into(),
+                self.clamped.into(),
             );
+            out.set(
+                "calibration.affine_normal_stiffness_n_per_m",
+                self.affine.normal_stiffness,
+            );
+            out.set("calibration.stiffness_factor", m.stiffness_factor);
+            out.set("calibration.normal_stiffness_n_per_m", c.normal_stiffness);
+            out.set("calibration.shear_stiffness_n_per_m", c.shear_stiffness);
+            out.set(
+                "calibration.dense_youngs_modulus_pa",
+                m.dense_youngs_modulus,
+            );
+            out.set("calibration.dense_poisson_ratio", m.dense_poisson_ratio);
+            out.set("calibration.dense_shear_modulus_pa", m.dense_shear_modulus);
+            out.set(
+                "calibration.affine_shear_modulus_pa",
+                m.affine_shear_modulus,
+            );
+        }
+        if let (Some(f), Some(sigma)) = (self.strength_factor, t.tensile_strength) {
+            out.set("calibration.target_tensile_strength_pa", sigma);
             out.set(
                 "calibration.affine_critical_force_n",
                 self.affine.critical_force,
             );
             out.set("calibration.strength_factor", f);
-            out.set(
-                "calibration.critical_force_n",
-                self.constants.critical_force,
-            );
+            out.set("calibration.critical_force_n", c.critical_force);
         }
-        if let Some(f) = self.conductance_factor {
-            out.set(
-                "calibration.target_conductivity_w_per_mk",
-                t.conductivity.unwrap_or(0.0),
-            );
+        if let (Some(f), Some(kappa)) = (self.conductance_factor, t.conductivity) {
+            out.set("calibration.target_conductivity_w_per_mk", kappa);
             out.set(
                 "calibration.affine_conductance_w_per_k",
                 self.affine.conductance,
             );
             out.set("calibration.conductance_factor", f);
-            out.set(
-                "calibration.conductance_w_per_k",
-                self.constants.conductance,
-            );
+            out.set("calibration.conductance_w_per_k", c.conductance);
         }
     }
 }

@@ -60,6 +60,7 @@ impl Study for ResinTension {
         let calibration = calibrate(
             case,
             Needs {
+                mechanics: true,
                 strength: true,
                 conduction: false,
             },
