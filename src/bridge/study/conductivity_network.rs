@@ -67,15 +67,15 @@ pub fn run(
     case: &Case,
     recorder: &mut Recorder,
 ) -> Result<StudyOutput, StudyError> {
+    let axis = test.axis.map_or(0, |a| a.index());
     let calibration = calibrate(
         case,
         Needs {
-            conduction: true,
+            conduction: Some(axis),
             ..Needs::default()
         },
     )?;
     let (set, _) = case.particle_set().expect("a network");
-    let axis = test.axis.map_or(0, |a| a.index());
     let g = calibration.constants.conductance;
     let length = set.periodic_box.length[axis];
     let section = set.periodic_box.length.iter().product::<f64>() / length;

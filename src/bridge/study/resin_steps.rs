@@ -49,8 +49,12 @@ const MAX_LATERAL_ITERATIONS: usize = 40;
 /// Strain of the unit-strain solves (−).
 const PROBE_STRAIN: f64 = 1e-5;
 
-/// A tension run stops when the stress has fallen below this fraction of its peak.
-const FAILURE_FRACTION: f64 = 0.05;
+/// A tension test stops when the stress has fallen below this fraction of its peak.
+pub const FAILURE_FRACTION: f64 = 0.05;
+
+/// The strength calibration stops when the stress has fallen below this fraction of its peak
+/// (the peak is behind: a strained brittle network does not regain it).
+const CALIBRATION_FAILURE_FRACTION: f64 = 0.5;
 
 /// Break events in one run before it gives up.
 const MAX_EVENTS: usize = 20_000;
@@ -263,8 +267,8 @@ fn hold_pieces(system: &mut ParticleSystem) {
         ..Constraint::default()
     };
     let (mut held, mut frozen) = (Vec::new(), Vec::new());
-    for i in 0..n {
-        if degree[i] == 0 {
+    for (i, &d) in degree.iter().enumerate() {
+        if d == 0 {
             frozen.push(i);
         } else if find(&mut parent, i) == i {
             held.push(i);
@@ -357,17 +361,19 @@ pub struct TensionRun {
     /// Peak σ_xx (Pa) and ε_x at the peak.
     pub strength: f64,
     pub failure_strain: f64,
-    /// Whether the stress fell below 5 % of the peak (the network failed) within the strain.
+    /// Whether the stress fell below the failure fraction of the peak within the strain.
     pub failed: bool,
     pub events: usize,
 }
 
 /// Stretches `model` along x to `strain` in `steps` load steps (uniaxial stress), breaking
-/// bonds event by event; stops once the network has failed. `step_done(k)` after load step k.
+/// bonds event by event; stops once the network has failed (σ_xx below `failure_fraction` of
+/// its peak). `step_done(k)` after load step k.
 pub fn tension_run(
     model: &mut NetworkModel,
     strain: f64,
     steps: usize,
+    failure_fraction: f64,
     mut step_done: impl FnMut(usize, &NetworkModel) -> Result<(), StudyError>,
 ) -> Result<TensionRun, StudyError> {
     let elastic = elastic_x(&model.stiffness_columns()?);
@@ -428,7 +434,7 @@ pub fn tension_run(
             if broke > 0 {
                 let after = model.state();
                 states.push(after);
-                if failed || after.stress[0][0] < FAILURE_FRACTION * peak {
+                if failed || after.stress[0][0] < failure_fraction * peak {
                     failed = true;
                     step_done(k, model)?;
                     break 'load;
@@ -470,12 +476,12 @@ pub fn network_conductivity(set: &ParticleSet, g: f64, axis: usize) -> Result<Ve
 }
 
 /// What a study needs calibrated: the stiffnesses, the strength (with the stiffnesses), the
-/// conductance.
+/// conductance along an axis (the study's own: the dense network is exact along it).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Needs {
     pub mechanics: bool,
     pub strength: bool,
-    pub conduction: bool,
+    pub conduction: Option<usize>,
 }
 
 /// The stiffness calibration and what the dense network reaches with it.
@@ -513,8 +519,9 @@ pub const SHEAR_PROBE: f64 = 1e-5;
 
 /// Calibrates the bond constants on the case's dense reference network: the affine law, then
 /// with `needs.mechanics` one set of unit-strain solves rescales k_n, k_s to the target E;
-/// with `needs.strength` one tension run to failure (with the rescaled stiffnesses) rescales
-/// F_c to σ_c; with `needs.conduction` one conductivity solve rescales g to κ. What is not
+/// with `needs.strength` one tension run to failure along x (with the rescaled stiffnesses)
+/// rescales F_c to σ_c; with `needs.conduction` one conductivity solve along its axis rescales
+/// g to κ. What is not
 /// needed keeps its affine value (F_c: unbreakable).
 pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
     let (set, summary) = case
@@ -532,7 +539,7 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
                 .into(),
         ));
     }
-    if needs.conduction && targets.conductivity.is_none() {
+    if needs.conduction.is_some() && targets.conductivity.is_none() {
         return Err(StudyError::Input(
             "the conductivity test needs `resin.conductivity` or the material's conductivity \
              (W/(m K))"
@@ -589,7 +596,13 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
         };
         let mut run_model = NetworkModel::new(case, reference, &breaking, packed)?;
         let strain = 20.0 * sigma / targets.youngs_modulus;
-        let run = tension_run(&mut run_model, strain, 20, |_, _| Ok(()))?;
+        let run = tension_run(
+            &mut run_model,
+            strain,
+            20,
+            CALIBRATION_FAILURE_FRACTION,
+            |_, _| Ok(()),
+        )?;
         if !run.failed {
             return Err(StudyError::Solver(format!(
                 "the dense network did not fail by strain {strain:.3e} in the strength \
@@ -602,9 +615,9 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
     } else {
         None
     };
-    let conductance_factor = if needs.conduction {
+    let conductance_factor = if let Some(axis) = needs.conduction {
         let kappa = targets.conductivity.expect("checked");
-        let measured = network_conductivity(reference, affine.conductance, 0)?[0];
+        let measured = network_conductivity(reference, affine.conductance, axis)?[axis];
         let factor = kappa / measured;
         constants.conductance = affine.conductance * factor;
         Some(factor)

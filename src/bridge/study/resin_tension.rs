@@ -6,7 +6,9 @@
 //! the intact network), the strength (peak σ_xx), the strain at the peak and the broken bonds.
 
 use super::record::{Phase, Recorder};
-use super::resin_steps::{calibrate, network_summary, tension_run, NetworkModel, Needs};
+use super::resin_steps::{
+    calibrate, network_summary, tension_run, NetworkModel, Needs, FAILURE_FRACTION,
+};
 use super::{check_steps, check_strain, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError};
 use crate::bridge::geometry::FiberSet;
@@ -62,7 +64,7 @@ impl Study for ResinTension {
             Needs {
                 mechanics: true,
                 strength: true,
-                conduction: false,
+                conduction: None,
             },
         )?;
         let (set, summary) = case.particle_set().expect("checked: a network");
@@ -70,7 +72,7 @@ impl Study for ResinTension {
             NetworkModel::new(case, set, &calibration.constants, summary.packed_particles)?;
         recorder.particles(&model.system)?;
         let steps = self.steps;
-        let run = tension_run(&mut model, self.strain, steps, |k, m| {
+        let run = tension_run(&mut model, self.strain, steps, FAILURE_FRACTION, |k, m| {
             recorder.progress(Phase::LoadStep, k, steps);
             recorder.particles(&m.system)
         })?;

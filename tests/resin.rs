@@ -1,0 +1,222 @@
+//! The resin network as a material (issue 14 items 4 and 5): the bond constants calibrated on
+//! the dense network reproduce E and κ exactly for resins other than the validation cases'
+//! (a ν < 1/4 resin with shear bonds, another strength), the Poisson ratio and shear modulus
+//! against the affine law, a porous or sparser network keeping the dense network's bond
+//! constants (so both its modulus and conductivity fall), and bad input.
+
+use fibermech::bridge::output::report::StudyOutput;
+use fibermech::bridge::study::record::Recorder;
+use fibermech::bridge::study::{parse_case, run_case};
+use std::path::Path;
+
+/// A 100-sphere network case: `geometry` and `resin` extra lines, the `[test]` table.
+fn case(geometry: &str, resin: &str, test: &str) -> String {
+    format!(
+        "name = \"resin\"\nrepresentation = \"particle\"\n\
+         [[material]]\nname = \"resin\"\nyoungs_modulus = 3.0e9\nshear_modulus = 1.2e9\n\
+         density = 1200.0\nconductivity = 0.3\ntensile_strength = 80e6\n\
+         [geometry]\nkind = \"resin_network\"\nparticles = 100\ndiameter = 4.0e-6\n\
+         material = \"resin\"\npressure = 1.0e5\nbonding_radius = 6.0e-6\nseed = 7\n{geometry}\n\
+         {resin}\n[test]\n{test}\n"
+    )
+}
+
+fn run(text: &str) -> StudyOutput {
+    let case = parse_case(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    run_case(&case, &mut Recorder::silent()).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+fn get(out: &StudyOutput, key: &str) -> f64 {
+    out.get(key)
+        .unwrap_or_else(|| panic!("no `{key}` in {:?}", out.summary))
+}
+
+#[test]
+fn a_resin_below_a_quarter_is_reached_with_shear_bonds() {
+    // ν = 0.2 < 1/4: k_s/k_n = (1 − 4ν)/(1 + ν) = 1/6. E is exact after the rescaling; the
+    // measured ν and G depart from the affine values by the non-affine relaxation only.
+    let resin = "[resin]\nyoungs_modulus = 3.5e9\npoisson_ratio = 0.2";
+    let out = run(&case("", resin, "kind = \"resin_shear\""));
+    assert!((get(&out, "calibration.shear_stiffness_ratio") - 1.0 / 6.0).abs() < 1e-12);
+    assert_eq!(out.summary["calibration.poisson_ratio_clamped"], false);
+    let e = get(&out, "calibration.dense_youngs_modulus_pa");
+    assert!((e / 3.5e9 - 1.0).abs() < 1e-9, "{e}");
+    let nu = get(&out, "calibration.dense_poisson_ratio");
+    assert!((nu - 0.2).abs() < 0.03, "ν = {nu} against the affine 0.2");
+    // Isotropy: G = E/(2(1 + ν)) with the network's own ν (both along x), to the sampling
+    // anisotropy of 100 spheres (the three planes' G differ by a few per cent).
+    let g = get(&out, "shear_modulus_pa");
+    let isotropic = e / (2.0 * (1.0 + nu));
+    assert!((g / isotropic - 1.0).abs() < 0.05, "G = {g} vs {isotropic}");
+    assert!(get(&out, "shear_modulus_spread_pa") < 0.1 * g);
+}
+
+#[test]
+fn the_dense_network_reproduces_the_conductivity_of_any_resin() {
+    let out = run(&case(
+        "",
+        "[resin]\nconductivity = 0.17",
+        "kind = \"conductivity\"\nt_hot = 301.0\nt_cold = 300.0\naxis = \"y\"",
+    ));
+    let k = get(&out, "conductivity_w_per_mk");
+    assert!((k / 0.17 - 1.0).abs() < 1e-9, "{k}");
+    // Calibrated along the test's axis, y.
+    assert_eq!(out.summary["axis"], "y");
+    // Affine conduction κ = S g/3: the network is within a few per cent of it.
+    let f = get(&out, "calibration.conductance_factor");
+    assert!((f - 1.0).abs() < 0.05, "{f}");
+    let g_affine = 3.0 * 0.17 / get(&out, "calibration.bond_length_moment_per_m");
+    assert!((get(&out, "calibration.affine_conductance_w_per_k") / g_affine - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_dense_network_reproduces_the_strength_it_is_calibrated_to() {
+    let out = run(&case(
+        "",
+        "",
+        "kind = \"resin_tension\"\nstrain = 0.1\nsteps = 4",
+    ));
+    assert!((get(&out, "youngs_modulus_pa") / 3.0e9 - 1.0).abs() < 1e-9);
+    let sigma = get(&out, "strength_pa");
+    assert!((sigma / 80e6 - 1.0).abs() < 0.01, "{sigma}");
+    assert_eq!(out.summary["failed"], true);
+    assert!(get(&out, "broken_bonds") > 0.0);
+    let strain = get(&out, "failure_strain");
+    assert!(
+        strain > 0.5 * 80e6 / 3.0e9 && strain < 3.0 * 80e6 / 3.0e9,
+        "{strain}"
+    );
+    // The history reaches the peak and falls past it.
+    let stress = out.history.column("stress_pa").unwrap();
+    let last = *stress.last().unwrap();
+    assert!(last < 0.05 * sigma, "{last}");
+}
+
+#[test]
+fn pores_and_a_smaller_bonding_radius_keep_the_dense_bonds_and_lower_modulus_and_conductivity() {
+    let shear = "kind = \"resin_shear\"";
+    let heat = "kind = \"conductivity\"\nt_hot = 301.0\nt_cold = 300.0";
+    let reference = "[resin]\ncalibration_bonding_radius = 6.0e-6";
+    let dense = (
+        run(&case("", reference, shear)),
+        run(&case("", reference, heat)),
+    );
+    let porous_geometry = "porosity = 0.1\npore_radius = 4.0e-6";
+    let porous = (
+        run(&case(porous_geometry, reference, shear)),
+        run(&case(porous_geometry, reference, heat)),
+    );
+    let sparse = |test: &str| {
+        case("", reference, test).replace(
+            "bonding_radius = 6.0e-6\nseed",
+            "bonding_radius = 5.0e-6\nseed",
+        )
+    };
+    let sparse = (run(&sparse(shear)), run(&sparse(heat)));
+    for other in [&porous, &sparse] {
+        for key in [
+            "calibration.normal_stiffness_n_per_m",
+            "calibration.bond_length_moment_per_m",
+        ] {
+            assert_eq!(get(&other.0, key), get(&dense.0, key), "{key}");
+        }
+        assert_eq!(
+            get(&other.1, "calibration.conductance_w_per_k"),
+            get(&dense.1, "calibration.conductance_w_per_k")
+        );
+        assert!(get(&other.0, "shear_modulus_pa") < get(&dense.0, "shear_modulus_pa"));
+        assert!(get(&other.1, "conductivity_w_per_mk") < get(&dense.1, "conductivity_w_per_mk"));
+    }
+    assert!(get(&sparse.0, "mean_bonds_per_particle") < get(&dense.0, "mean_bonds_per_particle"));
+    assert!((get(&porous.0, "porosity") - 0.1).abs() < 0.01);
+}
+
+#[test]
+fn bad_input_names_the_key() {
+    let parse = |text: &str| parse_case(text, Path::new("test.toml"));
+    let shear = "kind = \"resin_shear\"";
+    let cases = [
+        (
+            case("", "[resin]\nyoungs_modulu = 3e9", shear),
+            "resin.youngs_modulu",
+        ),
+        (
+            case(
+                "",
+                "[resin]\npoisson_ratio = 0.2\nshear_modulus = 1e9",
+                shear,
+            ),
+            "resin.poisson_ratio",
+        ),
+        (
+            case("", "[resin]\npoisson_ratio = 0.7", shear),
+            "resin.poisson_ratio",
+        ),
+        (
+            case("", "[resin]\nconductivity = -1.0", shear),
+            "resin.conductivity",
+        ),
+        (
+            case("", "[resin]\ncalibration_bonding_radius = 1e-6", shear),
+            "resin.calibration_bonding_radius",
+        ),
+        (
+            case("", "", "kind = \"resin_shear\"\nshear_strain = 0.5"),
+            "test.shear_strain",
+        ),
+        (
+            case(
+                "",
+                "",
+                "kind = \"resin_tension\"\nstrain = -0.01\nsteps = 3",
+            ),
+            "test.strain",
+        ),
+        (
+            case("", "", "kind = \"resin_tension\"\nstrain = 0.01\nsteps = 0"),
+            "test.steps",
+        ),
+        (
+            case(
+                "",
+                "[particle.rupture]\nenabled = true",
+                "kind = \"resin_tension\"\nstrain = 0.01\nsteps = 3",
+            ),
+            "particle.rupture.enabled",
+        ),
+        (
+            case(
+                "",
+                "",
+                "kind = \"conductivity\"\nt_hot = 301.0\nt_cold = 300.0\napplied_strain = 0.01",
+            ),
+            "test.applied_strain",
+        ),
+        (
+            case("", "", "kind = \"tension\"\nstrain = 0.01\nsteps = 2"),
+            "test.kind",
+        ),
+    ];
+    for (text, field) in &cases {
+        let e = parse(text).unwrap_err();
+        assert_eq!(&e.field, field, "{e}\n{text}");
+    }
+    // A network test on fibers, and [resin] on a fiber test.
+    let fibers = "name = \"f\"\nrepresentation = \"particle\"\n[[material]]\nname = \"A\"\n\
+                  youngs_modulus = 1e9\nshear_modulus = 4e8\ndensity = 1000.0\n\
+                  [geometry]\nkind = \"straight_fiber\"\nlength = 1e-3\nradius = 1e-5\n\
+                  segments = 4\nmaterial = \"A\"\n";
+    let e = parse(&format!("{fibers}[test]\nkind = \"resin_shear\"\n")).unwrap_err();
+    assert_eq!(e.field, "test.kind", "{e}");
+    let e = parse(&format!(
+        "{fibers}[resin]\n[test]\nkind = \"tension\"\nstrain = 0.01\nsteps = 2\n"
+    ))
+    .unwrap_err();
+    assert_eq!(e.field, "resin", "{e}");
+    // A strength test without a strength: the run says which key to give.
+    let text = case("", "", "kind = \"resin_tension\"\nstrain = 0.01\nsteps = 3")
+        .replace("tensile_strength = 80e6\n", "");
+    let loaded = parse(&text).unwrap();
+    let e = run_case(&loaded, &mut Recorder::silent()).unwrap_err();
+    assert!(e.to_string().contains("tensile_strength"), "{e}");
+}
