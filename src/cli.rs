@@ -2,6 +2,7 @@
 //! and writes files.
 
 use crate::bridge::case::{Case, CaseError};
+use crate::bridge::geometry::ParticleSet;
 use crate::bridge::memory::{check_fits, geometry_bytes, line_bytes, particle_bytes};
 use crate::bridge::output::files::ResultFolder;
 use crate::bridge::output::report::{History, StudyError, StudyOutput};
@@ -98,7 +99,8 @@ enum Command {
         #[arg(long, default_value = "fibers.json")]
         out: PathBuf,
         /// Also write the fibers as a VTK PolyData file (one polyline per fiber; cell data
-        /// fiber_id, radius_m and, for a weave, yarn_id).
+        /// fiber_id, radius_m and, for a weave, yarn_id); a resin network as its spheres
+        /// (point data radius, bond_count) and `<stem>_bonds.vtp` (one line per bond).
         #[arg(long)]
         vtk: Option<PathBuf>,
     },
@@ -806,13 +808,41 @@ fn compare(case_path: &Path, out: &Path, json: bool) -> Result<ExitCode, CliErro
     Ok(ExitCode::SUCCESS)
 }
 
+/// A resin network for ParaView: the spheres at `path` (vertex cells, point data `radius`,
+/// `fiber_id` = 0, `bond_count`) and the bonds beside it as `<stem>_bonds.vtp` (line cells; a
+/// bond across a periodic face is drawn between the two unwrapped centres).
+fn write_network_vtk(set: &ParticleSet, path: &Path) -> Result<(), CliError> {
+    use crate::bridge::output::frames::{particle_frame, ParticleFrame};
+    use crate::bridge::output::vtk::{write_vtp, Encoding};
+    let zeros = vec![0.0; set.bonds.len()];
+    let intact = vec![false; set.bonds.len()];
+    let frame = particle_frame(&ParticleFrame {
+        positions: &set.positions,
+        radius: &set.radii,
+        fiber_id: &vec![0; set.positions.len()],
+        yarn_id: None,
+        velocity: None,
+        angular_velocity: None,
+        temperature: None,
+        bonds: &set.bonds,
+        bond_force_n: &zeros,
+        bond_broken: &intact,
+    })
+    .map_err(|e| CliError::Command(e.to_string()))?;
+    let stem = path
+        .file_stem()
+        .map_or("network".into(), |s| s.to_string_lossy());
+    let bonds_path = path.with_file_name(format!("{stem}_bonds.vtp"));
+    write_vtp(path, &frame.spheres, Encoding::Binary)
+        .and_then(|_| write_vtp(&bonds_path, &frame.bonds, Encoding::Binary))
+        .map_err(|e| CliError::Command(e.to_string()))
+}
+
 fn generate(case_path: &Path, out: &Path, vtk: Option<&Path>) -> Result<ExitCode, CliError> {
     let case = Case::load(case_path)?;
     if let Some((set, summary)) = case.particle_set() {
-        if vtk.is_some() {
-            return Err(CliError::Command(
-                "--vtk writes fibers; a resin network is written as particles (JSON) only".into(),
-            ));
+        if let Some(path) = vtk {
+            write_network_vtk(set, path)?;
         }
         let text = serde_json::to_string(set).expect("plain numbers encode");
         std::fs::write(out, text)

@@ -2,11 +2,13 @@
 //! orthogonal periodic box (no grips; `resin_steps`): ε_a = γ/2, ε_b = −γ/2 in each coordinate
 //! plane (a, b), G_ab = (σ_aa − σ_bb)/(2γ) at static equilibrium, the shear modulus their
 //! mean (the random network is isotropic up to its sampling noise, reported as the spread).
+//! Three unit-strain solves of the same network give its E and ν along x as well (the elastic
+//! part of `resin_tension`, without breaking bonds).
 //! Simple shear would need a triclinic box. The bonds are calibrated on the dense reference
 //! network first (`calibration.*`).
 
 use super::record::{Phase, Recorder};
-use super::resin_steps::{calibrate, network_summary, NetworkModel, Needs};
+use super::resin_steps::{calibrate, elastic_x, network_summary, NetworkModel, Needs};
 use super::{check_load, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError};
 use crate::bridge::geometry::FiberSet;
@@ -51,9 +53,9 @@ impl Study for ResinShear {
         super::resin_steps::check_network_settings(case, path)
     }
 
-    /// One solve per coordinate plane.
+    /// One solve per coordinate plane, three unit strains.
     fn steps(&self) -> usize {
-        3
+        6
     }
 
     fn run(
@@ -79,8 +81,10 @@ impl Study for ResinShear {
             let g = model.pure_shear_modulus(a, b, self.shear_strain)?;
             history.push(vec![k as f64, k as f64, self.shear_strain, g]);
             moduli.push(g);
-            recorder.progress(Phase::LoadStep, k + 1, 3);
+            recorder.progress(Phase::LoadStep, k + 1, 6);
         }
+        let elastic = elastic_x(&model.stiffness_columns()?);
+        recorder.progress(Phase::LoadStep, 6, 6);
         let mean = moduli.iter().sum::<f64>() / 3.0;
         let spread = moduli.iter().map(|g| (g - mean).abs()).fold(0.0, f64::max);
         let mut out = StudyOutput::default();
@@ -90,6 +94,8 @@ impl Study for ResinShear {
         out.set("shear_modulus_xy_pa", moduli[0]);
         out.set("shear_modulus_yz_pa", moduli[1]);
         out.set("shear_modulus_zx_pa", moduli[2]);
+        out.set("youngs_modulus_pa", elastic.youngs_modulus);
+        out.set("poisson_ratio", elastic.poisson_ratio);
         out.count("iterations", model.iterations);
         calibration.report(&mut out);
         out.history = history;
