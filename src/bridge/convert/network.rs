@@ -9,7 +9,8 @@
 //! (the project's rupture criterion, `particle.rupture.criterion`) at the normal and shear force
 //! F_c and the bending and twisting torques F_c a/4 and F_c a/2 (the same parallel-bond
 //! stress σ_c = F/A + M a/I). Every bond conducts heat with the same conductance g (W/K).
-//! Masses: each sphere carries the share ρ V_box / N_packed of the dense box (so the dense
+//! Bond ends are ordered by index (end b, the evaluation frame, the larger). Masses: each
+//! sphere carries the share ρ V_box / N_packed of the dense box (so the dense
 //! network has the resin's density ρ), inertia 0.4 m r².
 //!
 //! **Affine law** (Bathurst & Rothenburg, J. Appl. Mech. 55, 17, 1988; the derivation is in
@@ -227,14 +228,11 @@ pub fn network_system(
     let mut bonds = Bonds::default();
     let fc = constants.critical_force;
     for &[i, j] in &set.bonds {
-        let rest = domain.minimum_image(sub(set.positions[i], set.positions[j]));
-        // End b is the evaluation frame; the rest vector never points along −z (LAMMPS's
-        // degenerate bond frame).
-        let (pair, rest) = if rest[2] < 0.0 {
-            ([j, i], rest.map(|c| -c))
-        } else {
-            ([i, j], rest)
-        };
+        // End b (the larger index, so the larger LAMMPS tag of the dumps) is the evaluation
+        // frame; a periodic network has no order of its particles that keeps every rest vector
+        // off −z as the fiber chains do, and a random one never points exactly along it.
+        let pair = [i.min(j), i.max(j)];
+        let rest = domain.minimum_image(sub(set.positions[pair[0]], set.positions[pair[1]]));
         let a = set.radii[i].min(set.radii[j]);
         let k = RotationalStiffness {
             normal: constants.normal_stiffness,
