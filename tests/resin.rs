@@ -220,3 +220,31 @@ fn bad_input_names_the_key() {
     let e = run_case(&loaded, &mut Recorder::silent()).unwrap_err();
     assert!(e.to_string().contains("tensile_strength"), "{e}");
 }
+
+#[test]
+fn generate_writes_a_network_for_paraview() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("resin_generate_vtk");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let case_path = dir.join("net.toml");
+    std::fs::write(&case_path, case("", "", "kind = \"resin_shear\"")).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .arg("generate")
+        .arg(&case_path)
+        .arg("--out")
+        .arg(dir.join("net.json"))
+        .arg("--vtk")
+        .arg(dir.join("net.vtp"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let spheres = std::fs::read(dir.join("net.vtp")).unwrap();
+    let bonds = std::fs::read(dir.join("net_bonds.vtp")).unwrap();
+    let header = |bytes: &[u8]| String::from_utf8_lossy(&bytes[..bytes.len().min(4000)]).into_owned();
+    let (s, b) = (header(&spheres), header(&bonds));
+    assert!(s.contains("NumberOfPoints=\"100\"") && s.contains("NumberOfVerts=\"100\""), "{s}");
+    assert!(s.contains("Name=\"bond_count\"") && s.contains("Name=\"radius\""), "{s}");
+    let n_bonds = summary["bonds"].as_u64().unwrap();
+    assert!(b.contains(&format!("NumberOfLines=\"{n_bonds}\"")), "{b}");
+}
