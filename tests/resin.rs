@@ -9,6 +9,8 @@ use fibermech::bridge::study::record::Recorder;
 use fibermech::bridge::study::{parse_case, run_case};
 use std::path::Path;
 
+mod common;
+
 /// A 100-sphere network case: `geometry` and `resin` extra lines, the `[test]` table.
 fn case(geometry: &str, resin: &str, test: &str) -> String {
     format!(
@@ -237,14 +239,88 @@ fn generate_writes_a_network_for_paraview() {
         .arg(dir.join("net.vtp"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let spheres = std::fs::read(dir.join("net.vtp")).unwrap();
     let bonds = std::fs::read(dir.join("net_bonds.vtp")).unwrap();
-    let header = |bytes: &[u8]| String::from_utf8_lossy(&bytes[..bytes.len().min(4000)]).into_owned();
+    let header =
+        |bytes: &[u8]| String::from_utf8_lossy(&bytes[..bytes.len().min(4000)]).into_owned();
     let (s, b) = (header(&spheres), header(&bonds));
-    assert!(s.contains("NumberOfPoints=\"100\"") && s.contains("NumberOfVerts=\"100\""), "{s}");
-    assert!(s.contains("Name=\"bond_count\"") && s.contains("Name=\"radius\""), "{s}");
+    assert!(
+        s.contains("NumberOfPoints=\"100\"") && s.contains("NumberOfVerts=\"100\""),
+        "{s}"
+    );
+    assert!(
+        s.contains("Name=\"bond_count\"") && s.contains("Name=\"radius\""),
+        "{s}"
+    );
     let n_bonds = summary["bonds"].as_u64().unwrap();
     assert!(b.contains(&format!("NumberOfLines=\"{n_bonds}\"")), "{b}");
+}
+
+/// `export-lammps` of a network: the deck (periodic box, bonds, calibrated bond coefficients)
+/// run by LAMMPS (`FIBERMECH_LMP`; skipped without it outside CI) relaxes a uniaxial strain to
+/// the stress of our static solve of the same network, σ_xx = C_xx ε.
+#[test]
+fn the_exported_network_deck_gives_the_same_stress_in_lammps() {
+    use fibermech::bridge::study::export_lammps_deck;
+    use fibermech::bridge::study::resin_steps::{calibrate, Needs, NetworkModel, EXPORT_STRAIN};
+    let path = Path::new("validation/resin_dense_shear_phenolic.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let case = parse_case(&text, path).unwrap();
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("resin_export");
+    let _ = std::fs::remove_dir_all(&dir);
+    export_lammps_deck(&case, &dir).unwrap();
+    let data = std::fs::read_to_string(dir.join("fibermech.data")).unwrap();
+    let script = std::fs::read_to_string(dir.join("in.fibermech.lmp")).unwrap();
+    let (set, summary) = case.particle_set().unwrap();
+    assert!(data.contains(&format!(
+        "{} atoms\n{} bonds",
+        set.positions.len(),
+        set.bonds.len()
+    )));
+    assert!(script.contains("boundary p p p"));
+    // One bond type: every bond has the calibrated k_n (first coefficient).
+    let calibration = calibrate(
+        &case,
+        Needs {
+            mechanics: true,
+            ..Needs::default()
+        },
+    )
+    .unwrap();
+    let coeff: Vec<f64> = script
+        .lines()
+        .find(|l| l.starts_with("bond_coeff 1 "))
+        .unwrap()
+        .split_whitespace()
+        .skip(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(!script.contains("bond_coeff 2 "));
+    assert!((coeff[0] / calibration.constants.normal_stiffness - 1.0).abs() < 1e-6);
+    let Some(lmp) = common::lammps() else { return };
+    let mut model =
+        NetworkModel::new(&case, set, &calibration.constants, summary.packed_particles).unwrap();
+    let ours = model.stiffness_columns().unwrap()[0][0] * EXPORT_STRAIN;
+    let out = std::process::Command::new(lmp)
+        .args(["-in", "in.fibermech.lmp", "-log", "none"])
+        .current_dir(&dir)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("stress_xx_pa"))
+        .unwrap_or_else(|| panic!("LAMMPS output: {text}"));
+    let theirs: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert!(
+        (theirs / ours - 1.0).abs() < 1e-8,
+        "LAMMPS σ_xx {theirs} vs ours {ours}"
+    );
 }

@@ -361,3 +361,131 @@ fn dump_commands(every: usize) -> String {
          dump_modify bonds colname 1 batom1 colname 2 batom2 colname 3 force_times_r colname 4 r\n"
     )
 }
+
+/// Writes `fibermech.data` and `in.fibermech.lmp` of a resin network's particle system `sys`
+/// (the bonds calibrated, `bridge::study::resin_steps`) into `dir`: the periodic box
+/// (`boundary p p p`, positions wrapped into it), atom tags = index + 1 (the network's bond ends
+/// are ordered by index), the bond types of [`bond_types`]. The script stores the bonds' rest
+/// state (`run 0`), stretches the box along x by `strain` (`change_box … remap`, the lateral
+/// edges held: uniaxial strain), relaxes by damped dynamics and prints the virial stress σ_xx
+/// (`stress_xx_pa`, LAMMPS's −P_xx) to compare with σ_xx = C_xx ε of the same network. The
+/// wrapped positions carry no image flags, so LAMMPS warns of inconsistent image flags: bonds
+/// act between nearest images all the same (only unwrapped output would be affected).
+pub fn export_network(
+    name: &str,
+    sys: &ParticleSystem,
+    strain: f64,
+    dir: &Path,
+) -> Result<(), StudyError> {
+    if sys.bond_law != BondLaw::Rotational {
+        return Err(StudyError::Input(
+            "export-lammps writes bpm/rotational bonds: set particle.bond_model = \"rotational\""
+                .into(),
+        ));
+    }
+    let p = &sys.particles;
+    let n = p.len();
+    let (lo, length) = (
+        sys.domain.lo,
+        sys.domain.length.map(|l| l.expect("a periodic network")),
+    );
+    let (bond_types, bond_type) = bond_types(sys);
+    let mut data = String::new();
+    let _ = writeln!(
+        data,
+        "# fibermech case `{name}`: resin network (periodic)\n"
+    );
+    let _ = writeln!(data, "{n} atoms\n{} bonds\n1 atom types", sys.bonds.len());
+    let _ = writeln!(data, "{} bond types\n", bond_types.len());
+    for (c, axis) in ["x", "y", "z"].iter().enumerate() {
+        let _ = writeln!(
+            data,
+            "{:.15e} {:.15e} {axis}lo {axis}hi",
+            lo[c],
+            lo[c] + length[c]
+        );
+    }
+    let _ = writeln!(data, "\nAtoms # bpm/sphere\n");
+    for i in 0..n {
+        let d = 2.0 * p.radius[i];
+        let density = p.mass[i] / (PI / 6.0 * d * d * d);
+        let x: Vec3 =
+            std::array::from_fn(|c| lo[c] + (p.position[i][c] - lo[c]).rem_euclid(length[c]));
+        let _ = writeln!(
+            data,
+            "{} 1 1 {:.12e} {:.12e} {:.15e} {:.15e} {:.15e}",
+            i + 1,
+            d,
+            density,
+            x[0],
+            x[1],
+            x[2]
+        );
+    }
+    let _ = writeln!(data, "\nBonds\n");
+    for (k, pair) in sys.bonds.pair.iter().enumerate() {
+        let _ = writeln!(
+            data,
+            "{} {} {} {}",
+            k + 1,
+            bond_type[k] + 1,
+            pair[0] + 1,
+            pair[1] + 1
+        );
+    }
+    let longest_bond = sys.bonds.rest_length.iter().cloned().fold(0.0, f64::max);
+    let mass = p.mass.iter().cloned().fold(0.0, f64::max);
+    let kn = sys
+        .bonds
+        .stiffness
+        .iter()
+        .map(|s| s.normal)
+        .fold(0.0, f64::max);
+    // Damping near critical for the lowest mode of the box, ω₁ ~ (2π/L) √(Z k_n l² /(6 m)) ~
+    // 2π c/L; 80 periods of it.
+    let omega1 = 2.0 * PI / length[0] * longest_bond * (2.5 * kn / mass).sqrt();
+    let dt = 0.5 * sys.stable_timestep();
+    let every = ((80.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
+    let steps = 20 * every;
+    let mut script = String::new();
+    let _ = writeln!(
+        script,
+        "# fibermech case `{name}` exported for LAMMPS 22 Jul 2025 (bond_style bpm/rotational)\n\
+         units si\ndimension 3\nboundary p p p\nnewton on off\natom_style bpm/sphere\n\
+         atom_modify map array\ncomm_modify vel yes cutoff {:.6e}\nread_data fibermech.data\n\
+         special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *\n\
+         neighbor {:.6e} nsq",
+        1.6 * longest_bond,
+        longest_bond,
+        0.1 * longest_bond,
+    );
+    let _ = writeln!(
+        script,
+        "bond_style bpm/rotational smooth {} break {}",
+        if sys.rupture.smoothing { "yes" } else { "no" },
+        if sys.rupture.enabled { "yes" } else { "no" }
+    );
+    for (t, coefficients) in bond_types.iter().enumerate() {
+        let _ = writeln!(script, "bond_coeff {} {coefficients}", t + 1);
+    }
+    let _ = writeln!(
+        script,
+        "\n# Uniaxial strain: the bonds' rest state, the box stretched along x, damped relaxation.\n\
+         fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
+         compute stress all pressure NULL virial\nthermo_style custom step pe c_stress[1]\n\
+         thermo {every}\n{}run 0\n\
+         change_box all x scale {:.15e} remap units box\nrun {steps}\n\
+         print \"stress_xx_pa $(-c_stress[1])\"",
+        2.0 * omega1 * mass,
+        dump_commands(every),
+        1.0 + strain
+    );
+    std::fs::create_dir_all(dir)
+        .map_err(|e| StudyError::Input(format!("cannot create {}: {e}", dir.display())))?;
+    for (file, text) in [("fibermech.data", data), ("in.fibermech.lmp", script)] {
+        std::fs::write(dir.join(file), text).map_err(|e| {
+            StudyError::Input(format!("cannot write {}: {e}", dir.join(file).display()))
+        })?;
+    }
+    Ok(())
+}

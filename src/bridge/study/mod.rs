@@ -338,6 +338,9 @@ fn contains_null(value: &serde_json::Value) -> bool {
 /// Writes the case's bonded particle model as a LAMMPS data file and input script in `dir`,
 /// scripted for its test where the study says how ([`Study::lammps_run`]).
 pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyError> {
+    if case.particle_set().is_some() {
+        return resin_steps::export_network_deck(case, dir);
+    }
     let model = LammpsModel {
         name: &case.name,
         materials: &case.material,

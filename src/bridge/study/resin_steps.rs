@@ -779,3 +779,26 @@ pub fn check_network_settings(case: &Case, path: &std::path::Path) -> Result<(),
     }
     Ok(())
 }
+
+/// Uniaxial strain of the exported network deck (−).
+pub const EXPORT_STRAIN: f64 = 1e-5;
+
+/// `export-lammps` of a network: its particle system with the bonds calibrated as the case's
+/// test calibrates them (the strength too for `resin_tension`; the conductance is not
+/// exported) and a uniaxial-strain script ([`crate::bridge::convert::export_lammps::export_network`]).
+pub fn export_network_deck(case: &Case, dir: &std::path::Path) -> Result<(), StudyError> {
+    let needs = Needs {
+        mechanics: true,
+        strength: case.test.kind == "resin_tension",
+        conduction: None,
+    };
+    let calibration = calibrate(case, needs)?;
+    let (set, summary) = case.particle_set().expect("a network");
+    let model = NetworkModel::new(case, set, &calibration.constants, summary.packed_particles)?;
+    crate::bridge::convert::export_lammps::export_network(
+        &case.name,
+        &model.system,
+        EXPORT_STRAIN,
+        dir,
+    )
+}
