@@ -324,3 +324,50 @@ fn the_exported_network_deck_gives_the_same_stress_in_lammps() {
         "LAMMPS σ_xx {theirs} vs ours {ours}"
     );
 }
+
+/// Results do not depend on the thread count: a network's shear and tension (Newton solves,
+/// break events) and conductivity through the CLI on 1 and 2 threads write identical summaries
+/// and histories.
+#[test]
+fn network_tests_are_identical_on_one_and_two_threads() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("resin_threads");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let tests = [
+        ("shear", "kind = \"resin_shear\"".to_string()),
+        (
+            "tension",
+            "kind = \"resin_tension\"\nstrain = 0.1\nsteps = 2".to_string(),
+        ),
+        (
+            "heat",
+            "kind = \"conductivity\"\nt_hot = 301.0\nt_cold = 300.0".to_string(),
+        ),
+    ];
+    for (name, test) in &tests {
+        let case_path = dir.join(format!("{name}.toml"));
+        // 60 spheres keep the tension run short.
+        let text = case("", "", test).replace("particles = 100", "particles = 60");
+        std::fs::write(&case_path, text).unwrap();
+        let mut outputs = Vec::new();
+        for threads in [1, 2] {
+            let out_dir = dir.join(format!("{name}_{threads}"));
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibermech"))
+                .env("RAYON_NUM_THREADS", threads.to_string())
+                .arg("run")
+                .arg(&case_path)
+                .arg("--out")
+                .arg(&out_dir)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let read = |f: &str| std::fs::read(out_dir.join(f)).unwrap();
+            outputs.push((read("summary.json"), read("history.csv")));
+        }
+        assert!(outputs[0] == outputs[1], "{name}: 1 and 2 threads differ");
+    }
+}

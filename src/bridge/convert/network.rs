@@ -35,10 +35,9 @@ use crate::math::vector::{norm, sub};
 use crate::particle::bond_rotational::RotationalStiffness;
 use crate::particle::rupture::CriticalLoads;
 use crate::particle::settings::ParticleSettings;
-use crate::particle::state::{Bonds, Constraint, Particles};
-use crate::particle::system::{BondLaw, ParticleSystem, RuptureOptions};
+use crate::particle::state::{Bonds, Particles};
+use crate::particle::system::{ParticleSystem, RuptureOptions};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 use std::path::Path;
 
 /// `[resin]`: the dense resin the network is calibrated to. Every key is optional; the
@@ -208,9 +207,8 @@ pub fn affine_constants(set: &ParticleSet, targets: &ResinTargets) -> BondConsta
 
 /// The particle system of `set`: spheres, bonds with `constants` (module doc), the periodic
 /// box, masses from `material.density` over the dense box of `packed` spheres, the bond law,
-/// damping ratio, rupture criterion and time step of `settings`. Particle 0's translation is
-/// held (the three rigid translations are the only zero modes of a periodic network), and with
-/// k_s = 0 on rotational bonds its rotation too (a uniform spin is then a zero mode).
+/// damping ratio, rupture criterion and time step of `settings`. Nothing is held: a static
+/// solve holds one sphere of every connected piece (`bridge::study::resin_steps`).
 pub fn network_system(
     set: &ParticleSet,
     material: &Material,
@@ -264,29 +262,10 @@ pub fn network_system(
         smoothing: settings.rupture.smoothing,
     };
     system.damping = settings.damping;
-    let spin_free = settings.bond_model == BondLaw::Rotational && constants.shear_stiffness == 0.0;
-    let hold = Constraint {
-        fixed_translation: Constraint::AXES.to_vec(),
-        fixed_rotation: if spin_free {
-            Constraint::AXES.to_vec()
-        } else {
-            Vec::new()
-        },
-        ..Constraint::default()
-    };
-    if !set.positions.is_empty() {
-        system.constrain(&[0], hold);
-    }
     system.dt = settings
         .timestep
         .unwrap_or_else(|| 0.5 * system.stable_timestep());
     system
-}
-
-/// Volume of the spheres of `set` over the box volume (−).
-pub fn solid_fraction(set: &ParticleSet) -> f64 {
-    let v: f64 = set.radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
-    v / set.periodic_box.length.iter().product::<f64>()
 }
 
 #[cfg(test)]
