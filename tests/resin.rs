@@ -371,3 +371,56 @@ fn network_tests_are_identical_on_one_and_two_threads() {
         assert!(outputs[0] == outputs[1], "{name}: 1 and 2 threads differ");
     }
 }
+
+/// Oscillatory shear of a network whose dampers are proportional to its springs (bpm/spring,
+/// normal damping γ_n = 2ζ√(k_n m*), equal masses: C = τK with τ = 2ζ√(m*/k_n), m* = m/2) is a
+/// Kelvin–Voigt solid: G′ = G, G″ = ωτG, tan δ = ωτ at every frequency.
+#[test]
+fn oscillatory_shear_of_a_spring_network_is_kelvin_voigt() {
+    let zeta = 0.3;
+    let text = case(
+        "",
+        &format!("[particle]\nbond_model = \"spring\"\nbond_damping_ratio = {zeta}"),
+        "kind = \"oscillatory_shear\"\nfrequencies = [0.1, 1.0, 10.0]",
+    );
+    let out = run(&text);
+    let shear = run(&case(
+        "",
+        "[particle]\nbond_model = \"spring\"",
+        "kind = \"resin_shear\"\nshear_strain = 1e-5",
+    ));
+    let g = get(&shear, "shear_modulus_pa");
+    assert!((get(&out, "storage_modulus_pa") / g - 1.0).abs() < 1e-9);
+    let m = get(&out, "particle_mass_kg");
+    let k = get(&out, "calibration.normal_stiffness_n_per_m");
+    let tau = 2.0 * zeta * (0.5 * m / k).sqrt();
+    let f = out.history.column("frequency_hz").unwrap();
+    let tan = out.history.column("tan_delta").unwrap();
+    let loss = out.history.column("loss_modulus_pa").unwrap();
+    assert_eq!(f, [0.1, 1.0, 10.0]);
+    for i in 0..3 {
+        let omega = 2.0 * std::f64::consts::PI * f[i];
+        // Exact but for the geometric nonlinearity of the 1e-5 amplitude.
+        assert!(
+            (tan[i] / (omega * tau) - 1.0).abs() < 1e-5,
+            "{} vs {}",
+            tan[i],
+            omega * tau
+        );
+        assert!((loss[i] / (omega * tau * g) - 1.0).abs() < 1e-5);
+    }
+    // Too fast for the low-frequency limit, or no frequencies: named.
+    let fast = case("", "", "kind = \"oscillatory_shear\"\nfrequencies = [1e9]");
+    let loaded = parse_case(&fast, Path::new("test.toml")).unwrap();
+    let e = run_case(&loaded, &mut Recorder::silent()).unwrap_err();
+    assert!(e.to_string().contains("test.frequencies"), "{e}");
+    for bad in [
+        "frequencies = []",
+        "frequencies = [-1.0]",
+        "frequencies = [1.0]\namplitude = 0.5",
+    ] {
+        let text = case("", "", &format!("kind = \"oscillatory_shear\"\n{bad}"));
+        let e = parse_case(&text, Path::new("test.toml")).unwrap_err();
+        assert!(e.field.starts_with("test."), "{e}");
+    }
+}

@@ -54,6 +54,7 @@ registry! {
     weave_compression::WeaveCompression,
     resin_tension::ResinTension,
     resin_shear::ResinShear,
+    oscillatory_shear::OscillatoryShear,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.

@@ -802,3 +802,36 @@ pub fn export_network_deck(case: &Case, dir: &std::path::Path) -> Result<(), Stu
         dir,
     )
 }
+
+/// Dissipation D = uᵀ C u (W·s, per unit time at unit rate) of the bond dampers when every
+/// sphere moves with the velocity of its displacement from the reference state (the relative
+/// velocity of a bond's ends is r − r₀, r in minimum image; the angular velocities the
+/// rotation vectors of the orientations). For a small oscillation ε(t) = ε̂ sin ωt much slower
+/// than the bonds (ω√(m/k) ≪ 1) the velocity field is ω cos ωt times this displacement field,
+/// so ω D π is the energy the dampers dissipate per cycle (bpm/spring: normal damping only).
+pub fn damping_dissipation(system: &ParticleSystem) -> f64 {
+    use crate::particle::bond::BondAxis;
+    use crate::particle::bond_rotational::rotational_damping;
+    let spring = system.bond_law == crate::particle::system::BondLaw::Spring;
+    let mut dissipation = 0.0;
+    for k in 0..system.bonds.len() {
+        if system.bonds.broken[k] {
+            continue;
+        }
+        let (mut a, mut b) = system.bond_ends(k);
+        a.v = sub(sub(a.x, b.x), system.bonds.rest_vector[k]);
+        b.v = [0.0; 3];
+        a.omega = to_rotation_vector(a.q);
+        b.omega = to_rotation_vector(b.q);
+        let mut g = system.bonds.damping[k];
+        if spring {
+            g.sliding = 0.0;
+            g.rolling = 0.0;
+            g.twisting = 0.0;
+        }
+        let loads = rotational_damping(&a, &b, &BondAxis::between(&a, &b), &g);
+        dissipation -=
+            dot(loads.force_a, a.v) + dot(loads.torque_a, a.omega) + dot(loads.torque_b, b.omega);
+    }
+    dissipation
+}
