@@ -12,10 +12,12 @@
 //! ```
 //! and add the line `my_test::MyTest,` to `registry!` below (README: "Adding a study").
 
+pub mod conductivity_network;
 pub mod conductivity_strain;
 pub mod line_steps;
 pub mod particle_steps;
 pub mod record;
+pub mod resin_steps;
 
 use super::case::{check_memory, read_table, Case, CaseError, Representation};
 use super::convert::export_lammps::{export_lammps, LammpsModel, LammpsRun};
@@ -50,6 +52,9 @@ registry! {
     ablation::Ablation,
     weave_tighten::WeaveTighten,
     weave_compression::WeaveCompression,
+    resin_tension::ResinTension,
+    resin_shear::ResinShear,
+    oscillatory_shear::OscillatoryShear,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
@@ -82,8 +87,10 @@ pub trait TestKeys: Study + DeserializeOwned + 'static {
     const KIND: &'static str;
     const TABLES: &'static [&'static str];
     const LOAD: &'static str;
-    /// Whether the study runs on a particle geometry (a resin network) instead of fibers.
+    /// Whether the study runs on a particle geometry (a resin network).
     const PARTICLE_SET: bool = false;
+    /// Whether the study runs on fibers.
+    const FIBERS: bool = true;
 }
 
 /// A registry entry: a kind, the tables it reads, its load key, whether it runs on a particle
@@ -93,6 +100,7 @@ pub struct StudyKind {
     pub tables: &'static [&'static str],
     pub load: &'static str,
     pub particle_set: bool,
+    pub fibers: bool,
     parse: fn(&toml::Table) -> Result<Arc<dyn Study>, (String, String)>,
 }
 
@@ -103,6 +111,7 @@ pub const fn study<T: TestKeys>() -> StudyKind {
         tables: T::TABLES,
         load: T::LOAD,
         particle_set: T::PARTICLE_SET,
+        fibers: T::FIBERS,
         parse: parse_keys::<T>,
     }
 }
@@ -182,6 +191,17 @@ fn with_study(case: Case, path: &Path) -> Result<LoadedCase, CaseError> {
             ),
         ));
     }
+    if case.particle_set().is_none() && !entry.fibers {
+        return Err(CaseError::new(
+            path,
+            "test.kind",
+            format!(
+                "the {} test runs on a resin network (`[geometry] kind = \"resin_network\"`), \
+                 not on fibers",
+                entry.kind
+            ),
+        ));
+    }
     let study = (entry.parse)(&case.test.keys)
         .map_err(|(field, message)| CaseError::new(path, &field, message))?;
     study.check(&case, path)?;
@@ -252,12 +272,12 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
     Ok(())
 }
 
-/// The representation that reads the optional table `table`: `[particle]` and `[heat]` are read
-/// with particles, `[ablation]` with either (`None`), the rest (`[line]`, `[contact]`,
+/// The representation that reads the optional table `table`: `[particle]`, `[heat]` and
+/// `[resin]` are read with particles, `[ablation]` with either (`None`), the rest (`[line]`, `[contact]`,
 /// `[damage]`, `[[obstacle]]`) with lines.
 pub fn table_representation(table: &str) -> Option<Representation> {
     match table {
-        "particle" | "heat" => Some(Representation::Particle),
+        "particle" | "heat" | "resin" => Some(Representation::Particle),
         "ablation" => None,
         _ => Some(Representation::Line),
     }
@@ -319,6 +339,9 @@ fn contains_null(value: &serde_json::Value) -> bool {
 /// Writes the case's bonded particle model as a LAMMPS data file and input script in `dir`,
 /// scripted for its test where the study says how ([`Study::lammps_run`]).
 pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyError> {
+    if case.particle_set().is_some() {
+        return resin_steps::export_network_deck(case, dir);
+    }
     let model = LammpsModel {
         name: &case.name,
         materials: &case.material,
