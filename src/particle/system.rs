@@ -452,7 +452,6 @@ impl ParticleSystem {
             self.rupture.criterion,
             t,
         )
-        .0
     }
 
     /// Axial force of bond k (N, tension positive): the bond's force on its second particle
