@@ -9,7 +9,10 @@
 
 use fibermech::bridge::convert::export_lammps::atom_tags;
 use fibermech::bridge::convert::particle_model::build_chain_model;
-use fibermech::bridge::study::parse_case;
+use fibermech::bridge::study::record::Recorder;
+use fibermech::bridge::study::{parse_case, run_case};
+use fibermech::particle::state::Constraint;
+use fibermech::particle::wall::platens;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -293,4 +296,293 @@ fn bench_weave_steps_lammps_and_particle_backend() {
         steps as f64 / lammps,
         steps as f64 / ours
     );
+}
+
+/// [`CASE`] pressed through the thickness from touching to 3.6e-5 m in 4 steps.
+fn press_case(case: &str) -> String {
+    case.split("[test]").next().unwrap().to_string()
+        + "[test]\nkind = \"weave_compression\"\nfinal_thickness = 3.6e-5\nsteps = 4\n"
+}
+
+/// The pressed weave with Hertz contact (and its dashpot) between finer spheres, frictionless
+/// so that the static state is unique.
+fn hertz_press_case() -> String {
+    press_case(
+        &CASE
+            .replace("model = \"hooke\"", "model = \"hertz\"")
+            .replace("friction = 0.3", "friction = 0.0")
+            .replace("sphere_spacing = 1.0e-5", "sphere_spacing = 5.0e-6"),
+    )
+}
+
+/// Exports `text` as a case in `name` under the test's tmp dir; the deck's directory and script.
+fn export(name: &str, text: &str) -> (PathBuf, PathBuf, String) {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let case_path = dir.join("case.toml");
+    std::fs::write(&case_path, text).unwrap();
+    let deck = dir.join("deck");
+    let out = Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args([
+            "export-lammps",
+            case_path.to_str().unwrap(),
+            deck.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "export-lammps: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let script = std::fs::read_to_string(deck.join("in.fibermech.lmp")).unwrap();
+    (case_path, deck, script)
+}
+
+/// Runs `script` (written as `file` in `deck`) in LAMMPS on one MPI task; its stdout.
+fn run_lammps(lmp: &str, deck: &Path, file: &str, script: &str) -> String {
+    std::fs::write(deck.join(file), script).unwrap();
+    let out = Command::new(lmp)
+        .args(["-in", file, "-log", "none"])
+        .current_dir(deck)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "LAMMPS: {stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// The numbers of the thermo rows after a `Step …` header: one row per line.
+fn thermo_rows(stdout: &str) -> Vec<Vec<f64>> {
+    let block = stdout.split("   Step ").nth(1).expect("thermo header");
+    block
+        .lines()
+        .skip(1)
+        .take_while(|l| !l.starts_with("Loop time"))
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+/// The exported press deck (platens as `fix wall/gran/region` on moving planes, damped
+/// dynamics, each load step ramped then held) ends every load step at the static equilibrium
+/// of our particle study: same platen separations and platen forces.
+#[test]
+fn exported_press_deck_reaches_the_particle_study_equilibria() {
+    let Some(lmp) = common::lammps() else { return };
+    let text = hertz_press_case();
+    let (case_path, deck, script) = export("weave_press_lammps", &text);
+    assert!(
+        script.contains("fix lower all wall/gran/region hertz/history ")
+            && script.contains("fix upper all wall/gran/region hertz/history ")
+            && script.contains("fix hold ends setforce 0.0 0.0 NULL"),
+        "{script}"
+    );
+    let stdout = run_lammps(&lmp, &deck, "in.fibermech.lmp", &script);
+    let rows = thermo_rows(&stdout);
+    assert_eq!(rows.len(), 5, "{stdout}");
+
+    let case = parse_case(&text, &case_path).unwrap();
+    let out = run_case(&case, &mut Recorder::silent()).unwrap();
+    let col = |name: &str| out.history.column(name).unwrap();
+    let (h, force) = (col("thickness_m"), col("platen_force_n"));
+    let mut worst: f64 = 0.0;
+    for (k, row) in rows.iter().enumerate() {
+        // step, thickness, platen force, pressure, lower and upper contacts, kinetic energy
+        assert!(
+            (row[1] / h[k] - 1.0).abs() < 1e-9,
+            "step {k}: {} vs {}",
+            row[1],
+            h[k]
+        );
+        if k > 0 {
+            let e = (row[2] / force[k] - 1.0).abs();
+            println!(
+                "load step {k}: LAMMPS {:e} N, fibermech {:e} N ({e:.1e})",
+                row[2], force[k]
+            );
+            worst = worst.max(e);
+            assert!(row[2] > rows[k - 1][2], "the platen force rises: {rows:?}");
+        }
+    }
+    // Measured (22 Jul 2025, 1 MPI task): 1.1e-7 at the first load step, 2.5e-9 at the last
+    // (the relaxation tolerances of both runs).
+    assert!(worst < 1e-5, "platen forces differ by {worst:e}");
+}
+
+/// The first 2000 steps of the exported press (Hooke contact with a strong dashpot,
+/// γ_n = 1e7 1/s) without viscous damping (the deck's `fix viscous` damps with the heaviest
+/// sphere's mass, ours per sphere): the platens move at the ramp speed, and the platen force —
+/// the wall law with its dashpot on the velocity relative to the moving wall — and the forces
+/// on the spheres match our backend's.
+#[test]
+fn exported_press_deck_moves_the_platens_as_the_particle_backend() {
+    let Some(lmp) = common::lammps() else { return };
+    let text = press_case(&CASE.replace("normal_damping = 1.0e5", "normal_damping = 1.0e7"));
+    let (case_path, deck, script) = export("weave_press_steps_lammps", &text);
+    // The rest of the deck's line starting with `prefix`.
+    let line = |prefix: &str| -> &str {
+        let l = script.lines().find(|l| l.starts_with(prefix)).unwrap();
+        &l[prefix.len()..]
+    };
+    // `variable closure equal {half_step}*(…)`, `variable within equal (…)/{ramp}`.
+    let half_step: f64 = line("variable closure equal ")
+        .split('*')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let ramp: f64 = line("variable within equal ")
+        .rsplit('/')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    const PRESS_STEPS: usize = 2000;
+    assert!(PRESS_STEPS as f64 <= ramp, "within the first ramp");
+    // The deck without its run and prints, then the undamped steps.
+    let compare = script
+        .lines()
+        .filter(|l| !l.starts_with("run ") && !l.starts_with("print "))
+        .collect::<Vec<_>>()
+        .join("\n")
+        + &format!(
+            "\nunfix damp\nundump atoms\nundump bonds\nthermo {PRESS_STEPS}\n\
+             thermo_modify format float %.17g\n\
+             dump final all custom {PRESS_STEPS} final.dump id x y z vx vy vz fx fy fz\n\
+             dump_modify final format float %.17g\nrun {PRESS_STEPS}\n"
+        );
+    let stdout = run_lammps(&lmp, &deck, "in.compare.lmp", &compare);
+    let rows = thermo_rows(&stdout);
+    let last = rows.last().unwrap();
+    assert_eq!(last[0] as usize, PRESS_STEPS, "{stdout}");
+
+    // Our backend: the study's model, supports and platens, the platens moving at the ramp speed.
+    let case = parse_case(&text, &case_path).unwrap();
+    let model = build_chain_model(&case.material, &case.particle, case.fibers(), false).unwrap();
+    let ends = model.end_particles();
+    let mut sys = model.system;
+    sys.constrain(
+        &ends,
+        Constraint {
+            fixed_translation: vec![Constraint::AXES[0], Constraint::AXES[1]],
+            ..Constraint::default()
+        },
+    );
+    let p = &sys.particles;
+    let law = sys.contacts.as_ref().unwrap().law;
+    sys.walls = platens(&p.position, &p.radius, 2, law).to_vec();
+    sys.dt = line("timestep ").parse().unwrap();
+    let speed = half_step / (ramp * sys.dt);
+    sys.walls[0].velocity = [0.0, 0.0, speed];
+    sys.walls[1].velocity = [0.0, 0.0, -speed];
+    let z0 = [sys.walls[0].point[2], sys.walls[1].point[2]];
+    sys.setup();
+    for _ in 0..PRESS_STEPS {
+        sys.verlet_step();
+    }
+    let travel = half_step * PRESS_STEPS as f64 / ramp;
+    assert!(((sys.walls[0].point[2] - z0[0]) / travel - 1.0).abs() < 1e-9);
+    assert!(((z0[1] - sys.walls[1].point[2]) / travel - 1.0).abs() < 1e-9);
+
+    let (columns, dump) = last_frame(&deck.join("final.dump"));
+    let col = |name: &str| columns.iter().position(|c| c == name).unwrap();
+    let tags = atom_tags(&sys);
+    let p = &sys.particles;
+    let max_force = p
+        .force
+        .iter()
+        .map(|f| f.iter().map(|c| c.abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    // LAMMPS's `fix setforce` zeroes the held components of the end spheres' forces (ours
+    // leaves the force and holds the velocity): those components are not compared.
+    let (mut dx, mut df) = (0.0f64, 0.0f64);
+    for (i, tag) in tags.iter().enumerate() {
+        let row = &dump[tag];
+        for c in 0..3 {
+            dx = dx.max((row[col(["x", "y", "z"][c])] - p.position[i][c]).abs());
+            if c == 2 || !ends.contains(&i) {
+                df = df.max((row[col(["fx", "fy", "fz"][c])] - p.force[i][c]).abs());
+            }
+        }
+    }
+    let lowest = (0..p.len())
+        .map(|i| sys.walls[0].overlap(p.position[i], p.radius[i]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    println!("largest overlap with the lower platen {lowest:e} m");
+    // The platen force at the last evaluation, with the dashpot on the half-step velocity
+    // v − ½Δt F/m (the one the force was evaluated with); and with the dashpot on the
+    // spheres' own velocity (a wall at rest in the dashpot), to show the relative velocity
+    // matters here.
+    let platen = |at_rest: bool| -> f64 {
+        let force = |w: usize| -> f64 {
+            let mut wall = sys.walls[w];
+            if at_rest {
+                wall.velocity = [0.0; 3];
+            }
+            (0..p.len())
+                .map(|i| {
+                    let v: [f64; 3] = std::array::from_fn(|c| {
+                        p.velocity[i][c] - 0.5 * sys.dt * p.force[i][c] / p.mass[i]
+                    });
+                    wall.force(p.position[i], v, p.radius[i], p.mass[i], true)[2] * wall.normal[2]
+                })
+                .sum()
+        };
+        0.5 * (force(0) + force(1))
+    };
+    let (ours, at_rest) = (platen(false), platen(true));
+    let lammps = last[2];
+    println!(
+        "after {PRESS_STEPS} steps: platens {travel:e} m in; |Δx| {dx:e} m, |ΔF| {df:e} N (largest \
+         net force {max_force:e} N); platen force LAMMPS {lammps:e} N, fibermech {ours:e} N \
+         (dashpot on the absolute velocity {at_rest:e} N)"
+    );
+    // Measured (22 Jul 2025, 1 MPI task): platen force to 3.2e-6 (with the dashpot on the
+    // absolute velocity 1.6e-3 off), |Δx| 5.8e-6 of the travel, |ΔF| 1.1e-3 of the platen
+    // force. The first two steps agree to round-off (1e-10); the rest is the bonds' response,
+    // which differs between the codes by ~1e-6 relative per step (the discrepancy of the first
+    // test of this file, not found) and grows.
+    assert!(
+        (lammps / ours - 1.0).abs() < 1e-5,
+        "platen force {lammps:e} vs {ours:e} N"
+    );
+    assert!(
+        (lammps / at_rest - 1.0).abs() > 1e-4,
+        "the wall's velocity in the dashpot is not seen: {lammps:e} vs {at_rest:e} N"
+    );
+    assert!(dx <= 1e-4 * travel, "positions differ by {dx:e} m");
+    assert!(df <= 1e-2 * ours, "forces differ by {df:e} N");
+}
+
+/// A pressure-controlled press cannot be scripted (LAMMPS has no closure search): the export
+/// says which key to give instead, exits non-zero and writes no deck.
+#[test]
+fn export_of_a_pressure_controlled_press_names_the_key() {
+    let text = press_case(CASE).replace("final_thickness = 3.6e-5", "pressure = 1.0e5");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("weave_press_pressure_export");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let case_path = dir.join("case.toml");
+    std::fs::write(&case_path, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fibermech"))
+        .args([
+            "export-lammps",
+            case_path.to_str().unwrap(),
+            dir.join("deck").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("test.final_thickness") && stderr.contains("test.pressure"),
+        "{stderr}"
+    );
+    assert!(!dir.join("deck").exists());
 }

@@ -118,10 +118,20 @@ impl ParticleSystem {
             });
     }
 
+    /// Moves every wall by Δt times its velocity (after the particles' drift, before the new
+    /// forces: LAMMPS evaluates a moving region at the new time step).
+    fn move_walls(&mut self) {
+        let dt = self.dt;
+        for wall in &mut self.walls {
+            wall.point = add(wall.point, scale(wall.velocity, dt));
+        }
+    }
+
     /// One velocity-Verlet step; forces must be current (call `setup` first). The second half
     /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`).
     pub fn verlet_step(&mut self) {
         self.kick_drift();
+        self.move_walls();
         self.step += 1;
         self.compute_forces_kick(true, true);
     }
@@ -132,6 +142,7 @@ impl ParticleSystem {
     pub fn verlet_step_unfused(&mut self) {
         self.half_kick();
         self.drift();
+        self.move_walls();
         self.step += 1;
         self.compute_forces(true);
         self.half_kick();

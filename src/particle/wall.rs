@@ -6,8 +6,10 @@
 //!   distance d = (x − point)·n̂ and the overlap δ = R − d (contact while δ > 0);
 //! - effective radius R* = R (R_wall → ∞) and effective mass m* = m;
 //! - F_n = h (k_n δ − m* γ_n v_n) n̂, h = 1 (Hooke, k_n in N/m) or √(δ R) (Hertz, k_n in Pa),
-//!   v_n = v·n̂ the sphere's normal velocity (the wall is at rest in its frame; a quasi-static
-//!   study moves it between equilibria), clipped at ≥ 0 with `limit_damping`;
+//!   v_n = (v − v_wall)·n̂ the sphere's normal velocity relative to the wall (a wall translates
+//!   rigidly at `velocity`, as a moving region of `fix wall/gran/region` does,
+//!   `fix_wall_gran_region.cpp`; a quasi-static study moves it between equilibria at rest),
+//!   clipped at ≥ 0 with `limit_damping`;
 //! - elastic energy ψ(δ) = ½ k_n δ² (Hooke) or (2/5) k_n √R δ^{5/2} (Hertz), so that
 //!   F_n = dψ/dδ, and normal stiffness dF_n/dδ = k_n or (3/2) k_n √(R δ).
 //!
@@ -18,13 +20,34 @@
 use super::granular::{ContactLaw, NormalSpring};
 use crate::math::vector::{dot, scale, Vec3};
 
-/// A rigid plane wall: `point` on the plane, unit `normal` into the free side, and the normal
-/// law of its contacts (the spheres' `[particle.contact]` law).
+/// A rigid plane wall: `point` on the plane, unit `normal` into the free side, the normal law
+/// of its contacts (the spheres' `[particle.contact]` law) and its translation velocity (m/s:
+/// each velocity-Verlet step moves `point` by Δt `velocity` before the forces are evaluated).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Wall {
     pub point: Vec3,
     pub normal: Vec3,
     pub law: ContactLaw,
+    pub velocity: Vec3,
+}
+
+/// The two platens pressing spheres along `axis` (0, 1, 2), each touching the outermost sphere
+/// surface (unloaded): the lower through the smallest x[axis] − R with normal +axis, the upper
+/// through the largest x[axis] + R with normal −axis; at rest.
+pub fn platens(position: &[Vec3], radius: &[f64], axis: usize, law: ContactLaw) -> [Wall; 2] {
+    let (lower, upper) = position
+        .iter()
+        .zip(radius)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (x, r)| {
+            (a.min(x[axis] - r), b.max(x[axis] + r))
+        });
+    let along = |s: f64| std::array::from_fn::<f64, 3, _>(|c| if c == axis { s } else { 0.0 });
+    [(lower, 1.0), (upper, -1.0)].map(|(at, sign)| Wall {
+        point: along(at),
+        normal: along(sign),
+        law,
+        velocity: [0.0; 3],
+    })
 }
 
 impl Wall {
@@ -35,14 +58,19 @@ impl Wall {
     }
 
     /// The force on a sphere of radius R and mass m at x with velocity v (N; zero when apart).
-    /// `damped`: with the law's normal dashpot (dynamic runs); quasi-static solves leave it out.
+    /// `damped`: with the law's normal dashpot on the velocity relative to the wall (dynamic
+    /// runs); quasi-static solves leave it out.
     #[inline]
     pub fn force(&self, x: Vec3, v: Vec3, radius: f64, mass: f64, damped: bool) -> Vec3 {
         let delta = self.overlap(x, radius);
         if delta <= 0.0 {
             return [0.0; 3];
         }
-        let velocity = if damped { dot(v, self.normal) } else { 0.0 };
+        let velocity = if damped {
+            dot(v, self.normal) - dot(self.velocity, self.normal)
+        } else {
+            0.0
+        };
         scale(
             self.normal,
             wall_normal_force(&self.law, radius, mass, delta, velocity),
@@ -135,6 +163,7 @@ mod tests {
                 point: [1e-6, 2e-6, -3e-6],
                 normal: n,
                 law: law(spring),
+                velocity: [0.0; 3],
             };
             for depth in [1e-9, 5e-8, 2e-7] {
                 // A sphere centre at distance R − δ from the plane.
@@ -182,5 +211,17 @@ mod tests {
         let damped = elastic - h * m * 3e5 * v;
         assert!((wall_normal_force(&l, r, m, delta, v) / damped - 1.0).abs() < 1e-14);
         assert_eq!(wall_normal_force(&l, r, m, delta, 1e12), 0.0);
+        // A moving wall: the dashpot acts on the velocity relative to it (a sphere moving with
+        // the wall feels only the spring; one at rest is approached at the wall's speed).
+        let wall = Wall {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+            law: l,
+            velocity: [0.0, 0.0, 0.02],
+        };
+        let x = [0.0, 0.0, r - delta];
+        let f = |v: f64| wall.force(x, [0.0, 0.0, v], r, m, true)[2];
+        assert!((f(0.02) / elastic - 1.0).abs() < 1e-14);
+        assert!((f(0.0) / damped - 1.0).abs() < 1e-14);
     }
 }

@@ -18,6 +18,7 @@ use crate::math::vector::*;
 use crate::particle::granular::{Damping, NormalSpring};
 use crate::particle::settings::ParticleSettings;
 use crate::particle::system::{BondLaw, Contacts, ParticleSystem};
+use crate::particle::wall::platens;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -29,7 +30,23 @@ pub enum LammpsRun {
     Tension { strain: f64 },
     /// The model alone (`run 0`); the test of this kind is not scripted.
     ModelOnly { test: &'static str },
+    /// `weave_compression` by displacement: two rigid platens normal to `axis` (0 x, 2 z), at
+    /// the spheres' outer surfaces, closed to `final_thickness` (m) in `steps` load steps, the
+    /// fiber end spheres held along the `held` axes; `area` (m²) is the platens' projected
+    /// area of the cell (for the pressure).
+    Compression {
+        axis: usize,
+        held: &'static [usize],
+        final_thickness: f64,
+        steps: usize,
+        area: f64,
+    },
 }
+
+/// Time steps of one load step of the exported press, per period of the slowest bending mode:
+/// the platens move at constant speed for `PRESS_RAMP` periods, then hold for `PRESS_HOLD`.
+const PRESS_RAMP: f64 = 10.0;
+const PRESS_HOLD: f64 = 10.0;
 
 /// The model to export: its name, materials, fibers and `[particle]` settings.
 pub struct LammpsModel<'a> {
@@ -102,6 +119,13 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
     }
     let model = build_chain_model(materials, settings, fibers, false)?;
     let sys = &model.system;
+    if matches!(run, LammpsRun::Compression { .. }) && sys.contacts.is_none() {
+        return Err(StudyError::Input(
+            "export-lammps of weave_compression writes granular platens with the spheres' \
+             contact law: set particle.contact.model = \"hertz\" or \"hooke\""
+                .into(),
+        ));
+    }
     let p = &sys.particles;
     let n = p.len();
     let tag = atom_tags(sys);
@@ -194,6 +218,8 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
     for (t, coefficients) in bond_types.iter().enumerate() {
         let _ = writeln!(script, "bond_coeff {} {coefficients}", t + 1);
     }
+    let dt = 0.5 * sys.stable_timestep();
+    let heaviest = p.mass.iter().cloned().fold(0.0, f64::max);
     if let LammpsRun::Tension { strain } = run {
         let fiber = &fibers.fibers[0];
         let material = material_named(materials, &fiber.material).expect("validated geometry");
@@ -205,7 +231,6 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         let area = PI * fiber.radius * fiber.radius;
         // Damping near critical for the lowest axial mode (fixed–fixed, ω₁ = π c / L).
         let omega1 = PI * (material.youngs_modulus / material.density).sqrt() / length;
-        let dt = 0.5 * sys.stable_timestep();
         // 40 periods of the lowest mode, in 20 dump intervals (so the last step is dumped).
         let every = ((40.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
         let steps = 20 * every;
@@ -223,7 +248,7 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
              print \"youngs_modulus_pa $(v_force/(v_strain*v_area))\"",
             tag[first],
             tag[last],
-            2.0 * omega1 * p.mass.iter().cloned().fold(0.0, f64::max),
+            2.0 * omega1 * heaviest,
             dump_commands(every),
             u[0],
             u[1],
@@ -231,6 +256,111 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
             axis[0],
             axis[1],
             axis[2]
+        );
+    } else if let LammpsRun::Compression {
+        axis,
+        held,
+        final_thickness,
+        steps,
+        area,
+    } = run
+    {
+        let law = sys.contacts.as_ref().expect("checked above").law;
+        let walls = platens(&p.position, &p.radius, axis, law);
+        let initial = walls[1].point[axis] - walls[0].point[axis];
+        if final_thickness >= initial {
+            return Err(StudyError::Input(format!(
+                "test.final_thickness = {final_thickness:e} m does not compress the spheres: \
+                 the platens start {initial:e} m apart (the spheres' surfaces): give a smaller \
+                 value"
+            )));
+        }
+        let omega1 = slowest_bending_mode(materials, fibers);
+        let period = 2.0 * PI / omega1;
+        let ramp = ((PRESS_RAMP * period / dt).ceil() as usize).max(1);
+        let every = ramp + ((PRESS_HOLD * period / dt).ceil() as usize).max(1);
+        let half_step = 0.5 * (initial - final_thickness) / steps as f64;
+        let ends: Vec<u64> = model.end_particles().iter().map(|&i| tag[i]).collect();
+        let hold: Vec<&str> = (0..3)
+            .map(|c| if held.contains(&c) { "0.0" } else { "NULL" })
+            .collect();
+        let moved = |v: &str| {
+            (0..3)
+                .map(|c| if c == axis { v } else { "NULL" })
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let style = match law.spring {
+            NormalSpring::Hooke => "hooke/history",
+            NormalSpring::Hertz => "hertz/history",
+        };
+        let wall_law = format!(
+            "{style} {:e} 0 {:e} 0 0 0{}",
+            law.normal_stiffness,
+            law.normal_damping,
+            if law.limit_damping {
+                " limit_damping"
+            } else {
+                ""
+            }
+        );
+        let _ = writeln!(
+            script,
+            "\n# weave_compression along {}: two rigid frictionless platens (fix wall/gran/region \
+             on moving planes,\n# the spheres' normal law and dashpot: fibermech's particle walls) \
+             closed from {initial:e} m to {final_thickness:e} m\n# in {steps} load steps; in each, \
+             each platen moves {half_step:e} m at constant speed over {ramp} time steps, then\n\
+             # holds for {} (the slowest bending mode, clamped over the longest fiber: ω₁ = \
+             {omega1:e} rad/s,\n# {PRESS_RAMP} + {PRESS_HOLD} periods); viscous damping 2 ω₁ m. \
+             The fiber end spheres are held along the platens.\n\
+             # Each thermo row (every load step): platen separation, mean platen force, pressure, \
+             touching spheres.",
+            ["x", "y", "z"][axis],
+            every - ramp
+        );
+        for chunk in ends.chunks(500) {
+            let ids: Vec<String> = chunk.iter().map(|t| t.to_string()).collect();
+            let _ = writeln!(script, "group ends id {}", ids.join(" "));
+        }
+        let _ = writeln!(
+            script,
+            "fix hold ends setforce {}\n\
+             variable within equal (step-floor(step/{every})*{every})/{ramp}\n\
+             variable closure equal {half_step:e}*(floor(step/{every})+ternary(v_within<1.0,v_within,1.0))\n\
+             variable lower_move equal v_closure\nvariable upper_move equal -v_closure",
+            hold.join(" ")
+        );
+        for (name, wall) in ["lower", "upper"].iter().zip(&walls) {
+            let (x, n) = (wall.point, wall.normal);
+            let _ = writeln!(
+                script,
+                "region {name} plane {:.15e} {:.15e} {:.15e} {} {} {} side in move {} units box\n\
+                 fix {name} all wall/gran/region {wall_law} region {name} contacts\n\
+                 compute {name}_force all reduce sum f_{name}[{}]\n\
+                 compute {name}_contacts all reduce sum f_{name}[1]",
+                x[0],
+                x[1],
+                x[2],
+                n[0],
+                n[1],
+                n[2],
+                moved(&format!("v_{name}_move")),
+                2 + axis
+            );
+        }
+        let _ = writeln!(
+            script,
+            "variable thickness equal {initial:.15e}-2*v_closure\n\
+             variable platen_force equal 0.5*(c_lower_force-c_upper_force)\n\
+             variable pressure equal v_platen_force/{area:e}\n\
+             fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
+             thermo_style custom step v_thickness v_platen_force v_pressure c_lower_contacts \
+             c_upper_contacts ke\nthermo_modify format float %.10g\nthermo {every}\n\
+             {}run {}\nprint \"platen_force_n $(v_platen_force:%.10e)\"\n\
+             print \"pressure_pa $(v_pressure:%.10e)\"",
+            2.0 * omega1 * heaviest,
+            dump_commands(every),
+            steps * every
         );
     } else if let LammpsRun::ModelOnly { test } = run {
         let _ = writeln!(
@@ -247,6 +377,20 @@ pub fn export_lammps(model: &LammpsModel, run: LammpsRun, dir: &Path) -> Result<
         })?;
     }
     Ok(())
+}
+
+/// The slowest bending mode of the fibers (rad/s): the first mode of the longest fiber clamped
+/// at both ends, ω₁ = (β₁/L)² √(E I/(ρ A)), β₁ = 4.7300 (Euler–Bernoulli; I/A = r²/4).
+fn slowest_bending_mode(materials: &[Material], fibers: &FiberSet) -> f64 {
+    fibers
+        .fibers
+        .iter()
+        .map(|f| {
+            let m = material_named(materials, &f.material).expect("validated geometry");
+            let beta = 4.730_040_745 / f.length();
+            beta * beta * 0.5 * f.radius * (m.youngs_modulus / m.density).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The bond types: one per distinct set of `bond_coeff` values (stiffnesses k_r k_s k_t k_b,

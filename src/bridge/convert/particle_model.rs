@@ -29,6 +29,16 @@ pub struct ChainModel {
     pub spacing: Vec<f64>,
 }
 
+impl ChainModel {
+    /// The first and last particle of every fiber, fiber after fiber.
+    pub fn end_particles(&self) -> Vec<usize> {
+        self.fiber_ranges
+            .iter()
+            .flat_map(|r| [r.start, r.end - 1])
+            .collect()
+    }
+}
+
 /// Section properties of a fiber of radius r: A = πr², I = πr⁴/4, J = πr⁴/2.
 pub fn section(radius: f64) -> (f64, f64, f64) {
     let r2 = radius * radius;

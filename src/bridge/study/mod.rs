@@ -68,9 +68,14 @@ pub trait Study: std::fmt::Debug + Send + Sync {
         fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError>;
-    /// What `export-lammps` scripts for this test; `None`: the model alone.
-    fn lammps_run(&self) -> Option<LammpsRun> {
-        None
+    /// What `export-lammps` scripts for this test of `case` on `fibers`; `None`: the model
+    /// alone; an error when the test's keys cannot be scripted.
+    fn lammps_run(
+        &self,
+        _case: &Case,
+        _fibers: &FiberSet,
+    ) -> Result<Option<LammpsRun>, StudyError> {
+        Ok(None)
     }
 }
 
@@ -327,7 +332,7 @@ pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyErro
     };
     let run = case
         .study
-        .lammps_run()
+        .lammps_run(case, case.fibers())?
         .unwrap_or(LammpsRun::ModelOnly { test: case.kind });
     export_lammps(&model, run, dir)
 }

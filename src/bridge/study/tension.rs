@@ -44,10 +44,10 @@ impl Study for Tension {
         self.steps
     }
 
-    fn lammps_run(&self) -> Option<LammpsRun> {
-        Some(LammpsRun::Tension {
+    fn lammps_run(&self, _case: &Case, _fibers: &FiberSet) -> Result<Option<LammpsRun>, StudyError> {
+        Ok(Some(LammpsRun::Tension {
             strain: self.strain,
-        })
+        }))
     }
 
     fn run(

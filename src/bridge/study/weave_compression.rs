@@ -10,6 +10,7 @@ use super::line_steps::{contact_settings, newton_settings, solver_error};
 use super::record::{Phase, Recorder};
 use super::{check_steps, exactly_one, require_contact, Study, TestKeys};
 use crate::bridge::case::{positive, Case, CaseError, Representation};
+use crate::bridge::convert::export_lammps::LammpsRun;
 use crate::bridge::convert::particle_model::build_chain_model;
 use crate::bridge::convert::to_line::beam_model;
 use crate::bridge::geometry::{fibers_json, Fiber, FiberSet};
@@ -21,7 +22,7 @@ use crate::particle::relax::RelaxOptions;
 use crate::particle::settings::ContactModel;
 use crate::particle::state::Constraint;
 use crate::particle::system::ParticleSystem;
-use crate::particle::wall::{wall_normal_force, Wall};
+use crate::particle::wall::{platens, wall_normal_force};
 use serde::Deserialize;
 use std::collections::HashSet;
 use std::path::Path;
@@ -48,7 +49,7 @@ impl PressDirection {
 
     /// The in-plane axes (of x, y) parallel to the platens: the directions in which the fiber
     /// ends are held.
-    fn held_axes(self) -> &'static [usize] {
+    pub fn held_axes(self) -> &'static [usize] {
         match self {
             PressDirection::ThroughThickness => &[0, 1],
             PressDirection::InPlane => &[1],
@@ -132,6 +133,26 @@ impl Study for WeaveCompression {
 
     fn steps(&self) -> usize {
         self.steps
+    }
+
+    /// The press by displacement (damped dynamics between moving platens in LAMMPS); a
+    /// pressure-controlled press is refused (LAMMPS has no closure search).
+    fn lammps_run(&self, case: &Case, fibers: &FiberSet) -> Result<Option<LammpsRun>, StudyError> {
+        let Some(final_thickness) = self.final_thickness else {
+            return Err(StudyError::Input(
+                "export-lammps scripts weave_compression by displacement only: give \
+                 test.final_thickness instead of test.pressure"
+                    .into(),
+            ));
+        };
+        let cell = Cell::of(case, fibers, self.direction)?;
+        Ok(Some(LammpsRun::Compression {
+            axis: cell.axis,
+            held: self.direction.held_axes(),
+            final_thickness,
+            steps: self.steps,
+            area: cell.area,
+        }))
     }
 
     fn run(
@@ -681,6 +702,7 @@ impl ParticlePress {
         cell: &Cell,
     ) -> Result<ParticlePress, StudyError> {
         let model = build_chain_model(&case.material, &case.particle, fibers, false)?;
+        let ends = model.end_particles();
         let mut system = model.system;
         let law = system
             .contacts
@@ -693,11 +715,6 @@ impl ParticlePress {
             .iter()
             .map(|&c| Constraint::AXES[c])
             .collect();
-        let ends: Vec<usize> = model
-            .fiber_ranges
-            .iter()
-            .flat_map(|r| [r.start, r.end - 1])
-            .collect();
         system.constrain(
             &ends,
             Constraint {
@@ -707,33 +724,15 @@ impl ParticlePress {
         );
         // The spheres' own extent along the axis (sphere_diameter may differ from the fiber's).
         let p = &system.particles;
-        let (lower, upper) = (0..p.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), i| {
-            (
-                a.min(p.position[i][cell.axis] - p.radius[i]),
-                b.max(p.position[i][cell.axis] + p.radius[i]),
-            )
-        });
-        let unit = |s: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { s } else { 0.0 });
-        let at = |x: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { x } else { 0.0 });
-        system.walls = vec![
-            Wall {
-                point: at(lower),
-                normal: unit(1.0),
-                law,
-            },
-            Wall {
-                point: at(upper),
-                normal: unit(-1.0),
-                law,
-            },
-        ];
+        system.walls = platens(&p.position, &p.radius, cell.axis, law).to_vec();
+        let separation = system.walls[1].point[cell.axis] - system.walls[0].point[cell.axis];
         system.hold_friction_reference();
         Ok(ParticlePress {
             system,
             ranges: model.fiber_ranges,
             fibers: fibers.clone(),
             axis: cell.axis,
-            separation: upper - lower,
+            separation,
             spacing: model.spacing.iter().cloned().fold(f64::INFINITY, f64::min),
             tolerance: case.particle.equilibrium_tolerance,
             max_steps: case.particle.max_relaxation_steps,
