@@ -170,6 +170,13 @@ impl Study for WeaveCompression {
                 out.count("unknowns", press.solver.free_dofs());
                 out.count("newton_iterations", press.solver.iterations);
                 out.set("holding_force_n", press.solver.spring_force());
+                let contact = press.solver.contact().expect("built with contact");
+                out.count("contact_pairs", contact.pair_count());
+                out.count("tangent_nonzeros", press.solver.tangent_nonzeros());
+                let times = press.solver.times();
+                out.count("linear_solves", times.linear_solves);
+                out.count("block_preconditioned_solves", times.block_preconditioned_solves);
+                out.count("lu_solves", times.lu_solves);
                 out
             }
             Representation::Particle => {
