@@ -72,6 +72,8 @@ pub struct PhaseTimes {
     pub bicgstab_iterations: usize,
     /// Of the BiCGSTAB solves, those preconditioned by the block-diagonal (per fiber) factor.
     pub block_preconditioned_solves: usize,
+    /// Block-diagonal factors that needed a diagonal shift (the part was not positive definite).
+    pub shifted_block_factors: usize,
 }
 
 /// A square sparse matrix with a fixed pattern and cached symbolic factorizations.
@@ -221,14 +223,31 @@ impl SparseTangent {
             &self.values
         };
         let t = Instant::now();
-        let values: Vec<f64> = part.source.iter().map(|&k| source[k]).collect();
-        let block_matrix = SparseColMatRef::new(part.pattern.as_ref(), &values);
-        let factor = Llt::try_new_with_symbolic(part.symbolic.clone(), block_matrix, Side::Lower);
+        let mut values: Vec<f64> = part.source.iter().map(|&k| source[k]).collect();
+        let factorize = |values: &[f64]| {
+            let block_matrix = SparseColMatRef::new(part.pattern.as_ref(), values);
+            Llt::try_new_with_symbolic(part.symbolic.clone(), block_matrix, Side::Lower).ok()
+        };
+        let mut factor = factorize(&values);
+        if factor.is_none() {
+            // Not positive definite: the smallest of BLOCK_SHIFTS that makes it so.
+            let diagonal: Vec<f64> = part.diagonal.iter().map(|&k| values[k]).collect();
+            for shift in BLOCK_SHIFTS {
+                for (&k, d) in part.diagonal.iter().zip(&diagonal) {
+                    values[k] = d + shift * d.abs();
+                }
+                factor = factorize(&values);
+                if factor.is_some() {
+                    self.times.shifted_block_factors += 1;
+                    break;
+                }
+            }
+        }
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let result = bicgstab_solve(
             self.matrix(),
-            &factor.ok()?,
+            &factor?,
             b,
             self.iterative_tolerance,
             BLOCK_MAX_ITERATIONS,
@@ -340,8 +359,17 @@ struct BlockPart {
     pattern: SymbolicSparseColMat<usize>,
     /// Index into the full matrix's values of each entry of the part.
     source: Vec<usize>,
+    /// Index into the part's values of each diagonal entry.
+    diagonal: Vec<usize>,
     symbolic: SymbolicLlt<usize>,
 }
+
+/// Diagonal shifts tried, relative to each diagonal entry, when a block-diagonal part is not
+/// positive definite (a contact's geometric stiffness in compression can make a fiber's block
+/// indefinite): the Cholesky factor of the shifted part A_b + α |diag A_b| is still a preconditioner of
+/// the true K (Manteuffel, Math. Comp. 34, 473 (1980): shifted incomplete factorizations), so
+/// BiCGSTAB solves K x = b without the full factorization's fill-in.
+const BLOCK_SHIFTS: [f64; 4] = [1e-6, 1e-4, 1e-2, 1.0];
 
 impl BlockPart {
     /// `None` when the matrix couples no two blocks (the part is the whole matrix).
@@ -360,11 +388,16 @@ impl BlockPart {
         if source.len() == row_idx.len() {
             return None;
         }
+        let mut diagonal = Vec::with_capacity(n);
+        for c in 0..n {
+            diagonal.extend((part_ptr[c]..part_ptr[c + 1]).filter(|&k| part_rows[k] == c));
+        }
         let pattern = SymbolicSparseColMat::new_checked(n, n, part_ptr, None, part_rows);
         let symbolic = SymbolicLlt::try_new(pattern.as_ref(), Side::Lower).ok()?;
         Some(BlockPart {
             pattern,
             source,
+            diagonal,
             symbolic,
         })
     }
@@ -529,5 +562,59 @@ mod tests {
         assert_eq!(kind, Factorization::Lu);
         let r = k.multiply(&x);
         assert!(r.iter().zip(&b).all(|(a, b)| (a - b).abs() < 1e-10));
+    }
+
+    /// Two coupled blocks whose block-diagonal part is indefinite (tridiag(−1, 1.9, −1) of 20
+    /// has eigenvalues 1.9 − 2 cos(kπ/21), the lowest two negative): the block factor of the
+    /// shifted part preconditions BiCGSTAB on the true matrix, without a full factorization.
+    #[test]
+    fn an_indefinite_block_part_is_shifted_not_factorized_whole() {
+        let (n, half) = (40usize, 20usize);
+        let mut entries = Vec::new();
+        for i in 0..n {
+            for j in i.saturating_sub(1)..(i + 2).min(n) {
+                entries.push((i, j));
+            }
+        }
+        // Coupling between the blocks: (k, half + k) for k = 0, 5, 10, 15.
+        for k in (0..half).step_by(5) {
+            entries.push((k, half + k));
+            entries.push((half + k, k));
+        }
+        let mut m = SparseTangent::new(n, entries);
+        let blocks: Vec<usize> = (0..n).map(|i| i / half).collect();
+        m.set_blocks(&blocks);
+        for i in 0..n {
+            let d = m.position(i, i).unwrap();
+            m.values[d] = 1.9;
+            if i + 1 < n && blocks[i] == blocks[i + 1] {
+                let (a, b) = (m.position(i, i + 1).unwrap(), m.position(i + 1, i).unwrap());
+                m.values[a] = -1.0;
+                m.values[b] = -1.0;
+            }
+        }
+        for k in (0..half).step_by(5) {
+            let (a, b) = (
+                m.position(k, half + k).unwrap(),
+                m.position(half + k, k).unwrap(),
+            );
+            m.values[a] = 0.05;
+            m.values[b] = 0.05;
+        }
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let (x, kind) = m.solve(&b).unwrap();
+        assert!(matches!(kind, Factorization::BiCgStab(_)), "{kind:?}");
+        assert_eq!(m.times.shifted_block_factors, 1);
+        assert_eq!(m.times.block_preconditioned_solves, 1);
+        assert_eq!(m.times.lu_solves, 0);
+        let r = m.multiply(&x);
+        let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let r_norm = r
+            .iter()
+            .zip(&b)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(r_norm <= 1.01 * BICGSTAB_TOLERANCE * b_norm, "{r_norm:e}");
     }
 }

@@ -176,6 +176,7 @@ impl Study for WeaveCompression {
                 let times = press.solver.times();
                 out.count("linear_solves", times.linear_solves);
                 out.count("block_preconditioned_solves", times.block_preconditioned_solves);
+                out.count("shifted_block_factors", times.shifted_block_factors);
                 out.count("lu_solves", times.lu_solves);
                 out
             }
