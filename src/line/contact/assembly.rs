@@ -461,20 +461,38 @@ pub fn node_positions(model: &BeamModel, state: &BeamState) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// (row, col) positions of every candidate pair's 12×12 block: with these as explicit zeros the
-/// sparsity pattern stays fixed while contacts open and close within a step.
-pub fn contact_pattern(
-    segments: &[ContactSegment],
-    pairs: &[(usize, usize)],
-    dof: &dyn Fn(usize) -> usize,
-) -> Vec<(usize, usize)> {
-    let mut pattern = Vec::with_capacity(144 * pairs.len());
-    for &(i, j) in pairs {
+/// The 16 node pairs of each candidate segment pair (its four nodes with each other).
+pub fn pair_nodes<'a>(
+    segments: &'a [ContactSegment],
+    pairs: &'a [(usize, usize)],
+) -> impl Iterator<Item = (usize, usize)> + 'a {
+    pairs.iter().flat_map(move |&(i, j)| {
         let (a, b) = (&segments[i], &segments[j]);
         let nodes = [a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
-        for r in 0..12 {
-            for c in 0..12 {
-                pattern.push((dof(nodes[r / 3]) + r % 3, dof(nodes[c / 3]) + c % 3));
+        (0..16).map(move |k| (nodes[k / 4], nodes[k % 4]))
+    })
+}
+
+/// The tangent entries (full DOF indices, the 3 × 3 translational block of each node pair) of a
+/// set of node pairs, each entry once — with the candidate pairs' entries as explicit zeros the
+/// sparsity pattern stays fixed while contacts open and close within a step: the node pairs are deduplicated first (8 bytes each), so
+/// neighbouring segment pairs, which share most of their nodes, do not each materialise their
+/// 144 entries (16 bytes each) before the tangent's own deduplication — that was 2.3 kB per
+/// candidate pair, 4.3 GB for the 1.9 million pairs of a packed 4 × 4 weave.
+pub fn node_pair_pattern(
+    node_pairs: impl Iterator<Item = (usize, usize)>,
+    dof: &dyn Fn(usize) -> usize,
+) -> Vec<(usize, usize)> {
+    let index = |n: usize| u32::try_from(n).expect("fewer than 2^32 nodes");
+    let mut unique: Vec<(u32, u32)> = node_pairs.map(|(a, b)| (index(a), index(b))).collect();
+    unique.sort_unstable();
+    unique.dedup();
+    let mut pattern = Vec::with_capacity(9 * unique.len());
+    for (a, b) in unique {
+        let (da, db) = (dof(a as usize), dof(b as usize));
+        for r in 0..3 {
+            for c in 0..3 {
+                pattern.push((da + r, db + c));
             }
         }
     }

@@ -3,8 +3,8 @@
 //! with the broad-phase margin) and the friction history that is committed when a step converges.
 
 use super::assembly::{
-    assemble_contact, assemble_contact_forces, contact_pattern, contact_segments,
-    contact_segments_with_cuts, node_positions, ContactAssembly, ContactError, ContactState,
+    assemble_contact, assemble_contact_forces, contact_segments, contact_segments_with_cuts,
+    node_pair_pattern, node_positions, pair_nodes, ContactAssembly, ContactError, ContactState,
 };
 use super::broad_phase::{axis_distance, candidate_pairs, ContactSegment};
 use super::friction::{FrictionHistory, FrictionKey, Partner};
@@ -149,21 +149,18 @@ impl Contact {
     /// Tangent entries (full DOF indices) of the current candidate pairs and obstacle segments.
     pub fn pattern(&self, model: &BeamModel) -> Vec<(usize, usize)> {
         let dof = |n: usize| model.node_dof[n];
-        let mut entries = contact_pattern(&self.segments, &self.pairs, &dof);
-        if !self.obstacles.is_empty() {
-            for s in &self.segments {
-                for &a in &s.nodes {
-                    for &b in &s.nodes {
-                        for i in 0..3 {
-                            for j in 0..3 {
-                                entries.push((dof(a) + i, dof(b) + j));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        entries
+        let with_obstacles = if self.obstacles.is_empty() {
+            &[][..]
+        } else {
+            &self.segments[..]
+        };
+        let obstacle_pairs = with_obstacles
+            .iter()
+            .flat_map(|s| (0..4).map(move |k| (s.nodes[k / 2], s.nodes[k % 2])));
+        node_pair_pattern(
+            pair_nodes(&self.segments, &self.pairs).chain(obstacle_pairs),
+            &dof,
+        )
     }
 
     /// Contact and friction at the state and load factor λ (obstacles moved by λ); the trial
