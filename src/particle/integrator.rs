@@ -181,11 +181,21 @@ impl ParticleSystem {
         list.map(|l| stale || l.built_at(n).is_none())
     }
 
+    /// Moves every wall by Δt times its velocity (after the particles' drift, before the new
+    /// forces: LAMMPS evaluates a moving region at the new time step).
+    fn move_walls(&mut self) {
+        let dt = self.dt;
+        for wall in &mut self.walls {
+            wall.point = add(wall.point, scale(wall.velocity, dt));
+        }
+    }
+
     /// One velocity-Verlet step; forces must be current (call `setup` first). The second half
     /// kick is done in the per-particle gather of the new forces (`compute_forces_kick`), the
     /// neighbour-list check in the drift.
     pub fn verlet_step(&mut self) {
         let stale = self.kick_drift();
+        self.move_walls();
         self.step += 1;
         self.compute_forces_kick(true, AfterGather::SecondKick, stale);
     }
@@ -196,6 +206,7 @@ impl ParticleSystem {
     pub fn verlet_step_unfused(&mut self) {
         self.half_kick();
         self.drift();
+        self.move_walls();
         self.step += 1;
         self.compute_forces(true);
         self.half_kick();
@@ -212,6 +223,7 @@ impl ParticleSystem {
         rayon::scope(|_| {
             let mut stale = self.kick_drift();
             for s in 1..=steps {
+                self.move_walls();
                 self.step += 1;
                 let after = if s == steps {
                     AfterGather::SecondKick
