@@ -26,14 +26,7 @@ fn exported_tension_case_is_the_same_model() {
     assert!(data.contains("11 atoms") && data.contains("10 bonds"));
     // k_r = E A / L with L = 1e-4 m
     let kr = 276e9 * std::f64::consts::PI * 2.6e-6f64.powi(2) / 1.0e-4;
-    let coeff: Vec<f64> = script
-        .lines()
-        .find(|l| l.starts_with("bond_coeff 1 "))
-        .unwrap()
-        .split_whitespace()
-        .skip(2)
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let coeff = common::bond_coefficients(&script, 1);
     assert!((coeff[0] / kr - 1.0).abs() < 1e-12);
     // The fiber runs along +z, so tag 1 (smaller tag, LAMMPS's end a) is the top sphere.
     let first_atom = data

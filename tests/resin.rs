@@ -293,14 +293,7 @@ fn the_exported_network_deck_gives_the_same_stress_in_lammps() {
         },
     )
     .unwrap();
-    let coeff: Vec<f64> = script
-        .lines()
-        .find(|l| l.starts_with("bond_coeff 1 "))
-        .unwrap()
-        .split_whitespace()
-        .skip(2)
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let coeff = common::bond_coefficients(&script, 1);
     assert!(!script.contains("bond_coeff 2 "));
     assert!((coeff[0] / calibration.constants.normal_stiffness - 1.0).abs() < 1e-6);
     let Some(lmp) = common::lammps() else { return };

@@ -79,3 +79,16 @@ pub fn last_dump_frame(path: &std::path::Path, section: &str) -> (Vec<String>, V
         .collect();
     (columns, rows)
 }
+
+/// The coefficients of `bond_coeff TYPE …` in an exported LAMMPS deck.
+pub fn bond_coefficients(script: &str, bond_type: usize) -> Vec<f64> {
+    let prefix = format!("bond_coeff {bond_type} ");
+    script
+        .lines()
+        .find(|l| l.starts_with(&prefix))
+        .unwrap_or_else(|| panic!("no `{prefix}` line in the deck"))
+        .split_whitespace()
+        .skip(2)
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
