@@ -77,26 +77,7 @@ fn last_frame(path: &Path) -> (Vec<String>, BTreeMap<u64, Vec<f64>>) {
 #[test]
 fn exported_weave_deck_runs_the_same_first_steps_in_lammps() {
     let Some(lmp) = common::lammps() else { return };
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("weave_export_lammps");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let case_path = dir.join("case.toml");
-    std::fs::write(&case_path, CASE).unwrap();
-    let deck = dir.join("deck");
-    let out = Command::new(env!("CARGO_BIN_EXE_fibermech"))
-        .args([
-            "export-lammps",
-            case_path.to_str().unwrap(),
-            deck.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "export-lammps: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let script = std::fs::read_to_string(deck.join("in.fibermech.lmp")).unwrap();
+    let (case_path, deck, script) = export("weave_export_lammps", CASE);
     assert!(
         script.contains("pair_style gran/hooke/history ")
             && script.contains(" 3e-1 1 limit_damping")

@@ -511,6 +511,19 @@ impl Precond<f64> for LltPrecond<'_> {}
 mod tests {
     use super::*;
 
+    /// ‖K x − b‖ ≤ 1.01 × the BiCGSTAB tolerance × ‖b‖.
+    fn assert_solved_to_bicgstab_tolerance(k: &SparseTangent, x: &[f64], b: &[f64]) {
+        let r = k.multiply(x);
+        let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let r_norm = r
+            .iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(r_norm <= 1.01 * BICGSTAB_TOLERANCE * b_norm, "{r_norm:e}");
+    }
+
     #[test]
     fn solves_spd_and_indefinite_systems() {
         // 1-D Laplacian (SPD) and the same with a negative diagonal entry (indefinite → LU)
@@ -586,15 +599,7 @@ mod tests {
             matches!(kind, Factorization::BiCgStab(it) if it > 1 && it < 40),
             "{kind:?}"
         );
-        let r = k.multiply(&x);
-        let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let r_norm = r
-            .iter()
-            .zip(&b)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        assert!(r_norm <= 1.01 * BICGSTAB_TOLERANCE * b_norm, "{r_norm:e}");
+        assert_solved_to_bicgstab_tolerance(&k, &x, &b);
         // an indefinite companion: LU
         fill(&mut k, -0.5);
         let (x, kind) = k.solve(&b).unwrap();
@@ -646,14 +651,6 @@ mod tests {
         assert_eq!(m.times.shifted_block_factors, 1);
         assert_eq!(m.times.block_preconditioned_solves, 1);
         assert_eq!(m.times.lu_solves, 0);
-        let r = m.multiply(&x);
-        let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let r_norm = r
-            .iter()
-            .zip(&b)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        assert!(r_norm <= 1.01 * BICGSTAB_TOLERANCE * b_norm, "{r_norm:e}");
+        assert_solved_to_bicgstab_tolerance(&m, &x, &b);
     }
 }
