@@ -6,9 +6,10 @@ steps it until the tip is static and within a given distance of the elastica, an
 of steps, the simulated time and the wall time.
 
 Problem (SI): L = 1 mm, r = 2.6 um, E = 276 GPa, G = 16 GPa, rho = 1780 kg/m^3, 40 elements, clamped
-at s = 0, dead load F = alpha E I / L^2 (alpha = 5) in the fixed direction +y at the tip.
-Elastica (inextensible, unshearable; src/line/elastica.rs): delta_y / L = 0.7137915236,
-delta_x / L = 0.3876283607 (shortening).
+at s = 0, dead load F = alpha E I / L^2 (default alpha = 5, `--alpha`) in the fixed direction +y at
+the tip. Elastica at alpha = 5 (inextensible, unshearable; src/line/elastica.rs): delta_y / L =
+0.7137915236, delta_x / L = 0.3876283607 (shortening); at another alpha the accuracy target is the
+rod's own static answer (`--reference-self`, from an `--until-static` run) — required.
 
 Stopping rule, checked every `--check-every` steps:
   * accurate: |r_tip - r_elastica| <= tol * L, and
@@ -68,8 +69,8 @@ def second_moment():
     return math.pi * RADIUS**4 / 4.0
 
 
-def tip_force():
-    return ALPHA * YOUNGS_MODULUS * second_moment() / LENGTH**2
+def tip_force(alpha):
+    return alpha * YOUNGS_MODULUS * second_moment() / LENGTH**2
 
 
 def fundamental_frequency():
@@ -85,7 +86,7 @@ def wave_time_step(n_elements):
     return (LENGTH / n_elements) * math.sqrt(DENSITY / YOUNGS_MODULUS)
 
 
-def build(n_elements, dt, damping, ramp_time):
+def build(n_elements, dt, damping, ramp_time, alpha):
     """The cantilever in model units; dt, damping (1/s) and ramp_time are given in SI."""
     sim = CantileverSim()
     rod = ea.CosseratRod.straight_rod(
@@ -106,7 +107,7 @@ def build(n_elements, dt, damping, ramp_time):
     sim.add_forcing_to(rod).using(
         ea.EndpointForces,
         np.zeros(3),
-        np.array([0.0, tip_force() / FORCE_UNIT, 0.0]),  # fixed (dead-load) direction +y
+        np.array([0.0, tip_force(alpha) / FORCE_UNIT, 0.0]),  # fixed (dead-load) direction +y
         ramp_up_time=ramp_time / TIME_UNIT,
     )
     sim.dampen(rod).using(
@@ -130,6 +131,8 @@ def tip_velocity(rod):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--elements", type=int, default=N_ELEMENTS)
+    ap.add_argument("--alpha", type=float, default=ALPHA,
+                    help="tip load F L^2 / (E I); another value than 5 needs --reference-self or --until-static")
     ap.add_argument("--tol", type=float, default=2.3e-4,
                     help="accuracy and stillness tolerance as a fraction of L")
     ap.add_argument("--dt-factor", type=float, default=0.4,
@@ -148,6 +151,9 @@ def main():
     ap.add_argument("--progress", type=int, default=0, metavar="N",
                     help="print time, error and stillness to stderr every N checks")
     args = ap.parse_args()
+    if args.alpha != ALPHA and args.reference_self is None and not args.until_static:
+        ap.error("--alpha other than 5 has no elastica reference here: give --reference-self "
+                 "(the tip of an --until-static run) or --until-static")
 
     omega_1 = fundamental_frequency()
     dt = args.dt_factor * wave_time_step(args.elements)
@@ -158,7 +164,7 @@ def main():
     elastica_tip = np.array([LENGTH * (1.0 - ELASTICA_SHORTENING), LENGTH * ELASTICA_DEFLECTION, 0.0])
 
     t_setup = wallclock.perf_counter()
-    sim, rod = build(args.elements, dt, damping, ramp_time)
+    sim, rod = build(args.elements, dt, damping, ramp_time, args.alpha)
     stepper = ea.PositionVerlet()
     dt_model = np.float64(dt / TIME_UNIT)
     t = np.float64(0.0)  # model time (us)
@@ -198,6 +204,7 @@ def main():
     out = {
         "pyelastica_version": importlib.metadata.version("pyelastica"),
         "elements": args.elements,
+        "alpha": args.alpha,
         "converged": converged,
         "finite": bool(np.all(np.isfinite(tip))),
         "tol_over_L": args.tol,
