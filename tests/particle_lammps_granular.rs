@@ -30,10 +30,7 @@ fn hertz_history_setup_forces_match_lammps() {
     };
     let atoms = data["atoms"].as_array().unwrap();
     let box_len = v3(&data["box"]);
-    let domain = Domain {
-        lo: [0.0; 3],
-        length: box_len.map(Some),
-    };
+    let domain = Domain::periodic([0.0; 3], box_len);
     let x: Vec<Vec3> = atoms.iter().map(|a| v3(&a["x"])).collect();
     let spheres: Vec<Sphere> = atoms
         .iter()

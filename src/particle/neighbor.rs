@@ -8,19 +8,35 @@ use crate::math::vector::*;
 use rayon::prelude::*;
 
 /// Periodic directions of the domain: `length[k] = Some(L)` wraps coordinate k with period L
-/// starting at `lo[k]`.
+/// starting at `lo[k]`. A triclinic box (`tilt = Some([xy, xz, yz])`, periodic in x, y and z;
+/// [`Domain::triclinic`]) has LAMMPS's edge vectors a = (L_x, 0, 0), b = (xy, L_y, 0),
+/// c = (xz, yz, L_z) (m).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Domain {
     pub lo: Vec3,
     pub length: [Option<f64>; 3],
+    pub tilt: Option<Vec3>,
 }
 
 impl Domain {
     /// Minimum-image form of a separation vector: d_k −= L round(d_k/L). `round` is only
     /// called when |d_k/L| ≥ ½ (it is ±0 below; without SSE4.1 it is a software routine, 3 % of
-    /// a bundle step when called for every pair).
+    /// a bundle step when called for every pair). In a triclinic box the edge vectors c, b, a
+    /// are taken off in that order, each by the multiple that brings component z, y, x into
+    /// [−L/2, L/2] (LAMMPS `Domain::minimum_image`): the representative of d in the centred
+    /// orthogonal box, the nearest image of every separation shorter than half the box's
+    /// smallest width ([`Domain::widths`]).
     #[inline(always)]
     pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
+        if let Some([xy, xz, yz]) = self.tilt {
+            let [lx, ly, lz] = self.length.map(|l| l.expect("a triclinic box is periodic"));
+            let n = image_shift(d[2] / lz);
+            d = [d[0] - n * xz, d[1] - n * yz, d[2] - n * lz];
+            let n = image_shift(d[1] / ly);
+            d = [d[0] - n * xy, d[1] - n * ly, d[2]];
+            d[0] -= image_shift(d[0] / lx) * lx;
+            return d;
+        }
         for k in 0..3 {
             if let Some(l) = self.length[k] {
                 let q = d[k] / l;
@@ -30,6 +46,16 @@ impl Domain {
             }
         }
         d
+    }
+}
+
+/// The number of periods to take off a separation of `q` periods: round(q) if |q| ≥ ½, else 0.
+#[inline(always)]
+fn image_shift(q: f64) -> f64 {
+    if q.abs() >= 0.5 {
+        q.round()
+    } else {
+        0.0
     }
 }
 
@@ -110,15 +136,7 @@ impl NeighborList {
         let mut hi = [f64::NEG_INFINITY; 3];
         let wrapped: Vec<Vec3> = positions
             .iter()
-            .map(|x| {
-                let mut w = *x;
-                for k in 0..3 {
-                    if let Some(l) = domain.length[k] {
-                        w[k] = domain.lo[k] + (w[k] - domain.lo[k]).rem_euclid(l);
-                    }
-                }
-                w
-            })
+            .map(|x| domain.cell_coordinates(*x))
             .collect();
         for w in &wrapped {
             for k in 0..3 {
@@ -128,8 +146,9 @@ impl NeighborList {
         }
         let mut dims = [1usize; 3];
         let mut cell = [cutoff; 3];
+        let period = domain.cell_periods();
         for k in 0..3 {
-            let span = match domain.length[k] {
+            let span = match period[k] {
                 Some(l) => {
                     lo[k] = domain.lo[k];
                     l
@@ -138,11 +157,7 @@ impl NeighborList {
             };
             let m = ((span / cutoff).floor() as usize).clamp(1, 1 << 10);
             // A periodic direction needs ≥ 3 cells for the 27-cell stencil to be distinct.
-            dims[k] = if domain.length[k].is_some() && m < 3 {
-                1
-            } else {
-                m
-            };
+            dims[k] = if period[k].is_some() && m < 3 { 1 } else { m };
             cell[k] = if dims[k] == 1 {
                 span.max(cutoff)
             } else {
@@ -174,7 +189,7 @@ impl NeighborList {
             fill[f] += 1;
         }
         let stencil = |k: usize, c: usize| -> Vec<usize> {
-            let periodic = domain.length[k].is_some();
+            let periodic = period[k].is_some();
             let mut out = Vec::with_capacity(3);
             for d in [-1i64, 0, 1] {
                 let m = c as i64 + d;
@@ -281,6 +296,7 @@ mod tests {
             Domain {
                 lo: [0.0; 3],
                 length: [None, Some(5.0), Some(4.0)],
+                tilt: None,
             },
         ] {
             let mut list = NeighborList::new(0.1);
@@ -297,5 +313,62 @@ mod tests {
             assert_eq!(list.pairs, brute);
             assert!(!list.needs_rebuild(&x, &domain));
         }
+    }
+
+    /// The nearest image of d over the lattice shifts n ∈ {−2, …, 2}³ of the box (brute force).
+    fn nearest_image(domain: &Domain, d: Vec3) -> Vec3 {
+        let mut best = d;
+        for n in (-2..=2).flat_map(|a| (-2..=2).flat_map(move |b| (-2..=2).map(move |c| [a, b, c])))
+        {
+            let shift = domain.from_fractional(n.map(|k| k as f64));
+            let e = sub(d, shift);
+            if dot(e, e) < dot(best, best) {
+                best = e;
+            }
+        }
+        best
+    }
+
+    /// In a triclinic box the minimum image is the nearest image of every separation shorter
+    /// than half the smallest width, and the cell list (cells along the face normals) finds
+    /// the pairs of a brute-force search over the images.
+    #[test]
+    fn triclinic_box_cell_list_and_minimum_image_match_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let domain =
+            Domain::triclinic([0.5, -1.0, 2.0], [6.0, 5.0, 4.0], [2.9, -2.5, 2.4]).unwrap();
+        let w = domain.widths().unwrap();
+        let half_width = 0.5 * w.into_iter().fold(f64::INFINITY, f64::min);
+        for _ in 0..2000 {
+            let d: Vec3 = std::array::from_fn(|_| rng.gen_range(-9.0..9.0));
+            let near = nearest_image(&domain, d);
+            let m = domain.minimum_image(d);
+            // The same lattice point: d − m is a lattice vector.
+            let n = domain.fractional(sub(d, m));
+            assert!(n.iter().all(|k| (k - k.round()).abs() < 1e-12), "{n:?}");
+            if norm(near) < half_width {
+                assert!(norm(sub(m, near)) < 1e-12, "{d:?}: {m:?} vs {near:?}");
+            }
+        }
+        let n = 400;
+        let x: Vec<Vec3> = (0..n)
+            .map(|_| {
+                let u: Vec3 = std::array::from_fn(|_| rng.gen_range(-0.5..1.5));
+                add(domain.lo, domain.from_fractional(u))
+            })
+            .collect();
+        let r: Vec<f64> = (0..n).map(|_| 0.2 + 0.1 * rng.gen::<f64>()).collect();
+        let mut list = NeighborList::new(0.1);
+        list.build(&x, &r, &domain, |i, j| j == i + 1);
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 2..n {
+                if norm(nearest_image(&domain, sub(x[i], x[j]))) < r[i] + r[j] + 0.1 {
+                    brute.push([i as u32, j as u32]);
+                }
+            }
+        }
+        assert!(brute.len() > 100, "{} pairs", brute.len());
+        assert_eq!(list.pairs, brute);
     }
 }

@@ -30,12 +30,136 @@ impl Domain {
         Domain {
             lo,
             length: length.map(Some),
+            tilt: None,
         }
     }
 
+    /// A triclinic box periodic in all three directions: origin `lo`, edge vectors
+    /// a = (L_x, 0, 0), b = (xy, L_y, 0), c = (xz, yz, L_z) from `length` and `tilt` = [xy, xz,
+    /// yz] (m), LAMMPS's convention and its limits |xy| ≤ L_x/2, |xz| ≤ L_x/2, |yz| ≤ L_y/2 (a
+    /// more tilted box is the same lattice as a less tilted one). The error names the tilt
+    /// factor outside its limit.
+    pub fn triclinic(lo: Vec3, length: Vec3, tilt: Vec3) -> Result<Domain, String> {
+        let [xy, xz, yz] = tilt;
+        for (name, value, edge) in [
+            ("xy", xy, length[0]),
+            ("xz", xz, length[0]),
+            ("yz", yz, length[1]),
+        ] {
+            if !(value.is_finite() && value.abs() <= 0.5 * edge) {
+                return Err(format!(
+                    "tilt {name} = {value:e} m must be finite and at most half the box edge ({:e} m)",
+                    0.5 * edge
+                ));
+            }
+        }
+        Ok(Domain {
+            tilt: Some(tilt),
+            ..Domain::periodic(lo, length)
+        })
+    }
+
     /// Volume of a box periodic in all three directions (m³); `None` if a direction is open.
+    /// (A triclinic box has the volume L_x L_y L_z of its orthogonal parent.)
     pub fn volume(&self) -> Option<f64> {
         Some(self.length[0]? * self.length[1]? * self.length[2]?)
+    }
+
+    /// Widths of a fully periodic box: the distances between its opposite faces, V / |b × c|,
+    /// V / |c × a|, V / |a × b| (m); the edge lengths of an orthogonal box. `None` if a
+    /// direction is open.
+    pub fn widths(&self) -> Option<Vec3> {
+        let volume = self.volume()?;
+        let [lx, ly, lz] = self.length.map(|l| l.expect("checked by volume"));
+        let Some([xy, xz, yz]) = self.tilt else {
+            return Some([lx, ly, lz]);
+        };
+        let (a, b, c) = ([lx, 0.0, 0.0], [xy, ly, 0.0], [xz, yz, lz]);
+        Some([cross(b, c), cross(c, a), cross(a, b)].map(|n| volume / norm(n)))
+    }
+
+    /// Fractional coordinates u of a separation d = u_a a + u_b b + u_c c (edge vectors of a
+    /// fully periodic box; d_k / L_k in an orthogonal one).
+    pub fn fractional(&self, d: Vec3) -> Vec3 {
+        let [lx, ly, lz] = self.length.map(|l| l.expect("a fully periodic box"));
+        let [xy, xz, yz] = self.tilt.unwrap_or([0.0; 3]);
+        let uz = d[2] / lz;
+        let uy = (d[1] - yz * uz) / ly;
+        [(d[0] - xy * uy - xz * uz) / lx, uy, uz]
+    }
+
+    /// The position `x` mapped into the box (the image inside it), m.
+    pub fn wrap(&self, x: Vec3) -> Vec3 {
+        if self.tilt.is_none() {
+            return std::array::from_fn(|k| match self.length[k] {
+                Some(l) => self.lo[k] + (x[k] - self.lo[k]).rem_euclid(l),
+                None => x[k],
+            });
+        }
+        let u = self.fractional(sub(x, self.lo)).map(|u| u.rem_euclid(1.0));
+        add(self.lo, self.from_fractional(u))
+    }
+
+    /// The separation u_a a + u_b b + u_c c of fractional coordinates `u` (m).
+    pub fn from_fractional(&self, u: Vec3) -> Vec3 {
+        let [lx, ly, lz] = self.length.map(|l| l.expect("a fully periodic box"));
+        let [xy, xz, yz] = self.tilt.unwrap_or([0.0; 3]);
+        [
+            lx * u[0] + xy * u[1] + xz * u[2],
+            ly * u[1] + yz * u[2],
+            lz * u[2],
+        ]
+    }
+
+    /// Coordinates of `x` in the frame of the cell list: in an orthogonal box the position with
+    /// its periodic coordinates wrapped; in a triclinic box lo + (w_k × fractional coordinate
+    /// in [0, 1)) with w the widths, so that cells of edge ≥ the cutoff along each face normal
+    /// hold every pair within the cutoff in neighbouring cells.
+    pub(super) fn cell_coordinates(&self, x: Vec3) -> Vec3 {
+        if self.tilt.is_none() {
+            return self.wrap(x);
+        }
+        let w = self.widths().expect("a triclinic box is periodic");
+        let u = self.fractional(sub(x, self.lo));
+        std::array::from_fn(|k| self.lo[k] + w[k] * u[k].rem_euclid(1.0))
+    }
+
+    /// Period of each direction of the cell-list frame ([`Domain::cell_coordinates`]): the
+    /// edge length, or the width in a triclinic box; `None` for an open direction.
+    pub(super) fn cell_periods(&self) -> [Option<f64>; 3] {
+        match self.tilt {
+            None => self.length,
+            Some(_) => self
+                .widths()
+                .expect("a triclinic box is periodic")
+                .map(Some),
+        }
+    }
+
+    /// The box deformed by the principal stretches `stretch` (λ_x, λ_y, λ_z) about `lo`: edge
+    /// vectors a, b, c ← diag(λ) a, b, c, so L_k ← λ_k L_k, xy ← λ_x xy, xz ← λ_x xz,
+    /// yz ← λ_y yz (open directions are left as they are).
+    pub fn stretched(&self, stretch: Vec3) -> Domain {
+        Domain {
+            lo: self.lo,
+            length: std::array::from_fn(|k| self.length[k].map(|l| l * stretch[k])),
+            tilt: self
+                .tilt
+                .map(|[xy, xz, yz]| [stretch[0] * xy, stretch[0] * xz, stretch[1] * yz]),
+        }
+    }
+
+    /// Whether the separation `r` (in minimum image) may be taken as a bond or contact of the
+    /// box: its component along each periodic direction below 0.45 of the period and, in a
+    /// triclinic box, its length below 0.45 of the smallest width (so that it is the nearest
+    /// image; a margin below ½ for the strain of a test).
+    pub fn fits(&self, r: Vec3) -> bool {
+        let components = (0..3).all(|d| self.length[d].is_none_or(|l| r[d].abs() < 0.45 * l));
+        components
+            && match (self.tilt, self.widths()) {
+                (Some(_), Some(w)) => norm(r) < 0.45 * w.into_iter().fold(f64::INFINITY, f64::min),
+                _ => true,
+            }
     }
 }
 
@@ -87,16 +211,12 @@ impl ParticleSystem {
     }
 
     /// Deforms the periodic box affinely by the principal stretches `stretch` (λ_x, λ_y, λ_z):
-    /// every position x_k ← lo_k + λ_k (x_k − lo_k) and every period L_k ← λ_k L_k (open
+    /// every position x_k ← lo_k + λ_k (x_k − lo_k) and the box as [`Domain::stretched`] (open
     /// directions are left as they are).
     pub fn stretch_box(&mut self, stretch: Vec3) {
         let lo = self.domain.lo;
-        for k in 0..3 {
-            if let Some(l) = self.domain.length[k] {
-                self.domain.length[k] = Some(l * stretch[k]);
-            }
-        }
         let periodic = self.domain.length.map(|l| l.is_some());
+        self.domain = self.domain.stretched(stretch);
         for x in &mut self.particles.position {
             for k in 0..3 {
                 if periodic[k] {
@@ -106,18 +226,17 @@ impl ParticleSystem {
         }
     }
 
-    /// Refuses a bond whose component along a periodic direction reaches 0.45 of that period (a
-    /// margin below ½ for the strain of a test): its
-    /// minimum image would be another pair. The error is the bond and its length (m).
+    /// Refuses a bond that does not fit the box ([`Domain::fits`]: a component along a periodic
+    /// direction reaching 0.45 of that period, or in a triclinic box a length reaching 0.45 of
+    /// its smallest width): its minimum image would be another pair. The error is the bond and
+    /// its length (m).
     pub fn check_bonds_fit_box(&self) -> Result<(), (usize, f64)> {
         let p = &self.particles;
         for (k, pair) in self.bonds.pair.iter().enumerate() {
             let r = self
                 .domain
                 .minimum_image(sub(p.position[pair[0]], p.position[pair[1]]));
-            let too_long =
-                (0..3).any(|d| self.domain.length[d].is_some_and(|l| r[d].abs() >= 0.45 * l));
-            if too_long {
+            if !self.domain.fits(r) {
                 return Err((k, norm(r)));
             }
         }
@@ -210,5 +329,115 @@ mod tests {
         let mut sys = ring(4, 1.0);
         sys.domain.length[0] = Some(2.1);
         assert_eq!(sys.check_bonds_fit_box().map_err(|e| e.0), Err(0));
+    }
+
+    /// A simple cubic spring lattice (spacing 1, stiffness `k`, n³ sites) in `domain`, bonded
+    /// between the nearest images closer than 1.01 (the neighbour list of the domain).
+    fn cubic_lattice(n: usize, k: f64, domain: Domain) -> ParticleSystem {
+        let mut particles = Particles::default();
+        for i in 0..n * n * n {
+            let site = [i % n, (i / n) % n, i / (n * n)].map(|c| 0.5 + c as f64);
+            particles.push(site, 0.4, 1.0, 0.1, 0);
+        }
+        let mut list = crate::particle::neighbor::NeighborList::new(1.01);
+        list.build(
+            &particles.position,
+            &vec![0.0; n * n * n],
+            &domain,
+            |_, _| false,
+        );
+        let mut bonds = Bonds::default();
+        let stiffness = RotationalStiffness {
+            normal: k,
+            shear: 0.0,
+            twisting: 0.0,
+            bending: 0.0,
+        };
+        for &[i, j] in &list.pairs {
+            let pair = [i as usize, j as usize];
+            let rest = domain.minimum_image(sub(
+                particles.position[pair[0]],
+                particles.position[pair[1]],
+            ));
+            if norm(rest) < 1.01 {
+                bonds.push_rest(
+                    pair,
+                    rest,
+                    stiffness,
+                    RotationalDamping::default(),
+                    CriticalLoads::UNBREAKABLE,
+                );
+            }
+        }
+        let mut sys = ParticleSystem::new(particles, bonds, BondLaw::Spring);
+        sys.domain = domain;
+        sys
+    }
+
+    /// A triclinic box whose tilts are whole lattice spacings holds the same periodic crystal as
+    /// the orthogonal box: 3 bonds per site, and under a box stretch ε along x the same virial
+    /// stress, σ_xx = k ε / a (one x bond of force k a ε per a³), the other components 0.
+    #[test]
+    fn a_tilted_box_of_lattice_tilts_holds_the_same_crystal() {
+        let (n, k, strain) = (4, 3.0, 1e-3);
+        let length = [n as f64; 3];
+        for domain in [
+            Domain::periodic([0.0; 3], length),
+            Domain::triclinic([0.0; 3], length, [1.0, -2.0, 1.0]).unwrap(),
+        ] {
+            let mut sys = cubic_lattice(n, k, domain);
+            assert_eq!(sys.bonds.len(), 3 * n * n * n, "{domain:?}");
+            assert!(sys.check_bonds_fit_box().is_ok());
+            sys.stretch_box([1.0 + strain, 1.0, 1.0]);
+            sys.compute_forces(false);
+            for f in &sys.particles.force {
+                assert!(
+                    norm(*f) < 1e-12,
+                    "a uniform stretch leaves every site in balance: {f:?}"
+                );
+            }
+            let sigma = sys.virial_stress().unwrap();
+            assert!(
+                (sigma[0][0] / (k * strain) - 1.0).abs() < 1e-12,
+                "{domain:?}: {sigma:?}"
+            );
+            for (a, row) in sigma.iter().enumerate() {
+                for (b, value) in row.iter().enumerate() {
+                    if (a, b) != (0, 0) {
+                        assert!(value.abs() < 1e-12 * k * strain, "{domain:?}: {sigma:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The box geometry of a triclinic box: widths V/|b × c|, …, fractional coordinates and the
+    /// wrap into the box; tilts beyond half an edge refused.
+    #[test]
+    fn triclinic_box_geometry() {
+        let domain = Domain::triclinic([1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [1.5, -2.0, 2.5]).unwrap();
+        let (a, b, c) = ([4.0, 0.0, 0.0], [1.5, 5.0, 0.0], [-2.0, 2.5, 6.0]);
+        let volume = dot(a, cross(b, c));
+        assert!((domain.volume().unwrap() - volume).abs() < 1e-12);
+        let w = domain.widths().unwrap();
+        for (width, (e, [f, g])) in w.iter().zip([(a, [b, c]), (b, [c, a]), (c, [a, b])]) {
+            // The distance between opposite faces: the projection of the edge on the face normal.
+            let normal = cross(f, g);
+            assert!((width - dot(e, normal).abs() / norm(normal)).abs() < 1e-12);
+        }
+        let x = [-7.3, 15.2, 20.9];
+        let u = domain.fractional(sub(x, domain.lo));
+        assert!(norm(sub(add(domain.lo, domain.from_fractional(u)), x)) < 1e-12);
+        let inside = domain.wrap(x);
+        let v = domain.fractional(sub(inside, domain.lo));
+        assert!(v.iter().all(|v| (0.0..1.0).contains(v)), "{v:?}");
+        let shift = sub(u, v);
+        assert!(
+            shift.iter().all(|s| (s - s.round()).abs() < 1e-12),
+            "{shift:?}"
+        );
+        assert!(Domain::triclinic([0.0; 3], [4.0, 5.0, 6.0], [2.1, 0.0, 0.0]).is_err());
+        assert!(Domain::triclinic([0.0; 3], [4.0, 5.0, 6.0], [0.0, 0.0, 2.6]).is_err());
+        assert!(Domain::triclinic([0.0; 3], [4.0, 5.0, 6.0], [0.0, f64::NAN, 0.0]).is_err());
     }
 }

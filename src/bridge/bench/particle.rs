@@ -161,6 +161,7 @@ pub fn bundle(particles: usize, seed: u64) -> ParticleSystem {
     sys.domain = Domain {
         lo: [0.0, -0.5 * gap * d, -0.5 * gap * d],
         length: [None, Some(ny as f64 * gap * d), Some(nz as f64 * gap * d)],
+        tilt: None,
     };
     sys.dt = 0.001;
     sys

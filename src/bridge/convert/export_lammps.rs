@@ -508,7 +508,7 @@ fn dump_commands(every: usize) -> String {
 
 /// Writes `fibermech.data` and `in.fibermech.lmp` of a resin network's particle system `sys`
 /// (the bonds calibrated, `bridge::study::resin_steps`) into `dir`: the periodic box
-/// (`boundary p p p`, positions wrapped into it), atom tags = index + 1 (the network's bond ends
+/// (`boundary p p p`, a triclinic box with its `xy xz yz` tilts, positions wrapped into it), atom tags = index + 1 (the network's bond ends
 /// are ordered by index), the bond types of [`bond_types`]. The script stores the bonds' rest
 /// state (`run 0`), stretches the box along x by `strain` (`change_box … remap`, the lateral
 /// edges held: uniaxial strain), relaxes by damped dynamics and prints the virial stress σ_xx
@@ -549,12 +549,14 @@ pub fn export_network(
             lo[c] + length[c]
         );
     }
+    if let Some([xy, xz, yz]) = sys.domain.tilt {
+        let _ = writeln!(data, "{xy:.15e} {xz:.15e} {yz:.15e} xy xz yz");
+    }
     let _ = writeln!(data, "\nAtoms # bpm/sphere\n");
     for i in 0..n {
         let d = 2.0 * p.radius[i];
         let density = p.mass[i] / (PI / 6.0 * d * d * d);
-        let x: Vec3 =
-            std::array::from_fn(|c| lo[c] + (p.position[i][c] - lo[c]).rem_euclid(length[c]));
+        let x = sys.domain.wrap(p.position[i]);
         let _ = writeln!(
             data,
             "{} 1 1 {:.12e} {:.12e} {:.15e} {:.15e} {:.15e}",
@@ -618,11 +620,17 @@ pub fn export_network(
          fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
          compute stress all pressure NULL virial\nthermo_style custom step pe c_stress[1]\n\
          thermo {every}\n{}run 0\n\
-         change_box all x scale {:.15e} remap units box\nrun {steps}\n\
+         change_box all x scale {:.15e}{} remap units box\nrun {steps}\n\
          print \"stress_xx_pa $(-c_stress[1])\"",
         2.0 * omega1 * mass,
         dump_commands(every),
-        1.0 + strain
+        1.0 + strain,
+        // The tilts follow the stretched edge vectors (Domain::stretched).
+        sys.domain.tilt.map_or(String::new(), |[xy, xz, _]| format!(
+            " xy final {:.15e} xz final {:.15e}",
+            (1.0 + strain) * xy,
+            (1.0 + strain) * xz
+        ))
     );
     std::fs::create_dir_all(dir)
         .map_err(|e| StudyError::Input(format!("cannot create {}: {e}", dir.display())))?;

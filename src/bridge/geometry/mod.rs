@@ -54,12 +54,15 @@ pub struct FiberSet {
     pub fibers: Vec<Fiber>,
 }
 
-/// An orthogonal periodic box: the corner `lo` and the edge lengths (m).
+/// A periodic box: the corner `lo`, the edge lengths and, for a triclinic box, the tilt
+/// factors [xy, xz, yz] (m; LAMMPS's convention, [`crate::particle::neighbor::Domain`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Box3 {
     pub lo: [f64; 3],
     pub length: [f64; 3],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<[f64; 3]>,
 }
 
 /// Spheres in a periodic box and the bonded pairs: a geometry made of particles, not fibers.
@@ -82,7 +85,11 @@ pub struct ParticleSet {
 impl ParticleSet {
     /// The periodic domain of the set, as the particle model uses it.
     pub fn domain(&self) -> crate::particle::neighbor::Domain {
-        crate::particle::neighbor::Domain::periodic(self.periodic_box.lo, self.periodic_box.length)
+        let b = &self.periodic_box;
+        crate::particle::neighbor::Domain {
+            tilt: b.tilt,
+            ..crate::particle::neighbor::Domain::periodic(b.lo, b.length)
+        }
     }
 
     /// Number of bonds of each particle.

@@ -24,7 +24,7 @@
 
 use super::{Box3, ParticleSet};
 use crate::material::Material;
-use crate::math::vector::{norm, sub, Vec3};
+use crate::math::vector::{add, norm, sub, Vec3};
 use crate::particle::granular::{ContactLaw, Damping, NormalSpring};
 use crate::particle::neighbor::{Domain, NeighborList};
 use crate::particle::relax::RelaxOptions;
@@ -61,6 +61,11 @@ pub struct ResinNetworkSpec {
     /// Seed of the random start and the pore centres.
     #[serde(default)]
     pub seed: u64,
+    /// Tilt factors [xy/L_x, xz/L_x, yz/L_y] (−) of a triclinic periodic box (LAMMPS's edge
+    /// vectors a = (L, 0, 0), b = (xy, L, 0), c = (xz, yz, L) of a box of edge L), each in
+    /// [−½, ½]; default: an orthogonal (cubic) box.
+    #[serde(default)]
+    pub tilt_factors: Option<[f64; 3]>,
 }
 
 fn default_start_packing_fraction() -> f64 {
@@ -130,6 +135,9 @@ pub struct ResinNetworkSummary {
     pub bond_histogram: Vec<usize>,
     /// Edge lengths of the periodic box (m).
     pub box_length_m: Vec3,
+    /// Tilt factors [xy, xz, yz] of a triclinic box (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_tilt_m: Option<Vec3>,
 }
 
 impl ResinNetworkSpec {
@@ -177,6 +185,17 @@ impl ResinNetworkSpec {
                 "porosity",
                 format!("must lie in [0, 0.9), got {}", self.porosity),
             ));
+        }
+        if let Some(t) = self.tilt_factors {
+            if !t.iter().all(|f| f.is_finite() && f.abs() <= 0.5) {
+                return Err(error(
+                    "tilt_factors",
+                    format!(
+                        "each of [xy/L, xz/L, yz/L] must lie in [−0.5, 0.5] (a more tilted box \
+                         is the same lattice as a less tilted one), got {t:?}"
+                    ),
+                ));
+            }
         }
         match self.pore_radius {
             Some(r) if !(r.is_finite() && r > 0.0) => {
@@ -249,6 +268,7 @@ impl ResinNetworkSpec {
             periodic_box: Box3 {
                 lo: packing.domain.lo,
                 length: box_length,
+                tilt: packing.domain.tilt,
             },
             bonds: Vec::new(),
         };
@@ -271,7 +291,7 @@ impl ResinNetworkSpec {
                 let r = packing
                     .domain
                     .minimum_image(sub(network.positions[a], network.positions[b]));
-                (0..3).any(|d| r[d].abs() >= 0.45 * box_length[d])
+                !packing.domain.fits(r)
             }) {
                 return Err(error(
                     "particles",
@@ -307,6 +327,7 @@ impl ResinNetworkSpec {
             mean_bonds_per_particle: 2.0 * set.bonds.len() as f64 / n as f64,
             bond_histogram: histogram,
             box_length_m: box_length,
+            box_tilt_m: packing.domain.tilt,
         };
         Ok((set, summary, reference))
     }
@@ -337,16 +358,23 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
     let l0 = edge(phi);
     let mut particles = Particles::default();
     let mass = density * sphere_volume;
+    let domain = match spec.tilt_factors {
+        None => Domain::periodic([0.0; 3], [l0; 3]),
+        Some(t) => Domain::triclinic([0.0; 3], [l0; 3], t.map(|f| f * l0))
+            .map_err(|e| error("tilt_factors", e))?,
+    };
     for _ in 0..n {
-        let x = [
-            rng.gen::<f64>() * l0,
-            rng.gen::<f64>() * l0,
-            rng.gen::<f64>() * l0,
-        ];
-        particles.push(x, 0.5 * d, mass, 0.1 * mass * d * d, 0);
+        let u: Vec3 = std::array::from_fn(|_| rng.gen::<f64>());
+        particles.push(
+            domain.from_fractional(u),
+            0.5 * d,
+            mass,
+            0.1 * mass * d * d,
+            0,
+        );
     }
     let mut sys = ParticleSystem::new(particles, Bonds::default(), BondLaw::Spring);
-    sys.domain = Domain::periodic([0.0; 3], [l0; 3]);
+    sys.domain = domain;
     sys.contacts = Some(Contacts {
         law: ContactLaw {
             spring: NormalSpring::Hertz,
@@ -568,9 +596,9 @@ fn cut_pores(
     let mut deleted = vec![false; n];
     let mut missing = to_delete;
     let mut pores = 0;
-    let length = domain.length.map(|l| l.expect("periodic"));
     while missing > 0 {
-        let centre: Vec3 = std::array::from_fn(|k| domain.lo[k] + rng.gen::<f64>() * length[k]);
+        let u: Vec3 = std::array::from_fn(|_| rng.gen::<f64>());
+        let centre = add(domain.lo, domain.from_fractional(u));
         let mut inside: Vec<(f64, usize)> = (0..n)
             .filter(|&i| !deleted[i])
             .map(|i| (norm(domain.minimum_image(sub(positions[i], centre))), i))

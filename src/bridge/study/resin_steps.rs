@@ -33,6 +33,7 @@ use crate::bridge::geometry::ParticleSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::conduction::{periodic_conductivity, PeriodicLink};
 use crate::math::vector::*;
+use crate::particle::neighbor::Domain;
 use crate::particle::relax::RelaxOptions;
 use crate::particle::state::{Constraint, NO_CONSTRAINT};
 use crate::particle::system::ParticleSystem;
@@ -62,10 +63,9 @@ const MAX_EVENTS: usize = 20_000;
 /// A network in its periodic box with the reference state of the loading.
 pub struct NetworkModel {
     pub system: ParticleSystem,
-    /// Positions and box edges at zero strain.
+    /// Positions and box at zero strain.
     reference: Vec<Vec3>,
-    reference_length: Vec3,
-    lo: Vec3,
+    reference_domain: Domain,
     /// The box strains of the current state.
     pub strain: Vec3,
     /// Static-solve options; the force scale is set per state.
@@ -100,8 +100,7 @@ impl NetworkModel {
         let diameter = 2.0 * set.radii.iter().copied().fold(0.0, f64::max);
         Ok(NetworkModel {
             reference: system.particles.position.clone(),
-            reference_length: set.periodic_box.length,
-            lo: set.periodic_box.lo,
+            reference_domain: set.domain(),
             strain: [0.0; 3],
             opts: RelaxOptions {
                 tolerance: case.particle.equilibrium_tolerance,
@@ -119,7 +118,7 @@ impl NetworkModel {
     pub fn solve_at(&mut self, target: Vec3) -> Result<(), StudyError> {
         let old = norm(self.strain);
         let s = if old > 0.0 { norm(target) / old } else { 0.0 };
-        let (lo, l0) = (self.lo, self.reference_length);
+        let lo = self.reference_domain.lo;
         let p = &mut self.system.particles;
         for (i, x) in p.position.iter_mut().enumerate() {
             let xr = self.reference[i];
@@ -132,9 +131,7 @@ impl NetworkModel {
         for q in &mut p.orientation {
             *q = from_rotation_vector(scale(to_rotation_vector(*q), s));
         }
-        for k in 0..3 {
-            self.system.domain.length[k] = Some((1.0 + target[k]) * l0[k]);
-        }
+        self.system.domain = self.reference_domain.stretched(target.map(|e| 1.0 + e));
         self.strain = target;
         let kn = self
             .system
@@ -205,9 +202,7 @@ impl NetworkModel {
         for q in &mut self.system.particles.orientation {
             *q = IDENTITY;
         }
-        for k in 0..3 {
-            self.system.domain.length[k] = Some(self.reference_length[k]);
-        }
+        self.system.domain = self.reference_domain;
         self.strain = [0.0; 3];
     }
 
