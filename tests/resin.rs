@@ -264,58 +264,70 @@ fn generate_writes_a_network_for_paraview() {
 
 /// `export-lammps` of a network: the deck (periodic box, bonds, calibrated bond coefficients)
 /// run by LAMMPS (`FIBERMECH_LMP`; skipped without it outside CI) relaxes a uniaxial strain to
-/// the stress of our static solve of the same network, σ_xx = C_xx ε.
+/// the stress of our static solve of the same network, σ_xx = C_xx ε; in an orthogonal and in a
+/// triclinic box (`geometry.tilt_factors`: the data file's `xy xz yz` line, the tilts stretched
+/// with the box).
 #[test]
 fn the_exported_network_deck_gives_the_same_stress_in_lammps() {
     use fibermech::bridge::study::export_lammps_deck;
     use fibermech::bridge::study::resin_steps::{calibrate, Needs, NetworkModel, EXPORT_STRAIN};
     let path = Path::new("validation/resin_dense_shear_phenolic.toml");
-    let text = std::fs::read_to_string(path).unwrap();
-    let case = parse_case(&text, path).unwrap();
-    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("resin_export");
-    let _ = std::fs::remove_dir_all(&dir);
-    export_lammps_deck(&case, &dir).unwrap();
-    let data = std::fs::read_to_string(dir.join("fibermech.data")).unwrap();
-    let script = std::fs::read_to_string(dir.join("in.fibermech.lmp")).unwrap();
-    let (set, summary) = case.particle_set().unwrap();
-    assert!(data.contains(&format!(
-        "{} atoms\n{} bonds",
-        set.positions.len(),
-        set.bonds.len()
-    )));
-    assert!(script.contains("boundary p p p"));
-    // One bond type: every bond has the calibrated k_n (first coefficient).
-    let calibration = calibrate(
-        &case,
-        Needs {
-            mechanics: true,
-            ..Needs::default()
-        },
-    )
-    .unwrap();
-    let coeff = common::bond_coefficients(&script, 1);
-    assert!(!script.contains("bond_coeff 2 "));
-    assert!((coeff[0] / calibration.constants.normal_stiffness - 1.0).abs() < 1e-6);
-    let Some(lmp) = common::lammps() else { return };
-    let mut model =
-        NetworkModel::new(&case, set, &calibration.constants, summary.packed_particles).unwrap();
-    let ours = model.stiffness_columns().unwrap()[0][0] * EXPORT_STRAIN;
-    let out = std::process::Command::new(lmp)
-        .args(["-in", "in.fibermech.lmp", "-log", "none"])
-        .current_dir(&dir)
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("stress_xx_pa"))
-        .unwrap_or_else(|| panic!("LAMMPS output: {text}"));
-    let theirs: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
-    assert!(
-        (theirs / ours - 1.0).abs() < 1e-8,
-        "LAMMPS σ_xx {theirs} vs ours {ours}"
+    let orthogonal = std::fs::read_to_string(path).unwrap();
+    let triclinic = orthogonal.replace(
+        "[geometry]\n",
+        "[geometry]\ntilt_factors = [0.3, -0.2, 0.25]\n",
     );
+    assert_ne!(orthogonal, triclinic);
+    for (name, text) in [("orthogonal", orthogonal), ("triclinic", triclinic)] {
+        let case = parse_case(&text, path).unwrap();
+        let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("resin_export_{name}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        export_lammps_deck(&case, &dir).unwrap();
+        let data = std::fs::read_to_string(dir.join("fibermech.data")).unwrap();
+        let script = std::fs::read_to_string(dir.join("in.fibermech.lmp")).unwrap();
+        let (set, summary) = case.particle_set().unwrap();
+        assert!(data.contains(&format!(
+            "{} atoms\n{} bonds",
+            set.positions.len(),
+            set.bonds.len()
+        )));
+        assert!(script.contains("boundary p p p"));
+        assert_eq!(data.contains(" xy xz yz"), name == "triclinic", "{data}");
+        // One bond type: every bond has the calibrated k_n (first coefficient).
+        let calibration = calibrate(
+            &case,
+            Needs {
+                mechanics: true,
+                ..Needs::default()
+            },
+        )
+        .unwrap();
+        let coeff = common::bond_coefficients(&script, 1);
+        assert!(!script.contains("bond_coeff 2 "));
+        assert!((coeff[0] / calibration.constants.normal_stiffness - 1.0).abs() < 1e-6);
+        let Some(lmp) = common::lammps() else { return };
+        let mut model =
+            NetworkModel::new(&case, set, &calibration.constants, summary.packed_particles)
+                .unwrap();
+        let ours = model.stiffness_columns().unwrap()[0][0] * EXPORT_STRAIN;
+        let out = std::process::Command::new(lmp)
+            .args(["-in", "in.fibermech.lmp", "-log", "none"])
+            .current_dir(&dir)
+            .env("OMP_NUM_THREADS", "1")
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("stress_xx_pa"))
+            .unwrap_or_else(|| panic!("{name}: LAMMPS output: {text}"));
+        let theirs: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+        assert!(
+            (theirs / ours - 1.0).abs() < 1e-8,
+            "{name}: LAMMPS σ_xx {theirs} vs ours {ours}"
+        );
+    }
 }
 
 /// Results do not depend on the thread count: a network's shear and tension (Newton solves,

@@ -134,6 +134,69 @@ fn pores_reach_the_porosity_within_one_percent() {
     assert!(3 * pores[2] < pores[1], "{pores:?}");
 }
 
+/// The nearest periodic image of the separation `d` in the box of `set`, by brute force over the
+/// lattice shifts n ∈ {−1, 0, 1}³ of its edge vectors (any box, triclinic included).
+fn nearest_image(set: &ParticleSet, d: [f64; 3]) -> [f64; 3] {
+    let domain = set.domain();
+    let mut best = d;
+    for n in 0..27 {
+        let shift = domain.from_fractional([n % 3, (n / 3) % 3, n / 9].map(|k| k as f64 - 1.0));
+        let e = sub(d, shift);
+        if norm(e) < norm(best) {
+            best = e;
+        }
+    }
+    best
+}
+
+#[test]
+fn a_triclinic_box_packs_and_bonds_like_an_orthogonal_one() {
+    let (set, summary) = spec("seed = 8\ntilt_factors = [0.3, -0.2, 0.25]")
+        .build(&phenolic())
+        .unwrap();
+    let l = summary.box_length_m[0];
+    let tilt = summary.box_tilt_m.expect("a triclinic box");
+    for (t, f) in tilt.iter().zip([0.3, -0.2, 0.25]) {
+        assert!((t / l - f).abs() < 1e-12, "{tilt:?}");
+    }
+    assert_eq!(set.periodic_box.tilt, Some(tilt));
+    // Jammed as in the cube (the box shape does not change random close packing), isotropic.
+    assert!(
+        (0.62..0.66).contains(&summary.packing_fraction),
+        "{summary:?}"
+    );
+    assert!(
+        (6.0..6.8).contains(&summary.contacts_per_backbone_particle),
+        "{summary:?}"
+    );
+    for (a, row) in summary.pressure_tensor_pa.iter().enumerate() {
+        for (b, p) in row.iter().enumerate() {
+            let identity = if a == b { 1.0 } else { 0.0 };
+            assert!(
+                (p / summary.pressure_pa - identity).abs() < 0.25,
+                "{summary:?}"
+            );
+        }
+    }
+    // The bonds are the pairs within R_b over all periodic images of the tilted cell.
+    let n = set.positions.len();
+    let mut brute = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            if norm(nearest_image(&set, sub(set.positions[i], set.positions[j]))) <= 1.5 * D {
+                brute.push([i, j]);
+            }
+        }
+    }
+    assert_eq!(set.bonds, brute);
+    assert!(
+        (10.0..17.0).contains(&summary.mean_bonds_per_particle),
+        "{summary:?}"
+    );
+    let e = spec("tilt_factors = [0.6, 0.0, 0.0]").check().unwrap_err();
+    assert_eq!(e.field, "tilt_factors");
+}
+
 #[test]
 fn bad_keys_are_named() {
     let e = spec("porosity = 0.1").check().unwrap_err();
