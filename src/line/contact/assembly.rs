@@ -204,7 +204,10 @@ impl Triplets {
 const LOCAL_MAX: usize = 12;
 
 /// One pair's (or one segment–obstacle pair's) local result, in fixed-size arrays: `m` = 3 ×
-/// nodes coordinates, the stiffness and its preconditioner part row-major m × m.
+/// nodes coordinates, the stiffness and its preconditioner part row-major m × m. A slot of the
+/// chunk buffer of [`assemble`], overwritten by every evaluation (only the first m, m × m
+/// entries are meaningful).
+#[derive(Clone)]
 struct Local {
     m: usize,
     nodes: [usize; 4],
@@ -217,35 +220,40 @@ struct Local {
 }
 
 impl Local {
-    fn new<const M: usize>(nodes: &[usize], energy: f64, force: &[f64; M]) -> Local {
-        let mut local = Local {
-            m: M,
-            nodes: [0; 4],
-            energy,
-            stick_energy: 0.0,
-            force: [0.0; LOCAL_MAX],
-            stiffness: [0.0; LOCAL_MAX * LOCAL_MAX],
-            preconditioner: [0.0; LOCAL_MAX * LOCAL_MAX],
-            trial: Vec::new(),
-        };
-        local.nodes[..nodes.len()].copy_from_slice(nodes);
-        local.force[..M].copy_from_slice(force);
-        local
+    const EMPTY: Local = Local {
+        m: 0,
+        nodes: [0; 4],
+        energy: 0.0,
+        stick_energy: 0.0,
+        force: [0.0; LOCAL_MAX],
+        stiffness: [0.0; LOCAL_MAX * LOCAL_MAX],
+        preconditioner: [0.0; LOCAL_MAX * LOCAL_MAX],
+        trial: Vec::new(),
+    };
+
+    /// Energy and force (the stiffness left to [`Local::set_normal`], or unused).
+    fn set<const M: usize>(&mut self, nodes: &[usize], energy: f64, force: &[f64; M]) {
+        self.m = M;
+        self.nodes[..nodes.len()].copy_from_slice(nodes);
+        self.energy = energy;
+        self.stick_energy = 0.0;
+        self.force[..M].copy_from_slice(force);
+        self.trial.clear();
     }
 
     /// The normal-contact part (symmetric: it is also its own preconditioner part).
-    fn normal<const M: usize>(
+    fn set_normal<const M: usize>(
+        &mut self,
         nodes: &[usize],
         energy: f64,
         force: &[f64; M],
         tangent: &[[f64; M]; M],
-    ) -> Local {
-        let mut local = Local::new(nodes, energy, force);
+    ) {
+        self.set(nodes, energy, force);
         for (r, row) in tangent.iter().enumerate() {
-            local.stiffness[M * r..M * (r + 1)].copy_from_slice(row);
+            self.stiffness[M * r..M * (r + 1)].copy_from_slice(row);
         }
-        local.preconditioner = local.stiffness;
-        local
+        self.preconditioner[..M * M].copy_from_slice(&self.stiffness[..M * M]);
     }
 
     /// Adds friction; its symmetric part enters the preconditioner only if every point sticks.
@@ -295,34 +303,44 @@ enum Order {
     Force,
 }
 
-fn pair_local(state: &ContactState, i: usize, j: usize, order: Order) -> Option<Box<Local>> {
+/// Evaluates the segment pair (i, j) into `local`; false if it does not touch.
+fn pair_local(state: &ContactState, i: usize, j: usize, order: Order, local: &mut Local) -> bool {
     let (a, b) = (&state.segments[i], &state.segments[j]);
     let nodes = [a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
     let x: [[f64; 3]; 4] = std::array::from_fn(|k| state.positions[nodes[k]]);
     let x_n: [[f64; 3]; 4] = std::array::from_fn(|k| state.committed_positions[nodes[k]]);
     let radii = [a.radius, b.radius];
-    let local = match order {
+    match order {
         Order::Tangent => {
-            let normal = pair_contact(&x, radii, state.settings)?;
-            let mut local = Local::normal(&nodes, normal.energy, &normal.force, &normal.tangent);
+            let Some(normal) = pair_contact(&x, radii, state.settings) else {
+                return false;
+            };
+            local.set_normal(&nodes, normal.energy, &normal.force, &normal.tangent);
             if let Some(fr) = pair_friction(&x, &x_n, [a, b], state.history, state.settings) {
                 local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial);
             }
-            local
         }
         Order::Force => {
-            let (energy, force) = pair_contact_force(&x, radii, state.settings)?;
-            let mut local = Local::new(&nodes, energy, &force);
+            let Some((energy, force)) = pair_contact_force(&x, radii, state.settings) else {
+                return false;
+            };
+            local.set(&nodes, energy, &force);
             if let Some(fr) = pair_friction_force(&x, &x_n, [a, b], state.history, state.settings) {
                 local.add_friction_force(&fr.force, fr.stick_energy, fr.trial);
             }
-            local
         }
-    };
-    Some(Box::new(local))
+    }
+    true
 }
 
-fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> Option<Box<Local>> {
+/// Evaluates segment `seg` against obstacle `ob` into `local`; false if they do not touch.
+fn obstacle_local(
+    state: &ContactState,
+    seg: usize,
+    ob: usize,
+    order: Order,
+    local: &mut Local,
+) -> bool {
     let s = &state.segments[seg];
     let nodes = s.nodes;
     let x = [state.positions[nodes[0]], state.positions[nodes[1]]];
@@ -331,17 +349,23 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> 
         state.committed_positions[nodes[0]],
         state.committed_positions[nodes[1]],
     ];
-    let mut local = match order {
+    match order {
         Order::Tangent => {
-            let normal = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)?;
-            Local::normal(&nodes, normal.energy, &normal.force, &normal.tangent)
+            let Some(normal) = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)
+            else {
+                return false;
+            };
+            local.set_normal(&nodes, normal.energy, &normal.force, &normal.tangent);
         }
         Order::Force => {
-            let (energy, force) =
-                segment_obstacle_contact_force(&x, s.radius, obstacle, state.settings)?;
-            Local::new(&nodes, energy, &force)
+            let Some((energy, force)) =
+                segment_obstacle_contact_force(&x, s.radius, obstacle, state.settings)
+            else {
+                return false;
+            };
+            local.set(&nodes, energy, &force);
         }
-    };
+    }
     let obstacle_n = &state.committed_obstacles[ob];
     // Segment–obstacle friction has no force-only kernel (few segments touch an obstacle, and its
     // 6-variable Jacobian is cheap): the force-only path evaluates it and ignores the tangent.
@@ -360,7 +384,7 @@ fn obstacle_local(state: &ContactState, seg: usize, ob: usize, order: Order) -> 
             Order::Force => local.add_friction_force(&fr.force, fr.stick_energy, fr.trial),
         }
     }
-    Some(Box::new(local))
+    true
 }
 
 /// Touching segment pairs evaluated so far in this process, with tangent and force-only
@@ -443,13 +467,15 @@ fn assemble(
         out.active_contacts += 1;
         trial.extend_from_slice(&local.trial);
     };
-    let mut results: Vec<Option<Box<Local>>> = Vec::new();
+    let mut slots = vec![Local::EMPTY; CHUNK.min(state.pairs.len().max(1))];
+    let mut touching: Vec<bool> = Vec::new();
     for chunk in state.pairs.chunks(CHUNK) {
         chunk
             .par_iter()
-            .map(|&(i, j)| pair_local(state, i, j, order))
-            .collect_into_vec(&mut results);
-        for local in results.iter().flatten() {
+            .zip(slots.par_iter_mut())
+            .map(|(&(i, j), local)| pair_local(state, i, j, order, local))
+            .collect_into_vec(&mut touching);
+        for (local, _) in slots.iter().zip(&touching).filter(|(_, &t)| t) {
             out.touching_pairs += 1;
             add(local);
         }
@@ -457,12 +483,16 @@ fn assemble(
     let obstacle_jobs: Vec<(usize, usize)> = (0..state.obstacles.len())
         .flat_map(|o| (0..state.segments.len()).map(move |s| (s, o)))
         .collect();
+    if slots.len() < CHUNK.min(obstacle_jobs.len()) {
+        slots.resize(CHUNK.min(obstacle_jobs.len()), Local::EMPTY);
+    }
     for chunk in obstacle_jobs.chunks(CHUNK) {
         chunk
             .par_iter()
-            .map(|&(s, o)| obstacle_local(state, s, o, order))
-            .collect_into_vec(&mut results);
-        for local in results.iter().flatten() {
+            .zip(slots.par_iter_mut())
+            .map(|(&(s, o), local)| obstacle_local(state, s, o, order, local))
+            .collect_into_vec(&mut touching);
+        for (local, _) in slots.iter().zip(&touching).filter(|(_, &t)| t) {
             add(local);
         }
     }
