@@ -96,6 +96,7 @@ validation_cases!(
     particle_torsion_im7,
     resin_dense_conductivity_phenolic,
     resin_dense_shear_phenolic,
+    resin_dense_simple_shear_phenolic,
     resin_dense_tension_phenolic,
     weave_compression_fiber_line_im7,
     weave_compression_fiber_particle_im7,

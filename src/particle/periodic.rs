@@ -140,12 +140,40 @@ impl Domain {
     /// vectors a, b, c ← diag(λ) a, b, c, so L_k ← λ_k L_k, xy ← λ_x xy, xz ← λ_x xz,
     /// yz ← λ_y yz (open directions are left as they are).
     pub fn stretched(&self, stretch: Vec3) -> Domain {
+        let [x, y, z] = stretch;
+        self.deformed([[x, 0.0, 0.0], [0.0, y, 0.0], [0.0, 0.0, z]])
+    }
+
+    /// The box deformed affinely by the deformation gradient `f` about `lo`: edge vectors
+    /// a, b, c ← F a, F b, F c. F must be upper triangular, as the edge vectors' matrix in
+    /// LAMMPS's form (a = (L_x, 0, 0), b = (xy, L_y, 0), c = (xz, yz, L_z)), so that the
+    /// deformed box is in that form again: L_x ← F_xx L_x, xy ← F_xx xy + F_xy L_y,
+    /// L_y ← F_yy L_y, xz ← F_xx xz + F_xy yz + F_xz L_z, yz ← F_yy yz + F_yz L_z,
+    /// L_z ← F_zz L_z. A shear (F_xy, F_xz or F_yz ≠ 0) makes an orthogonal box triclinic and
+    /// needs a fully periodic box; open directions keep their (absent) period.
+    pub fn deformed(&self, f: [Vec3; 3]) -> Domain {
+        assert!(
+            f[1][0] == 0.0 && f[2][0] == 0.0 && f[2][1] == 0.0,
+            "the deformation gradient of a periodic box is upper triangular: {f:?}"
+        );
+        let shear = f[0][1] != 0.0 || f[0][2] != 0.0 || f[1][2] != 0.0;
+        let length: [Option<f64>; 3] = std::array::from_fn(|k| self.length[k].map(|l| f[k][k] * l));
+        let tilt = match (self.tilt, shear) {
+            (None, false) => None,
+            (tilt, _) => {
+                let [_, ly, lz] = self.length.map(|l| l.expect("a sheared box is periodic"));
+                let [xy, xz, yz] = tilt.unwrap_or([0.0; 3]);
+                Some([
+                    f[0][0] * xy + f[0][1] * ly,
+                    f[0][0] * xz + f[0][1] * yz + f[0][2] * lz,
+                    f[1][1] * yz + f[1][2] * lz,
+                ])
+            }
+        };
         Domain {
             lo: self.lo,
-            length: std::array::from_fn(|k| self.length[k].map(|l| l * stretch[k])),
-            tilt: self
-                .tilt
-                .map(|[xy, xz, yz]| [stretch[0] * xy, stretch[0] * xz, stretch[1] * yz]),
+            length,
+            tilt,
         }
     }
 
@@ -331,15 +359,21 @@ mod tests {
         assert_eq!(sys.check_bonds_fit_box().map_err(|e| e.0), Err(0));
     }
 
-    /// A simple cubic spring lattice (spacing 1, stiffness `k`, n³ sites) in `domain`, bonded
-    /// between the nearest images closer than 1.01 (the neighbour list of the domain).
-    fn cubic_lattice(n: usize, k: f64, domain: Domain) -> ParticleSystem {
+    /// A simple cubic spring lattice (spacing 1, n³ sites) in `domain`, bonded between the
+    /// nearest images closer than `reach` (the neighbour list of the domain), a bond of rest
+    /// length l getting the stiffness `k(l)`.
+    fn cubic_lattice(
+        n: usize,
+        reach: f64,
+        k: impl Fn(f64) -> f64,
+        domain: Domain,
+    ) -> ParticleSystem {
         let mut particles = Particles::default();
         for i in 0..n * n * n {
             let site = [i % n, (i / n) % n, i / (n * n)].map(|c| 0.5 + c as f64);
             particles.push(site, 0.4, 1.0, 0.1, 0);
         }
-        let mut list = crate::particle::neighbor::NeighborList::new(1.01);
+        let mut list = crate::particle::neighbor::NeighborList::new(reach);
         list.build(
             &particles.position,
             &vec![0.0; n * n * n],
@@ -347,19 +381,19 @@ mod tests {
             |_, _| false,
         );
         let mut bonds = Bonds::default();
-        let stiffness = RotationalStiffness {
-            normal: k,
-            shear: 0.0,
-            twisting: 0.0,
-            bending: 0.0,
-        };
         for &[i, j] in &list.pairs {
             let pair = [i as usize, j as usize];
             let rest = domain.minimum_image(sub(
                 particles.position[pair[0]],
                 particles.position[pair[1]],
             ));
-            if norm(rest) < 1.01 {
+            if norm(rest) < reach {
+                let stiffness = RotationalStiffness {
+                    normal: k(norm(rest)),
+                    shear: 0.0,
+                    twisting: 0.0,
+                    bending: 0.0,
+                };
                 bonds.push_rest(
                     pair,
                     rest,
@@ -385,7 +419,7 @@ mod tests {
             Domain::periodic([0.0; 3], length),
             Domain::triclinic([0.0; 3], length, [1.0, -2.0, 1.0]).unwrap(),
         ] {
-            let mut sys = cubic_lattice(n, k, domain);
+            let mut sys = cubic_lattice(n, 1.01, |_| k, domain);
             assert_eq!(sys.bonds.len(), 3 * n * n * n, "{domain:?}");
             assert!(sys.check_bonds_fit_box().is_ok());
             sys.stretch_box([1.0 + strain, 1.0, 1.0]);
@@ -409,6 +443,59 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A simple cubic lattice of nearest-neighbour springs k₁ and face-diagonal springs k₂
+    /// (spacing a = 1) has C₄₄ = k₂/a and (C₁₁ − C₁₂)/2 = (k₁ + k₂)/(2a) (energy of the affine
+    /// bond extensions l n·ε·n). A simple shear F = I + γ e_a ⊗ e_b of the box (which tilts it,
+    /// [`Domain::deformed`]) with the sites mapped affinely leaves every site in balance and gives
+    /// σ_ab = C₄₄ γ in each plane; a pure shear (principal stretches) (C₁₁ − C₁₂)/2 · 2 ε.
+    #[test]
+    fn simple_shear_by_tilting_the_box_gives_c44_of_a_cubic_lattice() {
+        let (n, k1, k2, gamma) = (4, 3.0, 1.7, 1e-6);
+        let stiffness = |l: f64| if l < 1.2 { k1 } else { k2 };
+        let reference = cubic_lattice(n, 1.5, stiffness, Domain::periodic([0.0; 3], [n as f64; 3]));
+        assert_eq!(
+            reference.bonds.len(),
+            9 * n * n * n,
+            "3 edge and 6 face-diagonal bonds per site"
+        );
+        let strained = |f: [Vec3; 3]| {
+            let mut sys = reference.clone();
+            let lo = sys.domain.lo;
+            for x in &mut sys.particles.position {
+                let d = sub(*x, lo);
+                *x = std::array::from_fn(|r| lo[r] + (0..3).map(|c| f[r][c] * d[c]).sum::<f64>());
+            }
+            sys.domain = sys.domain.deformed(f);
+            sys.compute_forces(false);
+            for force in &sys.particles.force {
+                assert!(norm(*force) < 1e-12, "{force:?}");
+            }
+            sys.virial_stress().unwrap()
+        };
+        for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+            let mut f = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            f[a][b] = gamma;
+            let sigma = strained(f);
+            let c44 = 0.5 * (sigma[a][b] + sigma[b][a]) / gamma;
+            assert!((c44 / k2 - 1.0).abs() < 1e-5, "plane {a}{b}: {c44} vs {k2}");
+        }
+        let eps = 0.5 * gamma;
+        let sigma = strained([
+            [1.0 + eps, 0.0, 0.0],
+            [0.0, 1.0 - eps, 0.0],
+            [0.0, 0.0, 1.0],
+        ]);
+        let pure = (sigma[0][0] - sigma[1][1]) / (2.0 * gamma);
+        assert!((pure / (0.5 * (k1 + k2)) - 1.0).abs() < 1e-5, "{pure}");
+        // The sheared box is triclinic, tilted by γ L_b.
+        let mut f = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        f[1][2] = gamma;
+        assert_eq!(
+            reference.domain.deformed(f).tilt,
+            Some([0.0, 0.0, gamma * n as f64])
+        );
     }
 
     /// The box geometry of a triclinic box: widths V/|b × c|, …, fractional coordinates and the

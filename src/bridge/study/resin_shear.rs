@@ -1,11 +1,13 @@
-//! `[test] kind = "resin_shear"`: the shear modulus of a resin network by pure shear of its
-//! orthogonal periodic box (no grips; `resin_steps`): ε_a = γ/2, ε_b = −γ/2 in each coordinate
-//! plane (a, b), G_ab = (σ_aa − σ_bb)/(2γ) at static equilibrium, the shear modulus their
-//! mean (the random network is isotropic up to its sampling noise, reported as the spread).
-//! Three unit-strain solves of the same network give its E and ν along x as well (the elastic
-//! part of `resin_tension`, without breaking bonds).
-//! Simple shear would need a triclinic box. The bonds are calibrated on the dense reference
-//! network first (`calibration.*`).
+//! `[test] kind = "resin_shear"`: the shear modulus of a resin network by shearing its periodic
+//! box (no grips; `resin_steps`) in each coordinate plane (a, b), at static equilibrium:
+//! `mode = "pure"` (default) ε_a = γ/2, ε_b = −γ/2, G_ab = (σ_aa − σ_bb)/(2γ) (the box keeps
+//! its shape class); `mode = "simple"` F = I + γ e_a ⊗ e_b (the box tilted by γ L_b, as a lab's
+//! shear or LAMMPS's `fix deform xy`), G_ab = σ_ab/γ. The shear modulus is their mean over the
+//! three planes (the random network is isotropic up to its sampling noise, reported as the
+//! spread); the two modes measure (C₁₁ − C₁₂)/2 and C₄₄ of the network, equal for an isotropic
+//! one. Three unit-strain solves of the same network give its E and ν along x as well (the
+//! elastic part of `resin_tension`, without breaking bonds). The bonds are calibrated on the
+//! dense reference network first (`calibration.*`).
 
 use super::record::{Phase, Recorder};
 use super::resin_steps::{calibrate, elastic_x, network_summary, NetworkModel, Needs};
@@ -20,9 +22,23 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ResinShear {
-    /// Engineering shear strain γ of the pure shear (−), small: the bonds stay intact.
+    /// Engineering shear strain γ (−), small: the bonds stay intact.
     #[serde(default = "default_shear_strain")]
     pub shear_strain: f64,
+    /// Pure shear of the box's edges or simple shear by tilting it.
+    #[serde(default)]
+    pub mode: ShearMode,
+}
+
+/// How the box is sheared.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShearMode {
+    /// ε_a = γ/2, ε_b = −γ/2.
+    #[default]
+    Pure,
+    /// F = I + γ e_a ⊗ e_b.
+    Simple,
 }
 
 fn default_shear_strain() -> f64 {
@@ -77,8 +93,14 @@ impl Study for ResinShear {
         let mut model = NetworkModel::new(case, set, &elastic, summary.packed_particles)?;
         let mut history = History::new(&["step", "plane", "shear_strain", "shear_modulus_pa"]);
         let mut moduli = Vec::new();
+        // Planes xy, yz, zx (a simple shear takes a < b: xy, yz, xz).
         for (k, (a, b)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
-            let g = model.pure_shear_modulus(a, b, self.shear_strain)?;
+            let g = match self.mode {
+                ShearMode::Pure => model.pure_shear_modulus(a, b, self.shear_strain)?,
+                ShearMode::Simple => {
+                    model.simple_shear_modulus(a.min(b), a.max(b), self.shear_strain)?
+                }
+            };
             history.push(vec![k as f64, k as f64, self.shear_strain, g]);
             moduli.push(g);
             recorder.progress(Phase::LoadStep, k + 1, 6);

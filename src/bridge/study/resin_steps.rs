@@ -66,8 +66,10 @@ pub struct NetworkModel {
     /// Positions and box at zero strain.
     reference: Vec<Vec3>,
     reference_domain: Domain,
-    /// The box strains of the current state.
+    /// The box strains of the current state (the diagonal of `gradient`).
     pub strain: Vec3,
+    /// The box's displacement gradient H of the current state (F = I + H, upper triangular).
+    gradient: [Vec3; 3],
     /// Static-solve options; the force scale is set per state.
     opts: RelaxOptions,
     /// Sphere diameter of the force scale (m).
@@ -102,6 +104,7 @@ impl NetworkModel {
             reference: system.particles.position.clone(),
             reference_domain: set.domain(),
             strain: [0.0; 3],
+            gradient: [[0.0; 3]; 3],
             opts: RelaxOptions {
                 tolerance: case.particle.equilibrium_tolerance,
                 force_scale: 1.0,
@@ -116,23 +119,44 @@ impl NetworkModel {
 
     /// Moves to the box strains `target` (predictor of the module doc) and solves statics.
     pub fn solve_at(&mut self, target: Vec3) -> Result<(), StudyError> {
-        let old = norm(self.strain);
-        let s = if old > 0.0 { norm(target) / old } else { 0.0 };
+        let [x, y, z] = target;
+        self.solve_at_gradient([[x, 0.0, 0.0], [0.0, y, 0.0], [0.0, 0.0, z]])
+    }
+
+    /// Moves to the box displacement gradient `target` (H, upper triangular: the box and the
+    /// reference positions mapped by F = I + H about the box corner, [`Domain::deformed`]; the
+    /// fluctuation of the last state scaled by |H_new|/|H_old|, the predictor of the module
+    /// doc) and solves statics.
+    pub fn solve_at_gradient(&mut self, target: [Vec3; 3]) -> Result<(), StudyError> {
+        let magnitude = |h: &[Vec3; 3]| h.iter().flatten().map(|e| e * e).sum::<f64>().sqrt();
+        let old = magnitude(&self.gradient);
+        let s = if old > 0.0 {
+            magnitude(&target) / old
+        } else {
+            0.0
+        };
         let lo = self.reference_domain.lo;
+        let deformation = |h: &[Vec3; 3]| -> [Vec3; 3] {
+            std::array::from_fn(|k| {
+                std::array::from_fn(|j| if j == k { 1.0 + h[k][j] } else { h[k][j] })
+            })
+        };
+        let (f_old, f_new) = (deformation(&self.gradient), deformation(&target));
         let p = &mut self.system.particles;
         for (i, x) in p.position.iter_mut().enumerate() {
-            let xr = self.reference[i];
+            let d = sub(self.reference[i], lo);
             for k in 0..3 {
-                let affine_old = lo[k] + (1.0 + self.strain[k]) * (xr[k] - lo[k]);
-                let affine_new = lo[k] + (1.0 + target[k]) * (xr[k] - lo[k]);
+                let affine_old = lo[k] + (0..3).map(|j| f_old[k][j] * d[j]).sum::<f64>();
+                let affine_new = lo[k] + (0..3).map(|j| f_new[k][j] * d[j]).sum::<f64>();
                 x[k] = affine_new + s * (x[k] - affine_old);
             }
         }
         for q in &mut p.orientation {
             *q = from_rotation_vector(scale(to_rotation_vector(*q), s));
         }
-        self.system.domain = self.reference_domain.stretched(target.map(|e| 1.0 + e));
-        self.strain = target;
+        self.system.domain = self.reference_domain.deformed(f_new);
+        self.gradient = target;
+        self.strain = [target[0][0], target[1][1], target[2][2]];
         let kn = self
             .system
             .bonds
@@ -140,11 +164,12 @@ impl NetworkModel {
             .iter()
             .map(|k| k.normal)
             .fold(0.0, f64::max);
-        let strain_scale = target.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+        let strain_scale = target.iter().flatten().fold(0.0f64, |m, e| m.max(e.abs()));
         self.opts.force_scale = kn * self.diameter * strain_scale.max(1e-12);
         let report = self.system.solve_static(&self.opts).map_err(|e| {
             StudyError::Solver(format!(
-                "the network at box strains {target:?} did not reach equilibrium: {e}"
+                "the network at the box displacement gradient {target:?} did not reach \
+                 equilibrium: {e}"
             ))
         })?;
         self.iterations += report.steps;
@@ -204,6 +229,27 @@ impl NetworkModel {
         }
         self.system.domain = self.reference_domain;
         self.strain = [0.0; 3];
+        self.gradient = [[0.0; 3]; 3];
+    }
+
+    /// Simple shear in the plane (a, b), a < b: the box and the network sheared by
+    /// F = I + γ e_a ⊗ e_b (the box becomes triclinic: tilt γ L_b); G = ½(σ_ab + σ_ba)/γ (Pa).
+    pub fn simple_shear_modulus(
+        &mut self,
+        a: usize,
+        b: usize,
+        gamma: f64,
+    ) -> Result<f64, StudyError> {
+        assert!(
+            a < b,
+            "a simple shear of the box keeps F upper triangular: a < b"
+        );
+        let mut h = [[0.0; 3]; 3];
+        h[a][b] = gamma;
+        self.solve_at_gradient(h)?;
+        let s = self.state().stress;
+        self.reset();
+        Ok(0.5 * (s[a][b] + s[b][a]) / gamma)
     }
 
     /// Pure shear in the plane (a, b): ε_a = γ/2, ε_b = −γ/2; G = (σ_aa − σ_bb)/(2γ) (Pa).
