@@ -880,6 +880,40 @@ fn generate(case_path: &Path, out: &Path, vtk: Option<&Path>) -> Result<ExitCode
             serde_json::to_string_pretty(&summary).expect("plain numbers encode")
         );
     }
+    if let Some((resin, summary)) = case.infusion() {
+        let stem = out
+            .file_stem()
+            .map_or("fibers".into(), |s| s.to_string_lossy());
+        let resin_path = out.with_file_name(format!("{stem}_resin.json"));
+        let text = serde_json::to_string(resin).expect("plain numbers encode");
+        std::fs::write(&resin_path, text).map_err(|e| {
+            CliError::Command(format!("cannot write {}: {e}", resin_path.display()))
+        })?;
+        if let Some(path) = vtk {
+            let stem = path
+                .file_stem()
+                .map_or("fibers".into(), |s| s.to_string_lossy());
+            let network = ParticleSet {
+                positions: resin.positions.clone(),
+                radii: vec![resin.radius; resin.positions.len()],
+                material: resin.material.clone(),
+                periodic_box: resin.periodic_box,
+                bonds: resin.bonds.clone(),
+            };
+            write_network_vtk(&network, &path.with_file_name(format!("{stem}_resin.vtp")))?;
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(summary).expect("plain numbers encode")
+        );
+        eprintln!(
+            "{} resin particles, {} resin bonds, {} fiber-resin bonds written to {}",
+            resin.positions.len(),
+            resin.bonds.len(),
+            resin.fiber_bonds.len(),
+            resin_path.display()
+        );
+    }
     eprintln!(
         "{} fibers, {} points written to {}",
         fibers.fibers.len(),

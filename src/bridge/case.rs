@@ -29,7 +29,8 @@
 //! ```
 
 use super::convert::network::ResinSettings;
-use super::geometry::resin_network::ResinNetworkSummary;
+use super::geometry::infusion::{InfusedResin, InfusionSpec, InfusionSummary};
+use super::geometry::resin_network::{ResinNetworkError, ResinNetworkSummary};
 use super::geometry::spec::GeometrySpec;
 use super::geometry::weave::{WeaveLayout, WeaveSummary};
 use super::geometry::{FiberSet, ParticleSet};
@@ -244,6 +245,8 @@ struct CaseFile {
     ablation: Option<AblationSettings>,
     #[serde(default)]
     resin: Option<ResinSettings>,
+    #[serde(default)]
+    infusion: Option<InfusionSpec>,
 }
 
 /// What holds a body together while it ablates (`[ablation]`, read by the ablation test on
@@ -296,6 +299,8 @@ pub struct Case {
     /// The dense reference of a network: the same packing without pores, bonded within
     /// `resin.calibration_bonding_radius` (the bond constants are calibrated on it).
     reference_network: Option<ParticleSet>,
+    /// The resin of an infused fiber geometry (`[infusion]`) and its summary.
+    infusion: Option<(InfusedResin, InfusionSummary)>,
 }
 
 impl Case {
@@ -410,6 +415,26 @@ impl Case {
             Some((set, summary, reference)) => (Some((set, summary)), Some(reference)),
             None => (None, None),
         };
+        if resin.fiber_bond_conductance.is_some() && file.infusion.is_none() {
+            return Err(CaseError::new(
+                path,
+                "resin.fiber_bond_conductance",
+                "is the conductance of the fiber–resin bonds of an infused geometry: give \
+                 [infusion] or remove it"
+                    .into(),
+            ));
+        }
+        let infusion = match &file.infusion {
+            None => None,
+            Some(spec) => Some(infuse(
+                spec,
+                &geometry,
+                &fibers,
+                &file.material,
+                &resin,
+                path,
+            )?),
+        };
         if let GeometrySpec::File { .. } | GeometrySpec::Texgen(_) = geometry {
             let points = fibers.point_count() as f64;
             check_geometry_memory(
@@ -429,6 +454,7 @@ impl Case {
             ("damage", file.damage.is_some()),
             ("ablation", file.ablation.is_some()),
             ("resin", file.resin.is_some()),
+            ("infusion", file.infusion.is_some()),
         ]
         .into_iter()
         .filter_map(|(table, given)| given.then_some(table))
@@ -453,6 +479,7 @@ impl Case {
             weave,
             particles,
             reference_network,
+            infusion,
         };
         Ok(case)
     }
@@ -478,6 +505,12 @@ impl Case {
     /// `resin.calibration_bonding_radius`); `None` for fibers.
     pub fn reference_network(&self) -> Option<&ParticleSet> {
         self.reference_network.as_ref()
+    }
+
+    /// The resin of an infused fiber geometry (`[infusion]`) and its summary, built when the
+    /// case was parsed; `None` without `[infusion]`.
+    pub fn infusion(&self) -> Option<&(InfusedResin, InfusionSummary)> {
+        self.infusion.as_ref()
     }
 
     /// The layout of a generated weave (`[geometry] kind = "weave"`), `None` otherwise.
@@ -642,6 +675,64 @@ pub fn check_memory(path: &Path, field: &str, bytes: f64, what: &str) -> Result<
             format!("the case {m}: change `{field}` so the model fits"),
         )
     })
+}
+
+/// Builds the resin of `[infusion]` in the pore space of `fibers`: a fiber geometry only, the
+/// resin a known material, the sphere count within the memory limit; errors name the key.
+fn infuse(
+    spec: &InfusionSpec,
+    geometry: &GeometrySpec,
+    fibers: &FiberSet,
+    materials: &[Material],
+    resin: &ResinSettings,
+    path: &Path,
+) -> Result<(InfusedResin, InfusionSummary), CaseError> {
+    let key_error =
+        |e: ResinNetworkError| CaseError::new(path, &format!("infusion.{}", e.field), e.message);
+    if geometry.is_particles() {
+        return Err(CaseError::new(
+            path,
+            "infusion",
+            "[infusion] fills the pore space of fibers; a resin_network geometry has none: \
+             remove [infusion] or use a fiber geometry"
+                .into(),
+        ));
+    }
+    spec.check().map_err(key_error)?;
+    let material = material_named(materials, &spec.material).ok_or_else(|| {
+        let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+        CaseError::new(
+            path,
+            "infusion.material",
+            format!(
+                "unknown material `{}`; define it in a [[material]] table (known: {})",
+                spec.material,
+                known.join(", ")
+            ),
+        )
+    })?;
+    if let Some(rb) = resin.calibration_bonding_radius {
+        if rb < spec.diameter {
+            return Err(CaseError::new(
+                path,
+                "resin.calibration_bonding_radius",
+                format!(
+                    "must be at least the infusion diameter {:e} m (touching spheres are \
+                     bonded), got {rb:e} m",
+                    spec.diameter
+                ),
+            ));
+        }
+    }
+    let particles = spec.particles(fibers) as f64;
+    check_memory(
+        path,
+        "infusion.diameter",
+        memory::particle_bytes(particles),
+        &format!("{particles:.2e} resin particles"),
+    )?;
+    spec.build(fibers, material, resin.calibration_bonding_radius)
+        .map_err(key_error)
 }
 
 /// The material called `name` among `materials`.

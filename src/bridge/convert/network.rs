@@ -58,6 +58,9 @@ pub struct ResinSettings {
     /// Bonding radius (m) of the dense reference network the bonds are calibrated on (the same
     /// packing, no pores); default `geometry.bonding_radius`.
     pub calibration_bonding_radius: Option<f64>,
+    /// Conductance (W/K) of every fiber–resin bond of an infused geometry (`[infusion]`);
+    /// default the series rule of `bridge::study::conductivity_infused`.
+    pub fiber_bond_conductance: Option<f64>,
 }
 
 impl ResinSettings {
@@ -72,6 +75,7 @@ impl ResinSettings {
                 "calibration_bonding_radius",
                 self.calibration_bonding_radius,
             ),
+            ("fiber_bond_conductance", self.fiber_bond_conductance),
         ] {
             if let Some(v) = value {
                 positive(path, &format!("resin.{key}"), v)?;

@@ -9,6 +9,7 @@
 //! particle model; its conversion into one, with the bond constants calibrated on the dense
 //! network (issue 14 item 4), is not written yet.
 
+pub mod infusion;
 pub mod overlap;
 pub mod packing;
 pub mod resin_network;

@@ -71,19 +71,19 @@ fn default_start_packing_fraction() -> f64 {
 pub const MIN_PARTICLES: usize = 50;
 
 /// Relaxed states the packing may try before it gives up.
-const MAX_COMPRESSIONS: usize = 80;
+pub(crate) const MAX_COMPRESSIONS: usize = 80;
 
 /// Relative force residual of each relaxed state, in units of the contact force P_target D².
-const RELAX_TOLERANCE: f64 = 1e-3;
+pub(crate) const RELAX_TOLERANCE: f64 = 1e-3;
 
 /// FIRE steps per relaxed state.
-const MAX_RELAX_STEPS: usize = 400_000;
+pub(crate) const MAX_RELAX_STEPS: usize = 400_000;
 
 /// FIRE steps between two looks at the pressure of a relaxing state.
 const RELAX_ROUND: usize = 500;
 
 /// Packing-fraction step of the compression before the target pressure is first exceeded.
-const COMPRESSION_STEP: f64 = 0.02;
+pub(crate) const COMPRESSION_STEP: f64 = 0.02;
 
 /// A resin-network key that is out of range or a packing that failed: the key below `geometry`
 /// and what to do.
@@ -94,7 +94,7 @@ pub struct ResinNetworkError {
     pub message: String,
 }
 
-fn error(field: &'static str, message: String) -> ResinNetworkError {
+pub(crate) fn error(field: &'static str, message: String) -> ResinNetworkError {
     ResinNetworkError { field, message }
 }
 
@@ -219,19 +219,7 @@ impl ResinNetworkSpec {
         reference_bonding_radius: f64,
     ) -> Result<(ParticleSet, ResinNetworkSummary, ParticleSet), ResinNetworkError> {
         self.check()?;
-        let nu = resin.youngs_modulus / (2.0 * resin.shear_modulus) - 1.0;
-        if !(nu > -1.0 && nu < 0.5) {
-            return Err(error(
-                "material",
-                format!(
-                    "material `{}`: the Poisson ratio E/(2G) − 1 = {nu:.3} is outside (−1, 0.5): \
-                     check its youngs_modulus and shear_modulus",
-                    resin.name
-                ),
-            ));
-        }
-        let e_star = resin.youngs_modulus / (2.0 * (1.0 - nu * nu));
-        let packing = pack(self, 4.0 / 3.0 * e_star, resin.density)?;
+        let packing = pack(self, hertz_constant(resin)?, resin.density)?;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x9e37_79b9_7f4a_7c15);
         let (positions, pores) = cut_pores(
             &packing.positions,
@@ -312,6 +300,46 @@ impl ResinNetworkSpec {
     }
 }
 
+/// The frictionless, undamped Hertz contacts of a packing of spheres of diameter `d` with the
+/// Hertz constant `k_n` (Pa, [`hertz_constant`]), a neighbour skin of 0.2 d, and
+/// `chain_exclusion` (the pairs of one `fiber` id within it never touch).
+pub(crate) fn packing_contacts(k_n: f64, d: f64, chain_exclusion: usize) -> Contacts {
+    Contacts {
+        law: ContactLaw {
+            spring: NormalSpring::Hertz,
+            normal_stiffness: k_n,
+            tangential_stiffness: 0.0,
+            normal_damping: 0.0,
+            tangential_damping: 0.0,
+            friction: 0.0,
+            rolling_friction: 0.0,
+            cohesion: 0.0,
+            damping: Damping::Velocity,
+            limit_damping: false,
+        },
+        list: NeighborList::new(0.2 * d),
+        chain_exclusion,
+    }
+}
+
+/// The Hertz constant k_n = (4/3) E* of frictionless resin–resin contacts,
+/// E* = E / (2(1 − ν²)), ν = E/(2G) − 1 of the resin material (Pa); an error (at `material`)
+/// when ν is outside (−1, ½).
+pub(crate) fn hertz_constant(resin: &Material) -> Result<f64, ResinNetworkError> {
+    let nu = resin.youngs_modulus / (2.0 * resin.shear_modulus) - 1.0;
+    if !(nu > -1.0 && nu < 0.5) {
+        return Err(error(
+            "material",
+            format!(
+                "material `{}`: the Poisson ratio E/(2G) − 1 = {nu:.3} is outside (−1, 0.5): \
+                 check its youngs_modulus and shear_modulus",
+                resin.name
+            ),
+        ));
+    }
+    Ok(4.0 / 3.0 * resin.youngs_modulus / (2.0 * (1.0 - nu * nu)))
+}
+
 /// A jammed packing and its figures.
 struct Packing {
     positions: Vec<Vec3>,
@@ -347,22 +375,7 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
     }
     let mut sys = ParticleSystem::new(particles, Bonds::default(), BondLaw::Spring);
     sys.domain = Domain::periodic([0.0; 3], [l0; 3]);
-    sys.contacts = Some(Contacts {
-        law: ContactLaw {
-            spring: NormalSpring::Hertz,
-            normal_stiffness: k_n,
-            tangential_stiffness: 0.0,
-            normal_damping: 0.0,
-            tangential_damping: 0.0,
-            friction: 0.0,
-            rolling_friction: 0.0,
-            cohesion: 0.0,
-            damping: Damping::Velocity,
-            limit_damping: false,
-        },
-        list: NeighborList::new(0.2 * d),
-        chain_exclusion: 0,
-    });
+    sys.contacts = Some(packing_contacts(k_n, d, 0));
     let target = spec.pressure;
     let opts = RelaxOptions {
         tolerance: RELAX_TOLERANCE,
@@ -438,7 +451,7 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
 /// (an unjammed state relaxes to P = 0, slowly with the vanishing Hertz stiffness, and the
 /// pressure of a relaxing state falls). Returns whether the state was relaxed to the
 /// tolerance; counts the steps into `steps`; forces are evaluated at the returned state.
-fn relax_or_unjam(
+pub(crate) fn relax_or_unjam(
     sys: &mut ParticleSystem,
     opts: &RelaxOptions,
     target: f64,
@@ -556,7 +569,7 @@ fn contact_numbers(sys: &ParticleSystem) -> (f64, f64, f64) {
 /// Deletes the particles in random spherical pores of radius `pore_radius` until the fraction
 /// `porosity` of them is gone (the last pore takes the nearest particles still missing);
 /// returns the remaining positions (in their order) and the number of pores.
-fn cut_pores(
+pub(crate) fn cut_pores(
     positions: &[Vec3],
     domain: &Domain,
     pore_radius: f64,

@@ -203,7 +203,7 @@ fn default_flux_tolerance() -> f64 {
 
 impl TestKeys for Conductivity {
     const KIND: &'static str = "conductivity";
-    const TABLES: &'static [&'static str] = &["heat", "contact", "particle", "resin"];
+    const TABLES: &'static [&'static str] = &["heat", "contact", "particle", "resin", "infusion"];
     const LOAD: &'static str = "test.applied_strain";
     const PARTICLE_SET: bool = true;
 }
@@ -214,11 +214,14 @@ impl Study for Conductivity {
         if case.particle_set().is_some() {
             return super::conductivity_network::check(self, case, path);
         }
-        if case.given.contains(&"resin") {
+        if case.infusion().is_some() {
+            super::conductivity_infused::check(self, path)?;
+        } else if case.given.contains(&"resin") {
             return Err(CaseError::new(
                 path,
                 "resin",
-                "[resin] is read by the conductivity test only on a resin network; remove it"
+                "[resin] is read by the conductivity test only on a resin network or with \
+                 [infusion]; remove it"
                     .into(),
             ));
         }
@@ -273,7 +276,7 @@ impl Study for Conductivity {
         if self.strain_rate.is_some() {
             return super::conductivity_strain::run(self, case, fibers, recorder);
         }
-        let model = ThermalModel::build(
+        let mut model = ThermalModel::build(
             self,
             case.representation,
             &case.heat,
@@ -281,6 +284,12 @@ impl Study for Conductivity {
             &case.material,
             fibers,
         )?;
+        let resin = match case.infusion() {
+            Some((infused, _)) => Some(super::conductivity_infused::add_resin(
+                &mut model, self, case, fibers, infused,
+            )?),
+            None => None,
+        };
         let solution = model.solve(self, &case.heat, recorder)?;
         recorder.heat(&HeatFrame {
             positions: &model.positions,
@@ -290,7 +299,18 @@ impl Study for Conductivity {
             links: &model.links,
             conductance: &model.conductance,
         })?;
-        Ok(report(self, case.representation, &model, &solution))
+        let mut out = report(self, case.representation, &model, &solution);
+        if let (Some(heat), Some((_, summary))) = (&resin, case.infusion()) {
+            super::conductivity_infused::report(
+                heat,
+                summary,
+                self,
+                solution.heat_flow(),
+                model.length,
+                &mut out,
+            );
+        }
+        Ok(out)
     }
 }
 
@@ -483,6 +503,8 @@ pub(crate) struct ThermalModel {
     /// Σ k_i π r_i² ℓ_i / ℓ (W·m/K): the fibers' axial conductance per unit length if each
     /// conducted alone and straight, ℓ_i / ℓ the fraction of the axial extent fiber i covers.
     pub(crate) area_conductance: f64,
+    /// Σ π r_i² ℓ_i / ℓ (m²): the fibers' cross-section averaged along the axis.
+    pub(crate) fiber_section: f64,
     pub(crate) bonds: usize,
     pub(crate) contacts: usize,
     /// Total area (m²) and conductance (W/K) of the conducting contacts.
@@ -723,16 +745,17 @@ impl ThermalModel {
             .iter()
             .map(|&(lo, hi)| (hi - lo).max(0.0) / span)
             .collect();
+        let fiber_section = fibers
+            .fibers
+            .iter()
+            .zip(&covered)
+            .map(|(f, c)| PI * f.radius * f.radius * c)
+            .sum();
         let reference_area = test.reference_area.unwrap_or_else(|| {
             if test.direction.is_some() {
                 return cell_section(reference, &rods.radius, axis);
             }
-            fibers
-                .fibers
-                .iter()
-                .zip(&covered)
-                .map(|(f, c)| PI * f.radius * f.radius * c)
-                .sum()
+            fiber_section
         });
         let area_conductance = khat.iter().zip(&covered).map(|(k, c)| k * c).sum();
         let diffusion_time = khat
@@ -753,6 +776,7 @@ impl ThermalModel {
             length,
             reference_area,
             area_conductance,
+            fiber_section,
             bonds: rods.pairs.len(),
             contacts: found.count,
             contact_area: found.area,

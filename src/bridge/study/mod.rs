@@ -12,6 +12,7 @@
 //! ```
 //! and add the line `my_test::MyTest,` to `registry!` below (README: "Adding a study").
 
+pub mod conductivity_infused;
 pub mod conductivity_network;
 pub mod conductivity_strain;
 pub mod line_steps;
@@ -282,8 +283,10 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
 /// `[damage]`, `[[obstacle]]`) with lines.
 pub fn table_representation(table: &str) -> Option<Representation> {
     match table {
-        "particle" | "heat" | "resin" => Some(Representation::Particle),
-        "ablation" => None,
+        "particle" | "heat" => Some(Representation::Particle),
+        // `[resin]` is read on a network (particles only, refused at `representation`) and
+        // with `[infusion]` on either representation.
+        "ablation" | "resin" | "infusion" => None,
         _ => Some(Representation::Line),
     }
 }

@@ -528,9 +528,28 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
         .particle_set()
         .ok_or_else(|| StudyError::Input("the test runs on a resin network".into()))?;
     let reference = case.reference_network().expect("a network has a reference");
+    calibrate_on(
+        case,
+        reference,
+        &set.material,
+        summary.packed_particles,
+        needs,
+    )
+}
+
+/// [`calibrate`] on a given dense `reference` network of the resin `material` (a name), whose
+/// spheres share the box volume of `packed` spheres (the masses of the mechanical runs): the
+/// bulk reference of an infused geometry (`[infusion]`).
+pub fn calibrate_on(
+    case: &Case,
+    reference: &ParticleSet,
+    material: &str,
+    packed: usize,
+    needs: Needs,
+) -> Result<Calibration, StudyError> {
     let material = case
-        .material(&set.material)
-        .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", set.material)))?;
+        .material(material)
+        .ok_or_else(|| StudyError::Input(format!("unknown material `{material}`")))?;
     let targets = ResinTargets::new(&case.resin, material)?;
     if needs.strength && targets.tensile_strength.is_none() {
         return Err(StudyError::Input(
@@ -558,7 +577,6 @@ pub fn calibrate(case: &Case, needs: Needs) -> Result<Calibration, StudyError> {
     }
     let affine = affine_constants(reference, &targets);
     let s = bond_length_moment(reference);
-    let packed = summary.packed_particles;
     let elastic = |c: BondConstants| BondConstants {
         critical_force: f64::INFINITY,
         ..c
