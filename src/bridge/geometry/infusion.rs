@@ -91,6 +91,13 @@ pub const REFERENCE_PARTICLES: usize = 300;
 /// Obstacle sphere spacing along a fiber, in fiber radii.
 const OBSTACLE_SPACING: f64 = 0.5;
 
+/// Obstacle overlap (in resin radii) beyond which a resin sphere counts as squeezed into a
+/// gap between fibers narrower than its diameter, and is removed.
+pub const SQUEEZE: f64 = 0.05;
+
+/// Width of a bisection interval of the packing fraction below which its lower end is dropped.
+const BISECTION_FLOOR: f64 = 1e-5;
+
 /// Random placements tried per resin sphere before the pore space counts as too small.
 const MAX_ATTEMPTS: usize = 1000;
 
@@ -144,9 +151,12 @@ impl InfusedResin {
 /// The figures of an infusion, as `fibermech generate` prints them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InfusionSummary {
-    /// Resin spheres (after pores), and placed (before pores).
+    /// Resin spheres (after pores), and packed (before pores).
     pub particles: usize,
     pub packed_particles: usize,
+    /// Resin spheres removed while growing: squeezed into a fiber by more than [`SQUEEZE`] R
+    /// (a gap between fibers narrower than their diameter).
+    pub squeezed_particles: usize,
     /// The grown diameter D_J (m) and the bonding radius applied (m).
     pub resin_diameter_m: f64,
     pub bonding_radius_m: f64,
@@ -213,6 +223,64 @@ fn nearest_fiber(fibers: &FiberSet, domain: &Domain, x: Vec3) -> (usize, Vec3, f
         }
     }
     best
+}
+
+/// The packing system: `particles` (the first `obstacles` frozen, the resin after them) in the
+/// periodic `domain`, frictionless Hertz contacts of constant `k_n` (no fiber–fiber pairs).
+fn packing_system(
+    particles: Particles,
+    obstacles: usize,
+    k_n: f64,
+    diameter: f64,
+    domain: Domain,
+) -> ParticleSystem {
+    let mut sys = ParticleSystem::new(particles, Bonds::default(), BondLaw::Spring);
+    sys.domain = domain;
+    let frozen: Vec<usize> = (0..obstacles).collect();
+    sys.constrain(&frozen, Constraint::frozen());
+    sys.contacts = Some(packing_contacts(k_n, diameter, obstacles));
+    sys
+}
+
+/// The resin spheres (indices) that overlap a fiber obstacle by more than [`SQUEEZE`] × their
+/// radius: pressed into a gap between fibers narrower than their diameter, where they stay
+/// caged while growing and would carry the pressure alone.
+fn squeezed_resin(sys: &ParticleSystem, obstacles: usize) -> Vec<usize> {
+    let p = &sys.particles;
+    let c = sys.contacts.as_ref().expect("packing contacts");
+    let mut out: Vec<usize> = c
+        .list
+        .pairs
+        .iter()
+        .map(|&[i, j]| (i as usize, j as usize))
+        .filter(|&(i, j)| (i < obstacles) != (j < obstacles))
+        .filter(|&(i, j)| {
+            let overlap = p.radius[i] + p.radius[j]
+                - norm(sys.domain.minimum_image(sub(p.position[i], p.position[j])));
+            overlap > SQUEEZE * p.radius[i.max(j)]
+        })
+        .map(|(i, j)| i.max(j))
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The packing system without the resin spheres `removed` (sorted), at their current state.
+fn without(
+    sys: ParticleSystem,
+    removed: &[usize],
+    obstacles: usize,
+    k_n: f64,
+    diameter: f64,
+) -> ParticleSystem {
+    let p = &sys.particles;
+    let mut particles = Particles::default();
+    for i in (0..p.len()).filter(|i| removed.binary_search(i).is_err()) {
+        let fiber = if i < obstacles { 0 } else { 1 + particles.len() - obstacles };
+        particles.push(p.position[i], p.radius[i], p.mass[i], p.inertia[i], fiber);
+    }
+    packing_system(particles, obstacles, k_n, diameter, sys.domain)
 }
 
 impl InfusionSpec {
@@ -345,11 +413,7 @@ impl InfusionSpec {
                 placed += 1;
             }
         }
-        let mut sys = ParticleSystem::new(particles, Bonds::default(), BondLaw::Spring);
-        sys.domain = domain;
-        let frozen: Vec<usize> = (0..obstacles).collect();
-        sys.constrain(&frozen, Constraint::frozen());
-        sys.contacts = Some(packing_contacts(k_n, self.diameter, obstacles));
+        let mut sys = packing_system(particles, obstacles, k_n, self.diameter, domain);
         let d = self.diameter;
         let opts = RelaxOptions {
             tolerance: RELAX_TOLERANCE,
@@ -362,6 +426,7 @@ impl InfusionSpec {
         let target_box = self.pressure / to_resin;
         let (mut below, mut above): (Option<f64>, Option<f64>) = (None, None);
         let mut relaxation_steps = 0;
+        let mut squeezed = 0;
         let mut accepted = None;
         for compressions in 1..=MAX_COMPRESSIONS {
             let relaxed = relax_or_unjam(&mut sys, &opts, target_box, &mut relaxation_steps)
@@ -374,6 +439,13 @@ impl InfusionSpec {
                         ),
                     )
                 })?;
+            let trapped = squeezed_resin(&sys, obstacles);
+            if !trapped.is_empty() {
+                // Relax the rest again at the same radius.
+                squeezed += trapped.len();
+                sys = without(sys, &trapped, obstacles, k_n, d);
+                continue;
+            }
             let pressure = sys.pressure().expect("periodic box") * to_resin;
             if !relaxed {
                 below = Some(phi);
@@ -384,6 +456,13 @@ impl InfusionSpec {
                 break;
             } else {
                 below = Some(phi);
+            }
+            if let (Some(lo), Some(hi)) = (below, above) {
+                // A state left unrelaxed on the way up may have counted as below although it
+                // jams when relaxed from above: step down again.
+                if hi - lo < BISECTION_FLOOR {
+                    below = None;
+                }
             }
             let next = match (below, above) {
                 (Some(lo), Some(hi)) => 0.5 * (lo + hi),
@@ -419,6 +498,7 @@ impl InfusionSpec {
                 ),
             ));
         };
+        let n = sys.particles.len() - obstacles;
         let radius = radius_at(phi);
         let p = &sys.particles;
         let max_obstacle_overlap = sys
@@ -488,6 +568,7 @@ impl InfusionSpec {
         let summary = InfusionSummary {
             particles: count,
             packed_particles: n,
+            squeezed_particles: squeezed,
             resin_diameter_m: diameter,
             bonding_radius_m: bonding_radius,
             packing_fraction: n as f64 * sphere / pore_volume,
