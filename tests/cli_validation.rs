@@ -95,6 +95,7 @@ validation_cases!(
     particle_tension_im7,
     particle_torsion_im7,
     resin_dense_conductivity_phenolic,
+    infused_straight_fiber_phenolic,
     resin_dense_shear_phenolic,
     resin_dense_tension_phenolic,
     weave_compression_fiber_line_im7,

@@ -190,20 +190,13 @@ pub struct InfusionSummary {
     pub reference_bonds_per_particle: f64,
 }
 
-/// The nearest point of the polyline `points` to `x` (the segment endpoints clamped) and its
-/// distance: per segment t = clamp((x − a)·(b − a)/|b − a|², 0, 1), p = a + t (b − a).
-pub fn nearest_on_polyline(points: &[Vec3], x: Vec3) -> (Vec3, f64) {
-    let mut best = (points[0], f64::INFINITY);
-    for w in points.windows(2) {
-        let ab = sub(w[1], w[0]);
-        let t = (dot(sub(x, w[0]), ab) / dot(ab, ab)).clamp(0.0, 1.0);
-        let p = add(w[0], scale(ab, t));
-        let d = norm(sub(x, p));
-        if d < best.1 {
-            best = (p, d);
-        }
-    }
-    best
+/// The nearest point of the segment a–b to `x` and its distance:
+/// t = clamp((x − a)·(b − a)/|b − a|², 0, 1), p = a + t (b − a).
+fn nearest_on_segment(a: Vec3, b: Vec3, x: Vec3) -> (Vec3, f64) {
+    let ab = sub(b, a);
+    let t = (dot(sub(x, a), ab) / dot(ab, ab)).clamp(0.0, 1.0);
+    let p = add(a, scale(ab, t));
+    (p, norm(sub(x, p)))
 }
 
 /// The nearest fiber to `x` in the periodic `domain`: (fiber, centerline point in the image
@@ -214,8 +207,7 @@ fn nearest_fiber(fibers: &FiberSet, domain: &Domain, x: Vec3) -> (usize, Vec3, f
     for (f, fiber) in fibers.fibers.iter().enumerate() {
         for w in fiber.points.windows(2) {
             let shift = sub(sub(x, w[0]), domain.minimum_image(sub(x, w[0])));
-            let seg = [add(w[0], shift), add(w[1], shift)];
-            let (p, d) = nearest_on_polyline(&seg, x);
+            let (p, d) = nearest_on_segment(add(w[0], shift), add(w[1], shift), x);
             // The distance to the fiber's surface decides the nearest fiber.
             if d - fiber.radius < best.2 - fibers.fibers[best.0].radius {
                 best = (f, p, d);
@@ -277,7 +269,11 @@ fn without(
     let p = &sys.particles;
     let mut particles = Particles::default();
     for i in (0..p.len()).filter(|i| removed.binary_search(i).is_err()) {
-        let fiber = if i < obstacles { 0 } else { 1 + particles.len() - obstacles };
+        let fiber = if i < obstacles {
+            0
+        } else {
+            1 + particles.len() - obstacles
+        };
         particles.push(p.position[i], p.radius[i], p.mass[i], p.inertia[i], fiber);
     }
     packing_system(particles, obstacles, k_n, diameter, sys.domain)
