@@ -465,7 +465,7 @@ impl InfusionSpec {
                 (None, Some(hi)) => hi - COMPRESSION_STEP,
                 (_, None) => phi + COMPRESSION_STEP,
             };
-            if !(next < 0.74) {
+            if next.is_nan() || next >= 0.74 {
                 return Err(error(
                     "pressure",
                     format!(

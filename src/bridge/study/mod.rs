@@ -350,6 +350,13 @@ pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyErro
     if case.particle_set().is_some() {
         return resin_steps::export_network_deck(case, dir);
     }
+    if case.infusion().is_some() {
+        return Err(StudyError::Input(
+            "export-lammps of an infused geometry ([infusion]) is not written: the fiber–resin \
+             bonds have no mechanical constants yet; remove [infusion] to export the fibers"
+                .into(),
+        ));
+    }
     let model = LammpsModel {
         name: &case.name,
         materials: &case.material,
