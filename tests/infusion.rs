@@ -228,3 +228,14 @@ fn bad_infusion_keys_are_named() {
     ));
     assert!(e.contains("infusion") && e.contains("resin_network"), "{e}");
 }
+
+#[test]
+fn the_line_representation_conducts_in_parallel_too() {
+    // The same fiber as line nodes (11 nodes at the segments' ends): the resin bonds to the
+    // node nearest each fiber bond's point; the parallel rule holds as on the particle chain.
+    let text = case_text().replace("representation = \"particle\"", "representation = \"line\"");
+    let out = run(&parse(&text));
+    let ratio = out.get("conductivity_ratio_to_mixture_average").unwrap();
+    assert!((ratio - 1.0).abs() < 0.03, "{ratio}");
+    assert_eq!(out.get("nodes"), Some(11.0 + 846.0));
+}
