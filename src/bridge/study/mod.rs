@@ -12,6 +12,7 @@
 //! ```
 //! and add the line `my_test::MyTest,` to `registry!` below (README: "Adding a study").
 
+pub mod conductivity_infused;
 pub mod conductivity_network;
 pub mod conductivity_strain;
 pub mod line_steps;
@@ -282,8 +283,10 @@ fn check_tables_used(case: &Case, path: &Path, entry: &StudyKind) -> Result<(), 
 /// `[damage]`, `[[obstacle]]`) with lines.
 pub fn table_representation(table: &str) -> Option<Representation> {
     match table {
-        "particle" | "heat" | "resin" => Some(Representation::Particle),
-        "ablation" => None,
+        "particle" | "heat" => Some(Representation::Particle),
+        // `[resin]` is read on a network (particles only, refused at `representation`) and
+        // with `[infusion]` on either representation.
+        "ablation" | "resin" | "infusion" => None,
         _ => Some(Representation::Line),
     }
 }
@@ -346,6 +349,13 @@ fn contains_null(value: &serde_json::Value) -> bool {
 pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyError> {
     if case.particle_set().is_some() {
         return resin_steps::export_network_deck(case, dir);
+    }
+    if case.infusion().is_some() {
+        return Err(StudyError::Input(
+            "export-lammps of an infused geometry ([infusion]) is not written: the fiber–resin \
+             bonds have no mechanical constants yet; remove [infusion] to export the fibers"
+                .into(),
+        ));
     }
     let model = LammpsModel {
         name: &case.name,
