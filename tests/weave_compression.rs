@@ -120,6 +120,102 @@ fn plain_weave_cell_compacts_as_particles() {
     assert_eq!(set.fibers.len(), 4);
 }
 
+/// In plane (`final_length`): the cell shortened as a whole — the platens on the warp ends, the
+/// wefts' ends carried affinely about the mid-plane, two fixed confinement platens on the faces.
+/// On both representations the length falls while the platen and confinement pressures and the
+/// warp crimp rise at every step, and each weft end lands where the affine map of the whole
+/// closure puts it: x − x_m = (x₀ − x_m) h / h₀ (h the platen separation). Lines also: the
+/// crossings come into contact (0 as generated) and the holding springs carry a negligible force.
+fn assert_compacts_in_plane(out: &StudyOutput, text: &str) -> usize {
+    let col = |name: &str| out.history.column(name).unwrap();
+    let (h, p, pc, crimp) = (
+        col("thickness_m"),
+        col("pressure_pa"),
+        col("confinement_pressure_pa"),
+        col("crimp_warp"),
+    );
+    eprintln!("length {h:?}\npressure {p:?}\nconfinement {pc:?}\ncrimp {crimp:?}");
+    for k in 1..h.len() {
+        assert!(h[k] < h[k - 1], "length falls: {h:?}");
+        assert!(p[k] > p[k - 1], "pressure rises: {p:?}");
+        assert!(pc[k] > pc[k - 1], "confinement pressure rises: {pc:?}");
+        assert!(crimp[k] > crimp[k - 1], "warp crimp rises: {crimp:?}");
+    }
+    assert_eq!(out.get("crimp_warp").unwrap(), crimp[h.len() - 1]);
+    let case = parse_case(text, Path::new("test.toml")).unwrap();
+    let (before, after) = (&case.fibers().fibers, deformed(out).fibers);
+    // The platens' mid-plane: the cell's x centre (the weave's surface extent, symmetric).
+    let lo = before
+        .iter()
+        .flat_map(|f| f.points.iter().map(move |p| p[0] - f.radius))
+        .fold(f64::INFINITY, f64::min);
+    let hi = before
+        .iter()
+        .flat_map(|f| f.points.iter().map(move |p| p[0] + f.radius))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let middle = 0.5 * (lo + hi);
+    let ratio = h[h.len() - 1] / h[0];
+    let mut wefts = 0;
+    for (f0, f1) in before.iter().zip(&after) {
+        // (generated, deformed) end points: a particle chain has its own point count.
+        let ends = [
+            (f0.points[0], f1.points[0]),
+            (
+                f0.points[f0.points.len() - 1],
+                f1.points[f1.points.len() - 1],
+            ),
+        ];
+        if f0.points[0][0] - f0.radius > lo + f0.radius {
+            wefts += 1;
+            for (p0, p1) in ends {
+                let expected = middle + (p0[0] - middle) * ratio;
+                assert!(
+                    (p1[0] - expected).abs() < 1e-12 * hi,
+                    "weft end {} vs {expected}",
+                    p1[0]
+                );
+            }
+        }
+        // y and z of every end held.
+        for (p0, p1) in ends {
+            assert!((p1[1] - p0[1]).abs() < 1e-15 && (p1[2] - p0[2]).abs() < 1e-15);
+        }
+    }
+    wefts
+}
+
+#[test]
+fn plain_weave_cell_compacts_in_plane_as_lines() {
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"line\"\n{IM7}{WEAVE}\
+         [contact]\nmu_static = 0.2\nmu_kinetic = 0.2\n\
+         [test]\nkind = \"weave_compression\"\ndirection = \"in_plane\"\n\
+         final_length = 2.16e-4\nsteps = 4\n"
+    );
+    let out = run(&text);
+    assert_eq!(assert_compacts_in_plane(&out, &text), 2);
+    let contacts = out.history.column("fiber_contacts").unwrap();
+    assert!(contacts[contacts.len() - 1] > 0.0, "{contacts:?}");
+    let force = out.get("platen_force_n").unwrap();
+    assert!(out.get("holding_force_n").unwrap() < 1e-3 * force);
+}
+
+/// Particles (Hertz contacts with friction, Hertz walls): the same in-plane compaction. Here
+/// no sphere pair of different fibers overlaps at any step: the shortened warps bow outward
+/// onto the confinement walls, away from the wefts (README, weave_compression).
+#[test]
+fn plain_weave_cell_compacts_in_plane_as_particles() {
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"particle\"\n{IM7}{WEAVE}\
+         [particle]\nsphere_spacing = 1.0e-5\n\
+         [particle.contact]\nmodel = \"hertz\"\nfriction = 0.3\n\
+         [test]\nkind = \"weave_compression\"\ndirection = \"in_plane\"\n\
+         final_length = 2.16e-4\nsteps = 4\n"
+    );
+    let out = run(&text);
+    assert_eq!(assert_compacts_in_plane(&out, &text), 2);
+}
+
 /// Pressure control on lines: a Kynol fiber pressed to P has the separation of the penalty law
 /// at p = P A / L (A = (L + 2r) 2r, the fibers' projected surface): h = 2r + 2 (ḡ/2 − p/k), to
 /// the pressure tolerance 1e-3.
@@ -192,6 +288,20 @@ fn bad_weave_compression_input_names_the_field() {
     assert_eq!(e.field, "test.final_thickness", "{e}");
     let e = parse(&base.replace("3.5e-5", "-1.0")).unwrap_err();
     assert_eq!(e.field, "test.final_thickness", "{e}");
+    // The in-plane press takes final_length, the through-thickness one final_thickness.
+    let in_plane = base.replace("steps = 2", "steps = 2\ndirection = \"in_plane\"");
+    let e = parse(&in_plane).unwrap_err();
+    assert_eq!(e.field, "test.final_thickness", "{e}");
+    assert!(e.to_string().contains("final_length"), "{e}");
+    let e = parse(
+        &in_plane
+            .replace("final_thickness", "final_length")
+            .replace("3.5e-5", "-1.0"),
+    )
+    .unwrap_err();
+    assert_eq!(e.field, "test.final_length", "{e}");
+    let e = parse(&base.replace("steps = 2", "steps = 2\nfinal_length = 2e-4")).unwrap_err();
+    assert_eq!(e.field, "test.final_length", "{e}");
     let e = parse(&base.replace("steps = 2", "steps = 2\ndirection = \"sideways\"")).unwrap_err();
     assert!(e.field.starts_with("test"), "{e}");
     let e = parse(&base.replace("[contact]\n", "")).unwrap_err();

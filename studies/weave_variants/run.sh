@@ -4,8 +4,6 @@
 # as-generated cell's. Deforms the cell (weave_tighten, weave_compression), writing
 # out/<variant>/deformed_fibers.json, then runs each conductivity case on it.
 # Usage: studies/weave_variants/run.sh [path/to/fibermech]   (from the repository root)
-# The compressed variants need [test] kind = "weave_compression" (branch press): until it is
-# merged their rows say so.
 set -e
 bin=${1:-target/release/fibermech}
 dir=$(dirname "$0")

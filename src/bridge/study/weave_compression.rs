@@ -3,11 +3,14 @@
 //! platen pressure, on either representation: lines (implicit quasi-static Newton, fiber–fiber
 //! contact and friction of `[contact]`, the platens as rigid `Obstacle::Plane`s) or particles
 //! (static equilibrium of the bonded spheres with granular contacts and plane walls,
-//! [`crate::particle::wall`]). The compaction curve — thickness, pressure, fiber volume fraction
-//! and the contacts per step — and the deformed fibers as a fiber file.
+//! [`crate::particle::wall`]). In plane the whole cell is shortened: platens on the warp ends,
+//! the crossing yarns' ends carried affinely with them, the thickness held by two fixed
+//! confinement platens. The compaction curve — thickness, pressure, fiber volume fraction, the
+//! contacts and (for a weave) the crimp per step — and the deformed fibers as a fiber file.
 
 use super::line_steps::{contact_settings, newton_settings, solver_error};
 use super::record::{Phase, Recorder};
+use super::weave_tighten::Cell as YarnCell;
 use super::{check_steps, exactly_one, require_contact, Study, TestKeys};
 use crate::bridge::case::{positive, Case, CaseError, Representation};
 use crate::bridge::convert::export_lammps::LammpsRun;
@@ -34,7 +37,8 @@ pub enum PressDirection {
     /// Platens normal to z (the fabric's thickness).
     #[default]
     ThroughThickness,
-    /// Platens normal to x (along the warp yarns).
+    /// Platens normal to x (along the warp yarns), the cell shortened as a whole between two
+    /// fixed confinement platens normal to z.
     InPlane,
 }
 
@@ -47,12 +51,14 @@ impl PressDirection {
         }
     }
 
-    /// The in-plane axes (of x, y) parallel to the platens: the directions in which the fiber
-    /// ends are held.
+    /// The directions in which the fiber ends are held: through the thickness x, y (parallel
+    /// to the platens; the weave flattens freely); in plane y and z (the ends stay at their
+    /// height on the cell faces, where the symmetric confinement keeps a periodic fabric's
+    /// yarns: without it a pushed yarn end is free to flip through the thickness).
     pub fn held_axes(self) -> &'static [usize] {
         match self {
             PressDirection::ThroughThickness => &[0, 1],
-            PressDirection::InPlane => &[1],
+            PressDirection::InPlane => &[1, 2],
         }
     }
 
@@ -62,12 +68,20 @@ impl PressDirection {
             PressDirection::InPlane => "in_plane",
         }
     }
+
+    /// The key of the final platen separation in this direction.
+    fn separation_key(self) -> &'static str {
+        match self {
+            PressDirection::ThroughThickness => "final_thickness",
+            PressDirection::InPlane => "final_length",
+        }
+    }
 }
 
-/// `[test] kind = "weave_compression"`: exactly one of `final_thickness` (the platen separation
-/// at the last step, m) and `pressure` (the mean normal stress on the platen's projected area of
-/// the cell at the last step, Pa), reached in `steps` equal increments of separation or of
-/// pressure.
+/// `[test] kind = "weave_compression"`: exactly one of the final platen separation
+/// (`final_thickness` through the thickness, `final_length` in plane, m) and `pressure` (the
+/// mean normal stress on the platen's projected area of the cell at the last step, Pa), reached
+/// in `steps` equal increments of separation or of pressure.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WeaveCompression {
@@ -75,6 +89,9 @@ pub struct WeaveCompression {
     pub direction: PressDirection,
     #[serde(default)]
     pub final_thickness: Option<f64>,
+    /// In plane: the x-platen separation (the cell's length along the warp) at the last step.
+    #[serde(default)]
+    pub final_length: Option<f64>,
     #[serde(default)]
     pub pressure: Option<f64>,
     pub steps: usize,
@@ -95,9 +112,29 @@ impl TestKeys for WeaveCompression {
 impl Study for WeaveCompression {
     fn check(&self, case: &Case, path: &Path) -> Result<(), CaseError> {
         check_steps(path, self.steps)?;
+        let (own, other) = match self.direction {
+            PressDirection::ThroughThickness => (self.final_thickness, self.final_length),
+            PressDirection::InPlane => (self.final_length, self.final_thickness),
+        };
+        if other.is_some() {
+            let (wrong, fix) = match self.direction {
+                PressDirection::ThroughThickness => (
+                    "test.final_length",
+                    "is the cell's final length of an in-plane press (direction = \"in_plane\"): \
+                     through the thickness give test.final_thickness",
+                ),
+                PressDirection::InPlane => (
+                    "test.final_thickness",
+                    "is the final separation of a through-thickness press: in plane the platens \
+                     shorten the cell along the warp (the confinement holds the thickness), give \
+                     test.final_length",
+                ),
+            };
+            return Err(CaseError::new(path, wrong, fix.into()));
+        }
         exactly_one(
             path,
-            ("final_thickness", self.final_thickness),
+            (self.direction.separation_key(), own),
             ("pressure", self.pressure),
             "m, the final platen separation; Pa, the final platen pressure",
             |key, v| positive(path, key, v),
@@ -135,9 +172,18 @@ impl Study for WeaveCompression {
         self.steps
     }
 
-    /// The press by displacement (damped dynamics between moving platens in LAMMPS); a
-    /// pressure-controlled press is refused (LAMMPS has no closure search).
+    /// The through-thickness press by displacement (damped dynamics between moving platens in
+    /// LAMMPS); a pressure-controlled press is refused (LAMMPS has no closure search), and so
+    /// is the in-plane compaction (the deck does not carry the crossing yarns' ends).
     fn lammps_run(&self, case: &Case, fibers: &FiberSet) -> Result<Option<LammpsRun>, StudyError> {
+        if self.direction == PressDirection::InPlane {
+            return Err(StudyError::Input(
+                "export-lammps scripts the through-thickness weave_compression only (the \
+                 in-plane compaction moves the crossing yarns' ends with the platens, which the \
+                 deck does not script): use direction = \"through_thickness\""
+                    .into(),
+            ));
+        }
         let Some(final_thickness) = self.final_thickness else {
             return Err(StudyError::Input(
                 "export-lammps scripts weave_compression by displacement only: give \
@@ -162,10 +208,13 @@ impl Study for WeaveCompression {
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
         let cell = Cell::of(case, fibers, self.direction)?;
+        // The crimp reader of a generated weave with continuous yarns (a cut yarn has no path).
+        let yarns = case.weave().and_then(|l| YarnCell::of(l, fibers).ok());
+        let yarns = yarns.as_ref();
         let mut out = match case.representation {
             Representation::Line => {
                 let mut press = LinePress::new(case, fibers, self, &cell)?;
-                let mut out = compress(&mut press, self, &cell, recorder)?;
+                let mut out = compress(&mut press, self, &cell, yarns, recorder)?;
                 out.count("segments", press.solver.model.segments.len());
                 out.count("unknowns", press.solver.free_dofs());
                 out.count("newton_iterations", press.solver.iterations);
@@ -182,7 +231,7 @@ impl Study for WeaveCompression {
             }
             Representation::Particle => {
                 let mut press = ParticlePress::new(case, fibers, self, &cell)?;
-                let mut out = compress(&mut press, self, &cell, recorder)?;
+                let mut out = compress(&mut press, self, &cell, yarns, recorder)?;
                 out.count("particles", press.system.particles.len());
                 out.count("unknowns", 6 * press.system.particles.len());
                 out.count("bonds", press.system.bonds.len());
@@ -216,6 +265,12 @@ pub struct Cell {
     pub extent: [(f64, f64); 3],
     /// Yarn of each fiber, for a generated weave.
     pub yarn_of_fiber: Option<Vec<usize>>,
+    /// In plane: the cell's width L_y (m), the confinement platens' other side.
+    pub width: f64,
+    /// In plane, per fiber: carried with the platens (neither end within one radius of an
+    /// x-platen: a crossing yarn, whose ends the platens do not reach); empty through the
+    /// thickness.
+    pub carried: Vec<bool>,
 }
 
 impl Cell {
@@ -265,6 +320,18 @@ impl Cell {
             .iter()
             .map(|f| std::f64::consts::PI * f.radius * f.radius * f.length())
             .sum();
+        let on_platen = |x: f64, r: f64| x - r <= lower + r || x + r >= upper - r;
+        let carried = match direction {
+            PressDirection::ThroughThickness => Vec::new(),
+            PressDirection::InPlane => fibers
+                .fibers
+                .iter()
+                .map(|f| {
+                    let ends = [f.points[0], f.points[f.points.len() - 1]];
+                    !ends.iter().any(|p| on_platen(p[axis], f.radius))
+                })
+                .collect(),
+        };
         Ok(Cell {
             extent: [surface(0), surface(1), surface(2)],
             axis,
@@ -273,16 +340,21 @@ impl Cell {
             area,
             fiber_volume,
             yarn_of_fiber: layout.map(|l| l.yarn_of_fiber.clone()),
+            width: in_plane(1),
+            carried,
         })
     }
 
-    /// The outline of a platen whose plane passes through `at` along the axis: the rectangle of
-    /// the cell's extent in the two other directions.
-    fn platen_outline(&self, at: f64) -> [[f64; 3]; 4] {
-        let (b, c) = ((self.axis + 1) % 3, (self.axis + 2) % 3);
+    /// The outline of a platen with `normal` (a coordinate axis, either sign) whose plane
+    /// passes through `point`: the rectangle of the cell's extent in the two other directions.
+    fn platen_outline(&self, normal: [f64; 3], point: [f64; 3]) -> [[f64; 3]; 4] {
+        let axis = (0..3)
+            .max_by(|&i, &j| normal[i].abs().total_cmp(&normal[j].abs()))
+            .expect("three axes");
+        let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
         let corner = |u: f64, v: f64| {
             let mut p = [0.0; 3];
-            p[self.axis] = at;
+            p[axis] = point[axis];
             p[b] = u;
             p[c] = v;
             p
@@ -301,6 +373,8 @@ impl Cell {
 struct Reading {
     /// Mean normal force of the two platens on the fibers (N).
     platen_force: f64,
+    /// In plane: mean normal force of the two confinement platens (N); 0 through the thickness.
+    confinement_force: f64,
     fiber_contacts: usize,
     platen_contacts: usize,
     /// Newton iterations or relaxation steps of the step.
@@ -337,18 +411,22 @@ fn compress<P: Press>(
     press: &mut P,
     t: &WeaveCompression,
     cell: &Cell,
+    yarns: Option<&YarnCell>,
     recorder: &mut Recorder,
 ) -> Result<StudyOutput, StudyError> {
     let h0 = press.initial_separation();
-    if let Some(h) = t.final_thickness {
+    let final_separation = t.final_thickness.or(t.final_length);
+    if let Some(h) = final_separation {
         if h >= h0 {
             return Err(StudyError::Input(format!(
-                "test.final_thickness = {h:e} m does not compress the fibers: the platens start \
-                 {h0:e} m apart (the fibers' surfaces): give a smaller value"
+                "test.{} = {h:e} m does not compress the fibers: the platens start {h0:e} m \
+                 apart (the fibers' surfaces): give a smaller value",
+                t.direction.separation_key()
             )));
         }
     }
-    let columns = [
+    let in_plane = t.direction == PressDirection::InPlane;
+    let mut columns = vec![
         "step",
         "closure_m",
         "thickness_m",
@@ -359,14 +437,43 @@ fn compress<P: Press>(
         "platen_force_n",
         "iterations",
     ];
+    if in_plane {
+        columns.push("confinement_pressure_pa");
+    }
+    if yarns.is_some() {
+        columns.extend(["crimp_warp", "crimp_weft", "fabric_thickness_m"]);
+    }
+    // The yarns' crimp and the fibers' z extent of the current state (a generated weave).
+    let radius: Vec<f64> = press.deformed().fibers.iter().map(|f| f.radius).collect();
+    let points = |press: &P| -> Vec<Vec<[f64; 3]>> {
+        press.deformed().fibers.into_iter().map(|f| f.points).collect()
+    };
+    let initial_span = yarns.map(|y| y.spans(&points(press)));
+    let shape = |press: &P| {
+        yarns.zip(initial_span.as_ref()).map(|(y, span)| {
+            let s = y.measure(&points(press), &radius, span);
+            [s.crimp[0], s.crimp[1], s.thickness]
+        })
+    };
+    let extras = |confinement: f64, h: f64, shape: Option<[f64; 3]>| {
+        let mut row = Vec::new();
+        if in_plane {
+            row.push(confinement / (h * cell.width));
+        }
+        row.extend(shape.into_iter().flatten());
+        row
+    };
+    let initial_shape = shape(press);
     let mut history = History::new(&columns);
-    history.push(vec![0.0, 0.0, h0, 0.0, cell.volume_fraction(h0), 0.0, 0.0, 0.0, 0.0]);
+    let mut row = vec![0.0, 0.0, h0, 0.0, cell.volume_fraction(h0), 0.0, 0.0, 0.0, 0.0];
+    row.extend(extras(0.0, h0, initial_shape));
+    history.push(row);
     press.frame(recorder, cell)?;
     let mut closure = 0.0;
     let mut last = None;
     let mut previous_increment: Option<f64> = None;
     for k in 1..=t.steps {
-        let reading = match (t.final_thickness, t.pressure) {
+        let reading = match (final_separation, t.pressure) {
             (Some(h), _) => {
                 let next = (h0 - h) * k as f64 / t.steps as f64;
                 let r = press.press(next - closure)?;
@@ -396,7 +503,7 @@ fn compress<P: Press>(
                 "non-finite platen pressure at step {k}"
             )));
         }
-        history.push(vec![
+        let mut row = vec![
             k as f64,
             closure,
             h,
@@ -406,13 +513,28 @@ fn compress<P: Press>(
             reading.platen_contacts as f64,
             reading.platen_force,
             reading.iterations as f64,
-        ]);
+        ];
+        let now = shape(press);
+        row.extend(extras(reading.confinement_force, h, now));
+        history.push(row);
         press.frame(recorder, cell)?;
         recorder.progress(Phase::LoadStep, k, t.steps);
-        last = Some((h, pressure, reading));
+        last = Some((h, pressure, reading, now));
     }
-    let (h, pressure, reading) = last.expect("at least one step");
+    let (h, pressure, reading, final_shape) = last.expect("at least one step");
     let mut out = StudyOutput::default();
+    if in_plane {
+        out.set(
+            "confinement_pressure_pa",
+            reading.confinement_force / (h * cell.width),
+        );
+    }
+    if let (Some(a), Some(b)) = (initial_shape, final_shape) {
+        for (c, key) in ["crimp_warp", "crimp_weft", "fabric_thickness_m"].iter().enumerate() {
+            out.set(&format!("initial_{key}"), a[c]);
+            out.set(key, b[c]);
+        }
+    }
     out.set("initial_thickness_m", h0);
     out.set("final_thickness_m", h);
     out.set("final_pressure_pa", pressure);
@@ -530,7 +652,10 @@ struct LinePress {
     loading: Loading,
     axis: usize,
     separation: f64,
-    /// The platen normals (into the fibers): +axis for the lower, −axis for the upper.
+    /// In plane: (x DOF, node) of each carried fiber end, moved affinely with the platens.
+    carried: Vec<(usize, usize)>,
+    /// The platens' normals (into the fibers), in the contact's obstacle order.
+    normals: Vec<[f64; 3]>,
     fibers: FiberSet,
 }
 
@@ -540,7 +665,9 @@ impl LinePress {
     /// every fiber's end nodes held in the in-plane directions parallel to the platens (x, y
     /// through the thickness; y in plane), the twist of its first segment held, and weak springs
     /// on the other position DOFs of every node over each load step (the rigid-body motions of a
-    /// fiber not yet touching anything).
+    /// fiber not yet touching anything). In plane also: the x DOF of each carried fiber end
+    /// prescribed (moved affinely with the platens, [`affine_shift`]) and two fixed confinement
+    /// platens normal to z at the fibers' surfaces plus ḡ.
     fn new(
         case: &Case,
         fibers: &FiberSet,
@@ -563,40 +690,49 @@ impl LinePress {
             .unwrap_or(1e-6 * longest.1 / (longest.0 * longest.2 as f64));
         let held = t.direction.held_axes();
         let mut loading = Loading::default();
-        for block in &model.fibers {
+        let mut carried = Vec::new();
+        for (f, block) in model.fibers.iter().enumerate() {
             let (first, last) = (block.nodes.start, block.nodes.end - 1);
+            let carries = cell.carried.get(f).copied().unwrap_or(false);
             for n in block.nodes.clone() {
                 let d = model.node_dof[n];
+                let end = n == first || n == last;
                 for c in 0..3 {
-                    if !held.contains(&c) {
+                    if held.contains(&c) {
+                        if end {
+                            loading.fixed.push(d + c);
+                        }
+                    } else if end && carries && c == cell.axis {
+                        loading.prescribed.push((d + c, 0.0));
+                        carried.push((d + c, n));
+                    } else {
                         loading.springs.push((d + c, hold));
-                    } else if n == first || n == last {
-                        loading.fixed.push(d + c);
                     }
                 }
             }
             loading.fixed.push(model.twist_dof[block.segments.start]);
         }
         let gap = settings.regularisation_gap;
+        // (point, normal) of each platen.
+        let plane = |axis: usize, at: f64, sign: f64| {
+            let mut point = [0.0; 3];
+            let mut normal = [0.0; 3];
+            point[axis] = at;
+            normal[axis] = sign;
+            (point, normal)
+        };
         let (lower, upper) = (cell.lower - gap, cell.upper + gap);
-        let unit = |s: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { s } else { 0.0 });
-        let at = |x: f64| std::array::from_fn::<f64, 3, _>(|c| if c == cell.axis { x } else { 0.0 });
-        let platens = vec![
-            (
-                Obstacle::Plane {
-                    point: at(lower),
-                    normal: unit(1.0),
-                },
-                [0.0; 3],
-            ),
-            (
-                Obstacle::Plane {
-                    point: at(upper),
-                    normal: unit(-1.0),
-                },
-                [0.0; 3],
-            ),
-        ];
+        let mut planes = vec![plane(cell.axis, lower, 1.0), plane(cell.axis, upper, -1.0)];
+        if t.direction == PressDirection::InPlane {
+            let (z_lo, z_hi) = cell.extent[2];
+            planes.push(plane(2, z_lo - gap, 1.0));
+            planes.push(plane(2, z_hi + gap, -1.0));
+        }
+        let normals = planes.iter().map(|p| p.1).collect();
+        let platens = planes
+            .into_iter()
+            .map(|(point, normal)| (Obstacle::Plane { point, normal }, [0.0; 3]))
+            .collect();
         let contact = Contact::new(&model, &state, settings, platens);
         let solver = Solver::new(model, state, loading.clone(), newton_settings(case))
             .with_contact(contact);
@@ -605,9 +741,18 @@ impl LinePress {
             loading,
             axis: cell.axis,
             separation: upper - lower,
+            carried,
+            normals,
             fibers: fibers.clone(),
         })
     }
+}
+
+/// The displacement along the platen normal of a point at `x` when the platens at `lower` and
+/// `upper` close by `closure`, the cell shortened affinely about its mid-plane:
+/// x' − x = −(x − x_m) Δ / (upper − lower), x_m = (lower + upper)/2.
+fn affine_shift(x: f64, lower: f64, upper: f64, closure: f64) -> f64 {
+    -(x - 0.5 * (lower + upper)) * closure / (upper - lower)
 }
 
 impl Press for LinePress {
@@ -626,17 +771,34 @@ impl Press for LinePress {
     }
 
     fn press(&mut self, closure: f64) -> Result<Reading, StudyError> {
+        let axis = self.axis;
         let half = |s: f64| {
-            std::array::from_fn::<f64, 3, _>(|c| if c == self.axis { s * 0.5 * closure } else { 0.0 })
+            std::array::from_fn::<f64, 3, _>(|c| if c == axis { s * 0.5 * closure } else { 0.0 })
         };
+        let contact = self.solver.contact().expect("built with contact");
+        let obstacles = contact.committed_obstacles();
+        let (lower, upper) = (obstacles[0].point()[axis], obstacles[1].point()[axis]);
+        let mut motion = vec![[0.0; 3]; obstacles.len()];
+        motion[0] = half(1.0);
+        motion[1] = half(-1.0);
+        let mut loading = self.loading.clone();
+        let (model, state) = (&self.solver.model, &self.solver.state);
+        loading.prescribed = self
+            .carried
+            .iter()
+            .map(|&(d, n)| {
+                let x = model.position(state, n)[axis];
+                (d, affine_shift(x, lower, upper, closure))
+            })
+            .collect();
         let before = self.solver.iterations;
         self.solver
-            .start_stage_moving_obstacles(self.loading.clone(), &[half(1.0), half(-1.0)])
+            .start_stage_moving_obstacles(loading, &motion)
             .map_err(|e| StudyError::Solver(e.to_string()))?;
         self.solver.solve_to(1.0).map_err(solver_error)?;
         let contact = self.solver.contact().expect("built with contact");
         let readings = contact.readings(&self.solver.model, &self.solver.state);
-        let mut force = [0.0; 2];
+        let mut force = vec![0.0; obstacles.len()];
         let mut pairs = HashSet::new();
         let mut platen = HashSet::new();
         for r in &readings {
@@ -646,12 +808,16 @@ impl Press for LinePress {
                 }
                 Touching::Obstacle { segment, obstacle } => {
                     force[obstacle] += r.normal_force;
-                    platen.insert((segment, obstacle));
+                    if obstacle < 2 {
+                        platen.insert((segment, obstacle));
+                    }
                 }
             }
         }
+        let confinement = force.get(2..).map_or(0.0, |f| f.iter().sum::<f64>());
         Ok(Reading {
             platen_force: 0.5 * (force[0] + force[1]),
+            confinement_force: 0.5 * confinement,
             fiber_contacts: pairs.len(),
             platen_contacts: platen.len(),
             iterations: self.solver.iterations - before,
@@ -664,7 +830,8 @@ impl Press for LinePress {
         let outlines: Vec<_> = contact
             .committed_obstacles()
             .iter()
-            .map(|o| cell.platen_outline(o.point()[self.axis]))
+            .zip(&self.normals)
+            .map(|(o, &normal)| cell.platen_outline(normal, o.point()))
             .collect();
         recorder.platens(&outlines)
     }
@@ -692,6 +859,8 @@ struct ParticlePress {
     fibers: FiberSet,
     axis: usize,
     separation: f64,
+    /// In plane: the end spheres of the carried fibers, moved affinely with the platens.
+    carried: Vec<usize>,
     spacing: f64,
     tolerance: f64,
     max_steps: usize,
@@ -702,7 +871,10 @@ impl ParticlePress {
     /// The bonded-sphere model of the fibers with its granular contacts, and two walls with the
     /// same normal law at the fibers' surfaces (touching, unloaded). Supports: every fiber's end
     /// spheres held in the in-plane directions parallel to the walls (as for lines); a sphere
-    /// touching nothing stays where it is (the relaxation moves only loaded spheres).
+    /// touching nothing stays where it is (the relaxation moves only loaded spheres). In plane
+    /// also: the end spheres of the carried fibers held along x too (moved affinely with the
+    /// platens, [`affine_shift`]) and two fixed confinement walls normal to z at the spheres'
+    /// surfaces.
     fn new(
         case: &Case,
         fibers: &FiberSet,
@@ -726,13 +898,36 @@ impl ParticlePress {
         system.constrain(
             &ends,
             Constraint {
-                fixed_translation: held,
+                fixed_translation: held.clone(),
                 ..Constraint::default()
             },
         );
+        let carried: Vec<usize> = model
+            .fiber_ranges
+            .iter()
+            .zip(&cell.carried)
+            .filter(|(_, &c)| c)
+            .flat_map(|(r, _)| [r.start, r.end - 1])
+            .collect();
+        if !carried.is_empty() {
+            let mut axes = held;
+            axes.push(Constraint::AXES[cell.axis]);
+            system.constrain(
+                &carried,
+                Constraint {
+                    fixed_translation: axes,
+                    ..Constraint::default()
+                },
+            );
+        }
         // The spheres' own extent along the axis (sphere_diameter may differ from the fiber's).
         let p = &system.particles;
         system.walls = platens(&p.position, &p.radius, cell.axis, law).to_vec();
+        if t.direction == PressDirection::InPlane {
+            system
+                .walls
+                .extend(platens(&p.position, &p.radius, 2, law));
+        }
         let separation = system.walls[1].point[cell.axis] - system.walls[0].point[cell.axis];
         system.hold_friction_reference();
         Ok(ParticlePress {
@@ -741,6 +936,7 @@ impl ParticlePress {
             fibers: fibers.clone(),
             axis: cell.axis,
             separation,
+            carried,
             spacing: model.spacing.iter().cloned().fold(f64::INFINITY, f64::min),
             tolerance: case.particle.equilibrium_tolerance,
             max_steps: case.particle.max_relaxation_steps,
@@ -768,6 +964,14 @@ impl Press for ParticlePress {
     /// is the wall force on one sphere at the overlap of half the closure.
     fn press(&mut self, closure: f64) -> Result<Reading, StudyError> {
         let axis = self.axis;
+        let (lower, upper) = (
+            self.system.walls[0].point[axis],
+            self.system.walls[1].point[axis],
+        );
+        for &i in &self.carried {
+            let x = &mut self.system.particles.position[i][axis];
+            *x += affine_shift(*x, lower, upper, closure);
+        }
         self.system.walls[0].point[axis] += 0.5 * closure;
         self.system.walls[1].point[axis] -= 0.5 * closure;
         let p = &self.system.particles;
@@ -787,8 +991,10 @@ impl Press for ParticlePress {
         self.system.commit_friction();
         self.relaxation_steps += report.steps;
         let walls = self.system.wall_reactions();
+        let confinement: f64 = walls[2..].iter().map(|w| w.0).sum();
         Ok(Reading {
             platen_force: 0.5 * (walls[0].0 + walls[1].0),
+            confinement_force: 0.5 * confinement,
             fiber_contacts: self.system.active_contacts(),
             platen_contacts: walls[0].1 + walls[1].1,
             iterations: report.steps,
@@ -801,7 +1007,7 @@ impl Press for ParticlePress {
             .system
             .walls
             .iter()
-            .map(|w| cell.platen_outline(w.point[self.axis]))
+            .map(|w| cell.platen_outline(w.normal, w.point))
             .collect();
         recorder.platens(&outlines)
     }

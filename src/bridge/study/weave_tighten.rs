@@ -194,8 +194,9 @@ impl Study for WeaveTighten {
 }
 
 /// What the weave's layout says about each fiber: its yarn, the yarn's direction and axis, and
-/// whether it is pulled; the yarns of each direction with fibers.
-struct Cell {
+/// whether it is pulled; the yarns of each direction with fibers. Also the crimp reader of
+/// `weave_compression`.
+pub(super) struct Cell {
     /// Per fiber: its yarn (index into `layout.paths`).
     yarn: Vec<usize>,
     /// Per yarn: direction (None for a yarn without fibers).
@@ -215,7 +216,7 @@ struct Cell {
 
 impl Cell {
     /// Checks that every fiber runs from one cell face to the other (no pieces of a cut yarn).
-    fn of(layout: &WeaveLayout, fibers: &FiberSet) -> Result<Cell, String> {
+    pub(super) fn of(layout: &WeaveLayout, fibers: &FiberSet) -> Result<Cell, String> {
         let paths = &layout.paths;
         let mut cell = Cell {
             yarn: layout.yarn_of_fiber.clone(),
@@ -296,7 +297,12 @@ impl Cell {
 
     /// The readings of a deformed state: (crimp_warp, crimp_weft), the cell sides (L_x, L_y)
     /// and the thickness.
-    fn measure(&self, points: &[Vec<[f64; 3]>], radius: &[f64], initial_span: &[f64]) -> Shape {
+    pub(super) fn measure(
+        &self,
+        points: &[Vec<[f64; 3]>],
+        radius: &[f64],
+        initial_span: &[f64],
+    ) -> Shape {
         let mut crimp = [(0.0, 0usize); 2];
         let mut growth = [(0.0, 0usize); 2];
         for y in self.read_yarns() {
@@ -326,7 +332,7 @@ impl Cell {
     }
 
     /// Each yarn's span (projected length) in the state `points`.
-    fn spans(&self, points: &[Vec<[f64; 3]>]) -> Vec<f64> {
+    pub(super) fn spans(&self, points: &[Vec<[f64; 3]>]) -> Vec<f64> {
         (0..self.fibers.len())
             .map(|y| {
                 if self.fibers[y].is_empty() {
@@ -362,10 +368,10 @@ impl Cell {
 }
 
 /// The shape readings of one state.
-struct Shape {
-    crimp: [f64; 2],
-    sides: [f64; 2],
-    thickness: f64,
+pub(super) struct Shape {
+    pub crimp: [f64; 2],
+    pub sides: [f64; 2],
+    pub thickness: f64,
 }
 
 /// The point of the polyline `points` at axial coordinate t (index `a`), interpolated on the
