@@ -25,6 +25,13 @@ for variant in tightened compressed_through_thickness compressed_in_plane; do
         --quantity conductivity_w_per_mk,normalized_conductivity |
         awk -v v=$variant 'NR > 1 { printf "| %s | %s | %s |\n", v, $2, $3 }'
 done
+# The in-plane compressed cell along the weft, across the press (the square as-generated cell
+# conducts the same along the weft as along the warp: k_ref).
+if [ -f "$dir/out/compressed_in_plane/deformed_fibers.json" ]; then
+    "$bin" sweep "$dir/conductivity_compressed_in_plane.toml" --set test.direction=weft \
+        --quantity conductivity_w_per_mk |
+        awk -v r="$k_ref" 'NR > 1 { printf "| compressed_in_plane, k weft | %s | %.4f |\n", $2, $2 / r }'
+fi
 # The same chain as particles (as-generated and tightened).
 "$bin" run "$dir/conductivity_as_generated_particle.toml" --out "$dir/out/as_generated_particle_k" > /dev/null 2>&1
 k_ref=$(k_of "$dir/out/as_generated_particle_k")
