@@ -29,7 +29,23 @@ pub enum LinearSolveError {
     Singular(String),
     #[error("the linear solve gave a non-finite correction (singular tangent)")]
     NonFinite,
+    #[error(
+        "the block-preconditioned BiCGSTAB did not converge and the Cholesky factor of this \
+         contact-coupled tangent would hold {0} values, more than the {1} a direct \
+         factorization may: not tried"
+    )]
+    DirectTooLarge(usize, usize),
 }
+
+/// Most values the Cholesky factor of a contact-coupled tangent may hold (V, from the symbolic
+/// analysis of its pattern) for the Cholesky fallbacks (the whole companion, the whole matrix)
+/// to be tried: 2.4 GB of f64. Beyond it the solve fails and Newton cuts the step.
+pub const DIRECT_MAX_VALUES: usize = 300_000_000;
+/// LU of a contact-coupled tangent is tried only while `LU_FILL` V ≤ [`DIRECT_MAX_VALUES`]: its
+/// pivoting fills in beyond the Cholesky pattern. Measured on the 4 × 4 plain cell of 19 fibers
+/// per yarn (354,768 unknowns, 30.2 M nonzeros, V = 2.29e8): LU went from 2.7 GB to the 14 GB
+/// cap (more than 6 V) and failed on memory.
+pub const LU_FILL: usize = 8;
 
 /// Which factorization solved the last system.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,6 +104,9 @@ pub struct SparseTangent {
     /// Values of a symmetric positive definite approximation of the matrix on the same pattern
     /// (empty: none); set with [`SparseTangent::split_companion`] before the non-symmetric terms.
     companion: Vec<f64>,
+    /// Values of the Cholesky factor of the pattern (symbolic analysis; computed once, for a
+    /// contact-coupled pattern whose block-preconditioned solve failed).
+    direct_values: Option<usize>,
     /// Pattern and symbolic factorization of the block-diagonal (per fiber) part, when the
     /// matrix couples several blocks (contact); see [`SparseTangent::set_blocks`].
     block_part: Option<BlockPart>,
@@ -124,6 +143,7 @@ impl SparseTangent {
             values: vec![0.0; nnz],
             symmetric: true,
             companion: Vec::new(),
+            direct_values: None,
             block_part: None,
             llt: None,
             lu: None,
@@ -224,6 +244,34 @@ impl SparseTangent {
             }
         }
         true
+    }
+
+    /// Refuses a direct factorization whose Cholesky factor would hold more than `limit`
+    /// values (the pattern's symbolic analysis with faer's default fill-reducing ordering,
+    /// computed once per pattern).
+    fn direct_allowed(&mut self, limit: usize) -> Result<(), LinearSolveError> {
+        let values = match self.direct_values {
+            Some(v) => v,
+            None => self.direct_factor_values()?,
+        };
+        if values > limit {
+            return Err(LinearSolveError::DirectTooLarge(values, limit));
+        }
+        Ok(())
+    }
+
+    fn direct_factor_values(&mut self) -> Result<usize, LinearSolveError> {
+        let t = Instant::now();
+        let symbolic = faer::sparse::linalg::cholesky::factorize_symbolic_cholesky(
+            self.pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| LinearSolveError::SymbolicCholesky(format!("{e:?}")))?;
+        self.times.symbolic += t.elapsed().as_secs_f64();
+        self.direct_values = Some(symbolic.len_val());
+        Ok(symbolic.len_val())
     }
 
     /// The symbolic Cholesky analysis of the pattern (computed once).
@@ -337,8 +385,14 @@ impl SparseTangent {
         let mut iterative = self.block_preconditioned_bicgstab(&rhs);
         if iterative.is_some() {
             self.times.block_preconditioned_solves += 1;
-        } else if !self.symmetric && self.companion.len() == self.values.len() {
-            iterative = self.preconditioned_bicgstab(&rhs);
+        } else {
+            // Every fallback factorizes the whole contact-coupled matrix.
+            if self.block_part.is_some() {
+                self.direct_allowed(DIRECT_MAX_VALUES)?;
+            }
+            if !self.symmetric && self.companion.len() == self.values.len() {
+                iterative = self.preconditioned_bicgstab(&rhs);
+            }
         }
         if let Some((x, iterations)) = iterative {
             let x: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
@@ -365,6 +419,9 @@ impl SparseTangent {
                 Factorization::Cholesky
             }
             None => {
+                if self.block_part.is_some() {
+                    self.direct_allowed(DIRECT_MAX_VALUES / LU_FILL)?;
+                }
                 let t2 = Instant::now();
                 if self.lu.is_none() {
                     self.lu = Some(
@@ -611,6 +668,28 @@ mod tests {
     /// Two coupled blocks whose block-diagonal part is indefinite (tridiag(−1, 1.9, −1) of 20
     /// has eigenvalues 1.9 − 2 cos(kπ/21), the lowest two negative): the block factor of the
     /// shifted part preconditions BiCGSTAB on the true matrix, without a full factorization.
+    #[test]
+    fn a_direct_factor_beyond_the_limit_is_refused() {
+        // A path graph (tridiagonal) in two blocks: its Cholesky factor has no fill, 2n − 1
+        // values under a minimum-degree ordering.
+        let n = 40usize;
+        let mut entries = Vec::new();
+        for i in 0..n {
+            for j in i.saturating_sub(1)..(i + 2).min(n) {
+                entries.push((i, j));
+            }
+        }
+        let mut m = SparseTangent::new(n, entries);
+        m.set_blocks(&(0..n).map(|i| i / 20).collect::<Vec<_>>());
+        assert!(m.direct_allowed(2 * n - 1).is_ok());
+        let e = m.direct_allowed(2 * n - 2).unwrap_err();
+        assert!(
+            matches!(e, LinearSolveError::DirectTooLarge(v, _) if v == 2 * n - 1),
+            "{e}"
+        );
+        assert!(e.to_string().contains("79 values"), "{e}");
+    }
+
     #[test]
     fn an_indefinite_block_part_is_shifted_not_factorized_whole() {
         let (n, half) = (40usize, 20usize);
