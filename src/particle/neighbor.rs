@@ -28,34 +28,31 @@ impl Domain {
     /// smallest width ([`Domain::widths`]).
     #[inline(always)]
     pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
-        if let Some([xy, xz, yz]) = self.tilt {
-            let [lx, ly, lz] = self.length.map(|l| l.expect("a triclinic box is periodic"));
-            let n = image_shift(d[2] / lz);
-            d = [d[0] - n * xz, d[1] - n * yz, d[2] - n * lz];
-            let n = image_shift(d[1] / ly);
-            d = [d[0] - n * xy, d[1] - n * ly, d[2]];
-            d[0] -= image_shift(d[0] / lx) * lx;
-            return d;
+        // z, y, x in turn; the tilts are read only when a period is taken off (zero in an
+        // orthogonal box, whose components are reduced independently).
+        if let Some(l) = self.length[2] {
+            let q = d[2] / l;
+            if q.abs() >= 0.5 {
+                let n = q.round();
+                let [_, xz, yz] = self.tilt.unwrap_or_default();
+                d = [d[0] - n * xz, d[1] - n * yz, d[2] - n * l];
+            }
         }
-        for k in 0..3 {
-            if let Some(l) = self.length[k] {
-                let q = d[k] / l;
-                if q.abs() >= 0.5 {
-                    d[k] -= l * q.round();
-                }
+        if let Some(l) = self.length[1] {
+            let q = d[1] / l;
+            if q.abs() >= 0.5 {
+                let n = q.round();
+                let [xy, _, _] = self.tilt.unwrap_or_default();
+                d = [d[0] - n * xy, d[1] - n * l, d[2]];
+            }
+        }
+        if let Some(l) = self.length[0] {
+            let q = d[0] / l;
+            if q.abs() >= 0.5 {
+                d[0] -= l * q.round();
             }
         }
         d
-    }
-}
-
-/// The number of periods to take off a separation of `q` periods: round(q) if |q| ≥ ½, else 0.
-#[inline(always)]
-fn image_shift(q: f64) -> f64 {
-    if q.abs() >= 0.5 {
-        q.round()
-    } else {
-        0.0
     }
 }
 
