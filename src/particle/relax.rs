@@ -39,6 +39,8 @@ pub enum RelaxError {
     SingularTangent(String),
     #[error("singular tangent")]
     NonFiniteCorrection,
+    #[error("pressure control needs a box periodic in x, y and z")]
+    OpenBox,
 }
 
 /// Stopping rule of a relaxation.
@@ -59,6 +61,56 @@ pub struct RelaxReport {
     pub steps: usize,
     /// Largest free residual (force, or torque / length scale) over F_ref.
     pub residual: f64,
+}
+
+/// An isotropic box degree of freedom at a target pressure (as LAMMPS `fix box/relax iso`):
+/// FIRE then minimises the enthalpy H = U + P* V over the positions and the box size
+/// L = V^{1/3}, every box step mapping the positions affinely ([`ParticleSystem::stretch_box`]).
+/// The generalised force on L is −∂H/∂L = 3 L² (P − P*) with P the virial pressure
+/// ([`ParticleSystem::pressure`]): with x = L s, −∂U/∂L at fixed s is Σ_pairs r_ij·f_ij / L =
+/// 3 V P / L. A relaxation with pressure control has converged when, besides the force
+/// residual, |P − P*| ≤ `tolerance` P*.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressureControl {
+    /// Target pressure P* (Pa, compression positive).
+    pub pressure: f64,
+    /// Relative pressure tolerance (−).
+    pub tolerance: f64,
+    /// Fictitious mass of the box size L (N/m, like the particle masses): a bound of the
+    /// stiffness ∂²H/∂L², so that the box mode has a frequency ≤ 1 in fictitious time.
+    pub box_mass: f64,
+}
+
+/// The state of a FIRE relaxation that can be resumed: velocities, time step, mixing and the
+/// box rate, so that a caller may run it in rounds (e.g. refreshing the fictitious masses
+/// between them) without restarting the dynamics, whose momentum is what makes FIRE fast on
+/// the slow modes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fire {
+    v: Vec<Vec3>,
+    w: Vec<Vec3>,
+    dt: f64,
+    alpha: f64,
+    positive: usize,
+    /// dL/dt̃ of the box under [`PressureControl`] (m per unit fictitious time).
+    box_rate: f64,
+}
+
+const FIRE_ALPHA0: f64 = 0.1;
+const FIRE_DT_MAX: f64 = 1.0;
+
+impl Fire {
+    /// A relaxation of `n` particles at rest, with the initial FIRE step 0.1 Δt̃_max.
+    pub fn new(n: usize) -> Fire {
+        Fire {
+            v: vec![[0.0; 3]; n],
+            w: vec![[0.0; 3]; n],
+            dt: 0.1 * FIRE_DT_MAX,
+            alpha: FIRE_ALPHA0,
+            positive: 0,
+            box_rate: 0.0,
+        }
+    }
 }
 
 /// The free part of a force (torque): fixed components removed.
@@ -126,33 +178,74 @@ impl ParticleSystem {
         mass: &[f64],
         inertia: &[f64],
     ) -> Result<RelaxReport, RelaxError> {
+        let mut fire = Fire::new(self.particles.len());
+        self.fire_steps(&mut fire, opts, mass, inertia, None)
+    }
+
+    /// At most `opts.max_steps` FIRE steps from the state `fire` (resumed where the last call
+    /// left it), on the masses m̃ and inertias Ĩ of [`ParticleSystem::relax_with_masses`], with
+    /// the box size as one more degree of freedom under `pressure` ([`PressureControl`]).
+    /// Velocities of the particles are zero on return; `fire` keeps the FIRE velocities.
+    pub fn fire_steps(
+        &mut self,
+        fire: &mut Fire,
+        opts: &RelaxOptions,
+        mass: &[f64],
+        inertia: &[f64],
+        pressure: Option<&PressureControl>,
+    ) -> Result<RelaxReport, RelaxError> {
+        if pressure.is_some() && self.domain.volume().is_none() {
+            return Err(RelaxError::OpenBox);
+        }
         // Run the whole loop on a pool thread, so the many small parallel loops inside do not
         // each pay the cost of entering the pool.
-        rayon::scope(|_| self.fire(opts, mass, inertia))
+        rayon::scope(|_| self.fire(fire, opts, mass, inertia, pressure))
+    }
+
+    /// 3 L² (P − P*) and L = V^{1/3} of the box under `control` at the current forces, and
+    /// whether the pressure is within its tolerance; `(0, 0, true)` without control.
+    fn box_force(&self, control: Option<&PressureControl>) -> (f64, f64, bool) {
+        let Some(c) = control else {
+            return (0.0, 0.0, true);
+        };
+        let volume = self.domain.volume().expect("checked periodic");
+        let excess = self.pressure().expect("checked periodic") - c.pressure;
+        let edge = volume.cbrt();
+        (
+            3.0 * edge * edge * excess,
+            edge,
+            excess.abs() <= c.tolerance * c.pressure,
+        )
     }
 
     fn fire(
         &mut self,
+        fire: &mut Fire,
         opts: &RelaxOptions,
         mass: &[f64],
         inertia: &[f64],
+        control: Option<&PressureControl>,
     ) -> Result<RelaxReport, RelaxError> {
         const N_MIN: usize = 5;
         const F_INC: f64 = 1.1;
         const F_DEC: f64 = 0.5;
-        const ALPHA0: f64 = 0.1;
         const F_ALPHA: f64 = 0.99;
-        const DT_MAX: f64 = 1.0;
         let n = self.particles.len();
         let lc = opts.length_scale;
-        let mut v = vec![[0.0; 3]; n];
-        let mut w = vec![[0.0; 3]; n];
-        let (mut dt, mut alpha, mut positive) = (0.1 * DT_MAX, ALPHA0, 0usize);
+        let Fire {
+            v,
+            w,
+            dt,
+            alpha,
+            positive,
+            box_rate,
+        } = fire;
         let tolerance = opts.tolerance.max(self.round_off_floor(opts));
         self.compute_forces(false);
         let mut residual = self.residual(opts);
+        let (mut box_force, mut edge, mut at_pressure) = self.box_force(control);
         let mut steps = 0;
-        while residual > tolerance {
+        while residual > tolerance || !at_pressure {
             if steps >= opts.max_steps {
                 return Err(RelaxError::NotConverged {
                     steps,
@@ -198,37 +291,46 @@ impl ParticleSystem {
                     })
                 })
                 .collect();
-            let (power, vv, ff) = partial
+            let (mut power, mut vv, mut ff) = partial
                 .iter()
                 .fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+            if control.is_some() {
+                power += box_force * *box_rate;
+                vv += *box_rate * *box_rate;
+                ff += box_force * box_force;
+            }
             if power >= 0.0 {
                 let mix = if ff > 0.0 {
-                    alpha * (vv / ff).sqrt()
+                    *alpha * (vv / ff).sqrt()
                 } else {
                     0.0
                 };
+                let keep = 1.0 - *alpha;
                 v.par_iter_mut()
                     .zip(w.par_iter_mut())
                     .enumerate()
                     .with_min_len(MIN_CHUNK)
                     .for_each(|(i, (vi, wi))| {
                         let (f, t) = free_loads(i);
-                        *vi = add(scale(*vi, 1.0 - alpha), scale(f, mix));
-                        *wi = add(scale(*wi, 1.0 - alpha), scale(t, mix / (lc * lc)));
+                        *vi = add(scale(*vi, keep), scale(f, mix));
+                        *wi = add(scale(*wi, keep), scale(t, mix / (lc * lc)));
                     });
-                positive += 1;
-                if positive > N_MIN {
-                    dt = (dt * F_INC).min(DT_MAX);
-                    alpha *= F_ALPHA;
+                *box_rate = keep * *box_rate + mix * box_force;
+                *positive += 1;
+                if *positive > N_MIN {
+                    *dt = (*dt * F_INC).min(FIRE_DT_MAX);
+                    *alpha *= F_ALPHA;
                 }
             } else {
-                positive = 0;
-                dt *= F_DEC;
-                alpha = ALPHA0;
+                *positive = 0;
+                *dt *= F_DEC;
+                *alpha = FIRE_ALPHA0;
                 v.iter_mut().for_each(|x| *x = [0.0; 3]);
                 w.iter_mut().for_each(|x| *x = [0.0; 3]);
+                *box_rate = 0.0;
             }
             // Semi-implicit Euler step on the fictitious masses.
+            let dt = *dt;
             let pm = &mut self.particles;
             let (force, torque, constraint) = (&pm.force, &pm.torque, &pm.constraint);
             pm.position
@@ -258,8 +360,13 @@ impl ParticleSystem {
                     *x = add(*x, scale(*vi, dt));
                     *q = qnormalize(qmul(from_rotation_vector(scale(*wi, dt)), *q));
                 });
+            if let Some(c) = control {
+                *box_rate += box_force * dt / c.box_mass;
+                self.stretch_box([1.0 + *box_rate * dt / edge; 3]);
+            }
             self.compute_forces(false);
             residual = self.residual(opts);
+            (box_force, edge, at_pressure) = self.box_force(control);
             steps += 1;
         }
         let p = &mut self.particles;

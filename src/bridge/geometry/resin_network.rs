@@ -2,15 +2,23 @@
 //! (seed 000: "porosity and crosslinking to resin model"), built in three steps.
 //!
 //! 1. **Packing.** `particles` spheres of diameter D are placed uniformly at random (seeded
-//!    ChaCha8) in a cubic periodic box at the volume fraction `start_packing_fraction`, and the
-//!    box is compressed affinely with frictionless Hertz contacts (F = (4/3) E* √R* δ^{3/2},
-//!    E* = E / (2(1 − ν²)) of the resin material, ν = E/(2G) − 1), each state relaxed to
-//!    mechanical equilibrium by FIRE ([`ParticleSystem::relax`]). The packing fraction is
-//!    raised while the virial pressure P ([`ParticleSystem::pressure`]) of the relaxed state is
-//!    below the target `pressure`, then bisected between the last state below and the first
-//!    above until ½ P_target ≤ P ≤ P_target: a jammed random packing just above the jamming
-//!    point (O'Hern et al., Phys. Rev. E 68, 011306, 2003). The box is orthogonal and stays
-//!    cubic (isotropic compression); the summary reports the whole pressure tensor.
+//!    ChaCha8) in a cubic periodic box at the volume fraction `start_packing_fraction` and
+//!    pressed with frictionless Hertz contacts (F = (4/3) E* √R* δ^{3/2}, E* = E / (2(1 − ν²))
+//!    of the resin material, ν = E/(2G) − 1), relaxed by FIRE on the Hertz tangent row sums
+//!    ([`ParticleSystem::fire_steps`]), in two phases:
+//!    (a) the box is compressed affinely by 0.02 in packing fraction while each state unjams
+//!    within one round of FIRE steps (its virial pressure P, [`ParticleSystem::pressure`],
+//!    falls below ¼ of the target or it relaxes below ½ P_target);
+//!    (b) from the first state that does not, the box size is a degree of freedom of FIRE at a
+//!    prescribed pressure ([`PressureControl`]: the enthalpy U + P* V is minimised), with P*
+//!    falling from about 1e-3 k_n (well above jamming: fast to relax) by halves to ¾ P_target,
+//!    each stage starting from the last one's equilibrium, until the state is relaxed with
+//!    ½ P_target ≤ P ≤ P_target: a jammed random packing just above the jamming point
+//!    (O'Hern et al., Phys. Rev. E 68, 011306, 2003). Pressing at a pressure instead of
+//!    bisecting the packing fraction never relaxes a state at a fixed volume close to φ_J of
+//!    that packing, where FIRE slows down critically (the 20,000-sphere packing stalled there
+//!    at φ = 0.64). The box is orthogonal and stays cubic (isotropic pressure); the summary
+//!    reports the whole pressure tensor.
 //! 2. **Pores.** With `porosity` φ_p > 0, pore centres are drawn uniformly in the box and every
 //!    particle whose centre lies within `pore_radius` R_p of one (minimum image) is deleted,
 //!    until the deleted fraction of particles reaches φ_p; the last pore deletes only the
@@ -27,7 +35,7 @@ use crate::material::Material;
 use crate::math::vector::{norm, sub, Vec3};
 use crate::particle::granular::{ContactLaw, Damping, NormalSpring};
 use crate::particle::neighbor::{Domain, NeighborList};
-use crate::particle::relax::RelaxOptions;
+use crate::particle::relax::{Fire, PressureControl, RelaxError, RelaxOptions};
 use crate::particle::state::{Bonds, Particles};
 use crate::particle::system::{BondLaw, Contacts, ParticleSystem};
 use rand::{Rng, SeedableRng};
@@ -70,17 +78,25 @@ fn default_start_packing_fraction() -> f64 {
 /// Fewest spheres of a network: fewer cannot hold a bond shorter than half the box.
 pub const MIN_PARTICLES: usize = 50;
 
-/// Relaxed states the packing may try before it gives up.
-const MAX_COMPRESSIONS: usize = 80;
-
 /// Relative force residual of each relaxed state, in units of the contact force P_target D².
 const RELAX_TOLERANCE: f64 = 1e-3;
 
-/// FIRE steps per relaxed state.
-const MAX_RELAX_STEPS: usize = 400_000;
-
-/// FIRE steps between two looks at the pressure of a relaxing state.
+/// FIRE steps of a fixed-box state of the compression, and between two refreshes of the
+/// FIRE masses of the pressure-controlled relaxation.
 const RELAX_ROUND: usize = 500;
+
+/// Pressure of the first pressure-controlled stage over the Hertz constant k_n = (4/3) E*: a
+/// Hertz packing at P/k_n ≈ 1e-3 has overlaps δ/D ≈ (P/k_n)^{2/3} ≈ 1 %, well above jamming.
+const STAGE_START: f64 = 1e-3;
+
+/// Ratio of the pressures of two consecutive stages.
+const STAGE_FACTOR: f64 = 2.0;
+
+/// Lowest FIRE mass of a particle, as a fraction of the mean mass of the touching ones.
+const MASS_FLOOR: f64 = 0.5;
+
+/// Relative force residual of the stages before the last, in units of their P D².
+const STAGE_TOLERANCE: f64 = 1e-2;
 
 /// Packing-fraction step of the compression before the target pressure is first exceeded.
 const COMPRESSION_STEP: f64 = 0.02;
@@ -368,50 +384,21 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
         tolerance: RELAX_TOLERANCE,
         force_scale: target * d * d,
         length_scale: d,
-        max_steps: MAX_RELAX_STEPS,
+        max_steps: RELAX_ROUND,
     };
-    let (mut below, mut above): (Option<f64>, Option<f64>) = (None, None);
     let mut relaxation_steps = 0;
-    for compressions in 1..=MAX_COMPRESSIONS {
-        let relaxed =
-            relax_or_unjam(&mut sys, &opts, target, &mut relaxation_steps).map_err(|e| {
-                error(
-                    "pressure",
-                    format!(
-                        "the packing did not relax at packing fraction {phi:.4}: {e}; raise the \
-                     target pressure"
-                    ),
-                )
-            })?;
-        let pressure = sys.pressure().expect("periodic box");
-        if !relaxed {
-            below = Some(phi);
-        } else if pressure > target {
-            above = Some(phi);
-        } else if pressure >= 0.5 * target {
-            let stress = sys.virial_stress().expect("periodic box");
-            let (z, z_backbone, rattlers) = contact_numbers(&sys);
-            return Ok(Packing {
-                positions: sys.particles.position,
-                domain: sys.domain,
-                packing_fraction: phi,
-                pressure,
-                pressure_tensor: stress.map(|row| row.map(|s| -s)),
-                contacts_per_particle: z,
-                contacts_per_backbone_particle: z_backbone,
-                rattler_fraction: rattlers,
-                compressions,
-                relaxation_steps,
-            });
-        } else {
-            below = Some(phi);
+    let mut compressions = 0;
+    // 1. Fixed-box states, compressed while each unjams within one round.
+    loop {
+        compressions += 1;
+        let state = classify(&mut sys, &opts, target, &mut relaxation_steps)?;
+        match state {
+            State::AtTarget => return Ok(finish(sys, compressions, relaxation_steps)),
+            State::Jammed => break,
+            State::Below => {}
         }
-        let next = match (below, above) {
-            (Some(lo), Some(hi)) => 0.5 * (lo + hi),
-            (None, Some(hi)) => hi - COMPRESSION_STEP,
-            (_, None) => phi + COMPRESSION_STEP,
-        };
-        if !(next < 0.74) {
+        if !(phi + COMPRESSION_STEP < 0.74) {
+            let pressure = sys.pressure().expect("periodic box");
             return Err(error(
                 "pressure",
                 format!(
@@ -421,76 +408,201 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
                 ),
             ));
         }
+        let next = phi + COMPRESSION_STEP;
         sys.stretch_box([(phi / next).cbrt(); 3]);
         phi = next;
     }
-    Err(error(
-        "pressure",
-        format!(
-            "the packing did not settle within {MAX_COMPRESSIONS} compressions of ½ to 1 × the \
-             target pressure: raise `geometry.pressure`"
-        ),
-    ))
+    // 2. The jammed state relaxed with the box at pressures falling to ¾ P_target ± ¼.
+    let budget = relaxation_budget(n);
+    let stages = pressure_stages(target, k_n);
+    let mut fire = Fire::new(n);
+    let mut taken = 0;
+    for (k, &stage) in stages.iter().enumerate() {
+        compressions += 1;
+        let last = k + 1 == stages.len();
+        let stage_opts = RelaxOptions {
+            tolerance: if last {
+                RELAX_TOLERANCE
+            } else {
+                STAGE_TOLERANCE
+            },
+            force_scale: stage * d * d,
+            ..opts
+        };
+        loop {
+            let (mass, box_mass) = hertz_tangent_row_sums(&sys);
+            let control = PressureControl {
+                pressure: stage,
+                tolerance: 1.0 / 3.0,
+                box_mass,
+            };
+            let no_rotation = vec![0.0; n];
+            match sys.fire_steps(&mut fire, &stage_opts, &mass, &no_rotation, Some(&control)) {
+                Ok(report) => {
+                    relaxation_steps += report.steps;
+                    taken += report.steps;
+                    break;
+                }
+                Err(RelaxError::NotConverged {
+                    steps, residual, ..
+                }) => {
+                    relaxation_steps += steps;
+                    taken += steps;
+                    if taken >= budget {
+                        sys.compute_forces(false);
+                        let pressure = sys.pressure().expect("periodic box");
+                        return Err(error(
+                            "pressure",
+                            format!(
+                                "the pressure-controlled packing did not relax within {budget} \
+                                 FIRE steps (force residual {residual:.3e} of P D², pressure \
+                                 {pressure:.3e} Pa, stage target {stage:.3e} Pa); raise the \
+                                 target pressure"
+                            ),
+                        ));
+                    }
+                }
+                Err(e) => {
+                    return Err(error(
+                        "pressure",
+                        format!(
+                            "the pressure-controlled packing failed: {e}; raise the target \
+                             pressure"
+                        ),
+                    ))
+                }
+            }
+        }
+    }
+    sys.compute_forces(false);
+    Ok(finish(sys, compressions, relaxation_steps))
 }
 
-/// Relaxes the packing by FIRE in rounds of [`RELAX_ROUND`] steps; between rounds, a state
-/// whose pressure has fallen below ¼ of the target is left unrelaxed: it is below the target
-/// (an unjammed state relaxes to P = 0, slowly with the vanishing Hertz stiffness, and the
-/// pressure of a relaxing state falls). Returns whether the state was relaxed to the
-/// tolerance; counts the steps into `steps`; forces are evaluated at the returned state.
-fn relax_or_unjam(
+/// The target pressures of the pressure-controlled relaxation: ¾ P_target × 2^k for k = K, …,
+/// 1, 0, starting at the first above [`STAGE_START`] × k_n (or at ¾ P_target if that is
+/// higher). A jammed packing far above jamming relaxes fast (its contact number is well above
+/// the isostatic 6, no soft modes), and each lower stage starts near its equilibrium: the
+/// decompression is nearly affine.
+fn pressure_stages(target: f64, k_n: f64) -> Vec<f64> {
+    let last = 0.75 * target;
+    let mut stages = vec![last];
+    while stages[stages.len() - 1] < STAGE_START * k_n {
+        stages.push(stages[stages.len() - 1] * STAGE_FACTOR);
+    }
+    stages.reverse();
+    stages
+}
+
+/// FIRE steps the pressure-controlled relaxation may take: FIRE needs a number of steps of
+/// the order of 1/ω_min, and the slowest mode of a periodic box of N spheres (its longest
+/// sound wave) has ω_min ∝ N^{−1/3}; the budget is 2 × 10⁵ (N/1000)^{1/3}.
+fn relaxation_budget(n: usize) -> usize {
+    (2e5 * (n as f64 / 1000.0).cbrt()).ceil() as usize
+}
+
+/// How a fixed-box state of the compression ended.
+enum State {
+    /// Relaxed to the force tolerance with ½ P_target ≤ P ≤ P_target.
+    AtTarget,
+    /// Below the target pressure: relaxed below ½ P_target, or its pressure fell below ¼ of the
+    /// target within one round of FIRE (an unjammed state relaxes to P = 0, slowly with the
+    /// vanishing Hertz stiffness, and the pressure of a relaxing state falls).
+    Below,
+    /// Neither: at or above jamming, left to the pressure-controlled relaxation.
+    Jammed,
+}
+
+/// One round of [`RELAX_ROUND`] FIRE steps at the fixed box (steps counted into `steps`);
+/// forces are evaluated at the returned state.
+fn classify(
     sys: &mut ParticleSystem,
     opts: &RelaxOptions,
     target: f64,
     steps: &mut usize,
-) -> Result<bool, crate::particle::relax::RelaxError> {
-    use crate::particle::relax::RelaxError;
-    let round = RelaxOptions {
-        max_steps: RELAX_ROUND,
-        ..*opts
-    };
-    let mut taken = 0;
-    loop {
-        sys.compute_forces(false);
-        let mass = hertz_tangent_row_sums(sys);
-        let no_rotation = vec![0.0; mass.len()];
-        match sys.relax_with_masses(&round, &mass, &no_rotation) {
-            Ok(report) => {
-                *steps += report.steps;
-                sys.compute_forces(false);
-                return Ok(true);
-            }
-            Err(RelaxError::NotConverged { steps: s, .. }) if taken + s < opts.max_steps => {
-                *steps += s;
-                taken += s;
-                sys.compute_forces(false);
-                let pressure = sys.pressure().expect("periodic box");
-                if pressure < 0.25 * target {
-                    return Ok(false);
-                }
-            }
-            Err(e) => return Err(e),
+) -> Result<State, ResinNetworkError> {
+    sys.compute_forces(false);
+    let (mass, _) = hertz_tangent_row_sums(sys);
+    let no_rotation = vec![0.0; mass.len()];
+    let relaxed = match sys.relax_with_masses(opts, &mass, &no_rotation) {
+        Ok(report) => {
+            *steps += report.steps;
+            true
         }
+        Err(RelaxError::NotConverged { steps: s, .. }) => {
+            *steps += s;
+            false
+        }
+        Err(e) => {
+            return Err(error(
+                "pressure",
+                format!("the packing did not relax: {e}; raise the target pressure"),
+            ))
+        }
+    };
+    sys.compute_forces(false);
+    let pressure = sys.pressure().expect("periodic box");
+    Ok(if relaxed && (0.5 * target..=target).contains(&pressure) {
+        State::AtTarget
+    } else if (relaxed && pressure < 0.5 * target) || pressure < 0.25 * target {
+        State::Below
+    } else {
+        State::Jammed
+    })
+}
+
+/// The figures of the relaxed packing `sys` (forces evaluated).
+fn finish(sys: ParticleSystem, compressions: usize, relaxation_steps: usize) -> Packing {
+    let pressure = sys.pressure().expect("periodic box");
+    let stress = sys.virial_stress().expect("periodic box");
+    let (z, z_backbone, rattlers) = contact_numbers(&sys);
+    let volume = sys.domain.volume().expect("periodic box");
+    let solid: f64 = sys
+        .particles
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * PI * r.powi(3))
+        .sum();
+    Packing {
+        packing_fraction: solid / volume,
+        positions: sys.particles.position,
+        domain: sys.domain,
+        pressure,
+        pressure_tensor: stress.map(|row| row.map(|s| -s)),
+        contacts_per_particle: z,
+        contacts_per_backbone_particle: z_backbone,
+        rattler_fraction: rattlers,
+        compressions,
+        relaxation_steps,
     }
 }
 
 /// FIRE masses of the packing: per particle the Gershgorin row sum Σ_j 2 k'_ij of the Hertz
 /// normal tangent k' = dF/dδ = (3/2) k_n √(R* δ) of its touching pairs at the current overlaps
 /// δ (frictionless: no tangential stiffness, no torques), so that every mode has a frequency ≤ 1
-/// in fictitious time; a particle without contacts gets the mean of the others.
-fn hertz_tangent_row_sums(sys: &ParticleSystem) -> Vec<f64> {
+/// in fictitious time, but no less than [`MASS_FLOOR`] × the mean over the touching particles
+/// (a particle without contacts or with only grazing ones would otherwise be left with a mass
+/// far below the stiffness of the contacts it makes before the masses are next refreshed, and
+/// FIRE's step would be unstable on it: the restarts that stalled the last attempts). Second, the
+/// mass of the box size L under [`PressureControl`]: 2 Σ_c k'_c (r_c / L)², twice the affine
+/// stiffness ∂²U/∂L² ≈ Σ_c k'_c (r_c/L)² of the contacts c at centre distance r_c (with no
+/// contact, the particle masses summed times (D/L)²: each particle's stiffness acting on the
+/// box through one diameter).
+fn hertz_tangent_row_sums(sys: &ParticleSystem) -> (Vec<f64>, f64) {
     let p = &sys.particles;
     let c = sys.contacts.as_ref().expect("packing contacts");
+    let edge = sys.domain.volume().expect("periodic box").cbrt();
     let mut row = vec![0.0; p.len()];
+    let mut box_mass = 0.0;
     for &[i, j] in &c.list.pairs {
         let (i, j) = (i as usize, j as usize);
         let r = norm(sys.domain.minimum_image(sub(p.position[i], p.position[j])));
         let overlap = p.radius[i] + p.radius[j] - r;
         if overlap > 0.0 {
             let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-            let k = 2.0 * 1.5 * c.law.normal_stiffness * (r_star * overlap).sqrt();
-            row[i] += k;
-            row[j] += k;
+            let tangent = 1.5 * c.law.normal_stiffness * (r_star * overlap).sqrt();
+            row[i] += 2.0 * tangent;
+            row[j] += 2.0 * tangent;
+            box_mass += 2.0 * tangent * (r / edge).powi(2);
         }
     }
     let touching: Vec<f64> = row.iter().copied().filter(|&k| k > 0.0).collect();
@@ -499,9 +611,12 @@ fn hertz_tangent_row_sums(sys: &ParticleSystem) -> Vec<f64> {
     } else {
         touching.iter().sum::<f64>() / touching.len() as f64
     };
-    row.iter()
-        .map(|&k| if k > 0.0 { k } else { mean })
-        .collect()
+    let mass: Vec<f64> = row.iter().map(|&k| k.max(MASS_FLOOR * mean)).collect();
+    if box_mass == 0.0 {
+        let diameter = 2.0 * p.radius.iter().copied().fold(0.0, f64::max);
+        box_mass = mass.iter().sum::<f64>() * (diameter / edge).powi(2);
+    }
+    (mass, box_mass)
 }
 
 /// Contacts per particle of a relaxed packing (pairs with positive overlap), the same over
