@@ -5,6 +5,7 @@ use fibermech::bridge::convert::particle_model::build_chain_model;
 use fibermech::bridge::study::parse_case;
 use fibermech::math::vector::sub;
 use fibermech::particle::relax::RelaxOptions;
+use fibermech::particle::static_solve::LinearSolver;
 use fibermech::particle::state::Constraint;
 use std::path::Path;
 
@@ -54,6 +55,18 @@ fn newton_fire_and_damped_dynamics_agree() {
     let mut newton = base.clone();
     let report = newton.solve_static(&opts).unwrap();
     assert!(report.steps < 30, "Newton took {} iterations", report.steps);
+    // Newton with conjugate gradients (the solver above 30,000 unknowns) on the same problem:
+    // the same equilibrium, in about as many Newton iterations.
+    let mut newton_cg = base.clone();
+    let report_cg = newton_cg
+        .solve_static_with(&opts, LinearSolver::ConjugateGradient)
+        .unwrap();
+    assert!(
+        report_cg.steps <= report.steps + 5,
+        "Newton with CG took {} iterations, with LU {}",
+        report_cg.steps,
+        report.steps
+    );
     let mut fire = base.clone();
     fire.relax(&opts).unwrap();
 
@@ -73,6 +86,10 @@ fn newton_fire_and_damped_dynamics_agree() {
     dynamic.run(steps);
 
     let (tn, tf, td) = (tip(&newton), tip(&fire), tip(&dynamic));
+    let tc = tip(&newton_cg);
+    for k in 0..3 {
+        assert!((tn[k] - tc[k]).abs() < 1e-9 * l, "LU vs CG: {tn:?} {tc:?}");
+    }
     eprintln!("tip: Newton {tn:?}, FIRE {tf:?}, dynamics {td:?} ({steps} steps)");
     assert!(tn[1] > 0.2 * l, "a large deflection: {tn:?}");
     for k in 0..2 {

@@ -51,15 +51,48 @@ fn perturbed(end: &BondEnd, dof: &Dof, h: f64) -> BondEnd {
     e
 }
 
+/// Free unknowns above which [`ParticleSystem::solve_static`] solves Newton's linear systems by
+/// conjugate gradients instead of sparse LU: 30,000 (5,000 spheres of 6 unknowns), where the
+/// LU of a 3-D network (fill ~N^1.8: 1.6 s at 2,000 spheres, ~100 s and several GB
+/// extrapolated at 20,000) costs more than the iterations.
+pub const ITERATIVE_UNKNOWNS: usize = 30_000;
+
+/// Relative residual of the conjugate-gradient solve of one Newton correction.
+pub const CG_TOLERANCE: f64 = 1e-10;
+
+/// How Newton solves its linear systems K Δ = R.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// Sparse LU of the tangent (faer).
+    SparseLu,
+    /// Conjugate gradients on the symmetric part ½(K + Kᵀ) of the (finite-difference) tangent,
+    /// block-Jacobi preconditioned per sphere ([`crate::math::cg`]), to [`CG_TOLERANCE`]; the
+    /// tangent of a stable equilibrium of bonds is symmetric positive definite up to the
+    /// difference noise, which Newton's next iteration corrects.
+    ConjugateGradient,
+    /// Conjugate gradients above [`ITERATIVE_UNKNOWNS`] free unknowns, else sparse LU.
+    Automatic,
+}
+
 impl ParticleSystem {
-    /// Static equilibrium by Newton (falling back to FIRE); velocities are zero on return.
+    /// Static equilibrium by Newton (falling back to FIRE), the linear solver chosen by the
+    /// size ([`LinearSolver::Automatic`]); velocities are zero on return.
     pub fn solve_static(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
+        self.solve_static_with(opts, LinearSolver::Automatic)
+    }
+
+    /// [`ParticleSystem::solve_static`] with the given linear solver.
+    pub fn solve_static_with(
+        &mut self,
+        opts: &RelaxOptions,
+        linear: LinearSolver,
+    ) -> Result<RelaxReport, RelaxError> {
         if self.contacts.is_none() {
             let saved = (
                 self.particles.position.clone(),
                 self.particles.orientation.clone(),
             );
-            match self.newton(opts) {
+            match self.newton(opts, linear) {
                 Ok(report) => return Ok(report),
                 Err(_) => {
                     self.particles.position = saved.0;
@@ -184,9 +217,18 @@ impl ParticleSystem {
         }
     }
 
-    fn newton(&mut self, opts: &RelaxOptions) -> Result<RelaxReport, RelaxError> {
+    fn newton(
+        &mut self,
+        opts: &RelaxOptions,
+        linear: LinearSolver,
+    ) -> Result<RelaxReport, RelaxError> {
         const MAX_ITERATIONS: usize = 60;
         let (dofs, start) = self.free_dofs();
+        let iterative = match linear {
+            LinearSolver::SparseLu => false,
+            LinearSolver::ConjugateGradient => true,
+            LinearSolver::Automatic => dofs.len() > ITERATIVE_UNKNOWNS,
+        };
         let tolerance = opts.tolerance.max(self.round_off_floor(opts));
         self.compute_forces(false);
         let mut residual = self.residual(opts);
@@ -197,18 +239,23 @@ impl ParticleSystem {
                 return Err(RelaxError::NewtonNotConverged { residual });
             }
             let r = self.generalised_forces(&dofs);
-            let k = SparseColMat::<usize, f64>::try_new_from_triplets(
-                dofs.len(),
-                dofs.len(),
-                &self.tangent(&dofs, &start),
-            )
-            .map_err(|e| RelaxError::TangentAssembly(format!("{e:?}")))?;
-            let lu = k
-                .sp_lu()
-                .map_err(|e| RelaxError::SingularTangent(format!("{e:?}")))?;
-            let rhs = Col::<f64>::from_fn(dofs.len(), |i| r[i]);
-            let delta_col = lu.solve(&rhs);
-            let delta: Vec<f64> = (0..dofs.len()).map(|i| delta_col[i]).collect();
+            let triplets = self.tangent(&dofs, &start);
+            let delta = if iterative {
+                conjugate_gradient_correction(dofs.len(), &start, &triplets, &r)?
+            } else {
+                let k = SparseColMat::<usize, f64>::try_new_from_triplets(
+                    dofs.len(),
+                    dofs.len(),
+                    &triplets,
+                )
+                .map_err(|e| RelaxError::TangentAssembly(format!("{e:?}")))?;
+                let lu = k
+                    .sp_lu()
+                    .map_err(|e| RelaxError::SingularTangent(format!("{e:?}")))?;
+                let rhs = Col::<f64>::from_fn(dofs.len(), |i| r[i]);
+                let delta_col = lu.solve(&rhs);
+                (0..dofs.len()).map(|i| delta_col[i]).collect()
+            };
             if delta.iter().any(|x| !x.is_finite()) {
                 return Err(RelaxError::NonFiniteCorrection);
             }
@@ -243,4 +290,29 @@ impl ParticleSystem {
             residual,
         })
     }
+}
+
+/// Newton's correction K Δ = R by [`LinearSolver::ConjugateGradient`]: the tangent `triplets`
+/// (row, column, value) of `n` unknowns symmetrised, the blocks of the preconditioner the
+/// unknowns of one sphere (`start[i]..start[i + 1]`, spheres without free unknowns skipped).
+fn conjugate_gradient_correction(
+    n: usize,
+    start: &[usize],
+    triplets: &[Triplet<usize, usize, f64>],
+    r: &[f64],
+) -> Result<Vec<f64>, RelaxError> {
+    use crate::math::cg::{conjugate_gradient, BlockJacobi, Csr};
+    let mut entries = Vec::with_capacity(2 * triplets.len());
+    for t in triplets {
+        entries.push((t.row, t.col, 0.5 * t.val));
+        entries.push((t.col, t.row, 0.5 * t.val));
+    }
+    let k = Csr::from_triplets(n, &entries);
+    let mut blocks: Vec<usize> = start.iter().copied().filter(|&s| s < n).collect();
+    blocks.dedup();
+    blocks.push(n);
+    let singular = |e: crate::math::cg::CgError| RelaxError::SingularTangent(e.to_string());
+    let m = BlockJacobi::new(&k, &blocks).map_err(singular)?;
+    let (delta, _) = conjugate_gradient(&k, &m, r, CG_TOLERANCE, 10 * n.max(100)).map_err(singular)?;
+    Ok(delta)
 }

@@ -133,7 +133,8 @@ pub struct ResinNetworkSummary {
     /// Virial pressure P = −tr σ/3 of the jammed packing (Pa) and its pressure tensor −σ.
     pub pressure_pa: f64,
     pub pressure_tensor_pa: [Vec3; 3],
-    /// Relaxed states of the compression and their FIRE steps in all.
+    /// Relaxed states of the packing (the fixed-box states of the compression and the pressure
+    /// stages) and their FIRE steps in all.
     pub compressions: usize,
     pub relaxation_steps: usize,
     /// Fraction of the packed spheres deleted in pores, and the number of pores.
