@@ -5,8 +5,8 @@ use fibermech::bridge::convert::particle_model::build_chain_model;
 use fibermech::bridge::study::parse_case;
 use fibermech::math::vector::sub;
 use fibermech::particle::relax::RelaxOptions;
-use fibermech::particle::static_solve::LinearSolver;
 use fibermech::particle::state::Constraint;
+use fibermech::particle::static_solve::LinearSolver;
 use std::path::Path;
 
 const CASE: &str = r#"

@@ -76,7 +76,10 @@ fn the_dense_network_reproduces_the_strength_it_is_calibrated_to() {
     let out = run(&case(
         "",
         "",
-        "kind = \"resin_tension\"\nstrain = 0.1\nsteps = 4",
+        // Past the peak (ε ≈ 0.026) a remnant of this 100-sphere sample carries 5.8 % of the
+        // peak at ε = 0.1 (the pressure-staged packing of seed 7), above the 5 % of failure:
+        // stretched to 0.2.
+        "kind = \"resin_tension\"\nstrain = 0.2\nsteps = 8",
     ));
     assert!((get(&out, "youngs_modulus_pa") / 3.0e9 - 1.0).abs() < 1e-9);
     let sigma = get(&out, "strength_pa");

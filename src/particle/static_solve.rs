@@ -313,6 +313,7 @@ fn conjugate_gradient_correction(
     blocks.push(n);
     let singular = |e: crate::math::cg::CgError| RelaxError::SingularTangent(e.to_string());
     let m = BlockJacobi::new(&k, &blocks).map_err(singular)?;
-    let (delta, _) = conjugate_gradient(&k, &m, r, CG_TOLERANCE, 10 * n.max(100)).map_err(singular)?;
+    let (delta, _) =
+        conjugate_gradient(&k, &m, r, CG_TOLERANCE, 10 * n.max(100)).map_err(singular)?;
     Ok(delta)
 }
