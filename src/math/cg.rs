@@ -33,7 +33,7 @@ impl Csr {
     /// The n × n matrix of the entries (row, column, value), duplicates summed.
     pub fn from_triplets(n: usize, entries: &[(usize, usize, f64)]) -> Csr {
         let mut sorted: Vec<(usize, usize, f64)> = entries.to_vec();
-        sorted.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        sorted.sort_by_key(|a| (a.0, a.1));
         let mut row_start = vec![0usize; n + 1];
         let (mut col, mut value): (Vec<usize>, Vec<f64>) = (Vec::new(), Vec::new());
         let mut last: Option<(usize, usize)> = None;
@@ -134,7 +134,7 @@ fn invert_spd(a: &[f64], m: usize) -> Option<Vec<f64>> {
             let s: f64 = (0..j).map(|k| l[i * m + k] * l[j * m + k]).sum();
             if i == j {
                 let pivot = a[i * m + i] - s;
-                if !(pivot > 0.0) {
+                if pivot.is_nan() || pivot <= 0.0 {
                     return None;
                 }
                 l[i * m + i] = pivot.sqrt();
@@ -187,7 +187,7 @@ pub fn conjugate_gradient(
     for iteration in 1..=max_iterations {
         let ap = a.multiply(&p);
         let curvature = dot(&p, &ap);
-        if !(curvature > 0.0) {
+        if curvature.is_nan() || curvature <= 0.0 {
             return Err(CgError::Indefinite(curvature));
         }
         let alpha = rz / curvature;

@@ -398,7 +398,7 @@ fn pack(spec: &ResinNetworkSpec, k_n: f64, density: f64) -> Result<Packing, Resi
             State::Jammed => break,
             State::Below => {}
         }
-        if !(phi + COMPRESSION_STEP < 0.74) {
+        if phi + COMPRESSION_STEP >= 0.74 {
             let pressure = sys.pressure().expect("periodic box");
             return Err(error(
                 "pressure",
