@@ -35,9 +35,8 @@
 //! which a study calibrates the bond constants ([`crate::bridge::convert::network`]).
 
 use super::resin_network::{
-    cut_pores, error, hertz_constant, packing_contacts, pairs_within, relax_or_unjam,
-    ResinNetworkError, ResinNetworkSpec, COMPRESSION_STEP, MAX_COMPRESSIONS, MAX_RELAX_STEPS,
-    RELAX_TOLERANCE,
+    cut_pores, error, hertz_constant, hertz_tangent_row_sums, packing_contacts, pairs_within,
+    ResinNetworkError, ResinNetworkSpec, COMPRESSION_STEP, RELAX_ROUND, RELAX_TOLERANCE,
 };
 use super::{Box3, FiberSet, ParticleSet};
 use crate::bridge::convert::to_particle::resample;
@@ -601,5 +600,52 @@ impl InfusionSpec {
             reference,
         };
         Ok((infused, summary))
+    }
+}
+
+/// Relaxed states the radius growth may try before it gives up.
+const MAX_COMPRESSIONS: usize = 80;
+
+/// FIRE steps per relaxed state.
+const MAX_RELAX_STEPS: usize = 400_000;
+
+/// Relaxes the packing by FIRE in rounds of [`RELAX_ROUND`](super::resin_network::RELAX_ROUND) steps; between rounds, a state
+/// whose pressure has fallen below ¼ of the target is left unrelaxed: it is below the target
+/// (an unjammed state relaxes to P = 0, slowly with the vanishing Hertz stiffness, and the
+/// pressure of a relaxing state falls). Returns whether the state was relaxed to the
+/// tolerance; counts the steps into `steps`; forces are evaluated at the returned state.
+fn relax_or_unjam(
+    sys: &mut ParticleSystem,
+    opts: &RelaxOptions,
+    target: f64,
+    steps: &mut usize,
+) -> Result<bool, crate::particle::relax::RelaxError> {
+    use crate::particle::relax::RelaxError;
+    let round = RelaxOptions {
+        max_steps: RELAX_ROUND,
+        ..*opts
+    };
+    let mut taken = 0;
+    loop {
+        sys.compute_forces(false);
+        let (mass, _) = hertz_tangent_row_sums(sys);
+        let no_rotation = vec![0.0; mass.len()];
+        match sys.relax_with_masses(&round, &mass, &no_rotation) {
+            Ok(report) => {
+                *steps += report.steps;
+                sys.compute_forces(false);
+                return Ok(true);
+            }
+            Err(RelaxError::NotConverged { steps: s, .. }) if taken + s < opts.max_steps => {
+                *steps += s;
+                taken += s;
+                sys.compute_forces(false);
+                let pressure = sys.pressure().expect("periodic box");
+                if pressure < 0.25 * target {
+                    return Ok(false);
+                }
+            }
+            Err(e) => return Err(e),
+        }
     }
 }
