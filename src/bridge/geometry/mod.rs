@@ -17,6 +17,7 @@ pub mod spec;
 pub mod texgen;
 pub mod weave;
 pub mod weave3d;
+pub mod weave3d_defects;
 pub mod weave_defects;
 pub mod yarn;
 

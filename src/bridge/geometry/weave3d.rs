@@ -35,6 +35,7 @@
 //! (0: straight), `crimp_binder` the binders', `layers` = n.
 
 use super::weave::{self, build_paths, Direction, WeaveError, WeaveLayout, WeaveSpec, YarnPath};
+use super::weave3d_defects::{self, Defect3d};
 use super::FiberSet;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -48,8 +49,8 @@ pub enum Architecture {
     AngleInterlock,
 }
 
-/// The keys of `[geometry] kind = "weave3d"`: `architecture`, `layers` and the 2-D weave's keys
-/// (`yarns`) except its pattern keys and defects.
+/// The keys of `[geometry] kind = "weave3d"`: `architecture`, `layers`, the 2-D weave's keys
+/// (`yarns`) except its pattern keys, and the 3-D defects.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "Weave3dKeys", into = "toml::Table")]
 pub struct Weave3dSpec {
@@ -57,8 +58,10 @@ pub struct Weave3dSpec {
     /// Weft layers n (n − 1 warp layers between them), ≥ 2.
     pub layers: usize,
     /// The yarn keys (`warp_yarns` = stuffer columns, `weft_yarns` = weft columns, …); the
-    /// pattern is unused.
+    /// pattern is unused, its `defect` empty.
     pub yarns: WeaveSpec,
+    /// `[[geometry.defect]]` of a 3-D weave ([`super::weave3d_defects`]).
+    pub defect: Vec<Defect3d>,
 }
 
 /// The keys as written: the yarn keys without the unused pattern, and the 3-D keys (reads back
@@ -75,6 +78,11 @@ impl From<Weave3dSpec> for toml::Table {
         };
         table.insert("architecture".into(), architecture.into());
         table.insert("layers".into(), (spec.layers as i64).into());
+        if !spec.defect.is_empty() {
+            if let Ok(defects) = toml::Value::try_from(&spec.defect) {
+                table.insert("defect".into(), defects);
+            }
+        }
         table
     }
 }
@@ -84,6 +92,8 @@ impl From<Weave3dSpec> for toml::Table {
 struct Weave3dKeys {
     architecture: Architecture,
     layers: usize,
+    #[serde(default)]
+    defect: Vec<toml::Value>,
     #[serde(flatten)]
     rest: toml::Table,
 }
@@ -93,14 +103,20 @@ impl TryFrom<Weave3dKeys> for Weave3dSpec {
 
     fn try_from(keys: Weave3dKeys) -> Result<Self, String> {
         let mut rest = keys.rest;
-        for key in ["pattern", "twill", "satin_step", "satin_harness", "defect"] {
+        for key in ["pattern", "twill", "satin_step", "satin_harness"] {
             if rest.contains_key(key) {
                 return Err(format!(
                     "`geometry.{key}` is a 2-D weave key (kind = \"weave\"): a 3-D weave's \
-                     interlacing is set by `architecture` and it has no defects yet; remove it"
+                     interlacing is set by `architecture`; remove it"
                 ));
             }
         }
+        let defect = keys
+            .defect
+            .into_iter()
+            .enumerate()
+            .map(|(k, d)| weave3d_defects::read(k, d))
+            .collect::<Result<_, _>>()?;
         // A 1 × 1 cell: whole repeats for any yarn count (the 3-D checks set the counts).
         rest.insert(
             "pattern".into(),
@@ -114,7 +130,7 @@ impl TryFrom<Weave3dKeys> for Weave3dSpec {
                     if m.starts_with("unknown field") {
                         format!(
                             "{m}; a 3-D weave reads `architecture` and `layers` too, but not the \
-                         pattern keys or `defect`"
+                         pattern keys"
                         )
                     } else {
                         m
@@ -124,13 +140,14 @@ impl TryFrom<Weave3dKeys> for Weave3dSpec {
             architecture: keys.architecture,
             layers: keys.layers,
             yarns,
+            defect,
         })
     }
 }
 
 impl Weave3dSpec {
     /// Top of the stack T = (2n − 1) h/2 (m).
-    fn top(&self) -> f64 {
+    pub(crate) fn top(&self) -> f64 {
         (2 * self.layers - 1) as f64 * 0.5 * self.yarns.yarn_height
     }
 
@@ -159,6 +176,50 @@ impl Weave3dSpec {
                 })
                 .collect()],
         }
+    }
+
+    /// Binders in each binder column: n − 1 layer-to-layer, else 1.
+    pub(crate) fn binders_per_column(&self) -> usize {
+        match self.architecture {
+            Architecture::LayerToLayer => self.layers - 1,
+            _ => 1,
+        }
+    }
+
+    /// Index among the warp-direction paths of stuffer column j's warp layer l.
+    pub(crate) fn stuffer_index(&self, j: usize, l: usize) -> usize {
+        j * (self.layers - 1) + l
+    }
+
+    /// Index among the warp-direction paths of binder b of binder column j (after the stuffers).
+    pub(crate) fn binder_index(&self, j: usize, b: usize) -> usize {
+        self.yarns.warp_yarns * (self.layers - 1) + j * self.binders_per_column() + b
+    }
+
+    /// Index among the wefts of weft column i's layer l.
+    pub(crate) fn weft_index(&self, i: usize, l: usize) -> usize {
+        i * self.layers + l
+    }
+
+    /// Centres of the weft columns along x and of the stuffer and binder columns along y (m).
+    pub(crate) fn columns(&self) -> [Vec<f64>; 2] {
+        let s = &self.yarns;
+        let at = |count: usize, spacing: f64| -> Vec<f64> {
+            (0..count).map(|i| (i as f64 + 0.5) * spacing).collect()
+        };
+        [
+            at(s.weft_yarns, s.weft_spacing),
+            at(2 * s.warp_yarns, s.warp_spacing),
+        ]
+    }
+
+    /// The domain [L_x, L_y] (m).
+    pub(crate) fn domain(&self) -> [f64; 2] {
+        let s = &self.yarns;
+        [
+            s.weft_yarns as f64 * s.weft_spacing,
+            (2 * s.warp_yarns) as f64 * s.warp_spacing,
+        ]
     }
 
     /// The largest level change Δ of a binder between neighbouring columns (m).
@@ -219,7 +280,7 @@ impl Weave3dSpec {
                 ),
             ));
         }
-        Ok(())
+        weave3d_defects::resolve(self).map(|_| ())
     }
 
     /// The undisplaced paths: stuffers, binders, then wefts.
@@ -227,10 +288,7 @@ impl Weave3dSpec {
         let s = &self.yarns;
         let (n, h, w) = (self.layers, s.yarn_height, s.yarn_width);
         let top = self.top();
-        let columns = |count: usize, spacing: f64| -> Vec<f64> {
-            (0..count).map(|i| (i as f64 + 0.5) * spacing).collect()
-        };
-        let x_columns = columns(s.weft_yarns, s.weft_spacing);
+        let [x_columns, y_columns] = self.columns();
         let straight = |direction, index, position, spacing, crossings: &Vec<f64>, z| YarnPath {
             direction,
             index,
@@ -242,14 +300,12 @@ impl Weave3dSpec {
         };
         let mut paths = Vec::new();
         for j in 0..s.warp_yarns {
-            let y = (2 * j) as f64 * s.warp_spacing + 0.5 * s.warp_spacing;
             for l in 0..n - 1 {
                 let z = top - 1.5 * h - 2.0 * l as f64 * h;
-                let index = paths.len();
                 paths.push(straight(
                     Direction::Warp,
-                    index,
-                    y,
+                    self.stuffer_index(j, l),
+                    y_columns[2 * j],
                     s.weft_spacing,
                     &x_columns,
                     z,
@@ -258,31 +314,27 @@ impl Weave3dSpec {
         }
         let rows = self.binder_levels();
         for j in 0..s.warp_yarns {
-            let y = (2 * j + 1) as f64 * s.warp_spacing + 0.5 * s.warp_spacing;
-            for levels in &rows {
-                // Flat over each column's width: two crossings a column, half a spacing apart
-                // on average (so the projected length is n_weft s_x).
+            for (b, levels) in rows.iter().enumerate() {
                 paths.push(YarnPath {
-                    direction: Direction::Warp,
-                    index: paths.len(),
-                    position: y,
-                    spacing: 0.5 * s.weft_spacing,
-                    levels: levels.iter().flat_map(|z| [*z, *z]).collect(),
-                    crossings: x_columns
-                        .iter()
-                        .flat_map(|x| [x - 0.5 * w, x + 0.5 * w])
-                        .collect(),
+                    index: self.binder_index(j, b),
                     binder: true,
+                    ..flat_over_columns(
+                        Direction::Warp,
+                        y_columns[2 * j + 1],
+                        &x_columns,
+                        s.weft_spacing,
+                        w,
+                        levels,
+                    )
                 });
             }
         }
-        let y_columns = columns(2 * s.warp_yarns, s.warp_spacing);
         for (i, x) in x_columns.iter().enumerate() {
             for l in 0..n {
                 let z = top - 0.5 * h - 2.0 * l as f64 * h;
                 paths.push(straight(
                     Direction::Weft,
-                    i * n + l,
+                    self.weft_index(i, l),
                     *x,
                     s.warp_spacing,
                     &y_columns,
@@ -313,15 +365,40 @@ impl Weave3dSpec {
     }
 }
 
+/// A path with `levels[k]` over column k (centres `columns`, `spacing` apart), flat over the
+/// column's `width` and the cosine path of [`YarnPath::height`] between columns: two crossings
+/// a column, half a spacing apart on average (so the projected length is columns × spacing).
+/// The binders' path, and the lift of a layer separation.
+pub(crate) fn flat_over_columns(
+    direction: Direction,
+    position: f64,
+    columns: &[f64],
+    spacing: f64,
+    width: f64,
+    levels: &[f64],
+) -> YarnPath {
+    YarnPath {
+        direction,
+        index: 0,
+        position,
+        spacing: 0.5 * spacing,
+        levels: levels.iter().flat_map(|z| [*z, *z]).collect(),
+        crossings: columns
+            .iter()
+            .flat_map(|c| [c - 0.5 * width, c + 0.5 * width])
+            .collect(),
+        binder: false,
+    }
+}
+
 /// Builds the 3-D weave (deterministic for a spec, seed included, on any thread count).
 pub fn generate_weave3d(spec: &Weave3dSpec) -> Result<(FiberSet, WeaveLayout), WeaveError> {
     spec.check()?;
-    let s = &spec.yarns;
-    let domain = [
-        s.weft_yarns as f64 * s.weft_spacing,
-        (2 * s.warp_yarns) as f64 * s.warp_spacing,
-    ];
-    build_paths(s, spec.yarn_paths(), domain, Some(spec.layers))
+    let yarns = WeaveSpec {
+        defect: weave3d_defects::resolve(spec)?,
+        ..spec.yarns.clone()
+    };
+    build_paths(&yarns, spec.yarn_paths(), spec.domain(), Some(spec.layers))
 }
 
 #[cfg(test)]

@@ -92,6 +92,19 @@ pub enum Defect {
         /// m.
         width: f64,
     },
+    /// A 3-D weave's `separation` ([`super::weave3d_defects`]), not a case key: every yarn
+    /// whose centreline is above z = `plane` rises by `lift`'s height at its coordinate along
+    /// `axis` (a binder by that times its ramp r(z) = clamp((z − plane)/`ramp` + ½, 0, 1)).
+    #[serde(skip)]
+    LayerSeparation {
+        /// m.
+        plane: f64,
+        /// m.
+        ramp: f64,
+        axis: Axis,
+        /// The rise (m) along `axis` as a path's height: flat over the yarn columns.
+        lift: Box<YarnPath>,
+    },
 }
 
 impl Defect {
@@ -122,6 +135,51 @@ pub fn bump(d: f64, width: f64) -> f64 {
     }
 }
 
+/// `key` must be a finite number > 0 (m).
+pub(crate) fn positive(key: &str, v: f64) -> Result<(), WeaveError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(error(
+            key,
+            format!("must be a finite number > 0 (m), got {v}"),
+        ))
+    }
+}
+
+/// `key` must be finite (m).
+pub(crate) fn finite(key: &str, v: f64) -> Result<(), WeaveError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(error(key, format!("must be finite (m), got {v}")))
+    }
+}
+
+/// A cut of `gap` at `position` must lie inside a yarn of projected length `length`; `prefix`
+/// is the defect's key with a trailing dot (`defect[k].`).
+pub(crate) fn cut_inside(
+    prefix: &str,
+    position: f64,
+    gap: f64,
+    length: f64,
+) -> Result<(), WeaveError> {
+    finite(&format!("{prefix}position"), position)?;
+    positive(&format!("{prefix}gap"), gap)?;
+    if position - 0.5 * gap <= 0.0 || position + 0.5 * gap >= length {
+        return Err(error(
+            &format!("{prefix}position"),
+            format!(
+                "the gap [{:.4e}, {:.4e}] m must lie inside the yarn (0, {length:e}) m: move \
+                 position or shorten gap",
+                position - 0.5 * gap,
+                position + 0.5 * gap
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks indices, sizes and positions against the weave (`domain` = [L_x, L_y], m).
 pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(), WeaveError> {
     for (k, d) in defects.iter().enumerate() {
@@ -139,39 +197,10 @@ pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(
                 ))
             }
         };
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(error(
-                    &key(name),
-                    format!("must be a finite number > 0 (m), got {v}"),
-                ))
-            }
-        };
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(error(&key(name), format!("must be finite (m), got {v}")))
-            }
-        };
-        let cut_inside = |position: f64, gap: f64, length: f64| {
-            finite("position", position)?;
-            positive("gap", gap)?;
-            if position - 0.5 * gap <= 0.0 || position + 0.5 * gap >= length {
-                return Err(error(
-                    &key("position"),
-                    format!(
-                        "the gap [{:.4e}, {:.4e}] m must lie inside the yarn (0, {length:e}) m: \
-                         move position or shorten gap",
-                        position - 0.5 * gap,
-                        position + 0.5 * gap
-                    ),
-                ));
-            }
-            Ok(())
-        };
+        let positive = |name: &str, v: f64| positive(&key(name), v);
+        let finite = |name: &str, v: f64| finite(&key(name), v);
+        let cut_inside =
+            |position: f64, gap: f64, length: f64| cut_inside(&key(""), position, gap, length);
         let count = |dir: Direction| match dir {
             Direction::Warp => spec.warp_yarns,
             Direction::Weft => spec.weft_yarns,
@@ -248,6 +277,8 @@ pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(
                 finite("position", *position)?;
                 positive("width", *width)?;
             }
+            // Built and checked by the 3-D weave.
+            Defect::LayerSeparation { .. } => {}
         }
     }
     Ok(())
@@ -419,6 +450,25 @@ pub fn centreline_offset(
                         offset[c] += s * normal[c];
                     }
                 }
+            }
+            Defect::LayerSeparation {
+                plane,
+                ramp,
+                axis,
+                ref lift,
+            } => {
+                let rise = if path.binder {
+                    ((centre[2] - plane) / ramp + 0.5).clamp(0.0, 1.0)
+                } else if centre[2] > plane {
+                    1.0
+                } else {
+                    0.0
+                };
+                let c = match axis {
+                    Axis::X => centre[0],
+                    Axis::Y => centre[1],
+                };
+                offset[2] += rise * lift.height(c).0;
             }
             _ => {}
         }

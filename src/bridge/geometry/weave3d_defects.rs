@@ -1,0 +1,291 @@
+//! Defects of a 3-D weave (`[[geometry.defect]]` of `kind = "weave3d"`): the 2-D weave's
+//! defects ([`super::weave_defects`]) placed by column and layer, and the separation of two
+//! plies of the stack.
+//!
+//! Each table is resolved into the 2-D [`Defect`]s on the 3-D weave's yarn paths (their indices:
+//! [`Weave3dSpec::stuffer_index`], [`Weave3dSpec::binder_index`], [`Weave3dSpec::weft_index`]),
+//! so removal, cutting and in-plane waviness are the 2-D code's:
+//! - `missing_pick`: weft column `weft`, weft layer `layer` (0 at the top) removed;
+//! - `broken_fill`: that weft cut, t ∈ (position − gap/2, position + gap/2) along y;
+//! - `broken_warp`: stuffer column `warp`, warp layer `layer`, or binder `binder` of binder
+//!   column `warp` (0; 0..n − 2 layer-to-layer), cut along x;
+//! - `waviness` (`direction = "warp"` only): the stuffers of column `yarn` (all when not given)
+//!   in warp layer `layer` (all when not given) displaced across their axis by amplitude ·
+//!   sin(2π x / wavelength); the wefts are straight, so no crossing moves (the 2-D
+//!   [`super::weave_defects::move_crossings`] is not needed), and amplitude < `warp_spacing` −
+//!   `yarn_width` keeps a stuffer out of the binder columns;
+//! - `separation`: the stack's plies numbered from the top (ply 2l = weft layer l, ply 2l + 1 =
+//!   warp layer l, 0 ≤ `ply` ≤ 2n − 3); a gap opens under ply `ply`, at the plane
+//!   z_p = T − (ply + 1) h between it and the next (T the stack's top). Every stuffer and weft
+//!   whose centreline is above z_p rises by δ(c) along z, c the coordinate along `axis`;
+//!   δ is `gap` · b(c_k − position) at the yarn columns c_k across `axis` (b the raised-cosine
+//!   bump of `wrinkle`, `width` wide), flat over each column's width w and the cosine path
+//!   between columns (the binders' path shape, [`super::weave3d::flat_over_columns`]), so
+//!   touching yarns of the lifted plies rise together at their crossings (a smooth δ(c) would
+//!   move a stuffer and the weft it lies on apart or into each other across the weft's width).
+//!   Binders follow: a binder rises by δ(c) · clamp((z − z_p)/h + ½, 0, 1), z its centreline's
+//!   height: fully where it passes above the plane, not where it passes below (its levels are
+//!   h/2 or more from z_p), continuously on the transit. The gap between the two plies'
+//!   surfaces is δ: `gap` at a column at `position`.
+
+use super::weave::{error, Direction, WeaveError};
+use super::weave3d::{flat_over_columns, Weave3dSpec};
+use super::weave_defects::{bump, cut_inside, finite, positive, Axis, Defect};
+use serde::{Deserialize, Serialize};
+
+/// One `[[geometry.defect]]` table of a 3-D weave (module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Defect3d {
+    MissingPick {
+        /// Weft column.
+        weft: usize,
+        /// Weft layer, 0 at the top.
+        layer: usize,
+    },
+    BrokenWarp {
+        /// Stuffer column (with `layer`) or binder column (with `binder`).
+        warp: usize,
+        /// Warp layer of the stuffer, 0 at the top.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        layer: Option<usize>,
+        /// Binder of the binder column.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        binder: Option<usize>,
+        /// m, along x.
+        position: f64,
+        /// m.
+        gap: f64,
+    },
+    BrokenFill {
+        weft: usize,
+        layer: usize,
+        /// m, along y.
+        position: f64,
+        /// m.
+        gap: f64,
+    },
+    Waviness {
+        /// "warp" (the stuffers) only.
+        direction: Direction,
+        /// Stuffer column (all when not given).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        yarn: Option<usize>,
+        /// Warp layer (all when not given).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        layer: Option<usize>,
+        /// m.
+        amplitude: f64,
+        /// m.
+        wavelength: f64,
+    },
+    Separation {
+        /// The gap opens under this ply (module doc).
+        ply: usize,
+        /// m.
+        gap: f64,
+        axis: Axis,
+        /// m, along `axis`.
+        position: f64,
+        /// m.
+        width: f64,
+    },
+}
+
+/// Reads table `k` of `[[geometry.defect]]`; the 2-D-only kinds are refused by name.
+pub(crate) fn read(k: usize, table: toml::Value) -> Result<Defect3d, String> {
+    let kind = table.get("kind").and_then(|v| v.as_str()).unwrap_or("");
+    if matches!(kind, "wrinkle" | "pulled_in_filling") {
+        return Err(format!(
+            "`geometry.defect[{k}].kind` = \"{kind}\" is not supported by kind = \"weave3d\" \
+             (2-D weaves only); use missing_pick, broken_warp, broken_fill, waviness or \
+             separation"
+        ));
+    }
+    table
+        .try_into()
+        .map_err(|e: toml::de::Error| format!("`geometry.defect[{k}]`: {}", e.message()))
+}
+
+/// Checks the defects against the weave and resolves them into 2-D defects on its paths
+/// (module doc).
+pub(crate) fn resolve(spec: &Weave3dSpec) -> Result<Vec<Defect>, WeaveError> {
+    let s = &spec.yarns;
+    let n = spec.layers;
+    let domain = spec.domain();
+    let mut out = Vec::new();
+    for (k, d) in spec.defect.iter().enumerate() {
+        let key = |name: &str| format!("defect[{k}].{name}");
+        let index = |name: &str, i: usize, count: usize, what: &str| {
+            if i < count {
+                Ok(i)
+            } else {
+                Err(error(
+                    &key(name),
+                    format!(
+                        "{i} is out of range: the weave has {count} {what} (0..={})",
+                        count.saturating_sub(1)
+                    ),
+                ))
+            }
+        };
+        let weft = |i: usize, l: usize| -> Result<usize, WeaveError> {
+            let i = index("weft", i, s.weft_yarns, "weft columns")?;
+            let l = index("layer", l, n, "weft layers")?;
+            Ok(spec.weft_index(i, l))
+        };
+        match *d {
+            Defect3d::MissingPick { weft: i, layer } => out.push(Defect::MissingPick {
+                weft: weft(i, layer)?,
+            }),
+            Defect3d::BrokenFill {
+                weft: i,
+                layer,
+                position,
+                gap,
+            } => {
+                let weft = weft(i, layer)?;
+                cut_inside(&key(""), position, gap, domain[1])?;
+                out.push(Defect::BrokenFill {
+                    weft,
+                    position,
+                    gap,
+                });
+            }
+            Defect3d::BrokenWarp {
+                warp: j,
+                layer,
+                binder,
+                position,
+                gap,
+            } => {
+                let j = index("warp", j, s.warp_yarns, "stuffer and binder columns")?;
+                let warp = match (layer, binder) {
+                    (Some(l), None) => {
+                        spec.stuffer_index(j, index("layer", l, n - 1, "warp layers")?)
+                    }
+                    (None, Some(b)) => spec.binder_index(
+                        j,
+                        index("binder", b, spec.binders_per_column(), "binders per column")?,
+                    ),
+                    _ => {
+                        return Err(error(
+                            &key("layer"),
+                            "give either `layer` (a stuffer's warp layer) or `binder` (a \
+                             binder of the binder column), not both or neither"
+                                .into(),
+                        ))
+                    }
+                };
+                cut_inside(&key(""), position, gap, domain[0])?;
+                out.push(Defect::BrokenWarp {
+                    warp,
+                    position,
+                    gap,
+                });
+            }
+            Defect3d::Waviness {
+                direction,
+                yarn,
+                layer,
+                amplitude,
+                wavelength,
+            } => {
+                if direction != Direction::Warp {
+                    return Err(error(
+                        &key("direction"),
+                        "waviness of wefts is not supported by kind = \"weave3d\" (the \
+                         binders' flat runs over the weft columns would have to follow); use \
+                         direction = \"warp\" (the stuffers)"
+                            .into(),
+                    ));
+                }
+                positive(&key("amplitude"), amplitude)?;
+                positive(&key("wavelength"), wavelength)?;
+                let clearance = s.warp_spacing - s.yarn_width;
+                if amplitude >= clearance {
+                    return Err(error(
+                        &key("amplitude"),
+                        format!(
+                            "{amplitude} m moves a stuffer into the binder column next to it: \
+                             lower it below warp_spacing − yarn_width = {clearance:e} m"
+                        ),
+                    ));
+                }
+                let columns = match yarn {
+                    Some(j) => {
+                        let j = index("yarn", j, s.warp_yarns, "stuffer columns")?;
+                        j..j + 1
+                    }
+                    None => 0..s.warp_yarns,
+                };
+                let layers = match layer {
+                    Some(l) => {
+                        let l = index("layer", l, n - 1, "warp layers")?;
+                        l..l + 1
+                    }
+                    None => 0..n - 1,
+                };
+                for j in columns {
+                    for l in layers.clone() {
+                        out.push(Defect::Waviness {
+                            direction,
+                            yarn: Some(spec.stuffer_index(j, l)),
+                            amplitude,
+                            wavelength,
+                        });
+                    }
+                }
+            }
+            Defect3d::Separation {
+                ply,
+                gap,
+                axis,
+                position,
+                width,
+            } => {
+                let ply = index("ply", ply, 2 * n - 2, "ply interfaces (plies 0..=2n − 2)")?;
+                positive(&key("gap"), gap)?;
+                finite(&key("position"), position)?;
+                positive(&key("width"), width)?;
+                let h = s.yarn_height;
+                let [x_columns, y_columns] = spec.columns();
+                let (columns, spacing) = match axis {
+                    Axis::X => (x_columns, s.weft_spacing),
+                    Axis::Y => (y_columns, s.warp_spacing),
+                };
+                let rises: Vec<f64> = columns
+                    .iter()
+                    .map(|c| gap * bump(c - position, width))
+                    .collect();
+                if rises.iter().all(|r| *r == 0.0) {
+                    return Err(error(
+                        &key("position"),
+                        format!(
+                            "the region {position:e} ± {:e} m along {axis:?} holds no yarn \
+                             column (centres {:.4e} … {:.4e} m): move position or widen width",
+                            0.5 * width,
+                            columns[0],
+                            columns[columns.len() - 1]
+                        ),
+                    ));
+                }
+                let lift = flat_over_columns(
+                    Direction::Warp,
+                    0.0,
+                    &columns,
+                    spacing,
+                    s.yarn_width,
+                    &rises,
+                );
+                out.push(Defect::LayerSeparation {
+                    plane: spec.top() - (ply + 1) as f64 * h,
+                    ramp: h,
+                    axis,
+                    lift: Box::new(lift),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
