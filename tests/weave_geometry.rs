@@ -660,3 +660,209 @@ fn weave3d_study_generates() {
     assert_eq!(summary["layers"], 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ---- defects of 3-D weaves ----
+//
+// The 2-layer orthogonal cell of `spec3d` (2 stuffer columns, 4 weft columns): yarn ids 0, 1 the
+// stuffers of columns 0, 1; 2, 3 the binders; 4 + 2 i + l the weft of column i, layer l.
+
+/// The 2-layer orthogonal cell with `yarn` keys and `defects` (TOML tables).
+fn ortho_with(yarn: &str, defects: &str) -> (FiberSet, WeaveLayout) {
+    build3d(&spec3d("orthogonal", 2, 4, &format!("{yarn}\n{defects}")))
+}
+
+#[test]
+fn weave3d_missing_pick_removes_one_weft_of_one_layer() {
+    let (base, base_layout) = ortho_with(EXPLICIT, "");
+    let (set, layout) = ortho_with(
+        EXPLICIT,
+        "[[defect]]\nkind = \"missing_pick\"\nweft = 1\nlayer = 1",
+    );
+    // Weft column 1, layer 1 (the bottom one, z = T − h/2 − 2h = −h, T = 3h/2): yarn 4 + 2 + 1.
+    let id = 7;
+    assert_eq!(layout.paths[id].position, 1.5 * S3);
+    assert!((layout.paths[id].levels[0] + H).abs() < 1e-18);
+    assert!(of_yarn(&set, &layout, id).is_empty());
+    assert_eq!(of_yarn(&base, &base_layout, id).len(), 19);
+    for other in (0..12).filter(|i| *i != id) {
+        assert_eq!(
+            of_yarn(&set, &layout, other),
+            of_yarn(&base, &base_layout, other)
+        );
+    }
+    let (before, after) = (
+        base_layout.summary(&base, |_| 1780.0),
+        layout.summary(&set, |_| 1780.0),
+    );
+    let removed: usize = of_yarn(&base, &base_layout, id)
+        .iter()
+        .map(|f| f.points.len() - 1)
+        .sum();
+    assert_eq!(after.yarns, before.yarns - 1);
+    assert_eq!(after.fibers, before.fibers - 19);
+    assert_eq!(after.segments, before.segments - removed);
+    assert_eq!(layout.removed, (0..12).map(|i| i == id).collect::<Vec<_>>());
+}
+
+#[test]
+fn weave3d_broken_stuffer_binder_and_weft_leave_the_gap_at_the_position() {
+    let (base, base_layout) = ortho_with("lumped_fibers = 3", "");
+    let before = base_layout.summary(&base, |_| 1780.0);
+    for (keys, id, axis) in [
+        ("kind = \"broken_warp\"\nwarp = 1\nlayer = 0", 1, 0),
+        ("kind = \"broken_warp\"\nwarp = 0\nbinder = 0", 2, 0),
+        ("kind = \"broken_fill\"\nweft = 2\nlayer = 0", 8, 1),
+    ] {
+        let (set, layout) = ortho_with(
+            "lumped_fibers = 3",
+            &format!("[[defect]]\n{keys}\nposition = 1.3e-4\ngap = 5.0e-5"),
+        );
+        let pieces = of_yarn(&set, &layout, id);
+        assert_eq!(pieces.len(), 6, "{keys}: 3 lumps in two pieces each");
+        // Lumps lie on the section's mid-line (v = 0): their axial coordinate is t.
+        for pair in pieces.chunks(2) {
+            let end = pair[0].points.last().unwrap()[axis];
+            let start = pair[1].points[0][axis];
+            assert!((end - (1.3e-4 - 2.5e-5)).abs() < 1e-15, "{keys}: {end}");
+            assert!(
+                (start - end - 5.0e-5).abs() < 1e-15,
+                "{keys}: gap {}",
+                start - end
+            );
+        }
+        let after = layout.summary(&set, |_| 1780.0);
+        assert_eq!(
+            (after.yarns, after.fibers),
+            (before.yarns, before.fibers + 3)
+        );
+        assert!(after.segments < before.segments, "{keys}");
+        for other in (0..12).filter(|i| *i != id) {
+            assert_eq!(
+                of_yarn(&set, &layout, other),
+                of_yarn(&base, &base_layout, other)
+            );
+        }
+    }
+}
+
+#[test]
+fn weave3d_stuffer_waviness_moves_only_the_stuffer_by_the_amplitude() {
+    let (_, base_layout) = ortho_with(LUMPED_ONE, "");
+    let (_, layout) = ortho_with(
+        LUMPED_ONE,
+        "[[defect]]\nkind = \"waviness\"\ndirection = \"warp\"\nyarn = 0\namplitude = 1.0e-5\nwavelength = 3.2e-4",
+    );
+    for id in 0..12 {
+        let shift = layout.centrelines[id]
+            .iter()
+            .zip(&base_layout.centrelines[id])
+            .map(|(p, q)| (p[1] - q[1]).abs() + (p[0] - q[0]).abs() + (p[2] - q[2]).abs())
+            .fold(0.0f64, f64::max);
+        // The peak of sin(2π x/λ) at x = λ/4 = 80 µm is a centreline point.
+        let expected = if id == 0 { 1.0e-5 } else { 0.0 };
+        assert!((shift - expected).abs() < 1e-18, "yarn {id}: {shift}");
+    }
+    // Explicit fibers of every stuffer, both ways round: no overlap (build3d checks).
+    ortho_with(
+        EXPLICIT,
+        "[[defect]]\nkind = \"waviness\"\ndirection = \"warp\"\namplitude = 1.5e-5\nwavelength = 3.2e-4",
+    );
+}
+
+#[test]
+fn weave3d_separation_opens_the_gap_between_the_plies_surfaces() {
+    let gap = 1.0e-5;
+    let (base, base_layout) = ortho_with(LUMPED_ONE, "");
+    // Under ply 0 (weft layer 0, z = h) above ply 1 (the stuffers, z = 0), centred on weft
+    // column 1 (x = 1.5 S3), 4 S3 wide: the bump is 1/2, 1, 1/2, 0 at columns 0..3.
+    let (set, layout) = ortho_with(
+        LUMPED_ONE,
+        &format!(
+            "[[defect]]\nkind = \"separation\"\nply = 0\ngap = {gap:e}\naxis = \"x\"\n\
+             position = {:e}\nwidth = {:e}",
+            1.5 * S3,
+            4.0 * S3
+        ),
+    );
+    let one = |id: usize| of_yarn(&set, &layout, id)[0];
+    let stuffer = one(0);
+    for (column, bump) in [(0, 0.5), (1, 1.0), (2, 0.5), (3, 0.0)] {
+        let weft = one(4 + 2 * column);
+        let bottom = weft.points[0][2] - weft.radius;
+        assert!(weft.points.iter().all(|p| p[2] == weft.points[0][2]));
+        let x = (column as f64 + 0.5) * S3;
+        let below = stuffer
+            .points
+            .iter()
+            .find(|p| (p[0] - x).abs() < 1e-12 * S3)
+            .expect("a stuffer point under the weft column");
+        let surface_gap = bottom - (below[2] + stuffer.radius);
+        assert!(
+            (surface_gap - bump * gap).abs() < 1e-12 * H,
+            "column {column}: {surface_gap:e} vs {:e}",
+            bump * gap
+        );
+        // The bottom layer does not move.
+        assert_eq!(
+            one(5 + 2 * column),
+            of_yarn(&base, &base_layout, 5 + 2 * column)[0]
+        );
+    }
+    // The binders follow: over the top at even columns (lifted with the top weft, still on
+    // it), under the bottom at odd ones (not moved).
+    let binder = one(2);
+    for column in 0..4 {
+        let x = (column as f64 + 0.5) * S3;
+        let p = binder
+            .points
+            .iter()
+            .find(|p| (p[0] - x).abs() < 1e-12 * S3)
+            .unwrap();
+        let expected = if column % 2 == 0 {
+            2.0 * H + 0.5 * gap
+        } else {
+            -2.0 * H
+        };
+        assert!(
+            (p[2] - expected).abs() < 1e-12 * H,
+            "column {column}: {}",
+            p[2]
+        );
+    }
+    // The stack is thicker by the binders' rise at columns 0 and 2, gap/2.
+    let (before, after) = (
+        base_layout.summary(&base, |_| 1780.0),
+        layout.summary(&set, |_| 1780.0),
+    );
+    assert!((after.thickness_m - (5.0 * H + 0.5 * gap)).abs() < 1e-12 * H);
+    assert_eq!(
+        (after.yarns, after.fibers, after.segments),
+        (before.yarns, before.fibers, before.segments)
+    );
+}
+
+#[test]
+fn weave3d_every_defect_builds_with_explicit_fibers_without_overlap() {
+    // 3 layers: binders of every architecture; build3d checks the overlaps.
+    for architecture in ["orthogonal", "layer_to_layer", "angle_interlock"] {
+        let wefts = if architecture == "angle_interlock" {
+            6
+        } else {
+            4
+        };
+        let ly = 4.0 * S;
+        for defect in [
+            "kind = \"missing_pick\"\nweft = 1\nlayer = 1".to_string(),
+            "kind = \"broken_warp\"\nwarp = 0\nlayer = 1\nposition = 2.0e-4\ngap = 3.0e-5".into(),
+            "kind = \"broken_warp\"\nwarp = 1\nbinder = 0\nposition = 2.0e-4\ngap = 3.0e-5".into(),
+            "kind = \"broken_fill\"\nweft = 0\nlayer = 2\nposition = 1.0e-4\ngap = 3.0e-5".into(),
+            "kind = \"waviness\"\ndirection = \"warp\"\nlayer = 1\namplitude = 1.0e-5\nwavelength = 3.2e-4".into(),
+            format!("kind = \"separation\"\nply = 1\ngap = 1.0e-5\naxis = \"x\"\nposition = 2.4e-4\nwidth = 4.8e-4"),
+            format!("kind = \"separation\"\nply = 2\ngap = 1.5e-5\naxis = \"y\"\nposition = {:e}\nwidth = {:e}", 0.5 * ly, ly),
+        ] {
+            let s = spec3d(architecture, 3, wefts, &format!("{EXPLICIT}\n[[defect]]\n{defect}"));
+            let (set, _) = build3d(&s);
+            assert!(!set.fibers.is_empty(), "{architecture}: {defect}");
+        }
+    }
+}
