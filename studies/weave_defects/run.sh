@@ -1,10 +1,18 @@
 #!/bin/sh
 # The weave defect study (issue 13 item 5): every defect case's conductivity along the warp, along
 # the weft and through the thickness, and its change relative to the defect-free cell (none.toml).
-# Usage: studies/weave_defects/run.sh [path/to/fibermech]   (from the repository root)
+# Usage: studies/weave_defects/run.sh [path/to/fibermech [case directory defect...]]   (from the
+# repository root); the directory and defects default to this one's (the 2-D study);
+# studies/weave3d_defects/run.sh passes its own.
 set -e
 bin=${1:-target/release/fibermech}
 dir=$(dirname "$0")
+defects="missing_pick broken_warp broken_fill waviness wrinkle pulled_in_filling separation"
+if [ $# -ge 2 ]; then
+    dir=$2
+    shift 2
+    defects="$*"
+fi
 sweep() {
     "$bin" sweep "$dir/$1.toml" --set 'test.direction=warp,weft,through_thickness' \
         --quantity conductivity_w_per_mk | awk 'NR > 1 { printf "%s ", $2 }'
@@ -13,7 +21,7 @@ set -- $(sweep none)
 ref_warp=$1 ref_weft=$2 ref_tt=$3
 printf '| defect | k warp (W/(m K)) | change | k weft | change | k through thickness | change |\n'
 printf '|---|---|---|---|---|---|---|\n'
-for defect in none missing_pick broken_warp broken_fill waviness wrinkle pulled_in_filling separation; do
+for defect in none $defects; do
     set -- $(sweep $defect)
     [ $# -eq 3 ] || { echo "$defect.toml did not run" >&2; exit 1; }
     awk -v d=$defect -v a=$1 -v b=$2 -v c=$3 -v ra=$ref_warp -v rb=$ref_weft -v rc=$ref_tt 'BEGIN {
