@@ -202,3 +202,58 @@ fn weave_direction_input_errors_name_the_key() {
         "test.reference_conductivity"
     );
 }
+
+/// The 3-D defect study (`studies/weave3d_defects/`, 2-layer orthogonal cell, one lumped carbon
+/// fiber per yarn) without contact heat: each defect removes exactly the share of the yarns it
+/// cuts. Along the warp, k is the series sum over the stuffers and binders that reach both
+/// planes (the binders' paths longer by their crimp); along the weft the 8 identical straight
+/// wefts carry it (a missing pick or a cut weft: 7/8); through the thickness only the binders
+/// do, each through its 3 whole transits between a top and a bottom column (the half transits at
+/// the cell's ends x = 0, L_x are dead ends), so a cut transit leaves (1 + 2/3)/2 = 5/6.
+#[test]
+fn weave3d_defects_remove_the_share_of_the_yarns_they_cut() {
+    let dir = std::env::temp_dir();
+    let k = |name: &str, direction: &str| -> (f64, Vec<Vec<[f64; 3]>>, f64) {
+        let path = format!("studies/weave3d_defects/{name}.toml");
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replacen(
+                "contact_conductance = 1.0e5",
+                "contact_conductance = 0.0",
+                1,
+            )
+            .replacen(
+                "direction = \"warp\"",
+                &format!("direction = \"{direction}\""),
+                1,
+            );
+        let case = parse_case(&text, &dir.join("k.toml")).unwrap_or_else(|e| panic!("{e}"));
+        let fibers = case.fibers();
+        let nodes = fibers.fibers.iter().map(|f| f.points.clone()).collect();
+        let out = run(&text, &dir);
+        (
+            out.get("conductivity_w_per_mk").unwrap(),
+            nodes,
+            fibers.fibers[0].radius,
+        )
+    };
+    // Implicit steps to |Q_hot − Q_cold| ≤ 1e-6 |Q_hot|.
+    let tolerance = 1e-5;
+    for name in ["none", "broken_warp", "broken_binder"] {
+        let (k, nodes, r) = k(name, "warp");
+        let exact = series_conductivity(&nodes, r, r, 2.0 * r);
+        assert!(
+            (k / exact - 1.0).abs() < tolerance,
+            "{name}: {k} vs {exact}"
+        );
+    }
+    let (weft, _, _) = k("none", "weft");
+    for name in ["missing_pick", "broken_fill"] {
+        let ratio = k(name, "weft").0 / weft;
+        assert!((ratio - 7.0 / 8.0).abs() < tolerance, "{name}: {ratio}");
+    }
+    let (through, _, _) = k("none", "through_thickness");
+    let ratio = k("broken_binder", "through_thickness").0 / through;
+    assert!((ratio - 5.0 / 6.0).abs() < tolerance, "{ratio}");
+    assert!(through > 0.0);
+}
