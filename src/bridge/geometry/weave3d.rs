@@ -31,6 +31,9 @@
 //! κ = Δ π²/(2 g²) (Δ the level change): h/2 · κ < 1, i.e. g > (π/2) √(h Δ); the built fibers
 //! then go through the overlap check.
 //!
+//! Defects (`[[geometry.defect]]`, [`super::weave3d_defects`]) are placed by column and layer
+//! and resolved into the 2-D weave's defects on these paths.
+//!
 //! The summary is the 2-D weave's ([`super::weave::WeaveSummary`]); `crimp_warp` is the stuffers'
 //! (0: straight), `crimp_binder` the binders', `layers` = n.
 
