@@ -770,6 +770,43 @@ fn weave3d_stuffer_waviness_moves_only_the_stuffer_by_the_amplitude() {
 }
 
 #[test]
+fn weave3d_weft_waviness_moves_the_wefts_and_the_binder_runs_on_them() {
+    let (a, lambda) = (1.0e-5, 4.0 * S);
+    let (_, base_layout) = ortho_with(LUMPED_ONE, "");
+    let (_, layout) = ortho_with(
+        LUMPED_ONE,
+        &format!("[[defect]]\nkind = \"waviness\"\ndirection = \"weft\"\nyarn = 1\namplitude = {a:e}\nwavelength = {lambda:e}"),
+    );
+    for id in 0..12 {
+        let (c, c0) = (&layout.centrelines[id], &base_layout.centrelines[id]);
+        let shift = c
+            .iter()
+            .zip(c0)
+            .map(|(p, q)| (p[0] - q[0]).abs())
+            .fold(0.0f64, f64::max);
+        // Weft column 1 (yarns 6, 7): the peak of sin(2π y/λ) at y = λ/4 = S is a point.
+        let expected = if id == 6 || id == 7 { a } else { 0.0 };
+        if id != 2 && id != 3 {
+            assert!((shift - expected).abs() < 1e-18, "yarn {id}: {shift}");
+        }
+    }
+    // The binders (y = 1.5 S and 3.5 S) pass under column 1's bottom weft: their flat run there
+    // moves by that weft's displacement at their y; the other columns' runs stay.
+    for id in [2, 3] {
+        let (p, p0) = (&layout.paths[id], &base_layout.paths[id]);
+        let d = a * (2.0 * PI * p.position / lambda).sin();
+        assert!(d.abs() > 0.5 * a);
+        for k in 0..8 {
+            let expected = if k == 2 || k == 3 { d } else { 0.0 };
+            assert!(
+                (p.crossings[k] - p0.crossings[k] - expected).abs() < 1e-18,
+                "binder {id}, crossing {k}"
+            );
+        }
+    }
+}
+
+#[test]
 fn weave3d_separation_opens_the_gap_between_the_plies_surfaces() {
     let gap = 1.0e-5;
     let (base, base_layout) = ortho_with(LUMPED_ONE, "");
@@ -857,6 +894,8 @@ fn weave3d_every_defect_builds_with_explicit_fibers_without_overlap() {
             "kind = \"broken_warp\"\nwarp = 1\nbinder = 0\nposition = 2.0e-4\ngap = 3.0e-5".into(),
             "kind = \"broken_fill\"\nweft = 0\nlayer = 2\nposition = 1.0e-4\ngap = 3.0e-5".into(),
             "kind = \"waviness\"\ndirection = \"warp\"\nlayer = 1\namplitude = 1.0e-5\nwavelength = 3.2e-4".into(),
+            "kind = \"waviness\"\ndirection = \"weft\"\namplitude = 1.0e-5\nwavelength = 4.0e-4".into(),
+            "kind = \"waviness\"\ndirection = \"weft\"\nyarn = 1\nlayer = 0\namplitude = 1.0e-5\nwavelength = 4.0e-4".into(),
             format!("kind = \"separation\"\nply = 1\ngap = 1.0e-5\naxis = \"x\"\nposition = 2.4e-4\nwidth = 4.8e-4"),
             format!("kind = \"separation\"\nply = 2\ngap = 1.5e-5\naxis = \"y\"\nposition = {:e}\nwidth = {:e}", 0.5 * ly, ly),
         ] {

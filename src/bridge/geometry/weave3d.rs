@@ -226,7 +226,7 @@ impl Weave3dSpec {
     }
 
     /// The largest level change Δ of a binder between neighbouring columns (m).
-    fn binder_step(&self) -> f64 {
+    pub(crate) fn binder_step(&self) -> f64 {
         let h = self.yarns.yarn_height;
         match self.architecture {
             Architecture::Orthogonal => 2.0 * self.layers as f64 * h,
@@ -401,7 +401,9 @@ pub fn generate_weave3d(spec: &Weave3dSpec) -> Result<(FiberSet, WeaveLayout), W
         defect: weave3d_defects::resolve(spec)?,
         ..spec.yarns.clone()
     };
-    build_paths(&yarns, spec.yarn_paths(), spec.domain(), Some(spec.layers))
+    let mut paths = spec.yarn_paths();
+    weave3d_defects::move_binder_runs(spec, &mut paths);
+    build_paths(&yarns, paths, spec.domain(), Some(spec.layers))
 }
 
 #[cfg(test)]

@@ -9,11 +9,18 @@
 //! - `broken_fill`: that weft cut, t ∈ (position − gap/2, position + gap/2) along y;
 //! - `broken_warp`: stuffer column `warp`, warp layer `layer`, or binder `binder` of binder
 //!   column `warp` (0; 0..n − 2 layer-to-layer), cut along x;
-//! - `waviness` (`direction = "warp"` only): the stuffers of column `yarn` (all when not given)
-//!   in warp layer `layer` (all when not given) displaced across their axis by amplitude ·
-//!   sin(2π x / wavelength); the wefts are straight, so no crossing moves (the 2-D
-//!   [`super::weave_defects::move_crossings`] is not needed), and amplitude < `warp_spacing` −
-//!   `yarn_width` keeps a stuffer out of the binder columns;
+//! - `waviness`, `direction = "warp"`: the stuffers of column `yarn` (all when not given) in
+//!   warp layer `layer` (all when not given) displaced across their axis by amplitude ·
+//!   sin(2π x / wavelength); the wefts are straight, so nothing else moves, and amplitude <
+//!   `warp_spacing` − `yarn_width` keeps a stuffer out of the binder columns;
+//!   `direction = "weft"`: the wefts of column `yarn`, layer `layer` (each optional) displaced
+//!   along x by amplitude · sin(2π y / wavelength); the stuffers are straight along x (nothing
+//!   to move), and a binder's flat run over column i moves with the wavy weft it lies on (its
+//!   two crossings shifted by the weft's displacement at the binder's y, as the 2-D
+//!   [`super::weave_defects::move_crossings`] does for crossing yarns); its transit shortens by
+//!   up to the amplitude and must still fit (the binder fit check on g − amplitude). A wavy
+//!   weft that no binder lies on moves alone (the overlap check judges its clearance to the
+//!   binders' transits);
 //! - `separation`: the stack's plies numbered from the top (ply 2l = weft layer l, ply 2l + 1 =
 //!   warp layer l, 0 ≤ `ply` ≤ 2n − 3); a gap opens under ply `ply`, at the plane
 //!   z_p = T − (ply + 1) h between it and the next (T the stack's top). Every stuffer and weft
@@ -28,10 +35,12 @@
 //!   h/2 or more from z_p), continuously on the transit. The gap between the two plies'
 //!   surfaces is δ: `gap` at a column at `position`.
 
+use super::weave::YarnPath;
 use super::weave::{error, Direction, WeaveError};
 use super::weave3d::{flat_over_columns, Weave3dSpec};
 use super::weave_defects::{bump, cut_inside, finite, positive, Axis, Defect};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 
 /// One `[[geometry.defect]]` table of a 3-D weave (module doc).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -191,46 +200,66 @@ pub(crate) fn resolve(spec: &Weave3dSpec) -> Result<Vec<Defect>, WeaveError> {
                 amplitude,
                 wavelength,
             } => {
-                if direction != Direction::Warp {
-                    return Err(error(
-                        &key("direction"),
-                        "waviness of wefts is not supported by kind = \"weave3d\" (the \
-                         binders' flat runs over the weft columns would have to follow); use \
-                         direction = \"warp\" (the stuffers)"
-                            .into(),
-                    ));
-                }
                 positive(&key("amplitude"), amplitude)?;
                 positive(&key("wavelength"), wavelength)?;
-                let clearance = s.warp_spacing - s.yarn_width;
-                if amplitude >= clearance {
-                    return Err(error(
-                        &key("amplitude"),
-                        format!(
-                            "{amplitude} m moves a stuffer into the binder column next to it: \
-                             lower it below warp_spacing − yarn_width = {clearance:e} m"
-                        ),
-                    ));
+                let (count, layer_count, what) = match direction {
+                    Direction::Warp => (s.warp_yarns, n - 1, "stuffer columns"),
+                    Direction::Weft => (s.weft_yarns, n, "weft columns"),
+                };
+                match direction {
+                    Direction::Warp => {
+                        let clearance = s.warp_spacing - s.yarn_width;
+                        if amplitude >= clearance {
+                            return Err(error(
+                                &key("amplitude"),
+                                format!(
+                                    "{amplitude} m moves a stuffer into the binder column next \
+                                     to it: lower it below warp_spacing − yarn_width = \
+                                     {clearance:e} m"
+                                ),
+                            ));
+                        }
+                    }
+                    Direction::Weft => {
+                        // A binder's flat run follows its weft: its transit shortens by up to
+                        // the amplitude and must still fit (h/2 · κ < 1, weave3d).
+                        let g = s.weft_spacing - s.yarn_width - amplitude;
+                        let fold = 0.25 * s.yarn_height * spec.binder_step() * (PI / g).powi(2);
+                        if g <= 0.0 || fold >= 1.0 {
+                            return Err(error(
+                                &key("amplitude"),
+                                format!(
+                                    "{amplitude} m shortens a binder's transit to {g:.4e} m, too \
+                                     short to cross the thickness without folding its section \
+                                     (h/2 · κ = {fold:.3} ≥ 1): lower the amplitude or raise \
+                                     weft_spacing"
+                                ),
+                            ));
+                        }
+                    }
                 }
                 let columns = match yarn {
                     Some(j) => {
-                        let j = index("yarn", j, s.warp_yarns, "stuffer columns")?;
+                        let j = index("yarn", j, count, what)?;
                         j..j + 1
                     }
-                    None => 0..s.warp_yarns,
+                    None => 0..count,
                 };
                 let layers = match layer {
                     Some(l) => {
-                        let l = index("layer", l, n - 1, "warp layers")?;
+                        let l = index("layer", l, layer_count, "layers of that direction")?;
                         l..l + 1
                     }
-                    None => 0..n - 1,
+                    None => 0..layer_count,
                 };
                 for j in columns {
                     for l in layers.clone() {
                         out.push(Defect::Waviness {
                             direction,
-                            yarn: Some(spec.stuffer_index(j, l)),
+                            yarn: Some(match direction {
+                                Direction::Warp => spec.stuffer_index(j, l),
+                                Direction::Weft => spec.weft_index(j, l),
+                            }),
                             amplitude,
                             wavelength,
                         });
@@ -288,4 +317,38 @@ pub(crate) fn resolve(spec: &Weave3dSpec) -> Result<Vec<Defect>, WeaveError> {
         }
     }
     Ok(out)
+}
+
+/// Moves each binder's flat run over a weft column with the wavy weft it lies on (over or under
+/// it: centreline levels h apart), by that weft's displacement at the binder's y (module doc).
+pub(crate) fn move_binder_runs(spec: &Weave3dSpec, paths: &mut [YarnPath]) {
+    let h = spec.yarns.yarn_height;
+    let n = spec.layers;
+    let top = spec.top();
+    for d in &spec.defect {
+        let Defect3d::Waviness {
+            direction: Direction::Weft,
+            yarn,
+            layer,
+            amplitude,
+            wavelength,
+        } = *d
+        else {
+            continue;
+        };
+        let wavy = |l: usize| layer.is_none_or(|w| w == l);
+        for binder in paths.iter_mut().filter(|p| p.binder) {
+            let shift = amplitude * (2.0 * PI * binder.position / wavelength).sin();
+            for i in (0..spec.yarns.weft_yarns).filter(|i| yarn.is_none_or(|y| y == *i)) {
+                let level = binder.levels[2 * i];
+                let touches = (0..n).filter(|&l| wavy(l)).any(|l| {
+                    ((level - (top - 0.5 * h - 2.0 * l as f64 * h)).abs() - h).abs() < 1e-9 * h
+                });
+                if touches {
+                    binder.crossings[2 * i] += shift;
+                    binder.crossings[2 * i + 1] += shift;
+                }
+            }
+        }
+    }
 }
