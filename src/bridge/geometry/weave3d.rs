@@ -415,9 +415,14 @@ mod tests {
         let text = "architecture = \"layer_to_layer\"\nlayers = 3\nwarp_yarns = 2\n\
                     weft_yarns = 2\nwarp_spacing = 1.0e-4\nweft_spacing = 1.6e-4\n\
                     yarn_width = 6.0e-5\nyarn_height = 2.0e-5\nmaterial = \"IM7\"\n\
-                    lumped_fibers = 2";
+                    lumped_fibers = 2\n[[defect]]\nkind = \"broken_warp\"\nwarp = 1\n\
+                    binder = 1\nposition = 1.0e-4\ngap = 2.0e-5\n[[defect]]\n\
+                    kind = \"separation\"\nply = 2\ngap = 1.0e-5\naxis = \"y\"\n\
+                    position = 1.0e-4\nwidth = 2.0e-4";
         let spec: Weave3dSpec = toml::from_str(text).unwrap();
         assert_eq!(spec.architecture, Architecture::LayerToLayer);
+        assert_eq!(spec.defect.len(), 2);
+        spec.check().unwrap();
         let written = toml::to_string(&spec).unwrap();
         assert!(!written.contains("pattern"), "{written}");
         let again: Weave3dSpec = toml::from_str(&written).unwrap();
