@@ -91,8 +91,16 @@ pub struct ConductanceNetwork {
     conductance: Vec<f64>,
 }
 
+/// Links below this fraction of the network's largest conductance are left out: their heat flow
+/// is below the round-off of the others', and as connections they would anchor a piece through a
+/// pivot of round-off (the Cholesky fails; e.g. crossing yarns of a 3-D weave touching to
+/// round-off, 3e-20 W/K beside fibers of 1e-4 W/K). Such a piece floats (its capacity-weighted
+/// mean temperature), as one without the link.
+pub const NEGLIGIBLE_CONDUCTANCE: f64 = 1e-12;
+
 impl ConductanceNetwork {
-    /// Builds the network of `n` particles from its links; links between the same pair add up.
+    /// Builds the network of `n` particles from its links; links between the same pair add up;
+    /// links below [`NEGLIGIBLE_CONDUCTANCE`] × the largest are left out.
     pub fn new(n: usize, links: &[Link]) -> Result<ConductanceNetwork, HeatError> {
         let mut degree = vec![0usize; n + 1];
         for (k, l) in links.iter().enumerate() {
@@ -108,6 +116,13 @@ impl ConductanceNetwork {
                     l.i, l.j, l.g
                 )));
             }
+        }
+        let largest = links.iter().map(|l| l.g).fold(0.0, f64::max);
+        let links: Vec<&Link> = links
+            .iter()
+            .filter(|l| l.g > NEGLIGIBLE_CONDUCTANCE * largest)
+            .collect();
+        for l in &links {
             degree[l.i + 1] += 1;
             degree[l.j + 1] += 1;
         }
@@ -118,7 +133,7 @@ impl ConductanceNetwork {
         let mut fill = start.clone();
         let mut neighbour = vec![0; start[n]];
         let mut conductance = vec![0.0; start[n]];
-        for l in links {
+        for l in &links {
             for (a, b) in [(l.i, l.j), (l.j, l.i)] {
                 neighbour[fill[a]] = b;
                 conductance[fill[a]] = l.g;
@@ -774,6 +789,20 @@ pub(crate) mod tests {
         assert_eq!(floating, 2);
         assert!((t[1] - 0.5).abs() < 1e-14);
         assert!((t[3] - 5.0).abs() < 1e-14 && (t[4] - 5.0).abs() < 1e-14);
+        // The pair touching the held node 2 through a link of round-off (1 + 1e-20 = 1: the
+        // Cholesky of the pair's block would meet a zero pivot) or of zero conductance floats
+        // as before: the link is left out.
+        for g in [1e-20, 0.0] {
+            let mut touching = links.to_vec();
+            touching.push(Link { i: 2, j: 3, g });
+            let net = ConductanceNetwork::new(5, &touching).unwrap();
+            let mut t = vec![1.0, 0.0, 0.0, 2.0, 6.0];
+            let floating = net
+                .steady_state(&mut t, &[1.0, 1.0, 1.0, 1.0, 3.0], &fixed)
+                .unwrap();
+            assert_eq!(floating, 2, "g = {g}");
+            assert!((t[3] - 5.0).abs() < 1e-14 && (t[4] - 5.0).abs() < 1e-14);
+        }
     }
 
     #[test]
