@@ -66,8 +66,6 @@ pub struct NetworkModel {
     /// Positions and box at zero strain.
     reference: Vec<Vec3>,
     reference_domain: Domain,
-    /// The box strains of the current state (the diagonal of `gradient`).
-    pub strain: Vec3,
     /// The box's displacement gradient H of the current state (F = I + H, upper triangular).
     gradient: [Vec3; 3],
     /// Static-solve options; the force scale is set per state.
@@ -103,7 +101,6 @@ impl NetworkModel {
         Ok(NetworkModel {
             reference: system.particles.position.clone(),
             reference_domain: set.domain(),
-            strain: [0.0; 3],
             gradient: [[0.0; 3]; 3],
             opts: RelaxOptions {
                 tolerance: case.particle.equilibrium_tolerance,
@@ -115,6 +112,15 @@ impl NetworkModel {
             diameter,
             iterations: 0,
         })
+    }
+
+    /// The box strains of the current state: the diagonal of its displacement gradient.
+    pub fn strain(&self) -> Vec3 {
+        [
+            self.gradient[0][0],
+            self.gradient[1][1],
+            self.gradient[2][2],
+        ]
     }
 
     /// Moves to the box strains `target` (predictor of the module doc) and solves statics.
@@ -156,7 +162,6 @@ impl NetworkModel {
         }
         self.system.domain = self.reference_domain.deformed(f_new);
         self.gradient = target;
-        self.strain = [target[0][0], target[1][1], target[2][2]];
         let kn = self
             .system
             .bonds
@@ -180,7 +185,7 @@ impl NetworkModel {
     /// The current state: strains, virial stress, broken bonds.
     pub fn state(&self) -> NetworkState {
         NetworkState {
-            strain: self.strain,
+            strain: self.strain(),
             stress: self.system.virial_stress().expect("periodic box"),
             broken: self.system.bonds.broken.iter().filter(|&&b| b).count(),
         }
@@ -228,7 +233,6 @@ impl NetworkModel {
             *q = IDENTITY;
         }
         self.system.domain = self.reference_domain;
-        self.strain = [0.0; 3];
         self.gradient = [[0.0; 3]; 3];
     }
 
@@ -329,7 +333,7 @@ pub fn uniaxial(
     lateral: &mut [[f64; 2]; 2],
     poisson_ratio: f64,
 ) -> Result<NetworkState, StudyError> {
-    let old = model.strain;
+    let old = model.strain();
     let mut e = if old[0] != 0.0 {
         [ex, old[1] * ex / old[0], old[2] * ex / old[0]]
     } else {
@@ -426,7 +430,7 @@ pub fn tension_run(
     'load: for k in 1..=steps {
         let target = strain * k as f64 / steps as f64;
         loop {
-            let ex = model.strain[0];
+            let ex = model.strain()[0];
             let b = if breaks { model.max_break_value() } else { 0.0 };
             let next = if b > 0.0 && ex > 0.0 {
                 ex / b * (1.0 + EVENT_OVERSHOOT)
