@@ -288,17 +288,26 @@ mod tests {
             particles.push([0.5 + i as f64, 0.5, 0.5], 0.4, 1.0, 0.1, 0);
         }
         let domain = Domain::periodic([0.0; 3], [n as f64, 1.0, 1.0]);
+        // The rest vectors in minimum image: the closing bond is length 1 too.
+        let springs = (0..n).map(|i| ([i, (i + 1) % n], k)).collect::<Vec<_>>();
+        spring_system(particles, domain, &springs)
+    }
+
+    /// Unbreakable central springs `(pair, stiffness)` at rest in the minimum image of `domain`.
+    fn spring_system(
+        particles: Particles,
+        domain: Domain,
+        springs: &[([usize; 2], f64)],
+    ) -> ParticleSystem {
         let mut bonds = Bonds::default();
-        let stiffness = RotationalStiffness {
-            normal: k,
-            shear: 0.0,
-            twisting: 0.0,
-            bending: 0.0,
-        };
-        for i in 0..n {
-            let pair = [i, (i + 1) % n];
-            // The rest vector in minimum image: the closing bond is length 1 too.
+        for &(pair, k) in springs {
             let rest = sub(particles.position[pair[0]], particles.position[pair[1]]);
+            let stiffness = RotationalStiffness {
+                normal: k,
+                shear: 0.0,
+                twisting: 0.0,
+                bending: 0.0,
+            };
             bonds.push_rest(
                 pair,
                 domain.minimum_image(rest),
@@ -380,32 +389,19 @@ mod tests {
             &domain,
             |_, _| false,
         );
-        let mut bonds = Bonds::default();
-        for &[i, j] in &list.pairs {
-            let pair = [i as usize, j as usize];
-            let rest = domain.minimum_image(sub(
-                particles.position[pair[0]],
-                particles.position[pair[1]],
-            ));
-            if norm(rest) < reach {
-                let stiffness = RotationalStiffness {
-                    normal: k(norm(rest)),
-                    shear: 0.0,
-                    twisting: 0.0,
-                    bending: 0.0,
-                };
-                bonds.push_rest(
-                    pair,
-                    rest,
-                    stiffness,
-                    RotationalDamping::default(),
-                    CriticalLoads::UNBREAKABLE,
-                );
-            }
-        }
-        let mut sys = ParticleSystem::new(particles, bonds, BondLaw::Spring);
-        sys.domain = domain;
-        sys
+        let springs: Vec<([usize; 2], f64)> = list
+            .pairs
+            .iter()
+            .map(|&[i, j]| [i as usize, j as usize])
+            .filter_map(|pair| {
+                let rest = domain.minimum_image(sub(
+                    particles.position[pair[0]],
+                    particles.position[pair[1]],
+                ));
+                (norm(rest) < reach).then(|| (pair, k(norm(rest))))
+            })
+            .collect();
+        spring_system(particles, domain, &springs)
     }
 
     /// A triclinic box whose tilts are whole lattice spacings holds the same periodic crystal as

@@ -22,7 +22,7 @@
 //! G′, G″ are averaged over the three coordinate planes.
 
 use super::record::{Phase, Recorder};
-use super::resin_steps::{calibrate, damping_dissipation, network_summary, NetworkModel, Needs};
+use super::resin_steps::{calibrated_model, damping_dissipation, network_summary, Needs};
 use super::{check_load, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError};
 use crate::bridge::geometry::FiberSet;
@@ -91,15 +91,13 @@ impl Study for OscillatoryShear {
         _fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
-        let calibration = calibrate(
+        let (calibration, mut model) = calibrated_model(
             case,
             Needs {
                 mechanics: true,
                 ..Needs::default()
             },
         )?;
-        let (set, summary) = case.particle_set().expect("checked: a network");
-        let mut model = NetworkModel::new(case, set, &calibration.constants, summary.packed_particles)?;
         let sys = &model.system;
         let mass = sys.particles.mass[0];
         let omega0 = (sys.bonds.stiffness.iter().map(|k| k.normal).fold(f64::INFINITY, f64::min)
@@ -115,7 +113,7 @@ impl Study for OscillatoryShear {
                 0.01 * omega0 / (2.0 * PI)
             )));
         }
-        let volume = set.periodic_box.length.iter().product::<f64>();
+        let volume = sys.domain.volume().expect("a periodic network");
         let gamma = self.amplitude;
         let (mut storage, mut loss_per_omega) = (0.0, 0.0);
         for (k, (a, b)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {

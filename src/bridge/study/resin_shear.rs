@@ -10,7 +10,7 @@
 //! dense reference network first (`calibration.*`).
 
 use super::record::{Phase, Recorder};
-use super::resin_steps::{calibrate, elastic_x, network_summary, NetworkModel, Needs};
+use super::resin_steps::{calibrated_model, elastic_x, network_summary, Needs};
 use super::{check_load, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError};
 use crate::bridge::geometry::FiberSet;
@@ -80,17 +80,13 @@ impl Study for ResinShear {
         _fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
-        let calibration = calibrate(
+        let (calibration, mut model) = calibrated_model(
             case,
             Needs {
                 mechanics: true,
                 ..Needs::default()
             },
         )?;
-        let (set, summary) = case.particle_set().expect("checked: a network");
-        let mut elastic = calibration.constants;
-        elastic.critical_force = f64::INFINITY;
-        let mut model = NetworkModel::new(case, set, &elastic, summary.packed_particles)?;
         let mut history = History::new(&["step", "plane", "shear_strain", "shear_modulus_pa"]);
         let mut moduli = Vec::new();
         // Planes xy, yz, zx (a simple shear takes a < b: xy, yz, xz).

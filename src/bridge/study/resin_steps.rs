@@ -562,6 +562,18 @@ pub struct Calibration {
 /// Pure-shear strain of the shear solves (−).
 pub const SHEAR_PROBE: f64 = 1e-5;
 
+/// The calibration of `needs` ([`calibrate`]) and the case's network with the calibrated bond
+/// constants (breakable only if `needs.strength` calibrated a critical force).
+pub fn calibrated_model(
+    case: &Case,
+    needs: Needs,
+) -> Result<(Calibration, NetworkModel), StudyError> {
+    let calibration = calibrate(case, needs)?;
+    let (set, summary) = case.particle_set().expect("checked: a network");
+    let model = NetworkModel::new(case, set, &calibration.constants, summary.packed_particles)?;
+    Ok((calibration, model))
+}
+
 /// Calibrates the bond constants on the case's dense reference network: the affine law, then
 /// with `needs.mechanics` one set of unit-strain solves rescales k_n, k_s to the target E;
 /// with `needs.strength` one tension run to failure along x (with the rescaled stiffnesses)

@@ -7,7 +7,7 @@
 
 use super::record::{Phase, Recorder};
 use super::resin_steps::{
-    calibrate, network_summary, tension_run, NetworkModel, Needs, FAILURE_FRACTION,
+    calibrated_model, network_summary, tension_run, Needs, FAILURE_FRACTION,
 };
 use super::{check_steps, check_strain, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError};
@@ -59,7 +59,7 @@ impl Study for ResinTension {
         _fibers: &FiberSet,
         recorder: &mut Recorder,
     ) -> Result<StudyOutput, StudyError> {
-        let calibration = calibrate(
+        let (calibration, mut model) = calibrated_model(
             case,
             Needs {
                 mechanics: true,
@@ -67,9 +67,6 @@ impl Study for ResinTension {
                 conduction: None,
             },
         )?;
-        let (set, summary) = case.particle_set().expect("checked: a network");
-        let mut model =
-            NetworkModel::new(case, set, &calibration.constants, summary.packed_particles)?;
         recorder.particles(&model.system)?;
         let steps = self.steps;
         let run = tension_run(&mut model, self.strain, steps, FAILURE_FRACTION, |k, m| {
