@@ -69,50 +69,58 @@ impl BeamAssembler {
         constraints: Constraints,
         extra: &[(usize, usize)],
     ) -> (BeamAssembler, SparseTangent) {
-        let mut entries: Vec<(usize, usize)> = extra
-            .iter()
-            .filter_map(|&(a, b)| Some((constraints.free(a)?, constraints.free(b)?)))
-            .collect();
-        for f in 0..model.fibers.len() {
-            model.for_each_element_dofs(f, |dofs| {
-                for &di in dofs {
-                    for &dj in dofs {
-                        if let (Some(i), Some(j)) = (constraints.free(di), constraints.free(dj)) {
-                            entries.push((i, j));
+        // At most 6² entries per stretch element and 11² per joint element.
+        let element_entries = |f: usize| {
+            let block = &model.fibers[f];
+            block.segments.len() * 36 + block.joints.len() * 121
+        };
+        let mut entries: Vec<(usize, usize)> = Vec::with_capacity(
+            extra.len() + (0..model.fibers.len()).map(element_entries).sum::<usize>(),
+        );
+        entries.extend(
+            extra
+                .iter()
+                .filter_map(|&(a, b)| Some((constraints.free(a)?, constraints.free(b)?))),
+        );
+        // Per fiber, the index in `entries` of every element entry (CONSTRAINED where a DOF is
+        // constrained), turned into value indices once the pattern is built.
+        let mut scatter: Vec<Vec<u32>> = (0..model.fibers.len())
+            .map(|f| {
+                let mut map = Vec::with_capacity(element_entries(f));
+                model.for_each_element_dofs(f, |dofs| {
+                    for &di in dofs {
+                        for &dj in dofs {
+                            map.push(match (constraints.free(di), constraints.free(dj)) {
+                                (Some(i), Some(j)) => {
+                                    entries.push((i, j));
+                                    (entries.len() - 1) as u32
+                                }
+                                _ => CONSTRAINED,
+                            });
                         }
                     }
-                }
-            });
+                });
+                map
+            })
+            .collect();
+        let (tangent, positions) = SparseTangent::with_positions(constraints.free_count, entries);
+        for entry in scatter.iter_mut().flatten() {
+            if *entry != CONSTRAINED {
+                *entry = positions[*entry as usize];
+            }
         }
-        let tangent = SparseTangent::new(constraints.free_count, entries);
-        let mut scatter = Vec::new();
-        let mut value_ranges = Vec::new();
-        for (f, block) in model.fibers.iter().enumerate() {
-            let free_cols: Vec<usize> = block
-                .dofs
-                .clone()
-                .filter_map(|d| constraints.free(d))
-                .collect();
-            let range = match (free_cols.first(), free_cols.last()) {
-                (Some(&a), Some(&b)) => tangent.column_start(a)..tangent.column_start(b + 1),
-                _ => 0..0,
-            };
-            let mut map = Vec::new();
-            model.for_each_element_dofs(f, |dofs| {
-                for &di in dofs {
-                    for &dj in dofs {
-                        map.push(match (constraints.free(di), constraints.free(dj)) {
-                            (Some(i), Some(j)) => {
-                                tangent.position(i, j).expect("entry in pattern") as u32
-                            }
-                            _ => CONSTRAINED,
-                        });
-                    }
+        let value_ranges = model
+            .fibers
+            .iter()
+            .map(|block| {
+                let mut free_cols = block.dofs.clone().filter_map(|d| constraints.free(d));
+                match (free_cols.next(), free_cols.last()) {
+                    (Some(a), Some(b)) => tangent.column_start(a)..tangent.column_start(b + 1),
+                    (Some(a), None) => tangent.column_start(a)..tangent.column_start(a + 1),
+                    _ => 0..0,
                 }
-            });
-            scatter.push(map);
-            value_ranges.push(range);
-        }
+            })
+            .collect();
         (
             BeamAssembler {
                 constraints,

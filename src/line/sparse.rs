@@ -120,23 +120,61 @@ pub struct SparseTangent {
 impl SparseTangent {
     /// Pattern of an n×n matrix holding every (row, col) given (duplicates merged).
     pub fn new(n: usize, entries: Vec<(usize, usize)>) -> SparseTangent {
-        // rows of each column (every diagonal entry too, so no pivot is structurally missing)
-        let mut columns: Vec<Vec<u32>> = (0..n).map(|c| vec![c as u32]).collect();
-        for (r, c) in entries {
-            columns[c].push(r as u32);
+        SparseTangent::with_positions(n, entries).0
+    }
+
+    /// [`SparseTangent::new`], and the value index of every entry given, in their order.
+    pub fn with_positions(n: usize, entries: Vec<(usize, usize)>) -> (SparseTangent, Vec<u32>) {
+        // Each column's rows bucketed by a counting sort over the columns (every diagonal
+        // entry too, so no pivot is structurally missing), as keys row · 2³² + entry index
+        // (the diagonal's: u32::MAX), then sorted and deduplicated in place.
+        const DIAGONAL: u64 = u32::MAX as u64;
+        assert!(
+            entries.len() < u32::MAX as usize && n < u32::MAX as usize,
+            "a tangent pattern of {} entries over {n} unknowns exceeds 32-bit indices",
+            entries.len()
+        );
+        let mut bucket_start = vec![0usize; n + 1];
+        for &(_, c) in &entries {
+            bucket_start[c + 1] += 1;
         }
+        for c in 0..n {
+            bucket_start[c + 1] += bucket_start[c] + 1;
+        }
+        let mut fill: Vec<usize> = bucket_start[..n].to_vec();
+        let mut keys = vec![0u64; bucket_start[n]];
+        for (c, next) in fill.iter_mut().enumerate() {
+            keys[*next] = (c as u64) << 32 | DIAGONAL;
+            *next += 1;
+        }
+        for (e, &(r, c)) in entries.iter().enumerate() {
+            keys[fill[c]] = (r as u64) << 32 | e as u64;
+            fill[c] += 1;
+        }
+        let mut positions = vec![0u32; entries.len()];
         let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::new();
-        for (c, rows) in columns.iter_mut().enumerate() {
-            rows.sort_unstable();
-            rows.dedup();
-            row_idx.extend(rows.iter().map(|&r| r as usize));
+        let mut row_idx = Vec::with_capacity(keys.len());
+        for c in 0..n {
+            let column = &mut keys[bucket_start[c]..bucket_start[c + 1]];
+            column.sort_unstable();
+            let mut last = usize::MAX;
+            for &key in column.iter() {
+                let row = (key >> 32) as usize;
+                if row != last {
+                    row_idx.push(row);
+                    last = row;
+                }
+                if key & DIAGONAL != DIAGONAL {
+                    positions[(key & DIAGONAL) as usize] = (row_idx.len() - 1) as u32;
+                }
+            }
             col_ptr[c + 1] = row_idx.len();
         }
+        row_idx.shrink_to_fit();
         let pattern =
             SymbolicSparseColMat::new_checked(n, n, col_ptr.clone(), None, row_idx.clone());
         let nnz = row_idx.len();
-        SparseTangent {
+        let tangent = SparseTangent {
             pattern,
             col_ptr,
             row_idx,
@@ -149,7 +187,8 @@ impl SparseTangent {
             lu: None,
             iterative_tolerance: BICGSTAB_TOLERANCE,
             times: PhaseTimes::default(),
-        }
+        };
+        (tangent, positions)
     }
 
     /// The relative residual ‖K x − b‖/‖b‖ at which the iterative (BiCGSTAB) solves stop, at least

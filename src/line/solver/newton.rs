@@ -280,13 +280,27 @@ impl Solver {
                     d.kinetic_potential(&self.state.q, &self.lumped_mass)
                 });
             let base = self.state.q.clone();
+            // A step that already meets both criteria at its start (the energy one as it is
+            // judged below at α = 1) most likely ends the solve: the tangent at its trial state
+            // would go unused, so the trials are evaluated without it, and the tangent is filled
+            // only if the solve goes on.
+            let likely_last = energy_norm
+                <= self.settings.energy_tolerance * first.max(eval.energy.abs())
+                && r0
+                    <= (self.settings.force_tolerance * self.reference_force(&eval, &external))
+                        .max(self.force_floor);
             let mut alpha = 1.0;
             let mut accepted = None;
             for _ in 0..8 {
                 for (k, &d) in free_dofs.iter().enumerate() {
                     self.state.q[d] = base[d] + alpha * delta[k];
                 }
-                let (trial, trial_history) = match self.evaluate_all(lambda) {
+                let trial = if likely_last {
+                    self.evaluate_forces(lambda)
+                } else {
+                    self.evaluate_all(lambda)
+                };
+                let (trial, trial_history) = match trial {
                     Ok(x) => x,
                     Err(e) => return Newton::Failed(e.to_string()),
                 };
@@ -354,6 +368,12 @@ impl Solver {
             if converged_force && converged_energy {
                 self.trial_history = history;
                 return Newton::Converged(it, k);
+            }
+            if likely_last {
+                (eval, history) = match self.evaluate_all(lambda) {
+                    Ok(x) => x,
+                    Err(e) => return Newton::Failed(e.to_string()),
+                };
             }
         }
         Newton::Failed(format!(

@@ -266,6 +266,24 @@ impl Solver {
         Ok((eval, history))
     }
 
+    /// [`Solver::evaluate_all`] without the tangent (which keeps its values): the same energy,
+    /// force and trial friction states.
+    pub(super) fn evaluate_forces(
+        &self,
+        lambda: f64,
+    ) -> Result<(Evaluation, Option<(TrialFriction, usize)>), StepError> {
+        let mut eval = self.beam_forces(lambda);
+        let mut history = None;
+        if let Some(contact) = &self.contact {
+            let c = contact
+                .evaluate_forces(&self.model, &self.state, lambda)
+                .map_err(StepError::Contact)?;
+            add_contact(&mut eval, &c);
+            history = Some((c.trial, c.active_contacts));
+        }
+        Ok((eval, history))
+    }
+
     /// Holding-spring energy, added into `gradient`; returns (energy, |force| sum).
     pub(super) fn spring_terms(&self, gradient: &mut [f64]) -> (f64, f64) {
         let (mut energy, mut force) = (0.0, 0.0);
