@@ -3,5 +3,6 @@
 
 pub mod ad;
 pub mod cg;
+pub mod cpu;
 pub mod quadrature;
 pub mod vector;
