@@ -372,7 +372,7 @@ impl SparseTangent {
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let result = bicgstab_solve(
-            self.matrix(),
+            self.product(),
             &factor?,
             b,
             self.iterative_tolerance,
@@ -394,7 +394,7 @@ impl SparseTangent {
         self.times.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let result = bicgstab_solve(
-            self.matrix(),
+            self.product(),
             &factor?,
             b,
             self.iterative_tolerance,
@@ -407,12 +407,17 @@ impl SparseTangent {
     /// y = K x.
     pub fn multiply(&self, x: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.dim()];
-        for c in 0..self.dim() {
-            for k in self.col_ptr[c]..self.col_ptr[c + 1] {
-                y[self.row_idx[k]] += self.values[k] * x[c];
-            }
-        }
+        self.product().multiply_add(x, &mut y);
         y
+    }
+
+    /// K as the operator of the iterative solves.
+    fn product(&self) -> CscProduct<'_> {
+        CscProduct {
+            col_ptr: &self.col_ptr,
+            row_idx: &self.row_idx,
+            values: &self.values,
+        }
     }
 
     /// Solves K x = b: Cholesky, or LU when Cholesky finds the matrix not positive definite; a
@@ -541,7 +546,7 @@ impl BlockPart {
 /// x with ‖K x − b‖ ≤ `tolerance` ‖b‖ by BiCGSTAB right-preconditioned with the
 /// factor, and the iteration count; `None` without convergence in `max_iterations`.
 fn bicgstab_solve(
-    matrix: SparseColMatRef<'_, usize, f64>,
+    matrix: CscProduct<'_>,
     factor: &Llt<usize, f64>,
     b: &Col<f64>,
     tolerance: f64,
@@ -576,6 +581,70 @@ fn bicgstab_solve(
         MemStack::new(&mut mem),
     );
     info.ok().map(|info| (x, info.iter_count))
+}
+
+/// A CSC matrix as the operator of BiCGSTAB: y = K x column by column, y_i += K_ic x_c in stored
+/// order (the order, and so the bits, of faer's sparse × dense product, on plain slices).
+#[derive(Debug, Clone, Copy)]
+struct CscProduct<'a> {
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+    values: &'a [f64],
+}
+
+impl CscProduct<'_> {
+    /// y += K x.
+    fn multiply_add(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.col_ptr.len() - 1;
+        assert!(x.len() == n && y.len() == n);
+        for (c, &xc) in x.iter().enumerate() {
+            let range = self.col_ptr[c]..self.col_ptr[c + 1];
+            for (&row, &value) in self.row_idx[range.clone()].iter().zip(&self.values[range]) {
+                debug_assert!(row < n);
+                // SAFETY: every row index is below n (checked when the pattern was built by
+                // `SymbolicSparseColMat::new_checked`), and y.len() == n.
+                unsafe { *y.get_unchecked_mut(row) += value * xc };
+            }
+        }
+    }
+}
+
+impl LinOp<f64> for CscProduct<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+    fn ncols(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _s: &mut MemStack) {
+        for j in 0..rhs.ncols() {
+            let x: Vec<f64>;
+            let x = match rhs.col(j).try_as_col_major() {
+                Some(col) => col.as_slice(),
+                None => {
+                    x = (0..rhs.nrows()).map(|i| rhs[(i, j)]).collect();
+                    &x
+                }
+            };
+            out.rb_mut().col_mut(j).fill(0.0);
+            match out.rb_mut().col_mut(j).try_as_col_major_mut() {
+                Some(col) => self.multiply_add(x, col.as_slice_mut()),
+                None => {
+                    let mut values = vec![0.0; out.nrows()];
+                    self.multiply_add(x, &mut values);
+                    for (i, v) in values.into_iter().enumerate() {
+                        out[(i, j)] = v;
+                    }
+                }
+            }
+        }
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, s: &mut MemStack) {
+        self.apply(out, rhs, par, s)
+    }
 }
 
 /// A Cholesky factor as a BiCGSTAB preconditioner: x ↦ (L Lᵀ)⁻¹ x.
