@@ -272,6 +272,21 @@ pub fn network_system(
     system
 }
 
+/// Angular frequency ω₁ (rad/s) of the lowest (longest-wave) mode of a periodic network box, an
+/// estimate: a longitudinal wave of wavelength L_x in a network of Z ≈ 15 bonds per sphere of
+/// stiffness k_n and length ≤ l, ω₁ ≈ (2π/L_x) √(Z k_n l²/(6 m)) ≈ (2π/L_x) l √(2.5 k_n/m), with
+/// the longest bond l, the largest k_n and the largest mass m. It sets the viscous damping of
+/// the exported deck and of the explicit `resin_tension` (c = 2ζω₁: ζ = 1 is critical for that
+/// mode).
+pub fn lowest_box_mode(system: &ParticleSystem) -> f64 {
+    let length = system.domain.length[0].expect("a periodic network");
+    let bonds = &system.bonds;
+    let longest = bonds.rest_length.iter().copied().fold(0.0, f64::max);
+    let kn = bonds.stiffness.iter().map(|s| s.normal).fold(0.0, f64::max);
+    let mass = system.particles.mass.iter().copied().fold(0.0, f64::max);
+    2.0 * std::f64::consts::PI / length * longest * (2.5 * kn / mass).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

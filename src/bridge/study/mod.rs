@@ -18,6 +18,7 @@ pub mod conductivity_strain;
 pub mod line_steps;
 pub mod particle_steps;
 pub mod record;
+pub mod resin_explicit;
 pub mod resin_steps;
 
 use super::case::{check_memory, read_table, Case, CaseError, Representation};
