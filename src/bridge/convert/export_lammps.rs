@@ -10,6 +10,7 @@
 //! in the frame of the larger tag, our end b); the density of each atom is set so that
 //! LAMMPS's mass ρ π d³/6 is our lumped mass.
 
+use super::network::lowest_box_mode;
 use super::particle_model::build_chain_model;
 use crate::bridge::case::{material_named, Material};
 use crate::bridge::geometry::FiberSet;
@@ -506,6 +507,21 @@ fn dump_commands(every: usize) -> String {
     )
 }
 
+/// What the exported network script runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NetworkDeck {
+    /// The box stretched once by `strain` along x (uniaxial strain), relaxed by damped dynamics.
+    UniaxialStrain { strain: f64 },
+    /// The explicit tension: `steps` time steps of the system's Δt at `strain_rate` (1/s),
+    /// viscous damping `damping` c (1/s), thermo every `every` steps.
+    ExplicitTension {
+        strain_rate: f64,
+        damping: f64,
+        steps: usize,
+        every: usize,
+    },
+}
+
 /// Writes `fibermech.data` and `in.fibermech.lmp` of a resin network's particle system `sys`
 /// (the bonds calibrated, `bridge::study::resin_steps`) into `dir`: the periodic box
 /// (`boundary p p p`, a triclinic box with its `xy xz yz` tilts, positions wrapped into it), atom tags = index + 1 (the network's bond ends
@@ -515,10 +531,14 @@ fn dump_commands(every: usize) -> String {
 /// (`stress_xx_pa`, LAMMPS's −P_xx) to compare with σ_xx = C_xx ε of the same network. The
 /// wrapped positions carry no image flags, so LAMMPS warns of inconsistent image flags: bonds
 /// act between nearest images all the same (only unwrapped output would be affected).
+/// With [`NetworkDeck::ExplicitTension`] the script runs the explicit `resin_tension` instead
+/// (`bridge::study::resin_explicit`): `fix deform … x erate … remap x`, `fix viscous` and
+/// `fix viscous/sphere` of the same c (F −= c m v, T −= c I ω), the same time step and step
+/// count, σ_xx, σ_yy, σ_zz printed (thermo) at the same steps as our history rows.
 pub fn export_network(
     name: &str,
     sys: &ParticleSystem,
-    strain: f64,
+    deck: NetworkDeck,
     dir: &Path,
 ) -> Result<(), StudyError> {
     if sys.bond_law != BondLaw::Rotational {
@@ -581,18 +601,6 @@ pub fn export_network(
     }
     let longest_bond = sys.bonds.rest_length.iter().cloned().fold(0.0, f64::max);
     let mass = p.mass.iter().cloned().fold(0.0, f64::max);
-    let kn = sys
-        .bonds
-        .stiffness
-        .iter()
-        .map(|s| s.normal)
-        .fold(0.0, f64::max);
-    // Damping near critical for the lowest mode of the box, ω₁ ~ (2π/L) √(Z k_n l² /(6 m)) ~
-    // 2π c/L; 80 periods of it.
-    let omega1 = 2.0 * PI / length[0] * longest_bond * (2.5 * kn / mass).sqrt();
-    let dt = 0.5 * sys.stable_timestep();
-    let every = ((80.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
-    let steps = 20 * every;
     let mut script = String::new();
     let _ = writeln!(
         script,
@@ -600,10 +608,15 @@ pub fn export_network(
          units si\ndimension 3\nboundary p p p\nnewton on off\natom_style bpm/sphere\n\
          atom_modify map array\ncomm_modify vel yes cutoff {:.6e}\nread_data fibermech.data\n\
          special_bonds lj 0 1 1 coul 1 1 1\npair_style zero {:.6e}\npair_coeff * *\n\
-         neighbor {:.6e} nsq",
+         neighbor {:.6e} {}",
         1.6 * longest_bond,
         longest_bond,
         0.1 * longest_bond,
+        // The explicit run strains the box by per cent: binned lists for its rebuilds.
+        match deck {
+            NetworkDeck::UniaxialStrain { .. } => "nsq",
+            NetworkDeck::ExplicitTension { .. } => "bin",
+        }
     );
     let _ = writeln!(
         script,
@@ -614,24 +627,77 @@ pub fn export_network(
     for (t, coefficients) in bond_types.iter().enumerate() {
         let _ = writeln!(script, "bond_coeff {} {coefficients}", t + 1);
     }
-    let _ = writeln!(
-        script,
-        "\n# Uniaxial strain: the bonds' rest state, the box stretched along x, damped relaxation.\n\
-         fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
-         compute stress all pressure NULL virial\nthermo_style custom step pe c_stress[1]\n\
-         thermo {every}\n{}run 0\n\
-         change_box all x scale {:.15e}{} remap units box\nrun {steps}\n\
-         print \"stress_xx_pa $(-c_stress[1])\"",
-        2.0 * omega1 * mass,
-        dump_commands(every),
-        1.0 + strain,
-        // The tilts follow the stretched edge vectors (Domain::stretched).
-        sys.domain.tilt.map_or(String::new(), |[xy, xz, _]| format!(
-            " xy final {:.15e} xz final {:.15e}",
-            (1.0 + strain) * xy,
-            (1.0 + strain) * xz
-        ))
-    );
+    match deck {
+        NetworkDeck::UniaxialStrain { strain } => {
+            // Damping near critical for the lowest mode of the box; 80 periods of it.
+            let omega1 = lowest_box_mode(sys);
+            let dt = 0.5 * sys.stable_timestep();
+            let every = ((80.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
+            let steps = 20 * every;
+            let _ = writeln!(
+                script,
+                "\n# Uniaxial strain: the bonds' rest state, the box stretched along x, damped relaxation.\n\
+                 fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
+                 compute stress all pressure NULL virial\nthermo_style custom step pe c_stress[1]\n\
+                 thermo {every}\n{}run 0\n\
+                 change_box all x scale {:.15e}{} remap units box\nrun {steps}\n\
+                 print \"stress_xx_pa $(-c_stress[1])\"",
+                2.0 * omega1 * mass,
+                dump_commands(every),
+                1.0 + strain,
+                // The tilts follow the stretched edge vectors (Domain::stretched).
+                sys.domain.tilt.map_or(String::new(), |[xy, xz, _]| format!(
+                    " xy final {:.15e} xz final {:.15e}",
+                    (1.0 + strain) * xy,
+                    (1.0 + strain) * xz
+                ))
+            );
+        }
+        NetworkDeck::ExplicitTension {
+            strain_rate,
+            damping,
+            steps,
+            every,
+        } => {
+            // One c m and c I for all atoms (one atom type): the network's spheres are alike.
+            let inertia = p.inertia[0];
+            if p.mass.iter().any(|&m| m != mass) || p.inertia.iter().any(|&i| i != inertia) {
+                return Err(StudyError::Input(
+                    "export-lammps of the explicit resin_tension needs spheres of one size \
+                     and mass (one fix viscous coefficient)"
+                        .into(),
+                ));
+            }
+            if sys.domain.tilt.is_some() {
+                return Err(StudyError::Input(
+                    "export-lammps of the explicit resin_tension is written for an orthogonal \
+                     box: remove geometry.tilt_factors"
+                        .into(),
+                ));
+            }
+            let _ = writeln!(
+                script,
+                "\n# Explicit tension (fibermech resin_tension, integrator = \"explicit\"): the box\n\
+                 # stretched along x at a constant engineering strain rate, positions remapped,\n\
+                 # lateral edges held (uniaxial strain); viscous damping c = {damping:e} 1/s on\n\
+                 # translation (c m) and rotation (c I).\n\
+                 fix damp all viscous {:e}\nfix spin all viscous/sphere {:e}\n\
+                 fix integrate all nve/bpm/sphere\n\
+                 fix stretch all deform 1 x erate {strain_rate:e} remap x\ntimestep {:e}\n\
+                 compute stress all pressure NULL virial\n\
+                 variable strain equal (lx-{:.15e})/{:.15e}\n\
+                 variable sxx equal -c_stress[1]\nvariable syy equal -c_stress[2]\n\
+                 variable szz equal -c_stress[3]\n\
+                 thermo_style custom step v_strain v_sxx v_syy v_szz\nthermo_modify format float %.15e\n\
+                 thermo {every}\nrun {steps}",
+                damping * mass,
+                damping * inertia,
+                sys.dt,
+                length[0],
+                length[0],
+            );
+        }
+    }
     std::fs::create_dir_all(dir)
         .map_err(|e| StudyError::Input(format!("cannot create {}: {e}", dir.display())))?;
     for (file, text) in [("fibermech.data", data), ("in.fibermech.lmp", script)] {

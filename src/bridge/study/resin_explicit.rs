@@ -81,6 +81,16 @@ pub struct ExplicitRun {
     pub failed: bool,
 }
 
+/// Viscous damping c = 2ζω₁ (1/s) of `system` under `loading`.
+pub fn viscous_damping(system: &ParticleSystem, loading: &ExplicitLoading) -> f64 {
+    2.0 * loading.damping_ratio * lowest_box_mode(system)
+}
+
+/// Time steps between two history rows of a run of `steps` steps.
+pub fn history_every(steps: usize) -> usize {
+    steps.div_ceil(HISTORY_ROWS).max(1)
+}
+
 /// Time steps to `strain` at `strain_rate` with step `dt`: ⌈ε/(ε̇ Δt)⌉.
 pub fn time_steps(strain: f64, strain_rate: f64, dt: f64) -> usize {
     (strain / (strain_rate * dt)).ceil() as usize
@@ -125,9 +135,9 @@ pub fn explicit_tension(
     let lo = reference.lo[0];
     let dt = system.dt;
     let planned = time_steps(loading.strain, loading.strain_rate, dt);
-    let every = planned.div_ceil(HISTORY_ROWS).max(1);
+    let every = history_every(planned);
     let lowest_mode = lowest_box_mode(system);
-    system.damping = 2.0 * loading.damping_ratio * lowest_mode;
+    system.damping = viscous_damping(system, loading);
     system.setup();
     let sample = |system: &ParticleSystem, step: usize, strain: f64| ExplicitSample {
         step,

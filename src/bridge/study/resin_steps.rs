@@ -860,8 +860,13 @@ pub const EXPORT_STRAIN: f64 = 1e-5;
 
 /// `export-lammps` of a network: its particle system with the bonds calibrated as the case's
 /// test calibrates them (the strength too for `resin_tension`; the conductance is not
-/// exported) and a uniaxial-strain script ([`crate::bridge::convert::export_lammps::export_network`]).
+/// exported) and a uniaxial-strain script ([`crate::bridge::convert::export_lammps::export_network`]);
+/// an explicit `resin_tension` exports its own run
+/// ([`crate::bridge::study::resin_tension::export_explicit_deck`]).
 pub fn export_network_deck(case: &Case, dir: &std::path::Path) -> Result<(), StudyError> {
+    if let Some(done) = super::resin_tension::export_explicit_deck(case, dir) {
+        return done;
+    }
     let needs = Needs {
         mechanics: true,
         strength: case.test.kind == "resin_tension",
@@ -873,7 +878,9 @@ pub fn export_network_deck(case: &Case, dir: &std::path::Path) -> Result<(), Stu
     crate::bridge::convert::export_lammps::export_network(
         &case.name,
         &model.system,
-        EXPORT_STRAIN,
+        crate::bridge::convert::export_lammps::NetworkDeck::UniaxialStrain {
+            strain: EXPORT_STRAIN,
+        },
         dir,
     )
 }

@@ -11,13 +11,16 @@
 //! deform … erate … remap x` step for step (`resin_explicit`; `export-lammps` writes that deck).
 
 use super::record::{Phase, Recorder};
-use super::resin_explicit::{explicit_tension, ExplicitLoading};
+use super::resin_explicit::{
+    explicit_tension, history_every, time_steps, viscous_damping, ExplicitLoading,
+};
 use super::resin_steps::{
     calibrate, calibrated_model, network_summary, tension_run, Calibration, Needs,
     FAILURE_FRACTION,
 };
 use super::{check_steps, check_strain, Study, TestKeys};
-use crate::bridge::case::{positive, Case, CaseError};
+use crate::bridge::case::{positive, read_table, Case, CaseError};
+use crate::bridge::convert::export_lammps::{export_network, NetworkDeck};
 use crate::bridge::convert::network::network_system;
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{History, StudyError, StudyOutput};
@@ -374,4 +377,26 @@ fn run_explicit(
     }
     out.history = history;
     Ok(out)
+}
+
+/// `export-lammps` of an explicit `resin_tension` (`None` for any other test): the network
+/// with the bond constants of the run ([`explicit_system`]) and the deck of the same run
+/// (`NetworkDeck::ExplicitTension`: same Δt, step count, strain rate, damping, history rows).
+pub fn export_explicit_deck(case: &Case, dir: &Path) -> Option<Result<(), StudyError>> {
+    if case.test.kind != ResinTension::KIND {
+        return None;
+    }
+    let keys: ResinTension = read_table(&case.test.keys, "test").ok()?;
+    let loading = keys.explicit_loading()?;
+    Some((|| {
+        let (_, system) = explicit_system(case, keys.calibration.unwrap_or_default())?;
+        let steps = time_steps(loading.strain, loading.strain_rate, system.dt);
+        let deck = NetworkDeck::ExplicitTension {
+            strain_rate: loading.strain_rate,
+            damping: viscous_damping(&system, &loading),
+            steps,
+            every: history_every(steps),
+        };
+        export_network(&case.name, &system, deck, dir)
+    })())
 }
