@@ -253,3 +253,38 @@ fn explicit_keys_are_checked() {
     let e = error(&static_without_steps);
     assert!(e.contains("test.steps"), "{e}");
 }
+
+/// `geometry.packing_file`: the first load packs and writes the file, the second reads it back
+/// and gives the same network and summary; a case of another seed is refused at the key.
+#[test]
+fn a_packing_file_is_written_once_and_read_back() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("resin_packing_file");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = case(
+        "shear_modulus = 1.2e9",
+        "",
+        "strain = 0.01\nstrain_rate = 1e3",
+    )
+    .replace("seed = 7\n", "seed = 7\npacking_file = \"pack.json\"\n");
+    let path = dir.join("case.toml");
+    let fresh = parse_case(&text.replace("packing_file = \"pack.json\"\n", ""), &path).unwrap();
+    let first = parse_case(&text, &path).unwrap();
+    assert!(dir.join("pack.json").exists());
+    let again = parse_case(&text, &path).unwrap();
+    let set = |c: &fibermech::bridge::study::LoadedCase| c.particle_set().unwrap().0.clone();
+    let summary = |c: &fibermech::bridge::study::LoadedCase| {
+        serde_json::to_value(&c.particle_set().unwrap().1).unwrap()
+    };
+    assert_eq!(set(&first), set(&fresh));
+    assert_eq!(set(&again), set(&fresh));
+    assert_eq!(summary(&again), summary(&fresh));
+    let e = parse_case(&text.replace("seed = 7", "seed = 8"), &path)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("geometry.packing_file") && e.contains("other keys"),
+        "{e}"
+    );
+}

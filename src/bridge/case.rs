@@ -409,7 +409,7 @@ impl Case {
             }
         }
         let (particles, reference_network) = match geometry
-            .build_particles(&file.material, resin.calibration_bonding_radius)
+            .build_particles(&file.material, resin.calibration_bonding_radius, case_dir)
             .map_err(geometry_error)?
         {
             Some((set, summary, reference)) => (Some((set, summary)), Some(reference)),

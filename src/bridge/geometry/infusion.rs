@@ -293,6 +293,7 @@ impl InfusionSpec {
             start_packing_fraction: START_FRACTION,
             seed: self.seed,
             tilt_factors: None,
+            packing_file: None,
         }
     }
 

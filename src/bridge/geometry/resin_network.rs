@@ -74,6 +74,11 @@ pub struct ResinNetworkSpec {
     /// [−½, ½]; default: an orthogonal (cubic) box.
     #[serde(default)]
     pub tilt_factors: Option<[f64; 3]>,
+    /// A file (JSON; relative to the case file) holding the jammed packing of these keys: read
+    /// back if it exists (the keys of the packing must match, else an error names this key),
+    /// else packed and written there. Pores and bonds are made from it as from a fresh packing.
+    #[serde(default)]
+    pub packing_file: Option<std::path::PathBuf>,
 }
 
 fn default_start_packing_fraction() -> f64 {
@@ -255,7 +260,11 @@ impl ResinNetworkSpec {
         reference_bonding_radius: f64,
     ) -> Result<(ParticleSet, ResinNetworkSummary, ParticleSet), ResinNetworkError> {
         self.check()?;
-        let packing = pack(self, hertz_constant(resin)?, resin.density)?;
+        let k_n = hertz_constant(resin)?;
+        let packing = match &self.packing_file {
+            Some(path) => stored_packing(self, path, k_n, resin.density)?,
+            None => pack(self, k_n, resin.density)?,
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x9e37_79b9_7f4a_7c15);
         let (positions, pores) = cut_pores(
             &packing.positions,
@@ -376,6 +385,113 @@ pub(crate) fn hertz_constant(resin: &Material) -> Result<f64, ResinNetworkError>
         ));
     }
     Ok(4.0 / 3.0 * resin.youngs_modulus / (2.0 * (1.0 - nu * nu)))
+}
+
+/// What a packing depends on: the packing keys of the spec, the Hertz constant and the
+/// density of the resin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PackingKeys {
+    particles: usize,
+    diameter: f64,
+    pressure: f64,
+    start_packing_fraction: f64,
+    seed: u64,
+    tilt_factors: Option<[f64; 3]>,
+    hertz_constant: f64,
+    density: f64,
+}
+
+/// A packing in a file (`packing_file`): its keys, the positions and box, its figures.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PackingFile {
+    keys: PackingKeys,
+    lo: Vec3,
+    length: Vec3,
+    tilt: Option<Vec3>,
+    positions: Vec<Vec3>,
+    packing_fraction: f64,
+    pressure: f64,
+    pressure_tensor: [Vec3; 3],
+    contacts_per_particle: f64,
+    contacts_per_backbone_particle: f64,
+    rattler_fraction: f64,
+    compressions: usize,
+    relaxation_steps: usize,
+}
+
+/// The packing of `spec` stored at `path` (`packing_file`), or, if there is no file, [`pack`]
+/// written there. A file of other keys, unreadable or malformed, is an error at `packing_file`.
+fn stored_packing(
+    spec: &ResinNetworkSpec,
+    path: &std::path::Path,
+    k_n: f64,
+    density: f64,
+) -> Result<Packing, ResinNetworkError> {
+    let keys = PackingKeys {
+        particles: spec.particles,
+        diameter: spec.diameter,
+        pressure: spec.pressure,
+        start_packing_fraction: spec.start_packing_fraction,
+        seed: spec.seed,
+        tilt_factors: spec.tilt_factors,
+        hertz_constant: k_n,
+        density,
+    };
+    let at = |m: String| error("packing_file", format!("{}: {m}", path.display()));
+    if !path.exists() {
+        let p = pack(spec, k_n, density)?;
+        let file = PackingFile {
+            keys,
+            lo: p.domain.lo,
+            length: p.domain.length.map(|l| l.expect("periodic")),
+            tilt: p.domain.tilt,
+            positions: p.positions.clone(),
+            packing_fraction: p.packing_fraction,
+            pressure: p.pressure,
+            pressure_tensor: p.pressure_tensor,
+            contacts_per_particle: p.contacts_per_particle,
+            contacts_per_backbone_particle: p.contacts_per_backbone_particle,
+            rattler_fraction: p.rattler_fraction,
+            compressions: p.compressions,
+            relaxation_steps: p.relaxation_steps,
+        };
+        let text = serde_json::to_string(&file).expect("plain numbers encode");
+        std::fs::write(path, text).map_err(|e| at(format!("cannot write the packing: {e}")))?;
+        return Ok(p);
+    }
+    let text =
+        std::fs::read_to_string(path).map_err(|e| at(format!("cannot read the packing: {e}")))?;
+    let file: PackingFile = serde_json::from_str(&text)
+        .map_err(|e| at(format!("not a packing written by fibermech: {e}")))?;
+    if file.keys != keys {
+        return Err(at(format!(
+            "holds the packing of other keys ({:?}, this case: {keys:?}): delete the file to              pack again, or name another file",
+            file.keys
+        )));
+    }
+    if file.positions.len() != spec.particles {
+        return Err(at(format!(
+            "holds {} positions for {} particles",
+            file.positions.len(),
+            spec.particles
+        )));
+    }
+    let mut domain = Domain::periodic(file.lo, file.length);
+    domain.tilt = file.tilt;
+    Ok(Packing {
+        positions: file.positions,
+        domain,
+        packing_fraction: file.packing_fraction,
+        pressure: file.pressure,
+        pressure_tensor: file.pressure_tensor,
+        contacts_per_particle: file.contacts_per_particle,
+        contacts_per_backbone_particle: file.contacts_per_backbone_particle,
+        rattler_fraction: file.rattler_fraction,
+        compressions: file.compressions,
+        relaxation_steps: file.relaxation_steps,
+    })
 }
 
 /// A jammed packing and its figures.

@@ -157,14 +157,21 @@ impl GeometrySpec {
 
     /// Builds a particle geometry (a resin network) of `materials`, with its summary and its
     /// dense reference network bonded within `reference_bonding_radius` (default the
-    /// network's own bonding radius); `None` for a fiber geometry.
+    /// network's own bonding radius); `None` for a fiber geometry. `geometry.packing_file` is
+    /// relative to `case_dir`.
     pub fn build_particles(
         &self,
         materials: &[Material],
         reference_bonding_radius: Option<f64>,
+        case_dir: &Path,
     ) -> Result<Option<(ParticleSet, ResinNetworkSummary, ParticleSet)>, GeometrySpecError> {
         let GeometrySpec::ResinNetwork(spec) = self else {
             return Ok(None);
+        };
+        // The packing file relative to the case file.
+        let spec = &ResinNetworkSpec {
+            packing_file: spec.packing_file.as_ref().map(|p| case_dir.join(p)),
+            ..spec.clone()
         };
         let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
         let resin = materials
