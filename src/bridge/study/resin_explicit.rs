@@ -181,9 +181,13 @@ pub fn explicit_tension(
     let seconds = start.elapsed().as_secs_f64();
     let window = first_break.unwrap_or(strain);
     let modulus = slopes(&samples, 0.25 * window, 0.75 * window).ok_or_else(|| {
+        let before = match first_break {
+            Some(e) => format!("before the first bond broke (at strain {e:.3e})"),
+            None => format!("in the {steps} time steps of the run"),
+        };
         StudyError::Solver(format!(
-            "fewer than 3 history rows before the first bond broke (at strain {window:.3e}): \
-             the initial modulus cannot be fitted; lower test.strain_rate or raise test.strain"
+            "fewer than 3 history rows {before}: the initial modulus cannot be fitted; lower \
+             test.strain_rate or raise test.strain"
         ))
     })?;
     Ok(ExplicitRun {
