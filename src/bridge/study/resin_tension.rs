@@ -113,7 +113,8 @@ impl ResinTension {
                     return Err(CaseError::new(
                         path,
                         key,
-                        "is read by the explicit integrator only: set test.integrator =                          \"explicit\" or remove it"
+                        "is read by the explicit integrator only: set test.integrator = \
+                         \"explicit\" or remove it"
                             .into(),
                     ));
                 }
