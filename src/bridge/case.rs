@@ -415,14 +415,33 @@ impl Case {
             Some((set, summary, reference)) => (Some((set, summary)), Some(reference)),
             None => (None, None),
         };
-        if resin.fiber_bond_conductance.is_some() && file.infusion.is_none() {
-            return Err(CaseError::new(
-                path,
-                "resin.fiber_bond_conductance",
-                "is the conductance of the fiber–resin bonds of an infused geometry: give \
-                 [infusion] or remove it"
-                    .into(),
-            ));
+        for (key, given, what) in [
+            (
+                "fiber_bond_conductance",
+                resin.fiber_bond_conductance.is_some(),
+                "conductance",
+            ),
+            (
+                "fiber_bond_stiffness",
+                resin.fiber_bond_stiffness.is_some(),
+                "stiffness",
+            ),
+            (
+                "fiber_bond_strength",
+                resin.fiber_bond_strength.is_some(),
+                "strength",
+            ),
+        ] {
+            if given && file.infusion.is_none() {
+                return Err(CaseError::new(
+                    path,
+                    &format!("resin.{key}"),
+                    format!(
+                        "is the {what} of the fiber–resin bonds of an infused geometry: give \
+                         [infusion] or remove it"
+                    ),
+                ));
+            }
         }
         let infusion = match &file.infusion {
             None => None,

@@ -33,6 +33,7 @@ use crate::bridge::geometry::ParticleSet;
 use crate::bridge::output::report::StudyError;
 use crate::math::vector::{norm, sub};
 use crate::particle::bond_rotational::RotationalStiffness;
+use crate::particle::neighbor::Domain;
 use crate::particle::rupture::CriticalLoads;
 use crate::particle::settings::ParticleSettings;
 use crate::particle::state::{Bonds, Particles};
@@ -61,6 +62,13 @@ pub struct ResinSettings {
     /// Conductance (W/K) of every fiber–resin bond of an infused geometry (`[infusion]`);
     /// default the series rule of `bridge::study::conductivity_infused`.
     pub fiber_bond_conductance: Option<f64>,
+    /// Normal stiffness k_n (N/m) of every fiber–resin bond of an infused geometry; its shear
+    /// stiffness is k_s = r k_n with the shear ratio r of the resin bonds. Default the resin
+    /// bonds' calibrated k_n (`bridge::convert::infused_model`).
+    pub fiber_bond_stiffness: Option<f64>,
+    /// Critical force F_c (N) of every fiber–resin bond (the torques F_c a/4, F_c a/2 of the
+    /// resin bonds' rule). Default the resin bonds' calibrated F_c.
+    pub fiber_bond_strength: Option<f64>,
 }
 
 impl ResinSettings {
@@ -76,6 +84,8 @@ impl ResinSettings {
                 self.calibration_bonding_radius,
             ),
             ("fiber_bond_conductance", self.fiber_bond_conductance),
+            ("fiber_bond_stiffness", self.fiber_bond_stiffness),
+            ("fiber_bond_strength", self.fiber_bond_strength),
         ] {
             if let Some(v) = value {
                 positive(path, &format!("resin.{key}"), v)?;
@@ -209,6 +219,42 @@ pub fn affine_constants(set: &ParticleSet, targets: &ResinTargets) -> BondConsta
     }
 }
 
+/// Adds the network bond between the particles `ends` with `constants` (module doc): the
+/// parallel-bond stiffnesses and critical loads of radius a = the smaller sphere radius, the
+/// rest vector in minimum image of `domain`, the damping of `settings.bond_damping_ratio`.
+pub fn push_network_bond(
+    bonds: &mut Bonds,
+    particles: &Particles,
+    domain: &Domain,
+    [i, j]: [usize; 2],
+    constants: &BondConstants,
+    settings: &ParticleSettings,
+) {
+    // End b (the larger index, so the larger LAMMPS tag of the dumps) is the evaluation
+    // frame; a periodic network has no order of its particles that keeps every rest vector
+    // off −z as the fiber chains do, and a random one never points exactly along it.
+    let pair = [i.min(j), i.max(j)];
+    let x = &particles.position;
+    let rest = domain.minimum_image(sub(x[pair[0]], x[pair[1]]));
+    let a = particles.radius[i].min(particles.radius[j]);
+    let k = RotationalStiffness {
+        normal: constants.normal_stiffness,
+        shear: constants.shear_stiffness,
+        bending: constants.normal_stiffness * a * a / 4.0,
+        twisting: constants.shear_stiffness * a * a / 2.0,
+    };
+    let damping = bond_damping(&k, particles, pair, norm(rest), settings.bond_damping_ratio);
+    let fc = constants.critical_force;
+    let critical = CriticalLoads {
+        normal_force: fc,
+        shear_force: fc,
+        bending_torque: fc * a / 4.0,
+        twisting_torque: fc * a / 2.0,
+        temperature: f64::INFINITY,
+    };
+    bonds.push_rest(pair, rest, k, damping, critical);
+}
+
 /// The particle system of `set`: spheres, bonds with `constants` (module doc), the periodic
 /// box, masses from `material.density` over the dense box of `packed` spheres, the bond law,
 /// damping ratio, rupture criterion and time step of `settings`. Nothing is held: a static
@@ -230,33 +276,7 @@ pub fn network_system(
     let mut bonds = Bonds::default();
     let fc = constants.critical_force;
     for &[i, j] in &set.bonds {
-        // End b (the larger index, so the larger LAMMPS tag of the dumps) is the evaluation
-        // frame; a periodic network has no order of its particles that keeps every rest vector
-        // off −z as the fiber chains do, and a random one never points exactly along it.
-        let pair = [i.min(j), i.max(j)];
-        let rest = domain.minimum_image(sub(set.positions[pair[0]], set.positions[pair[1]]));
-        let a = set.radii[i].min(set.radii[j]);
-        let k = RotationalStiffness {
-            normal: constants.normal_stiffness,
-            shear: constants.shear_stiffness,
-            bending: constants.normal_stiffness * a * a / 4.0,
-            twisting: constants.shear_stiffness * a * a / 2.0,
-        };
-        let damping = bond_damping(
-            &k,
-            &particles,
-            pair,
-            norm(rest),
-            settings.bond_damping_ratio,
-        );
-        let critical = CriticalLoads {
-            normal_force: fc,
-            shear_force: fc,
-            bending_torque: fc * a / 4.0,
-            twisting_torque: fc * a / 2.0,
-            temperature: f64::INFINITY,
-        };
-        bonds.push_rest(pair, rest, k, damping, critical);
+        push_network_bond(&mut bonds, &particles, &domain, [i, j], constants, settings);
     }
     let mut system = ParticleSystem::new(particles, bonds, settings.bond_model);
     system.domain = domain;

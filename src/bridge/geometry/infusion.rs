@@ -20,6 +20,10 @@
 //!    `resin_network` ([`relax_or_unjam`]) with the radius as the variable. The grown diameter
 //!    D_J (summary `resin_diameter_m`) is within a few per cent of `diameter`: 0.6 is the
 //!    jammed fraction of a pore space with walls (below the bulk 0.64).
+//!    With `through_axis` the box along that axis is the centerlines' extent instead: the
+//!    fibers must start on one face and end on the other at the image of their start
+//!    ([`check_through`]), so they continue through the periodic faces (an endless composite
+//!    along the fibers: the mechanical test `infused_stiffness`).
 //! 4. **Pores** (optional, `porosity`, `pore_radius`): as `resin_network` ([`cut_pores`]).
 //! 5. **Bonds.** Resin–resin: every pair with centre distance (minimum image) ≤ R_b' =
 //!    `bonding_radius` × D_J / D (the bonding radius is given for spheres of `diameter`; the
@@ -40,6 +44,7 @@ use super::resin_network::{
 };
 use super::{Box3, FiberSet, ParticleSet};
 use crate::bridge::convert::to_particle::resample;
+use crate::bridge::study::conductivity::Axis;
 use crate::material::Material;
 use crate::math::vector::{add, dot, norm, scale, sub, Vec3};
 use crate::particle::neighbor::{Domain, NeighborList};
@@ -76,6 +81,13 @@ pub struct InfusionSpec {
     /// Seed of the random placement and of the pore centres.
     #[serde(default)]
     pub seed: u64,
+    /// The axis the fibers run through (`"x"`, `"y"`, `"z"`): the box along it is the extent of
+    /// the fibers' centerlines (no radius, no margin), every fiber starting on one face and
+    /// ending on the other at the image of its start, so the fibers continue through the
+    /// periodic faces (an endless composite along the fibers, for the mechanical tests).
+    /// Default none: the box pads the fibers' ends too.
+    #[serde(default)]
+    pub through_axis: Option<Axis>,
 }
 
 /// Jammed fraction of the pore space that sets the number of resin spheres.
@@ -132,6 +144,8 @@ pub struct InfusedResin {
     pub bonding_radius: f64,
     /// The dense bulk reference network (same diameter, no pores, no fibers).
     pub reference: ParticleSet,
+    /// The axis the fibers run through the periodic box along (`through_axis`), if any.
+    pub through_axis: Option<usize>,
 }
 
 impl InfusedResin {
@@ -311,15 +325,22 @@ impl InfusionSpec {
         Ok(())
     }
 
-    /// The box (lo, edge lengths) around the fibers' envelope, and the fiber volume Σ π r² ℓ.
+    /// The box (lo, edge lengths) around the fibers' envelope (along `through_axis` the
+    /// centerlines' extent), and the fiber volume Σ π r² ℓ.
     fn fiber_box(&self, fibers: &FiberSet) -> (Vec3, Vec3, f64) {
         let margin = self.margin.unwrap_or(self.diameter);
+        let through = self.through_axis.map(Axis::index);
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for f in &fibers.fibers {
             for p in &f.points {
                 for k in 0..3 {
-                    lo[k] = lo[k].min(p[k] - f.radius - margin);
-                    hi[k] = hi[k].max(p[k] + f.radius + margin);
+                    let pad = if Some(k) == through {
+                        0.0
+                    } else {
+                        f.radius + margin
+                    };
+                    lo[k] = lo[k].min(p[k] - pad);
+                    hi[k] = hi[k].max(p[k] + pad);
                 }
             }
         }
@@ -355,6 +376,9 @@ impl InfusionSpec {
             ));
         }
         let (lo, length, fiber_volume) = self.fiber_box(fibers);
+        if let Some(axis) = self.through_axis {
+            check_through(fibers, axis.index(), lo, length)?;
+        }
         let box_volume: f64 = length.iter().product();
         let pore_volume = box_volume - fiber_volume;
         let n = self.particles(fibers);
@@ -598,9 +622,45 @@ impl InfusionSpec {
             fiber_bonds,
             bonding_radius,
             reference,
+            through_axis: self.through_axis.map(Axis::index),
         };
         Ok((infused, summary))
     }
+}
+
+/// Largest mismatch between a fiber's end and the image of its start through the box, in
+/// fiber radii, for the fiber to continue through the faces normal to `through_axis`.
+const THROUGH_TOLERANCE: f64 = 1e-6;
+
+/// Every fiber starts on one face of the box normal to `axis` and ends on the other at the
+/// image of its start (module doc, `through_axis`); else an error naming `through_axis`.
+fn check_through(
+    fibers: &FiberSet,
+    axis: usize,
+    lo: Vec3,
+    length: Vec3,
+) -> Result<(), ResinNetworkError> {
+    let name = ["x", "y", "z"][axis];
+    for (f, fiber) in fibers.fibers.iter().enumerate() {
+        let (first, last) = (fiber.points[0], fiber.points[fiber.points.len() - 1]);
+        let (start, end) = if first[axis] <= last[axis] {
+            (first, last)
+        } else {
+            (last, first)
+        };
+        let mut image = start;
+        image[axis] += length[axis];
+        let miss = norm(sub(end, image)).max((start[axis] - lo[axis]).abs());
+        if miss > THROUGH_TOLERANCE * fiber.radius {
+            return Err(error(
+                "through_axis",
+                format!(
+                    "fiber {f} does not run through the box along {name}: its ends must lie on                      the two faces normal to {name}, one the other's image (they miss by                      {miss:.3e} m); remove through_axis or use fibers that span the geometry                      along {name}"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Relaxed states the radius growth may try before it gives up.

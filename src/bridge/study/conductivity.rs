@@ -136,7 +136,7 @@ impl HeatMethod {
 }
 
 /// A coordinate axis.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Axis {
     X,
@@ -214,8 +214,8 @@ impl Study for Conductivity {
         if case.particle_set().is_some() {
             return super::conductivity_network::check(self, case, path);
         }
-        if case.infusion().is_some() {
-            super::conductivity_infused::check(self, path)?;
+        if let Some((infused, _)) = case.infusion() {
+            super::conductivity_infused::check(self, infused, path)?;
         } else if case.given.contains(&"resin") {
             return Err(CaseError::new(
                 path,

@@ -35,9 +35,21 @@ use crate::math::vector::{norm, sub};
 use std::f64::consts::PI;
 use std::path::Path;
 
-/// The keys an infused conductivity run refuses: the deformations (the resin fills the pores
+/// The keys an infused conductivity run refuses: `infusion.through_axis`, the deformations (the resin fills the pores
 /// of the undeformed fibers), strained and transient runs, and a weave `direction`.
-pub(crate) fn check(test: &Conductivity, path: &Path) -> Result<(), CaseError> {
+pub(crate) fn check(
+    test: &Conductivity,
+    infused: &InfusedResin,
+    path: &Path,
+) -> Result<(), CaseError> {
+    if infused.through_axis.is_some() {
+        return Err(CaseError::new(
+            path,
+            "infusion.through_axis",
+            "is not read by the conductivity test (it holds the fibers' end planes and the resin              beyond them: the box must pad the fibers' ends); remove it"
+                .into(),
+        ));
+    }
     let refused = [
         ("test.applied_strain", test.applied_strain != 0.0),
         ("test.applied_twist", test.applied_twist != 0.0),

@@ -56,6 +56,7 @@ registry! {
     resin_tension::ResinTension,
     resin_shear::ResinShear,
     oscillatory_shear::OscillatoryShear,
+    infused_stiffness::InfusedStiffness,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.

@@ -95,12 +95,19 @@ impl NetworkModel {
         let material = case
             .material(&set.material)
             .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", set.material)))?;
-        let mut system = network_system(set, material, constants, &case.particle, packed);
-        hold_pieces(&mut system);
+        let system = network_system(set, material, constants, &case.particle, packed);
         let diameter = 2.0 * set.radii.iter().copied().fold(0.0, f64::max);
-        Ok(NetworkModel {
+        Ok(NetworkModel::from_system(case, system, diameter))
+    }
+
+    /// The model of any bonded `system` in a periodic box (an infused geometry,
+    /// `bridge::convert::infused_model`) at zero strain; `diameter` (m) is the length scale of
+    /// the static solves' tolerance.
+    pub fn from_system(case: &Case, mut system: ParticleSystem, diameter: f64) -> NetworkModel {
+        hold_pieces(&mut system);
+        NetworkModel {
             reference: system.particles.position.clone(),
-            reference_domain: set.domain(),
+            reference_domain: system.domain,
             gradient: [[0.0; 3]; 3],
             opts: RelaxOptions {
                 tolerance: case.particle.equilibrium_tolerance,
@@ -111,7 +118,7 @@ impl NetworkModel {
             system,
             diameter,
             iterations: 0,
-        })
+        }
     }
 
     /// The box strains of the current state: the diagonal of its displacement gradient.
@@ -212,14 +219,19 @@ impl NetworkModel {
     /// σ_ij per unit ε_j (Pa) from three unit-strain solves of the undamaged network; the
     /// model is back at zero strain afterwards.
     pub fn stiffness_columns(&mut self) -> Result<[Vec3; 3], StudyError> {
+        self.stiffness_columns_at(PROBE_STRAIN)
+    }
+
+    /// [`Self::stiffness_columns`] from solves at the box strain `strain` (−).
+    pub fn stiffness_columns_at(&mut self, strain: f64) -> Result<[Vec3; 3], StudyError> {
         let mut c = [[0.0; 3]; 3];
         for j in 0..3 {
             let mut e = [0.0; 3];
-            e[j] = PROBE_STRAIN;
+            e[j] = strain;
             self.solve_at(e)?;
             let s = self.state().stress;
             for (i, row) in c.iter_mut().enumerate() {
-                row[j] = s[i][i] / PROBE_STRAIN;
+                row[j] = s[i][i] / strain;
             }
             self.reset();
         }
