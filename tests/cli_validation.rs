@@ -96,6 +96,7 @@ validation_cases!(
     particle_torsion_im7,
     resin_dense_conductivity_phenolic,
     infused_straight_fiber_phenolic,
+    infused_stiffness_straight_fiber_phenolic,
     resin_dense_shear_phenolic,
     resin_dense_simple_shear_phenolic,
     resin_dense_tension_phenolic,

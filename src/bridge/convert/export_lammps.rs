@@ -510,17 +510,25 @@ fn dump_commands(every: usize) -> String {
 /// (the bonds calibrated, `bridge::study::resin_steps`) into `dir`: the periodic box
 /// (`boundary p p p`, a triclinic box with its `xy xz yz` tilts, positions wrapped into it), atom tags = index + 1 (the network's bond ends
 /// are ordered by index), the bond types of [`bond_types`]. The script stores the bonds' rest
-/// state (`run 0`), stretches the box along x by `strain` (`change_box … remap`, the lateral
-/// edges held: uniaxial strain), relaxes by damped dynamics and prints the virial stress σ_xx
-/// (`stress_xx_pa`, LAMMPS's −P_xx) to compare with σ_xx = C_xx ε of the same network. The
+/// state (`run 0`), stretches the box along `axis` by `strain` (`change_box … remap`, the lateral
+/// edges held: uniaxial strain), relaxes by damped dynamics and prints the virial stress σ_aa
+/// (`stress_xx_pa`, `stress_yy_pa` or `stress_zz_pa`, LAMMPS's −P_aa) to compare with
+/// σ_aa = C_aa ε of the same network (or infused geometry, `bridge::study::infused_stiffness`;
+/// a tilted box is stretched along x only). The
 /// wrapped positions carry no image flags, so LAMMPS warns of inconsistent image flags: bonds
 /// act between nearest images all the same (only unwrapped output would be affected).
 pub fn export_network(
     name: &str,
     sys: &ParticleSystem,
+    axis: usize,
     strain: f64,
     dir: &Path,
 ) -> Result<(), StudyError> {
+    assert!(
+        axis == 0 || sys.domain.tilt.is_none(),
+        "a tilted box is stretched along x"
+    );
+    let letter = ["x", "y", "z"][axis];
     if sys.bond_law != BondLaw::Rotational {
         return Err(StudyError::Input(
             "export-lammps writes bpm/rotational bonds: set particle.bond_model = \"rotational\""
@@ -534,12 +542,30 @@ pub fn export_network(
         sys.domain.length.map(|l| l.expect("a periodic network")),
     );
     let (bond_types, bond_type) = bond_types(sys);
+    // One atom type per sphere mass (a network: one; an infused geometry: fibers and resin),
+    // for a damping proportional to the mass.
+    let mut type_mass: Vec<f64> = Vec::new();
+    let atom_type: Vec<usize> = p
+        .mass
+        .iter()
+        .map(|&m| {
+            type_mass.iter().position(|&t| t == m).unwrap_or_else(|| {
+                type_mass.push(m);
+                type_mass.len() - 1
+            })
+        })
+        .collect();
     let mut data = String::new();
     let _ = writeln!(
         data,
-        "# fibermech case `{name}`: resin network (periodic)\n"
+        "# fibermech case `{name}`: bonded particles in a periodic box\n"
     );
-    let _ = writeln!(data, "{n} atoms\n{} bonds\n1 atom types", sys.bonds.len());
+    let _ = writeln!(
+        data,
+        "{n} atoms\n{} bonds\n{} atom types",
+        sys.bonds.len(),
+        type_mass.len()
+    );
     let _ = writeln!(data, "{} bond types\n", bond_types.len());
     for (c, axis) in ["x", "y", "z"].iter().enumerate() {
         let _ = writeln!(
@@ -553,14 +579,15 @@ pub fn export_network(
         let _ = writeln!(data, "{xy:.15e} {xz:.15e} {yz:.15e} xy xz yz");
     }
     let _ = writeln!(data, "\nAtoms # bpm/sphere\n");
-    for i in 0..n {
+    for (i, t) in atom_type.iter().enumerate() {
         let d = 2.0 * p.radius[i];
         let density = p.mass[i] / (PI / 6.0 * d * d * d);
         let x = sys.domain.wrap(p.position[i]);
         let _ = writeln!(
             data,
-            "{} 1 1 {:.12e} {:.12e} {:.15e} {:.15e} {:.15e}",
+            "{} 1 {} {:.12e} {:.12e} {:.15e} {:.15e} {:.15e}",
             i + 1,
+            t + 1,
             d,
             density,
             x[0],
@@ -580,16 +607,25 @@ pub fn export_network(
         );
     }
     let longest_bond = sys.bonds.rest_length.iter().cloned().fold(0.0, f64::max);
-    let mass = p.mass.iter().cloned().fold(0.0, f64::max);
-    let kn = sys
-        .bonds
-        .stiffness
-        .iter()
-        .map(|s| s.normal)
-        .fold(0.0, f64::max);
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mass = median(p.mass.clone());
+    let kn = median(sys.bonds.stiffness.iter().map(|s| s.normal).collect());
     // Damping near critical for the lowest mode of the box, ω₁ ~ (2π/L) √(Z k_n l² /(6 m)) ~
-    // 2π c/L; 80 periods of it.
-    let omega1 = 2.0 * PI / length[0] * longest_bond * (2.5 * kn / mass).sqrt();
+    // 2π c/L (L the longest edge; k_n and m of the bulk of the bonds and spheres, their
+    // medians: the resin of an infused geometry); 80 periods of it. The damping is
+    // proportional to the mass (rate 2ω₁ on every sphere, `fix viscous … scale`): stable at
+    // any mass ratio (2ω₁ Δt ≪ 2).
+    let longest_edge = length.iter().cloned().fold(0.0, f64::max);
+    let omega1 = 2.0 * PI / longest_edge * longest_bond * (2.5 * kn / mass).sqrt();
+    let scales: String = type_mass
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(t, m)| format!(" scale {} {:e}", t + 1, m / type_mass[0]))
+        .collect();
     let dt = 0.5 * sys.stable_timestep();
     let every = ((80.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
     let steps = 20 * every;
@@ -616,13 +652,13 @@ pub fn export_network(
     }
     let _ = writeln!(
         script,
-        "\n# Uniaxial strain: the bonds' rest state, the box stretched along x, damped relaxation.\n\
-         fix damp all viscous {:e}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
-         compute stress all pressure NULL virial\nthermo_style custom step pe c_stress[1]\n\
+        "\n# Uniaxial strain: the bonds' rest state, the box stretched along {letter}, damped relaxation.\n\
+         fix damp all viscous {:e}{scales}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\
+         compute stress all pressure NULL virial\nthermo_style custom step pe c_stress[{c}]\n\
          thermo {every}\n{}run 0\n\
-         change_box all x scale {:.15e}{} remap units box\nrun {steps}\n\
-         print \"stress_xx_pa $(-c_stress[1])\"",
-        2.0 * omega1 * mass,
+         change_box all {letter} scale {:.15e}{} remap units box\nrun {steps}\n\
+         print \"stress_{letter}{letter}_pa $(-c_stress[{c}])\"",
+        2.0 * omega1 * type_mass[0],
         dump_commands(every),
         1.0 + strain,
         // The tilts follow the stretched edge vectors (Domain::stretched).
@@ -630,7 +666,8 @@ pub fn export_network(
             " xy final {:.15e} xz final {:.15e}",
             (1.0 + strain) * xy,
             (1.0 + strain) * xz
-        ))
+        )),
+        c = axis + 1
     );
     std::fs::create_dir_all(dir)
         .map_err(|e| StudyError::Input(format!("cannot create {}: {e}", dir.display())))?;

@@ -118,9 +118,9 @@ pub fn infused_system(
             end = last;
             index[last] = start;
         }
-        for i in range.start..end {
+        for (i, slot) in index.iter_mut().enumerate().take(end).skip(range.start) {
             let p = &chains.particles;
-            index[i] = particles.len();
+            *slot = particles.len();
             particles.push(
                 p.position[i],
                 p.radius[i],
@@ -128,7 +128,7 @@ pub fn infused_system(
                 p.inertia[i],
                 p.fiber[i],
             );
-            particles.heat_capacity[index[i]] = p.heat_capacity[i];
+            particles.heat_capacity[*slot] = p.heat_capacity[i];
         }
         if end < range.end {
             let p = &chains.particles;

@@ -215,7 +215,7 @@ impl Study for Conductivity {
             return super::conductivity_network::check(self, case, path);
         }
         if let Some((infused, _)) = case.infusion() {
-            super::conductivity_infused::check(self, infused, path)?;
+            super::conductivity_infused::check(self, case, infused, path)?;
         } else if case.given.contains(&"resin") {
             return Err(CaseError::new(
                 path,

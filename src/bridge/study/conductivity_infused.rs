@@ -35,13 +35,35 @@ use crate::math::vector::{norm, sub};
 use std::f64::consts::PI;
 use std::path::Path;
 
-/// The keys an infused conductivity run refuses: `infusion.through_axis`, the deformations (the resin fills the pores
+/// The keys an infused conductivity run refuses: the fiber–resin bonds' mechanical constants,
+/// `infusion.through_axis`, the deformations (the resin fills the pores
 /// of the undeformed fibers), strained and transient runs, and a weave `direction`.
 pub(crate) fn check(
     test: &Conductivity,
+    case: &Case,
     infused: &InfusedResin,
     path: &Path,
 ) -> Result<(), CaseError> {
+    for (key, given) in [
+        (
+            "fiber_bond_stiffness",
+            case.resin.fiber_bond_stiffness.is_some(),
+        ),
+        (
+            "fiber_bond_strength",
+            case.resin.fiber_bond_strength.is_some(),
+        ),
+    ] {
+        if given {
+            return Err(CaseError::new(
+                path,
+                &format!("resin.{key}"),
+                "is not read by the conductivity test (a mechanical constant of the fiber–resin \
+                 bonds: the infused_stiffness test and export-lammps read it); remove it"
+                    .into(),
+            ));
+        }
+    }
     if infused.through_axis.is_some() {
         return Err(CaseError::new(
             path,

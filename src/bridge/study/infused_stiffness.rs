@@ -25,10 +25,11 @@
 //! - **interface**: `resin.fiber_bond_stiffness` → 0 leaves holes in the resin across the
 //!   fibers (E_t falls), while the iso-strain E_a does not need the interface.
 
-use super::resin_steps::{calibrate_on, elastic_x, Needs, NetworkModel};
+use super::resin_steps::{calibrate_on, elastic_x, Calibration, Needs, NetworkModel, EXPORT_STRAIN};
 use super::{check_strain, Study, TestKeys};
 use crate::bridge::case::{Case, CaseError, Representation};
-use crate::bridge::convert::infused_model::{infused_system, BondKind};
+use crate::bridge::convert::export_lammps::export_network;
+use crate::bridge::convert::infused_model::{infused_system, BondKind, InfusedModel};
 use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::{StudyError, StudyOutput};
 use crate::math::vector::Vec3;
@@ -110,17 +111,7 @@ impl Study for InfusedStiffness {
     ) -> Result<StudyOutput, StudyError> {
         let (infused, summary) = case.infusion().expect("checked: [infusion]");
         let axis = infused.through_axis.expect("checked: through_axis");
-        let calibration = calibrate_on(
-            case,
-            &infused.reference,
-            &infused.material,
-            infused.reference.positions.len(),
-            Needs {
-                mechanics: true,
-                ..Needs::default()
-            },
-        )?;
-        let model = infused_system(case, fibers, infused, summary, &calibration.constants)?;
+        let (calibration, model) = calibrated_model(case, fibers)?;
         let counts = [BondKind::Fiber, BondKind::Resin, BondKind::Interface].map(|k| model.count(k));
         let interface = model.interface;
         recorder.particles(&model.system)?;
@@ -190,4 +181,45 @@ impl Study for InfusedStiffness {
 fn along(c: &[Vec3; 3], axis: usize) -> [Vec3; 3] {
     let k = |i: usize| (axis + i) % 3;
     std::array::from_fn(|i| std::array::from_fn(|j| c[k(i)][k(j)]))
+}
+
+/// The resin bonds calibrated on the bulk reference of `case`'s `[infusion]` (stiffnesses) and
+/// the infused model of `fibers` with them.
+pub fn calibrated_model(
+    case: &Case,
+    fibers: &FiberSet,
+) -> Result<(Calibration, InfusedModel), StudyError> {
+    let (infused, summary) = case
+        .infusion()
+        .ok_or_else(|| StudyError::Input("the test runs on an [infusion]".into()))?;
+    let calibration = calibrate_on(
+        case,
+        &infused.reference,
+        &infused.material,
+        infused.reference.positions.len(),
+        Needs {
+            mechanics: true,
+            ..Needs::default()
+        },
+    )?;
+    let model = infused_system(case, fibers, infused, summary, &calibration.constants)?;
+    Ok((calibration, model))
+}
+
+/// `export-lammps` of an infused geometry with `through_axis`: its particle model (fiber
+/// chains, resin network and fiber–resin bonds, the bond types of their coefficients, the
+/// periodic box) with the resin bonds calibrated as the test calibrates them, and a
+/// uniaxial-strain script along the fibers ([`export_network`], strain [`EXPORT_STRAIN`]).
+pub fn export_infused_deck(case: &Case, dir: &Path) -> Result<(), StudyError> {
+    let (infused, _) = case.infusion().expect("an [infusion]");
+    let Some(axis) = infused.through_axis else {
+        return Err(StudyError::Input(format!(
+            "{}: infusion.through_axis: export-lammps of an infused geometry strains its \
+             periodic box along the fibers: give through_axis (\"x\", \"y\" or \"z\") so \
+             that they run through it",
+            case.name
+        )));
+    };
+    let (_, model) = calibrated_model(case, case.fibers())?;
+    export_network(&case.name, &model.system, axis, EXPORT_STRAIN, dir)
 }

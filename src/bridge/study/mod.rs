@@ -352,11 +352,7 @@ pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyErro
         return resin_steps::export_network_deck(case, dir);
     }
     if case.infusion().is_some() {
-        return Err(StudyError::Input(
-            "export-lammps of an infused geometry ([infusion]) is not written: the fiber–resin \
-             bonds have no mechanical constants yet; remove [infusion] to export the fibers"
-                .into(),
-        ));
+        return infused_stiffness::export_infused_deck(case, dir);
     }
     let model = LammpsModel {
         name: &case.name,

@@ -885,6 +885,7 @@ pub fn export_network_deck(case: &Case, dir: &std::path::Path) -> Result<(), Stu
     crate::bridge::convert::export_lammps::export_network(
         &case.name,
         &model.system,
+        0,
         EXPORT_STRAIN,
         dir,
     )
