@@ -95,6 +95,48 @@ fn the_axial_modulus_is_the_voigt_mixture_and_a_soft_interface_opens_holes_acros
     assert!((get(&weak, "fiber_bond_shear_stiffness_n_per_m") / (1e-3 * k_s) - 1.0).abs() < 1e-12);
 }
 
+/// Debonding: with the resin's tensile strength the resin bonds' F_c is calibrated on the dense
+/// reference, and the interface defaults to it. The first bond to break under uniaxial stress
+/// along the carbon fiber is a resin bond (the fiber carries the load; the interface is hardly
+/// strained), across it an interface bond (the stress concentrates at the fiber). An interface
+/// 10 × weaker breaks first along the fiber too, at exactly 1/10 of its strain (the break value
+/// is ∝ 1/F_c in the same linear state).
+#[test]
+fn a_weaker_interface_breaks_first() {
+    let strong = case_text()
+        .replace("length = 60e-6", "length = 30e-6")
+        .replace("segments = 10", "segments = 6")
+        .replace(
+            "density = 1250.0",
+            "density = 1250.0\ntensile_strength = 60e6",
+        );
+    let bonded = run(&strong);
+    let fc = get(&bonded, "calibration.critical_force_n");
+    let text = |s: &StudyOutput, key: &str| s.summary[key].as_str().unwrap().to_string();
+    assert_eq!(text(&bonded, "axial_first_break"), "resin");
+    assert_eq!(text(&bonded, "transverse_first_break"), "interface");
+    let weak = run(&strong.replace(
+        "[test]",
+        &format!("[resin]\nfiber_bond_strength = {:e}\n\n[test]", 0.1 * fc),
+    ));
+    assert_eq!(text(&weak, "axial_first_break"), "interface");
+    for dir in ["axial", "transverse"] {
+        let key = format!("{dir}_first_break_strain_interface");
+        let ratio = get(&weak, &key) / get(&bonded, &key);
+        assert!((ratio - 0.1).abs() < 1e-9, "{key}: {ratio}");
+        let key = format!("{dir}_first_break_strain_resin");
+        assert!((get(&weak, &key) / get(&bonded, &key) - 1.0).abs() < 1e-9);
+    }
+    println!(
+        "first breaks (strain): axial resin {:.4e}, interface {:.4e}; transverse resin {:.4e}, \
+         interface {:.4e}",
+        get(&bonded, "axial_first_break_strain_resin"),
+        get(&bonded, "axial_first_break_strain_interface"),
+        get(&bonded, "transverse_first_break_strain_resin"),
+        get(&bonded, "transverse_first_break_strain_interface")
+    );
+}
+
 /// The infused particle model: the fiber closes through the box (one chain sphere dropped, the
 /// chain bonds as many as the spheres), one fiber–resin bond per bonded resin sphere with the
 /// keys' constants, and the export deck's bond types carry them; LAMMPS (`FIBERMECH_LMP`)

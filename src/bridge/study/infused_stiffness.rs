@@ -116,6 +116,7 @@ impl Study for InfusedStiffness {
         let interface = model.interface;
         recorder.particles(&model.system)?;
         let mut network = NetworkModel::from_system(case, model.system, 2.0 * infused.radius);
+        let model_kind = model.kind;
         let c = network.stiffness_columns_at(self.strain)?;
         recorder.progress(super::record::Phase::LoadStep, 3, 3);
         let axial = elastic_x(&along(&c, axis));
@@ -170,10 +171,64 @@ impl Study for InfusedStiffness {
             interface.normal_stiffness,
         );
         out.set("fiber_bond_shear_stiffness_n_per_m", interface.shear_stiffness);
+        if network.system.rupture.enabled {
+            first_breaks(&mut network, &c, &model_kind, axis, self.strain, &mut out)?;
+        }
         out.count("iterations", network.iterations);
         calibration.report(&mut out);
         Ok(out)
     }
+}
+
+/// The first breaks under uniaxial stress along the fibers (`axial_`) and across them
+/// (`transverse_`, along the next axis): the state ε = S e_d (`strain`/S_dd) of the compliance
+/// S = C⁻¹ is solved, and as every break value B grows in proportion to the strain in a linear
+/// state (the event-driven breaking of `resin_steps::tension_run`), the first bond of each kind
+/// with a finite critical load breaks at ε_d = `strain`/B_max (`<dir>_first_break_strain_<kind>`);
+/// `<dir>_first_break` names the kind that breaks first.
+fn first_breaks(
+    network: &mut NetworkModel,
+    c: &[Vec3; 3],
+    kinds: &[BondKind],
+    axis: usize,
+    strain: f64,
+    out: &mut StudyOutput,
+) -> Result<(), StudyError> {
+    let s = inverse(c);
+    for (name, d) in [("axial", axis), ("transverse", (axis + 1) % 3)] {
+        let e: Vec3 = std::array::from_fn(|i| s[i][d] * strain / s[d][d]);
+        network.solve_at(e)?;
+        let mut largest = [0.0f64; 3];
+        for (k, kind) in kinds.iter().enumerate() {
+            let b = network.system.bond_break_value(k);
+            largest[*kind as usize] = largest[*kind as usize].max(b);
+        }
+        let names = ["fiber", "resin", "interface"];
+        for (kind, &b) in names.iter().zip(&largest) {
+            if b > 0.0 {
+                out.set(&format!("{name}_first_break_strain_{kind}"), strain / b);
+            }
+        }
+        let first = (0..3)
+            .max_by(|&a, &b| largest[a].total_cmp(&largest[b]))
+            .expect("three kinds");
+        if largest[first] > 0.0 {
+            out.summary
+                .insert(format!("{name}_first_break"), names[first].into());
+        }
+    }
+    Ok(())
+}
+
+/// The inverse of a 3 × 3 matrix by its cofactors, A⁻¹ = adj(A)/det A.
+fn inverse(a: &[Vec3; 3]) -> [Vec3; 3] {
+    let cof = |i: usize, j: usize| {
+        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
+        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
+        a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0]
+    };
+    let det: f64 = (0..3).map(|j| a[0][j] * cof(0, j)).sum();
+    std::array::from_fn(|i| std::array::from_fn(|j| cof(j, i) / det))
 }
 
 /// The stiffness columns `c` with the axes relabelled so that `axis` is the first (cyclic
@@ -192,6 +247,10 @@ pub fn calibrated_model(
     let (infused, summary) = case
         .infusion()
         .ok_or_else(|| StudyError::Input("the test runs on an [infusion]".into()))?;
+    let material = case
+        .material(&infused.material)
+        .ok_or_else(|| StudyError::Input(format!("unknown material `{}`", infused.material)))?;
+    let strength = case.resin.tensile_strength.is_some() || material.tensile_strength.is_some();
     let calibration = calibrate_on(
         case,
         &infused.reference,
@@ -199,7 +258,8 @@ pub fn calibrated_model(
         infused.reference.positions.len(),
         Needs {
             mechanics: true,
-            ..Needs::default()
+            strength,
+            conduction: None,
         },
     )?;
     let model = infused_system(case, fibers, infused, summary, &calibration.constants)?;
