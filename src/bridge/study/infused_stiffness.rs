@@ -23,7 +23,11 @@
 //!   the two continua; the chain fiber is a line of spheres, stiff across only through the
 //!   fiber–resin bonds, so E_t can fall below E_R: the summary reports it, it is not forced);
 //! - **interface**: `resin.fiber_bond_stiffness` → 0 leaves holes in the resin across the
-//!   fibers (E_t falls), while the iso-strain E_a does not need the interface.
+//!   fibers (E_t falls), while the iso-strain E_a does not need the interface;
+//! - **first breaks** (when a bond kind has a finite critical load: the resin bonds' F_c is
+//!   calibrated when the resin has a tensile strength, and the interface's defaults to it or is
+//!   `resin.fiber_bond_strength`): which kind breaks first under uniaxial stress along and
+//!   across the fibers, and at what strain ([`first_breaks`]); nothing is broken.
 
 use super::resin_steps::{calibrate_on, elastic_x, Calibration, Needs, NetworkModel, EXPORT_STRAIN};
 use super::{check_strain, Study, TestKeys};
