@@ -57,6 +57,7 @@ registry! {
     resin_tension::ResinTension,
     resin_shear::ResinShear,
     oscillatory_shear::OscillatoryShear,
+    infused_stiffness::InfusedStiffness,
 }
 
 /// A study: the parsed keys of one `[test]` table, which check the case and run it.
@@ -352,11 +353,7 @@ pub fn export_lammps_deck(case: &LoadedCase, dir: &Path) -> Result<(), StudyErro
         return resin_steps::export_network_deck(case, dir);
     }
     if case.infusion().is_some() {
-        return Err(StudyError::Input(
-            "export-lammps of an infused geometry ([infusion]) is not written: the fiber–resin \
-             bonds have no mechanical constants yet; remove [infusion] to export the fibers"
-                .into(),
-        ));
+        return infused_stiffness::export_infused_deck(case, dir);
     }
     let model = LammpsModel {
         name: &case.name,
