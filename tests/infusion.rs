@@ -239,3 +239,56 @@ fn the_line_representation_conducts_in_parallel_too() {
     assert!((ratio - 1.0).abs() < 0.03, "{ratio}");
     assert_eq!(out.get("nodes"), Some(11.0 + 846.0));
 }
+
+/// The 2 × 2 plain cell of coarse-grained carbon yarns (the weave variants' study cell), dry or
+/// infused with `resin_diameter` spheres, its in-plane conductivity along `direction`.
+fn weave_case(infused: bool, direction: &str) -> String {
+    let mut text = format!(
+        "name = \"infused_weave\"\nrepresentation = \"particle\"\n\
+         [[material]]\nname = \"phenolic\"\nyoungs_modulus = 4.0e9\nshear_modulus = 1.5e9\n\
+         density = 1250.0\nconductivity = 0.25\n\
+         [[material]]\nname = \"carbon\"\nyoungs_modulus = 276e9\nshear_modulus = 16e9\n\
+         density = 1780.0\nconductivity = 6.83\n\
+         [geometry]\nkind = \"weave\"\npattern = \"plain\"\nwarp_yarns = 2\nweft_yarns = 2\n\
+         warp_spacing = 1.0e-4\nweft_spacing = 1.0e-4\nyarn_width = 6.0e-5\nyarn_height = 2.0e-5\n\
+         material = \"carbon\"\nlumped_fibers = 3\n\
+         [test]\nkind = \"conductivity\"\nt_hot = 310.0\nt_cold = 300.0\ndirection = \"{direction}\"\n\
+         contact_conductance = 1.0e5\n\
+         [heat]\nspacing = 1.0e-5\nsphere_diameter = 2.0e-5\n"
+    );
+    if infused {
+        text.push_str(
+            "[infusion]\nmaterial = \"phenolic\"\ndiameter = 1.5e-5\npressure = 1.0e5\n\
+             bonding_radius = 2.25e-5\nseed = 3\n",
+        );
+    }
+    text
+}
+
+#[test]
+fn an_infused_weave_conducts_more_than_the_dry_cell_and_at_most_its_parallel_mixture() {
+    for direction in ["warp", "through_thickness"] {
+        let (dry, wet) = (
+            run(&parse(&weave_case(false, direction))),
+            run(&parse(&weave_case(true, direction))),
+        );
+        let get = |out: &StudyOutput, key: &str| {
+            out.get(key)
+                .unwrap_or_else(|| panic!("{direction}: no {key}"))
+        };
+        // The resin adds paths in parallel to the yarns (conductances, W/K: the two runs'
+        // reference areas and lengths differ) …
+        let (g_dry, g_wet) = (
+            get(&dry, "conductance_w_per_k"),
+            get(&wet, "conductance_w_per_k"),
+        );
+        assert!(
+            g_wet > 1.05 * g_dry,
+            "{direction}: {g_wet:e} vs dry {g_dry:e}"
+        );
+        // … and a composite conducts at most as its parallel (Wiener) mixture.
+        let ratio = get(&wet, "conductivity_ratio_to_mixture_average");
+        assert!(ratio > 0.0 && ratio <= 1.0, "{direction}: ratio {ratio}");
+        assert!(get(&wet, "held_resin_particles") > 0.0);
+    }
+}

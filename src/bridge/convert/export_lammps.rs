@@ -668,7 +668,7 @@ pub fn export_network(
             let dt = 0.5 * sys.stable_timestep();
             let every = ((80.0 * 2.0 * PI / omega1 / dt) / 20.0).ceil() as usize;
             let steps = 20 * every;
-        let _ = writeln!(
+            let _ = writeln!(
             script,
             "\n# Uniaxial strain: the bonds' rest state, the box stretched along {letter}, damped relaxation.\n\
              fix damp all viscous {:e}{scales}\nfix integrate all nve/bpm/sphere\ntimestep {dt:e}\n\

@@ -37,7 +37,7 @@ use std::path::Path;
 
 /// The keys an infused conductivity run refuses: the fiber–resin bonds' mechanical constants,
 /// `infusion.through_axis`, the deformations (the resin fills the pores
-/// of the undeformed fibers), strained and transient runs, and a weave `direction`.
+/// of the undeformed fibers), strained and transient runs.
 pub(crate) fn check(
     test: &Conductivity,
     case: &Case,
@@ -79,7 +79,6 @@ pub(crate) fn check(
         ("test.strain_rate", test.strain_rate.is_some()),
         ("test.duration", test.duration.is_some()),
         ("test.method", test.method != HeatMethod::Direct),
-        ("test.direction", test.direction.is_some()),
     ];
     if let Some((key, _)) = refused.iter().find(|(_, given)| *given) {
         return Err(CaseError::new(
