@@ -5,7 +5,6 @@
 
 use super::model::{BeamModel, BeamState};
 use super::sparse::SparseTangent;
-use crate::math::cpu::avx2_twin;
 use rayon::prelude::*;
 
 /// Which DOFs are free, and their index in the reduced system.
@@ -150,8 +149,24 @@ impl BeamAssembler {
                     .zip(value_slices)
                     .enumerate()
                     .map(|(f, (grad, values))| {
-                        let val0 = self.value_ranges[f].start;
-                        fiber_tangent(model, state, f, &self.scatter[f], grad, values, val0)
+                        let (dof0, val0) = (model.fibers[f].dofs.start, self.value_ranges[f].start);
+                        let map = &self.scatter[f];
+                        let mut k = 0;
+                        let mut energy = 0.0;
+                        model.for_each_element(state, f, true, |el| {
+                            energy += el.energy;
+                            let n = el.len;
+                            for (a, row) in el.hess[..n].iter().enumerate() {
+                                grad[el.dofs[a] - dof0] += el.grad[a];
+                                for (&position, &h) in map[k..k + n].iter().zip(&row[..n]) {
+                                    if position != CONSTRAINED {
+                                        values[position as usize - val0] += h;
+                                    }
+                                }
+                                k += n;
+                            }
+                        });
+                        energy
                     })
                     .collect();
                 energies.iter().sum()
@@ -160,62 +175,23 @@ impl BeamAssembler {
                 let energies: Vec<f64> = grad_slices
                     .into_par_iter()
                     .enumerate()
-                    .map(|(f, grad)| fiber_forces(model, state, f, grad))
+                    .map(|(f, grad)| {
+                        let dof0 = model.fibers[f].dofs.start;
+                        let mut energy = 0.0;
+                        model.for_each_element(state, f, false, |el| {
+                            energy += el.energy;
+                            for a in 0..el.len {
+                                grad[el.dofs[a] - dof0] += el.grad[a];
+                            }
+                        });
+                        energy
+                    })
                     .collect();
                 energies.iter().sum()
             }
         };
         Evaluation { energy, gradient }
     }
-}
-
-avx2_twin! {
-/// Energy of fiber f's elements; their gradient added into `grad` (the fiber's DOFs) and their
-/// Hessian scattered by `map` into `values` (the fiber's tangent values, from value index `val0`).
-/// Compiled twice, baseline and AVX2 ([`avx2_twin!`]): the same bits.
-fn fiber_tangent(
-    model: &BeamModel,
-    state: &BeamState,
-    f: usize,
-    map: &[u32],
-    grad: &mut [f64],
-    values: &mut [f64],
-    val0: usize,
-) -> f64 {
-    let dof0 = model.fibers[f].dofs.start;
-    let mut k = 0;
-    let mut energy = 0.0;
-    model.for_each_element(state, f, true, |el| {
-        energy += el.energy;
-        let n = el.len;
-        for (a, row) in el.hess[..n].iter().enumerate() {
-            grad[el.dofs[a] - dof0] += el.grad[a];
-            for (&position, &h) in map[k..k + n].iter().zip(&row[..n]) {
-                if position != CONSTRAINED {
-                    values[position as usize - val0] += h;
-                }
-            }
-            k += n;
-        }
-    });
-    energy
-}
-}
-
-avx2_twin! {
-/// Energy of fiber f's elements, their gradient added into `grad` (the fiber's DOFs); compiled
-/// twice as [`fiber_tangent`].
-fn fiber_forces(model: &BeamModel, state: &BeamState, f: usize, grad: &mut [f64]) -> f64 {
-    let dof0 = model.fibers[f].dofs.start;
-    let mut energy = 0.0;
-    model.for_each_element(state, f, false, |el| {
-        energy += el.energy;
-        for a in 0..el.len {
-            grad[el.dofs[a] - dof0] += el.grad[a];
-        }
-    });
-    energy
-}
 }
 
 /// Splits `data` into disjoint mutable slices at the given increasing, non-overlapping ranges.

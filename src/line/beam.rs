@@ -93,7 +93,6 @@ impl FrameJet {
     ///         − (∇σ·δ²t) s − σ δ²t,
     ///   w = t × u,  d₁ = cos θ u + sin θ w,  d₂ = cos θ w − sin θ u,
     ///   ∂d₁/∂θ = d₂,  ∂d₂/∂θ = −d₁.
-    #[inline(always)]
     pub fn segment(&mut self, e: Vec3, theta: f64, reference: &Reference, second: bool) {
         let (t_ref, u_ref) = (reference.t, reference.u);
         let inv_len = dot(e, e).sqrt().recip();
@@ -172,7 +171,6 @@ impl FrameJet {
 
     /// The frame of a clamp: its tangent fixed, twisted by `theta` about it (values as
     /// [`material_frame`]); only the twist input 3 has derivatives.
-    #[inline(always)]
     pub fn clamp_frame(&mut self, theta: f64, reference: &Reference) {
         let [t, d1, d2] = material_frame(reference.t, theta, reference);
         *self = FrameJet::ZERO;
@@ -328,7 +326,6 @@ pub struct JointJet {
 ///
 /// Plain `f64` on stack arrays; the values (φ, energy) are those of [`unified_angle`] and
 /// [`JointLaw::energy`]. `hessian` is zero unless `tangent`.
-#[inline(always)]
 pub fn joint_jet(
     law: &JointLaw,
     integrity: f64,

@@ -265,7 +265,6 @@ impl BeamModel {
     }
 
     /// Stretch element of segment s: W = ½ E A l₀ ε² on the 6 position DOFs of its nodes.
-    #[inline(always)]
     fn stretch_element(
         &self,
         state: &BeamState,
@@ -296,7 +295,6 @@ impl BeamModel {
     }
 
     /// Writes the frame of segment s and its derivatives in (e, θ) into `out`.
-    #[inline(always)]
     fn segment_frame_jet(&self, state: &BeamState, s: usize, second: bool, out: &mut FrameJet) {
         out.segment(
             self.edge(state, s),
@@ -341,7 +339,6 @@ impl BeamModel {
 
     /// Joint element κ W_j(φ) with exact gradient and (with `tangent`) Hessian on its ≤ 11 DOFs,
     /// by the closed-form kernel [`beam::joint_jet`]; `frames` holds the fiber's segment frames.
-    #[inline(always)]
     fn joint_element(
         &self,
         state: &BeamState,
@@ -415,7 +412,6 @@ impl BeamModel {
 
     /// Calls `visit` with every element of fiber f in a fixed order: segment stretches, then
     /// joints; with `tangent`, the elements carry their Hessians (else only energy and gradient).
-    #[inline(always)]
     pub fn for_each_element(
         &self,
         state: &BeamState,
@@ -474,7 +470,6 @@ impl FrameCache {
     }
 
     /// Slot of segment s's frame, computed into the slot not holding segment `keep` if absent.
-    #[inline(always)]
     fn fetch(&mut self, model: &BeamModel, state: &BeamState, s: usize, keep: usize) -> usize {
         if let Some(i) = self.held.iter().position(|&h| h == s) {
             return i;
@@ -539,7 +534,6 @@ struct JointDofs {
 
 impl JointDofs {
     /// The element of a joint jet on these DOFs: g_k = Σ c g_i, H_kl = Σ c c′ H_ii′.
-    #[inline(always)]
     fn to_element(&self, jet: &JointJet, tangent: bool, out: &mut ElementEval) {
         let n = self.len;
         out.energy = jet.energy;
