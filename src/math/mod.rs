@@ -3,6 +3,5 @@
 
 pub mod ad;
 pub mod cg;
-pub mod cpu;
 pub mod quadrature;
 pub mod vector;

@@ -4,11 +4,11 @@
 //! x += Δt v, q ← exp(Δt ω) ⊗ q, new forces, second half kick. Constrained velocity components
 //! are held at their prescribed values (frozen and prescribed-velocity groups).
 
+use super::cpu::avx2_twin;
 use super::neighbor::{moved, Domain};
 use super::state::{Constraint, NO_CONSTRAINT};
 use super::system::MIN_CHUNK;
 use super::system::{AfterGather, BondLaw, ParticleSystem};
-use crate::math::cpu::avx2_twin;
 use crate::math::vector::*;
 use rayon::prelude::*;
 

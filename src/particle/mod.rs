@@ -5,6 +5,7 @@
 pub mod bond;
 pub mod bond_rotational;
 pub mod bond_spring;
+pub mod cpu;
 pub mod granular;
 pub mod heat;
 pub mod integrator;

@@ -2,8 +2,8 @@
 //! R_i + R_j + skin are listed; the list is rebuilt when a particle has moved more than skin/2
 //! since the last build, and the tangential history of surviving pairs is carried over.
 
+use super::cpu::avx2_twin;
 use super::system::MIN_CHUNK;
-use crate::math::cpu::avx2_twin;
 use crate::math::vector::*;
 use rayon::prelude::*;
 

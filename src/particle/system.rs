@@ -7,6 +7,7 @@
 use super::bond::{BondAxis, BondEnd, BondLoads};
 use super::bond_rotational::{rotational_damping, rotational_elastic};
 use super::bond_spring::spring_elastic;
+use super::cpu::avx2_twin;
 use super::granular::{contact, static_contact, ContactLaw, ContactLoads, Sphere};
 use super::integrator::{drift_particle, half_kick_particle};
 use super::neighbor::{moved, Domain, NeighborList};
@@ -16,7 +17,6 @@ use super::rupture::{
 };
 use super::state::{Bonds, Constraint, Kinematics, Particles, NO_CONSTRAINT};
 use super::wall::Wall;
-use crate::math::cpu::avx2_twin;
 use crate::math::vector::*;
 use rayon::prelude::*;
 

@@ -24,7 +24,6 @@ use crate::line::contact::segment_segment::{
     pair_contact, pair_contact_force, ContactSettings, ContactSettingsError,
 };
 use crate::line::model::{BeamModel, BeamState};
-use crate::math::cpu::avx2_twin;
 use rayon::prelude::*;
 use std::fmt;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -304,9 +303,7 @@ enum Order {
     Force,
 }
 
-avx2_twin! {
-/// Evaluates the segment pair (i, j) into `local`; false if it does not touch. Compiled twice
-/// (baseline and AVX2, [`avx2_twin!`]) with every kernel inlined: the same bits, 4-wide loops.
+/// Evaluates the segment pair (i, j) into `local`; false if it does not touch.
 fn pair_local(state: &ContactState, i: usize, j: usize, order: Order, local: &mut Local) -> bool {
     let (a, b) = (&state.segments[i], &state.segments[j]);
     let nodes = [a.nodes[0], a.nodes[1], b.nodes[0], b.nodes[1]];
@@ -334,7 +331,6 @@ fn pair_local(state: &ContactState, i: usize, j: usize, order: Order, local: &mu
         }
     }
     true
-}
 }
 
 /// Evaluates segment `seg` against obstacle `ob` into `local`; false if they do not touch.

@@ -138,7 +138,6 @@ pub struct PairFriction {
 /// Coulomb return mapping at one quadrature point (module doc): from the committed state (or a
 /// fresh contact), the normal n, the relative displacement Δu since the commit and the normal
 /// traction p, the new elastic slip e (m) and whether the point slides.
-#[inline(always)]
 pub fn return_mapping<T: Real>(
     committed: Option<&FrictionPoint>,
     n: Vec3<T>,
@@ -182,7 +181,6 @@ pub fn return_mapping<T: Real>(
 /// over the side's invariants ([`friction_points`]), the return mapping's partial derivatives
 /// ([`return_mapping_jacobian`]), gathered per side ([`point_friction_tangent`]) and spread to
 /// the nodes once.
-#[inline(always)]
 pub fn pair_friction(
     x: &[[f64; 3]; 4],
     x_n: &[[f64; 3]; 4],
@@ -202,9 +200,6 @@ pub fn pair_friction(
     // its part through the invariants gathered per side and spread once.
     let mut tangent = [[0.0; 12]; 12];
     let mut gathered = [SideTangent::ZERO; 2];
-    // Each point's committed state and relative displacement, for its Jacobian below (in a plain
-    // loop rather than the callback, so that it is compiled with its caller's target features).
-    let mut slips = Vec::with_capacity(points.len());
     let (force, stick_energy, trial) = friction_terms(
         &points,
         &constant_nodes::<Plain>(x),
@@ -212,32 +207,25 @@ pub fn pair_friction(
         segments,
         history,
         settings,
-        |_, committed, du, _, _| slips.push((committed.cloned(), du)),
+        |k, committed, du, e, sliding| {
+            let (point, derivative) = (&points[k], &derivatives[k]);
+            let n = values(point.normal);
+            let jacobian =
+                return_mapping_jacobian(committed, n, du, point.traction.v, sliding, settings);
+            if let Some(side) = &jacobians[derivative.side] {
+                point_friction_tangent(
+                    point,
+                    derivative,
+                    side.nodes,
+                    [x, x_n],
+                    e,
+                    jacobian,
+                    settings,
+                    &mut gathered[derivative.side],
+                );
+            }
+        },
     );
-    for (k, ((committed, du), (_, now))) in slips.iter().zip(&trial).enumerate() {
-        let (point, derivative) = (&points[k], &derivatives[k]);
-        let n = values(point.normal);
-        let jacobian = return_mapping_jacobian(
-            committed.as_ref(),
-            n,
-            *du,
-            point.traction.v,
-            now.sliding,
-            settings,
-        );
-        if let Some(side) = &jacobians[derivative.side] {
-            point_friction_tangent(
-                point,
-                derivative,
-                side.nodes,
-                [x, x_n],
-                now.elastic_slip,
-                jacobian,
-                settings,
-                &mut gathered[derivative.side],
-            );
-        }
-    }
     for (side, gathered) in jacobians.iter().zip(&gathered) {
         if let Some(side) = side {
             gathered.spread(side, &mut tangent);
@@ -264,7 +252,6 @@ pub fn pair_friction(
 /// §5.2 for the frictional contact form.)
 #[allow(clippy::needless_range_loop)]
 /// `sliding` is the slip flag that [`return_mapping`] returned for these arguments.
-#[inline(always)]
 pub fn return_mapping_jacobian(
     committed: Option<&FrictionPoint>,
     n: Vec3,
@@ -349,7 +336,6 @@ pub fn return_mapping_jacobian(
 /// ∂s, ∂t, ∂W, ∂p and ∂n come from [`friction_points`] (over the invariants; ∂n and ∂Δu also have
 /// node-linear parts, `normal_node` and c).
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-#[inline(always)]
 fn point_friction_tangent(
     q: &QuadraturePoint<Plain>,
     dq: &PointDerivatives,
@@ -439,7 +425,6 @@ impl SideTangent {
     };
 
     /// tangent −= the gathered −∂F/∂X, mapped to the pair nodes of the side.
-    #[inline(always)]
     fn spread(&self, side: &SideJacobian, tangent: &mut [[f64; 12]; 12]) {
         for j in 0..4 {
             for c in 0..3 {
@@ -463,7 +448,6 @@ impl SideTangent {
 
 /// Friction force, stick energy and trial states of a pair, without the tangent (plain values,
 /// bit-identical to those of [`pair_friction`]); `None` as for [`pair_friction`].
-#[inline(always)]
 pub fn pair_friction_force(
     x: &[[f64; 3]; 4],
     x_n: &[[f64; 3]; 4],
@@ -511,7 +495,6 @@ pub struct FrictionForce {
 /// `each(k, committed, Δu, e, sliding)` is called for point k with its committed state, relative
 /// displacement, new elastic slip and slip flag (plain values).
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
 fn friction_terms<T: Real>(
     points: &[QuadraturePoint<T>],
     xd: &[Vec3<T>],

@@ -427,7 +427,6 @@ impl Break {
 /// `None` if the side has no active interval. `blended` says whether the other line has
 /// partition-of-unity ramps at its ends (a segment) or is infinite.
 #[allow(clippy::type_complexity)]
-#[inline(always)]
 pub(crate) fn side_breaks<T: Real>(
     geometry: &SideGeometry<T>,
     blended: bool,
@@ -536,7 +535,6 @@ fn distance_floor(radius_sum: f64) -> f64 {
 /// `share` is the weight factor of this side (½ for the two-sided pair average, 1 for a rigid
 /// obstacle), `blended` whether the other line has partition-of-unity ramps at its ends.
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
 pub(crate) fn side_quadrature<T: Real>(
     geometry: &SideGeometry<T>,
     blended: bool,
@@ -611,7 +609,6 @@ const PIECE_VARS: usize = 9;
 /// (the piece ends b0, b1 are the break points of [`side_breaks`], found in plain values and
 /// differentiated through their formula).
 #[allow(clippy::needless_range_loop)] // (variable, invariant) index arithmetic
-#[inline(always)]
 fn side_energy<const M: usize>(
     found: &[(Plain, Break)],
     geometry: &SideGeometry<Dual<6, M>>,
@@ -998,7 +995,6 @@ impl GramChain {
     }
 
     /// ∂E/∂v_i from the invariant gradient `g`.
-    #[inline(always)]
     fn vector_gradient(&self, g: &[f64; 6]) -> [Vec3; 3] {
         let mut out = [[0.0; 3]; 3];
         for (m, &(a, b)) in GRAM.iter().enumerate() {
@@ -1011,7 +1007,6 @@ impl GramChain {
     }
 
     /// Adds `factor` × ∂E/∂X (pair DOF order) to `out`.
-    #[inline(always)]
     pub fn add_gradient(&self, g: &[f64; 6], factor: f64, out: &mut [f64; 12]) {
         let gv = self.vector_gradient(g);
         for (n, inc) in INCIDENCE.iter().enumerate() {
@@ -1033,7 +1028,6 @@ impl GramChain {
     }
 
     /// Adds ∂²E/∂X² (pair DOF order) from the invariant gradient `g` and Hessian `h`.
-    #[inline(always)]
     pub fn add_hessian(&self, g: &[f64; 6], h: &[[f64; 6]; 6], out: &mut [[f64; 12]; 12]) {
         // j[3i + c][m] = ∂p_m/∂(v_i)_c.
         let mut j = [[0.0; 6]; 9];
@@ -1090,7 +1084,6 @@ impl GramChain {
 /// [`SideGeometry`] as functions of the invariants p (variables 0..6, [`GramChain`]), with the
 /// values of the plain evaluation `plain` (so that every value is that of the node-coordinate
 /// evaluation: qc = |d0|² is not recomputed from p₀ − p₂²/p₅, which cancels).
-#[inline(always)]
 fn gram_geometry<const M: usize>(
     plain: &SideGeometry<Plain>,
     p: [f64; 6],
@@ -1124,7 +1117,6 @@ pub(crate) struct PairSide {
 
 /// The two sides (along a onto b, along b onto a) of the pair with nodes `x` = [xa0, xa1, xb0,
 /// xb1]; `None` for a degenerate side.
-#[inline(always)]
 pub(crate) fn pair_sides(x: &[[f64; 3]; 4]) -> [Option<PairSide>; 2] {
     let make = |side, n: [usize; 4]| {
         let p = |k: usize| x[n[k]].map(Plain::cst);
@@ -1157,7 +1149,6 @@ fn relative_nodes(nodes: &[[f64; 3]; 4]) -> [[f64; 3]; 4] {
 
 /// The pair energy Π (value), each side's energy as a function of its invariants (value,
 /// gradient and, for M = 6, Hessian), and the number of Gauss points.
-#[inline(always)]
 fn pair_gram_energy<const M: usize>(
     sides: &[Option<PairSide>; 2],
     radii: [f64; 2],
@@ -1168,19 +1159,15 @@ fn pair_gram_energy<const M: usize>(
     let r = radii[0] + radii[1];
     let mut energy = 0.0;
     let mut count = 0;
-    // A plain loop, not a closure, so that it is compiled with its caller's target features.
-    let mut parts = [None, None];
-    for (part, side) in parts.iter_mut().zip(sides) {
-        let Some(side) = side else { continue };
+    let parts = sides.each_ref().map(|side| {
+        let side = side.as_ref()?;
         // Found in plain values first: most candidate pairs have no active interval.
-        let Some((breaks, m)) = side_breaks(&side.plain, true, r, &law) else {
-            continue;
-        };
+        let (breaks, m) = side_breaks(&side.plain, true, r, &law)?;
         let geometry = gram_geometry::<M>(&side.plain, side.chain.invariants());
         let (e, n) = side_energy(&breaks[..m], &geometry, r, 0.5, &law, &rule, &mut energy);
         count += n;
-        *part = Some(e);
-    }
+        Some(e)
+    });
     (energy, parts, count)
 }
 
@@ -1191,7 +1178,6 @@ fn pair_gram_energy<const M: usize>(
 /// its break points, the blending weights and the law), then mapped to the
 /// 12 node coordinates by the chain rule of [`GramChain`] in plain f64 on stack arrays. The
 /// 12-variable AD evaluation of the same energy is kept as the test oracle.
-#[inline(always)]
 pub fn pair_contact(
     nodes: &[[f64; 3]; 4],
     radii: [f64; 2],
@@ -1226,7 +1212,6 @@ pub fn pair_contact(
 
 /// Energy and force of a segment pair without the tangent (first order over the invariants):
 /// bit-identical to those of [`pair_contact`]; `None` if the pair is not in contact.
-#[inline(always)]
 pub fn pair_contact_force(
     nodes: &[[f64; 3]; 4],
     radii: [f64; 2],
@@ -1282,7 +1267,6 @@ pub(crate) struct SideJacobian {
 /// ```
 /// whose ∂r, ∂e terms are node-linear (`normal_node`) and the rest goes through the invariants.
 #[allow(clippy::type_complexity)]
-#[inline(always)]
 pub(crate) fn friction_points(
     x: &[[f64; 3]; 4],
     radii: [f64; 2],

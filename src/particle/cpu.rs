@@ -1,11 +1,11 @@
-//! Hot loops compiled twice: for the baseline x86-64 target (SSE2) and for AVX2, chosen at run
-//! time from the CPU's features ([`avx2_twin!`]): the particle time step and the line contact kernels.
+//! The hot loops of a time step compiled twice: for the baseline x86-64 target (SSE2) and for
+//! AVX2, chosen at run time from the CPU's features ([`avx2_twin!`]).
 //!
 //! Rust never contracts `a * b + c` into a fused multiply-add and IEEE 754 fixes every
 //! `+ − × ÷ √` to the correctly rounded result, so the AVX2 copy computes the same bits as the
 //! baseline one — it only encodes them in fewer instructions (three-operand VEX forms instead of
 //! the register copies of two-operand SSE2, `roundsd` instead of a software `round`). Results
-//! therefore do not depend on the machine (tests/cpu_twins.rs compares the two copies).
+//! therefore do not depend on the machine (tests/particle_cpu.rs compares the two copies).
 
 /// 0: not decided yet, 1: baseline copies, 2: AVX2 copies.
 static AVX2: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
@@ -64,7 +64,7 @@ macro_rules! avx2_twin {
                 portable($($arg),*)
             }
             #[cfg(target_arch = "x86_64")]
-            if $crate::math::cpu::has_avx2() {
+            if $crate::particle::cpu::has_avx2() {
                 // SAFETY: the CPU supports AVX2 (checked by `has_avx2`), the only requirement
                 // of a `#[target_feature(enable = "avx2")]` function.
                 return unsafe { avx2($($arg),*) };

@@ -1,12 +1,11 @@
-//! The particle step loops and the line contact kernels run compiled for AVX2 or for the baseline
-//! x86-64 target (`fibermech::math::cpu`): both give bit-identical results (Rust does not fuse
+//! The step loops run compiled for AVX2 or for the baseline x86-64 target
+//! (`fibermech::particle::cpu`): both give bit-identical trajectories (Rust does not fuse
 //! multiply–adds, IEEE 754 rounds every operation the same way). One test in its own binary, as
 //! the switch is process-wide.
 
 use fibermech::bridge::bench::particle::bundle;
-use fibermech::bridge::bench::yarn::bench_yarn;
-use fibermech::math::cpu::set_avx2;
 use fibermech::math::vector::{Quat, Vec3};
+use fibermech::particle::cpu::set_avx2;
 
 type State = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Vec<Quat>, Vec<Vec3>, f64);
 
@@ -27,28 +26,14 @@ fn trajectory() -> State {
     )
 }
 
-/// A frictional load step of a 7-fiber twisted yarn (line contact, Newton): grip force, iterations
-/// and touching-pair evaluations.
-fn yarn_step() -> (f64, usize, usize) {
-    let r = bench_yarn(7, 30, 0.75, 0.001).unwrap();
-    assert!(r.touching_pair_evaluations > 100);
-    (
-        r.yarn_force_n,
-        r.newton_iterations,
-        r.touching_pair_evaluations,
-    )
-}
-
 #[test]
 fn avx2_and_baseline_copies_give_the_same_bits() {
     let avx2 = set_avx2(true);
-    let (fast, fast_yarn) = (trajectory(), yarn_step());
+    let fast = trajectory();
     assert!(!set_avx2(false));
-    let (baseline, baseline_yarn) = (trajectory(), yarn_step());
+    let baseline = trajectory();
     if !avx2 {
         eprintln!("this CPU has no AVX2: only the baseline copy was run");
     }
     assert_eq!(fast, baseline);
-    assert_eq!(fast_yarn.0.to_bits(), baseline_yarn.0.to_bits());
-    assert_eq!(fast_yarn, baseline_yarn);
 }
