@@ -94,6 +94,11 @@ pub struct WeaveCompression {
     pub final_length: Option<f64>,
     #[serde(default)]
     pub pressure: Option<f64>,
+    /// In plane: the clamp's pressure (Pa) on the confinement platens, held at every step (the
+    /// platens close or open until their mean normal force over the cell's current length ×
+    /// width is this); without it the confinement gap is fixed.
+    #[serde(default)]
+    pub confinement_pressure: Option<f64>,
     pub steps: usize,
     /// Lines: stiffness (N/m) of the weak spring on each free position DOF of every node, holding
     /// it over each load step against the rigid-body motions no support removes; default
@@ -141,6 +146,19 @@ impl Study for WeaveCompression {
         )?;
         if let Some(k) = self.holding_stiffness {
             positive(path, "test.holding_stiffness", k)?;
+        }
+        if let Some(p) = self.confinement_pressure {
+            if self.direction != PressDirection::InPlane {
+                return Err(CaseError::new(
+                    path,
+                    "test.confinement_pressure",
+                    "is the clamp of an in-plane press (direction = \"in_plane\"), whose \
+                     confinement platens hold the thickness: through the thickness the platens \
+                     themselves press the cell, give test.pressure or test.final_thickness"
+                        .into(),
+                ));
+            }
+            positive(path, "test.confinement_pressure", p)?;
         }
         match case.representation {
             Representation::Line => require_contact(case, path),
@@ -389,8 +407,11 @@ trait Press {
     fn initial_separation(&self) -> f64;
     fn save(&self) -> Self::Saved;
     fn restore(&mut self, saved: &Self::Saved);
-    /// Moves each platen by `closure`/2 toward the other and solves static equilibrium.
-    fn press(&mut self, closure: f64) -> Result<Reading, StudyError>;
+    /// Moves each platen by `closure`/2 toward the other (in plane also each confinement platen
+    /// by `clamp`/2, negative: apart) and solves static equilibrium.
+    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError>;
+    /// In plane: the separation of the confinement platens (m); 0 through the thickness.
+    fn confinement_gap(&self) -> f64;
     /// The frames of the current state: the fibers and the platens' outlines.
     fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError>;
     /// The current fibers (centrelines, radii, materials) as a fiber set.
@@ -438,7 +459,7 @@ fn compress<P: Press>(
         "iterations",
     ];
     if in_plane {
-        columns.push("confinement_pressure_pa");
+        columns.extend(["confinement_pressure_pa", "confinement_gap_m"]);
     }
     if yarns.is_some() {
         columns.extend(["crimp_warp", "crimp_weft", "fabric_thickness_m"]);
@@ -455,47 +476,109 @@ fn compress<P: Press>(
             [s.crimp[0], s.crimp[1], s.thickness]
         })
     };
-    let extras = |confinement: f64, h: f64, shape: Option<[f64; 3]>| {
+    let extras = |confinement: f64, gap: f64, h: f64, shape: Option<[f64; 3]>| {
         let mut row = Vec::new();
         if in_plane {
-            row.push(confinement / (h * cell.width));
+            row.extend([confinement / (h * cell.width), gap]);
         }
         row.extend(shape.into_iter().flatten());
         row
     };
+    let clamp = t.confinement_pressure;
+    // The clamp presses the stack first (no closure: row 0 is the clamped cell), then holds its
+    // pressure at every step.
+    let clamp_limit = cell.extent[2].1 - cell.extent[2].0;
+    let mut start = None;
+    if let Some(target) = clamp {
+        let saved = press.save();
+        start = Some(hold_clamp(
+            press,
+            &saved,
+            (0.0, h0),
+            (target, cell.width),
+            (Some((0.0, -target)), CLAMP_SCALE * clamp_limit, clamp_limit),
+            0,
+        )?);
+    }
     let initial_shape = shape(press);
     let mut history = History::new(&columns);
     let mut row = vec![0.0, 0.0, h0, 0.0, cell.volume_fraction(h0), 0.0, 0.0, 0.0, 0.0];
-    row.extend(extras(0.0, h0, initial_shape));
+    if let Some(r) = &start {
+        row[3] = r.platen_force / cell.area;
+        row[5..9].copy_from_slice(&[
+            r.fiber_contacts as f64,
+            r.platen_contacts as f64,
+            r.platen_force,
+            r.iterations as f64,
+        ]);
+    }
+    let confinement = start.as_ref().map_or(0.0, |r| r.confinement_force);
+    row.extend(extras(confinement, press.confinement_gap(), h0, initial_shape));
     history.push(row);
     press.frame(recorder, cell)?;
     let mut closure = 0.0;
     let mut last = None;
     let mut previous_increment: Option<f64> = None;
+    // The clamp's move over the last step: the first trial of the next.
+    let mut clamp_move = 0.0;
     for k in 1..=t.steps {
+        let saved = press.save();
+        let gap = press.confinement_gap();
+        // One trial of the step from the saved state: the platens closed by `increment`, and
+        // the clamp (if any) moved to its pressure over the shortened cell.
+        let stage = |press: &mut P, increment: f64| match clamp {
+            None => {
+                press.restore(&saved);
+                press.press(increment, 0.0)
+            }
+            Some(target) => hold_clamp(
+                press,
+                &saved,
+                (increment, h0 - closure - increment),
+                (target, cell.width),
+                (None, clamp_move, CLAMP_SCALE * clamp_limit),
+                k,
+            ),
+        };
         let reading = match (final_separation, t.pressure) {
             (Some(h), _) => {
                 let next = (h0 - h) * k as f64 / t.steps as f64;
-                let r = press.press(next - closure)?;
+                let r = stage(press, next - closure)?;
                 closure = next;
                 r
             }
             (None, Some(p)) => {
                 let target = p * k as f64 / t.steps as f64;
-                let (increment, r) = press_to_pressure(
-                    press,
-                    target,
-                    cell.area,
-                    h0 - closure,
-                    previous_increment.unwrap_or(0.02 * h0),
-                    k,
+                let separation = h0 - closure;
+                let guess = previous_increment.unwrap_or(0.02 * h0);
+                let mut eval = |x: f64| {
+                    let r = stage(press, x)?;
+                    Ok((r.platen_force / cell.area - target, r))
+                };
+                let tolerance = PRESSURE_TOLERANCE * target;
+                let found = find_root(
+                    &mut eval,
+                    Some((0.0, -target)),
+                    guess,
+                    guess.min(0.5 * separation),
+                    separation,
+                    tolerance,
                 )?;
+                let (increment, r) = found.map_err(|(lo, hi)| {
+                    StudyError::Input(format!(
+                        "load step {k}: the platen pressure {target:.4e} Pa was not reached \
+                         within {MAX_TRIALS} closure trials (last bracket {lo:.4e} … {hi:?} m \
+                         of closure): lower test.pressure or raise test.steps",
+                        lo = lo.unwrap_or(0.0)
+                    ))
+                })?;
                 closure += increment;
                 previous_increment = Some(increment);
                 r
             }
             (None, None) => unreachable!("checked: one of final_thickness and pressure"),
         };
+        clamp_move = gap - press.confinement_gap();
         let h = h0 - closure;
         let pressure = reading.platen_force / cell.area;
         if !(pressure.is_finite() && h > 0.0) {
@@ -515,7 +598,7 @@ fn compress<P: Press>(
             reading.iterations as f64,
         ];
         let now = shape(press);
-        row.extend(extras(reading.confinement_force, h, now));
+        row.extend(extras(reading.confinement_force, press.confinement_gap(), h, now));
         history.push(row);
         press.frame(recorder, cell)?;
         recorder.progress(Phase::LoadStep, k, t.steps);
@@ -528,6 +611,7 @@ fn compress<P: Press>(
             "confinement_pressure_pa",
             reading.confinement_force / (h * cell.width),
         );
+        out.set("confinement_gap_m", press.confinement_gap());
     }
     if let (Some(a), Some(b)) = (initial_shape, final_shape) {
         for (c, key) in ["crimp_warp", "crimp_weft", "fabric_thickness_m"].iter().enumerate() {
@@ -559,91 +643,131 @@ fn compress<P: Press>(
     Ok(out)
 }
 
-/// One pressure-controlled step: the closure increment Δ from the saved state at which the
-/// platen pressure is `target` (to [`PRESSURE_TOLERANCE`]). A first guess `guess`, doubled until
-/// the pressure passes the target (a solve that fails counts as passing it), then regula falsi
-/// with the Illinois modification (Dowell & Jarratt, BIT 11, 168 (1971)) on the bracket.
-fn press_to_pressure<P: Press>(
+/// Largest relative miss of the clamp's pressure (`confinement_pressure`) at a step.
+pub const CLAMP_TOLERANCE: f64 = 1e-2;
+
+/// First bracketing step of the clamp's move, as a share of the cell's initial thickness.
+const CLAMP_SCALE: f64 = 1e-3;
+
+/// The clamp of an in-plane press held at its pressure: from `saved`, the platens closed by
+/// `closure` = (increment, the separation h after it), the confinement platens moved until
+/// their mean normal force over the cell's current length × width, h L_y (`target` = (P,
+/// L_y)), is P to [`CLAMP_TOLERANCE`] ([`find_root`] on the clamp's closure; `search` = (known
+/// point, first trial, bracketing scale)).
+fn hold_clamp<P: Press>(
     press: &mut P,
-    target: f64,
-    area: f64,
-    separation: f64,
-    guess: f64,
+    saved: &P::Saved,
+    (increment, h): (f64, f64),
+    (target, width): (f64, f64),
+    (start, first, scale): (Option<(f64, f64)>, f64, f64),
     step: usize,
-) -> Result<(f64, Reading), StudyError> {
-    let saved = press.save();
-    let miss = |r: &Reading| r.platen_force / area - target;
-    // Bracket: (increment, pressure miss); the lower end is the saved state (below the target).
-    let mut lo = (0.0, -target);
-    let mut hi: Option<(f64, Option<f64>)> = None;
-    let mut trial = guess.min(0.5 * separation);
+) -> Result<Reading, StudyError> {
+    press.restore(saved);
+    let limit = press.confinement_gap();
+    let mut eval = |c: f64| {
+        press.restore(saved);
+        let r = press.press(increment, c)?;
+        Ok((r.confinement_force / (h * width) - target, r))
+    };
+    let found = find_root(&mut eval, start, first, scale, limit, CLAMP_TOLERANCE * target)?;
+    found.map(|(_, r)| r).map_err(|(lo, hi)| {
+        StudyError::Input(format!(
+            "load step {step}: the confinement pressure {target:.4e} Pa was not held within \
+             {MAX_TRIALS} trials of the clamp (last bracket {lo:?} … {hi:?} m of its closure): \
+             lower test.confinement_pressure or raise test.steps"
+        ))
+    })
+}
+
+/// A root of an increasing miss m(x) (a platen pressure less its target, Pa) to |m| ≤
+/// `tolerance`. `eval` solves a trial x (a closure from a saved state); a trial whose solve
+/// fails counts as past the root. From `start` (a point whose miss is known without a solve,
+/// if any) and a first trial `first`, the root is bracketed by steps from the last trial that
+/// double from `scale` (toward `limit`, the largest x, never past halfway to it), then refined
+/// by regula falsi with the Illinois modification (Dowell & Jarratt, BIT 11, 168 (1971)).
+/// Returns x and its reading with the iterations of every trial, or the bracket reached.
+#[allow(clippy::type_complexity)]
+fn find_root(
+    eval: &mut dyn FnMut(f64) -> Result<(f64, Reading), StudyError>,
+    start: Option<(f64, f64)>,
+    first: f64,
+    scale: f64,
+    limit: f64,
+    tolerance: f64,
+) -> Result<Result<(f64, Reading), (Option<f64>, Option<f64>)>, StudyError> {
+    // Bracket ends: (x, miss) below the root; (x, miss, or None for a failed solve) above it.
+    let (mut lo, mut hi) = match start {
+        Some((x, m)) if m < 0.0 => (Some((x, m)), None),
+        Some((x, m)) => (None, Some((x, Some(m)))),
+        None => (None, None),
+    };
+    let mut trial = first.min(0.5 * limit);
+    let mut step = scale;
     let mut side = 0i8;
     // Newton iterations or relaxation steps of every trial.
     let mut work = 0;
     for _ in 0..MAX_TRIALS {
-        press.restore(&saved);
-        match press.press(trial) {
-            Ok(r) => {
+        match eval(trial) {
+            Ok((m, r)) => {
                 work += r.iterations;
-                let m = miss(&r);
-                if m.abs() <= PRESSURE_TOLERANCE * target {
-                    return Ok((
-                        trial,
-                        Reading {
-                            iterations: work,
-                            ..r
-                        },
-                    ));
+                if m.abs() <= tolerance {
+                    let r = Reading {
+                        iterations: work,
+                        ..r
+                    };
+                    return Ok(Ok((trial, r)));
                 }
                 if m < 0.0 {
-                    lo = (trial, m);
                     if side == -1 {
                         if let Some((_, Some(fh))) = hi.as_mut() {
                             *fh *= 0.5;
                         }
                     }
+                    lo = Some((trial, m));
                     side = -1;
                 } else {
                     if side == 1 {
-                        lo.1 *= 0.5;
+                        if let Some(l) = lo.as_mut() {
+                            l.1 *= 0.5;
+                        }
                     }
                     hi = Some((trial, Some(m)));
                     side = 1;
                 }
             }
-            Err(e) => {
-                if trial <= lo.0 * (1.0 + 1e-9) || trial < 1e-12 * separation {
-                    return Err(e);
+            Err(e) => match lo {
+                Some(l) if trial - l.0 > 1e-12 * limit.abs() => {
+                    hi = Some((trial, None));
+                    side = 0;
                 }
-                hi = Some((trial, None));
-                side = 0;
-            }
+                _ => return Err(e),
+            },
         }
-        trial = match hi {
-            None => {
-                let next = 2.0 * trial;
-                if next >= separation {
-                    // The fibers' volume would exceed the cell: the pressure is out of reach.
-                    0.5 * (trial + separation)
+        trial = match (lo, hi) {
+            (Some(l), None) => {
+                let next = l.0 + step;
+                step *= 2.0;
+                if next >= limit {
+                    // Beyond the cell's thickness: the target is out of reach.
+                    0.5 * (l.0 + limit)
                 } else {
                     next
                 }
             }
-            Some((x_hi, Some(f_hi))) => lo.0 - lo.1 * (x_hi - lo.0) / (f_hi - lo.1),
-            Some((x_hi, None)) => 0.5 * (lo.0 + x_hi),
+            (None, Some((x_hi, _))) => {
+                let next = x_hi - step;
+                step *= 2.0;
+                next
+            }
+            (Some(l), Some((x_hi, Some(f_hi)))) => l.0 - l.1 * (x_hi - l.0) / (f_hi - l.1),
+            (Some(l), Some((x_hi, None))) => 0.5 * (l.0 + x_hi),
+            (None, None) => unreachable!("every trial sets one end of the bracket"),
         };
-        if separation - trial <= 1e-6 * separation {
+        if limit - trial <= 1e-6 * limit {
             break;
         }
     }
-    press.restore(&saved);
-    Err(StudyError::Input(format!(
-        "load step {step}: the platen pressure {target:.4e} Pa was not reached within \
-         {MAX_TRIALS} closure trials (last bracket {:.4e} … {:?} m of closure): lower \
-         test.pressure or raise test.steps",
-        lo.0,
-        hi.map(|h| h.0)
-    )))
+    Ok(Err((lo.map(|l| l.0), hi.map(|h| h.0))))
 }
 
 /// The line representation between two rigid planes.
@@ -654,6 +778,9 @@ struct LinePress {
     separation: f64,
     /// In plane: (x DOF, node) of each carried fiber end, moved affinely with the platens.
     carried: Vec<(usize, usize)>,
+    /// In plane with a clamp: (z DOF, node) of every fiber end, moved affinely with the
+    /// confinement platens (else held).
+    clamped: Vec<(usize, usize)>,
     /// The platens' normals (into the fibers), in the contact's obstacle order.
     normals: Vec<[f64; 3]>,
     fibers: FiberSet,
@@ -691,6 +818,7 @@ impl LinePress {
         let held = t.direction.held_axes();
         let mut loading = Loading::default();
         let mut carried = Vec::new();
+        let mut clamped = Vec::new();
         for (f, block) in model.fibers.iter().enumerate() {
             let (first, last) = (block.nodes.start, block.nodes.end - 1);
             let carries = cell.carried.get(f).copied().unwrap_or(false);
@@ -699,7 +827,10 @@ impl LinePress {
                 let end = n == first || n == last;
                 for c in 0..3 {
                     if held.contains(&c) {
-                        if end {
+                        if end && c == 2 && t.confinement_pressure.is_some() {
+                            loading.prescribed.push((d + c, 0.0));
+                            clamped.push((d + c, n));
+                        } else if end {
                             loading.fixed.push(d + c);
                         }
                     } else if end && carries && c == cell.axis {
@@ -742,6 +873,7 @@ impl LinePress {
             axis: cell.axis,
             separation: upper - lower,
             carried,
+            clamped,
             normals,
             fibers: fibers.clone(),
         })
@@ -770,26 +902,36 @@ impl Press for LinePress {
         self.solver.restore(saved);
     }
 
-    fn press(&mut self, closure: f64) -> Result<Reading, StudyError> {
+    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
         let axis = self.axis;
-        let half = |s: f64| {
-            std::array::from_fn::<f64, 3, _>(|c| if c == axis { s * 0.5 * closure } else { 0.0 })
+        let half = |s: f64, along: usize, by: f64| {
+            std::array::from_fn::<f64, 3, _>(|c| if c == along { s * 0.5 * by } else { 0.0 })
         };
         let contact = self.solver.contact().expect("built with contact");
         let obstacles = contact.committed_obstacles();
         let (lower, upper) = (obstacles[0].point()[axis], obstacles[1].point()[axis]);
         let mut motion = vec![[0.0; 3]; obstacles.len()];
-        motion[0] = half(1.0);
-        motion[1] = half(-1.0);
+        motion[0] = half(1.0, axis, closure);
+        motion[1] = half(-1.0, axis, closure);
+        // The confinement's z planes (in plane), which the clamp moves.
+        let z_planes = match &obstacles[..] {
+            [_, _, a, b] => (a.point()[2], b.point()[2]),
+            _ => (0.0, 0.0),
+        };
+        if motion.len() == 4 {
+            motion[2] = half(1.0, 2, clamp);
+            motion[3] = half(-1.0, 2, clamp);
+        }
         let mut loading = self.loading.clone();
         let (model, state) = (&self.solver.model, &self.solver.state);
+        let shift = |&(d, n): &(usize, usize), c: usize, (lo, hi): (f64, f64), by: f64| {
+            (d, affine_shift(model.position(state, n)[c], lo, hi, by))
+        };
         loading.prescribed = self
             .carried
             .iter()
-            .map(|&(d, n)| {
-                let x = model.position(state, n)[axis];
-                (d, affine_shift(x, lower, upper, closure))
-            })
+            .map(|e| shift(e, axis, (lower, upper), closure))
+            .chain(self.clamped.iter().map(|e| shift(e, 2, z_planes, clamp)))
             .collect();
         let before = self.solver.iterations;
         self.solver
@@ -822,6 +964,14 @@ impl Press for LinePress {
             platen_contacts: platen.len(),
             iterations: self.solver.iterations - before,
         })
+    }
+
+    fn confinement_gap(&self) -> f64 {
+        let contact = self.solver.contact().expect("built with contact");
+        match &contact.committed_obstacles()[..] {
+            [_, _, lower, upper] => upper.point()[2] - lower.point()[2],
+            _ => 0.0,
+        }
     }
 
     fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError> {
@@ -861,6 +1011,9 @@ struct ParticlePress {
     separation: f64,
     /// In plane: the end spheres of the carried fibers, moved affinely with the platens.
     carried: Vec<usize>,
+    /// In plane with a clamp: every fiber's end spheres, moved affinely in z with the
+    /// confinement walls (else held).
+    clamped: Vec<usize>,
     spacing: f64,
     tolerance: f64,
     max_steps: usize,
@@ -937,6 +1090,11 @@ impl ParticlePress {
             axis: cell.axis,
             separation,
             carried,
+            clamped: if t.confinement_pressure.is_some() {
+                ends
+            } else {
+                Vec::new()
+            },
             spacing: model.spacing.iter().cloned().fold(f64::INFINITY, f64::min),
             tolerance: case.particle.equilibrium_tolerance,
             max_steps: case.particle.max_relaxation_steps,
@@ -962,7 +1120,7 @@ impl Press for ParticlePress {
 
     /// Moves the walls and relaxes to static equilibrium; the load scale of the stopping rule
     /// is the wall force on one sphere at the overlap of half the closure.
-    fn press(&mut self, closure: f64) -> Result<Reading, StudyError> {
+    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
         let axis = self.axis;
         let (lower, upper) = (
             self.system.walls[0].point[axis],
@@ -972,12 +1130,23 @@ impl Press for ParticlePress {
             let x = &mut self.system.particles.position[i][axis];
             *x += affine_shift(*x, lower, upper, closure);
         }
+        if let [_, _, z_lo, z_hi] = &self.system.walls[..] {
+            let (z_lo, z_hi) = (z_lo.point[2], z_hi.point[2]);
+            for &i in &self.clamped {
+                let z = &mut self.system.particles.position[i][2];
+                *z += affine_shift(*z, z_lo, z_hi, clamp);
+            }
+        }
         self.system.walls[0].point[axis] += 0.5 * closure;
         self.system.walls[1].point[axis] -= 0.5 * closure;
+        if let [_, _, z_lo, z_hi] = &mut self.system.walls[..] {
+            z_lo.point[2] += 0.5 * clamp;
+            z_hi.point[2] -= 0.5 * clamp;
+        }
         let p = &self.system.particles;
         let radius = p.radius.iter().cloned().fold(0.0, f64::max);
         let wall = &self.system.walls[0];
-        let force_scale = wall_normal_force(&wall.law, radius, 0.0, 0.5 * closure, 0.0);
+        let force_scale = wall_normal_force(&wall.law, radius, 0.0, 0.5 * closure.max(clamp.abs()), 0.0);
         let opts = RelaxOptions {
             tolerance: self.tolerance,
             force_scale,
@@ -999,6 +1168,13 @@ impl Press for ParticlePress {
             platen_contacts: walls[0].1 + walls[1].1,
             iterations: report.steps,
         })
+    }
+
+    fn confinement_gap(&self) -> f64 {
+        match &self.system.walls[..] {
+            [_, _, lower, upper] => upper.point[2] - lower.point[2],
+            _ => 0.0,
+        }
     }
 
     fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError> {
