@@ -397,6 +397,9 @@ struct Reading {
     platen_contacts: usize,
     /// Newton iterations or relaxation steps of the step.
     iterations: usize,
+    /// The clamp's pressure jumped across its target at one gap (a snap): this state is the
+    /// trial nearest the target ([`hold_clamp`]).
+    clamp_jump: bool,
 }
 
 /// A representation pressed by two platens: it solves a closure increment from its saved
@@ -521,6 +524,7 @@ fn compress<P: Press>(
     let mut previous_increment: Option<f64> = None;
     // The clamp's move over the last step: the first trial of the next.
     let mut clamp_move = 0.0;
+    let mut clamp_jumps = start.as_ref().map_or(0, |r| r.clamp_jump as usize);
     for k in 1..=t.steps {
         let saved = press.save();
         let gap = press.confinement_gap();
@@ -564,12 +568,13 @@ fn compress<P: Press>(
                     separation,
                     tolerance,
                 )?;
-                let (increment, r) = found.map_err(|(lo, hi)| {
+                let (increment, r) = found.map_err(|u| {
                     StudyError::Input(format!(
                         "load step {k}: the platen pressure {target:.4e} Pa was not reached \
                          within {MAX_TRIALS} closure trials (last bracket {lo:.4e} … {hi:?} m \
                          of closure): lower test.pressure or raise test.steps",
-                        lo = lo.unwrap_or(0.0)
+                        lo = u.lo.unwrap_or(0.0),
+                        hi = u.hi
                     ))
                 })?;
                 closure += increment;
@@ -579,6 +584,7 @@ fn compress<P: Press>(
             (None, None) => unreachable!("checked: one of final_thickness and pressure"),
         };
         clamp_move = gap - press.confinement_gap();
+        clamp_jumps += reading.clamp_jump as usize;
         let h = h0 - closure;
         let pressure = reading.platen_force / cell.area;
         if !(pressure.is_finite() && h > 0.0) {
@@ -612,6 +618,9 @@ fn compress<P: Press>(
             reading.confinement_force / (h * cell.width),
         );
         out.set("confinement_gap_m", press.confinement_gap());
+        if clamp.is_some() {
+            out.count("clamp_jumps", clamp_jumps);
+        }
     }
     if let (Some(a), Some(b)) = (initial_shape, final_shape) {
         for (c, key) in ["crimp_warp", "crimp_weft", "fabric_thickness_m"].iter().enumerate() {
@@ -643,8 +652,11 @@ fn compress<P: Press>(
     Ok(out)
 }
 
-/// Largest relative miss of the clamp's pressure (`confinement_pressure`) at a step.
-pub const CLAMP_TOLERANCE: f64 = 1e-2;
+/// Largest relative miss of the clamp's pressure (`confinement_pressure`) at a step: coarser
+/// than [`PRESSURE_TOLERANCE`] because the clamp is a rigid platen moved in displacement — a
+/// shortened fabric between it has several equilibria at one gap (warps bowing onto the clamp
+/// or into the crossings, friction), and its pressure jumps between them by a few per cent.
+pub const CLAMP_TOLERANCE: f64 = 5e-2;
 
 /// First bracketing step of the clamp's move, as a share of the cell's initial thickness.
 const CLAMP_SCALE: f64 = 1e-3;
@@ -669,14 +681,28 @@ fn hold_clamp<P: Press>(
         let r = press.press(increment, c)?;
         Ok((r.confinement_force / (h * width) - target, r))
     };
-    let found = find_root(&mut eval, start, first, scale, limit, CLAMP_TOLERANCE * target)?;
-    found.map(|(_, r)| r).map_err(|(lo, hi)| {
-        StudyError::Input(format!(
+    match find_root(&mut eval, start, first, scale, limit, CLAMP_TOLERANCE * target)? {
+        Ok((_, r)) => Ok(r),
+        // The pressure jumps across the target at one gap: a clamp moved in displacement has
+        // no state at the target; keep the trial nearest it (its pressure is recorded).
+        Err(Unreached {
+            jump: true,
+            best: Some(x),
+            ..
+        }) => {
+            let r = eval(x)?.1;
+            Ok(Reading {
+                clamp_jump: true,
+                ..r
+            })
+        }
+        Err(u) => Err(StudyError::Input(format!(
             "load step {step}: the confinement pressure {target:.4e} Pa was not held within \
-             {MAX_TRIALS} trials of the clamp (last bracket {lo:?} … {hi:?} m of its closure): \
-             lower test.confinement_pressure or raise test.steps"
-        ))
-    })
+             {MAX_TRIALS} trials of the clamp (last bracket {:?} … {:?} m of its closure): \
+             lower test.confinement_pressure or raise test.steps",
+            u.lo, u.hi
+        ))),
+    }
 }
 
 /// A root of an increasing miss m(x) (a platen pressure less its target, Pa) to |m| ≤
@@ -686,7 +712,6 @@ fn hold_clamp<P: Press>(
 /// double from `scale` (toward `limit`, the largest x, never past halfway to it), then refined
 /// by regula falsi with the Illinois modification (Dowell & Jarratt, BIT 11, 168 (1971)).
 /// Returns x and its reading with the iterations of every trial, or the bracket reached.
-#[allow(clippy::type_complexity)]
 fn find_root(
     eval: &mut dyn FnMut(f64) -> Result<(f64, Reading), StudyError>,
     start: Option<(f64, f64)>,
@@ -694,7 +719,7 @@ fn find_root(
     scale: f64,
     limit: f64,
     tolerance: f64,
-) -> Result<Result<(f64, Reading), (Option<f64>, Option<f64>)>, StudyError> {
+) -> Result<Result<(f64, Reading), Unreached>, StudyError> {
     // Bracket ends: (x, miss) below the root; (x, miss, or None for a failed solve) above it.
     let (mut lo, mut hi) = match start {
         Some((x, m)) if m < 0.0 => (Some((x, m)), None),
@@ -706,10 +731,15 @@ fn find_root(
     let mut side = 0i8;
     // Newton iterations or relaxation steps of every trial.
     let mut work = 0;
+    // The trial nearest the root: (x, |miss|).
+    let mut best: Option<(f64, f64)> = None;
     for _ in 0..MAX_TRIALS {
         match eval(trial) {
             Ok((m, r)) => {
                 work += r.iterations;
+                if best.is_none_or(|(_, b)| m.abs() < b) {
+                    best = Some((trial, m.abs()));
+                }
                 if m.abs() <= tolerance {
                     let r = Reading {
                         iterations: work,
@@ -763,11 +793,30 @@ fn find_root(
             (Some(l), Some((x_hi, None))) => 0.5 * (l.0 + x_hi),
             (None, None) => unreachable!("every trial sets one end of the bracket"),
         };
-        if limit - trial <= 1e-6 * limit {
+        let collapsed = match (lo, hi) {
+            (Some(l), Some(h)) => (h.0 - l.0).abs() <= 1e-9 * limit.abs(),
+            _ => false,
+        };
+        if limit - trial <= 1e-6 * limit || collapsed {
             break;
         }
     }
-    Ok(Err((lo.map(|l| l.0), hi.map(|h| h.0))))
+    Ok(Err(Unreached {
+        lo: lo.map(|l| l.0),
+        hi: hi.map(|h| h.0),
+        best: best.map(|b| b.0),
+        jump: matches!((lo, hi), (Some(l), Some((h, Some(_)))) if (h - l.0).abs() <= 1e-9 * limit.abs()),
+    }))
+}
+
+/// The bracket of a root [`find_root`] did not reach: its ends, the trial nearest the root,
+/// and whether the bracket closed on a jump of the miss across zero (a snap between
+/// equilibria at one closure).
+struct Unreached {
+    lo: Option<f64>,
+    hi: Option<f64>,
+    best: Option<f64>,
+    jump: bool,
 }
 
 /// The line representation between two rigid planes.
@@ -781,6 +830,11 @@ struct LinePress {
     /// In plane with a clamp: (z DOF, node) of every fiber end, moved affinely with the
     /// confinement platens (else held).
     clamped: Vec<(usize, usize)>,
+    /// In plane: (x DOF, platen 0 lower / 1 upper) of each fiber end the platens grip (the
+    /// warps' ends), moved with its platen.
+    gripped: Vec<(usize, usize)>,
+    /// In plane: the gripped ends' extent (the cell's faces) inset from the platens (m).
+    inset: [f64; 2],
     /// The platens' normals (into the fibers), in the contact's obstacle order.
     normals: Vec<[f64; 3]>,
     fibers: FiberSet,
@@ -819,6 +873,21 @@ impl LinePress {
         let mut loading = Loading::default();
         let mut carried = Vec::new();
         let mut clamped = Vec::new();
+        let mut gripped = Vec::new();
+        // The gripped ends' extent along the axis: the cell's faces.
+        let mut faces = [f64::INFINITY, f64::NEG_INFINITY];
+        // In plane: the platen (0 lower, 1 upper) that grips a fiber end at node n, radius r
+        // (within one radius of it, as [`Cell::carried`] tells the crossing yarns' ends apart).
+        let in_plane = t.direction == PressDirection::InPlane;
+        let grip = |n: usize, r: f64| {
+            let x = model.position(&state, n)[cell.axis];
+            match (x - r <= cell.lower + r, x + r >= cell.upper - r) {
+                _ if !in_plane => None,
+                (true, _) => Some(0),
+                (_, true) => Some(1),
+                _ => None,
+            }
+        };
         for (f, block) in model.fibers.iter().enumerate() {
             let (first, last) = (block.nodes.start, block.nodes.end - 1);
             let carries = cell.carried.get(f).copied().unwrap_or(false);
@@ -836,6 +905,14 @@ impl LinePress {
                     } else if end && carries && c == cell.axis {
                         loading.prescribed.push((d + c, 0.0));
                         carried.push((d + c, n));
+                    } else if let Some(side) = (end && c == cell.axis)
+                        .then(|| grip(n, block.section.radius))
+                        .flatten()
+                    {
+                        loading.prescribed.push((d + c, 0.0));
+                        gripped.push((d + c, side));
+                        let x = model.position(&state, n)[c];
+                        faces[side] = if side == 0 { faces[0].min(x) } else { faces[1].max(x) };
                     } else {
                         loading.springs.push((d + c, hold));
                     }
@@ -859,6 +936,9 @@ impl LinePress {
             planes.push(plane(2, z_lo - gap, 1.0));
             planes.push(plane(2, z_hi + gap, -1.0));
         }
+        // The faces' insets from the platens (the faces move with them); without gripped ends
+        // the platens themselves.
+        let inset = [faces[0] - lower, upper - faces[1]].map(|o| if o.is_finite() { o } else { 0.0 });
         let normals = planes.iter().map(|p| p.1).collect();
         let platens = planes
             .into_iter()
@@ -874,6 +954,8 @@ impl LinePress {
             separation: upper - lower,
             carried,
             clamped,
+            gripped,
+            inset,
             normals,
             fibers: fibers.clone(),
         })
@@ -927,11 +1009,15 @@ impl Press for LinePress {
         let shift = |&(d, n): &(usize, usize), c: usize, (lo, hi): (f64, f64), by: f64| {
             (d, affine_shift(model.position(state, n)[c], lo, hi, by))
         };
+        // The cell between its faces shortened affinely: the gripped ends move with the platens.
+        let faces = (lower + self.inset[0], upper - self.inset[1]);
+        let grip = |&(d, side): &(usize, usize)| (d, if side == 0 { 0.5 } else { -0.5 } * closure);
         loading.prescribed = self
             .carried
             .iter()
-            .map(|e| shift(e, axis, (lower, upper), closure))
+            .map(|e| shift(e, axis, faces, closure))
             .chain(self.clamped.iter().map(|e| shift(e, 2, z_planes, clamp)))
+            .chain(self.gripped.iter().map(grip))
             .collect();
         let before = self.solver.iterations;
         self.solver
@@ -957,12 +1043,20 @@ impl Press for LinePress {
             }
         }
         let confinement = force.get(2..).map_or(0.0, |f| f.iter().sum::<f64>());
+        // The grips' reactions ∇E (into the fibers: + along the lower platen's normal).
+        if !self.gripped.is_empty() {
+            let g = self.solver.internal_forces().gradient;
+            for &(d, side) in &self.gripped {
+                force[side] += if side == 0 { g[d] } else { -g[d] };
+            }
+        }
         Ok(Reading {
             platen_force: 0.5 * (force[0] + force[1]),
             confinement_force: 0.5 * confinement,
             fiber_contacts: pairs.len(),
             platen_contacts: platen.len(),
             iterations: self.solver.iterations - before,
+            clamp_jump: false,
         })
     }
 
@@ -1167,6 +1261,7 @@ impl Press for ParticlePress {
             fiber_contacts: self.system.active_contacts(),
             platen_contacts: walls[0].1 + walls[1].1,
             iterations: report.steps,
+            clamp_jump: false,
         })
     }
 
