@@ -121,12 +121,16 @@ fn plain_weave_cell_compacts_as_particles() {
 }
 
 /// In plane (`final_length`): the cell shortened as a whole — the platens on the warp ends, the
-/// wefts' ends carried affinely about the mid-plane, two fixed confinement platens on the faces.
-/// On both representations the length falls while the platen and confinement pressures and the
-/// warp crimp rise at every step, and each weft end lands where the affine map of the whole
-/// closure puts it: x − x_m = (x₀ − x_m) h / h₀ (h the platen separation). Lines also: the
-/// crossings come into contact (0 as generated) and the holding springs carry a negligible force.
-fn assert_compacts_in_plane(out: &StudyOutput, text: &str) -> usize {
+/// wefts' ends carried affinely about the mid-plane, two confinement platens on the faces. On
+/// both representations the length falls while the platen pressure and the warp crimp rise at
+/// every step, and the y of every end is held. Lines grip the warp ends: each moves with its
+/// platen, by exactly Δ/2 (a penalty end-on contact let them sink 8–13 µm into the platens of
+/// the carbon cell, which then shortened 2 % instead of 13.7 %), and each weft end lands where
+/// the affine map of the faces puts it, x − x_m = (x₀ − x_m)(L₀ − Δ)/L₀ (L₀ the warp ends'
+/// extent). Particles push the warp end spheres by Hertz walls; their weft ends follow the
+/// platen separation h, x − x_m = (x₀ − x_m) h / h₀. `clamped`: the z of the ends moves with
+/// the clamp (else held), and the confinement pressure need not rise.
+fn assert_compacts_in_plane(out: &StudyOutput, text: &str, gripped: bool, clamped: bool) -> usize {
     let col = |name: &str| out.history.column(name).unwrap();
     let (h, p, pc, crimp) = (
         col("thickness_m"),
@@ -138,23 +142,37 @@ fn assert_compacts_in_plane(out: &StudyOutput, text: &str) -> usize {
     for k in 1..h.len() {
         assert!(h[k] < h[k - 1], "length falls: {h:?}");
         assert!(p[k] > p[k - 1], "pressure rises: {p:?}");
-        assert!(pc[k] > pc[k - 1], "confinement pressure rises: {pc:?}");
+        assert!(
+            clamped || pc[k] > pc[k - 1],
+            "confinement pressure rises: {pc:?}"
+        );
         assert!(crimp[k] > crimp[k - 1], "warp crimp rises: {crimp:?}");
     }
-    assert_eq!(out.get("crimp_warp").unwrap(), crimp[h.len() - 1]);
+    let n = h.len() - 1;
+    assert_eq!(out.get("crimp_warp").unwrap(), crimp[n]);
+    let closure = h[0] - h[n];
     let case = parse_case(text, Path::new("test.toml")).unwrap();
     let (before, after) = (&case.fibers().fibers, deformed(out).fibers);
+    let extent = |pad: f64| {
+        let lo = before
+            .iter()
+            .flat_map(|f| f.points.iter().map(move |p| p[0] - pad * f.radius))
+            .fold(f64::INFINITY, f64::min);
+        let hi = before
+            .iter()
+            .flat_map(|f| f.points.iter().map(move |p| p[0] + pad * f.radius))
+            .fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    };
     // The platens' mid-plane: the cell's x centre (the weave's surface extent, symmetric).
-    let lo = before
-        .iter()
-        .flat_map(|f| f.points.iter().map(move |p| p[0] - f.radius))
-        .fold(f64::INFINITY, f64::min);
-    let hi = before
-        .iter()
-        .flat_map(|f| f.points.iter().map(move |p| p[0] + f.radius))
-        .fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = extent(1.0);
     let middle = 0.5 * (lo + hi);
-    let ratio = h[h.len() - 1] / h[0];
+    let (node_lo, node_hi) = extent(0.0);
+    let ratio = if gripped {
+        (node_hi - node_lo - closure) / (node_hi - node_lo)
+    } else {
+        h[n] / h[0]
+    };
     let mut wefts = 0;
     for (f0, f1) in before.iter().zip(&after) {
         // (generated, deformed) end points: a particle chain has its own point count.
@@ -175,27 +193,46 @@ fn assert_compacts_in_plane(out: &StudyOutput, text: &str) -> usize {
                     p1[0]
                 );
             }
+        } else if gripped {
+            for (p0, p1) in ends {
+                let expected = p0[0] + (middle - p0[0]).signum() * 0.5 * closure;
+                assert!(
+                    (p1[0] - expected).abs() < 1e-12 * hi,
+                    "warp end {} vs {expected}: gripped by its platen",
+                    p1[0]
+                );
+            }
         }
-        // y and z of every end held.
+        // y of every end held, z too without a clamp.
         for (p0, p1) in ends {
-            assert!((p1[1] - p0[1]).abs() < 1e-15 && (p1[2] - p0[2]).abs() < 1e-15);
+            assert!(
+                (p1[1] - p0[1]).abs() < 1e-15,
+                "end y {} vs {}",
+                p1[1],
+                p0[1]
+            );
+            assert!(
+                clamped || (p1[2] - p0[2]).abs() < 1e-15,
+                "end z {} vs {}",
+                p1[2],
+                p0[2]
+            );
         }
     }
     wefts
 }
 
+const IN_PLANE: &str = "[test]\nkind = \"weave_compression\"\ndirection = \"in_plane\"\n\
+     final_length = 2.16e-4\nsteps = 4\n";
+const LINES: &str = "representation = \"line\"\n[contact]\nmu_static = 0.2\nmu_kinetic = 0.2\n";
+const PARTICLES: &str = "representation = \"particle\"\n[particle]\nsphere_spacing = 1.0e-5\n\
+     [particle.contact]\nmodel = \"hertz\"\nfriction = 0.3\n";
+
 #[test]
 fn plain_weave_cell_compacts_in_plane_as_lines() {
-    let text = format!(
-        "name = \"press\"\nrepresentation = \"line\"\n{IM7}{WEAVE}\
-         [contact]\nmu_static = 0.2\nmu_kinetic = 0.2\n\
-         [test]\nkind = \"weave_compression\"\ndirection = \"in_plane\"\n\
-         final_length = 2.16e-4\nsteps = 4\n"
-    );
+    let text = format!("name = \"press\"\n{LINES}{IM7}{WEAVE}{IN_PLANE}");
     let out = run(&text);
-    assert_eq!(assert_compacts_in_plane(&out, &text), 2);
-    let contacts = out.history.column("fiber_contacts").unwrap();
-    assert!(contacts[contacts.len() - 1] > 0.0, "{contacts:?}");
+    assert_eq!(assert_compacts_in_plane(&out, &text, true, false), 2);
     let force = out.get("platen_force_n").unwrap();
     assert!(out.get("holding_force_n").unwrap() < 1e-3 * force);
 }
@@ -205,15 +242,62 @@ fn plain_weave_cell_compacts_in_plane_as_lines() {
 /// onto the confinement walls, away from the wefts (README, weave_compression).
 #[test]
 fn plain_weave_cell_compacts_in_plane_as_particles() {
-    let text = format!(
-        "name = \"press\"\nrepresentation = \"particle\"\n{IM7}{WEAVE}\
-         [particle]\nsphere_spacing = 1.0e-5\n\
-         [particle.contact]\nmodel = \"hertz\"\nfriction = 0.3\n\
-         [test]\nkind = \"weave_compression\"\ndirection = \"in_plane\"\n\
-         final_length = 2.16e-4\nsteps = 4\n"
-    );
+    let text = format!("name = \"press\"\n{PARTICLES}{IM7}{WEAVE}{IN_PLANE}");
     let out = run(&text);
-    assert_eq!(assert_compacts_in_plane(&out, &text), 2);
+    assert_eq!(assert_compacts_in_plane(&out, &text, false, false), 2);
+}
+
+/// `confinement_pressure`: the clamp presses the cell first (row 0) and holds its pressure at
+/// every step to the clamp tolerance 5 % (a row off by more only where the pressure jumped
+/// across the target at one gap, counted in `clamp_jumps`); the clamp closes on the fabric
+/// (its gap below the fibers' initial z extent + 2ḡ, the free press's fixed gap), the gap
+/// follows the fabric (the shortened warps lift it), and the ends' z moves with it. Lines:
+/// the clamp presses the crossings into contact at row 0 (none without it).
+fn assert_clamp_holds(text: &str, pressure: f64, gripped: bool) -> StudyOutput {
+    let out = run(text);
+    assert_eq!(assert_compacts_in_plane(&out, text, gripped, true), 2);
+    let free = run(&text.replace(&format!("confinement_pressure = {pressure:e}\n"), ""));
+    let col = |out: &StudyOutput, name: &str| out.history.column(name).unwrap();
+    let (pc, gap) = (
+        col(&out, "confinement_pressure_pa"),
+        col(&out, "confinement_gap_m"),
+    );
+    eprintln!("clamp gap {gap:?}");
+    let off = pc
+        .iter()
+        .filter(|&&p| (p / pressure - 1.0).abs() > 0.05)
+        .count();
+    assert!(off <= out.get("clamp_jumps").unwrap() as usize, "{pc:?}");
+    let fixed = col(&free, "confinement_gap_m");
+    assert!(fixed.iter().all(|&g| g == fixed[0]), "{fixed:?}");
+    assert!(gap[0] < fixed[0], "the clamp closes: {gap:?} vs {fixed:?}");
+    assert!(
+        gap.iter().any(|&g| g != gap[0]),
+        "the gap follows the fabric: {gap:?}"
+    );
+    assert_eq!(out.get("confinement_gap_m").unwrap(), gap[gap.len() - 1]);
+    if gripped {
+        let (with, without) = (col(&out, "fiber_contacts"), col(&free, "fiber_contacts"));
+        assert!(
+            with[0] > 0.0 && without[0] == 0.0,
+            "{with:?} vs {without:?}"
+        );
+    }
+    out
+}
+
+#[test]
+fn clamp_holds_its_pressure_in_plane_as_lines() {
+    let clamp = IN_PLANE.replace("steps = 4", "steps = 4\nconfinement_pressure = 1e6");
+    let text = format!("name = \"press\"\n{LINES}{IM7}{WEAVE}{clamp}");
+    assert_clamp_holds(&text, 1e6, true);
+}
+
+#[test]
+fn clamp_holds_its_pressure_in_plane_as_particles() {
+    let clamp = IN_PLANE.replace("steps = 4", "steps = 4\nconfinement_pressure = 1e6");
+    let text = format!("name = \"press\"\n{PARTICLES}{IM7}{WEAVE}{clamp}");
+    assert_clamp_holds(&text, 1e6, false);
 }
 
 /// Pressure control on lines: a Kynol fiber pressed to P has the separation of the penalty law
@@ -302,6 +386,22 @@ fn bad_weave_compression_input_names_the_field() {
     assert_eq!(e.field, "test.final_length", "{e}");
     let e = parse(&base.replace("steps = 2", "steps = 2\nfinal_length = 2e-4")).unwrap_err();
     assert_eq!(e.field, "test.final_length", "{e}");
+    // The clamp belongs to the in-plane press only, and presses with a positive pressure.
+    let e = parse(&base.replace("steps = 2", "steps = 2\nconfinement_pressure = 1e6")).unwrap_err();
+    assert_eq!(e.field, "test.confinement_pressure", "{e}");
+    assert!(e.to_string().contains("in_plane"), "{e}");
+    let clamped = in_plane
+        .replace("final_thickness", "final_length")
+        .replace("3.5e-5", "2.1e-4");
+    for bad in ["-1e6", "nan", "0.0"] {
+        let e = parse(&clamped.replace(
+            "steps = 2",
+            &format!("steps = 2\nconfinement_pressure = {bad}"),
+        ))
+        .unwrap_err();
+        assert_eq!(e.field, "test.confinement_pressure", "{bad}: {e}");
+    }
+    assert!(parse(&clamped.replace("steps = 2", "steps = 2\nconfinement_pressure = 1e6")).is_ok());
     let e = parse(&base.replace("steps = 2", "steps = 2\ndirection = \"sideways\"")).unwrap_err();
     assert!(e.field.starts_with("test"), "{e}");
     let e = parse(&base.replace("[contact]\n", "")).unwrap_err();
