@@ -42,3 +42,12 @@ printf '| as-generated, particles | %s | 1 |\n' "$k_ref"
 "$bin" sweep "$dir/conductivity_tightened_particle.toml" --set "test.reference_conductivity=$k_ref" \
     --quantity conductivity_w_per_mk,normalized_conductivity |
     awk 'NR > 1 { printf "| tightened, particles | %s | %s |\n", $2, $3 }'
+# The in-plane compressed cells as particles (a fixed gap, and the 1 MPa clamp), along the warp and
+# along the weft.
+for variant in compressed_in_plane compressed_in_plane_clamped; do
+    deform=compress_${variant#compressed_}_2x2_carbon_particle
+    "$bin" run "$dir/$deform.toml" --out "$dir/out/${variant}_particle" > /dev/null 2>&1
+    "$bin" sweep "$dir/conductivity_${variant}_particle.toml" --set test.direction=warp,weft \
+        --quantity conductivity_w_per_mk |
+        awk -v r="$k_ref" -v v=$variant 'NR > 1 { printf "| %s, particles, k %s | %s | %.4f |\n", v, $1, $2, $2 / r }'
+done
