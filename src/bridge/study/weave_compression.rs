@@ -3,9 +3,9 @@
 //! platen pressure, on either representation: lines (implicit quasi-static Newton, fiber–fiber
 //! contact and friction of `[contact]`, the platens as rigid `Obstacle::Plane`s) or particles
 //! (static equilibrium of the bonded spheres with granular contacts and plane walls,
-//! [`crate::particle::wall`]). In plane the whole cell is shortened: platens on the warp ends,
-//! the crossing yarns' ends carried affinely with them, the thickness held by two fixed
-//! confinement platens. The compaction curve — thickness, pressure, fiber volume fraction, the
+//! [`crate::particle::wall`]). In plane the whole cell is shortened: platens on the warp ends
+//! (lines grip them), the crossing yarns' ends carried affinely with them, the thickness held by
+//! two confinement platens, fixed or a clamp at `confinement_pressure`. The compaction curve — thickness, pressure, fiber volume fraction, the
 //! contacts and (for a weave) the crimp per step — and the deformed fibers as a fiber file.
 
 use super::line_steps::{contact_settings, newton_settings, solver_error};
@@ -846,9 +846,12 @@ impl LinePress {
     /// every fiber's end nodes held in the in-plane directions parallel to the platens (x, y
     /// through the thickness; y in plane), the twist of its first segment held, and weak springs
     /// on the other position DOFs of every node over each load step (the rigid-body motions of a
-    /// fiber not yet touching anything). In plane also: the x DOF of each carried fiber end
-    /// prescribed (moved affinely with the platens, [`affine_shift`]) and two fixed confinement
-    /// platens normal to z at the fibers' surfaces plus ḡ.
+    /// fiber not yet touching anything). In plane also: the x DOF of each warp end gripped
+    /// (prescribed, moved with its platen by half the closure: a penalty end-on contact lets a
+    /// pushed end sink into the platen), the x DOF of each carried fiber end prescribed (moved
+    /// by the affine map of the gripped faces, [`affine_shift`]), two confinement platens normal
+    /// to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every end prescribed
+    /// (moved affinely with the confinement) instead of held.
     fn new(
         case: &Case,
         fibers: &FiberSet,
