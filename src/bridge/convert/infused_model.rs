@@ -25,7 +25,7 @@
 //! Masses: fiber spheres ρ_f A l₀ (the chain's), resin spheres ρ_r V_s/φ_p (V_s the sphere
 //! volume, φ_p the packing fraction of the pore space: the resin phase has the resin's density).
 
-use super::network::{push_network_bond, BondConstants, ResinSettings};
+use super::network::{bonded_system, push_network_bond, BondConstants, ResinSettings};
 use super::particle_model::build_chain_model;
 use crate::bridge::case::Case;
 use crate::bridge::geometry::infusion::{InfusedResin, InfusionSummary};
@@ -33,7 +33,7 @@ use crate::bridge::geometry::FiberSet;
 use crate::bridge::output::report::StudyError;
 use crate::math::vector::{norm, scale, sub};
 use crate::particle::state::{Bonds, Particles};
-use crate::particle::system::{ParticleSystem, RuptureOptions};
+use crate::particle::system::ParticleSystem;
 use std::f64::consts::PI;
 
 /// What a bond of an infused model joins.
@@ -199,19 +199,15 @@ pub fn infused_system(
         );
         kind.push(BondKind::Interface);
     }
-    let mut system = ParticleSystem::new(particles, bonds, settings.bond_model);
-    system.domain = domain;
-    system.rupture = RuptureOptions {
-        enabled: chains.rupture.enabled
+    let system = bonded_system(
+        particles,
+        bonds,
+        domain,
+        settings,
+        chains.rupture.enabled
             || resin.critical_force.is_finite()
             || interface.critical_force.is_finite(),
-        criterion: settings.rupture.criterion,
-        smoothing: settings.rupture.smoothing,
-    };
-    system.damping = settings.damping;
-    system.dt = settings
-        .timestep
-        .unwrap_or_else(|| 0.5 * system.stable_timestep());
+    );
     Ok(InfusedModel {
         system,
         fiber_particles,

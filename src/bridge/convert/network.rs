@@ -278,10 +278,23 @@ pub fn network_system(
     for &[i, j] in &set.bonds {
         push_network_bond(&mut bonds, &particles, &domain, [i, j], constants, settings);
     }
+    bonded_system(particles, bonds, domain, settings, fc.is_finite())
+}
+
+/// The particle system of bonded `particles` in `domain` with the `[particle]` settings: the bond
+/// model, rupture (`rupture` says whether any bond can break), damping and the time step (default
+/// half the stable one).
+pub(crate) fn bonded_system(
+    particles: Particles,
+    bonds: Bonds,
+    domain: Domain,
+    settings: &ParticleSettings,
+    rupture: bool,
+) -> ParticleSystem {
     let mut system = ParticleSystem::new(particles, bonds, settings.bond_model);
     system.domain = domain;
     system.rupture = RuptureOptions {
-        enabled: fc.is_finite(),
+        enabled: rupture,
         criterion: settings.rupture.criterion,
         smoothing: settings.rupture.smoothing,
     };
