@@ -197,18 +197,7 @@ fn the_exported_infused_deck_gives_the_same_stress_in_lammps() {
     let Some(lmp) = common::lammps() else { return };
     let mut network = NetworkModel::from_system(&case, model.system, 2.0 * infused.radius);
     let ours = network.stiffness_columns_at(EXPORT_STRAIN).unwrap()[2][2] * EXPORT_STRAIN;
-    let out = std::process::Command::new(lmp)
-        .args(["-in", "in.fibermech.lmp", "-log", "none"])
-        .current_dir(&dir)
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("stress_zz_pa"))
-        .unwrap_or_else(|| panic!("LAMMPS output: {text}"));
-    let theirs: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+    let theirs = common::printed(&common::run_exported_deck(&lmp, &dir), "stress_zz_pa");
     println!("σ_zz: LAMMPS {theirs:.9e} Pa, ours {ours:.9e} Pa");
     assert!(
         (theirs / ours - 1.0).abs() < 1e-6,

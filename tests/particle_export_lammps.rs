@@ -42,17 +42,7 @@ fn exported_tension_case_is_the_same_model() {
         .unwrap();
     assert!((z - 1.0e-3).abs() < 1e-12, "{first_atom}");
     if let Ok(lmp) = std::env::var("FIBERMECH_LMP") {
-        let out = std::process::Command::new(lmp)
-            .args(["-in", "in.fibermech.lmp", "-log", "none"])
-            .current_dir(&dir)
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        let line = text
-            .lines()
-            .find(|l| l.starts_with("youngs_modulus_pa"))
-            .unwrap_or_else(|| panic!("LAMMPS output: {text}"));
-        let e: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+        let e = common::printed(&common::run_exported_deck(&lmp, &dir), "youngs_modulus_pa");
         assert!((e / 276e9 - 1.0).abs() < 1e-3, "LAMMPS modulus {e}");
     }
 }

@@ -314,18 +314,7 @@ fn the_exported_network_deck_gives_the_same_stress_in_lammps() {
             NetworkModel::new(&case, set, &calibration.constants, summary.packed_particles)
                 .unwrap();
         let ours = model.stiffness_columns().unwrap()[0][0] * EXPORT_STRAIN;
-        let out = std::process::Command::new(lmp)
-            .args(["-in", "in.fibermech.lmp", "-log", "none"])
-            .current_dir(&dir)
-            .env("OMP_NUM_THREADS", "1")
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        let line = text
-            .lines()
-            .find(|l| l.starts_with("stress_xx_pa"))
-            .unwrap_or_else(|| panic!("{name}: LAMMPS output: {text}"));
-        let theirs: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+        let theirs = common::printed(&common::run_exported_deck(&lmp, &dir), "stress_xx_pa");
         assert!(
             (theirs / ours - 1.0).abs() < 1e-8,
             "{name}: LAMMPS σ_xx {theirs} vs ours {ours}"

@@ -174,13 +174,7 @@ fn lammps_runs_the_same_explicit_tension() {
     assert!(script.contains("break yes"));
     let Some(lmp) = common::lammps() else { return };
     let out = run_case(&case, &mut Recorder::silent()).unwrap();
-    let run = std::process::Command::new(lmp)
-        .args(["-in", "in.fibermech.lmp", "-log", "none"])
-        .current_dir(&dir)
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stdout = common::run_exported_deck(&lmp, &dir);
     let theirs = lammps_thermo(&stdout);
     let h = &out.history;
     let (step, strain, stress, broken) = (

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 /// starting at `lo[k]`. A triclinic box (`tilt = Some([xy, xz, yz])`, periodic in x, y and z;
 /// [`Domain::triclinic`]) has LAMMPS's edge vectors a = (L_x, 0, 0), b = (xy, L_y, 0),
 /// c = (xz, yz, L_z) (m).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Domain {
     pub lo: Vec3,
     pub length: [Option<f64>; 3],

@@ -60,6 +60,27 @@ pub fn lammps() -> Option<String> {
     }
 }
 
+/// Runs `lmp -in in.fibermech.lmp` (one thread) in `dir`, the deck `export-lammps` writes; its
+/// standard output.
+pub fn run_exported_deck(lmp: &str, dir: &std::path::Path) -> String {
+    let out = std::process::Command::new(lmp)
+        .args(["-in", "in.fibermech.lmp", "-log", "none"])
+        .current_dir(dir)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The value of a deck's `print "key value"` line in LAMMPS's output.
+pub fn printed(stdout: &str, key: &str) -> f64 {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with(key))
+        .unwrap_or_else(|| panic!("no `{key}` in the LAMMPS output: {stdout}"));
+    line.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
 /// The last frame of a LAMMPS text dump after its `section` header (`ITEM: ATOMS`,
 /// `ITEM: ENTRIES`): its column names and rows.
 pub fn last_dump_frame(path: &std::path::Path, section: &str) -> (Vec<String>, Vec<Vec<f64>>) {

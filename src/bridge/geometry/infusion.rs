@@ -656,7 +656,10 @@ fn check_through(
             return Err(error(
                 "through_axis",
                 format!(
-                    "fiber {f} does not run through the box along {name}: its ends must lie on                      the two faces normal to {name}, one the other's image (they miss by                      {miss:.3e} m); remove through_axis or use fibers that span the geometry                      along {name}"
+                    "fiber {f} does not run through the box along {name}: its ends must lie on \
+                      the two faces normal to {name}, one the other's image (they miss by \
+                      {miss:.3e} m); remove through_axis or use fibers that span the geometry \
+                      along {name}"
                 ),
             ));
         }

@@ -402,23 +402,12 @@ struct PackingKeys {
     density: f64,
 }
 
-/// A packing in a file (`packing_file`): its keys, the positions and box, its figures.
+/// A packing in a file (`packing_file`): its keys and the packing.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PackingFile {
     keys: PackingKeys,
-    lo: Vec3,
-    length: Vec3,
-    tilt: Option<Vec3>,
-    positions: Vec<Vec3>,
-    packing_fraction: f64,
-    pressure: f64,
-    pressure_tensor: [Vec3; 3],
-    contacts_per_particle: f64,
-    contacts_per_backbone_particle: f64,
-    rattler_fraction: f64,
-    compressions: usize,
-    relaxation_steps: usize,
+    packing: Packing,
 }
 
 /// The packing of `spec` stored at `path` (`packing_file`), or, if there is no file, [`pack`]
@@ -441,25 +430,13 @@ fn stored_packing(
     };
     let at = |m: String| error("packing_file", format!("{}: {m}", path.display()));
     if !path.exists() {
-        let p = pack(spec, k_n, density)?;
         let file = PackingFile {
             keys,
-            lo: p.domain.lo,
-            length: p.domain.length.map(|l| l.expect("periodic")),
-            tilt: p.domain.tilt,
-            positions: p.positions.clone(),
-            packing_fraction: p.packing_fraction,
-            pressure: p.pressure,
-            pressure_tensor: p.pressure_tensor,
-            contacts_per_particle: p.contacts_per_particle,
-            contacts_per_backbone_particle: p.contacts_per_backbone_particle,
-            rattler_fraction: p.rattler_fraction,
-            compressions: p.compressions,
-            relaxation_steps: p.relaxation_steps,
+            packing: pack(spec, k_n, density)?,
         };
         let text = serde_json::to_string(&file).expect("plain numbers encode");
         std::fs::write(path, text).map_err(|e| at(format!("cannot write the packing: {e}")))?;
-        return Ok(p);
+        return Ok(file.packing);
     }
     let text =
         std::fs::read_to_string(path).map_err(|e| at(format!("cannot read the packing: {e}")))?;
@@ -467,34 +444,35 @@ fn stored_packing(
         .map_err(|e| at(format!("not a packing written by fibermech: {e}")))?;
     if file.keys != keys {
         return Err(at(format!(
-            "holds the packing of other keys ({:?}, this case: {keys:?}): delete the file to              pack again, or name another file",
+            "holds the packing of other keys ({:?}, this case: {keys:?}): delete the file to \
+             pack again, or name another file",
             file.keys
         )));
     }
-    if file.positions.len() != spec.particles {
+    let packing = file.packing;
+    if packing.positions.len() != spec.particles {
         return Err(at(format!(
             "holds {} positions for {} particles",
-            file.positions.len(),
+            packing.positions.len(),
             spec.particles
         )));
     }
-    let mut domain = Domain::periodic(file.lo, file.length);
-    domain.tilt = file.tilt;
-    Ok(Packing {
-        positions: file.positions,
-        domain,
-        packing_fraction: file.packing_fraction,
-        pressure: file.pressure,
-        pressure_tensor: file.pressure_tensor,
-        contacts_per_particle: file.contacts_per_particle,
-        contacts_per_backbone_particle: file.contacts_per_backbone_particle,
-        rattler_fraction: file.rattler_fraction,
-        compressions: file.compressions,
-        relaxation_steps: file.relaxation_steps,
-    })
+    if !packing
+        .domain
+        .length
+        .iter()
+        .all(|l| l.is_some_and(|l| l > 0.0))
+    {
+        return Err(at(
+            "holds no periodic box (every edge length > 0): delete the file to pack again".into(),
+        ));
+    }
+    Ok(packing)
 }
 
 /// A jammed packing and its figures.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Packing {
     positions: Vec<Vec3>,
     domain: Domain,

@@ -68,7 +68,8 @@ pub(crate) fn check(
         return Err(CaseError::new(
             path,
             "infusion.through_axis",
-            "is not read by the conductivity test (it holds the fibers' end planes and the resin              beyond them: the box must pad the fibers' ends); remove it"
+            "is not read by the conductivity test (it holds the fibers' end planes and the resin \
+              beyond them: the box must pad the fibers' ends); remove it"
                 .into(),
         ));
     }

@@ -216,6 +216,12 @@ impl Solver {
         s.sqrt()
     }
 
+    /// The force criterion's limit on the scaled residual: the force tolerance times the
+    /// reference force, at least the round-off floor.
+    fn force_limit(&self, eval: &Evaluation, external: &[f64]) -> f64 {
+        (self.settings.force_tolerance * self.reference_force(eval, external)).max(self.force_floor)
+    }
+
     /// Reference force: ‖λF‖ + ‖reactions‖ (scaled).
     fn reference_force(&self, eval: &Evaluation, external: &[f64]) -> f64 {
         let cons = &self.assembler.constraints;
@@ -286,9 +292,7 @@ impl Solver {
             // only if the solve goes on.
             let likely_last = energy_norm
                 <= self.settings.energy_tolerance * first.max(eval.energy.abs())
-                && r0
-                    <= (self.settings.force_tolerance * self.reference_force(&eval, &external))
-                        .max(self.force_floor);
+                && r0 <= self.force_limit(&eval, &external);
             let mut alpha = 1.0;
             let mut accepted = None;
             for _ in 0..8 {
@@ -320,9 +324,7 @@ impl Solver {
             }
             let Some((trial, rn, trial_history)) = accepted else {
                 // Already in equilibrium to round-off: no step can decrease the residual.
-                let limit = (self.settings.force_tolerance
-                    * self.reference_force(&eval, &external))
-                .max(self.force_floor);
+                let limit = self.force_limit(&eval, &external);
                 if r0 <= limit {
                     for &d in &free_dofs {
                         self.state.q[d] = base[d];
@@ -350,9 +352,7 @@ impl Solver {
                 };
                 continue;
             }
-            let force_limit = (self.settings.force_tolerance
-                * self.reference_force(&eval, &external))
-            .max(self.force_floor);
+            let force_limit = self.force_limit(&eval, &external);
             let converged_force = rn <= force_limit;
             let largest = free_dofs
                 .iter()
