@@ -4,7 +4,7 @@
 //!
 //! Each table is resolved into the 2-D [`Defect`]s on the 3-D weave's yarn paths (their indices:
 //! [`Weave3dSpec::stuffer_index`], [`Weave3dSpec::binder_index`], [`Weave3dSpec::weft_index`]),
-//! so removal, cutting and in-plane waviness are the 2-D code's:
+//! so removal, cutting, in-plane waviness and the crease are the 2-D code's:
 //! - `missing_pick`: weft column `weft`, weft layer `layer` (0 at the top) removed;
 //! - `broken_fill`: that weft cut, t ∈ (position − gap/2, position + gap/2) along y;
 //! - `broken_warp`: stuffer column `warp`, warp layer `layer`, or binder `binder` of binder
@@ -21,6 +21,23 @@
 //!   up to the amplitude and must still fit (the binder fit check on g − amplitude). A wavy
 //!   weft that no binder lies on moves alone (the overlap check judges its clearance to the
 //!   binders' transits);
+//! - `wrinkle`: the 2-D weave's crease on the whole stack (the 2-D [`Defect::Wrinkle`]
+//!   unchanged, its map [`super::weave_defects::fabric_map`]): every stuffer, weft of every
+//!   layer and binder is laid onto z = f(c) = amplitude · b(c − position) about the stack's
+//!   mid-plane z = 0, each point carried along the surface normal, so every ply rises by
+//!   `amplitude` at the crease line (f' = 0 there) and nothing moves beyond width/2 from it.
+//!   Plies that touched keep their normal distance, so no new overlap: a plain vertical lift
+//!   z + f(c) would shear each section and sink touching plies into each other on the slopes by
+//!   h (1 − cos θ), tan θ = f'. The fabric stretches along c by 1 − z κ at z off the mid-plane
+//!   (κ the crease's curvature, ∫ κ ds = 0 over the crease: a fiber crossing it keeps its
+//!   length to first order), one-to-one while (2n + 1) h/2 · 2π² |amplitude| / width² < 1
+//!   (checked); the overlap check judges the rest;
+//! - `pulled_in_filling`: weft column `weft`, layer `layer` pulled in from the selvedge at
+//!   y = L_y by `pull_length`: its last `pull_length` removed (t > L_y − pull_length), the 2-D
+//!   cut. The 2-D pick keeps its crimped path up to its new end and the warps keep theirs; a 3-D
+//!   weft is straight, so what is left of it stays straight in place, and the stuffers and
+//!   binders it no longer reaches keep their paths (as for a missing pick: the fabric set with
+//!   the pick in place, and the pull withdrew it afterwards);
 //! - `separation`: the stack's plies numbered from the top (ply 2l = weft layer l, ply 2l + 1 =
 //!   warp layer l, 0 ≤ `ply` ≤ 2n − 3); a gap opens under ply `ply`, at the plane
 //!   z_p = T − (ply + 1) h between it and the next (T the stack's top). Every stuffer and weft
@@ -38,7 +55,9 @@
 use super::weave::YarnPath;
 use super::weave::{error, Direction, WeaveError};
 use super::weave3d::{flat_over_columns, Weave3dSpec};
-use super::weave_defects::{bump, cut_inside, finite, positive, Axis, Defect};
+use super::weave_defects::{
+    bump, check_pull, check_wrinkle, cut_inside, finite, positive, Axis, Defect,
+};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -88,6 +107,21 @@ pub enum Defect3d {
         /// m.
         wavelength: f64,
     },
+    Wrinkle {
+        axis: Axis,
+        /// m, along `axis`.
+        position: f64,
+        /// m.
+        width: f64,
+        /// m (either sign).
+        amplitude: f64,
+    },
+    PulledInFilling {
+        weft: usize,
+        layer: usize,
+        /// m, along y.
+        pull_length: f64,
+    },
     Separation {
         /// The gap opens under this ply (module doc).
         ply: usize,
@@ -101,16 +135,8 @@ pub enum Defect3d {
     },
 }
 
-/// Reads table `k` of `[[geometry.defect]]`; the 2-D-only kinds are refused by name.
+/// Reads table `k` of `[[geometry.defect]]`.
 pub(crate) fn read(k: usize, table: toml::Value) -> Result<Defect3d, String> {
-    let kind = table.get("kind").and_then(|v| v.as_str()).unwrap_or("");
-    if matches!(kind, "wrinkle" | "pulled_in_filling") {
-        return Err(format!(
-            "`geometry.defect[{k}].kind` = \"{kind}\" is not supported by kind = \"weave3d\" \
-             (2-D weaves only); use missing_pick, broken_warp, broken_fill, waviness or \
-             separation"
-        ));
-    }
     table
         .try_into()
         .map_err(|e: toml::de::Error| format!("`geometry.defect[{k}]`: {}", e.message()))
@@ -159,6 +185,37 @@ pub(crate) fn resolve(spec: &Weave3dSpec) -> Result<Vec<Defect>, WeaveError> {
                     weft,
                     position,
                     gap,
+                });
+            }
+            Defect3d::PulledInFilling {
+                weft: i,
+                layer,
+                pull_length,
+            } => {
+                let weft = weft(i, layer)?;
+                check_pull(&key("pull_length"), pull_length, domain[1])?;
+                out.push(Defect::PulledInFilling { weft, pull_length });
+            }
+            Defect3d::Wrinkle {
+                axis,
+                position,
+                width,
+                amplitude,
+            } => {
+                // The stack and a binder above and below: (2n + 1) h / 2 from the mid-plane.
+                let half_thickness = spec.top() + s.yarn_height;
+                check_wrinkle(
+                    &key(""),
+                    axis,
+                    [position, width, amplitude],
+                    domain[axis.index()],
+                    half_thickness,
+                )?;
+                out.push(Defect::Wrinkle {
+                    axis,
+                    position,
+                    width,
+                    amplitude,
                 });
             }
             Defect3d::BrokenWarp {

@@ -24,7 +24,9 @@
 //!   height z above the mid-plane goes to the point z along the surface's unit normal,
 //!   (c, z) ↦ (c − z f'/√(1 + f'²), f + z/√(1 + f'²)), so the yarns' sections turn with the
 //!   fabric and their touching crossings stay touching; the mid-plane rises by exactly
-//!   `amplitude` at `position`, and nothing moves beyond width/2 from it.
+//!   `amplitude` at `position`, and nothing moves beyond width/2 from it. The map is one-to-one
+//!   while the fabric's half thickness (a + h/2) stays inside the crease's radius of curvature,
+//!   (a + h/2) · 2π² |amplitude| / width² < 1 ([`check_wrinkle`]).
 
 use super::weave::{error, Direction, WeaveError, WeaveSpec, YarnPath};
 use serde::{Deserialize, Serialize};
@@ -36,6 +38,13 @@ use std::f64::consts::PI;
 pub enum Axis {
     X,
     Y,
+}
+
+impl Axis {
+    /// The coordinate index: 0 for x, 1 for y.
+    pub fn index(self) -> usize {
+        self as usize
+    }
 }
 
 /// One `[[geometry.defect]]` table; `kind` selects it.
@@ -180,6 +189,65 @@ pub(crate) fn cut_inside(
     Ok(())
 }
 
+/// A wrinkle's keys (`prefix` = `defect[k].`): `position` finite, `width` > 0, `amplitude`
+/// finite and not 0, the region position ± width/2 reaching into the cell (0, `length`) along
+/// `axis`, and a crease that does not fold a fabric reaching `half_thickness` from its
+/// mid-plane. The normals of z = f(c) = amplitude · b(c − position) meet at 1/κ from the
+/// surface, κ = |f''| / (1 + f'²)^{3/2} ≤ 2π² |amplitude| / width² (reached at the crest and at
+/// the feet, where f' = 0), and the map of a point z off the mid-plane stretches the fabric
+/// along c by 1 − z κ: it is one-to-one while half_thickness · 2π² |amplitude| / width² < 1.
+pub(crate) fn check_wrinkle(
+    prefix: &str,
+    axis: Axis,
+    [position, width, amplitude]: [f64; 3],
+    length: f64,
+    half_thickness: f64,
+) -> Result<(), WeaveError> {
+    finite(&format!("{prefix}position"), position)?;
+    positive(&format!("{prefix}width"), width)?;
+    finite(&format!("{prefix}amplitude"), amplitude)?;
+    if amplitude == 0.0 {
+        return Err(error(
+            &format!("{prefix}amplitude"),
+            "must not be 0 (m)".into(),
+        ));
+    }
+    if position + 0.5 * width <= 0.0 || position - 0.5 * width >= length {
+        return Err(error(
+            &format!("{prefix}position"),
+            format!(
+                "the crease {position:e} ± {:e} m along {axis:?} lies outside the cell (0,                  {length:e}) m and would move nothing: move position or widen width",
+                0.5 * width
+            ),
+        ));
+    }
+    let fold = half_thickness * 2.0 * PI * PI * amplitude.abs() / (width * width);
+    if fold >= 1.0 {
+        return Err(error(
+            &format!("{prefix}amplitude"),
+            format!(
+                "{amplitude} m over width {width} m folds the fabric: its outer surface,                  {half_thickness:.4e} m from the mid-plane, passes the crease's centre of                  curvature (half thickness · 2π² |amplitude| / width² = {fold:.3} ≥ 1); lower                  the amplitude below {:.4e} m or widen width",
+                width * width / (2.0 * PI * PI * half_thickness)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A pull of `pull_length` (key `key`) must be > 0 and shorter than the weft (`length`, m).
+pub(crate) fn check_pull(key: &str, pull_length: f64, length: f64) -> Result<(), WeaveError> {
+    positive(key, pull_length)?;
+    if pull_length >= length {
+        return Err(error(
+            key,
+            format!(
+                "{pull_length} m is not shorter than the weft ({length} m): use missing_pick to                  remove the whole pick"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks indices, sizes and positions against the weave (`domain` = [L_x, L_y], m).
 pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(), WeaveError> {
     for (k, d) in defects.iter().enumerate() {
@@ -229,31 +297,21 @@ pub fn check(defects: &[Defect], spec: &WeaveSpec, domain: [f64; 2]) -> Result<(
                 positive("wavelength", *wavelength)?;
             }
             Defect::Wrinkle {
+                axis,
                 position,
                 width,
                 amplitude,
-                ..
-            } => {
-                finite("position", *position)?;
-                positive("width", *width)?;
-                finite("amplitude", *amplitude)?;
-                if *amplitude == 0.0 {
-                    return Err(error(&key("amplitude"), "must not be 0 (m)".into()));
-                }
-            }
+            } => check_wrinkle(
+                &key(""),
+                *axis,
+                [*position, *width, *amplitude],
+                domain[axis.index()],
+                // The crossings' centrelines at ±a, their sections h/2 beyond.
+                super::weave::amplitude(spec) + 0.5 * spec.yarn_height,
+            )?,
             Defect::PulledInFilling { weft, pull_length } => {
                 index("weft", *weft, spec.weft_yarns, "weft")?;
-                positive("pull_length", *pull_length)?;
-                if *pull_length >= domain[1] {
-                    return Err(error(
-                        &key("pull_length"),
-                        format!(
-                            "{pull_length} m is not shorter than the weft ({} m): use \
-                             missing_pick to remove the whole pick",
-                            domain[1]
-                        ),
-                    ));
-                }
+                check_pull(&key("pull_length"), *pull_length, domain[1])?;
             }
             Defect::Separation {
                 direction,
@@ -342,10 +400,7 @@ pub fn fabric_map(defects: &[Defect], p: [f64; 3]) -> [f64; 3] {
         else {
             continue;
         };
-        let c = match axis {
-            Axis::X => 0,
-            Axis::Y => 1,
-        };
+        let c = axis.index();
         let offset = p[c] - position;
         if offset.abs() > 0.5 * width {
             continue;
@@ -464,11 +519,7 @@ pub fn centreline_offset(
                 } else {
                     0.0
                 };
-                let c = match axis {
-                    Axis::X => centre[0],
-                    Axis::Y => centre[1],
-                };
-                offset[2] += rise * lift.height(c).0;
+                offset[2] += rise * lift.height(centre[axis.index()]).0;
             }
             _ => {}
         }
