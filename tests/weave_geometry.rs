@@ -879,6 +879,147 @@ fn weave3d_separation_opens_the_gap_between_the_plies_surfaces() {
 }
 
 #[test]
+fn weave3d_wrinkle_raises_the_whole_stack_by_the_amplitude_at_the_crease() {
+    // A crease across x at weft column 2 (x = 2.5 S3, where the binders pass over the top),
+    // 2 S3 wide at its foot, h/2 high.
+    let (a, width, position) = (1.0e-5, 2.0 * S3, 2.5 * S3);
+    let (base, base_layout) = ortho_with(LUMPED_ONE, "");
+    let (set, layout) = ortho_with(
+        LUMPED_ONE,
+        &format!(
+            "[[defect]]\nkind = \"wrinkle\"\naxis = \"x\"\nposition = {position:e}\n\
+             width = {width:e}\namplitude = {a:e}"
+        ),
+    );
+    // Every yarn (stuffers 0, 1, binders 2, 3, the wefts of both layers 4..11) is laid onto the
+    // one surface z = f(x) = a · ½(1 + cos(2π (x − position)/width)), each point carried along
+    // its normal: (x, z) ↦ (x − z f'/N, f + z/N), N = √(1 + f'²); nothing moves beyond width/2.
+    for id in 0..12 {
+        for (p, q) in layout.centrelines[id]
+            .iter()
+            .zip(&base_layout.centrelines[id])
+        {
+            let d = q[0] - position;
+            if d.abs() > 0.5 * width {
+                assert_eq!(p, q, "yarn {id}");
+                continue;
+            }
+            let f = 0.5 * a * (1.0 + (2.0 * PI * d / width).cos());
+            let slope = -a * PI / width * (2.0 * PI * d / width).sin();
+            let n = (1.0 + slope * slope).sqrt();
+            let expected = [q[0] - q[2] * slope / n, q[1], f + q[2] / n];
+            for k in 0..3 {
+                assert!(
+                    (p[k] - expected[k]).abs() < 1e-12 * H,
+                    "yarn {id} at x = {:e}: {p:?} vs {expected:?}",
+                    q[0]
+                );
+            }
+        }
+    }
+    // At the crease line every ply rises by the amplitude: the two wefts of column 2 (ids 8, 9,
+    // centrelines at x = position).
+    for id in [8, 9] {
+        for (p, q) in of_yarn(&set, &layout, id)[0]
+            .points
+            .iter()
+            .zip(&of_yarn(&base, &base_layout, id)[0].points)
+        {
+            assert!((p[2] - q[2] - a).abs() < 1e-12 * a, "weft {id}");
+            assert_eq!((p[0], p[1]), (q[0], q[1]));
+        }
+    }
+    // The stack rises by a at the crest and not at all beyond the feet: thickness 5 h + a, less
+    // the crest's sampling (the binder's nearest point d ≤ dt/2 from it is lower by
+    // a sin²(π d/width) + z (1 − 1/N) ≤ a (π dt/(2 width))² + z (a π/width)² (π dt/width)²/2).
+    let (before, after) = (
+        base_layout.summary(&base, |_| 1780.0),
+        layout.summary(&set, |_| 1780.0),
+    );
+    let binder = &base_layout.centrelines[2];
+    let dt = binder[1][0] - binder[0][0];
+    let sampling = a * (PI * dt / (2.0 * width)).powi(2)
+        + 2.5 * H * (a * PI / width).powi(2) * (PI * dt / width).powi(2) / 2.0;
+    let grown = after.thickness_m - before.thickness_m;
+    assert!(
+        grown <= a * (1.0 + 1e-12) && a - grown <= sampling,
+        "{grown:e} vs {a:e} (sampling {sampling:e})"
+    );
+    // The stuffers lie on the mid-plane (z = 0 with 2 layers), so they take the crease's own
+    // crimp: over its width a cosine half-wave pair of amplitude a/2 (half-period width/2), less
+    // the chords' shortfall.
+    let stuffer = &base_layout.centrelines[0];
+    let dt = stuffer[1][0] - stuffer[0][0];
+    let lx = 4.0 * S3;
+    let exact = cosine_crimp(0.5 * a, 0.5 * width, 4096) * width / lx;
+    let bound = chord_bound(0.5 * a, 0.5 * width, dt) * width / lx;
+    assert!(
+        after.crimp_warp <= exact + 1e-14 && exact - after.crimp_warp <= bound,
+        "{} vs {exact} (bound {bound:e})",
+        after.crimp_warp
+    );
+    assert!(after.crimp_binder.unwrap() > before.crimp_binder.unwrap());
+    assert_eq!(after.crimp_weft, before.crimp_weft);
+    assert_eq!(
+        (after.yarns, after.fibers, after.segments),
+        (before.yarns, before.fibers, before.segments)
+    );
+}
+
+#[test]
+fn weave3d_pulled_in_filling_ends_the_weft_short_of_the_selvedge() {
+    let (base, base_layout) = ortho_with("lumped_fibers = 3", "");
+    let pull = 1.5e-4;
+    let (set, layout) = ortho_with(
+        "lumped_fibers = 3",
+        &format!(
+            "[[defect]]\nkind = \"pulled_in_filling\"\nweft = 1\nlayer = 0\npull_length = {pull:e}"
+        ),
+    );
+    // Weft column 1, top layer: yarn 4 + 2 + 0, from y = 0 to L_y − pull, straight in place.
+    let id = 6;
+    let (pulled, whole) = (of_yarn(&set, &layout, id), of_yarn(&base, &base_layout, id));
+    assert_eq!(pulled.len(), 3);
+    for (f, g) in pulled.iter().zip(&whole) {
+        assert_eq!(f.points[0], g.points[0]);
+        let end = f.points.last().unwrap();
+        assert!((end[1] - (4.0 * S - pull)).abs() < 1e-15, "{end:?}");
+        assert!(f
+            .points
+            .iter()
+            .all(|p| p[0] == g.points[0][0] && p[2] == g.points[0][2]));
+        assert!((f.length() - (4.0 * S - pull)).abs() < 1e-15);
+    }
+    // The stuffers and binders keep their paths, as every other weft.
+    for other in (0..12).filter(|i| *i != id) {
+        assert_eq!(
+            of_yarn(&set, &layout, other),
+            of_yarn(&base, &base_layout, other)
+        );
+    }
+    let (before, after) = (
+        base_layout.summary(&base, |_| 1780.0),
+        layout.summary(&set, |_| 1780.0),
+    );
+    assert_eq!((after.yarns, after.fibers), (before.yarns, before.fibers));
+    assert!(after.segments < before.segments);
+    assert_eq!(after.thickness_m, before.thickness_m);
+    // The volume lost is the pulled length of the three lumps.
+    let lost: f64 = pulled
+        .iter()
+        .zip(&whole)
+        .map(|(f, g)| PI * f.radius * f.radius * (g.length() - f.length()))
+        .sum();
+    let hand: f64 = whole.iter().map(|g| PI * g.radius * g.radius * pull).sum();
+    assert!((lost - hand).abs() < 1e-12 * hand);
+    let cell = 4.0 * S3 * 4.0 * S * before.thickness_m;
+    assert!(
+        (before.fiber_volume_fraction - after.fiber_volume_fraction - hand / cell).abs()
+            < 1e-12 * hand / cell
+    );
+}
+
+#[test]
 fn weave3d_every_defect_builds_with_explicit_fibers_without_overlap() {
     // 3 layers: binders of every architecture; build3d checks the overlaps.
     for architecture in ["orthogonal", "layer_to_layer", "angle_interlock"] {
@@ -898,6 +1039,9 @@ fn weave3d_every_defect_builds_with_explicit_fibers_without_overlap() {
             "kind = \"waviness\"\ndirection = \"weft\"\nyarn = 1\nlayer = 0\namplitude = 1.0e-5\nwavelength = 4.0e-4".into(),
             format!("kind = \"separation\"\nply = 1\ngap = 1.0e-5\naxis = \"x\"\nposition = 2.4e-4\nwidth = 4.8e-4"),
             format!("kind = \"separation\"\nply = 2\ngap = 1.5e-5\naxis = \"y\"\nposition = {:e}\nwidth = {:e}", 0.5 * ly, ly),
+            "kind = \"wrinkle\"\naxis = \"x\"\nposition = 2.4e-4\nwidth = 4.8e-4\namplitude = 1.0e-5".into(),
+            format!("kind = \"wrinkle\"\naxis = \"y\"\nposition = {:e}\nwidth = {:e}\namplitude = -1.0e-5", 0.5 * ly, ly),
+            "kind = \"pulled_in_filling\"\nweft = 1\nlayer = 2\npull_length = 1.5e-4".into(),
         ] {
             let s = spec3d(architecture, 3, wefts, &format!("{EXPLICIT}\n[[defect]]\n{defect}"));
             let (set, _) = build3d(&s);
