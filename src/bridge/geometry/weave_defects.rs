@@ -216,7 +216,8 @@ pub(crate) fn check_wrinkle(
         return Err(error(
             &format!("{prefix}position"),
             format!(
-                "the crease {position:e} ± {:e} m along {axis:?} lies outside the cell (0,                  {length:e}) m and would move nothing: move position or widen width",
+                "the crease {position:e} ± {:e} m along {axis:?} lies outside the cell (0, \
+                 {length:e}) m and would move nothing: move position or widen width",
                 0.5 * width
             ),
         ));
@@ -226,7 +227,10 @@ pub(crate) fn check_wrinkle(
         return Err(error(
             &format!("{prefix}amplitude"),
             format!(
-                "{amplitude} m over width {width} m folds the fabric: its outer surface,                  {half_thickness:.4e} m from the mid-plane, passes the crease's centre of                  curvature (half thickness · 2π² |amplitude| / width² = {fold:.3} ≥ 1); lower                  the amplitude below {:.4e} m or widen width",
+                "{amplitude} m over width {width} m folds the fabric: its outer surface, \
+                 {half_thickness:.4e} m from the mid-plane, passes the crease's centre of \
+                 curvature (half thickness · 2π² |amplitude| / width² = {fold:.3} ≥ 1); lower \
+                 the amplitude below {:.4e} m or widen width",
                 width * width / (2.0 * PI * PI * half_thickness)
             ),
         ));
@@ -241,7 +245,8 @@ pub(crate) fn check_pull(key: &str, pull_length: f64, length: f64) -> Result<(),
         return Err(error(
             key,
             format!(
-                "{pull_length} m is not shorter than the weft ({length} m): use missing_pick to                  remove the whole pick"
+                "{pull_length} m is not shorter than the weft ({length} m): use missing_pick to \
+                 remove the whole pick"
             ),
         ));
     }
@@ -377,7 +382,8 @@ pub fn move_crossings(defects: &[Defect], paths: &mut [YarnPath]) -> Result<(), 
                 return Err(error(
                     &format!("defect[{k}].amplitude"),
                     format!(
-                        "{amplitude} m moves a wavy yarn past its neighbour's crossing (spacing                          {} m): lower the amplitude below half the spacing",
+                        "{amplitude} m moves a wavy yarn past its neighbour's crossing (spacing \
+                         {} m): lower the amplitude below half the spacing",
                         p.spacing
                     ),
                 ));
