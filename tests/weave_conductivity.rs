@@ -209,7 +209,10 @@ fn weave_direction_input_errors_name_the_key() {
 /// planes (the binders' paths longer by their crimp); along the weft the 8 identical straight
 /// wefts carry it (a missing pick or a cut weft: 7/8); through the thickness only the binders
 /// do, each through its 3 whole transits between a top and a bottom column (the half transits at
-/// the cell's ends x = 0, L_x are dead ends), so a cut transit leaves (1 + 2/3)/2 = 5/6.
+/// the cell's ends x = 0, L_x are dead ends), so a cut transit leaves (1 + 2/3)/2 = 5/6. A
+/// pulled-in weft no longer reaches the far plane (7/8 along the weft); a crease lengthens the
+/// warp-direction paths (the series sum) and thickens the cell (the wefts' share over a larger
+/// section).
 #[test]
 fn weave3d_defects_remove_the_share_of_the_yarns_they_cut() {
     let dir = std::env::temp_dir();
@@ -239,7 +242,7 @@ fn weave3d_defects_remove_the_share_of_the_yarns_they_cut() {
     };
     // Implicit steps to |Q_hot − Q_cold| ≤ 1e-6 |Q_hot|.
     let tolerance = 1e-5;
-    for name in ["none", "broken_warp", "broken_binder"] {
+    for name in ["none", "broken_warp", "broken_binder", "wrinkle"] {
         let (k, nodes, r) = k(name, "warp");
         let exact = series_conductivity(&nodes, r, r, 2.0 * r);
         assert!(
@@ -247,11 +250,28 @@ fn weave3d_defects_remove_the_share_of_the_yarns_they_cut() {
             "{name}: {k} vs {exact}"
         );
     }
-    let (weft, _, _) = k("none", "weft");
-    for name in ["missing_pick", "broken_fill"] {
+    let (weft, flat, r) = k("none", "weft");
+    for name in ["missing_pick", "broken_fill", "pulled_in_filling"] {
         let ratio = k(name, "weft").0 / weft;
         assert!((ratio - 7.0 / 8.0).abs() < tolerance, "{name}: {ratio}");
     }
+    // The crease lifts the straight wefts whole (their length unchanged): only the section
+    // grows, by the thickness max(z + r) − min(z − r) (5 h → 5 h + amplitude).
+    let thickness = |nodes: &[Vec<[f64; 3]>]| {
+        let z = || nodes.iter().flatten().map(|p| p[2]);
+        z().fold(f64::NEG_INFINITY, f64::max) - z().fold(f64::INFINITY, f64::min) + 2.0 * r
+    };
+    let (wrinkled, creased, _) = k("wrinkle", "weft");
+    let expected = thickness(&flat) / thickness(&creased);
+    assert!(
+        (expected - 1.0 / 1.1).abs() < 1e-9,
+        "the crease adds its 10 µm to the 100 µm: {expected}"
+    );
+    assert!(
+        (wrinkled / weft / expected - 1.0).abs() < tolerance,
+        "{} vs {expected}",
+        wrinkled / weft
+    );
     let (through, _, _) = k("none", "through_thickness");
     let ratio = k("broken_binder", "through_thickness").0 / through;
     assert!((ratio - 5.0 / 6.0).abs() < tolerance, "{ratio}");
