@@ -418,10 +418,13 @@ mod tests {
                     lumped_fibers = 2\n[[defect]]\nkind = \"broken_warp\"\nwarp = 1\n\
                     binder = 1\nposition = 1.0e-4\ngap = 2.0e-5\n[[defect]]\n\
                     kind = \"separation\"\nply = 2\ngap = 1.0e-5\naxis = \"y\"\n\
-                    position = 1.0e-4\nwidth = 2.0e-4";
+                    position = 1.0e-4\nwidth = 2.0e-4\n[[defect]]\nkind = \"wrinkle\"\n\
+                    axis = \"x\"\nposition = 1.6e-4\nwidth = 2.0e-4\namplitude = -5.0e-6\n\
+                    [[defect]]\nkind = \"pulled_in_filling\"\nweft = 1\nlayer = 2\n\
+                    pull_length = 5.0e-5";
         let spec: Weave3dSpec = toml::from_str(text).unwrap();
         assert_eq!(spec.architecture, Architecture::LayerToLayer);
-        assert_eq!(spec.defect.len(), 2);
+        assert_eq!(spec.defect.len(), 4);
         spec.check().unwrap();
         let written = toml::to_string(&spec).unwrap();
         assert!(!written.contains("pattern"), "{written}");
