@@ -54,6 +54,9 @@ pub enum Factorization {
     Lu,
     /// Cholesky-preconditioned BiCGSTAB with this many iterations.
     BiCgStab(usize),
+    /// Block-preconditioned BiCGSTAB (this many iterations) on the tangent with a shifted
+    /// diagonal, a Levenberg–Marquardt step ([`SparseTangent::solve_shifted`]).
+    ShiftedBiCgStab(usize),
 }
 
 /// Relative residual ‖K x − b‖/‖b‖ at which BiCGSTAB stops, unless a looser one is set for the
@@ -90,6 +93,9 @@ pub struct PhaseTimes {
     pub block_preconditioned_solves: usize,
     /// Block-diagonal factors that needed a diagonal shift (the part was not positive definite).
     pub shifted_block_factors: usize,
+    /// Linear solves of the tangent with a shifted diagonal (Levenberg–Marquardt steps: no
+    /// method solved the tangent itself).
+    pub shifted_solves: usize,
 }
 
 /// A square sparse matrix with a fixed pattern and cached symbolic factorizations.
@@ -493,6 +499,51 @@ impl SparseTangent {
     }
 }
 
+impl SparseTangent {
+    /// Solves the diagonally shifted system (K + α D) x = b, D = |diag K|, by BiCGSTAB
+    /// preconditioned with the block factor of the companion shifted by the same α D, and
+    /// restores the values: the Levenberg–Marquardt step of Newton on a contact-coupled tangent
+    /// that no method of [`SparseTangent::solve`] solved (see `Solver::newton`). `None` without
+    /// a block part (a tangent without contact coupling that no factorization solved is
+    /// singular: a free rigid-body motion) or without convergence.
+    pub fn solve_shifted(&mut self, b: &[f64], alpha: f64) -> Option<(Vec<f64>, Factorization)> {
+        self.block_part.as_ref()?;
+        let diagonal: Vec<usize> = (0..self.dim())
+            .map(|c| {
+                self.position(c, c)
+                    .expect("every diagonal entry is in the pattern")
+            })
+            .collect();
+        let values: Vec<f64> = diagonal.iter().map(|&k| self.values[k]).collect();
+        let companion: Vec<f64> = diagonal
+            .iter()
+            .filter_map(|&k| self.companion.get(k).copied())
+            .collect();
+        for (i, &k) in diagonal.iter().enumerate() {
+            let shift = alpha * values[i].abs();
+            self.values[k] = values[i] + shift;
+            if let Some(c) = companion.get(i) {
+                self.companion[k] = c + shift;
+            }
+        }
+        let solution = self.block_preconditioned_bicgstab(&Col::from_fn(b.len(), |i| b[i]));
+        for (i, &k) in diagonal.iter().enumerate() {
+            self.values[k] = values[i];
+            if let Some(&c) = companion.get(i) {
+                self.companion[k] = c;
+            }
+        }
+        let (x, iterations) = solution?;
+        let x: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
+        if x.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        self.times.shifted_solves += 1;
+        self.times.bicgstab_iterations += iterations;
+        Some((x, Factorization::ShiftedBiCgStab(iterations)))
+    }
+}
+
 /// The block-diagonal part of a pattern: the entries whose row and column are in one block.
 #[derive(Debug)]
 struct BlockPart {
@@ -798,8 +849,10 @@ mod tests {
         assert!(e.to_string().contains("79 values"), "{e}");
     }
 
-    #[test]
-    fn an_indefinite_block_part_is_shifted_not_factorized_whole() {
+    /// Two chains of 20 unknowns (diagonal 1.9, off-diagonal −1: indefinite, the smallest
+    /// eigenvalue 1.9 − 2 cos(π/21) = −0.078), each a block, coupled at four entries (0.05), and
+    /// a right-hand side.
+    fn two_coupled_indefinite_chains() -> (SparseTangent, Vec<f64>) {
         let (n, half) = (40usize, 20usize);
         let mut entries = Vec::new();
         for i in 0..n {
@@ -833,11 +886,48 @@ mod tests {
             m.values[b] = 0.05;
         }
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        (m, b)
+    }
+
+    #[test]
+    fn an_indefinite_block_part_is_shifted_not_factorized_whole() {
+        let (mut m, b) = two_coupled_indefinite_chains();
         let (x, kind) = m.solve(&b).unwrap();
         assert!(matches!(kind, Factorization::BiCgStab(_)), "{kind:?}");
         assert_eq!(m.times.shifted_block_factors, 1);
         assert_eq!(m.times.block_preconditioned_solves, 1);
         assert_eq!(m.times.lu_solves, 0);
         assert_solved_to_bicgstab_tolerance(&m, &x, &b);
+    }
+
+    #[test]
+    fn a_shifted_solve_solves_the_shifted_system_and_restores_the_tangent() {
+        let (mut m, b) = two_coupled_indefinite_chains();
+        let before = m.values.clone();
+        let alpha = 1e-2;
+        let (x, kind) = m.solve_shifted(&b, alpha).unwrap();
+        assert!(
+            matches!(kind, Factorization::ShiftedBiCgStab(_)),
+            "{kind:?}"
+        );
+        assert_eq!(m.values, before);
+        assert_eq!(m.times.shifted_solves, 1);
+        let mut r = m.multiply(&x);
+        for (i, ri) in r.iter_mut().enumerate() {
+            let d = m.values[m.position(i, i).unwrap()];
+            *ri += alpha * d.abs() * x[i] - b[i];
+        }
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        assert!(
+            norm(&r) <= 1.01 * BICGSTAB_TOLERANCE * norm(&b),
+            "{:e}",
+            norm(&r)
+        );
+        // Not the unshifted solution: K x − b is of the order of the shift.
+        let unshifted: Vec<f64> = m.multiply(&x).iter().zip(&b).map(|(a, c)| a - c).collect();
+        assert!(norm(&unshifted) > 1e3 * BICGSTAB_TOLERANCE * norm(&b));
+        // Without contact coupling (no blocks): no shifted step.
+        let mut single = SparseTangent::new(2, vec![(0, 0), (1, 1)]);
+        assert!(single.solve_shifted(&[1.0, 1.0], alpha).is_none());
     }
 }

@@ -245,6 +245,7 @@ impl Study for WeaveCompression {
                 out.count("block_preconditioned_solves", times.block_preconditioned_solves);
                 out.count("shifted_block_factors", times.shifted_block_factors);
                 out.count("lu_solves", times.lu_solves);
+                out.count("shifted_solves", times.shifted_solves);
                 out
             }
             Representation::Particle => {

@@ -6,7 +6,7 @@ use super::newmark::DynamicStep;
 use super::settings::{SolveError, StepError, StepReport};
 use super::system::Solver;
 use crate::line::assembly::Evaluation;
-use crate::line::sparse::{Factorization, BICGSTAB_TOLERANCE};
+use crate::line::sparse::{Factorization, LinearSolveError, BICGSTAB_TOLERANCE};
 
 /// The loosest relative tolerance of an iterative linear solve in a Newton iteration
 /// ([`forcing_term`]).
@@ -258,6 +258,7 @@ impl Solver {
             Err(e) => return Newton::Failed(e.to_string()),
         };
         let mut previous_residual: Option<f64> = None;
+        let mut levenberg = None;
         for it in 1..=self.settings.max_iterations {
             let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
             if let Some(d) = dynamic {
@@ -272,7 +273,7 @@ impl Solver {
             self.tangent
                 .set_iterative_tolerance(forcing_term(r0, previous_residual));
             previous_residual = Some(r0);
-            let (delta, k) = match self.tangent.solve(&neg) {
+            let (delta, k) = match self.linear_step(&neg, &mut levenberg) {
                 Ok(x) => x,
                 Err(e) => return Newton::Failed(e.to_string()),
             };
@@ -363,7 +364,7 @@ impl Solver {
             let converged_energy =
                 energy_norm * alpha <= self.settings.energy_tolerance * energy_scale || roundoff;
             if std::env::var_os("FIBERMECH_DEBUG").is_some() {
-                eprintln!("it {it} ({k:?}): |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha}", energy_norm * alpha);
+                eprintln!("it {it} ({k:?}): |r| {rn:.3e} (limit {force_limit:.3e}) energy {:.3e} (first {first:.3e}) alpha {alpha} dq {:.3e} (roundoff {:.3e})", energy_norm * alpha, largest * alpha, self.position_roundoff);
             }
             if converged_force && converged_energy {
                 self.trial_history = history;
@@ -382,6 +383,62 @@ impl Solver {
         ))
     }
 }
+
+impl Solver {
+    /// The correction of a Newton iteration: K δ = −r (`neg`), or, when no method solves the
+    /// contact-coupled tangent K (indefinite: fibers pushed sideways with nothing yet holding
+    /// them, a fiber's block not positive definite), the Levenberg–Marquardt step
+    /// (K + α |diag K|) δ = −r: a large enough multiple of a positive diagonal makes the matrix
+    /// positive definite and δ a descent direction of the potential (Nocedal & Wright, Numerical
+    /// Optimization, 2nd ed. 2006, §3.4, modified Newton; Moré, Lecture Notes in Mathematics 630,
+    /// 1978, for the schedule). `levenberg` holds the shift of the last step: each shifted step
+    /// is followed by one with α/10 (down to [`LEVENBERG_MIN`], then the tangent itself), a
+    /// shifted solve that does not converge by one with 100 α (up to 1). Only the step changes:
+    /// Newton converges on the unshifted residual, and its line search judges each step.
+    fn linear_step(
+        &mut self,
+        neg: &[f64],
+        levenberg: &mut Option<f64>,
+    ) -> Result<(Vec<f64>, Factorization), LinearSolveError> {
+        let lowered = levenberg.map(|alpha| alpha / LEVENBERG_FACTOR);
+        if let Some(alpha) = lowered.filter(|&alpha| alpha >= LEVENBERG_MIN) {
+            if let Some(step) = self.shifted_step(neg, alpha, levenberg) {
+                return Ok(step);
+            }
+        }
+        *levenberg = None;
+        match self.tangent.solve(neg) {
+            Err(e) => self.shifted_step(neg, LEVENBERG_FIRST, levenberg).ok_or(e),
+            solved => solved,
+        }
+    }
+
+    /// The shifted solve for the smallest α = `from` · 100ᵏ ≤ 1 that converges, noted in
+    /// `levenberg`.
+    fn shifted_step(
+        &mut self,
+        neg: &[f64],
+        from: f64,
+        levenberg: &mut Option<f64>,
+    ) -> Option<(Vec<f64>, Factorization)> {
+        let mut alpha = from;
+        while alpha <= 1.0 {
+            if let Some(step) = self.tangent.solve_shifted(neg, alpha) {
+                *levenberg = Some(alpha);
+                return Some(step);
+            }
+            alpha *= LEVENBERG_FACTOR * LEVENBERG_FACTOR;
+        }
+        None
+    }
+}
+
+/// The Levenberg–Marquardt shift (relative to |diag K|) of the first shifted step of a Newton
+/// solve ([`Solver::linear_step`]), the factor it falls by after each shifted step, and the
+/// smallest before the unshifted tangent is solved again.
+const LEVENBERG_FIRST: f64 = 1e-4;
+const LEVENBERG_FACTOR: f64 = 10.0;
+const LEVENBERG_MIN: f64 = 1e-10;
 
 fn dot_full(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
