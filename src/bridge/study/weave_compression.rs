@@ -849,8 +849,8 @@ impl LinePress {
     /// fiber not yet touching anything). In plane also: the x DOF of each warp end gripped
     /// (prescribed, moved with its platen by half the closure: a penalty end-on contact lets a
     /// pushed end sink into the platen), the x DOF of each carried fiber end prescribed (moved
-    /// by the affine map of the gripped faces, [`affine_shift`]), two confinement platens normal
-    /// to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every end prescribed
+    /// by the affine map of the gripped faces, [`affine_shift`]), two frictionless confinement
+    /// platens normal to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every end prescribed
     /// (moved affinely with the confinement) instead of held.
     fn new(
         case: &Case,
@@ -947,7 +947,12 @@ impl LinePress {
             .into_iter()
             .map(|(point, normal)| (Obstacle::Plane { point, normal }, [0.0; 3]))
             .collect();
-        let contact = Contact::new(&model, &state, settings, platens);
+        // In plane the confinement platens are a lubricated anti-buckling guide: they press the
+        // fibers but carry no in-plane load (as the particles' walls). With μ = 0.2 there the
+        // warps, bowed into the guide along most of their length, slid against it at ~10⁵
+        // quadrature points whose stick/slip cycled Newton at |r| ≈ 1e-5 N (notes/weave.md).
+        let contact = Contact::new(&model, &state, settings, platens)
+            .with_frictionless_obstacles(if in_plane { &[2, 3] } else { &[] });
         let solver = Solver::new(model, state, loading.clone(), newton_settings(case))
             .with_contact(contact);
         Ok(LinePress {

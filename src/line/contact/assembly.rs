@@ -41,6 +41,9 @@ pub struct ContactState<'a> {
     /// Rigid obstacles now, and at the last converged step (same length and order).
     pub obstacles: &'a [Obstacle],
     pub committed_obstacles: &'a [Obstacle],
+    /// Per obstacle (same order; shorter means frictional): true if it is frictionless (a
+    /// lubricated guide, [`crate::line::contact::interaction::Contact::with_frictionless_obstacles`]).
+    pub frictionless_obstacles: &'a [bool],
     /// Friction history committed at the last converged step.
     pub history: &'a FrictionHistory,
     pub settings: &'a ContactSettings,
@@ -367,6 +370,9 @@ fn obstacle_local(
         }
     }
     let obstacle_n = &state.committed_obstacles[ob];
+    if state.frictionless_obstacles.get(ob) == Some(&true) {
+        return true;
+    }
     // Segment–obstacle friction has no force-only kernel (few segments touch an obstacle, and its
     // 6-variable Jacobian is cheap): the force-only path evaluates it and ignores the tangent.
     if let Some(fr) = segment_obstacle_friction(
@@ -639,6 +645,7 @@ mod tests {
                 pairs: &pairs,
                 obstacles: &platen,
                 committed_obstacles: &platen,
+                frictionless_obstacles: &[],
                 history: &history,
                 settings: &s,
             };
@@ -705,6 +712,7 @@ mod tests {
             pairs: &pairs,
             obstacles: &platen,
             committed_obstacles: &platen,
+            frictionless_obstacles: &[],
             history: &history,
             settings: &frictionless,
         };
@@ -725,6 +733,7 @@ mod tests {
             pairs: &pairs,
             obstacles: &platen,
             committed_obstacles: &platen,
+            frictionless_obstacles: &[],
             history: &history,
             settings: &s,
         };
@@ -763,6 +772,7 @@ mod tests {
             pairs: &pairs,
             obstacles: &[],
             committed_obstacles: &[],
+            frictionless_obstacles: &[],
             history: &FrictionHistory::default(),
             settings: &s,
         };
@@ -792,6 +802,7 @@ mod tests {
             pairs: &[(0, 7)],
             obstacles: &[],
             committed_obstacles: &[],
+            frictionless_obstacles: &[],
             history: &FrictionHistory::default(),
             settings: &s,
         };

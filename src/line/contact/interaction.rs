@@ -43,6 +43,9 @@ pub struct Contact {
     pub segments: Vec<ContactSegment>,
     /// Obstacles at λ = 0 and their translation at λ = 1 (m), ramped with the load factor.
     pub obstacles: Vec<(Obstacle, [f64; 3])>,
+    /// Per obstacle: frictionless (normal penalty only) whatever `settings.mu_static`; empty:
+    /// every obstacle frictional.
+    frictionless_obstacles: Vec<bool>,
     pairs: Vec<(usize, usize)>,
     /// Segments of one fiber this many positions apart or closer never touch: the larger of
     /// `settings.excluded_neighbours` and [`arc_neighbours`].
@@ -69,6 +72,7 @@ impl Contact {
             settings,
             segments,
             obstacles,
+            frictionless_obstacles: Vec::new(),
             pairs: Vec::new(),
             history: FrictionHistory::default(),
             active_contacts: 0,
@@ -76,6 +80,15 @@ impl Contact {
             committed_lambda: 0.0,
             pair_positions: Vec::new(),
         }
+    }
+
+    /// The obstacles numbered `ids` (their order in [`Contact::new`]) touch without friction:
+    /// a lubricated guide, which presses the fibers but carries no tangential load.
+    pub fn with_frictionless_obstacles(mut self, ids: &[usize]) -> Contact {
+        self.frictionless_obstacles = (0..self.obstacles.len())
+            .map(|o| ids.contains(&o))
+            .collect();
+        self
     }
 
     /// Whether the tangent is non-symmetric (friction).
@@ -203,6 +216,7 @@ impl Contact {
             pairs: &self.pairs,
             obstacles: &obstacles,
             committed_obstacles: &committed_obstacles,
+            frictionless_obstacles: &self.frictionless_obstacles,
             history: &self.history,
             settings: &self.settings,
         };
