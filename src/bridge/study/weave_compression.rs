@@ -5,7 +5,8 @@
 //! (static equilibrium of the bonded spheres with granular contacts and plane walls,
 //! [`crate::particle::wall`]). In plane the whole cell is shortened: platens on the warp ends
 //! (lines grip them), the crossing yarns' ends carried affinely with them, the thickness held by
-//! two confinement platens, fixed or a clamp at `confinement_pressure`. The compaction curve — thickness, pressure, fiber volume fraction, the
+//! two confinement platens (a frictionless guide on both representations), fixed or a clamp at
+//! `confinement_pressure`. The compaction curve — thickness, pressure, fiber volume fraction, the
 //! contacts and (for a weave) the crimp per step — and the deformed fibers as a fiber file.
 
 use super::line_steps::{contact_settings, newton_settings, solver_error};
@@ -850,8 +851,8 @@ impl LinePress {
     /// (prescribed, moved with its platen by half the closure: a penalty end-on contact lets a
     /// pushed end sink into the platen), the x DOF of each carried fiber end prescribed (moved
     /// by the affine map of the gripped faces, [`affine_shift`]), two frictionless confinement
-    /// platens normal to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every end prescribed
-    /// (moved affinely with the confinement) instead of held.
+    /// platens normal to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every
+    /// end prescribed (moved affinely with the confinement) instead of held.
     fn new(
         case: &Case,
         fibers: &FiberSet,
