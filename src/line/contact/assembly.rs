@@ -746,6 +746,61 @@ mod tests {
         assert!(f.touching_pairs >= 2);
     }
 
+    /// A frictionless obstacle (a lubricated guide) adds its normal penalty only: the
+    /// assembly with the platen frictionless is the fibers' frictional contact without the
+    /// platen plus the platen's frictionless contact, in force and stick energy; the frictional
+    /// platen adds a tangential force besides.
+    #[test]
+    fn frictionless_obstacle_adds_its_normal_contact_only() {
+        let (x, segs) = setup();
+        let s = settings();
+        let pairs = candidate_pairs(&x, &segs, s.search_margin, s.excluded_neighbours);
+        let platen = [Obstacle::Plane {
+            point: [0.0, 0.0, -0.09],
+            normal: [0.0, 0.0, 1.0],
+        }];
+        let dof = |n: usize| 4 * n;
+        let n_dofs = 4 * x.len();
+        let mut x_n = x.clone();
+        // The first fiber's committed nodes offset along the platen: friction against the
+        // platen and the other fiber in stick.
+        for p in &mut x_n[..7] {
+            p[0] -= 2e-6;
+        }
+        let history = FrictionHistory::default();
+        let frictionless = ContactSettings {
+            mu_static: 0.0,
+            mu_kinetic: 0.0,
+            ..s
+        };
+        let eval = |pairs: &[(usize, usize)], obstacles: &[Obstacle], off: &[bool], settings| {
+            let state = ContactState {
+                positions: &x,
+                committed_positions: &x_n,
+                segments: &segs,
+                pairs,
+                obstacles,
+                committed_obstacles: obstacles,
+                frictionless_obstacles: off,
+                history: &history,
+                settings,
+            };
+            assemble_contact_forces(&state, &dof, n_dofs).unwrap()
+        };
+        let guided = eval(&pairs, &platen, &[true], &s);
+        let fibers = eval(&pairs, &[], &[], &s);
+        let guide = eval(&[], &platen, &[], &frictionless);
+        let frictional = eval(&pairs, &platen, &[], &s);
+        assert!(guide.energy > 0.0 && fibers.stick_energy > 0.0);
+        let scale = guided.force.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+        for d in 0..n_dofs {
+            let sum = fibers.force[d] + guide.force[d];
+            assert!((guided.force[d] - sum).abs() <= 1e-12 * scale, "dof {d}");
+        }
+        assert!((guided.stick_energy - fibers.stick_energy).abs() <= 1e-12 * fibers.stick_energy);
+        assert!(frictional.stick_energy > guided.stick_energy * (1.0 + 1e-6));
+    }
+
     #[test]
     fn beam_model_maps_to_contact_segments_and_dofs() {
         use crate::material::{CircularSection, Material};
