@@ -252,6 +252,7 @@ fn solve() {
                 pairs: &pairs,
                 obstacles: &[],
                 committed_obstacles: &[],
+                frictionless_obstacles: &[],
                 history: &history,
                 settings: s,
             };
