@@ -5,7 +5,8 @@
 //! (static equilibrium of the bonded spheres with granular contacts and plane walls,
 //! [`crate::particle::wall`]). In plane the whole cell is shortened: platens on the warp ends
 //! (lines grip them), the crossing yarns' ends carried affinely with them, the thickness held by
-//! two confinement platens, fixed or a clamp at `confinement_pressure`. The compaction curve — thickness, pressure, fiber volume fraction, the
+//! two confinement platens (a frictionless guide on both representations), fixed or a clamp at
+//! `confinement_pressure`. The compaction curve — thickness, pressure, fiber volume fraction, the
 //! contacts and (for a weave) the crimp per step — and the deformed fibers as a fiber file.
 
 use super::line_steps::{contact_settings, newton_settings, solver_error};
@@ -850,9 +851,9 @@ impl LinePress {
     /// fiber not yet touching anything). In plane also: the x DOF of each warp end gripped
     /// (prescribed, moved with its platen by half the closure: a penalty end-on contact lets a
     /// pushed end sink into the platen), the x DOF of each carried fiber end prescribed (moved
-    /// by the affine map of the gripped faces, [`affine_shift`]), two confinement platens normal
-    /// to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every end prescribed
-    /// (moved affinely with the confinement) instead of held.
+    /// by the affine map of the gripped faces, [`affine_shift`]), two frictionless confinement
+    /// platens normal to z at the fibers' surfaces plus ḡ, and with a clamp the z DOF of every
+    /// end prescribed (moved affinely with the confinement) instead of held.
     fn new(
         case: &Case,
         fibers: &FiberSet,
@@ -948,7 +949,12 @@ impl LinePress {
             .into_iter()
             .map(|(point, normal)| (Obstacle::Plane { point, normal }, [0.0; 3]))
             .collect();
-        let contact = Contact::new(&model, &state, settings, platens);
+        // In plane the confinement platens are a lubricated anti-buckling guide: they press the
+        // fibers but carry no in-plane load (as the particles' walls). With μ = 0.2 there the
+        // warps, bowed into the guide along most of their length, slid against it at ~10⁵
+        // quadrature points whose stick/slip cycled Newton at |r| ≈ 1e-5 N (notes/weave.md).
+        let contact = Contact::new(&model, &state, settings, platens)
+            .with_frictionless_obstacles(if in_plane { &[2, 3] } else { &[] });
         let solver = Solver::new(model, state, loading.clone(), newton_settings(case))
             .with_contact(contact);
         Ok(LinePress {
