@@ -105,6 +105,25 @@ fn plain_weave_cell_compacts_as_lines() {
     assert_eq!(yarns, "fiber,yarn\n0,0\n1,1\n2,2\n3,3\n");
 }
 
+/// The 2-layer orthogonal 3-D cell of the 3-D defect study (one lumped fiber per yarn, straight
+/// yarns touching to round-off) pressed by 5 % as lines with friction. Its first step used to stall
+/// at 1.45 × the estimated round-off floor (`roundoff_floors`) and fail after 12 step cuts; the
+/// floor measured on the tangent (the rounding response) accepts it, and the cell compacts.
+#[test]
+fn orthogonal_3d_cell_compacts_as_lines() {
+    let text = format!(
+        "name = \"press3d\"\nrepresentation = \"line\"\n{IM7}\
+         [geometry]\nkind = \"weave3d\"\narchitecture = \"orthogonal\"\nlayers = 2\n\
+         warp_yarns = 2\nweft_yarns = 4\nwarp_spacing = 1.0e-4\nweft_spacing = 1.6e-4\n\
+         yarn_width = 6.0e-5\nyarn_height = 2.0e-5\nmaterial = \"IM7\"\nlumped_fibers = 1\n\
+         [contact]\npenalty_stiffness = 1e10\nmu_static = 0.2\nmu_kinetic = 0.2\n\
+         [test]\nkind = \"weave_compression\"\nfinal_thickness = 9.5e-5\nsteps = 2\n"
+    );
+    let out = run(&text);
+    assert_compacts(&out);
+    assert!(out.get("holding_force_n").unwrap() < 1e-3 * out.get("platen_force_n").unwrap());
+}
+
 /// Particles (Hertz contacts with friction, Hertz walls): the same cell compacts.
 #[test]
 fn plain_weave_cell_compacts_as_particles() {

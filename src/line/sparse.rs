@@ -417,6 +417,22 @@ impl SparseTangent {
         y
     }
 
+    /// The root mean square of K (s ∘ u) over independent random signs sᵢ = ±1:
+    /// yᵢ = (Σⱼ Kᵢⱼ² uⱼ²)^½, since E[sⱼ sₖ] = δⱼₖ. With uⱼ the rounding of each unknown
+    /// (one unit in its last place), y is the residual that the rounding of the state alone
+    /// leaves: the round-off floor of K δ = −r, measured on the matrix rather than estimated.
+    pub fn rounding_response(&self, u: &[f64]) -> Vec<f64> {
+        assert_eq!(u.len(), self.dim());
+        let mut y2 = vec![0.0; self.dim()];
+        for (c, &uc) in u.iter().enumerate() {
+            let range = self.col_ptr[c]..self.col_ptr[c + 1];
+            for (&row, &value) in self.row_idx[range.clone()].iter().zip(&self.values[range]) {
+                y2[row] += (value * uc).powi(2);
+            }
+        }
+        y2.into_iter().map(f64::sqrt).collect()
+    }
+
     /// K as the operator of the iterative solves.
     fn product(&self) -> CscProduct<'_> {
         CscProduct {
@@ -929,5 +945,39 @@ mod tests {
         // Without contact coupling (no blocks): no shifted step.
         let mut single = SparseTangent::new(2, vec![(0, 0), (1, 1)]);
         assert!(single.solve_shifted(&[1.0, 1.0], alpha).is_none());
+    }
+
+    /// The rounding response is the exact RMS of K (s ∘ u) over all 2ⁿ sign patterns s.
+    #[test]
+    fn the_rounding_response_is_the_rms_over_every_sign_pattern() {
+        let (m, _) = two_coupled_indefinite_chains();
+        let n = m.dim();
+        let u: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.61).cos()).collect();
+        let y = m.rounding_response(&u);
+        // 2⁴⁰ patterns are too many; rows only see their own columns, so enumerate the signs of
+        // each row's columns (≤ 4 of them: the chain's neighbours and the coupling).
+        for (i, yi) in y.iter().enumerate() {
+            let columns: Vec<usize> = (0..n).filter(|&c| m.position(i, c).is_some()).collect();
+            let patterns = 1usize << columns.len();
+            let mean_square = (0..patterns)
+                .map(|p| {
+                    columns
+                        .iter()
+                        .enumerate()
+                        .map(|(b, &c)| {
+                            let sign = if p >> b & 1 == 1 { 1.0 } else { -1.0 };
+                            sign * m.values[m.position(i, c).unwrap()] * u[c]
+                        })
+                        .sum::<f64>()
+                        .powi(2)
+                })
+                .sum::<f64>()
+                / patterns as f64;
+            assert!(
+                (yi - mean_square.sqrt()).abs() <= 1e-14 * yi,
+                "row {i}: {yi} vs {}",
+                mean_square.sqrt()
+            );
+        }
     }
 }

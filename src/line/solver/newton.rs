@@ -222,6 +222,28 @@ impl Solver {
         (self.settings.force_tolerance * self.reference_force(eval, external)).max(self.force_floor)
     }
 
+    /// The residual that rounding the state to doubles leaves, measured on the tangent: the
+    /// scaled norm of the RMS response of K to independent roundings of ±ε|qⱼ|/2 (half a unit
+    /// in the last place of each free unknown, at most; [`SparseTangent::rounding_response`]).
+    /// Where the line search finds no decrease, a residual below it is equilibrium to
+    /// round-off, whatever the estimated [`Solver::force_floor`] (a lumped 3-D cell of thick
+    /// straight fibers stalls at 0.2 of it, 1.45 × the estimate).
+    ///
+    /// [`SparseTangent::rounding_response`]: crate::line::sparse::SparseTangent::rounding_response
+    fn rounding_floor(&self, free_dofs: &[usize], q: &[f64]) -> f64 {
+        let rounding: Vec<f64> = free_dofs
+            .iter()
+            .map(|&d| 0.5 * f64::EPSILON * q[d].abs())
+            .collect();
+        let response = self.tangent.rounding_response(&rounding);
+        free_dofs
+            .iter()
+            .zip(&response)
+            .map(|(&d, y)| (y * self.scale[d]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// Reference force: ‖λF‖ + ‖reactions‖ (scaled).
     fn reference_force(&self, eval: &Evaluation, external: &[f64]) -> f64 {
         let cons = &self.assembler.constraints;
@@ -326,7 +348,7 @@ impl Solver {
             let Some((trial, rn, trial_history)) = accepted else {
                 // Already in equilibrium to round-off: no step can decrease the residual.
                 let limit = self.force_limit(&eval, &external);
-                if r0 <= limit {
+                if r0 <= limit || r0 <= self.rounding_floor(&free_dofs, &base) {
                     for &d in &free_dofs {
                         self.state.q[d] = base[d];
                     }
