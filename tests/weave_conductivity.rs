@@ -277,3 +277,67 @@ fn weave3d_defects_remove_the_share_of_the_yarns_they_cut() {
     assert!((ratio - 5.0 / 6.0).abs() < tolerance, "{ratio}");
     assert!(through > 0.0);
 }
+
+/// The 3-D defect study's cell compacted (`studies/weave3d_defects/compacted.sh`, here by 5 % in
+/// 2 steps): pressed as lines, its deformed fibers read back as a fiber file conduct along the
+/// warp without contact heat exactly as the series sum over the deformed stuffers and binders
+/// (the file round trip and the conductivity network on a pressed 3-D cell), and with contact
+/// heat the pressed yarns touch where the as-generated ones only met to round-off: more
+/// conducting contacts, a contact conductance no longer negligible against the yarns'.
+#[test]
+fn a_compacted_3d_cell_conducts_through_its_deformed_yarns_and_new_contacts() {
+    let dir = std::env::temp_dir().join(format!("fibermech-compacted3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let geometry = "[geometry]\nkind = \"weave3d\"\narchitecture = \"orthogonal\"\nlayers = 2\n\
+                    warp_yarns = 2\nweft_yarns = 4\nwarp_spacing = 1.0e-4\nweft_spacing = 1.6e-4\n\
+                    yarn_width = 6.0e-5\nyarn_height = 2.0e-5\nmaterial = \"carbon\"\n\
+                    lumped_fibers = 1\n";
+    let press = format!(
+        "name = \"press\"\nrepresentation = \"line\"\n{}{geometry}\
+         [contact]\npenalty_stiffness = 1e10\nmu_static = 0.2\nmu_kinetic = 0.2\n\
+         [test]\nkind = \"weave_compression\"\nfinal_thickness = 9.5e-5\nsteps = 2\n",
+        material()
+    );
+    let pressed = run(&press, &dir);
+    let (_, fibers) = pressed
+        .files
+        .iter()
+        .find(|(name, _)| name == "deformed_fibers.json")
+        .unwrap();
+    std::fs::write(dir.join("deformed_fibers.json"), fibers).unwrap();
+    let file = "[geometry]\nkind = \"file\"\npath = \"deformed_fibers.json\"\n\
+                overlap_tolerance = 0.5\n";
+    let k = |geometry: &str, contact_conductance: f64| {
+        let test = format!("direction = \"warp\"\ncontact_conductance = {contact_conductance}");
+        run(&conductivity_case("line", geometry, &test), &dir)
+    };
+    let case = parse_case(
+        &conductivity_case("line", file, "direction = \"warp\""),
+        &dir.join("k.toml"),
+    )
+    .unwrap();
+    let deformed = case.fibers();
+    let nodes: Vec<Vec<[f64; 3]>> = deformed.fibers.iter().map(|f| f.points.clone()).collect();
+    let r = deformed.fibers[0].radius;
+    let exact = series_conductivity(&nodes, r, r, 2.0 * r);
+    let conducted = k(file, 0.0).get("conductivity_w_per_mk").unwrap();
+    assert!(
+        (conducted / exact - 1.0).abs() < 1e-5,
+        "{conducted} vs {exact}"
+    );
+    let (as_generated, compacted) = (k(geometry, 1.0e5), k(file, 1.0e5));
+    let contacts = |out: &StudyOutput| out.get("contacts").unwrap();
+    assert!(
+        contacts(&compacted) > contacts(&as_generated),
+        "{} vs {}",
+        contacts(&compacted),
+        contacts(&as_generated)
+    );
+    let yarn_conductance = K * PI * r * r / 1.0e-4; // 0.1 mm of yarn
+    let contact_conductance = compacted.get("contact_conductance_w_per_k").unwrap();
+    assert!(
+        contact_conductance > 0.1 * yarn_conductance,
+        "{contact_conductance} vs {yarn_conductance}"
+    );
+    assert!(as_generated.get("contact_conductance_w_per_k").unwrap() < 1e-12 * yarn_conductance);
+}
