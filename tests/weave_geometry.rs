@@ -769,6 +769,48 @@ fn weave3d_stuffer_waviness_moves_only_the_stuffer_by_the_amplitude() {
     );
 }
 
+/// A wavy binder (`binder = 0` of binder column 1, yarn 3 of the 2-layer cell) is displaced
+/// across its axis by a sin(2π x/λ) e_w at every centreline point, along its whole path (flat runs
+/// and transits), and nothing else moves.
+#[test]
+fn weave3d_binder_waviness_moves_only_the_binder_across_its_axis() {
+    let (a, lambda) = (1.0e-5, 3.2e-4);
+    let (_, base_layout) = ortho_with(LUMPED_ONE, "");
+    let (_, layout) = ortho_with(
+        LUMPED_ONE,
+        &format!("[[defect]]\nkind = \"waviness\"\ndirection = \"warp\"\nyarn = 1\nbinder = 0\namplitude = {a:e}\nwavelength = {lambda:e}"),
+    );
+    assert!(layout.paths[3].binder);
+    for id in 0..12 {
+        let mut largest = 0.0f64;
+        for (p, q) in layout.centrelines[id]
+            .iter()
+            .zip(&base_layout.centrelines[id])
+        {
+            // Along the across-direction e_w = −y of a warp-direction path (e_w × e_t = e_z).
+            let expected = if id == 3 {
+                -a * (2.0 * std::f64::consts::PI * q[0] / lambda).sin()
+            } else {
+                0.0
+            };
+            assert!(
+                (p[1] - q[1] - expected).abs() < 1e-18,
+                "yarn {id} at x = {}: {} vs {expected}",
+                q[0],
+                p[1] - q[1]
+            );
+            assert_eq!((p[0], p[2]), (q[0], q[2]), "yarn {id}");
+            largest = largest.max((p[1] - q[1]).abs());
+        }
+        if id == 3 {
+            assert!(
+                largest > 0.99 * a && largest <= a * (1.0 + 1e-12),
+                "{largest}"
+            );
+        }
+    }
+}
+
 #[test]
 fn weave3d_weft_waviness_moves_the_wefts_and_the_binder_runs_on_them() {
     let (a, lambda) = (1.0e-5, 4.0 * S);
@@ -1035,6 +1077,7 @@ fn weave3d_every_defect_builds_with_explicit_fibers_without_overlap() {
             "kind = \"broken_warp\"\nwarp = 1\nbinder = 0\nposition = 2.0e-4\ngap = 3.0e-5".into(),
             "kind = \"broken_fill\"\nweft = 0\nlayer = 2\nposition = 1.0e-4\ngap = 3.0e-5".into(),
             "kind = \"waviness\"\ndirection = \"warp\"\nlayer = 1\namplitude = 1.0e-5\nwavelength = 3.2e-4".into(),
+            "kind = \"waviness\"\ndirection = \"warp\"\nbinder = 0\namplitude = 1.5e-5\nwavelength = 3.2e-4".into(),
             "kind = \"waviness\"\ndirection = \"weft\"\namplitude = 1.0e-5\nwavelength = 4.0e-4".into(),
             "kind = \"waviness\"\ndirection = \"weft\"\nyarn = 1\nlayer = 0\namplitude = 1.0e-5\nwavelength = 4.0e-4".into(),
             format!("kind = \"separation\"\nply = 1\ngap = 1.0e-5\naxis = \"x\"\nposition = 2.4e-4\nwidth = 4.8e-4"),

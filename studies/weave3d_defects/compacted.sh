@@ -14,7 +14,7 @@ bin=${1:-target/release/fibermech}
 dir=$(dirname "$0")
 out=$dir/out/compacted
 mkdir -p "$out"
-defects="missing_pick broken_warp broken_binder broken_fill waviness waviness_weft wrinkle
+defects="missing_pick broken_warp broken_binder broken_fill waviness waviness_binder waviness_weft wrinkle
     pulled_in_filling separation"
 press() { # defect: the case up to its [test] table, pressed; then the conductivity case on the result
     sed '/^\[test\]/,$d' "$dir/$1.toml" > "$out/$1_press.toml"

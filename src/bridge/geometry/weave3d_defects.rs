@@ -12,7 +12,11 @@
 //! - `waviness`, `direction = "warp"`: the stuffers of column `yarn` (all when not given) in
 //!   warp layer `layer` (all when not given) displaced across their axis by amplitude ·
 //!   sin(2π x / wavelength); the wefts are straight, so nothing else moves, and amplitude <
-//!   `warp_spacing` − `yarn_width` keeps a stuffer out of the binder columns;
+//!   `warp_spacing` − `yarn_width` keeps a stuffer out of the binder columns; with `binder`
+//!   (not with `layer`) binder `binder` of binder column `yarn` (all binder columns when not
+//!   given) is displaced so instead, the stuffers staying (the same clearance keeps it out of
+//!   the stuffer columns; the wefts it passes over and under are straight along y, so it stays
+//!   on them);
 //!   `direction = "weft"`: the wefts of column `yarn`, layer `layer` (each optional) displaced
 //!   along x by amplitude · sin(2π y / wavelength); the stuffers are straight along x (nothing
 //!   to move), and a binder's flat run over column i moves with the wavy weft it lies on (its
@@ -94,14 +98,18 @@ pub enum Defect3d {
         gap: f64,
     },
     Waviness {
-        /// "warp" (the stuffers) only.
+        /// "warp" (stuffers, or binders with `binder`) or "weft".
         direction: Direction,
-        /// Stuffer column (all when not given).
+        /// Stuffer, binder or weft column (all when not given).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         yarn: Option<usize>,
-        /// Warp layer (all when not given).
+        /// Warp or weft layer (all when not given).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         layer: Option<usize>,
+        /// Binder of the binder column (`direction = "warp"`): the binder, not the stuffers, is
+        /// wavy.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        binder: Option<usize>,
         /// m.
         amplitude: f64,
         /// m.
@@ -254,23 +262,54 @@ pub(crate) fn resolve(spec: &Weave3dSpec) -> Result<Vec<Defect>, WeaveError> {
                 direction,
                 yarn,
                 layer,
+                binder,
                 amplitude,
                 wavelength,
             } => {
                 positive(&key("amplitude"), amplitude)?;
                 positive(&key("wavelength"), wavelength)?;
-                let (count, layer_count, what) = match direction {
-                    Direction::Warp => (s.warp_yarns, n - 1, "stuffer columns"),
-                    Direction::Weft => (s.weft_yarns, n, "weft columns"),
+                let wavy_binder = match (direction, binder, layer) {
+                    (_, None, _) => None,
+                    (Direction::Warp, Some(b), None) => Some(index(
+                        "binder",
+                        b,
+                        spec.binders_per_column(),
+                        "binders per column",
+                    )?),
+                    (Direction::Weft, Some(_), _) => {
+                        return Err(error(
+                            &key("binder"),
+                            "a binder runs along the warp: give `direction = \"warp\"` with \
+                             `binder`"
+                                .into(),
+                        ))
+                    }
+                    (Direction::Warp, Some(_), Some(_)) => {
+                        return Err(error(
+                            &key("layer"),
+                            "give either `layer` (a stuffer's warp layer) or `binder` (a \
+                             binder of the binder column), not both"
+                                .into(),
+                        ))
+                    }
+                };
+                let (count, layer_count, what) = match (direction, wavy_binder) {
+                    (Direction::Warp, None) => (s.warp_yarns, n - 1, "stuffer columns"),
+                    (Direction::Warp, Some(_)) => (s.warp_yarns, 1, "binder columns"),
+                    (Direction::Weft, _) => (s.weft_yarns, n, "weft columns"),
                 };
                 match direction {
                     Direction::Warp => {
                         let clearance = s.warp_spacing - s.yarn_width;
+                        let (wavy, next) = match wavy_binder {
+                            None => ("stuffer", "binder"),
+                            Some(_) => ("binder", "stuffer"),
+                        };
                         if amplitude >= clearance {
                             return Err(error(
                                 &key("amplitude"),
                                 format!(
-                                    "{amplitude} m moves a stuffer into the binder column next \
+                                    "{amplitude} m moves a {wavy} into the {next} column next \
                                      to it: lower it below warp_spacing − yarn_width = \
                                      {clearance:e} m"
                                 ),
@@ -313,9 +352,10 @@ pub(crate) fn resolve(spec: &Weave3dSpec) -> Result<Vec<Defect>, WeaveError> {
                     for l in layers.clone() {
                         out.push(Defect::Waviness {
                             direction,
-                            yarn: Some(match direction {
-                                Direction::Warp => spec.stuffer_index(j, l),
-                                Direction::Weft => spec.weft_index(j, l),
+                            yarn: Some(match (direction, wavy_binder) {
+                                (Direction::Warp, None) => spec.stuffer_index(j, l),
+                                (Direction::Warp, Some(b)) => spec.binder_index(j, b),
+                                (Direction::Weft, _) => spec.weft_index(j, l),
                             }),
                             amplitude,
                             wavelength,
@@ -389,6 +429,7 @@ pub(crate) fn move_binder_runs(spec: &Weave3dSpec, paths: &mut [YarnPath]) {
             layer,
             amplitude,
             wavelength,
+            ..
         } = *d
         else {
             continue;
