@@ -5,9 +5,10 @@
 # penalty 1e10 N/m²: a panel closed in its mould to one thickness), its deformed fibers written
 # to out/compacted/<defect>/deformed_fibers.json; then the conductivity of that deformed cell
 # (`kind = "file"`, the case's own [test] table) is computed in the three directions and the
-# table of changes against the compacted defect-free cell is printed (as run.sh does for the
-# as-generated cells). The press and conductivity cases it runs are written beside their
-# results, so each can be run again alone.
+# table of changes against the compacted defect-free cell is printed by the 2-D study's script
+# (as run.sh does for the as-generated cells), after a table of the presses' final pressures.
+# The press (<defect>.press.toml) and conductivity (<defect>.toml) cases it runs are written to
+# out/compacted/ beside their results, so each can be run again alone.
 # Usage: studies/weave3d_defects/compacted.sh [path/to/fibermech]   (from the repository root)
 set -e
 bin=${1:-target/release/fibermech}
@@ -17,8 +18,8 @@ mkdir -p "$out"
 defects="missing_pick broken_warp broken_binder broken_fill waviness waviness_binder waviness_weft wrinkle
     pulled_in_filling separation"
 press() { # defect: the case up to its [test] table, pressed; then the conductivity case on the result
-    sed '/^\[test\]/,$d' "$dir/$1.toml" > "$out/$1_press.toml"
-    cat >> "$out/$1_press.toml" <<'TABLES'
+    sed '/^\[test\]/,$d' "$dir/$1.toml" > "$out/$1.press.toml"
+    cat >> "$out/$1.press.toml" <<'TABLES'
 [contact]
 penalty_stiffness = 1e10           # N/m^2
 mu_static = 0.2
@@ -30,31 +31,23 @@ direction = "through_thickness"
 final_thickness = 9.0e-5           # m, from the platens touching at 1.002e-4 m
 steps = 4
 TABLES
-    "$bin" run "$out/$1_press.toml" --out "$out/$1" > "$out/$1_press.log" 2>&1 ||
-        { tail -1 "$out/$1_press.log" >&2; exit 1; }
+    "$bin" run "$out/$1.press.toml" --out "$out/$1" > "$out/$1.press.log" 2>&1 ||
+        { tail -1 "$out/$1.press.log" >&2; exit 1; }
     {
         sed '/^\[geometry\]/,$d' "$dir/$1.toml"
         printf '[geometry]\nkind = "file"\npath = "%s/deformed_fibers.json"\n' "$1"
         printf 'overlap_tolerance = 0.5            # of the smaller radius: the press penetrations\n\n'
         sed -n '/^\[test\]/,$p' "$dir/$1.toml"
-    } > "$out/$1_conductivity.toml"
+    } > "$out/$1.toml"
 }
-sweep() {
-    "$bin" sweep "$out/$1_conductivity.toml" --set 'test.direction=warp,weft,through_thickness' \
-        --quantity conductivity_w_per_mk | awk 'NR > 1 { printf "%s ", $2 }'
-}
+# A summary key of a press (empty where absent: no fabric_thickness_m for cut yarns, README).
+key() { sed -n "s/.*\"$2\": *\\([-0-9.eE+]*\\).*/\\1/p" "$out/$1/summary.json"; }
+printf '| defect | pressure at 9.0e-5 m (MPa) | fabric thickness (m) |\n|---|---|---|\n'
 for defect in none $defects; do
     press $defect
+    awk -v d=$defect -v p="$(key $defect final_pressure_pa)" -v t="$(key $defect fabric_thickness_m)" \
+        'BEGIN { printf "| %s | %.3g | %s |\n", d, p / 1e6, t == "" ? "– (cut yarns)" : sprintf("%.4g", t) }'
 done
-set -- $(sweep none)
-ref_warp=$1 ref_weft=$2 ref_tt=$3
-printf '| defect (compacted to 9.0e-5 m) | k warp (W/(m K)) | change | k weft | change | k through thickness | change | pressure (MPa) |\n'
-printf '|---|---|---|---|---|---|---|---|\n'
-for defect in none $defects; do
-    set -- $(sweep $defect)
-    [ $# -eq 3 ] || { echo "$defect: the conductivity did not run" >&2; exit 1; }
-    p=$(sed -n 's/.*"final_pressure_pa": *\([-0-9.eE+]*\).*/\1/p' "$out/$defect/summary.json")
-    awk -v d=$defect -v a=$1 -v b=$2 -v c=$3 -v ra=$ref_warp -v rb=$ref_weft -v rc=$ref_tt -v p=$p 'BEGIN {
-        printf "| %s | %.4g | %+.1f %% | %.4g | %+.1f %% | %.4g | %+.1f %% | %.3g |\n",
-            d, a, 100 * (a / ra - 1), b, 100 * (b / rb - 1), c, 100 * (c / rc - 1), p / 1e6 }'
-done
+echo
+# The conductivity table of the deformed cells, as for the as-generated ones.
+exec sh "$dir/../weave_defects/run.sh" "$bin" "$out" $defects
