@@ -126,3 +126,23 @@ fn capstan_bad_input_names_the_field() {
     let e = run_case(&case, &mut Recorder::silent()).unwrap_err();
     assert!(e.to_string().contains("test.pitch"), "{e}");
 }
+
+/// Issue 11 item 4: a frictional step whose attempt runs out of Newton iterations just short of
+/// its limit resumes from where it stopped instead of starting again from the step's start. The
+/// capstan validation case (π wrap, μ = 0.3) with the iteration limit at 11: its second step's
+/// first attempt ends at |r| = 1.15e-11 N against 8.7e-12 N. Resumed, the run takes 53 Newton
+/// iterations; restarted (before), 77. The answer is the one of the default limit.
+#[test]
+fn an_exhausted_frictional_attempt_near_its_limit_resumes() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/capstan_pi_mu03_im7.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let reference = run(&text);
+    let limited = run(&text.replacen("[test]", "[line]\nmax_iterations = 11\n\n[test]", 1));
+    let iterations = limited.get("newton_iterations").unwrap();
+    assert!(iterations <= 60.0, "{iterations} Newton iterations");
+    let (a, b) = (
+        limited.get("tension_ratio").unwrap(),
+        reference.get("tension_ratio").unwrap(),
+    );
+    assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
+}

@@ -78,7 +78,7 @@ impl Solver {
                     factorization: kind,
                 })
             }
-            Newton::Failed(why) => {
+            Newton::Failed(why) | Newton::Exhausted(why) => {
                 self.state = saved;
                 Err(SolveError {
                     lambda,

@@ -12,6 +12,16 @@ use crate::line::sparse::{Factorization, LinearSolveError, BICGSTAB_TOLERANCE};
 /// ([`forcing_term`]).
 const LOOSEST_FORCING: f64 = 1e-3;
 
+/// How close to its force limit an attempt that ran out of iterations must have come to be
+/// resumed rather than restarted from the step's start (`Newton::Exhausted`): within two
+/// orders of magnitude, in the basin of the solution it approached. The touching 37-fiber
+/// yarn's 0.5 % frictional step (`bench yarn --fibers 37 --segments 200`) ends its first 30
+/// iterations at 3.6e-8 N against 7.2e-10 N and the resumed attempt converges in 4 (34
+/// iterations in all, 53 when the retry started again from the step's start). An attempt that
+/// only crawled (the damaged yarn of `damage_contact_yarn_tension_im7` at α = 1/4–1/2, |r| ≈
+/// 6e-5 N against 6e-12 N) is restarted as before, where the restart converges.
+const RESUMABLE_RESIDUAL: f64 = 100.0;
+
 /// What a Newton line search accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum LineSearch {
@@ -26,6 +36,10 @@ pub(super) enum LineSearch {
 pub(super) enum Newton {
     Converged(usize, Factorization),
     Failed(String),
+    /// The iteration limit was reached with the state at an accepted iterate whose residual is
+    /// within [`RESUMABLE_RESIDUAL`] times the force limit: near the solution, a better start
+    /// for another attempt.
+    Exhausted(String),
 }
 
 impl Solver {
@@ -40,22 +54,28 @@ impl Solver {
         let mut factorization = Factorization::Cholesky;
         let frictional = self.contact.as_ref().is_some_and(|c| c.has_friction());
         let mut search = LineSearch::ResidualOrPotential;
+        // The step's start, kept while an attempt resumes from where an exhausted one stopped.
+        let mut resumed = None;
         while (target - self.lambda).abs() > 1e-14 * target.abs().max(1.0) {
             let step = if increment.abs() > (target - self.lambda).abs() {
                 target - self.lambda
             } else {
                 increment
             };
-            let saved = self.state.clone();
             let lambda = self.lambda + step;
-            if let Some((dq, dl)) = &self.last_increment {
-                let ratio = step / dl;
-                for (q, d) in self.state.q.iter_mut().zip(dq) {
-                    *q += ratio * d;
+            let resuming = resumed.is_some();
+            let saved = resumed.take().unwrap_or_else(|| self.state.clone());
+            // A resumed attempt starts from the exhausted one's last iterate: no predictor.
+            if !resuming {
+                if let Some((dq, dl)) = &self.last_increment {
+                    let ratio = step / dl;
+                    for (q, d) in self.state.q.iter_mut().zip(dq) {
+                        *q += ratio * d;
+                    }
+                } else if self.tangent_predictor(lambda).is_err() {
+                    // no predictor: Newton starts from the prescribed motion alone
+                    self.state = saved.clone();
                 }
-            } else if self.tangent_predictor(lambda).is_err() {
-                // no predictor: Newton starts from the prescribed motion alone
-                self.state = saved.clone();
             }
             match self.newton(lambda, None, search) {
                 Newton::Converged(it, kind) => {
@@ -85,11 +105,22 @@ impl Solver {
                 // Dennis & Schnabel 1996, §6.5) before it is cut. The potential stays first: far
                 // from equilibrium it is the better guide (a twisted yarn pulled 1 % in one step
                 // crawls at α ≤ 1/8 on the residual alone).
+                // An attempt that ran out of iterations while the residual still fell is resumed
+                // from where it stopped (Newton's start is free: the friction's trial state is
+                // returned from the committed one at any iterate); if that fails too, the step's
+                // start is tried once more with the residual alone before the step is cut.
+                Newton::Exhausted(_) if frictional && search == LineSearch::ResidualOrPotential => {
+                    search = LineSearch::Residual;
+                    resumed = Some(saved);
+                }
+                Newton::Failed(_) | Newton::Exhausted(_) if resuming => {
+                    self.state = saved;
+                }
                 Newton::Failed(_) if frictional && search == LineSearch::ResidualOrPotential => {
                     self.state = saved;
                     search = LineSearch::Residual;
                 }
-                Newton::Failed(why) => {
+                Newton::Failed(why) | Newton::Exhausted(why) => {
                     self.state = saved;
                     search = LineSearch::ResidualOrPotential;
                     cuts += 1;
@@ -176,7 +207,7 @@ impl Solver {
                     factorization,
                 })
             }
-            Newton::Failed(why) => {
+            Newton::Failed(why) | Newton::Exhausted(why) => {
                 self.state = saved;
                 Err(SolveError {
                     lambda: self.lambda,
@@ -280,6 +311,8 @@ impl Solver {
             Err(e) => return Newton::Failed(e.to_string()),
         };
         let mut previous_residual: Option<f64> = None;
+        // The residual at the last accepted iterate (for `Exhausted`).
+        let mut last_residual = None;
         let mut levenberg = None;
         for it in 1..=self.settings.max_iterations {
             let inertia = dynamic.map(|d| d.inertial_force(&self.state.q, &self.lumped_mass));
@@ -361,6 +394,7 @@ impl Solver {
             };
             eval = trial;
             history = trial_history;
+            last_residual = Some(rn);
             // Fibers moved beyond the broad-phase margin within this solve: find the pairs
             // again (and the tangent pattern with them) before judging convergence.
             if self
@@ -399,10 +433,15 @@ impl Solver {
                 };
             }
         }
-        Newton::Failed(format!(
+        let why = format!(
             "no convergence in {} Newton iterations",
             self.settings.max_iterations
-        ))
+        );
+        let limit = self.force_limit(&eval, &external);
+        match last_residual {
+            Some(last) if last <= RESUMABLE_RESIDUAL * limit => Newton::Exhausted(why),
+            _ => Newton::Failed(why),
+        }
     }
 }
 
