@@ -105,6 +105,40 @@ fn plain_weave_cell_compacts_as_lines() {
     assert_eq!(yarns, "fiber,yarn\n0,0\n1,1\n2,2\n3,3\n");
 }
 
+/// A search for the candidate contact pairs within a Newton solve costs no second tangent
+/// assembly: a line-search trial that takes a node beyond the pairs' reach is evaluated with the
+/// pairs found at the trial itself. Before, the trial was evaluated with the old list (which can
+/// miss the contacts it makes), accepted, and evaluated again after the search: on this cell
+/// (lumped fibers, 4 steps, friction, every correction taken whole) 25 assemblies for 17 Newton
+/// iterations, now 21 with the same equilibria. The bound: one assembly per iteration, one at
+/// each step's start and the first step's tangent predictor; the case searches the pairs
+/// within its solves (more searches than one per step and the initial one).
+#[test]
+fn pair_searches_within_a_solve_cost_no_extra_assembly() {
+    let text = format!(
+        "name = \"press\"\nrepresentation = \"line\"\n{IM7}{WEAVE}\
+         [contact]\nmu_static = 0.2\nmu_kinetic = 0.2\n\
+         [test]\nkind = \"weave_compression\"\nfinal_thickness = 3.5e-5\nsteps = 4\n"
+    );
+    let out = run(&text);
+    let count = |key: &str| out.get(key).unwrap() as usize;
+    let (iterations, assemblies, searches) = (
+        count("newton_iterations"),
+        count("tangent_assemblies"),
+        count("pair_searches"),
+    );
+    let steps = 4;
+    eprintln!("{iterations} iterations, {assemblies} assemblies, {searches} pair searches");
+    assert!(
+        searches > steps + 1,
+        "pairs searched within the solves: {searches}"
+    );
+    assert!(
+        assemblies <= iterations + steps + 1,
+        "{assemblies} tangent assemblies for {iterations} Newton iterations in {steps} steps"
+    );
+}
+
 /// Particles (Hertz contacts with friction, Hertz walls): the same cell compacts.
 #[test]
 fn plain_weave_cell_compacts_as_particles() {

@@ -82,6 +82,8 @@ pub struct PhaseTimes {
     pub solve: f64,
     /// Tangent assemblies (count; each refills the whole tangent).
     pub tangent_assemblies: usize,
+    /// Broad-phase searches for the candidate contact pairs (count).
+    pub pair_searches: usize,
     /// Linear solves K x = b (count; each factorizes the tangent or its companion once).
     pub linear_solves: usize,
     /// Linear solves by sparse LU (count).

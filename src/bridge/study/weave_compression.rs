@@ -242,6 +242,8 @@ impl Study for WeaveCompression {
                 out.count("contact_pairs", contact.pair_count());
                 out.count("tangent_nonzeros", press.solver.tangent_nonzeros());
                 let times = press.solver.times();
+                out.count("tangent_assemblies", times.tangent_assemblies);
+                out.count("pair_searches", times.pair_searches);
                 out.count("linear_solves", times.linear_solves);
                 out.count("block_preconditioned_solves", times.block_preconditioned_solves);
                 out.count("shifted_block_factors", times.shifted_block_factors);

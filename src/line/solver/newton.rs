@@ -300,6 +300,19 @@ impl Solver {
                 for (k, &d) in free_dofs.iter().enumerate() {
                     self.state.q[d] = base[d] + alpha * delta[k];
                 }
+                // A trial that takes a node beyond the reach of the candidate pairs is judged
+                // with the pairs found at the trial itself (and the tangent pattern with them):
+                // judged with the old list, a trial that moves fibers into each other unseen
+                // lowers the potential and is accepted, and the next search finds the
+                // penetrations (measured on the 4 × 4 weave press: |r| 1.8e-3 → 3.5e-2 N,
+                // notes/weave.md). The accepted trial's pairs are then never stale.
+                if self
+                    .contact
+                    .as_ref()
+                    .is_some_and(|c| c.pairs_stale(&self.model, &self.state))
+                {
+                    self.refresh_contact_pairs(false);
+                }
                 let trial = if likely_last {
                     self.evaluate_forces(lambda)
                 } else {
@@ -339,20 +352,6 @@ impl Solver {
             };
             eval = trial;
             history = trial_history;
-            // Fibers moved beyond the broad-phase margin within this solve: find the pairs
-            // again (and the tangent pattern with them) before judging convergence.
-            if self
-                .contact
-                .as_ref()
-                .is_some_and(|c| c.pairs_stale(&self.model, &self.state))
-            {
-                self.refresh_contact_pairs(false);
-                (eval, history) = match self.evaluate_all(lambda) {
-                    Ok(x) => x,
-                    Err(e) => return Newton::Failed(e.to_string()),
-                };
-                continue;
-            }
             let force_limit = self.force_limit(&eval, &external);
             let converged_force = rn <= force_limit;
             let largest = free_dofs

@@ -199,6 +199,7 @@ impl Solver {
         let t = std::time::Instant::now();
         let changed = contact.update_pairs(&self.model, &self.state);
         self.tangent.times.broad_phase += t.elapsed().as_secs_f64();
+        self.tangent.times.pair_searches += 1;
         if changed || force {
             let extra = contact.pattern(&self.model);
             let times = self.tangent.times;
