@@ -243,6 +243,52 @@ fn plain_weave_cell_compacts_in_plane_as_lines() {
     assert_eq!(assert_compacts_in_plane(&out, &text, true, false), 2);
     let force = out.get("platen_force_n").unwrap();
     assert!(out.get("holding_force_n").unwrap() < 1e-3 * force);
+    assert_guide_holds(&out, &text, 1e-7, GUIDE_PENETRATION);
+}
+
+/// The default `guide_penetration`: the largest penetration of a fiber's surface into the
+/// confinement guide, as a fraction of its radius.
+const GUIDE_PENETRATION: f64 = 0.01;
+
+/// The confinement guide holds the thickness: every deformed fiber's surface lies within
+/// `fraction` of its radius of the guide's planes, measured from the fiber file against the
+/// planes themselves — at the initial surfaces ± ḡ (`gap`) with a fixed gap, the final
+/// `confinement_gap_m` about the same mid-plane with a clamp. The summary's
+/// `guide_penetration` is that largest fraction, and the guide is stiffer than `[contact]`'s
+/// penalty (the default 1e9 N/m² let these warps 0.245 of their radius into it). Returns the
+/// largest fraction.
+fn assert_guide_holds(out: &StudyOutput, text: &str, gap: f64, fraction: f64) -> f64 {
+    let case = parse_case(text, Path::new("test.toml")).unwrap();
+    let z_surface = |set: &[fibermech::bridge::geometry::Fiber], side: f64| {
+        set.iter()
+            .flat_map(|f| {
+                f.points
+                    .iter()
+                    .map(move |p| side * (p[2] + side * f.radius))
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+            * side
+    };
+    let before = &case.fibers().fibers;
+    let (lo, hi) = (z_surface(before, -1.0) - gap, z_surface(before, 1.0) + gap);
+    let half = 0.5 * out.get("confinement_gap_m").unwrap();
+    let middle = 0.5 * (lo + hi);
+    let (lo, hi) = (middle - half, middle + half);
+    let after = deformed(out).fibers;
+    let depth = after
+        .iter()
+        .flat_map(|f| {
+            f.points
+                .iter()
+                .map(move |p| ((lo - (p[2] - f.radius)).max(p[2] + f.radius - hi)) / f.radius)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    eprintln!("guide penetration {depth} of the radius, planes {lo:e} … {hi:e}");
+    assert!(depth <= fraction, "{depth} of the radius into the guide");
+    let reported = out.get("guide_penetration").unwrap();
+    assert!((reported - depth).abs() <= 1e-9, "{reported} vs {depth}");
+    assert!(out.get("guide_stiffness_n_per_m2").unwrap() > 1e9);
+    depth
 }
 
 /// The in-plane line press's confinement platens are a lubricated anti-buckling guide (as the

@@ -26,6 +26,7 @@ use crate::particle::relax::RelaxOptions;
 use crate::particle::settings::ContactModel;
 use crate::particle::state::Constraint;
 use crate::particle::system::ParticleSystem;
+use crate::math::vector::unit;
 use crate::particle::wall::{platens, wall_normal_force};
 use serde::Deserialize;
 use std::collections::HashSet;
@@ -100,6 +101,12 @@ pub struct WeaveCompression {
     /// width is this); without it the confinement gap is fixed.
     #[serde(default)]
     pub confinement_pressure: Option<f64>,
+    /// In plane, lines: the largest penetration of a fiber's surface into the confinement guide
+    /// at any converged step, as a fraction of that fiber's radius (default
+    /// [`GUIDE_PENETRATION`]): the guide's penalty stiffness is raised until it holds
+    /// ([`LinePress::press`]), so the guide holds the thickness, not the penalty law.
+    #[serde(default)]
+    pub guide_penetration: Option<f64>,
     pub steps: usize,
     /// Lines: stiffness (N/m) of the weak spring on each free position DOF of every node, holding
     /// it over each load step against the rigid-body motions no support removes; default
@@ -160,6 +167,27 @@ impl Study for WeaveCompression {
                 ));
             }
             positive(path, "test.confinement_pressure", p)?;
+        }
+        if let Some(f) = self.guide_penetration {
+            if self.direction != PressDirection::InPlane || case.representation != Representation::Line {
+                return Err(CaseError::new(
+                    path,
+                    "test.guide_penetration",
+                    "is the bound on the confinement guide's penetration of the in-plane line \
+                     press (direction = \"in_plane\", representation = \"line\"): remove it"
+                        .into(),
+                ));
+            }
+            if !(f > 0.0 && f < 1.0) {
+                return Err(CaseError::new(
+                    path,
+                    "test.guide_penetration",
+                    format!(
+                        "must be a fraction of the fiber radius between 0 and 1 (exclusive), \
+                         got {f}: e.g. {GUIDE_PENETRATION}"
+                    ),
+                ));
+            }
         }
         match case.representation {
             Representation::Line => require_contact(case, path),
@@ -234,19 +262,23 @@ impl Study for WeaveCompression {
             Representation::Line => {
                 let mut press = LinePress::new(case, fibers, self, &cell)?;
                 let mut out = compress(&mut press, self, &cell, yarns, recorder)?;
-                out.count("segments", press.solver.model.segments.len());
-                out.count("unknowns", press.solver.free_dofs());
-                out.count("newton_iterations", press.solver.iterations);
-                out.set("holding_force_n", press.solver.spring_force());
-                let contact = press.solver.contact().expect("built with contact");
+                out.count("segments", press.solver().model.segments.len());
+                out.count("unknowns", press.solver().free_dofs());
+                out.count("newton_iterations", press.solver().iterations);
+                out.set("holding_force_n", press.solver().spring_force());
+                let contact = press.solver().contact().expect("built with contact");
                 out.count("contact_pairs", contact.pair_count());
-                out.count("tangent_nonzeros", press.solver.tangent_nonzeros());
-                let times = press.solver.times();
+                out.count("tangent_nonzeros", press.solver().tangent_nonzeros());
+                let times = press.solver().times();
                 out.count("linear_solves", times.linear_solves);
                 out.count("block_preconditioned_solves", times.block_preconditioned_solves);
                 out.count("shifted_block_factors", times.shifted_block_factors);
                 out.count("lu_solves", times.lu_solves);
                 out.count("shifted_solves", times.shifted_solves);
+                if let Some(guide) = press.guide {
+                    out.set("guide_stiffness_n_per_m2", guide.stiffness);
+                    out.count("guide_stiffenings", guide.raises);
+                }
                 out
             }
             Representation::Particle => {
@@ -395,6 +427,9 @@ struct Reading {
     platen_force: f64,
     /// In plane: mean normal force of the two confinement platens (N); 0 through the thickness.
     confinement_force: f64,
+    /// In plane: the deepest penetration of a fiber's surface into the confinement platens, as a
+    /// fraction of its radius ([`guide_depth`]); 0 through the thickness.
+    guide_penetration: f64,
     fiber_contacts: usize,
     platen_contacts: usize,
     /// Newton iterations or relaxation steps of the step.
@@ -464,7 +499,7 @@ fn compress<P: Press>(
         "iterations",
     ];
     if in_plane {
-        columns.extend(["confinement_pressure_pa", "confinement_gap_m"]);
+        columns.extend(["confinement_pressure_pa", "confinement_gap_m", "guide_penetration"]);
     }
     if yarns.is_some() {
         columns.extend(["crimp_warp", "crimp_weft", "fabric_thickness_m"]);
@@ -481,10 +516,10 @@ fn compress<P: Press>(
             [s.crimp[0], s.crimp[1], s.thickness]
         })
     };
-    let extras = |confinement: f64, gap: f64, h: f64, shape: Option<[f64; 3]>| {
+    let extras = |(confinement, depth): (f64, f64), gap: f64, h: f64, shape: Option<[f64; 3]>| {
         let mut row = Vec::new();
         if in_plane {
-            row.extend([confinement / (h * cell.width), gap]);
+            row.extend([confinement / (h * cell.width), gap, depth]);
         }
         row.extend(shape.into_iter().flatten());
         row
@@ -517,7 +552,9 @@ fn compress<P: Press>(
             r.iterations as f64,
         ]);
     }
-    let confinement = start.as_ref().map_or(0.0, |r| r.confinement_force);
+    let confinement = start
+        .as_ref()
+        .map_or((0.0, 0.0), |r| (r.confinement_force, r.guide_penetration));
     row.extend(extras(confinement, press.confinement_gap(), h0, initial_shape));
     history.push(row);
     press.frame(recorder, cell)?;
@@ -606,7 +643,8 @@ fn compress<P: Press>(
             reading.iterations as f64,
         ];
         let now = shape(press);
-        row.extend(extras(reading.confinement_force, press.confinement_gap(), h, now));
+        let confinement = (reading.confinement_force, reading.guide_penetration);
+        row.extend(extras(confinement, press.confinement_gap(), h, now));
         history.push(row);
         press.frame(recorder, cell)?;
         recorder.progress(Phase::LoadStep, k, t.steps);
@@ -620,6 +658,7 @@ fn compress<P: Press>(
             reading.confinement_force / (h * cell.width),
         );
         out.set("confinement_gap_m", press.confinement_gap());
+        out.set("guide_penetration", reading.guide_penetration);
         if clamp.is_some() {
             out.count("clamp_jumps", clamp_jumps);
         }
@@ -821,9 +860,59 @@ struct Unreached {
     jump: bool,
 }
 
+/// Default `guide_penetration`: the in-plane line press's guide holds every fiber's surface
+/// within 1 % of its radius of its planes (the thickness to 2 % of a fiber's diameter).
+pub const GUIDE_PENETRATION: f64 = 0.01;
+
+/// Most stiffenings of the guide in one closure trial.
+const MAX_GUIDE_RAISES: usize = 12;
+
+/// The confinement platens' (obstacles 2–3) contact in the in-plane line press: a guide that
+/// holds the thickness. A rigid guide is a constraint; the penalty law lets a fiber into it by
+/// p/k at a line load p, and the load a shortened fabric puts on its guide is not known before
+/// the solve (the carbon 2 × 2 cell of the seeds' in-plane variant: 495 MPa over the cell's face,
+/// its warps 10.3 µm deep at k = 1e10 N/m², more than the 10 µm radius). So the guide's penalty
+/// is set from the load it carries: it starts at `[contact]`'s `penalty_stiffness`, and when a
+/// converged trial leaves a fiber deeper than `fraction` of its radius, d = max δ/r > f, the
+/// trial is solved again from its start with k ← 2 k d / f (the penetration of a penalty at a
+/// given load is p/k, so this halves the bound, and doubles again if the load grows with the
+/// stiffer guide). The stiffness only rises, and is kept for the later steps.
+#[derive(Debug, Clone, Copy)]
+struct Guide {
+    /// f: the largest penetration allowed, as a fraction of the fiber's radius.
+    fraction: f64,
+    /// k: the guide's penalty stiffness now (N/m²).
+    stiffness: f64,
+    /// Stiffenings over the run.
+    raises: usize,
+}
+
+/// The obstacle numbers of the in-plane press's confinement platens (after the two x-platens).
+const GUIDE: [usize; 2] = [2, 3];
+
+/// The deepest penetration of fiber surfaces into the planes `guide`, as a fraction of the
+/// radius: max over the centreline points x (radius r) of (r − (x − p)·n̂)/r for each plane
+/// (point p, unit normal n̂ into the free side); the gap of a segment is linear between its
+/// nodes, so the nodes carry its extremes. Negative when nothing touches.
+fn guide_depth(points: &[([f64; 3], f64)], guide: &[([f64; 3], [f64; 3])]) -> f64 {
+    points
+        .iter()
+        .flat_map(|&(x, r)| {
+            guide.iter().map(move |&(p, n)| {
+                let distance: f64 = (0..3).map(|c| (x[c] - p[c]) * n[c]).sum();
+                (r - distance) / r
+            })
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
 /// The line representation between two rigid planes.
 struct LinePress {
-    solver: Solver,
+    /// Always present between calls ([`LinePress::solver`]); taken out only while the guide is
+    /// stiffened ([`Solver::with_contact`] takes the solver by value).
+    solver: Option<Solver>,
+    /// In plane: the confinement guide's stiffness and bound.
+    guide: Option<Guide>,
     loading: Loading,
     axis: usize,
     separation: f64,
@@ -955,10 +1044,16 @@ impl LinePress {
         // quadrature points whose stick/slip cycled Newton at |r| ≈ 1e-5 N (notes/weave.md).
         let contact = Contact::new(&model, &state, settings, platens)
             .with_frictionless_obstacles(if in_plane { &[2, 3] } else { &[] });
+        let guide = in_plane.then(|| Guide {
+            fraction: t.guide_penetration.unwrap_or(GUIDE_PENETRATION),
+            stiffness: settings.penalty_stiffness,
+            raises: 0,
+        });
         let solver = Solver::new(model, state, loading.clone(), newton_settings(case))
             .with_contact(contact);
         Ok(LinePress {
-            solver,
+            solver: Some(solver),
+            guide,
             loading,
             axis: cell.axis,
             separation: upper - lower,
@@ -979,27 +1074,19 @@ fn affine_shift(x: f64, lower: f64, upper: f64, closure: f64) -> f64 {
     -(x - 0.5 * (lower + upper)) * closure / (upper - lower)
 }
 
-impl Press for LinePress {
-    type Saved = Checkpoint;
-
-    fn initial_separation(&self) -> f64 {
-        self.separation
+impl LinePress {
+    fn solver(&self) -> &Solver {
+        self.solver.as_ref().expect("a solver")
     }
 
-    fn save(&self) -> Checkpoint {
-        self.solver.checkpoint()
-    }
-
-    fn restore(&mut self, saved: &Checkpoint) {
-        self.solver.restore(saved);
-    }
-
-    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
+    /// One trial: the platens moved and the stage solved.
+    fn press_once(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
         let axis = self.axis;
+        let solver = self.solver.as_mut().expect("a solver");
         let half = |s: f64, along: usize, by: f64| {
             std::array::from_fn::<f64, 3, _>(|c| if c == along { s * 0.5 * by } else { 0.0 })
         };
-        let contact = self.solver.contact().expect("built with contact");
+        let contact = solver.contact().expect("built with contact");
         let obstacles = contact.committed_obstacles();
         let (lower, upper) = (obstacles[0].point()[axis], obstacles[1].point()[axis]);
         let mut motion = vec![[0.0; 3]; obstacles.len()];
@@ -1015,7 +1102,7 @@ impl Press for LinePress {
             motion[3] = half(-1.0, 2, clamp);
         }
         let mut loading = self.loading.clone();
-        let (model, state) = (&self.solver.model, &self.solver.state);
+        let (model, state) = (&solver.model, &solver.state);
         let shift = |&(d, n): &(usize, usize), c: usize, (lo, hi): (f64, f64), by: f64| {
             (d, affine_shift(model.position(state, n)[c], lo, hi, by))
         };
@@ -1029,13 +1116,13 @@ impl Press for LinePress {
             .chain(self.clamped.iter().map(|e| shift(e, 2, z_planes, clamp)))
             .chain(self.gripped.iter().map(grip))
             .collect();
-        let before = self.solver.iterations;
-        self.solver
+        let before = solver.iterations;
+        solver
             .start_stage_moving_obstacles(loading, &motion)
             .map_err(|e| StudyError::Solver(e.to_string()))?;
-        self.solver.solve_to(1.0).map_err(solver_error)?;
-        let contact = self.solver.contact().expect("built with contact");
-        let readings = contact.readings(&self.solver.model, &self.solver.state);
+        solver.solve_to(1.0).map_err(solver_error)?;
+        let contact = solver.contact().expect("built with contact");
+        let readings = contact.readings(&solver.model, &solver.state);
         let mut force = vec![0.0; obstacles.len()];
         let mut pairs = HashSet::new();
         let mut platen = HashSet::new();
@@ -1055,23 +1142,93 @@ impl Press for LinePress {
         let confinement = force.get(2..).map_or(0.0, |f| f.iter().sum::<f64>());
         // The grips' reactions ∇E (into the fibers: + along the lower platen's normal).
         if !self.gripped.is_empty() {
-            let g = self.solver.internal_forces().gradient;
+            let g = solver.internal_forces().gradient;
             for &(d, side) in &self.gripped {
                 force[side] += if side == 0 { g[d] } else { -g[d] };
             }
         }
+        let guide: Vec<_> = contact.committed_obstacles()[2..]
+            .iter()
+            .filter_map(|o| match *o {
+                Obstacle::Plane { point, normal } => Some((point, unit(normal))),
+                Obstacle::Cylinder { .. } => None,
+            })
+            .collect();
+        let model = &solver.model;
+        let nodes: Vec<_> = model
+            .fibers
+            .iter()
+            .flat_map(|b| b.nodes.clone().map(|n| (n, b.section.radius)))
+            .map(|(n, r)| (model.position(&solver.state, n), r))
+            .collect();
         Ok(Reading {
             platen_force: 0.5 * (force[0] + force[1]),
             confinement_force: 0.5 * confinement,
+            guide_penetration: if guide.is_empty() { 0.0 } else { guide_depth(&nodes, &guide) },
             fiber_contacts: pairs.len(),
             platen_contacts: platen.len(),
-            iterations: self.solver.iterations - before,
+            iterations: solver.iterations - before,
             clamp_jump: false,
         })
     }
+}
+
+impl Press for LinePress {
+    type Saved = Checkpoint;
+
+    fn initial_separation(&self) -> f64 {
+        self.separation
+    }
+
+    fn save(&self) -> Checkpoint {
+        self.solver().checkpoint()
+    }
+
+    fn restore(&mut self, saved: &Checkpoint) {
+        self.solver.as_mut().expect("a solver").restore(saved);
+    }
+
+    /// Solves the trial ([`LinePress::press_once`]); in plane, while a fiber ends deeper in the
+    /// confinement guide than its bound ([`Guide`]), stiffens the guide and solves the trial
+    /// again from its start.
+    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
+        let before = self.solver().iterations;
+        let start = self.guide.map(|_| self.solver().checkpoint());
+        let mut raises = 0;
+        loop {
+            let reading = self.press_once(closure, clamp)?;
+            let (Some(guide), Some(start)) = (self.guide.as_mut(), start.as_ref()) else {
+                return Ok(reading);
+            };
+            let depth = reading.guide_penetration;
+            if depth <= guide.fraction {
+                return Ok(Reading {
+                    iterations: self.solver().iterations - before,
+                    ..reading
+                });
+            }
+            if raises == MAX_GUIDE_RAISES {
+                return Err(StudyError::Solver(format!(
+                    "the confinement guide let a fiber {depth:.3e} of its radius into it after \
+                     {raises} stiffenings of its penalty (now {:.3e} N/m²), above \
+                     test.guide_penetration = {}: raise test.guide_penetration or test.steps",
+                    guide.stiffness, guide.fraction
+                )));
+            }
+            raises += 1;
+            guide.raises += 1;
+            guide.stiffness *= 2.0 * depth / guide.fraction;
+            let k = guide.stiffness;
+            let solver = self.solver.take().expect("a solver");
+            let mut contact = solver.contact().expect("built with contact").clone();
+            contact.set_obstacle_stiffness(&GUIDE, k);
+            let solver = self.solver.insert(solver.with_contact(contact));
+            solver.restore(start);
+        }
+    }
 
     fn confinement_gap(&self) -> f64 {
-        let contact = self.solver.contact().expect("built with contact");
+        let contact = self.solver().contact().expect("built with contact");
         match &contact.committed_obstacles()[..] {
             [_, _, lower, upper] => upper.point()[2] - lower.point()[2],
             _ => 0.0,
@@ -1079,8 +1236,8 @@ impl Press for LinePress {
     }
 
     fn frame(&self, recorder: &mut Recorder, cell: &Cell) -> Result<(), StudyError> {
-        recorder.line(&self.solver)?;
-        let contact = self.solver.contact().expect("built with contact");
+        recorder.line(self.solver())?;
+        let contact = self.solver().contact().expect("built with contact");
         let outlines: Vec<_> = contact
             .committed_obstacles()
             .iter()
@@ -1091,7 +1248,8 @@ impl Press for LinePress {
     }
 
     fn deformed(&self) -> FiberSet {
-        let (model, state) = (&self.solver.model, &self.solver.state);
+        let solver = self.solver();
+        let (model, state) = (&solver.model, &solver.state);
         FiberSet {
             fibers: model
                 .fibers
@@ -1265,9 +1423,16 @@ impl Press for ParticlePress {
         self.relaxation_steps += report.steps;
         let walls = self.system.wall_reactions();
         let confinement: f64 = walls[2..].iter().map(|w| w.0).sum();
+        let guide: Vec<_> = self.system.walls[2..]
+            .iter()
+            .map(|w| (w.point, unit(w.normal)))
+            .collect();
+        let p = &self.system.particles;
+        let spheres: Vec<_> = p.position.iter().copied().zip(p.radius.iter().copied()).collect();
         Ok(Reading {
             platen_force: 0.5 * (walls[0].0 + walls[1].0),
             confinement_force: 0.5 * confinement,
+            guide_penetration: if guide.is_empty() { 0.0 } else { guide_depth(&spheres, &guide) },
             fiber_contacts: self.system.active_contacts(),
             platen_contacts: walls[0].1 + walls[1].1,
             iterations: report.steps,

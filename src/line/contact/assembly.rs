@@ -41,9 +41,11 @@ pub struct ContactState<'a> {
     /// Rigid obstacles now, and at the last converged step (same length and order).
     pub obstacles: &'a [Obstacle],
     pub committed_obstacles: &'a [Obstacle],
-    /// Per obstacle (same order; shorter means frictional): true if it is frictionless (a
-    /// lubricated guide, [`crate::line::contact::interaction::Contact::with_frictionless_obstacles`]).
-    pub frictionless_obstacles: &'a [bool],
+    /// Per obstacle (same order; shorter means `settings` for the rest): its own contact law,
+    /// `settings` with the obstacle's penalty stiffness and friction (a lubricated or a rigid
+    /// guide, [`crate::line::contact::interaction::Contact::with_frictionless_obstacles`],
+    /// [`crate::line::contact::interaction::Contact::set_obstacle_stiffness`]).
+    pub obstacle_settings: &'a [ContactSettings],
     /// Friction history committed at the last converged step.
     pub history: &'a FrictionHistory,
     pub settings: &'a ContactSettings,
@@ -120,6 +122,9 @@ impl std::error::Error for ContactError {}
 impl ContactState<'_> {
     fn validate(&self) -> Result<(), ContactError> {
         self.settings.validate().map_err(ContactError::Settings)?;
+        for s in self.obstacle_settings {
+            s.validate().map_err(ContactError::Settings)?;
+        }
         for (node, x) in self
             .positions
             .iter()
@@ -348,21 +353,21 @@ fn obstacle_local(
     let nodes = s.nodes;
     let x = [state.positions[nodes[0]], state.positions[nodes[1]]];
     let obstacle = &state.obstacles[ob];
+    let settings = state.obstacle_settings.get(ob).unwrap_or(state.settings);
     let x_n = [
         state.committed_positions[nodes[0]],
         state.committed_positions[nodes[1]],
     ];
     match order {
         Order::Tangent => {
-            let Some(normal) = segment_obstacle_contact(&x, s.radius, obstacle, state.settings)
-            else {
+            let Some(normal) = segment_obstacle_contact(&x, s.radius, obstacle, settings) else {
                 return false;
             };
             local.set_normal(&nodes, normal.energy, &normal.force, &normal.tangent);
         }
         Order::Force => {
             let Some((energy, force)) =
-                segment_obstacle_contact_force(&x, s.radius, obstacle, state.settings)
+                segment_obstacle_contact_force(&x, s.radius, obstacle, settings)
             else {
                 return false;
             };
@@ -370,9 +375,6 @@ fn obstacle_local(
         }
     }
     let obstacle_n = &state.committed_obstacles[ob];
-    if state.frictionless_obstacles.get(ob) == Some(&true) {
-        return true;
-    }
     // Segment–obstacle friction has no force-only kernel (few segments touch an obstacle, and its
     // 6-variable Jacobian is cheap): the force-only path evaluates it and ignores the tangent.
     if let Some(fr) = segment_obstacle_friction(
@@ -383,7 +385,7 @@ fn obstacle_local(
         obstacle_n,
         ob,
         state.history,
-        state.settings,
+        settings,
     ) {
         match order {
             Order::Tangent => local.add_friction(&fr.force, &fr.tangent, fr.stick_energy, fr.trial),
@@ -645,7 +647,7 @@ mod tests {
                 pairs: &pairs,
                 obstacles: &platen,
                 committed_obstacles: &platen,
-                frictionless_obstacles: &[],
+                obstacle_settings: &[],
                 history: &history,
                 settings: &s,
             };
@@ -712,7 +714,7 @@ mod tests {
             pairs: &pairs,
             obstacles: &platen,
             committed_obstacles: &platen,
-            frictionless_obstacles: &[],
+            obstacle_settings: &[],
             history: &history,
             settings: &frictionless,
         };
@@ -733,7 +735,7 @@ mod tests {
             pairs: &pairs,
             obstacles: &platen,
             committed_obstacles: &platen,
-            frictionless_obstacles: &[],
+            obstacle_settings: &[],
             history: &history,
             settings: &s,
         };
@@ -773,7 +775,10 @@ mod tests {
             mu_kinetic: 0.0,
             ..s
         };
-        let eval = |pairs: &[(usize, usize)], obstacles: &[Obstacle], off: &[bool], settings| {
+        let eval = |pairs: &[(usize, usize)],
+                    obstacles: &[Obstacle],
+                    off: &[ContactSettings],
+                    settings| {
             let state = ContactState {
                 positions: &x,
                 committed_positions: &x_n,
@@ -781,13 +786,13 @@ mod tests {
                 pairs,
                 obstacles,
                 committed_obstacles: obstacles,
-                frictionless_obstacles: off,
+                obstacle_settings: off,
                 history: &history,
                 settings,
             };
             assemble_contact_forces(&state, &dof, n_dofs).unwrap()
         };
-        let guided = eval(&pairs, &platen, &[true], &s);
+        let guided = eval(&pairs, &platen, &[frictionless], &s);
         let fibers = eval(&pairs, &[], &[], &s);
         let guide = eval(&[], &platen, &[], &frictionless);
         let frictional = eval(&pairs, &platen, &[], &s);
@@ -827,7 +832,7 @@ mod tests {
             pairs: &pairs,
             obstacles: &[],
             committed_obstacles: &[],
-            frictionless_obstacles: &[],
+            obstacle_settings: &[],
             history: &FrictionHistory::default(),
             settings: &s,
         };
@@ -857,7 +862,7 @@ mod tests {
             pairs: &[(0, 7)],
             obstacles: &[],
             committed_obstacles: &[],
-            frictionless_obstacles: &[],
+            obstacle_settings: &[],
             history: &FrictionHistory::default(),
             settings: &s,
         };

@@ -43,9 +43,9 @@ pub struct Contact {
     pub segments: Vec<ContactSegment>,
     /// Obstacles at λ = 0 and their translation at λ = 1 (m), ramped with the load factor.
     pub obstacles: Vec<(Obstacle, [f64; 3])>,
-    /// Per obstacle: frictionless (normal penalty only) whatever `settings.mu_static`; empty:
-    /// every obstacle frictional.
-    frictionless_obstacles: Vec<bool>,
+    /// Per obstacle: its contact law, `settings` with the obstacle's own penalty stiffness and
+    /// friction; empty: every obstacle with `settings`.
+    obstacle_settings: Vec<ContactSettings>,
     pairs: Vec<(usize, usize)>,
     /// Segments of one fiber this many positions apart or closer never touch: the larger of
     /// `settings.excluded_neighbours` and [`arc_neighbours`].
@@ -72,7 +72,7 @@ impl Contact {
             settings,
             segments,
             obstacles,
-            frictionless_obstacles: Vec::new(),
+            obstacle_settings: Vec::new(),
             pairs: Vec::new(),
             history: FrictionHistory::default(),
             active_contacts: 0,
@@ -85,10 +85,39 @@ impl Contact {
     /// The obstacles numbered `ids` (their order in [`Contact::new`]) touch without friction:
     /// a lubricated guide, which presses the fibers but carries no tangential load.
     pub fn with_frictionless_obstacles(mut self, ids: &[usize]) -> Contact {
-        self.frictionless_obstacles = (0..self.obstacles.len())
-            .map(|o| ids.contains(&o))
-            .collect();
+        for o in self.own_settings(ids) {
+            o.mu_static = 0.0;
+            o.mu_kinetic = 0.0;
+        }
         self
+    }
+
+    /// The obstacles numbered `ids` press the fibers with the penalty stiffness `k` (N/m²)
+    /// instead of `settings.penalty_stiffness` (a guide stiffer than the fibers' contact).
+    pub fn set_obstacle_stiffness(&mut self, ids: &[usize], k: f64) {
+        for o in self.own_settings(ids) {
+            o.penalty_stiffness = k;
+        }
+    }
+
+    /// The contact law of obstacle `o`.
+    pub fn obstacle_settings(&self, o: usize) -> &ContactSettings {
+        self.obstacle_settings.get(o).unwrap_or(&self.settings)
+    }
+
+    /// The own settings of the obstacles numbered `ids` (each obstacle given its own copy of
+    /// `settings` first).
+    fn own_settings<'a>(
+        &'a mut self,
+        ids: &'a [usize],
+    ) -> impl Iterator<Item = &'a mut ContactSettings> + 'a {
+        self.obstacle_settings
+            .resize(self.obstacles.len(), self.settings);
+        self.obstacle_settings
+            .iter_mut()
+            .enumerate()
+            .filter(move |(o, _)| ids.contains(o))
+            .map(|(_, s)| s)
     }
 
     /// Whether the tangent is non-symmetric (friction).
@@ -216,7 +245,7 @@ impl Contact {
             pairs: &self.pairs,
             obstacles: &obstacles,
             committed_obstacles: &committed_obstacles,
-            frictionless_obstacles: &self.frictionless_obstacles,
+            obstacle_settings: &self.obstacle_settings,
             history: &self.history,
             settings: &self.settings,
         };
@@ -317,7 +346,8 @@ impl Contact {
             for (k, s) in self.segments.iter().enumerate() {
                 let [x0, x1] = s.nodes.map(|n| x[n]);
                 let reach = friction_reach(s, obstacle);
-                for q in obstacle_points(x0, x1, s.radius, obstacle, &self.settings, Need::All) {
+                let settings = self.obstacle_settings(o);
+                for q in obstacle_points(x0, x1, s.radius, obstacle, settings, Need::All) {
                     let at = lerp(x0, x1, q.s_a);
                     out.push(ContactReading {
                         position: at,
