@@ -243,7 +243,10 @@ fn plain_weave_cell_compacts_in_plane_as_lines() {
     assert_eq!(assert_compacts_in_plane(&out, &text, true, false), 2);
     let force = out.get("platen_force_n").unwrap();
     assert!(out.get("holding_force_n").unwrap() < 1e-3 * force);
-    assert_guide_holds(&out, &text, 1e-7, GUIDE_PENETRATION);
+    assert_guide_holds(&out, &text, GUIDE_PENETRATION);
+    // The fibers' own contact law (lines: the default penalty 1e9 N/m²) let these warps 0.245
+    // of their radius into the guide: it was stiffened.
+    assert!(out.get("guide_stiffenings").unwrap() > 0.0);
 }
 
 /// The default `guide_penetration`: the largest penetration of a fiber's surface into the
@@ -252,12 +255,10 @@ const GUIDE_PENETRATION: f64 = 0.01;
 
 /// The confinement guide holds the thickness: every deformed fiber's surface lies within
 /// `fraction` of its radius of the guide's planes, measured from the fiber file against the
-/// planes themselves — at the initial surfaces ± ḡ (`gap`) with a fixed gap, the final
-/// `confinement_gap_m` about the same mid-plane with a clamp. The summary's
-/// `guide_penetration` is that largest fraction, and the guide is stiffer than `[contact]`'s
-/// penalty (the default 1e9 N/m² let these warps 0.245 of their radius into it). Returns the
-/// largest fraction.
-fn assert_guide_holds(out: &StudyOutput, text: &str, gap: f64, fraction: f64) -> f64 {
+/// planes themselves (`confinement_gap_m` apart about the mid-plane of the initial fibers'
+/// surfaces: the guide moves symmetrically, if at all). The summary's `guide_penetration` is
+/// that largest fraction. Returns it.
+fn assert_guide_holds(out: &StudyOutput, text: &str, fraction: f64) -> f64 {
     let case = parse_case(text, Path::new("test.toml")).unwrap();
     let z_surface = |set: &[fibermech::bridge::geometry::Fiber], side: f64| {
         set.iter()
@@ -270,9 +271,8 @@ fn assert_guide_holds(out: &StudyOutput, text: &str, gap: f64, fraction: f64) ->
             * side
     };
     let before = &case.fibers().fibers;
-    let (lo, hi) = (z_surface(before, -1.0) - gap, z_surface(before, 1.0) + gap);
+    let middle = 0.5 * (z_surface(before, -1.0) + z_surface(before, 1.0));
     let half = 0.5 * out.get("confinement_gap_m").unwrap();
-    let middle = 0.5 * (lo + hi);
     let (lo, hi) = (middle - half, middle + half);
     let after = deformed(out).fibers;
     let depth = after
@@ -287,7 +287,6 @@ fn assert_guide_holds(out: &StudyOutput, text: &str, gap: f64, fraction: f64) ->
     assert!(depth <= fraction, "{depth} of the radius into the guide");
     let reported = out.get("guide_penetration").unwrap();
     assert!((reported - depth).abs() <= 1e-9, "{reported} vs {depth}");
-    assert!(out.get("guide_stiffness_n_per_m2").unwrap() > 1e9);
     depth
 }
 
@@ -336,6 +335,10 @@ fn plain_weave_cell_compacts_in_plane_as_particles() {
     let text = format!("name = \"press\"\n{PARTICLES}{IM7}{WEAVE}{IN_PLANE}");
     let out = run(&text);
     assert_eq!(assert_compacts_in_plane(&out, &text, false, false), 2);
+    assert_guide_holds(&out, &text, GUIDE_PENETRATION);
+    // The fibers' own contact law (lines: the default penalty 1e9 N/m²) let these warps 0.245
+    // of their radius into the guide: it was stiffened.
+    assert!(out.get("guide_stiffenings").unwrap() > 0.0);
 }
 
 /// `confinement_pressure`: the clamp presses the cell first (row 0) and holds its pressure at
@@ -347,6 +350,7 @@ fn plain_weave_cell_compacts_in_plane_as_particles() {
 fn assert_clamp_holds(text: &str, pressure: f64, gripped: bool) -> StudyOutput {
     let out = run(text);
     assert_eq!(assert_compacts_in_plane(&out, text, gripped, true), 2);
+    assert_guide_holds(&out, text, GUIDE_PENETRATION);
     let free = run(&text.replace(&format!("confinement_pressure = {pressure:e}\n"), ""));
     let col = |out: &StudyOutput, name: &str| out.history.column(name).unwrap();
     let (pc, gap) = (
@@ -493,6 +497,18 @@ fn bad_weave_compression_input_names_the_field() {
         assert_eq!(e.field, "test.confinement_pressure", "{bad}: {e}");
     }
     assert!(parse(&clamped.replace("steps = 2", "steps = 2\nconfinement_pressure = 1e6")).is_ok());
+    // The guide's bound: a fraction of the radius in (0, 1), in plane on lines only.
+    for bad in ["-0.1", "nan", "0.0", "1.0"] {
+        let e = parse(&clamped.replace(
+            "steps = 2",
+            &format!("steps = 2\nguide_penetration = {bad}"),
+        ))
+        .unwrap_err();
+        assert_eq!(e.field, "test.guide_penetration", "{bad}: {e}");
+    }
+    assert!(parse(&clamped.replace("steps = 2", "steps = 2\nguide_penetration = 0.05")).is_ok());
+    let e = parse(&base.replace("steps = 2", "steps = 2\nguide_penetration = 0.05")).unwrap_err();
+    assert_eq!(e.field, "test.guide_penetration", "{e}");
     let e = parse(&base.replace("steps = 2", "steps = 2\ndirection = \"sideways\"")).unwrap_err();
     assert!(e.field.starts_with("test"), "{e}");
     let e = parse(&base.replace("[contact]\n", "")).unwrap_err();

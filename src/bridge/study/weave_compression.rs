@@ -22,6 +22,7 @@ use crate::bridge::output::report::{History, StudyError, StudyOutput};
 use crate::line::contact::interaction::{Contact, Touching};
 use crate::line::contact::segment_obstacle::Obstacle;
 use crate::line::solver::{Checkpoint, Loading, Solver};
+use crate::particle::granular::NormalSpring;
 use crate::particle::relax::RelaxOptions;
 use crate::particle::settings::ContactModel;
 use crate::particle::state::Constraint;
@@ -101,10 +102,10 @@ pub struct WeaveCompression {
     /// width is this); without it the confinement gap is fixed.
     #[serde(default)]
     pub confinement_pressure: Option<f64>,
-    /// In plane, lines: the largest penetration of a fiber's surface into the confinement guide
-    /// at any converged step, as a fraction of that fiber's radius (default
-    /// [`GUIDE_PENETRATION`]): the guide's penalty stiffness is raised until it holds
-    /// ([`LinePress::press`]), so the guide holds the thickness, not the penalty law.
+    /// In plane: the largest penetration of a fiber's surface (a sphere's, on particles) into
+    /// the confinement guide at every converged trial, as a fraction of its radius (default
+    /// [`GUIDE_PENETRATION`]): the guide's contact stiffness is raised until it holds
+    /// ([`Guide`]), so the guide holds the thickness, not the penalty law.
     #[serde(default)]
     pub guide_penetration: Option<f64>,
     pub steps: usize,
@@ -169,12 +170,13 @@ impl Study for WeaveCompression {
             positive(path, "test.confinement_pressure", p)?;
         }
         if let Some(f) = self.guide_penetration {
-            if self.direction != PressDirection::InPlane || case.representation != Representation::Line {
+            if self.direction != PressDirection::InPlane {
                 return Err(CaseError::new(
                     path,
                     "test.guide_penetration",
-                    "is the bound on the confinement guide's penetration of the in-plane line \
-                     press (direction = \"in_plane\", representation = \"line\"): remove it"
+                    "is the bound on the confinement guide's penetration of the in-plane press \
+                     (direction = \"in_plane\"): through the thickness the platens press the \
+                     cell themselves, remove it"
                         .into(),
                 ));
             }
@@ -288,6 +290,10 @@ impl Study for WeaveCompression {
                 out.count("unknowns", 6 * press.system.particles.len());
                 out.count("bonds", press.system.bonds.len());
                 out.count("relaxation_steps", press.relaxation_steps);
+                if let Some(guide) = press.guide {
+                    out.set("guide_normal_stiffness", guide.stiffness);
+                    out.count("guide_stiffenings", guide.raises);
+                }
                 out
             }
         };
@@ -867,24 +873,56 @@ pub const GUIDE_PENETRATION: f64 = 0.01;
 /// Most stiffenings of the guide in one closure trial.
 const MAX_GUIDE_RAISES: usize = 12;
 
-/// The confinement platens' (obstacles 2–3) contact in the in-plane line press: a guide that
-/// holds the thickness. A rigid guide is a constraint; the penalty law lets a fiber into it by
-/// p/k at a line load p, and the load a shortened fabric puts on its guide is not known before
-/// the solve (the carbon 2 × 2 cell of the seeds' in-plane variant: 495 MPa over the cell's face,
-/// its warps 10.3 µm deep at k = 1e10 N/m², more than the 10 µm radius). So the guide's penalty
-/// is set from the load it carries: it starts at `[contact]`'s `penalty_stiffness`, and when a
-/// converged trial leaves a fiber deeper than `fraction` of its radius, d = max δ/r > f, the
-/// trial is solved again from its start with k ← 2 k d / f (the penetration of a penalty at a
-/// given load is p/k, so this halves the bound, and doubles again if the load grows with the
-/// stiffer guide). The stiffness only rises, and is kept for the later steps.
+/// The confinement platens' contact in the in-plane press (lines: obstacles 2–3; particles:
+/// walls 2–3): a guide that holds the thickness. A rigid guide is a constraint; a penalty law
+/// lets a fiber into it by p/k at a line load p (Hooke walls F/k_n, Hertz (F/(k_n √R))^{2/3}),
+/// and the load a shortened fabric puts on its guide is not known before the solve (the carbon
+/// 2 × 2 cell of the seeds' in-plane variant: 495 MPa over the cell's face, its warps 10.3 µm
+/// deep at k = 1e10 N/m², more than their 10 µm radius). So the guide's stiffness is set from
+/// the load it carries: it starts at the fibers' own contact stiffness (`[contact]`'s
+/// `penalty_stiffness`, `[particle.contact]`'s `normal_stiffness`), and when a converged trial
+/// leaves a fiber deeper than the fraction f of its radius, d = max δ/r > f, the trial is
+/// solved again from its start with a stiffer guide ([`Guide::raise`]: at the same load d/2
+/// deep). The stiffness only rises, and is kept for the later steps and trials. Not a
+/// Lagrange multiplier: the guide still carries its load through a penalty, but one whose
+/// penetration is bounded by f r instead of by the load.
 #[derive(Debug, Clone, Copy)]
 struct Guide {
     /// f: the largest penetration allowed, as a fraction of the fiber's radius.
     fraction: f64,
-    /// k: the guide's penalty stiffness now (N/m²).
+    /// k: the guide's contact stiffness now (lines: the penalty, N/m²; particles: the walls'
+    /// k_n, N/m for Hooke, Pa for Hertz).
     stiffness: f64,
     /// Stiffenings over the run.
     raises: usize,
+}
+
+impl Guide {
+    fn new(fraction: Option<f64>, stiffness: f64) -> Guide {
+        Guide {
+            fraction: fraction.unwrap_or(GUIDE_PENETRATION),
+            stiffness,
+            raises: 0,
+        }
+    }
+
+    /// Stiffens the guide after a trial left a fiber `depth` (a fraction of its radius) deep,
+    /// above the bound f, `raises` times already in this trial: at the same load a law
+    /// F ∝ k δ^m (m = `exponent`: 1 for a linear penalty or Hooke, 3/2 for Hertz) lets it in by
+    /// (F/k)^{1/m}, so k ← k (2 d/f)^m halves the bound. An error after [`MAX_GUIDE_RAISES`].
+    fn raise(&mut self, depth: f64, raises: usize, exponent: f64) -> Result<(), StudyError> {
+        if raises == MAX_GUIDE_RAISES {
+            return Err(StudyError::Solver(format!(
+                "the confinement guide let a fiber {depth:.3e} of its radius into it after \
+                 {raises} stiffenings of its contact law (stiffness now {:.3e}), above \
+                 test.guide_penetration = {}: raise test.guide_penetration or test.steps",
+                self.stiffness, self.fraction
+            )));
+        }
+        self.stiffness *= (2.0 * depth / self.fraction).powf(exponent);
+        self.raises += 1;
+        Ok(())
+    }
 }
 
 /// The obstacle numbers of the in-plane press's confinement platens (after the two x-platens).
@@ -1044,11 +1082,7 @@ impl LinePress {
         // quadrature points whose stick/slip cycled Newton at |r| ≈ 1e-5 N (notes/weave.md).
         let contact = Contact::new(&model, &state, settings, platens)
             .with_frictionless_obstacles(if in_plane { &[2, 3] } else { &[] });
-        let guide = in_plane.then(|| Guide {
-            fraction: t.guide_penetration.unwrap_or(GUIDE_PENETRATION),
-            stiffness: settings.penalty_stiffness,
-            raises: 0,
-        });
+        let guide = in_plane.then(|| Guide::new(t.guide_penetration, settings.penalty_stiffness));
         let solver = Solver::new(model, state, loading.clone(), newton_settings(case))
             .with_contact(contact);
         Ok(LinePress {
@@ -1207,17 +1241,8 @@ impl Press for LinePress {
                     ..reading
                 });
             }
-            if raises == MAX_GUIDE_RAISES {
-                return Err(StudyError::Solver(format!(
-                    "the confinement guide let a fiber {depth:.3e} of its radius into it after \
-                     {raises} stiffenings of its penalty (now {:.3e} N/m²), above \
-                     test.guide_penetration = {}: raise test.guide_penetration or test.steps",
-                    guide.stiffness, guide.fraction
-                )));
-            }
+            guide.raise(depth, raises, 1.0)?;
             raises += 1;
-            guide.raises += 1;
-            guide.stiffness *= 2.0 * depth / guide.fraction;
             let k = guide.stiffness;
             let solver = self.solver.take().expect("a solver");
             let mut contact = solver.contact().expect("built with contact").clone();
@@ -1276,6 +1301,8 @@ struct ParticlePress {
     /// In plane with a clamp: every fiber's end spheres, moved affinely in z with the
     /// confinement walls (else held).
     clamped: Vec<usize>,
+    /// In plane: the confinement walls' normal stiffness and bound.
+    guide: Option<Guide>,
     spacing: f64,
     tolerance: f64,
     max_steps: usize,
@@ -1357,6 +1384,8 @@ impl ParticlePress {
             } else {
                 Vec::new()
             },
+            guide: (t.direction == PressDirection::InPlane)
+                .then(|| Guide::new(t.guide_penetration, law.normal_stiffness)),
             spacing: model.spacing.iter().cloned().fold(f64::INFINITY, f64::min),
             tolerance: case.particle.equilibrium_tolerance,
             max_steps: case.particle.max_relaxation_steps,
@@ -1365,24 +1394,10 @@ impl ParticlePress {
     }
 }
 
-impl Press for ParticlePress {
-    type Saved = ParticleSystem;
-
-    fn initial_separation(&self) -> f64 {
-        self.separation
-    }
-
-    fn save(&self) -> ParticleSystem {
-        self.system.clone()
-    }
-
-    fn restore(&mut self, saved: &ParticleSystem) {
-        self.system.clone_from(saved);
-    }
-
+impl ParticlePress {
     /// Moves the walls and relaxes to static equilibrium; the load scale of the stopping rule
     /// is the wall force on one sphere at the overlap of half the closure.
-    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
+    fn press_once(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
         let axis = self.axis;
         let (lower, upper) = (
             self.system.walls[0].point[axis],
@@ -1438,6 +1453,58 @@ impl Press for ParticlePress {
             iterations: report.steps,
             clamp_jump: false,
         })
+    }
+
+}
+
+impl Press for ParticlePress {
+    type Saved = ParticleSystem;
+
+    fn initial_separation(&self) -> f64 {
+        self.separation
+    }
+
+    fn save(&self) -> ParticleSystem {
+        self.system.clone()
+    }
+
+    /// The saved system, with the guide's stiffness reached so far (it only rises).
+    fn restore(&mut self, saved: &ParticleSystem) {
+        self.system.clone_from(saved);
+        if let Some(guide) = self.guide {
+            for wall in &mut self.system.walls[GUIDE[0]..] {
+                wall.law.normal_stiffness = guide.stiffness;
+            }
+        }
+    }
+
+    /// Solves the trial ([`ParticlePress::press_once`]); in plane, while a sphere ends deeper
+    /// in the confinement walls than its bound ([`Guide`]), stiffens the walls' law and solves
+    /// the trial again from its start.
+    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
+        let before = self.relaxation_steps;
+        let start = self.guide.map(|_| self.system.clone());
+        let mut raises = 0;
+        loop {
+            let reading = self.press_once(closure, clamp)?;
+            let (Some(guide), Some(start)) = (self.guide.as_mut(), start.as_ref()) else {
+                return Ok(reading);
+            };
+            let depth = reading.guide_penetration;
+            if depth <= guide.fraction {
+                return Ok(Reading {
+                    iterations: self.relaxation_steps - before,
+                    ..reading
+                });
+            }
+            let exponent = match self.system.walls[GUIDE[0]].law.spring {
+                NormalSpring::Hooke => 1.0,
+                NormalSpring::Hertz => 1.5,
+            };
+            guide.raise(depth, raises, exponent)?;
+            raises += 1;
+            self.restore(start);
+        }
     }
 
     fn confinement_gap(&self) -> f64 {
