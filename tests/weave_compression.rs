@@ -292,7 +292,7 @@ fn assert_guide_holds(out: &StudyOutput, text: &str, fraction: f64) -> f64 {
 
 /// The in-plane line press's confinement platens are a lubricated anti-buckling guide (as the
 /// particles' walls): normal penalty, no friction. The cell shortened 2 % bows its warps into
-/// the guide (the confinement pressure rises) but no two fibers touch at any step, so μ = 0.2
+/// a soft guide (the confinement pressure rises) but no two fibers touch at any step, so μ = 0.2
 /// acts nowhere and the press must give the frictionless press's history — to the Newton
 /// tolerance, 1e-9. The first three steps of the in-plane tests (to 217.05 µm; at the fourth
 /// the warps snap to a shorter bow, and the two solves may land on different branches). With
@@ -301,9 +301,12 @@ fn assert_guide_holds(out: &StudyOutput, text: &str, fraction: f64) -> f64 {
 /// cuts) and the platen force here differed.
 #[test]
 fn in_plane_guide_carries_no_friction() {
+    // The guide as soft as the fibers' own penalty (`guide_penetration` 0.99: never stiffened,
+    // the warps 0.245 of their radius into it): the rigid guide holds the warps onto the wefts,
+    // whose contacts (80, 313, 492 at the three steps) would bring in the fibers' friction.
     let press = IN_PLANE.replace(
         "final_length = 2.16e-4\nsteps = 4",
-        "final_length = 2.1705e-4\nsteps = 3",
+        "final_length = 2.1705e-4\nsteps = 3\nguide_penetration = 0.99",
     );
     let text = format!("name = \"press\"\n{LINES}{IM7}{WEAVE}{press}");
     let frictional = run(&text);
