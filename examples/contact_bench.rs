@@ -252,7 +252,7 @@ fn solve() {
                 pairs: &pairs,
                 obstacles: &[],
                 committed_obstacles: &[],
-                frictionless_obstacles: &[],
+                obstacle_settings: &[],
                 history: &history,
                 settings: s,
             };
