@@ -296,11 +296,56 @@ fn plain_weave_cell_compacts_in_plane_as_lines() {
     assert_eq!(assert_compacts_in_plane(&out, &text, true, false), 2);
     let force = out.get("platen_force_n").unwrap();
     assert!(out.get("holding_force_n").unwrap() < 1e-3 * force);
+    assert_guide_holds(&out, &text, GUIDE_PENETRATION);
+    // The fibers' own contact law (lines: the default penalty 1e9 N/m²) let these warps 0.245
+    // of their radius into the guide: it was stiffened.
+    assert!(out.get("guide_stiffenings").unwrap() > 0.0);
+}
+
+/// The default `guide_penetration`: the largest penetration of a fiber's surface into the
+/// confinement guide, as a fraction of its radius.
+const GUIDE_PENETRATION: f64 = 0.01;
+
+/// The confinement guide holds the thickness: every deformed fiber's surface lies within
+/// `fraction` of its radius of the guide's planes, measured from the fiber file against the
+/// planes themselves (`confinement_gap_m` apart about the mid-plane of the initial fibers'
+/// surfaces: the guide moves symmetrically, if at all). The summary's `guide_penetration` is
+/// that largest fraction. Returns it.
+fn assert_guide_holds(out: &StudyOutput, text: &str, fraction: f64) -> f64 {
+    let case = parse_case(text, Path::new("test.toml")).unwrap();
+    let z_surface = |set: &[fibermech::bridge::geometry::Fiber], side: f64| {
+        set.iter()
+            .flat_map(|f| {
+                f.points
+                    .iter()
+                    .map(move |p| side * (p[2] + side * f.radius))
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+            * side
+    };
+    let before = &case.fibers().fibers;
+    let middle = 0.5 * (z_surface(before, -1.0) + z_surface(before, 1.0));
+    let half = 0.5 * out.get("confinement_gap_m").unwrap();
+    let (lo, hi) = (middle - half, middle + half);
+    let after = deformed(out).fibers;
+    let depth = after
+        .iter()
+        .flat_map(|f| {
+            f.points
+                .iter()
+                .map(move |p| ((lo - (p[2] - f.radius)).max(p[2] + f.radius - hi)) / f.radius)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    eprintln!("guide penetration {depth} of the radius, planes {lo:e} … {hi:e}");
+    assert!(depth <= fraction, "{depth} of the radius into the guide");
+    let reported = out.get("guide_penetration").unwrap();
+    assert!((reported - depth).abs() <= 1e-9, "{reported} vs {depth}");
+    depth
 }
 
 /// The in-plane line press's confinement platens are a lubricated anti-buckling guide (as the
 /// particles' walls): normal penalty, no friction. The cell shortened 2 % bows its warps into
-/// the guide (the confinement pressure rises) but no two fibers touch at any step, so μ = 0.2
+/// a soft guide (the confinement pressure rises) but no two fibers touch at any step, so μ = 0.2
 /// acts nowhere and the press must give the frictionless press's history — to the Newton
 /// tolerance, 1e-9. The first three steps of the in-plane tests (to 217.05 µm; at the fourth
 /// the warps snap to a shorter bow, and the two solves may land on different branches). With
@@ -309,9 +354,12 @@ fn plain_weave_cell_compacts_in_plane_as_lines() {
 /// cuts) and the platen force here differed.
 #[test]
 fn in_plane_guide_carries_no_friction() {
+    // The guide as soft as the fibers' own penalty (`guide_penetration` 0.99: never stiffened,
+    // the warps 0.245 of their radius into it): the rigid guide holds the warps onto the wefts,
+    // whose contacts (80, 313, 492 at the three steps) would bring in the fibers' friction.
     let press = IN_PLANE.replace(
         "final_length = 2.16e-4\nsteps = 4",
-        "final_length = 2.1705e-4\nsteps = 3",
+        "final_length = 2.1705e-4\nsteps = 3\nguide_penetration = 0.99",
     );
     let text = format!("name = \"press\"\n{LINES}{IM7}{WEAVE}{press}");
     let frictional = run(&text);
@@ -343,6 +391,10 @@ fn plain_weave_cell_compacts_in_plane_as_particles() {
     let text = format!("name = \"press\"\n{PARTICLES}{IM7}{WEAVE}{IN_PLANE}");
     let out = run(&text);
     assert_eq!(assert_compacts_in_plane(&out, &text, false, false), 2);
+    assert_guide_holds(&out, &text, GUIDE_PENETRATION);
+    // The fibers' own contact law (lines: the default penalty 1e9 N/m²) let these warps 0.245
+    // of their radius into the guide: it was stiffened.
+    assert!(out.get("guide_stiffenings").unwrap() > 0.0);
 }
 
 /// `confinement_pressure`: the clamp presses the cell first (row 0) and holds its pressure at
@@ -354,6 +406,7 @@ fn plain_weave_cell_compacts_in_plane_as_particles() {
 fn assert_clamp_holds(text: &str, pressure: f64, gripped: bool) -> StudyOutput {
     let out = run(text);
     assert_eq!(assert_compacts_in_plane(&out, text, gripped, true), 2);
+    assert_guide_holds(&out, text, GUIDE_PENETRATION);
     let free = run(&text.replace(&format!("confinement_pressure = {pressure:e}\n"), ""));
     let col = |out: &StudyOutput, name: &str| out.history.column(name).unwrap();
     let (pc, gap) = (
@@ -500,6 +553,18 @@ fn bad_weave_compression_input_names_the_field() {
         assert_eq!(e.field, "test.confinement_pressure", "{bad}: {e}");
     }
     assert!(parse(&clamped.replace("steps = 2", "steps = 2\nconfinement_pressure = 1e6")).is_ok());
+    // The guide's bound: a fraction of the radius in (0, 1), in plane on lines only.
+    for bad in ["-0.1", "nan", "0.0", "1.0"] {
+        let e = parse(&clamped.replace(
+            "steps = 2",
+            &format!("steps = 2\nguide_penetration = {bad}"),
+        ))
+        .unwrap_err();
+        assert_eq!(e.field, "test.guide_penetration", "{bad}: {e}");
+    }
+    assert!(parse(&clamped.replace("steps = 2", "steps = 2\nguide_penetration = 0.05")).is_ok());
+    let e = parse(&base.replace("steps = 2", "steps = 2\nguide_penetration = 0.05")).unwrap_err();
+    assert_eq!(e.field, "test.guide_penetration", "{e}");
     let e = parse(&base.replace("steps = 2", "steps = 2\ndirection = \"sideways\"")).unwrap_err();
     assert!(e.field.starts_with("test"), "{e}");
     let e = parse(&base.replace("[contact]\n", "")).unwrap_err();
