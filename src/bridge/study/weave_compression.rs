@@ -456,8 +456,43 @@ trait Press {
     fn save(&self) -> Self::Saved;
     fn restore(&mut self, saved: &Self::Saved);
     /// Moves each platen by `closure`/2 toward the other (in plane also each confinement platen
-    /// by `clamp`/2, negative: apart) and solves static equilibrium.
-    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError>;
+    /// by `clamp`/2, negative: apart) and solves static equilibrium: one trial.
+    fn press_once(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError>;
+    /// Newton iterations or relaxation steps so far.
+    fn work(&self) -> usize;
+    /// The in-plane press's confinement guide ([`Guide`]); none through the thickness.
+    fn guide(&mut self) -> Option<&mut Guide>;
+    /// m of the guide's contact law F ∝ k δ^m.
+    fn guide_exponent(&self) -> f64;
+    /// Gives the guide its stiffness ([`Guide::stiffness`]) and returns to `saved`.
+    fn stiffen_guide(&mut self, saved: &Self::Saved);
+
+    /// Solves the trial ([`Press::press_once`]); in plane, while a fiber ends deeper in the
+    /// confinement guide than its bound ([`Guide`]), stiffens the guide and solves the trial
+    /// again from its start.
+    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
+        let before = self.work();
+        let start = self.guide().is_some().then(|| self.save());
+        let mut raises = 0;
+        loop {
+            let reading = self.press_once(closure, clamp)?;
+            let Some(start) = start.as_ref() else {
+                return Ok(reading);
+            };
+            let (exponent, work) = (self.guide_exponent(), self.work());
+            let guide = self.guide().expect("a guide");
+            let depth = reading.guide_penetration;
+            if depth <= guide.fraction {
+                return Ok(Reading {
+                    iterations: work - before,
+                    ..reading
+                });
+            }
+            guide.raise(depth, raises, exponent)?;
+            raises += 1;
+            self.stiffen_guide(start);
+        }
+    }
     /// In plane: the separation of the confinement platens (m); 0 through the thickness.
     fn confinement_gap(&self) -> f64;
     /// The frames of the current state: the fibers and the platens' outlines.
@@ -1114,6 +1149,22 @@ impl LinePress {
     fn solver(&self) -> &Solver {
         self.solver.as_ref().expect("a solver")
     }
+}
+
+impl Press for LinePress {
+    type Saved = Checkpoint;
+
+    fn initial_separation(&self) -> f64 {
+        self.separation
+    }
+
+    fn save(&self) -> Checkpoint {
+        self.solver().checkpoint()
+    }
+
+    fn restore(&mut self, saved: &Checkpoint) {
+        self.solver.as_mut().expect("a solver").restore(saved);
+    }
 
     /// One trial: the platens moved and the stage solved.
     fn press_once(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
@@ -1207,51 +1258,27 @@ impl LinePress {
             clamp_jump: false,
         })
     }
-}
 
-impl Press for LinePress {
-    type Saved = Checkpoint;
-
-    fn initial_separation(&self) -> f64 {
-        self.separation
+    fn work(&self) -> usize {
+        self.solver().iterations
     }
 
-    fn save(&self) -> Checkpoint {
-        self.solver().checkpoint()
+    fn guide(&mut self) -> Option<&mut Guide> {
+        self.guide.as_mut()
     }
 
-    fn restore(&mut self, saved: &Checkpoint) {
-        self.solver.as_mut().expect("a solver").restore(saved);
+    /// The penalty law is linear in the penetration.
+    fn guide_exponent(&self) -> f64 {
+        1.0
     }
 
-    /// Solves the trial ([`LinePress::press_once`]); in plane, while a fiber ends deeper in the
-    /// confinement guide than its bound ([`Guide`]), stiffens the guide and solves the trial
-    /// again from its start.
-    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
-        let before = self.solver().iterations;
-        let start = self.guide.map(|_| self.solver().checkpoint());
-        let mut raises = 0;
-        loop {
-            let reading = self.press_once(closure, clamp)?;
-            let (Some(guide), Some(start)) = (self.guide.as_mut(), start.as_ref()) else {
-                return Ok(reading);
-            };
-            let depth = reading.guide_penetration;
-            if depth <= guide.fraction {
-                return Ok(Reading {
-                    iterations: self.solver().iterations - before,
-                    ..reading
-                });
-            }
-            guide.raise(depth, raises, 1.0)?;
-            raises += 1;
-            let k = guide.stiffness;
-            let solver = self.solver.take().expect("a solver");
-            let mut contact = solver.contact().expect("built with contact").clone();
-            contact.set_obstacle_stiffness(&GUIDE, k);
-            let solver = self.solver.insert(solver.with_contact(contact));
-            solver.restore(start);
-        }
+    /// The solver is rebuilt with the stiffer guide's contact (its pairs found again).
+    fn stiffen_guide(&mut self, saved: &Checkpoint) {
+        let k = self.guide.expect("a guide").stiffness;
+        let solver = self.solver.take().expect("a solver");
+        let mut contact = solver.contact().expect("built with contact").clone();
+        contact.set_obstacle_stiffness(&GUIDE, k);
+        self.solver.insert(solver.with_contact(contact)).restore(saved);
     }
 
     fn confinement_gap(&self) -> f64 {
@@ -1396,7 +1423,27 @@ impl ParticlePress {
     }
 }
 
-impl ParticlePress {
+impl Press for ParticlePress {
+    type Saved = ParticleSystem;
+
+    fn initial_separation(&self) -> f64 {
+        self.separation
+    }
+
+    fn save(&self) -> ParticleSystem {
+        self.system.clone()
+    }
+
+    /// The saved system, with the guide's stiffness reached so far (it only rises).
+    fn restore(&mut self, saved: &ParticleSystem) {
+        self.system.clone_from(saved);
+        if let Some(guide) = self.guide {
+            for wall in &mut self.system.walls[GUIDE[0]..] {
+                wall.law.normal_stiffness = guide.stiffness;
+            }
+        }
+    }
+
     /// Moves the walls and relaxes to static equilibrium; the load scale of the stopping rule
     /// is the wall force on one sphere at the overlap of half the closure.
     fn press_once(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
@@ -1457,56 +1504,25 @@ impl ParticlePress {
         })
     }
 
-}
-
-impl Press for ParticlePress {
-    type Saved = ParticleSystem;
-
-    fn initial_separation(&self) -> f64 {
-        self.separation
+    fn work(&self) -> usize {
+        self.relaxation_steps
     }
 
-    fn save(&self) -> ParticleSystem {
-        self.system.clone()
+    fn guide(&mut self) -> Option<&mut Guide> {
+        self.guide.as_mut()
     }
 
-    /// The saved system, with the guide's stiffness reached so far (it only rises).
-    fn restore(&mut self, saved: &ParticleSystem) {
-        self.system.clone_from(saved);
-        if let Some(guide) = self.guide {
-            for wall in &mut self.system.walls[GUIDE[0]..] {
-                wall.law.normal_stiffness = guide.stiffness;
-            }
+    /// The walls' normal law: Hooke (m = 1) or Hertz (m = 3/2).
+    fn guide_exponent(&self) -> f64 {
+        match self.system.walls[GUIDE[0]].law.spring {
+            NormalSpring::Hooke => 1.0,
+            NormalSpring::Hertz => 1.5,
         }
     }
 
-    /// Solves the trial ([`ParticlePress::press_once`]); in plane, while a sphere ends deeper
-    /// in the confinement walls than its bound ([`Guide`]), stiffens the walls' law and solves
-    /// the trial again from its start.
-    fn press(&mut self, closure: f64, clamp: f64) -> Result<Reading, StudyError> {
-        let before = self.relaxation_steps;
-        let start = self.guide.map(|_| self.system.clone());
-        let mut raises = 0;
-        loop {
-            let reading = self.press_once(closure, clamp)?;
-            let (Some(guide), Some(start)) = (self.guide.as_mut(), start.as_ref()) else {
-                return Ok(reading);
-            };
-            let depth = reading.guide_penetration;
-            if depth <= guide.fraction {
-                return Ok(Reading {
-                    iterations: self.relaxation_steps - before,
-                    ..reading
-                });
-            }
-            let exponent = match self.system.walls[GUIDE[0]].law.spring {
-                NormalSpring::Hooke => 1.0,
-                NormalSpring::Hertz => 1.5,
-            };
-            guide.raise(depth, raises, exponent)?;
-            raises += 1;
-            self.restore(start);
-        }
+    /// [`Press::restore`] gives the walls the guide's stiffness.
+    fn stiffen_guide(&mut self, saved: &ParticleSystem) {
+        self.restore(saved);
     }
 
     fn confinement_gap(&self) -> f64 {
