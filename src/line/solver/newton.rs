@@ -258,7 +258,7 @@ impl Solver {
     /// in the last place of each free unknown, at most; [`SparseTangent::rounding_response`]).
     /// Where the line search finds no decrease, a residual below it is equilibrium to
     /// round-off, whatever the estimated [`Solver::force_floor`] (a lumped 3-D cell of thick
-    /// straight fibers stalls at 0.2 of it, 1.45 × the estimate).
+    /// straight fibers stalls at 5.4e-8 N: 0.4 of this floor, 1.3e-7 N, and 1.45 × the estimate).
     ///
     /// [`SparseTangent::rounding_response`]: crate::line::sparse::SparseTangent::rounding_response
     fn rounding_floor(&self, free_dofs: &[usize], q: &[f64]) -> f64 {
